@@ -1,0 +1,435 @@
+//! Banded matrix storage and an LU factorisation with partial pivoting.
+//!
+//! Storage follows LAPACK's `gbtrf` convention: column-major, leading dimension
+//! `2·kl + ku + 1`, element A(i, j) stored at row `kl + ku + i − j` of column j.
+//! The extra `kl` rows hold the fill-in that row interchanges create, so after
+//! factorisation U has upper bandwidth `kl + ku`. Cost O(n·kl·(kl + ku)).
+//!
+//! Nothing here knows about physics; `newton.rs` is the only caller in the solver.
+
+use thiserror::Error;
+
+/// Failure of the factorisation.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum BandedError {
+    /// A zero pivot in column `column`: the matrix is singular to working precision.
+    #[error("singular banded matrix: zero pivot in column {column}")]
+    Singular { column: usize },
+}
+
+/// Square banded matrix with `kl` sub- and `ku` super-diagonals.
+#[derive(Debug, Clone)]
+pub struct BandMatrix {
+    n: usize,
+    kl: usize,
+    ku: usize,
+    ld: usize,
+    data: Vec<f64>,
+    pivots: Vec<usize>,
+    /// 1/U(j, j) after factorisation: back substitution multiplies instead of dividing,
+    /// which takes the division latency off its serial dependency chain.
+    inv_diag: Vec<f64>,
+    factored: bool,
+}
+
+impl BandMatrix {
+    /// A zero matrix of order `n`.
+    pub fn zeros(n: usize, kl: usize, ku: usize) -> Self {
+        let ld = 2 * kl + ku + 1;
+        Self {
+            n,
+            kl,
+            ku,
+            ld,
+            data: vec![0.0; ld * n],
+            pivots: vec![0; n],
+            inv_diag: vec![0.0; n],
+            factored: false,
+        }
+    }
+
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    pub fn bandwidths(&self) -> (usize, usize) {
+        (self.kl, self.ku)
+    }
+
+    /// Reset to zero (keeps the allocation).
+    pub fn clear(&mut self) {
+        self.data.iter_mut().for_each(|v| *v = 0.0);
+        self.factored = false;
+    }
+
+    #[inline]
+    fn idx(&self, i: usize, j: usize) -> usize {
+        j * self.ld + self.kl + self.ku + i - j
+    }
+
+    /// True when (i, j) lies inside the declared band.
+    #[inline]
+    pub fn in_band(&self, i: usize, j: usize) -> bool {
+        i < self.n && j < self.n && i + self.ku >= j && j + self.kl >= i
+    }
+
+    /// A(i, j) += v. Panics (a programming error) outside the declared band.
+    #[inline]
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        debug_assert!(self.in_band(i, j), "({i},{j}) outside band");
+        let k = self.idx(i, j);
+        self.data[k] += v;
+    }
+
+    /// A(i, j), zero outside the band. Valid before factorisation.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        if self.in_band(i, j) {
+            self.data[self.idx(i, j)]
+        } else {
+            0.0
+        }
+    }
+
+    /// y = A·x (before factorisation).
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate().take(self.n) {
+            let lo = i.saturating_sub(self.kl);
+            let hi = (i + self.ku).min(self.n - 1);
+            *yi = (lo..=hi).map(|j| self.data[self.idx(i, j)] * x[j]).sum();
+        }
+    }
+
+    /// In-place LU factorisation with partial (row) pivoting, as LAPACK `gbtf2`.
+    pub fn factor(&mut self) -> Result<(), BandedError> {
+        // Fill-in rows must start at zero.
+        let ld = self.ld;
+        for j in 0..self.n {
+            self.data[j * ld..j * ld + self.kl].fill(0.0);
+        }
+        // Compile-time bandwidths let the compiler unroll the inner loops for the
+        // solver's (4, 4) band; other shapes take the general path.
+        let r = match (self.kl, self.ku) {
+            (4, 4) => factor_band::<4, 4>(self.n, &mut self.data, &mut self.pivots),
+            (2, 2) => factor_band::<2, 2>(self.n, &mut self.data, &mut self.pivots),
+            _ => factor_general(self.n, self.kl, self.ku, &mut self.data, &mut self.pivots),
+        };
+        if r.is_ok() {
+            let kv = self.kl + self.ku;
+            for j in 0..self.n {
+                self.inv_diag[j] = 1.0 / self.data[j * ld + kv];
+            }
+        }
+        self.factored = r.is_ok();
+        r
+    }
+
+    /// Solve A·x = b in place (b becomes x). Requires `factor` first.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        debug_assert!(self.factored, "solve before factor");
+        match (self.kl, self.ku) {
+            (4, 4) => solve_band::<4, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
+            (2, 2) => solve_band::<2, 2>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
+            _ => solve_general(self.n, self.kl, self.ku, &self.data, &self.pivots, b),
+        }
+    }
+}
+
+fn factor_general(
+    n: usize,
+    kl: usize,
+    ku: usize,
+    data: &mut [f64],
+    pivots: &mut [usize],
+) -> Result<(), BandedError> {
+    let ld = 2 * kl + ku + 1;
+    let kv = kl + ku;
+    let mut ju = 0usize;
+    for j in 0..n {
+        let km = kl.min(n - 1 - j);
+        let col = j * ld + kv; // diagonal of column j
+        let mut jp = 0usize;
+        let mut best = data[col].abs();
+        for r in 1..=km {
+            let v = data[col + r].abs();
+            if v > best {
+                best = v;
+                jp = r;
+            }
+        }
+        pivots[j] = j + jp;
+        if best == 0.0 || !best.is_finite() {
+            return Err(BandedError::Singular { column: j });
+        }
+        ju = ju.max((j + ku + jp).min(n - 1));
+        if jp != 0 {
+            for c in j..=ju {
+                let a = c * ld + kv + j - c;
+                data.swap(a, a + jp);
+            }
+        }
+        if km > 0 {
+            let inv = 1.0 / data[col];
+            for r in 1..=km {
+                data[col + r] *= inv;
+            }
+            for c in (j + 1)..=ju {
+                let base = c * ld + kv + j - c;
+                let a = data[base];
+                if a != 0.0 {
+                    for r in 1..=km {
+                        data[base + r] -= data[col + r] * a;
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `factor_general` with the bandwidths known at compile time; the last KL columns
+/// (shorter sub-diagonal) go through the general code.
+fn factor_band<const KL: usize, const KU: usize>(
+    n: usize,
+    data: &mut [f64],
+    pivots: &mut [usize],
+) -> Result<(), BandedError> {
+    let ld = 2 * KL + KU + 1;
+    let kv = KL + KU;
+    if n <= KL + 1 {
+        return factor_general(n, KL, KU, data, pivots);
+    }
+    let mut ju = 0usize;
+    let body = n - KL; // columns with a full sub-diagonal
+    for j in 0..body {
+        let col = j * ld + kv;
+        let mut jp = 0usize;
+        let mut best = data[col].abs();
+        for r in 1..=KL {
+            let v = data[col + r].abs();
+            if v > best {
+                best = v;
+                jp = r;
+            }
+        }
+        pivots[j] = j + jp;
+        if best == 0.0 || !best.is_finite() {
+            return Err(BandedError::Singular { column: j });
+        }
+        ju = ju.max((j + KU + jp).min(n - 1));
+        if jp != 0 {
+            for c in j..=ju {
+                let a = c * ld + kv + j - c;
+                data.swap(a, a + jp);
+            }
+        }
+        let inv = 1.0 / data[col];
+        let mut l = [0.0f64; KL];
+        for r in 0..KL {
+            data[col + 1 + r] *= inv;
+            l[r] = data[col + 1 + r];
+        }
+        debug_assert!(ju < n && data.len() >= n * ld);
+        for c in (j + 1)..=ju {
+            let base = c * ld + kv + j - c;
+            // SAFETY: c <= ju < n and kv + j − c + KL < ld, so base + KL < n·ld.
+            unsafe {
+                let a = *data.get_unchecked(base);
+                if a != 0.0 {
+                    for r in 0..KL {
+                        *data.get_unchecked_mut(base + 1 + r) -= l[r] * a;
+                    }
+                }
+            }
+        }
+    }
+    // Tail: continue with the general loop over the remaining columns.
+    for j in body..n {
+        let km = KL.min(n - 1 - j);
+        let col = j * ld + kv;
+        let mut jp = 0usize;
+        let mut best = data[col].abs();
+        for r in 1..=km {
+            let v = data[col + r].abs();
+            if v > best {
+                best = v;
+                jp = r;
+            }
+        }
+        pivots[j] = j + jp;
+        if best == 0.0 || !best.is_finite() {
+            return Err(BandedError::Singular { column: j });
+        }
+        ju = ju.max((j + KU + jp).min(n - 1));
+        if jp != 0 {
+            for c in j..=ju {
+                let a = c * ld + kv + j - c;
+                data.swap(a, a + jp);
+            }
+        }
+        if km > 0 {
+            let inv = 1.0 / data[col];
+            for r in 1..=km {
+                data[col + r] *= inv;
+            }
+            for c in (j + 1)..=ju {
+                let base = c * ld + kv + j - c;
+                let a = data[base];
+                if a != 0.0 {
+                    for r in 1..=km {
+                        data[base + r] -= data[col + r] * a;
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn solve_general(n: usize, kl: usize, ku: usize, data: &[f64], pivots: &[usize], b: &mut [f64]) {
+    let ld = 2 * kl + ku + 1;
+    let kv = kl + ku;
+    for j in 0..n {
+        let p = pivots[j];
+        if p != j {
+            b.swap(j, p);
+        }
+        let km = kl.min(n - 1 - j);
+        let bj = b[j];
+        if bj != 0.0 {
+            let col = j * ld + kv;
+            for r in 1..=km {
+                b[j + r] -= data[col + r] * bj;
+            }
+        }
+    }
+    for j in (0..n).rev() {
+        let col = j * ld + kv;
+        b[j] /= data[col];
+        let bj = b[j];
+        if bj != 0.0 {
+            let lo = j.saturating_sub(kv);
+            for i in lo..j {
+                b[i] -= data[col + i - j] * bj;
+            }
+        }
+    }
+}
+
+fn solve_band<const KL: usize, const KU: usize>(
+    n: usize,
+    data: &[f64],
+    pivots: &[usize],
+    inv_diag: &[f64],
+    b: &mut [f64],
+) {
+    let ld = 2 * KL + KU + 1;
+    let kv = KL + KU;
+    if n <= kv + KL + 1 {
+        return solve_general(n, KL, KU, data, pivots, b);
+    }
+    let body = n - KL;
+    assert!(data.len() >= n * ld && pivots.len() >= n && inv_diag.len() >= n && b.len() >= n);
+    for j in 0..body {
+        let p = pivots[j];
+        if p != j {
+            b.swap(j, p);
+        }
+        let col = j * ld + kv;
+        // SAFETY: j + KL < n and col + KL < n·ld, checked by the assert above.
+        unsafe {
+            let bj = *b.get_unchecked(j);
+            for r in 0..KL {
+                *b.get_unchecked_mut(j + 1 + r) -= *data.get_unchecked(col + 1 + r) * bj;
+            }
+        }
+    }
+    for j in body..n {
+        let p = pivots[j];
+        if p != j {
+            b.swap(j, p);
+        }
+        let km = KL.min(n - 1 - j);
+        let bj = b[j];
+        let col = j * ld + kv;
+        for r in 1..=km {
+            b[j + r] -= data[col + r] * bj;
+        }
+    }
+    // Back substitution: column j of U holds rows j − kv ..= j.
+    for j in (kv..n).rev() {
+        let col = j * ld + kv;
+        // SAFETY: kv <= j < n, so j − kv + r < n and col − kv + r < n·ld.
+        unsafe {
+            let bj = *b.get_unchecked(j) * *inv_diag.get_unchecked(j);
+            *b.get_unchecked_mut(j) = bj;
+            for r in 0..kv {
+                *b.get_unchecked_mut(j - kv + r) -= *data.get_unchecked(col - kv + r) * bj;
+            }
+        }
+    }
+    for j in (0..kv).rev() {
+        let col = j * ld + kv;
+        b[j] *= inv_diag[j];
+        let bj = b[j];
+        for i in 0..j {
+            b[i] -= data[col + i - j] * bj;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic pseudo-random numbers (no extra dependency).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn solves_random_banded_system_needing_pivots() {
+        for (n, kl, ku) in [(60, 4, 4), (61, 2, 2), (40, 3, 1), (5, 4, 4)] {
+            check_random(n, kl, ku);
+        }
+    }
+
+    fn check_random(n: usize, kl: usize, ku: usize) {
+        let mut a = BandMatrix::zeros(n, kl, ku);
+        let mut s = 7u64;
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+                // Small diagonal forces row interchanges.
+                let v = if i == j {
+                    1e-3 * lcg(&mut s)
+                } else {
+                    lcg(&mut s)
+                };
+                a.add(i, j, v);
+            }
+        }
+        let x_true: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b = vec![0.0; n];
+        a.mul_vec(&x_true, &mut b);
+        let mut lu = a.clone();
+        lu.factor().unwrap();
+        lu.solve_in_place(&mut b);
+        let err = b
+            .iter()
+            .zip(&x_true)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-9, "max error {err}");
+    }
+
+    #[test]
+    fn singular_matrix_is_reported() {
+        let mut a = BandMatrix::zeros(3, 1, 1);
+        a.add(0, 0, 1.0);
+        a.add(1, 1, 1.0);
+        // row/column 2 all zero
+        assert_eq!(a.factor(), Err(BandedError::Singular { column: 2 }));
+    }
+}

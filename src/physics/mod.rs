@@ -1,0 +1,16 @@
+//! The pure physics core: no I/O, no tables, no threads.
+//!
+//! `params` (validated inputs) → `grid` (domain) → `system` (residual + Jacobian of the
+//! discretised equations) → `newton` (damped Newton on `banded`) → `solver` (quiescent
+//! sweep, continuation in speed, tension rule, traction) → `reference` (closed forms).
+
+pub mod banded;
+pub mod grid;
+pub mod newton;
+pub mod params;
+pub mod reference;
+pub mod solver;
+pub mod system;
+
+pub use params::{Air, Numerics, Parabolic, PhysicsOptions, Roller, Web};
+pub use solver::{Case, Model, Simulator, SolveError, SpeedPoint, TensionRule};

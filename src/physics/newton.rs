@@ -1,0 +1,291 @@
+//! Damped Newton iteration on a banded system, with its convergence policy kept apart.
+//!
+//! Damping is Deuflhard's natural-monotonicity test (Deuflhard, *Newton Methods for
+//! Nonlinear Problems*, 2004, §3.3): a step λ·Δ is accepted when the simplified Newton
+//! correction Δ̄ = −J(x)⁻¹F(x + λΔ), computed with the *same* factorisation, satisfies
+//! ‖Δ̄‖ ≤ (1 − λ/4)‖Δ‖; otherwise λ is halved. Trial points that the problem declares
+//! inadmissible (e.g. a non-positive absolute pressure) are halved away too.
+//! Every solve returns a [`NewtonReport`]: status, iterations and final norms.
+
+use super::banded::{BandMatrix, BandedError};
+
+/// A square nonlinear system F(x) = 0 whose Jacobian is banded.
+pub trait BandedSystem {
+    /// Number of unknowns.
+    fn dim(&self) -> usize;
+    /// (sub-diagonals, super-diagonals) of the Jacobian.
+    fn bandwidths(&self) -> (usize, usize);
+    /// F(x) into `r`; with `jac`, also the analytic Jacobian (the matrix arrives cleared).
+    fn assemble(&self, x: &[f64], r: &mut [f64], jac: Option<&mut BandMatrix>);
+    /// False when x lies outside the physical domain (the step is then shortened).
+    fn admissible(&self, _x: &[f64]) -> bool {
+        true
+    }
+}
+
+/// Tolerances and limits of the iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Converged when the max-norm of the (scaled) Newton correction is below
+    /// `step_tolerance · (1 + ‖x‖∞)`.
+    pub step_tolerance: f64,
+    pub max_iterations: usize,
+    /// Smallest damping factor tried before the step is declared failed.
+    pub min_damping: f64,
+    /// When a full step and its simplified correction are both below this (scaled:
+    /// 10⁻⁴ µm, 10⁻⁴ Patm ≈ 10 Pa) but the ratio test fails, the iteration has reached
+    /// the roundoff floor of the discrete operator (D/Δx⁴ grows as Δx⁻⁴ on fine grids):
+    /// it stops with [`NewtonStatus::RoundoffLimited`].
+    pub stagnation_tolerance: f64,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self {
+            step_tolerance: 1e-6,
+            max_iterations: 60,
+            min_damping: 1.0 / 1024.0,
+            stagnation_tolerance: 1e-4,
+        }
+    }
+}
+
+/// Why the iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NewtonStatus {
+    Converged,
+    /// Converged to working precision: the correction stagnated below
+    /// `stagnation_tolerance` at the roundoff floor.
+    RoundoffLimited,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No damping factor ≥ `min_damping` gave an acceptable step.
+    DampingFailed,
+    /// The Jacobian had a zero pivot.
+    SingularJacobian,
+    /// The residual at the starting point was not finite.
+    NonFiniteResidual,
+}
+
+/// Outcome of one Newton solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonReport {
+    pub status: NewtonStatus,
+    pub iterations: usize,
+    /// Max-norm of the scaled residual at the last evaluated iterate.
+    pub residual_norm: f64,
+    /// Max-norm of the last Newton correction.
+    pub step_norm: f64,
+}
+
+impl NewtonReport {
+    pub fn converged(&self) -> bool {
+        matches!(
+            self.status,
+            NewtonStatus::Converged | NewtonStatus::RoundoffLimited
+        )
+    }
+}
+
+/// Reusable work arrays, so repeated solves of one size do not allocate.
+#[derive(Debug, Clone)]
+pub struct NewtonWorkspace {
+    jac: BandMatrix,
+    /// Jacobian assembled at the trial point; becomes `jac` when the step is accepted.
+    jac_trial: BandMatrix,
+    r: Vec<f64>,
+    r_trial: Vec<f64>,
+    dx: Vec<f64>,
+    dbar: Vec<f64>,
+    trial: Vec<f64>,
+}
+
+impl NewtonWorkspace {
+    pub fn new(n: usize, kl: usize, ku: usize) -> Self {
+        Self {
+            jac: BandMatrix::zeros(n, kl, ku),
+            jac_trial: BandMatrix::zeros(n, kl, ku),
+            r: vec![0.0; n],
+            r_trial: vec![0.0; n],
+            dx: vec![0.0; n],
+            dbar: vec![0.0; n],
+            trial: vec![0.0; n],
+        }
+    }
+
+    fn fits<S: BandedSystem>(&self, sys: &S) -> bool {
+        self.jac.order() == sys.dim() && self.jac.bandwidths() == sys.bandwidths()
+    }
+}
+
+fn max_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, a| m.max(a.abs()))
+}
+
+/// Solve `sys` from the starting point `x` (overwritten with the last iterate).
+pub fn solve<S: BandedSystem>(
+    sys: &S,
+    x: &mut [f64],
+    opts: &NewtonOptions,
+    ws: &mut NewtonWorkspace,
+) -> NewtonReport {
+    if !ws.fits(sys) {
+        let (kl, ku) = sys.bandwidths();
+        *ws = NewtonWorkspace::new(sys.dim(), kl, ku);
+    }
+    let n = sys.dim();
+    let mut report = NewtonReport {
+        status: NewtonStatus::MaxIterations,
+        iterations: 0,
+        residual_norm: f64::INFINITY,
+        step_norm: f64::INFINITY,
+    };
+    let mut lambda_prev: f64 = 1.0;
+    // The trial point of an accepted step is assembled with its Jacobian, which the next
+    // iteration then reuses: one assembly per iteration instead of two.
+    ws.jac.clear();
+    sys.assemble(x, &mut ws.r, Some(&mut ws.jac));
+    for it in 0..opts.max_iterations {
+        report.iterations = it + 1;
+        report.residual_norm = max_norm(&ws.r);
+        if !report.residual_norm.is_finite() {
+            report.status = NewtonStatus::NonFiniteResidual;
+            return report;
+        }
+        if let Err(BandedError::Singular { .. }) = ws.jac.factor() {
+            report.status = NewtonStatus::SingularJacobian;
+            return report;
+        }
+        for i in 0..n {
+            ws.dx[i] = -ws.r[i];
+        }
+        ws.jac.solve_in_place(&mut ws.dx);
+        let ndx = max_norm(&ws.dx);
+        report.step_norm = ndx;
+        if !ndx.is_finite() {
+            report.status = NewtonStatus::SingularJacobian;
+            return report;
+        }
+        let tol = opts.step_tolerance * (1.0 + max_norm(x));
+        if ndx <= tol {
+            for i in 0..n {
+                x[i] += ws.dx[i];
+            }
+            report.status = NewtonStatus::Converged;
+            return report;
+        }
+        // Damping: start from a cautious guess after a damped step, full step otherwise.
+        let mut lambda = (2.0 * lambda_prev).min(1.0);
+        let accepted = loop {
+            if lambda < opts.min_damping {
+                break false;
+            }
+            for i in 0..n {
+                ws.trial[i] = x[i] + lambda * ws.dx[i];
+            }
+            if !sys.admissible(&ws.trial) {
+                lambda *= 0.5;
+                continue;
+            }
+            ws.jac_trial.clear();
+            sys.assemble(&ws.trial, &mut ws.r_trial, Some(&mut ws.jac_trial));
+            let rn = max_norm(&ws.r_trial);
+            if !rn.is_finite() {
+                lambda *= 0.5;
+                continue;
+            }
+            for (d, r) in ws.dbar.iter_mut().zip(&ws.r_trial) {
+                *d = -*r;
+            }
+            ws.jac.solve_in_place(&mut ws.dbar);
+            let nbar = max_norm(&ws.dbar);
+            // Below tolerance the ratio test only sees roundoff: accept.
+            if nbar.is_finite() && (nbar <= (1.0 - 0.25 * lambda) * ndx || nbar <= tol) {
+                report.residual_norm = rn;
+                break true;
+            }
+            if lambda == 1.0
+                && ndx <= opts.stagnation_tolerance
+                && nbar <= opts.stagnation_tolerance
+            {
+                for i in 0..n {
+                    x[i] = ws.trial[i] + ws.dbar[i];
+                }
+                report.residual_norm = rn;
+                report.step_norm = nbar;
+                report.status = NewtonStatus::RoundoffLimited;
+                return report;
+            }
+            lambda *= 0.5;
+        };
+        if !accepted {
+            report.status = NewtonStatus::DampingFailed;
+            return report;
+        }
+        x.copy_from_slice(&ws.trial);
+        std::mem::swap(&mut ws.r, &mut ws.r_trial);
+        std::mem::swap(&mut ws.jac, &mut ws.jac_trial);
+        lambda_prev = lambda;
+        // A full step whose simplified correction is already tiny: take it and stop.
+        let nbar = max_norm(&ws.dbar);
+        if lambda == 1.0 && nbar <= tol {
+            for i in 0..n {
+                x[i] += ws.dbar[i];
+            }
+            report.step_norm = nbar;
+            report.status = NewtonStatus::Converged;
+            return report;
+        }
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Discretised Bratu problem −u'' = e^u on (0,1), u(0)=u(1)=0: a classic with a
+    /// known solution branch (u(1/2) ≈ 0.140419 for the lower branch, λ = 1).
+    struct Bratu {
+        n: usize,
+    }
+    impl BandedSystem for Bratu {
+        fn dim(&self) -> usize {
+            self.n
+        }
+        fn bandwidths(&self) -> (usize, usize) {
+            (1, 1)
+        }
+        fn assemble(&self, x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
+            let h = 1.0 / (self.n + 1) as f64;
+            for i in 0..self.n {
+                let l = if i > 0 { x[i - 1] } else { 0.0 };
+                let rr = if i + 1 < self.n { x[i + 1] } else { 0.0 };
+                r[i] = (-l + 2.0 * x[i] - rr) / (h * h) - x[i].exp();
+                if let Some(j) = jac.as_deref_mut() {
+                    j.add(i, i, 2.0 / (h * h) - x[i].exp());
+                    if i > 0 {
+                        j.add(i, i - 1, -1.0 / (h * h));
+                    }
+                    if i + 1 < self.n {
+                        j.add(i, i + 1, -1.0 / (h * h));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bratu_lower_branch() {
+        let sys = Bratu { n: 199 };
+        let mut x = vec![0.0; 199];
+        let mut ws = NewtonWorkspace::new(199, 1, 1);
+        let rep = solve(&sys, &mut x, &NewtonOptions::default(), &mut ws);
+        assert!(rep.converged(), "{rep:?}");
+        assert!(rep.iterations <= 8);
+        // Exact: u(x) = −2 ln[cosh((x−½)θ/2)/cosh(θ/4)] with θ = 1.5171645990507543.
+        let th: f64 = 1.517_164_599_050_754_3;
+        let exact = -2.0 * (1.0 / (th / 4.0).cosh()).ln();
+        assert!((x[99] - exact).abs() < 1e-5, "{} vs {exact}", x[99]);
+    }
+}

@@ -1,0 +1,759 @@
+//! The solution procedure of the paper: quiescent sweep, then the coupled air-film / web /
+//! contact problem with continuation in speed, the tension rule of eq. 10, and the
+//! equivalent friction of eqs. 8–9.
+//!
+//! [`Model`] is one case on one grid and is immutable (`Send + Sync`); [`Simulator`] owns
+//! the mutable continuation state (last converged solution, cached quiescent state,
+//! Newton work arrays) so a sweep starts each speed from the previous solution.
+//! Every solve returns a typed result: a [`SpeedPoint`] whose numbers are all finite, or a
+//! [`SolveError`] naming the stage, speed, tension, iterations and residual.
+
+use thiserror::Error;
+
+use super::grid::Grid;
+use super::newton::{self, NewtonOptions, NewtonReport, NewtonStatus, NewtonWorkspace};
+use super::params::{Air, Numerics, Parabolic, PhysicsOptions, Roller, Web};
+use super::system::{face_flux, Coefficients, ExtraTerm, Stage, System, W_SCALE};
+
+/// Most step halvings allowed when continuation in speed fails.
+pub const MAX_CONTINUATION_DEPTH: usize = 24;
+/// Fixed-point iterations allowed for the tension rule.
+pub const MAX_TENSION_ITERATIONS: usize = 40;
+/// Earlier states kept (besides the last) for the speed predictor: 2 → quadratic.
+pub const PREDICTOR_HISTORY: usize = 2;
+/// The tension fixed point stops when μ changes by less than this.
+pub const TENSION_MU_TOLERANCE: f64 = 1e-7;
+
+/// One web/roller/contact configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub roller: Roller,
+    pub web: Web,
+    pub contact: Parabolic,
+    /// Low-speed kinetic friction coefficient μ0.
+    pub mu0: f64,
+    pub air: Air,
+    pub numerics: Numerics,
+    pub options: PhysicsOptions,
+}
+
+/// How the tension T of eqs. 6 and 8 is set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TensionRule {
+    /// A fixed tension (N/m).
+    Fixed(f64),
+    /// The tester's rule: exit tension Te held (N/m), Ta = (Te + Ti)/2, Ti = Te e^{−μm θ},
+    /// iterated to a fixed point with the predicted μm.
+    ExitHeld(f64),
+}
+
+impl TensionRule {
+    /// Midwrap tension (eq. 10) for a friction coefficient μ.
+    pub fn mid_wrap_tension(&self, mu: f64, wrap_angle: f64) -> f64 {
+        match *self {
+            TensionRule::Fixed(t) => t,
+            TensionRule::ExitHeld(te) => 0.5 * te * (1.0 + (-mu * wrap_angle).exp()),
+        }
+    }
+}
+
+/// A solve that did not produce a trustworthy answer.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SolveError {
+    #[error(
+        "{stage:?} solve did not converge at V = {speed} m/s, T = {tension} N/m: \
+         {status:?} after {iterations} Newton iterations, residual {residual_norm:.3e}, \
+         step {step_norm:.3e}"
+    )]
+    NotConverged {
+        stage: Stage,
+        speed: f64,
+        tension: f64,
+        status: NewtonStatus,
+        iterations: usize,
+        residual_norm: f64,
+        step_norm: f64,
+    },
+    #[error("tension rule did not reach a fixed point at V = {speed} m/s after {iterations} iterations (last change in mu {change:.3e})")]
+    TensionFixedPoint {
+        speed: f64,
+        iterations: usize,
+        change: f64,
+    },
+    #[error("non-finite {quantity} at V = {speed} m/s")]
+    NonFinite { speed: f64, quantity: &'static str },
+    #[error("invalid operating point: {0}")]
+    InvalidInput(String),
+}
+
+/// Quiescent (V = 0, no air) state at one tension.
+#[derive(Debug, Clone)]
+pub struct Quiescent {
+    pub tension: f64,
+    /// Displacement w_q (m) from the reference path.
+    pub displacement: Vec<f64>,
+    /// Contact pressure Pc(w_q + δ) (Pa).
+    pub contact_pressure: Vec<f64>,
+    pub report: NewtonReport,
+}
+
+/// Profiles along the domain, SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profiles {
+    /// Position along the web (m).
+    pub x: Vec<f64>,
+    /// Clearance h = w + δ (m).
+    pub clearance: Vec<f64>,
+    /// Absolute air pressure p (Pa).
+    pub air_pressure: Vec<f64>,
+    /// Contact pressure Pc (Pa).
+    pub contact_pressure: Vec<f64>,
+    /// Web displacement w from the reference path (m), positive away from the roller.
+    pub displacement: Vec<f64>,
+}
+
+/// Converged solution at one speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedPoint {
+    /// Transport speed V = Vw = Vr (m/s).
+    pub speed: f64,
+    /// Tension used in eqs. 6 and 8 (N/m).
+    pub tension: f64,
+    /// μm/μ0 = Fc/Fb.
+    pub mu_ratio: f64,
+    /// μm.
+    pub mu: f64,
+    /// Minimum clearance over the domain (m).
+    pub min_clearance: f64,
+    /// Clearance at mid-wrap (m).
+    pub mid_wrap_clearance: f64,
+    /// Minimum clearance from mid-wrap to the exit end (m).
+    pub exit_min_clearance: f64,
+    /// Fraction of the wrap length with h < α.
+    pub contact_fraction: f64,
+    /// Fc = ∫ Pc dx (N/m).
+    pub contact_force: f64,
+    /// Fb = T θ (N/m).
+    pub belt_wrap_force: f64,
+    /// Newton iterations spent on this point (continuation and tension rule included).
+    pub newton_iterations: usize,
+    /// Coupled solves tried (> 1 when continuation halved the step or T was iterated).
+    pub coupled_solves: usize,
+    /// Max-norm of the scaled residual at the last Newton evaluation.
+    pub residual_norm: f64,
+    pub profiles: Profiles,
+}
+
+/// One case discretised on its grid. Immutable; share it between threads.
+pub struct Model {
+    pub case: Case,
+    pub grid: Grid,
+    coef: Coefficients,
+    extras: Vec<Box<dyn ExtraTerm>>,
+    pub newton: NewtonOptions,
+}
+
+impl Model {
+    /// Discretise `case` with free spans sized for the lowest tension `t_min` (N/m).
+    pub fn new(case: Case, t_min: f64) -> Result<Self, SolveError> {
+        if !(t_min.is_finite() && t_min > 0.0) {
+            return Err(SolveError::InvalidInput(format!(
+                "lowest tension must be > 0 N/m, got {t_min}"
+            )));
+        }
+        if !(case.mu0.is_finite() && case.mu0 >= 0.0) {
+            return Err(SolveError::InvalidInput(format!(
+                "mu0 must be >= 0, got {}",
+                case.mu0
+            )));
+        }
+        let grid = Grid::build(&case.roller, &case.web, t_min, &case.numerics);
+        let k = case.web.shell_stiffness(case.roller.radius);
+        let coef = Coefficients {
+            bending: case.web.bending_stiffness(),
+            shell: grid.wrap_fraction.iter().map(|f| k * f).collect(),
+            areal_mass: case.web.areal_mass(),
+            contact: case.contact,
+            air: case.air,
+            options: case.options,
+            air_gap_floor: case.numerics.air_gap_floor,
+            radius: case.roller.radius,
+            reynolds_scale: Coefficients::reynolds_row_scale(&grid, case.contact.alpha),
+        };
+        Ok(Self {
+            case,
+            grid,
+            coef,
+            extras: Vec::new(),
+            newton: NewtonOptions::default(),
+        })
+    }
+
+    fn system<'a>(
+        &'a self,
+        stage: Stage,
+        speed: f64,
+        tension: &'a [f64],
+        q: Option<&'a Quiescent>,
+    ) -> System<'a> {
+        let (w_ref, pc_ref): (&[f64], &[f64]) = match q {
+            Some(q) => (&q.displacement, &q.contact_pressure),
+            None => (&[], &[]),
+        };
+        System {
+            grid: &self.grid,
+            coef: &self.coef,
+            stage,
+            speed,
+            tension,
+            w_ref,
+            pc_ref,
+            extras: &self.extras,
+        }
+    }
+
+    /// Scaled unknown vector of the quiescent state (p = Patm, w = w_q).
+    pub fn quiescent_state(&self, q: &Quiescent) -> Vec<f64> {
+        let mut x = vec![1.0; 2 * self.grid.n];
+        for (i, w) in q.displacement.iter().enumerate() {
+            x[2 * i + 1] = w / W_SCALE;
+        }
+        x
+    }
+
+    /// The quiescent sweep at tension T (N/m), optionally from a previous displacement.
+    pub fn solve_quiescent(
+        &self,
+        tension: f64,
+        guess: Option<&[f64]>,
+        ws: &mut NewtonWorkspace,
+    ) -> Result<Quiescent, SolveError> {
+        let g = &self.grid;
+        let n = g.n;
+        let tfield = vec![tension; n];
+        let mut x = vec![1.0; 2 * n];
+        match guess {
+            Some(w) => {
+                for i in 0..n {
+                    x[2 * i + 1] = w[i] / W_SCALE;
+                }
+            }
+            None => {
+                // Sitting on the asperities where they carry T/R, ramping to 0 at the ends.
+                let h_eq = self
+                    .case
+                    .contact
+                    .clearance_at(tension / self.case.roller.radius);
+                let l = g.length();
+                for i in 1..n - 1 {
+                    let xi = g.x(i);
+                    let shape = if xi < g.x_entry {
+                        xi / g.x_entry
+                    } else if xi > g.x_exit {
+                        (l - xi) / (l - g.x_exit)
+                    } else {
+                        1.0
+                    };
+                    x[2 * i + 1] = h_eq / W_SCALE * shape;
+                }
+            }
+        }
+        let sys = self.system(Stage::Quiescent, 0.0, &tfield, None);
+        let report = newton::solve(&sys, &mut x, &self.newton, ws);
+        if !report.converged() {
+            return Err(SolveError::NotConverged {
+                stage: Stage::Quiescent,
+                speed: 0.0,
+                tension,
+                status: report.status,
+                iterations: report.iterations,
+                residual_norm: report.residual_norm,
+                step_norm: report.step_norm,
+            });
+        }
+        let displacement: Vec<f64> = (0..n).map(|i| x[2 * i + 1] * W_SCALE).collect();
+        let contact_pressure = (0..n)
+            .map(|i| self.case.contact.pressure(displacement[i] + g.delta[i]).0)
+            .collect();
+        Ok(Quiescent {
+            tension,
+            displacement,
+            contact_pressure,
+            report,
+        })
+    }
+
+    /// One damped Newton solve of the coupled problem at `speed`, starting from `x`.
+    pub fn solve_coupled(
+        &self,
+        q: &Quiescent,
+        speed: f64,
+        x: &mut [f64],
+        ws: &mut NewtonWorkspace,
+    ) -> NewtonReport {
+        let tfield = vec![q.tension; self.grid.n];
+        let sys = self.system(Stage::Coupled, speed, &tfield, Some(q));
+        newton::solve(&sys, x, &self.newton, ws)
+    }
+
+    /// Continuation in speed from a converged state (`from_speed`, `x`) to `to_speed`,
+    /// halving the step (geometrically once away from 0) whenever Newton fails.
+    /// Returns total Newton iterations and coupled solves tried.
+    pub fn continue_coupled(
+        &self,
+        q: &Quiescent,
+        from_speed: f64,
+        x: &mut Vec<f64>,
+        to_speed: f64,
+        ws: &mut NewtonWorkspace,
+    ) -> Result<(usize, usize, NewtonReport), SolveError> {
+        let mut current = from_speed;
+        let mut targets = vec![to_speed];
+        let mut trial = x.clone();
+        let (mut iterations, mut solves) = (0usize, 0usize);
+        let mut last_report;
+        loop {
+            let Some(&target) = targets.last() else {
+                unreachable!("loop exits when the final target is reached")
+            };
+            trial.copy_from_slice(x);
+            let rep = self.solve_coupled(q, target, &mut trial, ws);
+            iterations += rep.iterations;
+            solves += 1;
+            last_report = rep;
+            if rep.converged() {
+                std::mem::swap(x, &mut trial);
+                current = target;
+                targets.pop();
+                if targets.is_empty() {
+                    return Ok((iterations, solves, last_report));
+                }
+            } else {
+                if targets.len() > MAX_CONTINUATION_DEPTH {
+                    return Err(SolveError::NotConverged {
+                        stage: Stage::Coupled,
+                        speed: target,
+                        tension: q.tension,
+                        status: rep.status,
+                        iterations,
+                        residual_norm: rep.residual_norm,
+                        step_norm: rep.step_norm,
+                    });
+                }
+                let mid = if current <= 0.0 || target <= 0.0 {
+                    0.5 * (current + target)
+                } else {
+                    (current * target).sqrt()
+                };
+                targets.push(mid);
+            }
+        }
+    }
+
+    /// Physical profiles and traction at a converged coupled state.
+    pub fn evaluate(
+        &self,
+        q: &Quiescent,
+        speed: f64,
+        x: &[f64],
+    ) -> Result<(Profiles, Traction), SolveError> {
+        let g = &self.grid;
+        let n = g.n;
+        let patm = self.case.air.ambient_pressure;
+        let mut prof = Profiles {
+            x: (0..n).map(|i| g.x(i)).collect(),
+            clearance: Vec::with_capacity(n),
+            air_pressure: Vec::with_capacity(n),
+            contact_pressure: Vec::with_capacity(n),
+            displacement: Vec::with_capacity(n),
+        };
+        for i in 0..n {
+            let w = x[2 * i + 1] * W_SCALE;
+            let h = w + g.delta[i];
+            prof.displacement.push(w);
+            prof.clearance.push(h);
+            prof.air_pressure.push(x[2 * i] * patm);
+            prof.contact_pressure.push(self.case.contact.pressure(h).0);
+        }
+        let all_finite = [&prof.clearance, &prof.air_pressure, &prof.contact_pressure]
+            .iter()
+            .all(|v| v.iter().all(|a| a.is_finite()));
+        if !all_finite {
+            return Err(SolveError::NonFinite {
+                speed,
+                quantity: "profile",
+            });
+        }
+        let contact_force = g.integrate(&prof.contact_pressure);
+        let belt_wrap_force = q.tension * self.case.roller.wrap_angle;
+        let i_mid = (g.x_mid() / g.dx).floor() as usize;
+        let alpha = self.case.contact.alpha;
+        let wrap_in_contact: f64 = (0..n)
+            .filter(|&i| prof.clearance[i] < alpha)
+            .map(|i| g.wrap_fraction[i])
+            .sum::<f64>()
+            * g.dx
+            + 0.0; // an empty sum is −0.0
+        let tr = Traction {
+            mu_ratio: contact_force / belt_wrap_force,
+            contact_force,
+            belt_wrap_force,
+            min_clearance: prof.clearance.iter().cloned().fold(f64::INFINITY, f64::min),
+            mid_wrap_clearance: g.interpolate(&prof.clearance, g.x_mid()),
+            exit_min_clearance: prof.clearance[i_mid..]
+                .iter()
+                .cloned()
+                .fold(f64::INFINITY, f64::min),
+            contact_fraction: wrap_in_contact / self.case.roller.wrap_length(),
+        };
+        Ok((prof, tr))
+    }
+
+    /// Discrete face fluxes G = Λ p h − (p h³ + 6 λa Patm h²) dp/dx (Pa²·m²... scaled to
+    /// Pa·m²/s after division by 12 μa) at a coupled state: the quantity the finite-volume
+    /// rows conserve. Returned per face (n − 1 values), in Pa·m²/s.
+    pub fn face_fluxes(&self, speed: f64, x: &[f64]) -> Vec<f64> {
+        let g = &self.grid;
+        let air = &self.case.air;
+        let kn = if self.case.options.slip {
+            air.mean_free_path / W_SCALE
+        } else {
+            0.0
+        };
+        let sigma =
+            6.0 * air.viscosity * 2.0 * speed * g.dx / (air.ambient_pressure * W_SCALE * W_SCALE);
+        let floor = self.case.numerics.air_gap_floor / W_SCALE;
+        let gap = |i: usize| super::system::air_gap(x[2 * i + 1] + g.delta[i] / W_SCALE, floor).0;
+        let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3) / g.dx / (12.0 * air.viscosity);
+        (0..g.n - 1)
+            .map(|f| face_flux(x[2 * f], x[2 * f + 2], gap(f), gap(f + 1), kn, sigma)[0] * scale)
+            .collect()
+    }
+}
+
+/// Traction and clearance summary of one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Traction {
+    pub mu_ratio: f64,
+    pub contact_force: f64,
+    pub belt_wrap_force: f64,
+    pub min_clearance: f64,
+    pub mid_wrap_clearance: f64,
+    pub exit_min_clearance: f64,
+    pub contact_fraction: f64,
+}
+
+/// Mutable driver: continuation state, quiescent cache, tension rule.
+pub struct Simulator {
+    pub model: Model,
+    pub rule: TensionRule,
+    ws: NewtonWorkspace,
+    quiescent: Option<Quiescent>,
+    /// Newton iterations of quiescent solves not yet charged to a speed point.
+    quiescent_iterations: usize,
+    /// Last converged coupled state: (speed, tension, scaled unknowns, μm).
+    last: Option<Continuation>,
+    /// The two before it (most recent first), for the polynomial predictor.
+    history: Vec<Continuation>,
+}
+
+#[derive(Debug, Clone)]
+struct Continuation {
+    speed: f64,
+    tension: f64,
+    x: Vec<f64>,
+    mu: f64,
+}
+
+impl Simulator {
+    /// A simulator whose grid serves every tension the rule can produce.
+    pub fn new(case: Case, rule: TensionRule) -> Result<Self, SolveError> {
+        let t_min = match rule {
+            TensionRule::Fixed(t) => t,
+            TensionRule::ExitHeld(te) => rule
+                .mid_wrap_tension(case.mu0, case.roller.wrap_angle)
+                .min(te),
+        };
+        Self::with_min_tension(case, rule, t_min)
+    }
+
+    /// As `new`, with free spans sized for an explicit lowest tension (N/m).
+    pub fn with_min_tension(case: Case, rule: TensionRule, t_min: f64) -> Result<Self, SolveError> {
+        match rule {
+            TensionRule::Fixed(t) | TensionRule::ExitHeld(t) if !(t.is_finite() && t > 0.0) => {
+                return Err(SolveError::InvalidInput(format!(
+                    "tension must be > 0 N/m, got {t}"
+                )))
+            }
+            _ => {}
+        }
+        let model = Model::new(case, t_min)?;
+        let n = model.grid.n;
+        Ok(Self {
+            model,
+            rule,
+            ws: NewtonWorkspace::new(2 * n, 4, 4),
+            quiescent: None,
+            quiescent_iterations: 0,
+            last: None,
+            history: Vec::new(),
+        })
+    }
+
+    /// Forget the continuation state: the next solve starts from the quiescent state.
+    pub fn reset(&mut self) {
+        self.last = None;
+        self.history.clear();
+    }
+
+    /// Quiescent state at tension T, cached for the last tension used.
+    pub fn quiescent(&mut self, tension: f64) -> Result<&Quiescent, SolveError> {
+        let reuse = matches!(&self.quiescent, Some(q) if q.tension == tension);
+        if !reuse {
+            let guess = self.quiescent.as_ref().map(|q| q.displacement.clone());
+            let q = match self
+                .model
+                .solve_quiescent(tension, guess.as_deref(), &mut self.ws)
+            {
+                Ok(q) => q,
+                Err(_) if guess.is_some() => {
+                    self.model.solve_quiescent(tension, None, &mut self.ws)?
+                }
+                Err(e) => return Err(e),
+            };
+            self.quiescent_iterations += q.report.iterations;
+            self.quiescent = Some(q);
+        }
+        Ok(self.quiescent.as_ref().expect("set above"))
+    }
+
+    /// Solve at `speed` with a prescribed midwrap tension (the fitting mode: Ta from the
+    /// measured μd). Continues from the previous solution when there is one.
+    pub fn solve_at_tension(&mut self, speed: f64, tension: f64) -> Result<SpeedPoint, SolveError> {
+        if !(speed.is_finite() && speed >= 0.0) {
+            return Err(SolveError::InvalidInput(format!(
+                "speed must be finite and >= 0 m/s, got {speed}"
+            )));
+        }
+        if !(tension.is_finite() && tension > 0.0) {
+            return Err(SolveError::InvalidInput(format!(
+                "tension must be > 0 N/m, got {tension}"
+            )));
+        }
+        self.quiescent(tension)?;
+        let q = self.quiescent.take().expect("quiescent solved");
+        let result = self.solve_with(&q, speed);
+        self.quiescent = Some(q);
+        result
+    }
+
+    /// Polynomial (Lagrange) prediction in log V through the last two or three states
+    /// at the same tension; only interpolation or short extrapolation is trusted.
+    fn predict(&self, speed: f64, tension: f64) -> Option<Vec<f64>> {
+        let last = self.last.as_ref()?;
+        let pts: Vec<&Continuation> = std::iter::once(last)
+            .chain(self.history.iter())
+            .take_while(|c| c.tension == tension && c.speed > 0.0)
+            .collect();
+        if pts.len() < 2 || speed <= 0.0 {
+            return None;
+        }
+        let s: Vec<f64> = pts.iter().map(|c| c.speed.ln()).collect();
+        let t = speed.ln();
+        let step = (s[0] - s[1]).abs();
+        if step < 1e-12 || (t - s[0]).abs() > 2.0 * step {
+            return None;
+        }
+        let weights: Vec<f64> = (0..pts.len())
+            .map(|k| {
+                (0..pts.len())
+                    .filter(|&m| m != k)
+                    .map(|m| (t - s[m]) / (s[k] - s[m]))
+                    .product()
+            })
+            .collect();
+        let n = last.x.len();
+        let mut x = vec![0.0; n];
+        for (c, w) in pts.iter().zip(&weights) {
+            for (xi, ci) in x.iter_mut().zip(&c.x) {
+                *xi += w * ci;
+            }
+        }
+        x.iter().step_by(2).all(|&p| p > 0.0).then_some(x)
+    }
+
+    fn solve_with(&mut self, q: &Quiescent, speed: f64) -> Result<SpeedPoint, SolveError> {
+        let mut iterations = std::mem::take(&mut self.quiescent_iterations);
+        let mut solves = 0;
+        let mut outcome = None;
+        // 1. Secant predictor along the current sweep.
+        if let Some(mut x) = self.predict(speed, q.tension) {
+            let rep = self.model.solve_coupled(q, speed, &mut x, &mut self.ws);
+            iterations += rep.iterations;
+            solves += 1;
+            if rep.converged() {
+                outcome = Some((x, rep));
+            }
+        }
+        // 2. Continuation from the last converged state.
+        if outcome.is_none() {
+            if let Some(last) = self.last.as_ref() {
+                let (v_from, mut x) = (last.speed, last.x.clone());
+                match self
+                    .model
+                    .continue_coupled(q, v_from, &mut x, speed, &mut self.ws)
+                {
+                    Ok((it, s, rep)) => {
+                        iterations += it;
+                        solves += s;
+                        outcome = Some((x, rep));
+                    }
+                    Err(SolveError::NotConverged { iterations: it, .. }) => iterations += it,
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        // 3. Continuation from the quiescent state (V = 0).
+        let (x, rep) = match outcome {
+            Some(o) => o,
+            None => {
+                let mut x = self.model.quiescent_state(q);
+                let (it, s, rep) = self
+                    .model
+                    .continue_coupled(q, 0.0, &mut x, speed, &mut self.ws)
+                    .map_err(|e| match e {
+                        SolveError::NotConverged {
+                            stage,
+                            speed,
+                            tension,
+                            status,
+                            iterations: it,
+                            residual_norm,
+                            step_norm,
+                        } => SolveError::NotConverged {
+                            stage,
+                            speed,
+                            tension,
+                            status,
+                            iterations: iterations + it,
+                            residual_norm,
+                            step_norm,
+                        },
+                        other => other,
+                    })?;
+                iterations += it;
+                solves += s;
+                (x, rep)
+            }
+        };
+        let (profiles, tr) = self.model.evaluate(q, speed, &x)?;
+        let mu = self.model.case.mu0 * tr.mu_ratio;
+        let state = Continuation {
+            speed,
+            tension: q.tension,
+            x,
+            mu,
+        };
+        // Keep two distinct speeds for the predictor.
+        if let Some(prev) = self.last.take() {
+            if prev.speed != speed {
+                self.history.insert(0, prev);
+                self.history.truncate(PREDICTOR_HISTORY);
+            }
+        }
+        self.last = Some(state);
+        Ok(SpeedPoint {
+            speed,
+            tension: q.tension,
+            mu_ratio: tr.mu_ratio,
+            mu,
+            min_clearance: tr.min_clearance,
+            mid_wrap_clearance: tr.mid_wrap_clearance,
+            exit_min_clearance: tr.exit_min_clearance,
+            contact_fraction: tr.contact_fraction,
+            contact_force: tr.contact_force,
+            belt_wrap_force: tr.belt_wrap_force,
+            newton_iterations: iterations,
+            coupled_solves: solves,
+            residual_norm: rep.residual_norm,
+            profiles,
+        })
+    }
+
+    /// Solve at `speed` under the simulator's tension rule (the predicting mode).
+    pub fn solve(&mut self, speed: f64) -> Result<SpeedPoint, SolveError> {
+        let theta = self.model.case.roller.wrap_angle;
+        match self.rule {
+            TensionRule::Fixed(t) => self.solve_at_tension(speed, t),
+            TensionRule::ExitHeld(_) => {
+                let mu0 = self.model.case.mu0;
+                let mut mu = self.last.as_ref().map(|l| l.mu).unwrap_or(mu0);
+                let mut iterations = 0;
+                let mut solves = 0;
+                let mut prev: Option<(f64, f64)> = None; // (mu, g = mu_m(mu) − mu)
+                let mut change = f64::INFINITY;
+                for k in 0..MAX_TENSION_ITERATIONS {
+                    let ta = self.rule.mid_wrap_tension(mu, theta);
+                    let mut pt = self.solve_at_tension(speed, ta)?;
+                    iterations += pt.newton_iterations;
+                    solves += pt.coupled_solves;
+                    let gk = pt.mu - mu;
+                    change = gk.abs();
+                    if change < TENSION_MU_TOLERANCE {
+                        pt.newton_iterations = iterations;
+                        pt.coupled_solves = solves;
+                        return Ok(pt);
+                    }
+                    // Secant on g(μ) = μm(μ) − μ after one plain step, kept in [0, 2 μ0].
+                    let next = match prev {
+                        Some((mp, gp)) if k >= 1 && (gk - gp).abs() > 1e-14 => {
+                            mu - gk * (mu - mp) / (gk - gp)
+                        }
+                        _ => pt.mu,
+                    };
+                    prev = Some((mu, gk));
+                    mu = next.clamp(0.0, 2.0 * mu0.max(1e-3));
+                }
+                Err(SolveError::TensionFixedPoint {
+                    speed,
+                    iterations: MAX_TENSION_ITERATIONS,
+                    change,
+                })
+            }
+        }
+    }
+
+    /// Solve every speed in the given order, continuing from one to the next.
+    /// A failed speed is recorded and the sweep goes on from the last good state.
+    pub fn sweep(&mut self, speeds: &[f64]) -> Vec<Result<SpeedPoint, SolveError>> {
+        speeds.iter().map(|&v| self.solve(v)).collect()
+    }
+}
+
+/// Speed (m/s) at which the mid-wrap clearance reaches α, by bisection in log V between
+/// `lo` (in contact) and `hi` (lifted off), to relative width `rel_tol`.
+pub fn lift_off_speed(
+    sim: &mut Simulator,
+    lo: f64,
+    hi: f64,
+    rel_tol: f64,
+) -> Result<f64, SolveError> {
+    let alpha = sim.model.case.contact.alpha;
+    let (mut a, mut b) = (lo, hi);
+    let fa = sim.solve(a)?.mid_wrap_clearance - alpha;
+    let fb = sim.solve(b)?.mid_wrap_clearance - alpha;
+    if fa > 0.0 || fb < 0.0 {
+        return Err(SolveError::InvalidInput(format!(
+            "lift-off not bracketed by [{lo}, {hi}] m/s"
+        )));
+    }
+    while (b - a) > rel_tol * a {
+        let m = (a * b).sqrt();
+        if sim.solve(m)?.mid_wrap_clearance - alpha < 0.0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    Ok((a * b).sqrt())
+}
