@@ -4,17 +4,25 @@
 //!
 //! ```text
 //! case file (TOML) ──► config::CaseFile ──► physics::Case ──► physics::Simulator
-//!                                                        │
-//!                      SpeedPoint (traction, clearances, profiles) ◄─┘
-//!                               │
-//!                      output::parquet (profiles table) / JSON lines
+//!                                                                  │
+//!                     physics::SpeedPoint (traction, clearances, profiles) ◄─┘
+//!                                  │
+//!                     output::parquet (profiles table) / JSON lines (app)
 //! ```
 //!
 //! - [`physics`] is the pure core: validated parameters, the grid, the discretised
 //!   air-film / web / contact equations with their analytic Jacobian, a banded LU,
 //!   damped Newton, continuation in speed and the tension rule. No I/O, no threads.
+//! - [`config`] turns a case file into validated physics inputs (SI units).
+//! - [`output`] writes Parquet tables with units in the field metadata, atomically.
+//! - [`app`] and [`cli`] are the command line; [`error`] documents the exit codes.
 
 // Finite-difference code reads best with explicit indices into several parallel arrays.
 #![allow(clippy::needless_range_loop)]
 
+pub mod app;
+pub mod cli;
+pub mod config;
+pub mod error;
+pub mod output;
 pub mod physics;

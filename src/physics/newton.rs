@@ -43,7 +43,7 @@ impl Default for NewtonOptions {
     fn default() -> Self {
         Self {
             step_tolerance: 1e-6,
-            max_iterations: 60,
+            max_iterations: 30,
             min_damping: 1.0 / 1024.0,
             stagnation_tolerance: 1e-4,
         }
@@ -95,6 +95,8 @@ pub struct NewtonWorkspace {
     jac_trial: BandMatrix,
     r: Vec<f64>,
     r_trial: Vec<f64>,
+    /// Row equilibration of the current Jacobian, applied to every right-hand side.
+    row_scale: Vec<f64>,
     dx: Vec<f64>,
     dbar: Vec<f64>,
     trial: Vec<f64>,
@@ -107,6 +109,7 @@ impl NewtonWorkspace {
             jac_trial: BandMatrix::zeros(n, kl, ku),
             r: vec![0.0; n],
             r_trial: vec![0.0; n],
+            row_scale: vec![1.0; n],
             dx: vec![0.0; n],
             dbar: vec![0.0; n],
             trial: vec![0.0; n],
@@ -152,12 +155,13 @@ pub fn solve<S: BandedSystem>(
             report.status = NewtonStatus::NonFiniteResidual;
             return report;
         }
+        ws.jac.equilibrate_rows(&mut ws.row_scale);
         if let Err(BandedError::Singular { .. }) = ws.jac.factor() {
             report.status = NewtonStatus::SingularJacobian;
             return report;
         }
         for i in 0..n {
-            ws.dx[i] = -ws.r[i];
+            ws.dx[i] = -ws.r[i] * ws.row_scale[i];
         }
         ws.jac.solve_in_place(&mut ws.dx);
         let ndx = max_norm(&ws.dx);
@@ -194,8 +198,8 @@ pub fn solve<S: BandedSystem>(
                 lambda *= 0.5;
                 continue;
             }
-            for (d, r) in ws.dbar.iter_mut().zip(&ws.r_trial) {
-                *d = -*r;
+            for ((d, r), s) in ws.dbar.iter_mut().zip(&ws.r_trial).zip(&ws.row_scale) {
+                *d = -*r * *s;
             }
             ws.jac.solve_in_place(&mut ws.dbar);
             let nbar = max_norm(&ws.dbar);

@@ -1,1 +1,5 @@
+//! Integration tests: physics against the paper and closed forms, and the CLI.
 
+mod cli;
+mod common;
+mod physics;

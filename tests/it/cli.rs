@@ -1,0 +1,107 @@
+//! The command line, run as a subprocess on temporary files.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_webtraction"))
+}
+
+fn fig2() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("pipelines/cases/fig2.toml")
+}
+
+#[test]
+fn simulate_json_has_the_documented_keys() {
+    let out = bin()
+        .args(["simulate", "--json", "--speeds", "0.7,0.8", "--case"])
+        .arg(fig2())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for key in [
+        "speed_m_per_s",
+        "min_clearance_um",
+        "mid_wrap_clearance_um",
+        "exit_min_clearance_um",
+        "contact_fraction",
+        "mu_ratio",
+        "mu",
+        "tension_N_per_m",
+        "newton_iterations",
+        "converged",
+    ] {
+        assert!(lines[0].get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(lines[0]["converged"], true);
+    let mid = lines[0]["mid_wrap_clearance_um"].as_f64().unwrap();
+    assert!((mid - 2.98).abs() < 0.02);
+    assert!(lines[1]["mu_ratio"].as_f64().unwrap() < lines[0]["mu_ratio"].as_f64().unwrap());
+}
+
+#[test]
+fn simulate_writes_profiles_with_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fig2.parquet");
+    let st = bin()
+        .args(["simulate", "--case"])
+        .arg(fig2())
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let f = std::fs::File::open(&out).unwrap();
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+    let schema = reader.schema().clone();
+    for (name, unit) in [
+        ("x_m", "m"),
+        ("clearance_m", "m"),
+        ("air_pressure_Pa", "Pa"),
+        ("contact_pressure_Pa", "Pa"),
+        ("displacement_m", "m"),
+    ] {
+        let field = schema.field_with_name(name).unwrap();
+        assert_eq!(field.metadata()["unit"], unit);
+    }
+    let rows: usize = reader.build().unwrap().map(|b| b.unwrap().num_rows()).sum();
+    assert!(rows > 3 * 2000, "three speeds of profiles, got {rows} rows");
+    // Nothing but the table is left in the folder (atomic write).
+    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(names.len(), 1);
+}
+
+#[test]
+fn bad_case_file_names_file_and_key_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(fig2())
+        .unwrap()
+        .replace("beta_Pa", "beta_kPa");
+    std::fs::write(&bad, text).unwrap();
+    let out = bin()
+        .args(["simulate", "--case"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("beta_kPa"),
+        "{err}"
+    );
+}

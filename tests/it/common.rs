@@ -1,0 +1,60 @@
+//! Cases shared by the tests: the paper's Figure 2 case and Table 1 webs.
+
+use webtraction::physics::{
+    Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
+};
+
+/// Paper roller: radius 50.8 mm, 90° wrap.
+pub fn paper_roller() -> Roller {
+    Roller::try_new(0.0508, 90f64.to_radians()).unwrap()
+}
+
+/// Figure 2: c = 10 µm, ρ = 0, α = 3 µm, β = 10 MPa (T = 175 N/m is the caller's).
+pub fn fig2_case(grid_spacing: f64) -> Case {
+    Case {
+        roller: paper_roller(),
+        web: Web::try_new(10e-6, 4.83e9, 0.3, 0.0, 0.75).unwrap(),
+        contact: Parabolic::try_new(3e-6, 10e6).unwrap(),
+        mu0: 0.2,
+        air: Air::STANDARD,
+        numerics: Numerics::try_new(grid_spacing, 1.0, 0.05e-6).unwrap(),
+        options: PhysicsOptions::default(),
+    }
+}
+
+pub fn fig2_sim(grid_spacing: f64) -> Simulator {
+    Simulator::new(fig2_case(grid_spacing), TensionRule::Fixed(175.0)).unwrap()
+}
+
+/// Table 1 of the paper: (thickness m, density kg/m³, E Pa, μ0 from Table 2 / text).
+pub const TABLE1: [(f64, f64, f64, f64); 8] = [
+    (272e-6, 1108.0, 4.14e9, 0.33),
+    (182e-6, 1358.0, 4.83e9, 0.16),
+    (179e-6, 1358.0, 4.83e9, 0.18),
+    (98e-6, 1358.0, 4.83e9, 0.21),
+    (183e-6, 1358.0, 4.83e9, 0.18),
+    (122e-6, 1358.0, 4.14e9, 0.19),
+    (176e-6, 1358.0, 4.83e9, 0.19),
+    (118e-6, 1358.0, 4.83e9, 0.20),
+];
+
+/// A Table-1 web (index 0..8) on the paper roller with a parabolic contact law.
+pub fn table1_case(web: usize, alpha: f64, beta: f64) -> Case {
+    let (c, rho, e, mu0) = TABLE1[web];
+    Case {
+        roller: paper_roller(),
+        web: Web::try_new(c, e, 0.3, rho, 0.75).unwrap(),
+        contact: Parabolic::try_new(alpha, beta).unwrap(),
+        mu0,
+        air: Air::STANDARD,
+        numerics: Numerics::default(),
+        options: PhysicsOptions::default(),
+    }
+}
+
+/// Log-spaced speeds.
+pub fn log_speeds(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
+        .collect()
+}
