@@ -24,5 +24,8 @@ pub mod app;
 pub mod cli;
 pub mod config;
 pub mod error;
+pub mod ingest;
 pub mod output;
 pub mod physics;
+pub mod rng;
+pub mod stats;

@@ -1,0 +1,550 @@
+//! Height maps: the ISO 5436-2 (X3P) reader and the lab's ASCII export reader.
+//!
+//! X3P (ISO 5436-2:2012): a zip with `main.xml` (at the root or inside one top folder)
+//! describing the axes, data types, matrix size and checksums, and the points either in
+//! `bindata/data.bin` (little-endian, x fastest) or as `<Datum>` elements in the XML.
+//! Supported: FeatureType SUR (and PRF as a one-row map); incremental x axis; y
+//! incremental, or absolute in an XML data list when its values form a uniform grid;
+//! z of type I (int16), L (int32) — both signed, as the standard defines them —,
+//! F (float32) or D (float64), with z = offset + increment·raw; invalid points from
+//! `valid.bin` (one bit per point, least significant bit first, 0 = invalid), from empty
+//! `<Datum/>` and from non-finite values. The point-data MD5 is verified; a mismatch is
+//! a warning, not a rejection. Rejected with the reason: point clouds (FeatureType PCL),
+//! multi-layer matrices (SizeZ > 1), absolute axes in binary data, archives holding fewer
+//! bytes than the header claims (checked before anything that size is allocated).
+
+use std::fs::File;
+use std::io::Read;
+use std::path::Path;
+
+use md5::{Digest, Md5};
+
+use super::error::{ErrorKind, IngestError};
+use super::text::{parse_f64, read_text, TextFile};
+
+/// A measured height map. Heights in metres relative to the instrument's datum; NaN
+/// marks an invalid point. Row-major with x fastest: z[iy * nx + ix].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeightMap {
+    pub nx: usize,
+    pub ny: usize,
+    /// Pixel size along x and y (m).
+    pub dx: f64,
+    pub dy: f64,
+    pub z: Vec<f64>,
+    /// Identification from the file itself (ASCII header, X3P Record2), if any.
+    pub surface_id: Option<String>,
+    pub location: Option<String>,
+    pub sample: Option<String>,
+    pub metadata: Vec<(String, String)>,
+    /// Problems that do not invalidate the data (e.g. an MD5 mismatch).
+    pub warnings: Vec<String>,
+}
+
+impl HeightMap {
+    pub fn valid_count(&self) -> usize {
+        self.z.iter().filter(|v| v.is_finite()).count()
+    }
+}
+
+/// Largest matrix accepted (points); larger headers are rejected before allocation.
+pub const MAX_POINTS: u64 = 1 << 28;
+
+fn xerr(path: &Path, entry: &str, kind: ErrorKind) -> IngestError {
+    IngestError::new(path, kind).entry(entry)
+}
+
+/// Child element by local name.
+fn child<'a>(n: roxmltree::Node<'a, 'a>, name: &str) -> Option<roxmltree::Node<'a, 'a>> {
+    n.children()
+        .find(|c| c.is_element() && c.tag_name().name() == name)
+}
+
+fn text_of<'a>(n: Option<roxmltree::Node<'a, 'a>>) -> Option<&'a str> {
+    n.and_then(|n| n.text())
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum DataType {
+    I16,
+    I32,
+    F32,
+    F64,
+}
+
+impl DataType {
+    fn size(self) -> usize {
+        match self {
+            DataType::I16 => 2,
+            DataType::I32 | DataType::F32 => 4,
+            DataType::F64 => 8,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Axis {
+    absolute: bool,
+    data_type: Option<DataType>,
+    increment: f64,
+    offset: f64,
+}
+
+/// Read an X3P archive.
+pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
+    let file =
+        File::open(path).map_err(|e| IngestError::new(path, ErrorKind::Io(e.to_string())))?;
+    let mut zip = zip::ZipArchive::new(file)
+        .map_err(|e| IngestError::new(path, ErrorKind::Archive(e.to_string())))?;
+    // main.xml at the root or in one top folder; macOS resource forks are ignored.
+    let names: Vec<String> = zip
+        .file_names()
+        .filter_map(|r| r.ok().map(|c| c.into_owned()))
+        .collect();
+    let main = names
+        .iter()
+        .filter(|n| !n.starts_with("__MACOSX/"))
+        .filter(|n| *n == "main.xml" || (n.ends_with("/main.xml") && n.matches('/').count() == 1))
+        .min_by_key(|n| n.len())
+        .cloned()
+        .ok_or_else(|| {
+            IngestError::new(
+                path,
+                ErrorKind::Archive("no main.xml in the archive".into()),
+            )
+        })?;
+    let root = main.trim_end_matches("main.xml").to_string();
+    let xml_bytes = read_entry(&mut zip, path, &main, 64 << 20)?;
+    let mut warnings = Vec::new();
+    // md5checksum.hex covers main.xml.
+    if let Ok(sum) = read_entry(&mut zip, path, &format!("{root}md5checksum.hex"), 4096) {
+        let expected = String::from_utf8_lossy(&sum)
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let got = hex(&Md5::digest(&xml_bytes));
+        if !expected.is_empty() && expected != got {
+            warnings.push(format!(
+                "main.xml MD5 {got} does not match md5checksum.hex ({expected})"
+            ));
+        }
+    }
+    let xml = String::from_utf8(xml_bytes)
+        .map_err(|e| xerr(path, &main, ErrorKind::Xml(format!("not UTF-8: {e}"))))?;
+    let xml = xml.strip_prefix('\u{feff}').unwrap_or(&xml);
+    let doc = roxmltree::Document::parse(xml).map_err(|e| {
+        let pos = e.pos();
+        xerr(path, &main, ErrorKind::Xml(e.to_string())).at_line(pos.row as usize)
+    })?;
+    let line_of = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row as usize;
+    let top = doc.root_element();
+    let missing = |what: &str, near: roxmltree::Node| {
+        xerr(path, &main, ErrorKind::Xml(format!("missing <{what}>")))
+            .at_line(line_of(near))
+            .field(what)
+    };
+    let record1 = child(top, "Record1").ok_or_else(|| missing("Record1", top))?;
+    let feature = text_of(child(record1, "FeatureType")).unwrap_or("SUR");
+    match feature {
+        "SUR" | "PRF" => {}
+        "PCL" => {
+            return Err(xerr(
+                path,
+                &main,
+                ErrorKind::Unsupported("point cloud (FeatureType PCL)".into()),
+            )
+            .field("FeatureType"))
+        }
+        other => {
+            return Err(xerr(
+                path,
+                &main,
+                ErrorKind::Unsupported(format!("FeatureType {other}")),
+            )
+            .field("FeatureType"))
+        }
+    }
+    let axes = child(record1, "Axes").ok_or_else(|| missing("Axes", record1))?;
+    let axis = |name: &str| -> Result<Axis, IngestError> {
+        let a = child(axes, name).ok_or_else(|| missing(name, axes))?;
+        let num = |tag: &str, default: f64| -> Result<f64, IngestError> {
+            match text_of(child(a, tag)) {
+                None => Ok(default),
+                Some(s) => parse_f64(s).ok_or_else(|| {
+                    xerr(path, &main, ErrorKind::BadNumber(s.into()))
+                        .at_line(line_of(a))
+                        .field(&format!("{name}/{tag}"))
+                }),
+            }
+        };
+        let data_type = match text_of(child(a, "DataType")) {
+            None => None,
+            Some("I") => Some(DataType::I16),
+            Some("L") => Some(DataType::I32),
+            Some("F") => Some(DataType::F32),
+            Some("D") => Some(DataType::F64),
+            Some(other) => {
+                return Err(xerr(
+                    path,
+                    &main,
+                    ErrorKind::Unsupported(format!("data type {other:?}")),
+                )
+                .at_line(line_of(a))
+                .field(&format!("{name}/DataType")))
+            }
+        };
+        Ok(Axis {
+            absolute: text_of(child(a, "AxisType")) == Some("A"),
+            data_type,
+            increment: num("Increment", 1.0)?,
+            offset: num("Offset", 0.0)?,
+        })
+    };
+    let (cx, cy, cz) = (axis("CX")?, axis("CY")?, axis("CZ")?);
+    if cx.absolute {
+        return Err(xerr(
+            path,
+            &main,
+            ErrorKind::Unsupported("absolute x axis (irregular sampling)".into()),
+        )
+        .field("CX/AxisType"));
+    }
+    if let Some(rot) = child(axes, "Rotation") {
+        let v = |t: &str| text_of(child(rot, t)).and_then(parse_f64);
+        let identity = [
+            ("r11", 1.0),
+            ("r22", 1.0),
+            ("r33", 1.0),
+            ("r12", 0.0),
+            ("r21", 0.0),
+        ]
+        .iter()
+        .all(|(t, e)| v(t).is_none_or(|x| (x - e).abs() < 1e-9));
+        if !identity {
+            warnings.push("non-identity Rotation ignored".into());
+        }
+    }
+    let record3 = child(top, "Record3").ok_or_else(|| missing("Record3", top))?;
+    let dim =
+        child(record3, "MatrixDimension").ok_or_else(|| missing("MatrixDimension", record3))?;
+    let size = |t: &str| -> Result<u64, IngestError> {
+        let s = text_of(child(dim, t)).ok_or_else(|| missing(t, dim))?;
+        s.parse::<u64>().map_err(|_| {
+            xerr(path, &main, ErrorKind::BadNumber(s.into()))
+                .at_line(line_of(dim))
+                .field(t)
+        })
+    };
+    let (sx, sy, sz) = (size("SizeX")?, size("SizeY")?, size("SizeZ")?);
+    if sz != 1 {
+        return Err(xerr(
+            path,
+            &main,
+            ErrorKind::Unsupported(format!("multi-layer matrix (SizeZ = {sz})")),
+        )
+        .field("SizeZ"));
+    }
+    let points = sx
+        .checked_mul(sy)
+        .filter(|&p| p > 0 && p <= MAX_POINTS)
+        .ok_or_else(|| {
+            xerr(
+                path,
+                &main,
+                ErrorKind::OutOfRange(format!("matrix {sx} x {sy} (at most {MAX_POINTS} points)")),
+            )
+            .field("MatrixDimension")
+        })?;
+    let n = points as usize;
+    let z_scale = |raw: f64| cz.offset + cz.increment * raw;
+    let mut z = vec![f64::NAN; 0];
+    let mut dy = cy.increment;
+    if let Some(link) = child(record3, "DataLink") {
+        if cy.absolute {
+            return Err(xerr(
+                path,
+                &main,
+                ErrorKind::Unsupported("absolute y axis with binary point data".into()),
+            )
+            .field("CY/AxisType"));
+        }
+        let data_name =
+            text_of(child(link, "PointDataLink")).ok_or_else(|| missing("PointDataLink", link))?;
+        let entry = format!("{root}{data_name}");
+        let dt = cz.data_type.unwrap_or(DataType::F64);
+        let expected = points * dt.size() as u64;
+        let bytes = read_entry_exact(&mut zip, path, &entry, expected)?;
+        if let Some(sum) = text_of(child(link, "MD5ChecksumPointData")) {
+            let got = hex(&Md5::digest(&bytes));
+            if got != sum.to_ascii_lowercase() {
+                warnings.push(format!(
+                    "point data MD5 {got} does not match main.xml ({sum})"
+                ));
+            }
+        }
+        z = decode(&bytes, dt, n, z_scale);
+        if let Some(valid_name) = text_of(child(link, "ValidPointsLink")) {
+            let ventry = format!("{root}{valid_name}");
+            let vbytes = read_entry_exact(&mut zip, path, &ventry, points.div_ceil(8))?;
+            for (i, zi) in z.iter_mut().enumerate() {
+                if vbytes[i / 8] >> (i % 8) & 1 == 0 {
+                    *zi = f64::NAN;
+                }
+            }
+        }
+    } else if let Some(list) = child(record3, "DataList") {
+        let mut ys: Vec<Option<f64>> = Vec::new();
+        for d in list
+            .children()
+            .filter(|c| c.is_element() && c.tag_name().name() == "Datum")
+        {
+            let t = d.text().map(str::trim).unwrap_or("");
+            if t.is_empty() {
+                z.push(f64::NAN);
+                ys.push(None);
+                continue;
+            }
+            let parts: Vec<&str> = t.split(';').map(str::trim).collect();
+            let bad = |s: &str| {
+                xerr(path, &main, ErrorKind::BadNumber(s.into()))
+                    .at_line(line_of(d))
+                    .field("Datum")
+            };
+            let zraw = parse_f64(parts[parts.len() - 1]).ok_or_else(|| bad(t))?;
+            z.push(z_scale(zraw));
+            if cy.absolute {
+                if parts.len() != 2 {
+                    return Err(bad(t));
+                }
+                let yraw = parse_f64(parts[0]).ok_or_else(|| bad(t))?;
+                ys.push(Some(cy.offset + cy.increment * yraw));
+            } else if parts.len() != 1 {
+                return Err(bad(t));
+            }
+        }
+        if z.len() != n {
+            return Err(xerr(
+                path,
+                &main,
+                ErrorKind::Invalid(format!(
+                    "DataList holds {} points, MatrixDimension {n}",
+                    z.len()
+                )),
+            )
+            .at_line(line_of(list))
+            .field("DataList"));
+        }
+        if cy.absolute {
+            dy = uniform_row_spacing(&ys, sx as usize, sy as usize).ok_or_else(|| {
+                xerr(
+                    path,
+                    &main,
+                    ErrorKind::Unsupported(
+                        "absolute y axis whose values are not a uniform grid".into(),
+                    ),
+                )
+                .field("CY")
+            })?;
+        }
+    } else {
+        return Err(missing("DataLink or DataList", record3));
+    }
+    for v in z.iter_mut() {
+        if !v.is_finite() {
+            *v = f64::NAN;
+        }
+    }
+    let mut metadata = vec![
+        ("format".to_string(), "x3p".to_string()),
+        ("feature_type".to_string(), feature.to_string()),
+    ];
+    if let Some(r2) = child(top, "Record2") {
+        if let Some(d) = text_of(child(r2, "Date")) {
+            metadata.push(("date".into(), d.into()));
+        }
+        if let Some(inst) = child(r2, "Instrument") {
+            for t in ["Manufacturer", "Model", "Serial"] {
+                if let Some(v) = text_of(child(inst, t)) {
+                    metadata.push((format!("instrument_{}", t.to_ascii_lowercase()), v.into()));
+                }
+            }
+        }
+    }
+    Ok(HeightMap {
+        nx: sx as usize,
+        ny: sy as usize,
+        dx: cx.increment,
+        dy,
+        z,
+        surface_id: None,
+        location: None,
+        sample: None,
+        metadata,
+        warnings,
+    })
+}
+
+/// Spacing of absolute y values that are constant along rows and uniform across rows.
+fn uniform_row_spacing(ys: &[Option<f64>], nx: usize, ny: usize) -> Option<f64> {
+    let row_y: Vec<f64> = (0..ny)
+        .map(|r| ys[r * nx..(r + 1) * nx].iter().flatten().copied().next())
+        .collect::<Option<Vec<f64>>>()?;
+    for r in 0..ny {
+        if ys[r * nx..(r + 1) * nx]
+            .iter()
+            .flatten()
+            .any(|y| (y - row_y[r]).abs() > 1e-12 * y.abs().max(1.0))
+        {
+            return None;
+        }
+    }
+    if ny < 2 {
+        return Some(1.0);
+    }
+    let d = row_y[1] - row_y[0];
+    let uniform = row_y
+        .windows(2)
+        .all(|w| ((w[1] - w[0]) - d).abs() <= 1e-9 * d.abs());
+    (uniform && d > 0.0).then_some(d)
+}
+
+fn decode(bytes: &[u8], dt: DataType, n: usize, scale: impl Fn(f64) -> f64) -> Vec<f64> {
+    let s = dt.size();
+    (0..n)
+        .map(|i| {
+            let b = &bytes[i * s..(i + 1) * s];
+            let raw = match dt {
+                DataType::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
+                DataType::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                DataType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+                DataType::F64 => {
+                    f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
+                }
+            };
+            scale(raw)
+        })
+        .collect()
+}
+
+fn hex(d: &[u8]) -> String {
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Read a whole (small) entry, at most `limit` bytes.
+fn read_entry(
+    zip: &mut zip::ZipArchive<File>,
+    path: &Path,
+    name: &str,
+    limit: u64,
+) -> Result<Vec<u8>, IngestError> {
+    let f = zip
+        .by_name(name)
+        .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
+    let mut buf = Vec::new();
+    f.take(limit)
+        .read_to_end(&mut buf)
+        .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
+    Ok(buf)
+}
+
+/// Read exactly `expected` bytes of an entry. The buffer grows only with what the
+/// archive really delivers, so a header claiming a huge matrix allocates nothing big.
+fn read_entry_exact(
+    zip: &mut zip::ZipArchive<File>,
+    path: &Path,
+    name: &str,
+    expected: u64,
+) -> Result<Vec<u8>, IngestError> {
+    let f = zip
+        .by_name(name)
+        .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
+    let declared = f.size();
+    if declared < expected {
+        return Err(xerr(
+            path,
+            name,
+            ErrorKind::Truncated {
+                expected,
+                found: declared,
+            },
+        ));
+    }
+    let mut buf = Vec::with_capacity(expected.min(declared).min(1 << 24) as usize);
+    f.take(expected)
+        .read_to_end(&mut buf)
+        .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
+    if (buf.len() as u64) < expected {
+        return Err(xerr(
+            path,
+            name,
+            ErrorKind::Truncated {
+                expected,
+                found: buf.len() as u64,
+            },
+        ));
+    }
+    Ok(buf)
+}
+
+/// Read the lab's ASCII height-map export (`format = heightmap-ascii/1`).
+pub fn read_ascii(path: &Path) -> Result<HeightMap, IngestError> {
+    let text = read_text(path)?;
+    let f = TextFile::parse(path, &text, None)?;
+    f.require_format("heightmap-ascii/1")?;
+    let surface = f.require("surface_id")?.0.to_string();
+    let location = f.require("location")?.0.to_string();
+    let sample = f.require("sample")?.0.to_string();
+    let px = f.require_in("pixel_size_x_um", |v| v > 0.0, "must be > 0")?;
+    let py = f.require_in("pixel_size_y_um", |v| v > 0.0, "must be > 0")?;
+    let (unit, uline) = f.require("z_unit")?;
+    let scale = match unit {
+        "nm" => 1e-9,
+        "um" | "µm" => 1e-6,
+        "m" => 1.0,
+        other => {
+            return Err(f
+                .err(ErrorKind::OutOfRange(format!("{other:?} (nm, um or m)")))
+                .at_line(uline)
+                .field("z_unit"))
+        }
+    };
+    if f.rows.is_empty() {
+        return Err(f.err(ErrorKind::EmptyData));
+    }
+    let nx = f.rows[0].1.len();
+    let mut z = Vec::with_capacity(nx * f.rows.len());
+    for (line, cells) in &f.rows {
+        if cells.len() != nx {
+            return Err(f
+                .err(ErrorKind::Ragged {
+                    expected: nx,
+                    found: cells.len(),
+                })
+                .at_line(*line));
+        }
+        for c in cells {
+            if c.eq_ignore_ascii_case("nan") {
+                z.push(f64::NAN);
+            } else {
+                let v = parse_f64(c)
+                    .ok_or_else(|| f.err(ErrorKind::BadNumber(c.clone())).at_line(*line))?;
+                z.push(v * scale);
+            }
+        }
+    }
+    Ok(HeightMap {
+        nx,
+        ny: f.rows.len(),
+        dx: px * 1e-6,
+        dy: py * 1e-6,
+        z,
+        surface_id: Some(surface),
+        location: Some(location),
+        sample: Some(sample),
+        metadata: f.metadata(),
+        warnings: Vec::new(),
+    })
+}

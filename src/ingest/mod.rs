@@ -1,0 +1,11 @@
+//! Readers of the lab's files (the contract is `shared/formats/README.md`): height maps
+//! (X3P, ASCII), traction-tester logs, low-speed friction logs, stack-compression logs and
+//! the web/roller catalogs. Every reader returns a typed record or an [`IngestError`]
+//! naming the file, the line or archive entry, and the field. Readers never modify inputs.
+
+pub mod error;
+pub mod heightmap;
+pub mod text;
+
+pub use error::{ErrorKind, IngestError};
+pub use heightmap::{read_ascii, read_x3p, HeightMap};

@@ -1,0 +1,5 @@
+//! Measurements from raw data: roughness parameters and their statistics, stack
+//! compression regressions, friction coefficients. Pure functions over typed inputs.
+
+pub mod roughness;
+pub mod summary;
