@@ -5,7 +5,7 @@ use std::io::Write;
 
 use serde_json::json;
 
-use crate::cli::{Cli, Command, SimulateArgs};
+use crate::cli::{Cli, Command, IngestArgs, InspectArgs, SimulateArgs, SynthCommand};
 use crate::config::case::{check_speeds, load_case};
 use crate::error::Error;
 use crate::output::parquet::write_atomic;
@@ -15,7 +15,139 @@ use crate::physics::{Simulator, SolveError, SpeedPoint};
 pub fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Simulate(args) => simulate(&args),
+        Command::Ingest(args) => ingest(&args),
+        Command::Inspect(args) => inspect(&args),
+        Command::Synth(cmd) => synth(&cmd),
     }
+}
+
+/// Run `f` on a rayon pool of `jobs` threads (all cores when None).
+pub fn with_jobs<T: Send>(jobs: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T, Error> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = jobs {
+        if j == 0 {
+            return Err(Error::Usage("--jobs must be >= 1".into()));
+        }
+        b = b.num_threads(j);
+    }
+    let pool = b
+        .build()
+        .map_err(|e| Error::Usage(format!("thread pool: {e}")))?;
+    Ok(pool.install(f))
+}
+
+fn ingest(args: &IngestArgs) -> Result<(), Error> {
+    if !args.dataset.is_dir() {
+        return Err(Error::Usage(format!(
+            "{}: not a dataset folder",
+            args.dataset.display()
+        )));
+    }
+    let opts = crate::stats::roughness::FeatureOptions::default();
+    let m = with_jobs(args.jobs, || {
+        crate::pipeline::ingest::measure(&args.dataset, &opts)
+    })?
+    .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
+    let tables = crate::pipeline::ingest::tables(&m);
+    crate::pipeline::ingest::write_tables(&tables, &args.out)?;
+    eprintln!(
+        "webtraction: {} inputs; {} height maps, {} compression fits, {} friction strips, {} traction points; {} tables written to {}",
+        m.inputs.len(),
+        m.samples.len(),
+        m.compliance.len(),
+        m.friction.len(),
+        m.traction.len(),
+        tables.len(),
+        args.out.display()
+    );
+    for r in &m.rejects {
+        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
+        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
+    }
+    let failed = m.rejected_files();
+    if failed > 0 {
+        return Err(Error::Partial {
+            failed,
+            total: m.inputs.len(),
+            what: "input files",
+        });
+    }
+    Ok(())
+}
+
+fn inspect(args: &InspectArgs) -> Result<(), Error> {
+    let mut failed = 0;
+    for f in &args.files {
+        match crate::pipeline::inspect::inspect(f) {
+            Ok(v) => {
+                if args.json {
+                    println!("{v}");
+                } else {
+                    println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                if args.json {
+                    println!(
+                        "{}",
+                        json!({"file": f.display().to_string(), "error": e.to_string()})
+                    );
+                }
+                eprintln!("webtraction: {e}");
+            }
+        }
+    }
+    if failed > 0 {
+        return Err(Error::Partial {
+            failed,
+            total: args.files.len(),
+            what: "files",
+        });
+    }
+    Ok(())
+}
+
+fn synth(cmd: &SynthCommand) -> Result<(), Error> {
+    let io = |p: &std::path::Path, e: std::io::Error| {
+        Error::Output(crate::output::parquet::OutputError::Io {
+            path: p.display().to_string(),
+            source: e,
+        })
+    };
+    match cmd {
+        SynthCommand::Paper1999 { out, seed } => {
+            let s = crate::synth::build_paper_dataset(out, *seed).map_err(|e| io(out, e))?;
+            eprintln!(
+                "webtraction: wrote {} files ({} bytes) to {}",
+                s.files,
+                s.bytes,
+                out.display()
+            );
+        }
+        SynthCommand::Heightmap {
+            s5p_um,
+            s5v_um,
+            out,
+            seed,
+        } => {
+            if !(*s5p_um > 0.0 && *s5v_um > 0.0) {
+                return Err(Error::Usage("--s5p-um and --s5v-um must be > 0".into()));
+            }
+            let mut rng = crate::rng::Rng::new(*seed);
+            let m = crate::synth::heightmap(&mut rng, s5p_um * 1e-6, s5v_um * 1e-6);
+            let bytes = crate::synth::writers::x3p_bytes(
+                m.nx,
+                m.ny,
+                m.dx,
+                m.dy,
+                &m.z,
+                "2026-01-01T00:00:00",
+            );
+            crate::synth::writers::write_file(out, &bytes).map_err(|e| io(out, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// JSON object of one speed (the keys the CLI documents).

@@ -20,6 +20,60 @@ pub struct Cli {
 pub enum Command {
     /// Solve the coupled air-film / web / contact model for one case at given speeds.
     Simulate(SimulateArgs),
+    /// Read a dataset, reduce it to measurements and write the measurement tables.
+    Ingest(IngestArgs),
+    /// Show what files are and what they reduce to.
+    Inspect(InspectArgs),
+    /// Write synthetic lab files from target summary values (deterministic from a seed).
+    #[command(subcommand)]
+    Synth(SynthCommand),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct IngestArgs {
+    /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Output folder for the Parquet tables.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct InspectArgs {
+    /// Files to inspect.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// One JSON object per file on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SynthCommand {
+    /// The paper's eight webs and roller: reduces to its Tables 2 and 3 and stack β.
+    #[command(name = "paper-1999")]
+    Paper1999 {
+        /// Output dataset folder.
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1999)]
+        seed: u64,
+    },
+    /// One X3P height map with prescribed five-point peak height and pit depth.
+    Heightmap {
+        #[arg(long)]
+        s5p_um: f64,
+        #[arg(long)]
+        s5v_um: f64,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 #[derive(Debug, clap::Args)]

@@ -9,3 +9,9 @@ pub mod text;
 
 pub use error::{ErrorKind, IngestError};
 pub use heightmap::{read_ascii, read_x3p, HeightMap};
+pub mod logs;
+
+pub use logs::{
+    read_compression, read_friction, read_rollers, read_traction, read_webs, CompressionLog,
+    FrictionLog, RollerEntry, TractionLog, WebEntry,
+};

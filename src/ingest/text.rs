@@ -56,7 +56,7 @@ impl TextFile {
                 continue;
             }
             let cells: Vec<String> = match delimiter {
-                Some(d) => t.split(d).map(|c| c.trim().to_string()).collect(),
+                Some(d) => split_delimited(t, d),
                 None => t.split_whitespace().map(str::to_string).collect(),
             };
             if delimiter.is_some() && columns_line == 0 {
@@ -232,6 +232,27 @@ impl TextFile {
             .map(|(k, v, _)| (k.clone(), v.clone()))
             .collect()
     }
+}
+
+/// Split one delimited line; double quotes protect delimiters ("" is a literal quote).
+fn split_delimited(line: &str, d: char) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            c if c == d && !quoted => out.push(std::mem::take(&mut cur).trim().to_string()),
+            c => cur.push(c),
+        }
+    }
+    out.push(cur.trim().to_string());
+    out
 }
 
 /// Parse a finite decimal number (no NaN, no infinity).

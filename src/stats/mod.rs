@@ -1,5 +1,6 @@
 //! Measurements from raw data: roughness parameters and their statistics, stack
 //! compression regressions, friction coefficients. Pure functions over typed inputs.
 
+pub mod logs;
 pub mod roughness;
 pub mod summary;
