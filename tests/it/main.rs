@@ -3,4 +3,5 @@
 mod cli;
 mod common;
 mod dataset;
+mod ingest;
 mod physics;
