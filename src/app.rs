@@ -5,7 +5,7 @@ use std::io::Write;
 
 use serde_json::json;
 
-use crate::cli::{Cli, Command, IngestArgs, InspectArgs, SimulateArgs, SynthCommand};
+use crate::cli::{Cli, Command, FitArgs, IngestArgs, InspectArgs, SimulateArgs, SynthCommand};
 use crate::config::case::{check_speeds, load_case};
 use crate::error::Error;
 use crate::output::parquet::write_atomic;
@@ -16,6 +16,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Simulate(args) => simulate(&args),
         Command::Ingest(args) => ingest(&args),
+        Command::Fit(args) => fit(&args),
         Command::Inspect(args) => inspect(&args),
         Command::Synth(cmd) => synth(&cmd),
     }
@@ -34,6 +35,70 @@ pub fn with_jobs<T: Send>(jobs: Option<usize>, f: impl FnOnce() -> T + Send) -> 
         .build()
         .map_err(|e| Error::Usage(format!("thread pool: {e}")))?;
     Ok(pool.install(f))
+}
+
+/// Read a pipeline file (`[fit]`, `[predict]`); unknown keys are errors.
+pub fn load_study_config(path: &std::path::Path) -> Result<crate::fit::study::StudyConfig, Error> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Usage(format!("{}: cannot read: {e}", path.display())))?;
+    toml::from_str(text.strip_prefix('\u{feff}').unwrap_or(&text)).map_err(|e| {
+        Error::Usage(format!(
+            "{}: {}",
+            path.display(),
+            e.to_string().trim_end().replace('\n', " | ")
+        ))
+    })
+}
+
+fn fit(args: &FitArgs) -> Result<(), Error> {
+    if !args.dataset.is_dir() {
+        return Err(Error::Usage(format!(
+            "{}: not a dataset folder",
+            args.dataset.display()
+        )));
+    }
+    let cfg = match &args.config {
+        Some(p) => load_study_config(p)?,
+        None => crate::fit::study::StudyConfig::default(),
+    };
+    let opts = crate::stats::roughness::FeatureOptions::default();
+    let t0 = std::time::Instant::now();
+    let (m, study) = with_jobs(args.jobs, || {
+        let m = crate::pipeline::ingest::measure(&args.dataset, &opts)?;
+        let s = crate::fit::study::run(&m, &cfg);
+        Ok::<_, std::io::Error>((m, s))
+    })?
+    .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
+    let mut tables = crate::pipeline::ingest::tables(&m);
+    tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg));
+    crate::pipeline::ingest::write_tables(&tables, &args.out)?;
+    if args.json {
+        for row in crate::pipeline::fit::fits_json(&study) {
+            println!("{row}");
+        }
+    }
+    eprintln!(
+        "webtraction: {} webs fitted, {} solves ({} failed) in {:.1} s; {} tables written to {}",
+        study.fits.len(),
+        study.solves,
+        study.failed_solves,
+        t0.elapsed().as_secs_f64(),
+        tables.len(),
+        args.out.display()
+    );
+    for r in &m.rejects {
+        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
+        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
+    }
+    let failed = m.rejected_files();
+    if failed > 0 {
+        return Err(Error::Partial {
+            failed,
+            total: m.inputs.len(),
+            what: "input files",
+        });
+    }
+    Ok(())
 }
 
 fn ingest(args: &IngestArgs) -> Result<(), Error> {

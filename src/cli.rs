@@ -22,6 +22,8 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Read a dataset, reduce it to measurements and write the measurement tables.
     Ingest(IngestArgs),
+    /// Measure a dataset, then fit the contact parameters (α, β) per web and predict.
+    Fit(FitArgs),
     /// Show what files are and what they reduce to.
     Inspect(InspectArgs),
     /// Write synthetic lab files from target summary values (deterministic from a seed).
@@ -40,6 +42,22 @@ pub struct IngestArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct FitArgs {
+    #[arg(long)]
+    pub dataset: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Pipeline file with [fit] and [predict] tables (default: the paper's protocol).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Also print the contact_fits rows as JSON lines.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, clap::Args)]

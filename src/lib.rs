@@ -24,6 +24,7 @@ pub mod app;
 pub mod cli;
 pub mod config;
 pub mod error;
+pub mod fit;
 pub mod ingest;
 pub mod output;
 pub mod paper;

@@ -13,4 +13,4 @@ pub mod solver;
 pub mod system;
 
 pub use params::{Air, Numerics, Parabolic, PhysicsOptions, Roller, Web};
-pub use solver::{Case, Model, Simulator, SolveError, SpeedPoint, TensionRule};
+pub use solver::{Case, Continuation, Model, Simulator, SolveError, SpeedPoint, TensionRule};

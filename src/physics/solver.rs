@@ -13,7 +13,7 @@ use thiserror::Error;
 use super::grid::Grid;
 use super::newton::{self, NewtonOptions, NewtonReport, NewtonStatus, NewtonWorkspace};
 use super::params::{Air, Numerics, Parabolic, PhysicsOptions, Roller, Web};
-use super::system::{face_flux, Coefficients, ExtraTerm, Stage, System, W_SCALE};
+use super::system::{face_flux, Coefficients, ExtraTerm, QuiescentSystem, Stage, System, W_SCALE};
 
 /// Most step halvings allowed when continuation in speed fails.
 pub const MAX_CONTINUATION_DEPTH: usize = 24;
@@ -222,6 +222,7 @@ impl Model {
     }
 
     /// The quiescent sweep at tension T (N/m), optionally from a previous displacement.
+    /// Solved on the displacement alone (`QuiescentSystem`, pentadiagonal).
     pub fn solve_quiescent(
         &self,
         tension: f64,
@@ -231,11 +232,11 @@ impl Model {
         let g = &self.grid;
         let n = g.n;
         let tfield = vec![tension; n];
-        let mut x = vec![1.0; 2 * n];
+        let mut x = vec![0.0; n];
         match guess {
             Some(w) => {
                 for i in 0..n {
-                    x[2 * i + 1] = w[i] / W_SCALE;
+                    x[i] = w[i] / W_SCALE;
                 }
             }
             None => {
@@ -254,11 +255,15 @@ impl Model {
                     } else {
                         1.0
                     };
-                    x[2 * i + 1] = h_eq / W_SCALE * shape;
+                    x[i] = h_eq / W_SCALE * shape;
                 }
             }
         }
-        let sys = self.system(Stage::Quiescent, 0.0, &tfield, None);
+        let sys = QuiescentSystem {
+            grid: &self.grid,
+            coef: &self.coef,
+            tension: &tfield,
+        };
         let report = newton::solve(&sys, &mut x, &self.newton, ws);
         if !report.converged() {
             return Err(SolveError::NotConverged {
@@ -271,7 +276,7 @@ impl Model {
                 step_norm: report.step_norm,
             });
         }
-        let displacement: Vec<f64> = (0..n).map(|i| x[2 * i + 1] * W_SCALE).collect();
+        let displacement: Vec<f64> = x.iter().map(|w| w * W_SCALE).collect();
         let contact_pressure = (0..n)
             .map(|i| self.case.contact.pressure(displacement[i] + g.delta[i]).0)
             .collect();
@@ -448,7 +453,16 @@ pub struct Simulator {
     pub model: Model,
     pub rule: TensionRule,
     ws: NewtonWorkspace,
+    /// Work arrays of the (smaller) quiescent system.
+    ws_quiescent: NewtonWorkspace,
+    /// Lowest tension the grid was sized for (N/m).
+    t_min: f64,
     quiescent: Option<Quiescent>,
+    /// Quiescent states at other tensions (and for earlier contact laws): warm starts.
+    quiescent_cache: Vec<Quiescent>,
+    /// Bumped by `set_contact`; a quiescent state of an older version is only a guess.
+    contact_version: u64,
+    quiescent_version: u64,
     /// Newton iterations of quiescent solves not yet charged to a speed point.
     quiescent_iterations: usize,
     /// Last converged coupled state: (speed, tension, scaled unknowns, μm).
@@ -457,13 +471,18 @@ pub struct Simulator {
     history: Vec<Continuation>,
 }
 
+/// A converged coupled state, usable as a warm start (`Simulator::seed`).
 #[derive(Debug, Clone)]
-struct Continuation {
-    speed: f64,
-    tension: f64,
-    x: Vec<f64>,
-    mu: f64,
+pub struct Continuation {
+    pub speed: f64,
+    pub tension: f64,
+    /// Scaled unknowns (p/Patm, w/1 µm interleaved).
+    pub x: Vec<f64>,
+    pub mu: f64,
 }
+
+/// Quiescent states kept as warm starts.
+const QUIESCENT_CACHE: usize = 32;
 
 impl Simulator {
     /// A simulator whose grid serves every tension the rule can produce.
@@ -493,7 +512,12 @@ impl Simulator {
             model,
             rule,
             ws: NewtonWorkspace::new(2 * n, 4, 4),
+            ws_quiescent: NewtonWorkspace::new(n, 2, 2),
+            t_min,
             quiescent: None,
+            quiescent_cache: Vec::new(),
+            contact_version: 0,
+            quiescent_version: 0,
             quiescent_iterations: 0,
             last: None,
             history: Vec::new(),
@@ -506,23 +530,67 @@ impl Simulator {
         self.history.clear();
     }
 
-    /// Quiescent state at tension T, cached for the last tension used.
+    /// Replace the contact law, keeping every converged state as a warm start (the grid
+    /// does not depend on the contact law). Used by parameter searches.
+    pub fn set_contact(&mut self, contact: super::params::Parabolic) -> Result<(), SolveError> {
+        let mut case = self.model.case.clone();
+        case.contact = contact;
+        let newton = self.model.newton;
+        self.model = Model::new(case, self.t_min)?;
+        self.model.newton = newton;
+        self.contact_version += 1;
+        Ok(())
+    }
+
+    /// The last converged coupled state.
+    pub fn state(&self) -> Option<&Continuation> {
+        self.last.as_ref()
+    }
+
+    /// Start the next solve from `state` (e.g. the same operating point under a
+    /// neighbouring contact law).
+    pub fn seed(&mut self, state: Continuation) {
+        self.history.clear();
+        self.last = Some(state);
+    }
+
+    /// Quiescent state at tension T, cached; earlier states at the same (or the nearest)
+    /// tension are the starting guess.
     pub fn quiescent(&mut self, tension: f64) -> Result<&Quiescent, SolveError> {
-        let reuse = matches!(&self.quiescent, Some(q) if q.tension == tension);
+        let reuse = self.quiescent_version == self.contact_version
+            && matches!(&self.quiescent, Some(q) if q.tension == tension);
         if !reuse {
-            let guess = self.quiescent.as_ref().map(|q| q.displacement.clone());
-            let q = match self
-                .model
-                .solve_quiescent(tension, guess.as_deref(), &mut self.ws)
-            {
-                Ok(q) => q,
-                Err(_) if guess.is_some() => {
-                    self.model.solve_quiescent(tension, None, &mut self.ws)?
+            if let Some(old) = self.quiescent.take() {
+                self.quiescent_cache.retain(|q| q.tension != old.tension);
+                self.quiescent_cache.push(old);
+                if self.quiescent_cache.len() > QUIESCENT_CACHE {
+                    self.quiescent_cache.remove(0);
                 }
-                Err(e) => return Err(e),
-            };
+            }
+            let guess = self
+                .quiescent_cache
+                .iter()
+                .min_by(|a, b| {
+                    (a.tension - tension)
+                        .abs()
+                        .total_cmp(&(b.tension - tension).abs())
+                })
+                .map(|q| q.displacement.clone());
+            let q =
+                match self
+                    .model
+                    .solve_quiescent(tension, guess.as_deref(), &mut self.ws_quiescent)
+                {
+                    Ok(q) => q,
+                    Err(_) if guess.is_some() => {
+                        self.model
+                            .solve_quiescent(tension, None, &mut self.ws_quiescent)?
+                    }
+                    Err(e) => return Err(e),
+                };
             self.quiescent_iterations += q.report.iterations;
             self.quiescent = Some(q);
+            self.quiescent_version = self.contact_version;
         }
         Ok(self.quiescent.as_ref().expect("set above"))
     }

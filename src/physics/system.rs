@@ -533,3 +533,60 @@ mod jacobian_tests {
         }
     }
 }
+
+/// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal.
+/// Same equations and stencils as the quiescent stage of [`System`], without the
+/// trivial pressure rows: D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap].
+pub struct QuiescentSystem<'a> {
+    pub grid: &'a Grid,
+    pub coef: &'a Coefficients,
+    /// Tension at each node (N/m).
+    pub tension: &'a [f64],
+}
+
+impl BandedSystem for QuiescentSystem<'_> {
+    fn dim(&self) -> usize {
+        self.grid.n
+    }
+
+    fn bandwidths(&self) -> (usize, usize) {
+        (2, 2)
+    }
+
+    fn assemble(&self, x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
+        let g = self.grid;
+        let n = g.n;
+        let c = self.coef;
+        let patm = c.air.ambient_pressure;
+        let dx2 = g.dx * g.dx;
+        let bend = c.bending * W_SCALE / (dx2 * dx2) / patm;
+        r[0] = x[0];
+        r[n - 1] = x[n - 1];
+        if let Some(j) = jac.as_deref_mut() {
+            j.add(0, 0, 1.0);
+            j.add(n - 1, n - 1, 1.0);
+        }
+        for i in 1..n - 1 {
+            let t = self.tension[i];
+            let membrane = -t * W_SCALE / dx2 / patm;
+            let (idx4, c4) = fourth_difference(i, n);
+            let mut res = 0.0;
+            for k in 0..5 {
+                res += bend * c4[k] * x[idx4[k]];
+            }
+            res += membrane * (x[i - 1] - 2.0 * x[i] + x[i + 1]);
+            let h = (x[i] + g.delta[i] / W_SCALE) * W_SCALE;
+            let (pc, dpc) = c.contact.pressure(h);
+            res += (t / c.radius * g.wrap_fraction[i] - pc) / patm;
+            r[i] = res;
+            if let Some(j) = jac.as_deref_mut() {
+                for k in 0..5 {
+                    j.add(i, idx4[k], bend * c4[k]);
+                }
+                j.add(i, i - 1, membrane);
+                j.add(i, i, -2.0 * membrane - dpc * W_SCALE / patm);
+                j.add(i, i + 1, membrane);
+            }
+        }
+    }
+}

@@ -3,5 +3,6 @@
 //! written, so outputs do not depend on thread timing.
 
 pub mod dataset;
+pub mod fit;
 pub mod ingest;
 pub mod inspect;

@@ -1,0 +1,365 @@
+//! Contact parameters (α, β) from traction data, as the paper did and beyond it.
+//!
+//! For a web, the model's equivalent friction at a measured point (V, Ta) is
+//! μm = μ0 · Fc/Fb, and Fc/Fb does not depend on μ0 (Ta comes from the measured μd), so
+//! one set of solves serves every μ0 of the sensitivity study. The objective is the
+//! paper's ε² = Σ (μd − μm)² (eq. 11).
+//!
+//! - [`evaluate_column`]: the work unit — one α, a list of β, every test point of a web —
+//!   with warm starts along β (each point starts from its own solution at the previous β).
+//! - grid search: a 10 × 10 sweep, then a 10 × 10 sweep one first-sweep step either side
+//!   of the optimum, shifted so that it contains the first optimum itself;
+//! - refinement: Nelder–Mead in (α, ln β) from the grid optimum;
+//! - uncertainty: profile likelihood over every evaluated point with the tester's stated
+//!   95 % confidence ±0.01 as measurement error (σ = 0.01/1.96), Δχ² = 3.84.
+//!
+//! Solver failures are counted per evaluation; an evaluation with a failed point has no
+//! ε² (it is never treated as a bad fit).
+
+pub mod study;
+
+use crate::physics::{Case, Continuation, Parabolic, Simulator, TensionRule};
+
+/// One measured traction point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TractionDatum {
+    pub speed: f64,
+    pub mu_d: f64,
+    /// Midwrap tension from the measured μd: Ta = Te (1 + e^{−μd θ})/2 (N/m).
+    pub tension: f64,
+}
+
+/// A web's fitting problem.
+#[derive(Debug, Clone)]
+pub struct WebProblem {
+    pub web_id: String,
+    /// Web, roller, air, numerics; the contact law is set per evaluation.
+    pub case: Case,
+    pub points: Vec<TractionDatum>,
+}
+
+/// Model Fc/Fb at every point for one (α, β).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub alpha: f64,
+    pub beta: f64,
+    /// None where the solve failed.
+    pub ratios: Vec<Option<f64>>,
+    pub failures: usize,
+    pub newton_iterations: usize,
+}
+
+impl Evaluation {
+    /// ε² at μ0; None when a point failed.
+    pub fn error2(&self, points: &[TractionDatum], mu0: f64) -> Option<f64> {
+        self.ratios
+            .iter()
+            .zip(points)
+            .map(|(r, p)| r.map(|r| (p.mu_d - mu0 * r).powi(2)))
+            .sum()
+    }
+}
+
+fn contact(alpha: f64, beta: f64) -> Parabolic {
+    Parabolic { alpha, beta }
+}
+
+/// Solves a web's points for successive contact laws, each point warm-started from its
+/// own previous solution.
+pub struct Evaluator<'a> {
+    problem: &'a WebProblem,
+    sim: Option<Simulator>,
+    /// Per point: the last two solutions with the (α, β) they were solved for.
+    warm: Vec<Vec<(f64, f64, Continuation)>>,
+}
+
+impl<'a> Evaluator<'a> {
+    pub fn new(problem: &'a WebProblem) -> Self {
+        Self {
+            problem,
+            sim: None,
+            warm: vec![Vec::new(); problem.points.len()],
+        }
+    }
+
+    fn failed(&self, alpha: f64, beta: f64) -> Evaluation {
+        let n = self.problem.points.len();
+        Evaluation {
+            alpha,
+            beta,
+            ratios: vec![None; n],
+            failures: n,
+            newton_iterations: 0,
+        }
+    }
+
+    /// Model Fc/Fb at every point for (α, β).
+    pub fn eval(&mut self, alpha: f64, beta: f64) -> Evaluation {
+        let problem = self.problem;
+        if self.sim.is_none() {
+            let mut case = problem.case.clone();
+            case.contact = contact(alpha, beta);
+            let t_min = problem
+                .points
+                .iter()
+                .map(|p| p.tension)
+                .fold(f64::INFINITY, f64::min);
+            self.sim = Simulator::with_min_tension(case, TensionRule::Fixed(t_min), t_min).ok();
+        }
+        let Some(sim) = self.sim.as_mut() else {
+            return self.failed(alpha, beta);
+        };
+        if !(alpha > 0.0 && beta > 0.0) || sim.set_contact(contact(alpha, beta)).is_err() {
+            return self.failed(alpha, beta);
+        }
+        let mut ev = Evaluation {
+            alpha,
+            beta,
+            ratios: Vec::with_capacity(problem.points.len()),
+            failures: 0,
+            newton_iterations: 0,
+        };
+        for (i, p) in problem.points.iter().enumerate() {
+            if let Some(seed) = secant_seed(&self.warm[i], alpha, beta) {
+                sim.seed(seed);
+            }
+            match sim.solve_at_tension(p.speed, p.tension) {
+                Ok(pt) => {
+                    ev.ratios.push(Some(pt.mu_ratio));
+                    ev.newton_iterations += pt.newton_iterations;
+                    if let Some(st) = sim.state() {
+                        let w = &mut self.warm[i];
+                        w.push((alpha, beta, st.clone()));
+                        if w.len() > 2 {
+                            w.remove(0);
+                        }
+                    }
+                }
+                Err(e) => {
+                    ev.ratios.push(None);
+                    ev.failures += 1;
+                    if let crate::physics::SolveError::NotConverged { iterations, .. } = e {
+                        ev.newton_iterations += iterations;
+                    }
+                    sim.reset();
+                }
+            }
+        }
+        ev
+    }
+}
+
+/// Warm start for (α, β) from a point's last solutions: a secant extrapolation along
+/// the parameter that changed (β down a grid column), or the last solution.
+fn secant_seed(prev: &[(f64, f64, Continuation)], alpha: f64, beta: f64) -> Option<Continuation> {
+    let (a1, b1, s1) = prev.last()?;
+    let mut seed = s1.clone();
+    if let [(a0, b0, s0), _] = prev {
+        let t = if *a0 == *a1 && *a1 == alpha && b1 != b0 {
+            Some((beta - b1) / (b1 - b0))
+        } else if *b0 == *b1 && *b1 == beta && a1 != a0 {
+            Some((alpha - a1) / (a1 - a0))
+        } else {
+            None
+        };
+        if let Some(t) = t.filter(|t| (0.0..=1.5).contains(t)) {
+            for (x, (x1, x0)) in seed.x.iter_mut().zip(s1.x.iter().zip(&s0.x)) {
+                *x = x1 + t * (x1 - x0);
+            }
+            if seed.x.iter().step_by(2).any(|&p| p <= 0.0) {
+                seed.x.clone_from(&s1.x);
+            }
+        }
+    }
+    Some(seed)
+}
+
+/// The work unit: every point of `problem` for one α and each β in order.
+pub fn evaluate_column(problem: &WebProblem, alpha: f64, betas: &[f64]) -> Vec<Evaluation> {
+    let mut e = Evaluator::new(problem);
+    betas.iter().map(|&b| e.eval(alpha, b)).collect()
+}
+
+/// n points evenly over [lo, hi].
+pub fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if n == 1 {
+        return vec![lo];
+    }
+    (0..n)
+        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+        .collect()
+}
+
+/// The second sweep: `n` points spaced 2·step/(n − 1) covering one first-sweep step
+/// either side of `centre`, shifted so that `centre` is a grid point and the grid stays
+/// inside [lo, hi].
+pub fn refined_axis(centre: f64, step: f64, n: usize, lo: f64, hi: f64) -> Vec<f64> {
+    let h = 2.0 * step / (n - 1) as f64;
+    let below = (n - 1) / 2; // points below the centre when nothing clips
+    let mut first = below.min(((centre - lo) / h + 1e-9).floor() as usize);
+    let above_room = ((hi - centre) / h + 1e-9).floor() as usize;
+    if n - 1 - first > above_room {
+        first = (n - 1 - above_room).min(((centre - lo) / h + 1e-9).floor() as usize);
+    }
+    (0..n)
+        .map(|k| centre + (k as f64 - first as f64) * h)
+        .filter(|v| *v >= lo - 1e-12 && *v <= hi + 1e-12)
+        .collect()
+}
+
+/// Index of the smallest ε² (first in order on ties).
+pub fn argmin(values: &[Option<f64>]) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (k, v) in values.iter().enumerate() {
+        if let Some(v) = v {
+            if best.is_none_or(|(_, b)| *v < b) {
+                best = Some((k, *v));
+            }
+        }
+    }
+    best.map(|b| b.0)
+}
+
+/// Nelder–Mead minimisation in two dimensions (Lagarias et al. 1998 coefficients).
+pub fn nelder_mead(
+    f: &mut dyn FnMut([f64; 2]) -> Option<f64>,
+    start: [f64; 2],
+    scale: [f64; 2],
+    max_evals: usize,
+    xtol: [f64; 2],
+) -> ([f64; 2], f64, usize) {
+    let big = f64::MAX / 4.0;
+    let mut eval = |x: [f64; 2], n: &mut usize| {
+        *n += 1;
+        f(x).unwrap_or(big)
+    };
+    let mut n = 0;
+    let mut s = [
+        start,
+        [start[0] + scale[0], start[1]],
+        [start[0], start[1] + scale[1]],
+    ];
+    let mut v = [eval(s[0], &mut n), eval(s[1], &mut n), eval(s[2], &mut n)];
+    while n < max_evals {
+        let mut idx = [0, 1, 2];
+        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        s = [s[idx[0]], s[idx[1]], s[idx[2]]];
+        v = [v[idx[0]], v[idx[1]], v[idx[2]]];
+        let spread = (0..2).all(|d| {
+            let (mn, mx) = s
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[d]), a.1.max(p[d])));
+            mx - mn < xtol[d]
+        });
+        if spread {
+            break;
+        }
+        let c = [(s[0][0] + s[1][0]) / 2.0, (s[0][1] + s[1][1]) / 2.0];
+        let at = |t: f64| [c[0] + t * (s[2][0] - c[0]), c[1] + t * (s[2][1] - c[1])];
+        let xr = at(-1.0);
+        let fr = eval(xr, &mut n);
+        if fr < v[0] {
+            let xe = at(-2.0);
+            let fe = eval(xe, &mut n);
+            if fe < fr {
+                s[2] = xe;
+                v[2] = fe;
+            } else {
+                s[2] = xr;
+                v[2] = fr;
+            }
+        } else if fr < v[1] {
+            s[2] = xr;
+            v[2] = fr;
+        } else {
+            let (xc, fc) = if fr < v[2] {
+                let x = at(-0.5);
+                (x, eval(x, &mut n))
+            } else {
+                let x = at(0.5);
+                (x, eval(x, &mut n))
+            };
+            if fc < v[2].min(fr) {
+                s[2] = xc;
+                v[2] = fc;
+            } else {
+                for k in 1..3 {
+                    s[k] = [(s[0][0] + s[k][0]) / 2.0, (s[0][1] + s[k][1]) / 2.0];
+                    v[k] = eval(s[k], &mut n);
+                }
+            }
+        }
+    }
+    let k = (0..3).min_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap_or(0);
+    (s[k], v[k], n)
+}
+
+/// A 95 % profile-likelihood interval from (parameter, χ²) points: the range where the
+/// profile (minimum over the other parameter) stays within `delta` of its minimum,
+/// interpolated linearly between evaluated values. Each end is None when the profile
+/// has not risen by `delta` there within the searched range (parameter not determined).
+pub fn profile_interval(points: &[(f64, f64)], delta: f64) -> (Option<f64>, Option<f64>, f64) {
+    let mut by: Vec<(f64, f64)> = Vec::new();
+    let mut sorted = points.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (x, c) in sorted {
+        match by.last_mut() {
+            Some(l) if (l.0 - x).abs() <= 1e-12 * x.abs().max(1e-300) => l.1 = l.1.min(c),
+            _ => by.push((x, c)),
+        }
+    }
+    let Some(k) = (0..by.len()).min_by(|&a, &b| by[a].1.total_cmp(&by[b].1)) else {
+        return (None, None, 0.0);
+    };
+    let limit = by[k].1 + delta;
+    let cross = |a: (f64, f64), b: (f64, f64)| a.0 + (limit - a.1) / (b.1 - a.1) * (b.0 - a.0);
+    let lo = (0..k)
+        .rev()
+        .find(|&j| by[j].1 > limit)
+        .map(|j| cross(by[j], by[j + 1]));
+    let hi = (k + 1..by.len())
+        .find(|&j| by[j].1 > limit)
+        .map(|j| cross(by[j - 1], by[j]));
+    let rise = by.iter().map(|p| p.1).fold(f64::MIN, f64::max) - by[k].1;
+    (lo, hi, rise)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refined_axis_contains_centre_and_stays_in_range() {
+        let a = refined_axis(4e-6, 1e-6, 10, 1e-6, 10e-6);
+        assert_eq!(a.len(), 10);
+        assert!(a.iter().any(|v| (v - 4e-6).abs() < 1e-15));
+        let b = refined_axis(5e3, 40e3 / 9.0, 10, 5e3, 45e3);
+        assert_eq!(b.len(), 10);
+        assert!((b[0] - 5e3).abs() < 1e-9 && b.iter().all(|v| *v <= 45e3 + 1e-9));
+        let c = refined_axis(45e3, 40e3 / 9.0, 10, 5e3, 45e3);
+        assert!((c[9] - 45e3).abs() < 1e-6, "{c:?}");
+    }
+
+    #[test]
+    fn nelder_mead_finds_a_quadratic_minimum() {
+        let mut f = |x: [f64; 2]| Some((x[0] - 1.5).powi(2) + 3.0 * (x[1] + 0.5).powi(2));
+        let (x, v, _) = nelder_mead(&mut f, [0.0, 0.0], [0.5, 0.5], 400, [1e-6, 1e-6]);
+        assert!((x[0] - 1.5).abs() < 1e-5 && (x[1] + 0.5).abs() < 1e-5 && v < 1e-9);
+    }
+
+    #[test]
+    fn profile_interval_of_a_parabola() {
+        // χ² = (x − 2)²/0.25: Δχ² = 3.84 at x = 2 ± 0.98.
+        let pts: Vec<(f64, f64)> = (0..81)
+            .map(|k| {
+                let x = k as f64 * 0.05;
+                (x, (x - 2.0).powi(2) / 0.25)
+            })
+            .collect();
+        let (lo, hi, _) = profile_interval(&pts, 3.84);
+        assert!((lo.unwrap() - (2.0 - 0.98)).abs() < 0.01 && (hi.unwrap() - 2.98).abs() < 0.01);
+        let flat: Vec<(f64, f64)> = (0..10).map(|k| (k as f64, 1.0 + 0.01 * k as f64)).collect();
+        let (lo, hi, rise) = profile_interval(&flat, 3.84);
+        assert!(lo.is_none() && hi.is_none() && rise < 3.84);
+    }
+}
