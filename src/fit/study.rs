@@ -57,6 +57,7 @@ impl Default for FitConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct PredictConfig {
     pub speeds_m_per_s: [f64; 2],
+    /// Speeds of each predicted curve (fewer than 2: no predictions).
     pub points: usize,
 }
 
@@ -543,7 +544,9 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
             study.sensitivity.push(f);
         }
     }
-    predict(m, cfg, &problems, &mut study);
+    if cfg.predict.points >= 2 {
+        predict(m, cfg, &problems, &mut study);
+    }
     study
 }
 
@@ -559,11 +562,11 @@ fn log_interp_crossing(speeds: &[f64], mus: &[f64], level: f64) -> Option<f64> {
 
 fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: &mut Study) {
     let pc = &cfg.predict;
-    let speeds: Vec<f64> = (0..pc.points.max(2))
+    let speeds: Vec<f64> = (0..pc.points)
         .map(|k| {
             pc.speeds_m_per_s[0]
                 * (pc.speeds_m_per_s[1] / pc.speeds_m_per_s[0])
-                    .powf(k as f64 / (pc.points.max(2) - 1) as f64)
+                    .powf(k as f64 / (pc.points - 1) as f64)
         })
         .collect();
     let mut jobs: Vec<(usize, &'static str, f64, f64, &'static str, f64)> = Vec::new();
@@ -571,7 +574,8 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
         let Some(fit) = study.fits.iter().find(|f| f.web_id == p.web_id) else {
             continue;
         };
-        let Some(best) = fit.refined.or(fit.second) else {
+        // The paper predicts with the grid optimum (α_m, β_m); the refinement is reported.
+        let Some(best) = fit.second else {
             continue;
         };
         jobs.push((w, "fitted", best.alpha, best.beta, "fitted", fit.mu0));
@@ -594,7 +598,7 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
             .find(|t| t.web_id == problems[w].web_id)
             .map_or(175.0, |t| t.exit_tension_setpoint)
     };
-    let rows: Vec<Vec<Prediction>> = jobs
+    let rows: Vec<(Vec<Prediction>, Option<f64>)> = jobs
         .par_iter()
         .map(|&(w, model, alpha, beta, src, mu0)| {
             let mut case = problems[w].case.clone();
@@ -621,9 +625,37 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
                     converged: ok,
                 });
             }
-            out
+            // The speed where μm = μ0/2: bracket on the curve, then bisect in log V with
+            // the solver itself (to 0.1 %), rather than interpolating a coarse curve.
+            let half = 0.5 * mu0;
+            let bracket = (1..out.len()).find(|&k| {
+                matches!((out[k - 1].mu, out[k].mu), (Some(a), Some(b)) if a >= half && b < half)
+            });
+            let crossing = match (bracket, sim.as_mut()) {
+                (Some(k), Some(sim)) => {
+                    let (mut lo, mut hi) = (out[k - 1].speed, out[k].speed);
+                    let mut ok = true;
+                    while ok && hi / lo > 1.001 {
+                        let mid = (lo * hi).sqrt();
+                        match sim.solve(mid) {
+                            Ok(p) if p.mu >= half => lo = mid,
+                            Ok(_) => hi = mid,
+                            Err(_) => ok = false,
+                        }
+                    }
+                    ok.then(|| (lo * hi).sqrt())
+                }
+                _ => None,
+            };
+            (out, crossing)
         })
         .collect();
+    let crossings: Vec<((String, &'static str), Option<f64>)> = rows
+        .iter()
+        .zip(&jobs)
+        .map(|((_, c), j)| ((problems[j.0].web_id.clone(), j.1), *c))
+        .collect();
+    let rows: Vec<Vec<Prediction>> = rows.into_iter().map(|r| r.0).collect();
     study.predictions = rows.into_iter().flatten().collect();
     for p in problems {
         let Some(fit) = study.fits.iter().find(|f| f.web_id == p.web_id) else {
@@ -634,18 +666,11 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
         let measured = log_interp_crossing(&vs, &ms, half);
         let mut predicted = Vec::new();
         for model in ["fitted", "sum", "rms", "max"] {
-            let curve: Vec<&Prediction> = study
-                .predictions
+            let c = crossings
                 .iter()
-                .filter(|r| r.web_id == p.web_id && r.model == model)
-                .collect();
-            if curve.is_empty() || curve.iter().any(|r| r.mu.is_none()) {
-                predicted.push((model, None));
-                continue;
-            }
-            let (s, mu): (Vec<f64>, Vec<f64>) =
-                curve.iter().map(|r| (r.speed, r.mu.unwrap_or(0.0))).unzip();
-            predicted.push((model, log_interp_crossing(&s, &mu, half)));
+                .find(|((w, m), _)| *w == p.web_id && *m == model)
+                .and_then(|c| c.1);
+            predicted.push((model, c));
         }
         let selected = study
             .engagement

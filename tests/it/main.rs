@@ -3,5 +3,6 @@
 mod cli;
 mod common;
 mod dataset;
+mod fit;
 mod ingest;
 mod physics;

@@ -1,0 +1,190 @@
+//! The contact-parameter study against the paper (issue 4): Table 5 from Table 3, the μ0
+//! study of web 5, every web's α inside Table 4's range, the 50 % traction-loss speeds,
+//! and identical results on 1 and 2 threads.
+
+use std::sync::OnceLock;
+
+use webtraction::fit::study::{engagement_row, run, Study, StudyConfig};
+use webtraction::paper;
+
+fn config() -> StudyConfig {
+    let mut c = StudyConfig::default();
+    c.fit.mu0_override.insert("web1".into(), 0.33);
+    c
+}
+
+fn study() -> &'static Study {
+    static S: OnceLock<Study> = OnceLock::new();
+    S.get_or_init(|| run(crate::dataset::measurements(), &config()))
+}
+
+#[test]
+fn table5_from_table3_to_the_printed_tenth() {
+    let (rp, _, rz, _) = paper::ROUGHNESS[8];
+    for k in 0..8 {
+        let (wp, _, wz, _) = paper::ROUGHNESS[k];
+        let row = engagement_row(&paper::web_id(k), (wp, wz), (rp, rz));
+        let (sum, rms, aw) = paper::TABLE5[k];
+        let r1 = |v: f64| (v * 10.0).round() / 10.0;
+        assert_eq!(r1(row.sum), sum, "web {} sum", k + 1);
+        assert_eq!(r1(row.rms), rms, "web {} rms", k + 1);
+        assert_eq!(r1(row.alpha_web), aw, "web {} alpha_w", k + 1);
+        assert!((row.alpha_roller - paper::ROLLER_ALPHA_UM).abs() < 0.005);
+        // The paper underlines rms for webs 1, 5 and 8 and sum for the others.
+        let expected = if [0, 4, 7].contains(&k) { "rms" } else { "sum" };
+        assert_eq!(row.rule.map(|r| r.name()), Some(expected), "web {}", k + 1);
+    }
+    // The last two columns of Table 5 (Rz sum and rms) for web 1: 18.6 and 13.3.
+    let row = engagement_row("web1", (6.08, 10.88), (rp, rz));
+    assert_eq!(
+        (
+            (row.rz_sum * 10.0).round() / 10.0,
+            (row.rz_rms * 10.0).round() / 10.0
+        ),
+        (18.6, 13.3)
+    );
+}
+
+#[test]
+fn web5_alpha_stays_at_4_while_beta_falls_with_mu0() {
+    let s = study();
+    let mut rows: Vec<(f64, f64, f64)> = s
+        .sensitivity
+        .iter()
+        .filter(|f| f.web_id == "web5")
+        .filter_map(|f| f.second.map(|o| (f.mu0, o.alpha, o.beta)))
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    eprintln!("web 5, mu0 -> (alpha um, beta kPa): paper 45, 15, 10, 5 kPa at alpha 4");
+    for r in &rows {
+        eprintln!("  {:.2} -> ({:.2}, {:.1})", r.0, r.1 * 1e6, r.2 / 1e3);
+    }
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        assert!((r.1 - 4e-6).abs() < 1e-9, "alpha {} at mu0 {}", r.1, r.0);
+    }
+    for w in rows.windows(2) {
+        assert!(w[1].2 < w[0].2, "beta must fall as mu0 rises: {rows:?}");
+    }
+}
+
+#[test]
+fn every_fitted_alpha_lies_in_table4_range_widened_by_one_refined_step() {
+    let s = study();
+    let step = 2.0 * 1e-6 / 9.0; // refined grid step: two first-sweep steps over nine
+    for k in 0..8 {
+        let f = s
+            .fits
+            .iter()
+            .find(|f| f.web_id == paper::web_id(k))
+            .unwrap();
+        let a = f.second.unwrap().alpha;
+        let (lo, hi) = paper::TABLE4[k].2;
+        eprintln!(
+            "web {}: alpha_m {:.2} um (paper {} in {lo}-{hi}), beta_m {:.0} Pa (paper {}), beta determined: {}",
+            k + 1,
+            a * 1e6,
+            paper::TABLE4[k].0,
+            f.second.unwrap().beta,
+            paper::TABLE4[k].1,
+            f.beta_ci.0.is_some() && f.beta_ci.1.is_some()
+        );
+        assert!(
+            a >= lo * 1e-6 - step - 1e-12 && a <= hi * 1e-6 + step + 1e-12,
+            "web {}: {a}",
+            k + 1
+        );
+        assert_eq!(f.failed_solves, 0);
+    }
+}
+
+#[test]
+fn beta_is_weakly_determined_and_alpha_is_not() {
+    // The paper: the error contours run parallel to the beta axis. Quantified: every
+    // web's alpha interval is closed and narrower than two first-sweep steps, while the
+    // beta interval is open (reaches the search bound) for most webs.
+    let s = study();
+    let mut open_beta = 0;
+    for f in &s.fits {
+        let (lo, hi) = (f.alpha_ci.0.unwrap(), f.alpha_ci.1.unwrap());
+        assert!(hi - lo < 2e-6, "{}: alpha interval {lo}..{hi}", f.web_id);
+        if f.beta_ci.0.is_none() || f.beta_ci.1.is_none() {
+            open_beta += 1;
+        }
+    }
+    assert!(
+        open_beta >= 4,
+        "beta undetermined for {open_beta} of 8 webs"
+    );
+}
+
+#[test]
+fn half_traction_speeds_with_the_selected_rule() {
+    let s = study();
+    let mut within = 0;
+    eprintln!("50 % traction loss speed (m/s): measured, selected rule prediction");
+    for l in &s.loss_speeds {
+        let m = l.measured.unwrap();
+        let rule = l.selected_rule.unwrap();
+        let p = l
+            .predicted
+            .iter()
+            .find(|p| p.0 == rule)
+            .and_then(|p| p.1)
+            .unwrap();
+        let err = p / m - 1.0;
+        eprintln!(
+            "  {}: {m:.3} vs {p:.3} ({rule}, {:+.0} %)",
+            l.web_id,
+            100.0 * err
+        );
+        if err.abs() <= 0.25 {
+            within += 1;
+        }
+    }
+    assert!(within >= 6, "only {within} of 8 within 25 %");
+    // Web 8 is over-predicted, as the paper reports.
+    let w8 = s.loss_speeds.iter().find(|l| l.web_id == "web8").unwrap();
+    let p8 = w8
+        .predicted
+        .iter()
+        .find(|p| p.0 == "rms")
+        .and_then(|p| p.1)
+        .unwrap();
+    assert!(p8 > w8.measured.unwrap());
+}
+
+#[test]
+fn results_are_identical_on_one_and_two_threads() {
+    let m = crate::dataset::measurements();
+    let mut cfg = config();
+    cfg.fit.mu0_sensitivity = vec![0.25];
+    cfg.fit.refine = false;
+    cfg.predict.points = 4;
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run(m, &cfg))
+    };
+    let (a, b) = (on(1), on(2));
+    assert_eq!(a.surface.len(), b.surface.len());
+    for (x, y) in a.surface.iter().zip(&b.surface) {
+        assert_eq!(
+            (x.alpha.to_bits(), x.beta.to_bits()),
+            (y.alpha.to_bits(), y.beta.to_bits())
+        );
+        assert_eq!(
+            x.error2.map(f64::to_bits),
+            y.error2.map(f64::to_bits),
+            "{} {} {}",
+            x.web_id,
+            x.alpha,
+            x.beta
+        );
+    }
+    for (x, y) in a.predictions.iter().zip(&b.predictions) {
+        assert_eq!(x.mu.map(f64::to_bits), y.mu.map(f64::to_bits));
+    }
+}
