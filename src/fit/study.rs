@@ -29,6 +29,8 @@ pub struct FitConfig {
     pub beta_pa: [f64; 2],
     pub grid_points: usize,
     pub mu0_sensitivity: Vec<f64>,
+    /// Per-web μ0 lists replacing `mu0_sensitivity` (the paper used 0.30–0.45 for web 1).
+    pub mu0_sensitivity_override: BTreeMap<String, Vec<f64>>,
     /// μ0 per web overriding the low-speed test (the paper used 0.33 for web 1).
     pub mu0_override: BTreeMap<String, f64>,
     /// Tester's stated 95 % confidence on μd (±), the measurement error.
@@ -45,6 +47,7 @@ impl Default for FitConfig {
             beta_pa: [5e3, 45e3],
             grid_points: 10,
             mu0_sensitivity: vec![0.15, 0.20, 0.25, 0.30],
+            mu0_sensitivity_override: BTreeMap::new(),
             mu0_override: BTreeMap::new(),
             measurement_ci95: 0.01,
             refine: true,
@@ -150,6 +153,11 @@ pub struct WebFit {
     pub refine_evaluations: usize,
     pub alpha_ci: (Option<f64>, Option<f64>),
     pub beta_ci: (Option<f64>, Option<f64>),
+    /// The same intervals with Δχ² scaled by the Birge ratio max(1, χ²_min/dof): where
+    /// the model misfits beyond the stated measurement error, the misfit sets the scale.
+    pub alpha_ci_scaled: (Option<f64>, Option<f64>),
+    pub beta_ci_scaled: (Option<f64>, Option<f64>),
+    pub birge_ratio: f64,
     /// Rise of the β profile's χ² across the searched β range (< 3.84: β not determined).
     pub beta_profile_rise: f64,
     pub alpha_profile_rise: f64,
@@ -366,7 +374,11 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         if mu0.is_finite() {
             targets.push((w, mu0, src, true));
         }
-        for &s in &fc.mu0_sensitivity {
+        let list = fc
+            .mu0_sensitivity_override
+            .get(&problems[w].web_id)
+            .unwrap_or(&fc.mu0_sensitivity);
+        for &s in list {
             targets.push((w, s, "sensitivity", false));
         }
     }
@@ -425,6 +437,9 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
                 refine_evaluations: 0,
                 alpha_ci: (None, None),
                 beta_ci: (None, None),
+                alpha_ci_scaled: (None, None),
+                beta_ci_scaled: (None, None),
+                birge_ratio: 1.0,
                 beta_profile_rise: 0.0,
                 alpha_profile_rise: 0.0,
                 chi2_min: None,
@@ -496,11 +511,22 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         fit.evaluations = evs.len();
         fit.failed_evaluations = evs.iter().filter(|e| e.failures > 0).count();
         fit.failed_solves += evs.iter().map(|e| e.failures).sum::<usize>();
-        let chi: Vec<(f64, f64, f64)> = evs
+        // The profile uses this fit's own grids (sweep 1 and its sweep 2), where every
+        // parameter value was tried against the other's full axis.
+        let mut grid: Vec<(f64, f64)> = a1
             .iter()
-            .filter_map(|e| {
-                e.error2(&p.points, mu0)
-                    .map(|v| (e.alpha, e.beta, v / (sigma * sigma)))
+            .flat_map(|&a| b1.iter().map(move |&b| (a, b)))
+            .collect();
+        if let Some((aa, bb)) = &second_axes[k].1 {
+            grid.extend(aa.iter().flat_map(|&a| bb.iter().map(move |&b| (a, b))));
+        }
+        let chi: Vec<(f64, f64, f64)> = grid
+            .iter()
+            .filter_map(|&(a, b)| {
+                cache
+                    .get(&key(w, a, b))
+                    .and_then(|e| e.error2(&p.points, mu0))
+                    .map(|v| (a, b, v / (sigma * sigma)))
             })
             .collect();
         fit.chi2_min = chi.iter().map(|c| c.2).reduce(f64::min);
@@ -508,6 +534,15 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
             profile_interval(&chi.iter().map(|c| (c.0, c.2)).collect::<Vec<_>>(), 3.84);
         let (blo_ci, bhi_ci, brise) =
             profile_interval(&chi.iter().map(|c| (c.1, c.2)).collect::<Vec<_>>(), 3.84);
+        let dof = (p.points.len() as f64 - 2.0).max(1.0);
+        fit.birge_ratio = fit.chi2_min.map_or(1.0, |c| (c / dof).max(1.0));
+        let scaled = 3.84 * fit.birge_ratio;
+        let (a0, a1s, _) =
+            profile_interval(&chi.iter().map(|c| (c.0, c.2)).collect::<Vec<_>>(), scaled);
+        let (b0, b1s, _) =
+            profile_interval(&chi.iter().map(|c| (c.1, c.2)).collect::<Vec<_>>(), scaled);
+        fit.alpha_ci_scaled = (a0, a1s);
+        fit.beta_ci_scaled = (b0, b1s);
         fit.alpha_ci = (alo_ci, ahi_ci);
         fit.beta_ci = (blo_ci, bhi_ci);
         fit.alpha_profile_rise = arise;

@@ -16,7 +16,8 @@ pub fn tables(m: &Measurements, s: &Study, cfg: &StudyConfig) -> Vec<Table> {
     let inputs = serde_json::to_string(&m.inputs).unwrap_or_default();
     let config = serde_json::to_string(&json!({
         "alpha_um": cfg.fit.alpha_um, "beta_Pa": cfg.fit.beta_pa, "grid_points": cfg.fit.grid_points,
-        "mu0_sensitivity": cfg.fit.mu0_sensitivity, "mu0_override": cfg.fit.mu0_override,
+        "mu0_sensitivity": cfg.fit.mu0_sensitivity,
+        "mu0_sensitivity_override": cfg.fit.mu0_sensitivity_override, "mu0_override": cfg.fit.mu0_override,
         "measurement_ci95": cfg.fit.measurement_ci95, "refine": cfg.fit.refine,
         "grid_spacing_um": cfg.fit.grid_spacing_um,
     }))
@@ -61,6 +62,12 @@ pub fn tables(m: &Measurements, s: &Study, cfg: &StudyConfig) -> Vec<Table> {
             .push(Column::f64_opt("alpha_ci95_high_m", "m", "", o(|x| x.alpha_ci.1)))
             .push(Column::f64_opt("beta_ci95_low_Pa", "Pa", "", o(|x| x.beta_ci.0)))
             .push(Column::f64_opt("beta_ci95_high_Pa", "Pa", "", o(|x| x.beta_ci.1)))
+            .push(Column::f64("birge_ratio", "1", "max(1, chi2_min/dof): misfit beyond the stated measurement error", f.iter().map(|x| x.birge_ratio).collect()))
+            .push(Column::f64_opt("alpha_ci95_scaled_low_m", "m", "profile interval with delta chi^2 = 3.84 x Birge ratio", o(|x| x.alpha_ci_scaled.0)))
+            .push(Column::f64_opt("alpha_ci95_scaled_high_m", "m", "", o(|x| x.alpha_ci_scaled.1)))
+            .push(Column::f64_opt("beta_ci95_scaled_low_Pa", "Pa", "", o(|x| x.beta_ci_scaled.0)))
+            .push(Column::f64_opt("beta_ci95_scaled_high_Pa", "Pa", "", o(|x| x.beta_ci_scaled.1)))
+            .push(Column::bool("beta_determined_scaled", "both ends of the scaled beta interval inside the searched range", f.iter().map(|x| x.beta_ci_scaled.0.is_some() && x.beta_ci_scaled.1.is_some()).collect()))
             .push(Column::bool("alpha_determined", "both ends of the alpha interval inside the searched range", f.iter().map(|x| x.alpha_ci.0.is_some() && x.alpha_ci.1.is_some()).collect()))
             .push(Column::bool("beta_determined", "both ends of the beta interval inside the searched range", f.iter().map(|x| x.beta_ci.0.is_some() && x.beta_ci.1.is_some()).collect()))
             .push(Column::f64("beta_profile_rise", "1", "rise of the beta profile chi^2 across the searched beta range (< 3.84: not determined at all)", f.iter().map(|x| x.beta_profile_rise).collect()))
@@ -265,6 +272,9 @@ pub fn fits_json(s: &Study) -> Vec<serde_json::Value> {
                 "alpha_ci95_um": [f.alpha_ci.0.map(um), f.alpha_ci.1.map(um)],
                 "beta_ci95_Pa": [f.beta_ci.0, f.beta_ci.1],
                 "beta_determined": f.beta_ci.0.is_some() && f.beta_ci.1.is_some(),
+                "birge_ratio": f.birge_ratio,
+                "alpha_ci95_scaled_um": [f.alpha_ci_scaled.0.map(um), f.alpha_ci_scaled.1.map(um)],
+                "beta_ci95_scaled_Pa": [f.beta_ci_scaled.0, f.beta_ci_scaled.1],
                 "failed_solves": f.failed_solves,
             })
         })
