@@ -37,6 +37,23 @@ pub fn with_jobs<T: Send>(jobs: Option<usize>, f: impl FnOnce() -> T + Send) -> 
     Ok(pool.install(f))
 }
 
+/// Print every reject and turn rejected files into the partial exit status.
+fn report_rejects(m: &crate::pipeline::ingest::Measurements) -> Result<(), Error> {
+    for r in &m.rejects {
+        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
+        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
+    }
+    let failed = m.rejected_files();
+    if failed > 0 {
+        return Err(Error::Partial {
+            failed,
+            total: m.inputs.len(),
+            what: "input files",
+        });
+    }
+    Ok(())
+}
+
 /// Read a pipeline file (`[fit]`, `[predict]`); unknown keys are errors.
 pub fn load_study_config(path: &std::path::Path) -> Result<crate::fit::study::StudyConfig, Error> {
     let text = std::fs::read_to_string(path)
@@ -86,19 +103,7 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
         tables.len(),
         args.out.display()
     );
-    for r in &m.rejects {
-        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
-        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
-    }
-    let failed = m.rejected_files();
-    if failed > 0 {
-        return Err(Error::Partial {
-            failed,
-            total: m.inputs.len(),
-            what: "input files",
-        });
-    }
-    Ok(())
+    report_rejects(&m)
 }
 
 fn ingest(args: &IngestArgs) -> Result<(), Error> {
@@ -125,19 +130,7 @@ fn ingest(args: &IngestArgs) -> Result<(), Error> {
         tables.len(),
         args.out.display()
     );
-    for r in &m.rejects {
-        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
-        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
-    }
-    let failed = m.rejected_files();
-    if failed > 0 {
-        return Err(Error::Partial {
-            failed,
-            total: m.inputs.len(),
-            what: "input files",
-        });
-    }
-    Ok(())
+    report_rejects(&m)
 }
 
 fn inspect(args: &InspectArgs) -> Result<(), Error> {

@@ -156,6 +156,59 @@ impl BandMatrix {
     }
 }
 
+/// One column of `gbtf2`: pivot search, row interchange, scaling, rank-1 update.
+/// `ju` tracks the last column touched by interchanges so far.
+fn eliminate_column(
+    j: usize,
+    n: usize,
+    kl: usize,
+    ku: usize,
+    data: &mut [f64],
+    pivots: &mut [usize],
+    ju: &mut usize,
+) -> Result<(), BandedError> {
+    let ld = 2 * kl + ku + 1;
+    let kv = kl + ku;
+    let km = kl.min(n - 1 - j);
+    let col = j * ld + kv; // diagonal of column j
+    let mut jp = 0usize;
+    let mut best = data[col].abs();
+    for r in 1..=km {
+        let v = data[col + r].abs();
+        if v > best {
+            best = v;
+            jp = r;
+        }
+    }
+    pivots[j] = j + jp;
+    if best == 0.0 || !best.is_finite() {
+        return Err(BandedError::Singular { column: j });
+    }
+    *ju = (*ju).max((j + ku + jp).min(n - 1));
+    if jp != 0 {
+        for c in j..=*ju {
+            let a = c * ld + kv + j - c;
+            data.swap(a, a + jp);
+        }
+    }
+    if km > 0 {
+        let inv = 1.0 / data[col];
+        for r in 1..=km {
+            data[col + r] *= inv;
+        }
+        for c in (j + 1)..=*ju {
+            let base = c * ld + kv + j - c;
+            let a = data[base];
+            if a != 0.0 {
+                for r in 1..=km {
+                    data[base + r] -= data[col + r] * a;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn factor_general(
     n: usize,
     kl: usize,
@@ -163,47 +216,9 @@ fn factor_general(
     data: &mut [f64],
     pivots: &mut [usize],
 ) -> Result<(), BandedError> {
-    let ld = 2 * kl + ku + 1;
-    let kv = kl + ku;
     let mut ju = 0usize;
     for j in 0..n {
-        let km = kl.min(n - 1 - j);
-        let col = j * ld + kv; // diagonal of column j
-        let mut jp = 0usize;
-        let mut best = data[col].abs();
-        for r in 1..=km {
-            let v = data[col + r].abs();
-            if v > best {
-                best = v;
-                jp = r;
-            }
-        }
-        pivots[j] = j + jp;
-        if best == 0.0 || !best.is_finite() {
-            return Err(BandedError::Singular { column: j });
-        }
-        ju = ju.max((j + ku + jp).min(n - 1));
-        if jp != 0 {
-            for c in j..=ju {
-                let a = c * ld + kv + j - c;
-                data.swap(a, a + jp);
-            }
-        }
-        if km > 0 {
-            let inv = 1.0 / data[col];
-            for r in 1..=km {
-                data[col + r] *= inv;
-            }
-            for c in (j + 1)..=ju {
-                let base = c * ld + kv + j - c;
-                let a = data[base];
-                if a != 0.0 {
-                    for r in 1..=km {
-                        data[base + r] -= data[col + r] * a;
-                    }
-                }
-            }
-        }
+        eliminate_column(j, n, kl, ku, data, pivots, &mut ju)?;
     }
     Ok(())
 }
@@ -264,45 +279,9 @@ fn factor_band<const KL: usize, const KU: usize>(
             }
         }
     }
-    // Tail: continue with the general loop over the remaining columns.
+    // Tail: the last KL columns have a shorter sub-diagonal.
     for j in body..n {
-        let km = KL.min(n - 1 - j);
-        let col = j * ld + kv;
-        let mut jp = 0usize;
-        let mut best = data[col].abs();
-        for r in 1..=km {
-            let v = data[col + r].abs();
-            if v > best {
-                best = v;
-                jp = r;
-            }
-        }
-        pivots[j] = j + jp;
-        if best == 0.0 || !best.is_finite() {
-            return Err(BandedError::Singular { column: j });
-        }
-        ju = ju.max((j + KU + jp).min(n - 1));
-        if jp != 0 {
-            for c in j..=ju {
-                let a = c * ld + kv + j - c;
-                data.swap(a, a + jp);
-            }
-        }
-        if km > 0 {
-            let inv = 1.0 / data[col];
-            for r in 1..=km {
-                data[col + r] *= inv;
-            }
-            for c in (j + 1)..=ju {
-                let base = c * ld + kv + j - c;
-                let a = data[base];
-                if a != 0.0 {
-                    for r in 1..=km {
-                        data[base + r] -= data[col + r] * a;
-                    }
-                }
-            }
-        }
+        eliminate_column(j, n, KL, KU, data, pivots, &mut ju)?;
     }
     Ok(())
 }
