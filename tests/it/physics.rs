@@ -424,8 +424,8 @@ fn results_do_not_depend_on_solver_tolerance_or_air_gap_floor() {
 fn pressures_do_not_oscillate_at_15_m_per_s() {
     // The foil bearing's exit region has a physical, damped ripple of wavelength
     // ~2π h (T/6μaU)^(1/3) (millimetres). A numerical oscillation would put local
-    // extrema on neighbouring nodes; require them to be at least 20 nodes apart, and
-    // the same ripple on a grid twice as fine.
+    // extrema (turns of more than 1 Pa) on neighbouring nodes; require them to be at
+    // least 20 nodes apart, and the same ripple on a grid twice as fine.
     let extrema_positions = |dx: f64, web: Option<usize>| -> Vec<f64> {
         let (mut case, t) = match web {
             None => (fig2_case(dx), 175.0),
@@ -436,10 +436,27 @@ fn pressures_do_not_oscillate_at_15_m_per_s() {
         let p = sim.solve(15.0).unwrap();
         let pr = &p.profiles.air_pressure;
         assert!(pr.iter().all(|&a| a > 0.0));
-        (1..pr.len() - 1)
-            .filter(|&i| (pr[i + 1] - pr[i]) * (pr[i] - pr[i - 1]) < 0.0)
-            .map(|i| p.profiles.x[i])
-            .collect()
+        // Extrema with hysteresis: a turn counts once the pressure has moved back by more
+        // than 1 Pa (the solver resolves p to ~0.1 Pa; flat plateaus wiggle below that).
+        let mut out = Vec::new();
+        let (mut ext, mut ext_i, mut dir) = (pr[0], 0usize, 0i8);
+        for (i, &v) in pr.iter().enumerate() {
+            match dir {
+                0 if (v - ext).abs() > 1.0 => dir = if v > ext { 1 } else { -1 },
+                1 if v > ext => {}
+                -1 if v < ext => {}
+                1 | -1 if (v - ext).abs() > 1.0 => {
+                    out.push(p.profiles.x[ext_i]);
+                    dir = -dir;
+                }
+                _ => {}
+            }
+            if (dir == 1 && v >= ext) || (dir == -1 && v <= ext) || dir == 0 {
+                ext = v;
+                ext_i = i;
+            }
+        }
+        out
     };
     for web in [None, Some(4usize)] {
         let coarse = extrema_positions(50e-6, web);
