@@ -90,28 +90,6 @@ impl BandMatrix {
         }
     }
 
-    /// Scale every row by the inverse of its largest magnitude (before factorisation)
-    /// and return the scales in `s`. Partial pivoting is not invariant under row
-    /// scaling; equilibrated rows make its pivot choices meaningful when the rows of a
-    /// system live on very different scales. A zero row keeps scale 1.
-    pub fn equilibrate_rows(&mut self, s: &mut [f64]) {
-        for i in 0..self.n {
-            let lo = i.saturating_sub(self.kl);
-            let hi = (i + self.ku).min(self.n - 1);
-            let m = (lo..=hi).fold(0.0f64, |m, j| m.max(self.data[self.idx(i, j)].abs()));
-            let si = if m > 0.0 && m.is_finite() {
-                1.0 / m
-            } else {
-                1.0
-            };
-            s[i] = si;
-            for j in lo..=hi {
-                let k = self.idx(i, j);
-                self.data[k] *= si;
-            }
-        }
-    }
-
     /// y = A·x (before factorisation).
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         for (i, yi) in y.iter_mut().enumerate().take(self.n) {

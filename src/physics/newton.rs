@@ -95,8 +95,6 @@ pub struct NewtonWorkspace {
     jac_trial: BandMatrix,
     r: Vec<f64>,
     r_trial: Vec<f64>,
-    /// Row equilibration of the current Jacobian, applied to every right-hand side.
-    row_scale: Vec<f64>,
     dx: Vec<f64>,
     dbar: Vec<f64>,
     trial: Vec<f64>,
@@ -109,7 +107,6 @@ impl NewtonWorkspace {
             jac_trial: BandMatrix::zeros(n, kl, ku),
             r: vec![0.0; n],
             r_trial: vec![0.0; n],
-            row_scale: vec![1.0; n],
             dx: vec![0.0; n],
             dbar: vec![0.0; n],
             trial: vec![0.0; n],
@@ -155,13 +152,12 @@ pub fn solve<S: BandedSystem>(
             report.status = NewtonStatus::NonFiniteResidual;
             return report;
         }
-        ws.jac.equilibrate_rows(&mut ws.row_scale);
         if let Err(BandedError::Singular { .. }) = ws.jac.factor() {
             report.status = NewtonStatus::SingularJacobian;
             return report;
         }
         for i in 0..n {
-            ws.dx[i] = -ws.r[i] * ws.row_scale[i];
+            ws.dx[i] = -ws.r[i];
         }
         ws.jac.solve_in_place(&mut ws.dx);
         let ndx = max_norm(&ws.dx);
@@ -198,8 +194,8 @@ pub fn solve<S: BandedSystem>(
                 lambda *= 0.5;
                 continue;
             }
-            for ((d, r), s) in ws.dbar.iter_mut().zip(&ws.r_trial).zip(&ws.row_scale) {
-                *d = -*r * *s;
+            for (d, r) in ws.dbar.iter_mut().zip(&ws.r_trial) {
+                *d = -*r;
             }
             ws.jac.solve_in_place(&mut ws.dbar);
             let nbar = max_norm(&ws.dbar);
