@@ -29,6 +29,9 @@ pub struct BandMatrix {
     /// 1/U(j, j) after factorisation: back substitution multiplies instead of dividing,
     /// which takes the division latency off its serial dependency chain.
     inv_diag: Vec<f64>,
+    /// Upper bandwidth of U after factorisation: ku when pivoting swapped no rows (the
+    /// usual case here), up to kl + ku otherwise. The back substitution loops over it.
+    u_width: usize,
     factored: bool,
 }
 
@@ -44,6 +47,7 @@ impl BandMatrix {
             data: vec![0.0; ld * n],
             pivots: vec![0; n],
             inv_diag: vec![0.0; n],
+            u_width: kl + ku,
             factored: false,
         }
     }
@@ -54,6 +58,11 @@ impl BandMatrix {
 
     pub fn bandwidths(&self) -> (usize, usize) {
         (self.kl, self.ku)
+    }
+
+    /// Upper bandwidth of U after `factor` (ku without row interchanges).
+    pub fn upper_bandwidth(&self) -> usize {
+        self.u_width
     }
 
     /// Reset to zero (keeps the allocation).
@@ -111,8 +120,11 @@ impl BandMatrix {
         let r = match (self.kl, self.ku) {
             (4, 4) => factor_band::<4, 4>(self.n, &mut self.data, &mut self.pivots),
             (2, 2) => factor_band::<2, 2>(self.n, &mut self.data, &mut self.pivots),
-            _ => factor_general(self.n, self.kl, self.ku, &mut self.data, &mut self.pivots),
+            _ => factor_general(self.n, self.kl, self.ku, &mut self.data, &mut self.pivots)
+                .map(|_| self.kl + self.ku),
         };
+        self.u_width = *r.as_ref().unwrap_or(&(self.kl + self.ku));
+        let r = r.map(|_| ());
         if r.is_ok() {
             let kv = self.kl + self.ku;
             for j in 0..self.n {
@@ -127,8 +139,14 @@ impl BandMatrix {
     pub fn solve_in_place(&self, b: &mut [f64]) {
         debug_assert!(self.factored, "solve before factor");
         match (self.kl, self.ku) {
-            (4, 4) => solve_band::<4, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
-            (2, 2) => solve_band::<2, 2>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
+            (4, 4) if self.u_width <= 4 => {
+                solve_band::<4, 4, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b)
+            }
+            (4, 4) => solve_band::<4, 4, 8>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
+            (2, 2) if self.u_width <= 2 => {
+                solve_band::<2, 2, 2>(self.n, &self.data, &self.pivots, &self.inv_diag, b)
+            }
+            (2, 2) => solve_band::<2, 2, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
             _ => solve_general(self.n, self.kl, self.ku, &self.data, &self.pivots, b),
         }
     }
@@ -203,17 +221,19 @@ fn factor_general(
 
 /// `factor_general` with the bandwidths known at compile time; the last KL columns
 /// (shorter sub-diagonal) go through the general code.
+/// Returns the upper bandwidth U actually reached (KU when no row was interchanged).
 fn factor_band<const KL: usize, const KU: usize>(
     n: usize,
     data: &mut [f64],
     pivots: &mut [usize],
-) -> Result<(), BandedError> {
+) -> Result<usize, BandedError> {
     let ld = 2 * KL + KU + 1;
     let kv = KL + KU;
     if n <= KL + 1 {
-        return factor_general(n, KL, KU, data, pivots);
+        return factor_general(n, KL, KU, data, pivots).map(|_| kv);
     }
     let mut ju = 0usize;
+    let mut width = KU;
     let body = n - KL; // columns with a full sub-diagonal
     for j in 0..body {
         let col = j * ld + kv;
@@ -231,6 +251,7 @@ fn factor_band<const KL: usize, const KU: usize>(
             return Err(BandedError::Singular { column: j });
         }
         ju = ju.max((j + KU + jp).min(n - 1));
+        width = width.max(ju - j);
         if jp != 0 {
             for c in j..=ju {
                 let a = c * ld + kv + j - c;
@@ -260,8 +281,9 @@ fn factor_band<const KL: usize, const KU: usize>(
     // Tail: the last KL columns have a shorter sub-diagonal.
     for j in body..n {
         eliminate_column(j, n, KL, KU, data, pivots, &mut ju)?;
+        width = width.max(ju - j);
     }
-    Ok(())
+    Ok(width)
 }
 
 fn solve_general(n: usize, kl: usize, ku: usize, data: &[f64], pivots: &[usize], b: &mut [f64]) {
@@ -294,7 +316,8 @@ fn solve_general(n: usize, kl: usize, ku: usize, data: &[f64], pivots: &[usize],
     }
 }
 
-fn solve_band<const KL: usize, const KU: usize>(
+/// `UW` is the upper bandwidth of U to sweep in the back substitution (≤ KL + KU).
+fn solve_band<const KL: usize, const KU: usize, const UW: usize>(
     n: usize,
     data: &[f64],
     pivots: &[usize],
@@ -334,15 +357,16 @@ fn solve_band<const KL: usize, const KU: usize>(
             b[j + r] -= data[col + r] * bj;
         }
     }
-    // Back substitution: column j of U holds rows j − kv ..= j.
+    // Back substitution: column j of U holds rows j − UW ..= j (the entries above are
+    // zero when no interchange widened U).
     for j in (kv..n).rev() {
         let col = j * ld + kv;
-        // SAFETY: kv <= j < n, so j − kv + r < n and col − kv + r < n·ld.
+        // SAFETY: UW <= kv <= j < n, so j − UW + r < n and col − UW + r < n·ld.
         unsafe {
             let bj = *b.get_unchecked(j) * *inv_diag.get_unchecked(j);
             *b.get_unchecked_mut(j) = bj;
-            for r in 0..kv {
-                *b.get_unchecked_mut(j - kv + r) -= *data.get_unchecked(col - kv + r) * bj;
+            for r in 0..UW {
+                *b.get_unchecked_mut(j - UW + r) -= *data.get_unchecked(col - UW + r) * bj;
             }
         }
     }
@@ -401,6 +425,31 @@ mod tests {
             .map(|(u, v)| (u - v).abs())
             .fold(0.0, f64::max);
         assert!(err < 1e-9, "max error {err}");
+    }
+
+    #[test]
+    fn diagonally_dominant_system_keeps_the_narrow_u_band() {
+        let (n, kl, ku) = (50, 4, 4);
+        let mut a = BandMatrix::zeros(n, kl, ku);
+        let mut s = 3u64;
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+                a.add(i, j, if i == j { 20.0 } else { lcg(&mut s) });
+            }
+        }
+        let x_true: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+        let mut b = vec![0.0; n];
+        a.mul_vec(&x_true, &mut b);
+        let mut lu = a.clone();
+        lu.factor().unwrap();
+        assert_eq!(lu.u_width, ku, "no interchange expected");
+        lu.solve_in_place(&mut b);
+        let err = b
+            .iter()
+            .zip(&x_true)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-12, "max error {err}");
     }
 
     #[test]
