@@ -189,25 +189,14 @@ impl Model {
         })
     }
 
-    fn system<'a>(
-        &'a self,
-        stage: Stage,
-        speed: f64,
-        tension: &'a [f64],
-        q: Option<&'a Quiescent>,
-    ) -> System<'a> {
-        let (w_ref, pc_ref): (&[f64], &[f64]) = match q {
-            Some(q) => (&q.displacement, &q.contact_pressure),
-            None => (&[], &[]),
-        };
+    fn system<'a>(&'a self, speed: f64, tension: &'a [f64], q: &'a Quiescent) -> System<'a> {
         System {
             grid: &self.grid,
             coef: &self.coef,
-            stage,
             speed,
             tension,
-            w_ref,
-            pc_ref,
+            w_ref: &q.displacement,
+            pc_ref: &q.contact_pressure,
             extras: &self.extras,
         }
     }
@@ -297,7 +286,7 @@ impl Model {
         ws: &mut NewtonWorkspace,
     ) -> NewtonReport {
         let tfield = vec![q.tension; self.grid.n];
-        let sys = self.system(Stage::Coupled, speed, &tfield, Some(q));
+        let sys = self.system(speed, &tfield, q);
         newton::solve(&sys, x, &self.newton, ws)
     }
 

@@ -155,18 +155,17 @@ impl Coefficients {
     }
 }
 
-/// One discretised problem: a stage at a speed and tension, about a reference state.
+/// The coupled problem at a speed and tension, about the quiescent state.
 pub struct System<'a> {
     pub grid: &'a Grid,
     pub coef: &'a Coefficients,
-    pub stage: Stage,
     /// Transport speed V (m/s); Vw = Vr = V.
     pub speed: f64,
     /// Tension at each node (N/m).
     pub tension: &'a [f64],
-    /// Reference displacement w_q (m) in the coupled stage; ignored in the quiescent one.
+    /// Quiescent displacement w_q (m).
     pub w_ref: &'a [f64],
-    /// Quiescent contact pressure Pc(w_q + δ) (Pa) in the coupled stage.
+    /// Quiescent contact pressure Pc(w_q + δ) (Pa).
     pub pc_ref: &'a [f64],
     pub extras: &'a [Box<dyn ExtraTerm>],
 }
@@ -238,67 +237,59 @@ impl BandedSystem for System<'_> {
         let n = g.n;
         let c = self.coef;
         let patm = c.air.ambient_pressure;
-        let coupled = self.stage == Stage::Coupled;
         let kn = self.kn();
         let sigma = self.sigma();
 
-        // --- Reynolds rows ---------------------------------------------------------------
-        if coupled {
-            // Face fluxes computed once per face and scattered to both neighbours.
-            let (mut h_prev, mut dh_prev) = self.gap(x, 0);
-            r[0] = x[0] - 1.0;
-            r[2 * (n - 1)] = x[2 * (n - 1)] - 1.0;
-            for i in 1..n - 1 {
-                r[2 * i] = 0.0;
-            }
-            if let Some(j) = jac.as_deref_mut() {
-                j.add(0, 0, 1.0);
-                j.add(2 * (n - 1), 2 * (n - 1), 1.0);
-            }
-            for f in 0..n - 1 {
-                let (a, b) = (f, f + 1);
-                let (hb, dhb) = self.gap(x, b);
-                let ff = face_flux(x[2 * a], x[2 * b], h_prev, hb, kn, sigma);
-                // + into row a (outflow face), − into row b (inflow face)
-                for (row, sign) in [(a, 1.0), (b, -1.0)] {
-                    if row == 0 || row == n - 1 {
-                        continue;
-                    }
-                    let sign = sign * c.reynolds_scale[row];
-                    r[2 * row] += sign * ff[0];
-                    if let Some(j) = jac.as_deref_mut() {
-                        j.add(2 * row, 2 * a, sign * ff[1]);
-                        j.add(2 * row, 2 * b, sign * ff[2]);
-                        j.add(2 * row, 2 * a + 1, sign * ff[3] * dh_prev);
-                        j.add(2 * row, 2 * b + 1, sign * ff[4] * dhb);
-                    }
+        // --- Reynolds rows: face fluxes computed once per face, scattered to both nodes.
+        let (mut h_prev, mut dh_prev) = self.gap(x, 0);
+        r[0] = x[0] - 1.0;
+        r[2 * (n - 1)] = x[2 * (n - 1)] - 1.0;
+        for i in 1..n - 1 {
+            r[2 * i] = 0.0;
+        }
+        if let Some(j) = jac.as_deref_mut() {
+            j.add(0, 0, 1.0);
+            j.add(2 * (n - 1), 2 * (n - 1), 1.0);
+        }
+        for f in 0..n - 1 {
+            let (a, b) = (f, f + 1);
+            let (hb, dhb) = self.gap(x, b);
+            let ff = face_flux(x[2 * a], x[2 * b], h_prev, hb, kn, sigma);
+            // + into row a (outflow face), − into row b (inflow face)
+            for (row, sign) in [(a, 1.0), (b, -1.0)] {
+                if row == 0 || row == n - 1 {
+                    continue;
                 }
-                h_prev = hb;
-                dh_prev = dhb;
-            }
-        } else {
-            for i in 0..n {
-                r[2 * i] = x[2 * i] - 1.0;
+                let sign = sign * c.reynolds_scale[row];
+                r[2 * row] += sign * ff[0];
                 if let Some(j) = jac.as_deref_mut() {
-                    j.add(2 * i, 2 * i, 1.0);
+                    j.add(2 * row, 2 * a, sign * ff[1]);
+                    j.add(2 * row, 2 * b, sign * ff[2]);
+                    j.add(2 * row, 2 * a + 1, sign * ff[3] * dh_prev);
+                    j.add(2 * row, 2 * b + 1, sign * ff[4] * dhb);
+                }
+            }
+            h_prev = hb;
+            dh_prev = dhb;
+        }
+        for e in self.extras {
+            for i in 1..n - 1 {
+                let (v, dp, dw) = e.reynolds(i, x[2 * i], x[2 * i + 1]);
+                let s = c.reynolds_scale[i];
+                r[2 * i] += s * v;
+                if let Some(j) = jac.as_deref_mut() {
+                    j.add(2 * i, 2 * i, s * dp);
+                    j.add(2 * i, 2 * i + 1, s * dw);
                 }
             }
         }
 
-        // --- Web rows --------------------------------------------------------------------
+        // --- Web rows, about the quiescent state: u = w − w_q.
         let dx2 = g.dx * g.dx;
         let bend = c.bending * W_SCALE / (dx2 * dx2) / patm;
-        let (w_ref, pc_ref): (&[f64], &[f64]) = if coupled {
-            (self.w_ref, self.pc_ref)
-        } else {
-            (&[], &[])
-        };
-        let uv: Vec<f64> = if coupled {
-            (0..n).map(|k| x[2 * k + 1] - w_ref[k] / W_SCALE).collect()
-        } else {
-            (0..n).map(|k| x[2 * k + 1]).collect()
-        };
-        let u = |k: usize| -> f64 { uv[k] };
+        let u: Vec<f64> = (0..n)
+            .map(|k| x[2 * k + 1] - self.w_ref[k] / W_SCALE)
+            .collect();
         r[1] = x[1];
         r[2 * n - 1] = x[2 * n - 1];
         if let Some(j) = jac.as_deref_mut() {
@@ -308,35 +299,23 @@ impl BandedSystem for System<'_> {
         for i in 1..n - 1 {
             let row = 2 * i + 1;
             let t = self.tension[i];
-            let membrane = if coupled {
-                c.areal_mass * self.speed * self.speed - t
-            } else {
-                -t
-            } * W_SCALE
-                / dx2
-                / patm;
+            let membrane = (c.areal_mass * self.speed * self.speed - t) * W_SCALE / dx2 / patm;
             let (idx4, c4) = fourth_difference(i, n);
             let mut res = 0.0;
             for k in 0..5 {
-                res += bend * c4[k] * u(idx4[k]);
+                res += bend * c4[k] * u[idx4[k]];
             }
-            res += membrane * (u(i - 1) - 2.0 * u(i) + u(i + 1));
-            let shell = if coupled && c.options.shell_stiffness {
+            res += membrane * (u[i - 1] - 2.0 * u[i] + u[i + 1]);
+            let shell = if c.options.shell_stiffness {
                 c.shell[i] * W_SCALE / patm
             } else {
                 0.0
             };
-            res += shell * u(i);
+            res += shell * u[i];
             let h = self.clearance(x, i) * W_SCALE;
             let (pc, dpc) = c.contact.pressure(h);
-            res -= pc / patm;
-            if coupled {
-                res -= x[2 * i] - 1.0;
-                res += pc_ref[i] / patm;
-            } else {
-                res += t / c.radius * g.wrap_fraction[i] / patm;
-            }
-            let mut dres_dp = if coupled { -1.0 } else { 0.0 };
+            res += (self.pc_ref[i] - pc) / patm - (x[2 * i] - 1.0);
+            let mut dres_dp = -1.0;
             let mut dres_dw = shell - dpc * W_SCALE / patm;
             for e in self.extras {
                 let (v, dp, dw) = e.web(i, x[2 * i], x[2 * i + 1]);
@@ -352,22 +331,7 @@ impl BandedSystem for System<'_> {
                 j.add(row, 2 * (i - 1) + 1, membrane);
                 j.add(row, 2 * i + 1, -2.0 * membrane + dres_dw);
                 j.add(row, 2 * (i + 1) + 1, membrane);
-                if coupled {
-                    j.add(row, 2 * i, dres_dp);
-                }
-            }
-        }
-        if coupled {
-            for e in self.extras {
-                for i in 1..n - 1 {
-                    let (v, dp, dw) = e.reynolds(i, x[2 * i], x[2 * i + 1]);
-                    let s = c.reynolds_scale[i];
-                    r[2 * i] += s * v;
-                    if let Some(j) = jac.as_deref_mut() {
-                        j.add(2 * i, 2 * i, s * dp);
-                        j.add(2 * i, 2 * i + 1, s * dw);
-                    }
-                }
+                j.add(row, 2 * i, dres_dp);
             }
         }
     }
@@ -479,64 +443,80 @@ mod jacobian_tests {
             .map(|i| coef.contact.pressure(w_ref[i] + grid.delta[i]).0)
             .collect();
         let extras: Vec<Box<dyn ExtraTerm>> = Vec::new();
-        for stage in [Stage::Coupled, Stage::Quiescent] {
-            let sys = System {
-                grid: &grid,
-                coef: &coef,
-                stage,
-                speed: 3.0,
-                tension: &tension,
-                w_ref: &w_ref,
-                pc_ref: &pc_ref,
-                extras: &extras,
-            };
-            let mut x = vec![0.0; 2 * n];
-            for i in 0..n {
-                x[2 * i] = 1.0 + 0.3 * (i as f64 * 0.21).cos();
-                x[2 * i + 1] = 1.5 + 2.0 * (i as f64 * 0.13).sin();
-            }
-            let mut r = vec![0.0; 2 * n];
-            let mut jac = BandMatrix::zeros(2 * n, 4, 4);
-            sys.assemble(&x, &mut r, Some(&mut jac));
-            let row_scale: Vec<f64> = (0..2 * n)
-                .map(|i| (0..2 * n).map(|j| jac.get(i, j).abs()).fold(0.0, f64::max))
-                .collect();
-            let mut worst = 0.0f64;
-            let (mut rp, mut rm) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
-            for col in 0..2 * n {
-                let e = 1e-6 * (1.0 + x[col].abs());
-                let mut xp = x.clone();
-                xp[col] += e;
-                let mut xm = x.clone();
-                xm[col] -= e;
-                sys.assemble(&xp, &mut rp, None);
-                sys.assemble(&xm, &mut rm, None);
-                for row in 0..2 * n {
-                    let fd = (rp[row] - rm[row]) / (2.0 * e);
-                    let an = jac.get(row, col);
-                    if !jac.in_band(row, col) {
-                        assert!(
-                            fd.abs() < 1e-9,
-                            "entry ({row},{col}) outside the band: {fd}"
-                        );
-                        continue;
-                    }
-                    // Relative to the row's largest entry: the FD roundoff scales with it.
-                    let err = (fd - an).abs() / (1.0 + row_scale[row]);
-                    worst = worst.max(err);
+        let sys = System {
+            grid: &grid,
+            coef: &coef,
+            speed: 3.0,
+            tension: &tension,
+            w_ref: &w_ref,
+            pc_ref: &pc_ref,
+            extras: &extras,
+        };
+        let x: Vec<f64> = (0..2 * n)
+            .map(|k| {
+                let i = (k / 2) as f64;
+                if k % 2 == 0 {
+                    1.0 + 0.3 * (i * 0.21).cos()
+                } else {
+                    1.5 + 2.0 * (i * 0.13).sin()
                 }
+            })
+            .collect();
+        check_jacobian(&sys, &x, "coupled");
+        let q = QuiescentSystem {
+            grid: &grid,
+            coef: &coef,
+            tension: &tension,
+        };
+        let w: Vec<f64> = (0..n)
+            .map(|i| 1.5 + 2.0 * (i as f64 * 0.13).sin())
+            .collect();
+        check_jacobian(&q, &w, "quiescent");
+    }
+
+    /// Every entry of the analytic Jacobian against central differences, relative to
+    /// its row's largest entry (FD roundoff scales with it); nothing outside the band.
+    fn check_jacobian<S: BandedSystem>(sys: &S, x: &[f64], label: &str) {
+        let m = sys.dim();
+        let (kl, ku) = sys.bandwidths();
+        let mut r = vec![0.0; m];
+        let mut jac = BandMatrix::zeros(m, kl, ku);
+        sys.assemble(x, &mut r, Some(&mut jac));
+        let row_scale: Vec<f64> = (0..m)
+            .map(|i| (0..m).map(|j| jac.get(i, j).abs()).fold(0.0, f64::max))
+            .collect();
+        let mut worst = 0.0f64;
+        let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
+        for col in 0..m {
+            let e = 1e-6 * (1.0 + x[col].abs());
+            let mut xp = x.to_vec();
+            xp[col] += e;
+            let mut xm = x.to_vec();
+            xm[col] -= e;
+            sys.assemble(&xp, &mut rp, None);
+            sys.assemble(&xm, &mut rm, None);
+            for row in 0..m {
+                let fd = (rp[row] - rm[row]) / (2.0 * e);
+                if !jac.in_band(row, col) {
+                    assert!(
+                        fd.abs() < 1e-9,
+                        "{label}: ({row},{col}) outside the band: {fd}"
+                    );
+                    continue;
+                }
+                let err = (fd - jac.get(row, col)).abs() / (1.0 + row_scale[row]);
+                worst = worst.max(err);
             }
-            assert!(
-                worst < 1e-5,
-                "{stage:?}: worst relative Jacobian error {worst:.3e}"
-            );
         }
+        assert!(
+            worst < 1e-5,
+            "{label}: worst relative Jacobian error {worst:.3e}"
+        );
     }
 }
 
 /// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal.
-/// Same equations and stencils as the quiescent stage of [`System`], without the
-/// trivial pressure rows: D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap].
+/// Same stencils and load weights as [`System`], on the displacement alone: D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap].
 pub struct QuiescentSystem<'a> {
     pub grid: &'a Grid,
     pub coef: &'a Coefficients,
