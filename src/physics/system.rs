@@ -13,8 +13,8 @@
 //! discrete mass flux is the same through every face. p = Patm at both ends.
 //!
 //! **Web** (eq. 6 as fixed in the model notes): with u = w − w_q,
-//!   D u'''' + k u + (ρV² − T) u'' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ)   (coupled)
-//!   D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap]                             (quiescent)
+//!   D u'''' + k u + (ρV² − T) u'' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ)   (System)
+//!   D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap]                             (QuiescentSystem)
 //! Central differences; simple supports w = w'' = 0 at both ends via odd ghost nodes.
 //! The shell stiffness k and the belt-wrap load act on the wrap only (node weights from
 //! `Grid::wrap_fraction`).
