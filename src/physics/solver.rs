@@ -17,6 +17,8 @@ use super::system::{face_flux, Coefficients, ExtraTerm, QuiescentSystem, Stage, 
 
 /// Most step halvings allowed when continuation in speed fails.
 pub const MAX_CONTINUATION_DEPTH: usize = 24;
+/// Air-gap floor (m) the floor homotopy starts from.
+pub const HOMOTOPY_FLOOR: f64 = 0.8e-6;
 /// Fixed-point iterations allowed for the tension rule.
 pub const MAX_TENSION_ITERATIONS: usize = 40;
 /// Earlier states kept (besides the last) for the speed predictor: 2 → quadratic.
@@ -639,6 +641,64 @@ impl Simulator {
         x.iter().step_by(2).all(|&p| p > 0.0).then_some(x)
     }
 
+    /// Last resort for crushed contact: where asperities are pressed past their mean
+    /// plane the air sees the smooth gap floor, and with the default 0.05 µm floor Newton
+    /// can stall during continuation. Solve with a floor of `HOMOTOPY_FLOOR` first
+    /// (continuation in speed from the quiescent state), then lower the floor to the
+    /// model's value in steps at the target speed (halving a step that fails). The
+    /// answer is that of the model's own floor; only the path differs.
+    fn floor_homotopy(
+        &mut self,
+        q: &Quiescent,
+        speed: f64,
+    ) -> Result<(Vec<f64>, usize, usize, NewtonReport), SolveError> {
+        let target = self.model.case.numerics.air_gap_floor;
+        let start = HOMOTOPY_FLOOR.max(target);
+        let with_floor = |m: &Model, f: f64| -> Result<Model, SolveError> {
+            let mut case = m.case.clone();
+            case.numerics.air_gap_floor = f;
+            let mut model = Model::new(case, self.t_min)?;
+            model.newton = m.newton;
+            Ok(model)
+        };
+        let mut model = with_floor(&self.model, start)?;
+        let mut x = model.quiescent_state(q);
+        let (mut iterations, mut solves, mut rep) =
+            model.continue_coupled(q, 0.0, &mut x, speed, &mut self.ws)?;
+        let mut floor = start;
+        let mut ratio: f64 = 0.5;
+        while floor > target {
+            let next = (floor * ratio).max(target);
+            let trial_model = with_floor(&self.model, next)?;
+            let mut trial = x.clone();
+            let r = trial_model.solve_coupled(q, speed, &mut trial, &mut self.ws);
+            iterations += r.iterations;
+            solves += 1;
+            if r.converged() {
+                x = trial;
+                floor = next;
+                rep = r;
+                model = trial_model;
+                ratio = (ratio * ratio.sqrt()).max(0.25);
+            } else {
+                ratio = ratio.sqrt();
+                if ratio > 0.99 {
+                    return Err(SolveError::NotConverged {
+                        stage: Stage::Coupled,
+                        speed,
+                        tension: q.tension,
+                        status: r.status,
+                        iterations,
+                        residual_norm: r.residual_norm,
+                        step_norm: r.step_norm,
+                    });
+                }
+            }
+        }
+        drop(model);
+        Ok((x, iterations, solves, rep))
+    }
+
     fn solve_with(&mut self, q: &Quiescent, speed: f64) -> Result<SpeedPoint, SolveError> {
         let mut iterations = std::mem::take(&mut self.quiescent_iterations);
         let mut solves = 0;
@@ -670,37 +730,52 @@ impl Simulator {
                 }
             }
         }
-        // 3. Continuation from the quiescent state (V = 0).
+        // 3. Continuation from the quiescent state (V = 0); 4. if that fails too, a
+        // homotopy in the air-gap floor (see `floor_homotopy`).
         let (x, rep) = match outcome {
             Some(o) => o,
             None => {
                 let mut x = self.model.quiescent_state(q);
-                let (it, s, rep) = self
+                match self
                     .model
                     .continue_coupled(q, 0.0, &mut x, speed, &mut self.ws)
-                    .map_err(|e| match e {
-                        SolveError::NotConverged {
-                            stage,
-                            speed,
-                            tension,
-                            status,
-                            iterations: it,
-                            residual_norm,
-                            step_norm,
-                        } => SolveError::NotConverged {
-                            stage,
-                            speed,
-                            tension,
-                            status,
-                            iterations: iterations + it,
-                            residual_norm,
-                            step_norm,
-                        },
-                        other => other,
-                    })?;
-                iterations += it;
-                solves += s;
-                (x, rep)
+                {
+                    Ok((it, s, rep)) => {
+                        iterations += it;
+                        solves += s;
+                        (x, rep)
+                    }
+                    Err(SolveError::NotConverged {
+                        stage,
+                        speed,
+                        tension,
+                        status,
+                        iterations: it,
+                        residual_norm,
+                        step_norm,
+                    }) => {
+                        iterations += it;
+                        match self.floor_homotopy(q, speed) {
+                            Ok((x, it, s, rep)) => {
+                                iterations += it;
+                                solves += s;
+                                (x, rep)
+                            }
+                            Err(_) => {
+                                return Err(SolveError::NotConverged {
+                                    stage,
+                                    speed,
+                                    tension,
+                                    status,
+                                    iterations,
+                                    residual_norm,
+                                    step_norm,
+                                })
+                            }
+                        }
+                    }
+                    Err(e) => return Err(e),
+                }
             }
         };
         let (profiles, tr) = self.model.evaluate(q, speed, &x)?;
@@ -813,4 +888,30 @@ pub fn lift_off_speed(
         }
     }
     Ok((a * b).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_homotopy_lands_on_the_same_solution_as_continuation() {
+        let case = Case {
+            roller: Roller::try_new(0.0508, std::f64::consts::FRAC_PI_2).unwrap(),
+            web: Web::try_new(10e-6, 4.83e9, 0.3, 0.0, 0.75).unwrap(),
+            contact: Parabolic::try_new(3e-6, 10e6).unwrap(),
+            mu0: 0.2,
+            air: Air::STANDARD,
+            numerics: Numerics::default(),
+            options: PhysicsOptions::default(),
+        };
+        let mut sim = Simulator::new(case, TensionRule::Fixed(175.0)).unwrap();
+        sim.model.newton.step_tolerance = 1e-10;
+        let direct = sim.solve(0.75).unwrap();
+        let q = sim.quiescent(175.0).unwrap().clone();
+        let (x, ..) = sim.floor_homotopy(&q, 0.75).unwrap();
+        let (_, tr) = sim.model.evaluate(&q, 0.75, &x).unwrap();
+        assert!((tr.mid_wrap_clearance - direct.mid_wrap_clearance).abs() < 1e-12);
+        assert!((tr.mu_ratio - direct.mu_ratio).abs() < 1e-9);
+    }
 }
