@@ -183,6 +183,62 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                 out.display()
             );
         }
+        SynthCommand::Compression {
+            alpha_um,
+            beta_pa,
+            plies,
+            web_id,
+            out,
+            seed,
+        } => {
+            if !(*alpha_um > 0.0 && *beta_pa > 0.0 && *plies >= 1) {
+                return Err(Error::Usage(
+                    "--alpha-um, --beta-pa and --plies must be > 0".into(),
+                ));
+            }
+            let mut rng = crate::rng::Rng::new(*seed);
+            let text = crate::synth::compression_log(
+                &mut rng,
+                web_id,
+                "stack1",
+                *plies,
+                alpha_um * 1e-6,
+                *beta_pa,
+            );
+            crate::synth::writers::write_file(out, text.as_bytes()).map_err(|e| io(out, e))?;
+        }
+        SynthCommand::Friction {
+            mu_kinetic,
+            web_id,
+            out,
+            seed,
+        } => {
+            if !(*mu_kinetic > 0.0 && *mu_kinetic < 2.0) {
+                return Err(Error::Usage("--mu-kinetic must lie in (0, 2)".into()));
+            }
+            let mut rng = crate::rng::Rng::new(*seed);
+            let text = crate::synth::friction_log(&mut rng, web_id, "strip1", *mu_kinetic);
+            crate::synth::writers::write_file(out, text.as_bytes()).map_err(|e| io(out, e))?;
+        }
+        SynthCommand::Traction {
+            mu_d,
+            speed_m_per_s,
+            web_id,
+            out,
+            seed,
+        } => {
+            if !(*mu_d >= 0.0 && *mu_d < 2.0 && *speed_m_per_s > 0.0) {
+                return Err(Error::Usage(
+                    "--mu-d must lie in [0, 2) and --speed-m-per-s be > 0".into(),
+                ));
+            }
+            let mut rng = crate::rng::Rng::new(*seed);
+            let test_id = format!("{web_id}-v{speed_m_per_s:.2}");
+            let ramps = [Some(*mu_d); 3];
+            let text =
+                crate::synth::traction_log(&mut rng, web_id, &test_id, *speed_m_per_s, &ramps);
+            crate::synth::writers::write_file(out, text.as_bytes()).map_err(|e| io(out, e))?;
+        }
         SynthCommand::Heightmap {
             s5p_um,
             s5v_um,

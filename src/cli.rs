@@ -81,6 +81,45 @@ pub enum SynthCommand {
         #[arg(long, default_value_t = 1999)]
         seed: u64,
     },
+    /// One stack-compression log from α and β (per ply, parabolic law).
+    Compression {
+        #[arg(long)]
+        alpha_um: f64,
+        #[arg(long = "beta-pa")]
+        beta_pa: f64,
+        #[arg(long, default_value_t = 28)]
+        plies: u32,
+        #[arg(long, default_value = "web")]
+        web_id: String,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// One low-speed friction log with kinetic coefficient μk (breakaway 0.015 above).
+    Friction {
+        #[arg(long)]
+        mu_kinetic: f64,
+        #[arg(long, default_value = "web")]
+        web_id: String,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// One traction-tester log: three ramps slipping at a target μd.
+    Traction {
+        #[arg(long)]
+        mu_d: f64,
+        #[arg(long)]
+        speed_m_per_s: f64,
+        #[arg(long, default_value = "web")]
+        web_id: String,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// One X3P height map with prescribed five-point peak height and pit depth.
     Heightmap {
         #[arg(long)]

@@ -235,8 +235,8 @@ pub fn fit_beta(pressure: &[f64], compression: &[f64], alpha_m: f64) -> Option<B
 /// The two-parameter fit of eq. 3 to a curve measured from zero load. With h = α − d
 /// the law is P = (β/α²) d²: only the curvature β/α² is determined, α and β are not
 /// separately identifiable from the curve. The fit reports that curvature with its
-/// interval and the exponent m of a free power law P = K d^m as a check of the
-/// parabolic shape (m = 2 for eq. 3).
+/// interval and the exponent m of a free power law P = K d^m (fitted in log–log above
+/// 10 % of the peak pressure) as a check of the parabolic shape (m = 2 for eq. 3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurvatureFit {
     pub beta_over_alpha2_pa_per_m2: f64,
@@ -246,11 +246,13 @@ pub struct CurvatureFit {
 
 pub fn fit_curvature(pressure: &[f64], compression: &[f64]) -> Option<CurvatureFit> {
     let one = fit_beta(pressure, compression, 1.0)?;
-    // log P = log K + m log d over points with positive values.
+    // log P = log K + m log d over the points above 10 % of the peak pressure, where
+    // load-cell noise is small against the load (near zero load it biases m low).
+    let pmax = pressure.iter().cloned().fold(0.0, f64::max);
     let pts: Vec<(f64, f64)> = compression
         .iter()
         .zip(pressure)
-        .filter(|(d, p)| **d > 0.0 && **p > 0.0)
+        .filter(|(d, p)| **d > 0.0 && **p > 0.1 * pmax)
         .map(|(d, p)| (d.ln(), p.ln()))
         .collect();
     let n = pts.len() as f64;

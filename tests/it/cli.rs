@@ -105,3 +105,84 @@ fn bad_case_file_names_file_and_key_and_exits_2() {
         "{err}"
     );
 }
+
+#[test]
+fn synthesised_single_files_reduce_to_their_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let st = bin().args(args).output().unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+    };
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    run(&[
+        "synth",
+        "heightmap",
+        "--s5p-um",
+        "2.0",
+        "--s5v-um",
+        "1.5",
+        "--out",
+        &p("m.x3p"),
+    ]);
+    run(&[
+        "synth",
+        "traction",
+        "--mu-d",
+        "0.12",
+        "--speed-m-per-s",
+        "0.3",
+        "--out",
+        &p("t.csv"),
+    ]);
+    run(&[
+        "synth",
+        "friction",
+        "--mu-kinetic",
+        "0.21",
+        "--out",
+        &p("f.csv"),
+    ]);
+    run(&[
+        "synth",
+        "compression",
+        "--alpha-um",
+        "3.8",
+        "--beta-pa",
+        "12500",
+        "--out",
+        &p("c.csv"),
+    ]);
+    let out = bin()
+        .args([
+            "inspect",
+            "--json",
+            &p("m.x3p"),
+            &p("t.csv"),
+            &p("f.csv"),
+            &p("c.csv"),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let f = |k: usize, key: &str| v[k][key].as_f64().unwrap();
+    assert!((f(0, "S5p_um") - 2.0).abs() < 0.01 && (f(0, "S5v_um") - 1.5).abs() < 0.01);
+    assert!((f(1, "mu_d_mean") - 0.12).abs() < 0.005);
+    assert!((f(2, "mu_kinetic") - 0.21).abs() < 0.005);
+    // The curve is a parabola in compression: power-law exponent 2, curvature beta/alpha^2.
+    assert!((f(3, "power_law_exponent") - 2.0).abs() < 0.05);
+    let k = f(3, "beta_over_alpha2_Pa_per_m2") * (3.8e-6f64).powi(2);
+    assert!((k / 12_500.0 - 1.0).abs() < 0.03, "beta {k}");
+}
