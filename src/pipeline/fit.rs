@@ -79,7 +79,50 @@ pub fn tables(m: &Measurements, s: &Study, cfg: &StudyConfig) -> Vec<Table> {
             .meta("webtraction.fit_config", &config);
         t
     };
-    out.push(fit_table("contact_fits", &s.fits));
+    let mut fits = fit_table("contact_fits", &s.fits);
+    // Table 4's range columns: optima over the μ0 study (and the web's own μ0).
+    let range = |web: &str,
+                 g: fn(&crate::fit::study::WebFit) -> Option<f64>|
+     -> (Option<f64>, Option<f64>) {
+        let v: Vec<f64> = s
+            .sensitivity
+            .iter()
+            .chain(s.fits.iter())
+            .filter(|f| f.web_id == web)
+            .filter_map(g)
+            .collect();
+        if v.is_empty() {
+            (None, None)
+        } else {
+            (
+                Some(v.iter().cloned().fold(f64::INFINITY, f64::min)),
+                Some(v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)),
+            )
+        }
+    };
+    type Getter = fn(&crate::fit::study::WebFit) -> Option<f64>;
+    let cols: [(&str, &str, &str, Getter); 3] = [
+        ("alpha_range", "_m", "m", |f| f.second.map(|o| o.alpha)),
+        ("beta_range", "_Pa", "Pa", |f| f.second.map(|o| o.beta)),
+        ("mu0_range", "", "1", |f| Some(f.mu0)),
+    ];
+    for (name, suffix, unit, g) in cols {
+        let r: Vec<(Option<f64>, Option<f64>)> =
+            s.fits.iter().map(|f| range(&f.web_id, g)).collect();
+        fits.push(Column::f64_opt(
+            &format!("{name}_low{suffix}"),
+            unit,
+            "lowest second-sweep optimum over the mu0 study (Table 4 range)",
+            r.iter().map(|x| x.0).collect(),
+        ))
+        .push(Column::f64_opt(
+            &format!("{name}_high{suffix}"),
+            unit,
+            "highest second-sweep optimum over the mu0 study",
+            r.iter().map(|x| x.1).collect(),
+        ));
+    }
+    out.push(fits);
     out.push(fit_table("mu0_sensitivity", &s.sensitivity));
     let v = &s.surface;
     let mut t = Table::new("fit_error_surface");

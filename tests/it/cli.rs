@@ -186,3 +186,78 @@ fn synthesised_single_files_reduce_to_their_targets() {
     let k = f(3, "beta_over_alpha2_Pa_per_m2") * (3.8e-6f64).powi(2);
     assert!((k / 12_500.0 - 1.0).abs() < 0.03, "beta {k}");
 }
+
+#[test]
+fn fit_writes_every_table_and_prints_the_fits() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("quick.toml");
+    // A small grid keeps the test short; the full protocol is tested in fit.rs.
+    std::fs::write(
+        &cfg,
+        "[fit]\ngrid_points = 3\nmu0_sensitivity = [0.2]\nrefine = false\n[fit.mu0_override]\nweb1 = 0.33\n[predict]\npoints = 4\n",
+    )
+    .unwrap();
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/paper-1999");
+    let out = dir.path().join("out");
+    let st = bin()
+        .args(["fit", "--json", "--jobs", "2", "--dataset"])
+        .arg(&data)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let rows: Vec<serde_json::Value> = String::from_utf8(st.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 8);
+    assert_eq!(rows[0]["web_id"], "web1");
+    assert_eq!(rows[0]["mu0"], 0.33);
+    for t in [
+        "engagement_heights",
+        "contact_fits",
+        "mu0_sensitivity",
+        "fit_error_surface",
+        "traction_predictions",
+        "traction_loss_speeds",
+        "roughness_summary",
+        "traction_points",
+        "rejects",
+    ] {
+        let f = std::fs::File::open(out.join(format!("{t}.parquet"))).unwrap();
+        let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+        for field in r.schema().fields() {
+            assert!(
+                field.metadata().contains_key("unit"),
+                "{t}.{} has no unit",
+                field.name()
+            );
+        }
+        let kv = r.metadata().file_metadata().key_value_metadata().unwrap();
+        assert!(
+            kv.iter().any(|k| k.key == "inputs.sha256"),
+            "{t} lacks input hashes"
+        );
+    }
+    // A bad pipeline key is an error that names it.
+    std::fs::write(&cfg, "[fit]\ngrid_pionts = 3\n").unwrap();
+    let st = bin()
+        .args(["fit", "--dataset"])
+        .arg(&data)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("grid_pionts"));
+}
