@@ -166,8 +166,14 @@ fn secant_seed(prev: &[(f64, f64, Continuation)], alpha: f64, beta: f64) -> Opti
             for (x, (x1, x0)) in seed.x.iter_mut().zip(s1.x.iter().zip(&s0.x)) {
                 *x = x1 + t * (x1 - x0);
             }
+            // Extrapolate the quiescent state alongside, so the solver shifts the seed by
+            // the true change of w_q and the coupled part u follows the secant.
+            if let (Some(q1), Some(q0)) = (&s1.quiescent, &s0.quiescent) {
+                seed.quiescent = Some(q1.iter().zip(q0).map(|(a, b)| a + t * (a - b)).collect());
+            }
             if seed.x.iter().step_by(2).any(|&p| p <= 0.0) {
                 seed.x.clone_from(&s1.x);
+                seed.quiescent.clone_from(&s1.quiescent);
             }
         }
     }

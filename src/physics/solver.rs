@@ -470,6 +470,10 @@ pub struct Continuation {
     /// Scaled unknowns (p/Patm, w/1 µm interleaved).
     pub x: Vec<f64>,
     pub mu: f64,
+    /// The quiescent displacement (m) the state was solved about. A warm start under a
+    /// new quiescent state (another contact law) is shifted by the change in w_q, so
+    /// Newton only corrects the coupled part u = w − w_q.
+    pub quiescent: Option<Vec<f64>>,
 }
 
 /// Quiescent states kept as warm starts.
@@ -716,6 +720,11 @@ impl Simulator {
         if outcome.is_none() {
             if let Some(last) = self.last.as_ref() {
                 let (v_from, mut x) = (last.speed, last.x.clone());
+                if let Some(wq_old) = &last.quiescent {
+                    for (i, (new, old)) in q.displacement.iter().zip(wq_old).enumerate() {
+                        x[2 * i + 1] += (new - old) / W_SCALE;
+                    }
+                }
                 match self
                     .model
                     .continue_coupled(q, v_from, &mut x, speed, &mut self.ws)
@@ -785,6 +794,7 @@ impl Simulator {
             tension: q.tension,
             x,
             mu,
+            quiescent: Some(q.displacement.clone()),
         };
         // Keep two distinct speeds for the predictor.
         if let Some(prev) = self.last.take() {
