@@ -1,11 +1,8 @@
 //! The command line, run as a subprocess on temporary files.
 
 use std::path::PathBuf;
-use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_webtraction"))
-}
+use crate::common::{bin, json_lines, parquet_reader};
 
 fn fig2() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("pipelines/cases/fig2.toml")
@@ -13,21 +10,11 @@ fn fig2() -> PathBuf {
 
 #[test]
 fn simulate_json_has_the_documented_keys() {
-    let out = bin()
-        .args(["simulate", "--json", "--speeds", "0.7,0.8", "--case"])
-        .arg(fig2())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let lines = json_lines(
+        bin()
+            .args(["simulate", "--json", "--speeds", "0.7,0.8", "--case"])
+            .arg(fig2()),
     );
-    let text = String::from_utf8(out.stdout).unwrap();
-    let lines: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
     assert_eq!(lines.len(), 2);
     for key in [
         "speed_m_per_s",
@@ -65,8 +52,7 @@ fn simulate_writes_profiles_with_units() {
         "{}",
         String::from_utf8_lossy(&st.stderr)
     );
-    let f = std::fs::File::open(&out).unwrap();
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+    let reader = parquet_reader(&out);
     let schema = reader.schema().clone();
     for (name, unit) in [
         ("x_m", "m"),
@@ -156,27 +142,14 @@ fn synthesised_single_files_reduce_to_their_targets() {
         "--out",
         &p("c.csv"),
     ]);
-    let out = bin()
-        .args([
-            "inspect",
-            "--json",
-            &p("m.x3p"),
-            &p("t.csv"),
-            &p("f.csv"),
-            &p("c.csv"),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Vec<serde_json::Value> = String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let v = json_lines(bin().args([
+        "inspect",
+        "--json",
+        &p("m.x3p"),
+        &p("t.csv"),
+        &p("f.csv"),
+        &p("c.csv"),
+    ]));
     let f = |k: usize, key: &str| v[k][key].as_f64().unwrap();
     assert!((f(0, "S5p_um") - 2.0).abs() < 0.01 && (f(0, "S5v_um") - 1.5).abs() < 0.01);
     assert!((f(1, "mu_d_mean") - 0.12).abs() < 0.005);
@@ -199,25 +172,15 @@ fn fit_writes_every_table_and_prints_the_fits() {
     .unwrap();
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/paper-1999");
     let out = dir.path().join("out");
-    let st = bin()
-        .args(["fit", "--json", "--jobs", "2", "--dataset"])
-        .arg(&data)
-        .arg("--config")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+    let rows = json_lines(
+        bin()
+            .args(["fit", "--json", "--jobs", "2", "--dataset"])
+            .arg(&data)
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out),
     );
-    let rows: Vec<serde_json::Value> = String::from_utf8(st.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
     assert_eq!(rows.len(), 8);
     assert_eq!(rows[0]["web_id"], "web1");
     assert_eq!(rows[0]["mu0"], 0.33);
@@ -232,8 +195,7 @@ fn fit_writes_every_table_and_prints_the_fits() {
         "traction_points",
         "rejects",
     ] {
-        let f = std::fs::File::open(out.join(format!("{t}.parquet"))).unwrap();
-        let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+        let r = parquet_reader(&out.join(format!("{t}.parquet")));
         for field in r.schema().fields() {
             assert!(
                 field.metadata().contains_key("unit"),

@@ -58,3 +58,31 @@ pub fn log_speeds(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
         .collect()
 }
+
+/// The binary under test.
+pub fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_webtraction"))
+}
+
+/// Run `cmd`, require success, and parse its stdout as JSON lines.
+pub fn json_lines(cmd: &mut std::process::Command) -> Vec<serde_json::Value> {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// Open a Parquet file for reading with arrow.
+pub fn parquet_reader(
+    path: &std::path::Path,
+) -> parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder<std::fs::File> {
+    let f = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap()
+}

@@ -3,7 +3,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use sha2::{Digest, Sha256};
 use webtraction::ingest::{
@@ -197,7 +196,7 @@ fn a_batch_with_bad_files_processes_the_rest_and_lists_every_bad_one() {
     std::fs::write(ds.join("traction/notes.txt"), "not a measurement").unwrap();
     let before = hashes(&ds);
     let out = tmp.path().join("tables");
-    let st = Command::new(env!("CARGO_BIN_EXE_webtraction"))
+    let st = crate::common::bin()
         .args(["ingest", "--dataset"])
         .arg(&ds)
         .arg("--out")
@@ -236,11 +235,7 @@ fn a_batch_with_bad_files_processes_the_rest_and_lists_every_bad_one() {
 
 fn read_rejects(path: &Path) -> Vec<(String, String, String)> {
     use arrow_array::{Array, StringArray};
-    let f = std::fs::File::open(path).unwrap();
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
-        .unwrap()
-        .build()
-        .unwrap();
+    let reader = crate::common::parquet_reader(path).build().unwrap();
     let mut out = Vec::new();
     for b in reader {
         let b = b.unwrap();
@@ -267,22 +262,12 @@ fn read_rejects(path: &Path) -> Vec<(String, String, String)> {
 #[test]
 fn inspect_json_names_keys_as_the_tables() {
     let ds = crate::dataset::dataset_dir();
-    let out = Command::new(env!("CARGO_BIN_EXE_webtraction"))
-        .args(["inspect", "--json"])
-        .arg(ds.join("roughness/web5/loc1/s1.x3p"))
-        .arg(ds.join("traction/web5/web5-v0.28.csv"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = crate::common::json_lines(
+        crate::common::bin()
+            .args(["inspect", "--json"])
+            .arg(ds.join("roughness/web5/loc1/s1.x3p"))
+            .arg(ds.join("traction/web5/web5-v0.28.csv")),
     );
-    let text = String::from_utf8(out.stdout).unwrap();
-    let v: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
     assert_eq!(v.len(), 2);
     for k in [
         "nx",
