@@ -1,4 +1,4 @@
-//! Readers of the lab's files (the contract is `shared/formats/README.md`): height maps
+//! Readers of the lab's files (the contract is `docs/formats.md`): height maps
 //! (X3P, ASCII), traction-tester logs, low-speed friction logs, stack-compression logs and
 //! the web/roller catalogs. Every reader returns a typed record or an [`IngestError`]
 //! naming the file, the line or archive entry, and the field. Readers never modify inputs.

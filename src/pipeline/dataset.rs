@@ -1,4 +1,4 @@
-//! The dataset layout (`shared/formats/README.md`): which file is what.
+//! The dataset layout (`docs/formats.md`): which file is what.
 
 use std::path::{Path, PathBuf};
 

@@ -38,7 +38,7 @@ fn simulate_json_has_the_documented_keys() {
 
 #[test]
 fn simulate_writes_profiles_with_units() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::TempDir::new();
     let out = dir.path().join("fig2.parquet");
     let st = bin()
         .args(["simulate", "--case"])
@@ -73,7 +73,7 @@ fn simulate_writes_profiles_with_units() {
 
 #[test]
 fn bad_case_file_names_file_and_key_and_exits_2() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::TempDir::new();
     let bad = dir.path().join("bad.toml");
     let text = std::fs::read_to_string(fig2())
         .unwrap()
@@ -94,7 +94,7 @@ fn bad_case_file_names_file_and_key_and_exits_2() {
 
 #[test]
 fn synthesised_single_files_reduce_to_their_targets() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::TempDir::new();
     let run = |args: &[&str]| {
         let st = bin().args(args).output().unwrap();
         assert!(
@@ -162,7 +162,7 @@ fn synthesised_single_files_reduce_to_their_targets() {
 
 #[test]
 fn fit_writes_every_table_and_prints_the_fits() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::TempDir::new();
     let cfg = dir.path().join("quick.toml");
     // A small grid keeps the test short; the full protocol is tested in fit.rs.
     std::fs::write(

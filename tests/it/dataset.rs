@@ -128,7 +128,7 @@ fn dataset_is_clean_and_small() {
 
 #[test]
 fn synthesis_is_deterministic() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::TempDir::new();
     webtraction::synth::build_paper_dataset(dir.path(), 1999).unwrap();
     for rel in [
         "traction/web5/web5-v0.28.csv",

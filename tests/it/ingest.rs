@@ -9,10 +9,9 @@ use webtraction::ingest::{
     read_ascii, read_compression, read_friction, read_traction, read_webs, read_x3p,
 };
 
-fn shared_x3p(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/fixtures/x3p")
-        .join(name)
+/// Real instrument files (origin and licence: tests/fixtures/x3p/README.md).
+fn real_x3p(name: &str) -> PathBuf {
+    fixtures().join("x3p").join(name)
 }
 
 fn fixtures() -> PathBuf {
@@ -23,7 +22,7 @@ fn fixtures() -> PathBuf {
 fn real_x3p_files_read_as_main_xml_says() {
     // Points listed in main.xml, and the same surface in data.bin with valid.bin.
     for f in ["ISO5436-sample1.x3p", "ISO5436-sample1_bin.x3p"] {
-        let m = read_x3p(&shared_x3p(f)).unwrap();
+        let m = read_x3p(&real_x3p(f)).unwrap();
         assert_eq!((m.nx, m.ny), (4, 4), "{f}");
         assert_eq!(m.dx, 1.6016e-2);
         assert_eq!(m.z[0], 4.86219120804151e-1);
@@ -34,7 +33,7 @@ fn real_x3p_files_read_as_main_xml_says() {
     }
     // Integer heights with increment 0.001 and offset -0.5: 986 -> 0.486, 503 -> 0.003.
     for f in ["ISO5436-sample4.x3p", "ISO5436-sample4_bin.x3p"] {
-        let m = read_x3p(&shared_x3p(f)).unwrap();
+        let m = read_x3p(&real_x3p(f)).unwrap();
         assert!(
             (m.z[0] - 0.486).abs() < 1e-12 && (m.z[1] - 0.003).abs() < 1e-12,
             "{f}"
@@ -42,17 +41,17 @@ fn real_x3p_files_read_as_main_xml_says() {
         assert_eq!(m.valid_count(), 15);
     }
     // Absolute y axis (integer, increment 2, offset 1) and a z offset of 2.
-    let m = read_x3p(&shared_x3p("ISO5436-sample3.x3p")).unwrap();
+    let m = read_x3p(&real_x3p("ISO5436-sample3.x3p")).unwrap();
     assert_eq!(m.dy, 2.0);
     assert!((m.z[0] - 2.486219120804151).abs() < 1e-12);
     // Point cloud: rejected with that reason.
-    let e = read_x3p(&shared_x3p("ISO5436-sample2.x3p"))
+    let e = read_x3p(&real_x3p("ISO5436-sample2.x3p"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("point cloud (FeatureType PCL)"), "{e}");
     // Alicona scan: 860 x 634 float32; hand checks from the raw data.bin: 539 944
     // finite points (5 296 are ±inf, the rest NaN).
-    let m = read_x3p(&shared_x3p("KautschukInfiniteFocus.x3p")).unwrap();
+    let m = read_x3p(&real_x3p("KautschukInfiniteFocus.x3p")).unwrap();
     assert_eq!((m.nx, m.ny), (860, 634));
     assert_eq!((m.dx, m.dy), (2.279984215e-6, 2.279794519e-6));
     assert_eq!(m.valid_count(), 539_944);
@@ -63,7 +62,7 @@ fn real_x3p_files_read_as_main_xml_says() {
         "an infinite height is invalid"
     );
     // Sensofar scan: main.xml inside a top folder, extra entries, float64.
-    let m = read_x3p(&shared_x3p("sample-land.x3p")).unwrap();
+    let m = read_x3p(&real_x3p("sample-land.x3p")).unwrap();
     assert_eq!((m.nx, m.ny, m.dx), (918, 256, 2.58e-6));
     assert_eq!(m.valid_count(), 209_716);
     assert_eq!(m.z[0], -5.421108289738186e-5);
@@ -175,7 +174,7 @@ fn copy_dir(from: &Path, to: &Path) {
 
 #[test]
 fn a_batch_with_bad_files_processes_the_rest_and_lists_every_bad_one() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::TempDir::new();
     let ds = tmp.path().join("ds");
     copy_dir(&crate::dataset::dataset_dir(), &ds);
     let inv = fixtures().join("invalid");
