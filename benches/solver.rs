@@ -19,11 +19,14 @@ fn web5(grid_spacing: f64) -> Case {
     Case {
         roller: Roller::try_new(0.0508, 90f64.to_radians()).expect("valid roller"),
         web: Web::try_new(183e-6, 4.83e9, 0.3, 1358.0, 0.75).expect("valid web"),
-        contact: Parabolic::try_new(4e-6, 22.5e3).expect("valid contact"),
+        contact: Parabolic::try_new(4e-6, 22.5e3)
+            .expect("valid contact")
+            .into(),
         mu0: 0.18,
         air: Air::STANDARD,
         numerics: Numerics::try_new(grid_spacing, 1.0, 0.05e-6).expect("valid numerics"),
         options: PhysicsOptions::default(),
+        extensions: Default::default(),
     }
 }
 

@@ -84,6 +84,9 @@ pub struct NumericsTable {
     pub span_factor: Option<f64>,
     /// Smooth floor of the gap the air sees (µm).
     pub air_gap_floor_um: Option<f64>,
+    /// Accuracy target of the graded grid (extra error of mu_m/mu0 against the uniform
+    /// grid at the finest spacing); 0 gives the paper's uniform grid.
+    pub grid_tolerance: Option<f64>,
 }
 
 /// The case file as written.
@@ -206,17 +209,20 @@ impl CaseFile {
         check_speeds(&speeds).map_err(|m| inv("operation", "speeds_m_per_s", m))?;
         let nt = &self.numerics;
         let defaults = Numerics::default();
-        let numerics = Numerics::try_new(
+        let numerics = Numerics::with_tolerance(
             nt.grid_spacing_um
                 .map_or(defaults.grid_spacing, |v| v * 1e-6),
             nt.span_factor.unwrap_or(defaults.span_factor),
             nt.air_gap_floor_um
                 .map_or(defaults.air_gap_floor, |v| v * 1e-6),
+            nt.grid_tolerance
+                .unwrap_or(crate::physics::params::DEFAULT_GRID_TOLERANCE),
         )
         .map_err(|e| {
             let key = match e.name {
                 "grid_spacing" => "grid_spacing_um",
                 "span_factor" => "span_factor",
+                "grid_tolerance" => "grid_tolerance",
                 _ => "air_gap_floor_um",
             };
             p(e, "numerics", key)
@@ -225,11 +231,12 @@ impl CaseFile {
             case: Case {
                 roller,
                 web,
-                contact,
+                contact: contact.into(),
                 mu0: c.mu0,
                 air: Air::STANDARD,
                 numerics,
                 options: PhysicsOptions::default(),
+                extensions: Default::default(),
             },
             rule,
             speeds,
@@ -266,7 +273,7 @@ mod tests {
             .validate(Path::new("fig2.toml"))
             .unwrap();
         assert!((spec.case.web.thickness - 10e-6).abs() < 1e-18);
-        assert!((spec.case.contact.alpha - 3e-6).abs() < 1e-18);
+        assert!((spec.case.contact.engagement_height() - 3e-6).abs() < 1e-18);
         assert_eq!(spec.rule, TensionRule::Fixed(175.0));
         assert!((spec.case.roller.wrap_angle - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }

@@ -98,7 +98,7 @@ impl<'a> Evaluator<'a> {
         let problem = self.problem;
         if self.sim.is_none() {
             let mut case = problem.case.clone();
-            case.contact = contact(alpha, beta);
+            case.contact = contact(alpha, beta).into();
             let t_min = problem
                 .points
                 .iter()

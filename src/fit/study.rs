@@ -37,7 +37,10 @@ pub struct FitConfig {
     pub measurement_ci95: f64,
     /// Refine the grid optimum with Nelder–Mead.
     pub refine: bool,
+    /// Finest grid spacing (µm), at the tangency points.
     pub grid_spacing_um: f64,
+    /// Accuracy target of the graded grid (0: the paper's uniform grid).
+    pub grid_tolerance: f64,
 }
 
 impl Default for FitConfig {
@@ -51,7 +54,8 @@ impl Default for FitConfig {
             mu0_override: BTreeMap::new(),
             measurement_ci95: 0.01,
             refine: true,
-            grid_spacing_um: 50.0,
+            grid_spacing_um: crate::physics::params::DEFAULT_GRID_SPACING * 1e6,
+            grid_tolerance: crate::physics::params::DEFAULT_GRID_TOLERANCE,
         }
     }
 }
@@ -249,11 +253,19 @@ pub fn web_problem(m: &Measurements, web_id: &str, cfg: &FitConfig) -> Option<We
         contact: Parabolic {
             alpha: 4e-6,
             beta: 2e4,
-        },
+        }
+        .into(),
         mu0: 0.0,
         air: Air::STANDARD,
-        numerics: Numerics::try_new(cfg.grid_spacing_um * 1e-6, 1.0, 0.05e-6).ok()?,
+        numerics: Numerics::with_tolerance(
+            cfg.grid_spacing_um * 1e-6,
+            1.0,
+            0.05e-6,
+            cfg.grid_tolerance,
+        )
+        .ok()?,
         options: PhysicsOptions::default(),
+        extensions: Default::default(),
     };
     (!points.is_empty()).then(|| WebProblem {
         web_id: web_id.to_string(),
@@ -637,7 +649,7 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
         .par_iter()
         .map(|&(w, model, alpha, beta, src, mu0)| {
             let mut case = problems[w].case.clone();
-            case.contact = Parabolic { alpha, beta };
+            case.contact = Parabolic { alpha, beta }.into();
             case.mu0 = mu0;
             let mut out = Vec::new();
             let mut sim = Simulator::new(case, TensionRule::ExitHeld(te(w))).ok();

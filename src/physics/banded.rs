@@ -1,9 +1,21 @@
-//! Banded matrix storage and an LU factorisation with partial pivoting.
+//! Banded matrix storage and structure-aware factorisations.
 //!
 //! Storage follows LAPACK's `gbtrf` convention: column-major, leading dimension
 //! `2·kl + ku + 1`, element A(i, j) stored at row `kl + ku + i − j` of column j.
-//! The extra `kl` rows hold the fill-in that row interchanges create, so after
-//! factorisation U has upper bandwidth `kl + ku`. Cost O(n·kl·(kl + ku)).
+//! The extra `kl` rows hold the fill-in that row interchanges create.
+//!
+//! `factor` picks the cheapest factorisation the matrix allows and falls back when it
+//! is not safe:
+//! - a matrix declared symmetric (positive definite expected, e.g. the quiescent web
+//!   system) gets an LDLᵀ factorisation on its lower band, no pivoting: it is accepted
+//!   when every pivot d_j is positive and not tiny against the row's original scale;
+//! - a general matrix is first eliminated without row interchanges (U keeps bandwidth
+//!   ku, the back substitution sweeps ku columns instead of kl + ku), accepted when every
+//!   pivot is finite and at least [`PIVOT_TOLERANCE`] times the largest original entry of
+//!   its row (a pivot far below its row's scale means cancellation and growth);
+//! - otherwise, LU with partial pivoting as LAPACK `gbtf2` (the fallback), from a copy
+//!   of the matrix taken before the first attempt. Fallbacks are counted
+//!   ([`FactorCounts`]).
 //!
 //! Nothing here knows about physics; `newton.rs` is the only caller in the solver.
 
@@ -17,6 +29,32 @@ pub enum BandedError {
     Singular { column: usize },
 }
 
+/// A pivot of an unpivoted factorisation smaller than this times the largest original
+/// entry of its row is rejected (the partially pivoted LU is used instead).
+pub const PIVOT_TOLERANCE: f64 = 1e-8;
+
+/// Which factorisation `factor` used last.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FactorKind {
+    /// LU without row interchanges.
+    Unpivoted,
+    /// LU with partial pivoting (gbtf2).
+    Pivoted,
+    /// LDLᵀ of a symmetric matrix.
+    Ldlt,
+}
+
+/// How often each factorisation ran (cumulative over the matrix's life).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FactorCounts {
+    pub unpivoted: u64,
+    pub ldlt: u64,
+    /// Pivoted LU after the structure-aware factorisation was rejected.
+    pub pivoted_fallbacks: u64,
+    /// Pivoted LU requested directly (`force_pivoting`).
+    pub pivoted: u64,
+}
+
 /// Square banded matrix with `kl` sub- and `ku` super-diagonals.
 #[derive(Debug, Clone)]
 pub struct BandMatrix {
@@ -25,6 +63,16 @@ pub struct BandMatrix {
     ku: usize,
     ld: usize,
     data: Vec<f64>,
+    /// Copy of `data` taken before an unpivoted attempt, for the fallback.
+    backup: Vec<f64>,
+    /// Largest |entry| of each row before factorisation (pivot-size check).
+    row_scale: Vec<f64>,
+    /// Declared symmetric: factor by LDLᵀ.
+    symmetric: bool,
+    /// Skip the structure-aware attempt (benchmarks and tests of the fallback).
+    pub force_pivoting: bool,
+    kind: FactorKind,
+    pub counts: FactorCounts,
     pivots: Vec<usize>,
     /// 1/U(j, j) after factorisation: back substitution multiplies instead of dividing,
     /// which takes the division latency off its serial dependency chain.
@@ -45,11 +93,34 @@ impl BandMatrix {
             ku,
             ld,
             data: vec![0.0; ld * n],
+            backup: Vec::new(),
+            row_scale: vec![0.0; n],
+            symmetric: false,
+            force_pivoting: false,
+            kind: FactorKind::Pivoted,
+            counts: FactorCounts::default(),
             pivots: vec![0; n],
             inv_diag: vec![0.0; n],
             u_width: kl + ku,
             factored: false,
         }
+    }
+
+    /// A zero symmetric matrix of half-bandwidth `k` (both triangles are stored and must
+    /// be assembled; the LDLᵀ factorisation reads the lower one).
+    pub fn zeros_symmetric(n: usize, k: usize) -> Self {
+        let mut m = Self::zeros(n, k, k);
+        m.symmetric = true;
+        m
+    }
+
+    pub fn is_symmetric(&self) -> bool {
+        self.symmetric
+    }
+
+    /// The factorisation the last `factor` used.
+    pub fn factor_kind(&self) -> FactorKind {
+        self.kind
     }
 
     pub fn order(&self) -> usize {
@@ -82,6 +153,14 @@ impl BandMatrix {
         i < self.n && j < self.n && i + self.ku >= j && j + self.kl >= i
     }
 
+    /// A(i, j) = v. Panics (a programming error) outside the declared band.
+    #[inline]
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        debug_assert!(self.in_band(i, j), "({i},{j}) outside band");
+        let k = self.idx(i, j);
+        self.data[k] = v;
+    }
+
     /// A(i, j) += v. Panics (a programming error) outside the declared band.
     #[inline]
     pub fn add(&mut self, i: usize, j: usize, v: f64) {
@@ -108,8 +187,73 @@ impl BandMatrix {
         }
     }
 
-    /// In-place LU factorisation with partial (row) pivoting, as LAPACK `gbtf2`.
+    /// Factor in place: LDLᵀ (symmetric) or unpivoted LU, falling back to LU with
+    /// partial pivoting when the pivot check fails (see the module doc).
     pub fn factor(&mut self) -> Result<(), BandedError> {
+        if !self.force_pivoting {
+            self.compute_row_scale();
+            self.backup.clone_from(&self.data);
+            let ok = if self.symmetric && self.kl == self.ku {
+                factor_ldlt(self.n, self.kl, self.ld, &mut self.data, &self.row_scale)
+            } else {
+                match (self.kl, self.ku) {
+                    (4, 4) => factor_unpivoted::<4, 4>(self.n, &mut self.data, &self.row_scale),
+                    (2, 2) => factor_unpivoted::<2, 2>(self.n, &mut self.data, &self.row_scale),
+                    _ => factor_unpivoted_general(
+                        self.n,
+                        self.kl,
+                        self.ku,
+                        &mut self.data,
+                        &self.row_scale,
+                    ),
+                }
+            };
+            if ok {
+                let kv = self.kl + self.ku;
+                let ld = self.ld;
+                for j in 0..self.n {
+                    self.inv_diag[j] = 1.0 / self.data[j * ld + kv];
+                    self.pivots[j] = j;
+                }
+                self.u_width = self.ku;
+                self.kind = if self.symmetric && self.kl == self.ku {
+                    self.counts.ldlt += 1;
+                    FactorKind::Ldlt
+                } else {
+                    self.counts.unpivoted += 1;
+                    FactorKind::Unpivoted
+                };
+                self.factored = true;
+                return Ok(());
+            }
+            std::mem::swap(&mut self.data, &mut self.backup);
+            self.counts.pivoted_fallbacks += 1;
+        } else {
+            self.counts.pivoted += 1;
+        }
+        self.kind = FactorKind::Pivoted;
+        self.factor_pivoted()
+    }
+
+    /// Largest |A(i, j)| of each row i, before factorisation.
+    fn compute_row_scale(&mut self) {
+        let (n, kl, ku, ld) = (self.n, self.kl, self.ku, self.ld);
+        let kv = kl + ku;
+        self.row_scale.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..n {
+            let lo = j.saturating_sub(ku);
+            let hi = (j + kl).min(n - 1);
+            for i in lo..=hi {
+                let a = self.data[j * ld + kv + i - j].abs();
+                if a > self.row_scale[i] {
+                    self.row_scale[i] = a;
+                }
+            }
+        }
+    }
+
+    /// In-place LU factorisation with partial (row) pivoting, as LAPACK `gbtf2`.
+    fn factor_pivoted(&mut self) -> Result<(), BandedError> {
         // Fill-in rows must start at zero.
         let ld = self.ld;
         for j in 0..self.n {
@@ -138,6 +282,9 @@ impl BandMatrix {
     /// Solve A·x = b in place (b becomes x). Requires `factor` first.
     pub fn solve_in_place(&self, b: &mut [f64]) {
         debug_assert!(self.factored, "solve before factor");
+        if self.kind == FactorKind::Ldlt {
+            return solve_ldlt(self.n, self.kl, self.ld, &self.data, &self.inv_diag, b);
+        }
         match (self.kl, self.ku) {
             (4, 4) if self.u_width <= 4 => {
                 solve_band::<4, 4, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b)
@@ -149,6 +296,148 @@ impl BandMatrix {
             (2, 2) => solve_band::<2, 2, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
             _ => solve_general(self.n, self.kl, self.ku, &self.data, &self.pivots, b),
         }
+    }
+}
+
+/// True when the pivot `p` of row `j` is usable without row interchanges.
+#[inline]
+fn pivot_ok(p: f64, row_scale: f64) -> bool {
+    p.is_finite() && p.abs() > PIVOT_TOLERANCE * row_scale && p != 0.0
+}
+
+/// LU without row interchanges, bandwidths known at compile time. Returns false (the
+/// matrix partly overwritten) when a pivot fails [`pivot_ok`].
+fn factor_unpivoted<const KL: usize, const KU: usize>(
+    n: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+) -> bool {
+    let ld = 2 * KL + KU + 1;
+    let kv = KL + KU;
+    if n <= KL + KU + 1 {
+        return factor_unpivoted_general(n, KL, KU, data, row_scale);
+    }
+    let body = n - KU.max(KL); // columns whose full column and row fit
+    assert!(data.len() >= n * ld && row_scale.len() >= n);
+    for j in 0..body {
+        let col = j * ld + kv;
+        let piv = data[col];
+        if !pivot_ok(piv, row_scale[j]) {
+            return false;
+        }
+        let inv = 1.0 / piv;
+        let mut l = [0.0f64; KL];
+        for r in 0..KL {
+            data[col + 1 + r] *= inv;
+            l[r] = data[col + 1 + r];
+        }
+        for c in 1..=KU {
+            let base = (j + c) * ld + kv - c; // A(j, j + c)
+                                              // SAFETY: j + c < n and kv − c + KL < ld, so base + KL < n·ld (asserted above).
+            unsafe {
+                let a = *data.get_unchecked(base);
+                for r in 0..KL {
+                    *data.get_unchecked_mut(base + 1 + r) -= l[r] * a;
+                }
+            }
+        }
+    }
+    factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
+}
+
+fn factor_unpivoted_general(
+    n: usize,
+    kl: usize,
+    ku: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+) -> bool {
+    factor_unpivoted_tail(0, n, kl, ku, data, row_scale)
+}
+
+/// Columns `from..n` of the unpivoted LU with run-time bandwidths.
+fn factor_unpivoted_tail(
+    from: usize,
+    n: usize,
+    kl: usize,
+    ku: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+) -> bool {
+    let ld = 2 * kl + ku + 1;
+    let kv = kl + ku;
+    for j in from..n {
+        let col = j * ld + kv;
+        let piv = data[col];
+        if !pivot_ok(piv, row_scale[j]) {
+            return false;
+        }
+        let km = kl.min(n - 1 - j);
+        let inv = 1.0 / piv;
+        for r in 1..=km {
+            data[col + r] *= inv;
+        }
+        for c in 1..=ku.min(n - 1 - j) {
+            let base = (j + c) * ld + kv - c;
+            let a = data[base];
+            if a != 0.0 {
+                for r in 1..=km {
+                    data[base + r] -= data[col + r] * a;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// LDLᵀ of a symmetric band matrix (half-bandwidth k) on its lower triangle, in place:
+/// column j holds d_j on the diagonal and l_{j+r, j} below. Returns false when a pivot
+/// is not positive or is tiny against its row's scale.
+fn factor_ldlt(n: usize, k: usize, ld: usize, data: &mut [f64], row_scale: &[f64]) -> bool {
+    let kv = 2 * k; // kl + ku
+    for j in 0..n {
+        let col = j * ld + kv;
+        let d = data[col];
+        if d.is_nan() || d <= PIVOT_TOLERANCE * row_scale[j] || !d.is_finite() {
+            return false;
+        }
+        let km = k.min(n - 1 - j);
+        let inv = 1.0 / d;
+        // l_r = A(j + r, j)/d; A(j + r, j + c) −= l_r · A(j + c, j) for r ≥ c.
+        for c in 1..=km {
+            let a_cj = data[col + c]; // A(j + c, j), not yet scaled
+            let base = (j + c) * ld + kv; // diagonal of column j + c
+            for r in c..=km {
+                data[base + (r - c)] -= data[col + r] * inv * a_cj;
+            }
+        }
+        for r in 1..=km {
+            data[col + r] *= inv;
+        }
+    }
+    true
+}
+
+/// Solve with the LDLᵀ factors: L y = b, D z = y, Lᵀ x = z.
+fn solve_ldlt(n: usize, k: usize, ld: usize, data: &[f64], inv_diag: &[f64], b: &mut [f64]) {
+    let kv = 2 * k;
+    for j in 0..n {
+        let col = j * ld + kv;
+        let bj = b[j];
+        for r in 1..=k.min(n - 1 - j) {
+            b[j + r] -= data[col + r] * bj;
+        }
+    }
+    for j in 0..n {
+        b[j] *= inv_diag[j];
+    }
+    for j in (0..n).rev() {
+        let col = j * ld + kv;
+        let mut s = b[j];
+        for r in 1..=k.min(n - 1 - j) {
+            s -= data[col + r] * b[j + r];
+        }
+        b[j] = s;
     }
 }
 

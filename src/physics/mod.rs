@@ -12,5 +12,11 @@ pub mod reference;
 pub mod solver;
 pub mod system;
 
-pub use params::{Air, Numerics, Parabolic, PhysicsOptions, Roller, Web};
-pub use solver::{Case, Continuation, Model, Simulator, SolveError, SpeedPoint, TensionRule};
+pub use grid::Grading;
+pub use params::{
+    Air, Case, ContactLaw, Extensions, FrictionLoad, GreenwoodTripp, Numerics, Parabolic,
+    PhysicsOptions, Roller, Web,
+};
+pub use solver::{
+    Continuation, Model, Simulator, SolveError, SpeedPoint, TensionField, TensionRule, TestPoint,
+};

@@ -7,7 +7,7 @@
 //! inadmissible (e.g. a non-positive absolute pressure) are halved away too.
 //! Every solve returns a [`NewtonReport`]: status, iterations and final norms.
 
-use super::banded::{BandMatrix, BandedError};
+use super::banded::{BandMatrix, BandedError, FactorCounts};
 
 /// A square nonlinear system F(x) = 0 whose Jacobian is banded.
 pub trait BandedSystem {
@@ -20,6 +20,15 @@ pub trait BandedSystem {
     /// False when x lies outside the physical domain (the step is then shortened).
     fn admissible(&self, _x: &[f64]) -> bool {
         true
+    }
+    /// True when the Jacobian is symmetric (it is then factored by LDLᵀ).
+    fn symmetric(&self) -> bool {
+        false
+    }
+    /// True when `assemble` writes every band entry of every row; otherwise the matrix
+    /// is cleared before each assembly and entries may be accumulated with `add`.
+    fn writes_full_rows(&self) -> bool {
+        false
     }
 }
 
@@ -102,9 +111,29 @@ pub struct NewtonWorkspace {
 
 impl NewtonWorkspace {
     pub fn new(n: usize, kl: usize, ku: usize) -> Self {
+        Self::with_matrix(BandMatrix::zeros(n, kl, ku))
+    }
+
+    /// Work arrays for a symmetric system of half-bandwidth `k` (LDLᵀ).
+    pub fn new_symmetric(n: usize, k: usize) -> Self {
+        Self::with_matrix(BandMatrix::zeros_symmetric(n, k))
+    }
+
+    /// Work arrays shaped for `sys` (symmetric storage when it declares symmetry).
+    pub fn for_system<S: BandedSystem>(sys: &S) -> Self {
+        let (kl, ku) = sys.bandwidths();
+        if sys.symmetric() && kl == ku {
+            Self::with_matrix(BandMatrix::zeros_symmetric(sys.dim(), kl))
+        } else {
+            Self::new(sys.dim(), kl, ku)
+        }
+    }
+
+    fn with_matrix(m: BandMatrix) -> Self {
+        let n = m.order();
         Self {
-            jac: BandMatrix::zeros(n, kl, ku),
-            jac_trial: BandMatrix::zeros(n, kl, ku),
+            jac: m.clone(),
+            jac_trial: m,
             r: vec![0.0; n],
             r_trial: vec![0.0; n],
             dx: vec![0.0; n],
@@ -114,7 +143,26 @@ impl NewtonWorkspace {
     }
 
     fn fits<S: BandedSystem>(&self, sys: &S) -> bool {
-        self.jac.order() == sys.dim() && self.jac.bandwidths() == sys.bandwidths()
+        self.jac.order() == sys.dim()
+            && self.jac.bandwidths() == sys.bandwidths()
+            && self.jac.is_symmetric() == sys.symmetric()
+    }
+
+    /// Factorisations done with these work arrays, by kind.
+    pub fn factor_counts(&self) -> FactorCounts {
+        let (a, b) = (self.jac.counts, self.jac_trial.counts);
+        FactorCounts {
+            unpivoted: a.unpivoted + b.unpivoted,
+            ldlt: a.ldlt + b.ldlt,
+            pivoted_fallbacks: a.pivoted_fallbacks + b.pivoted_fallbacks,
+            pivoted: a.pivoted + b.pivoted,
+        }
+    }
+
+    /// Use only the partially pivoted LU (benchmarks and tests of the fallback).
+    pub fn force_pivoting(&mut self, on: bool) {
+        self.jac.force_pivoting = on;
+        self.jac_trial.force_pivoting = on;
     }
 }
 
@@ -130,9 +178,11 @@ pub fn solve<S: BandedSystem>(
     ws: &mut NewtonWorkspace,
 ) -> NewtonReport {
     if !ws.fits(sys) {
-        let (kl, ku) = sys.bandwidths();
-        *ws = NewtonWorkspace::new(sys.dim(), kl, ku);
+        let force = ws.jac.force_pivoting;
+        *ws = NewtonWorkspace::for_system(sys);
+        ws.force_pivoting(force);
     }
+    let full_rows = sys.writes_full_rows();
     let n = sys.dim();
     let mut report = NewtonReport {
         status: NewtonStatus::MaxIterations,
@@ -143,7 +193,9 @@ pub fn solve<S: BandedSystem>(
     let mut lambda_prev: f64 = 1.0;
     // The trial point of an accepted step is assembled with its Jacobian, which the next
     // iteration then reuses: one assembly per iteration instead of two.
-    ws.jac.clear();
+    if !full_rows {
+        ws.jac.clear();
+    }
     sys.assemble(x, &mut ws.r, Some(&mut ws.jac));
     for it in 0..opts.max_iterations {
         report.iterations = it + 1;
@@ -187,7 +239,9 @@ pub fn solve<S: BandedSystem>(
                 lambda *= 0.5;
                 continue;
             }
-            ws.jac_trial.clear();
+            if !full_rows {
+                ws.jac_trial.clear();
+            }
             sys.assemble(&ws.trial, &mut ws.r_trial, Some(&mut ws.jac_trial));
             let rn = max_norm(&ws.r_trial);
             if !rn.is_finite() {

@@ -1,19 +1,29 @@
 //! The solution procedure of the paper: quiescent sweep, then the coupled air-film / web /
 //! contact problem with continuation in speed, the tension rule of eq. 10, and the
-//! equivalent friction of eqs. 8–9.
+//! equivalent friction of eqs. 8–9; with the extensions of the diagnosis stage.
 //!
 //! [`Model`] is one case on one grid and is immutable (`Send + Sync`); [`Simulator`] owns
 //! the mutable continuation state (last converged solution, cached quiescent state,
 //! Newton work arrays) so a sweep starts each speed from the previous solution.
 //! Every solve returns a typed result: a [`SpeedPoint`] whose numbers are all finite, or a
 //! [`SolveError`] naming the stage, speed, tension, iterations and residual.
+//!
+//! Extensions that change the equations are coefficient values of `system.rs`; the two
+//! that change what is solved live here: `entry-tension` (the tension field around the
+//! wrap is iterated to a fixed point with the contact pressure, [`Simulator::solve_test_point`])
+//! and the tester relations of `friction-load` and `inertia` (how the model's friction
+//! becomes what the tester reports, [`Simulator::tester_reading`]).
 
 use thiserror::Error;
 
+use super::banded::FactorCounts;
 use super::grid::Grid;
 use super::newton::{self, NewtonOptions, NewtonReport, NewtonStatus, NewtonWorkspace};
-use super::params::{Air, Numerics, Parabolic, PhysicsOptions, Roller, Web};
-use super::system::{face_flux, Coefficients, ExtraTerm, QuiescentSystem, Stage, System, W_SCALE};
+pub use super::params::Case;
+use super::params::ContactLaw;
+use super::system::{
+    face_flux, p_index, w_index, Coefficients, QuiescentSystem, Stage, System, W_SCALE,
+};
 
 /// Most step halvings allowed when continuation in speed fails.
 pub const MAX_CONTINUATION_DEPTH: usize = 24;
@@ -25,19 +35,10 @@ pub const MAX_TENSION_ITERATIONS: usize = 40;
 pub const PREDICTOR_HISTORY: usize = 2;
 /// The tension fixed point stops when μ changes by less than this.
 pub const TENSION_MU_TOLERANCE: f64 = 1e-7;
-
-/// One web/roller/contact configuration.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Case {
-    pub roller: Roller,
-    pub web: Web,
-    pub contact: Parabolic,
-    /// Low-speed kinetic friction coefficient μ0.
-    pub mu0: f64,
-    pub air: Air,
-    pub numerics: Numerics,
-    pub options: PhysicsOptions,
-}
+/// Fixed-point iterations allowed for the tension field of `entry-tension`.
+pub const MAX_FIELD_ITERATIONS: usize = 60;
+/// The tension field is converged when no value moves by more than this fraction of Te.
+pub const FIELD_TOLERANCE: f64 = 1e-8;
 
 /// How the tension T of eqs. 6 and 8 is set.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +58,18 @@ impl TensionRule {
             TensionRule::ExitHeld(te) => 0.5 * te * (1.0 + (-mu * wrap_angle).exp()),
         }
     }
+}
+
+/// A test point of the traction tester: what the model must predict the tester reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TestPoint {
+    /// Transport speed (m/s).
+    pub speed: f64,
+    /// Exit tension Te held by the float roller (N/m).
+    pub exit_tension: f64,
+    /// The measured μd, when fitting: Ta then comes from it (the paper's protocol).
+    /// None: predict, iterating Ta with the model's own friction (exit tension held).
+    pub measured_mu: Option<f64>,
 }
 
 /// A solve that did not produce a trustworthy answer.
@@ -88,10 +101,29 @@ pub enum SolveError {
     InvalidInput(String),
 }
 
-/// Quiescent (V = 0, no air) state at one tension.
+/// Tension along the domain (N/m): on the n − 1 faces (membrane term) and at the n
+/// nodes (belt-wrap load). Uniform in the baseline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TensionField {
+    pub face: Vec<f64>,
+    pub node: Vec<f64>,
+}
+
+impl TensionField {
+    pub fn uniform(t: f64, n: usize) -> Self {
+        Self {
+            face: vec![t; n - 1],
+            node: vec![t; n],
+        }
+    }
+}
+
+/// Quiescent (V = 0, no air) state at one tension (field).
 #[derive(Debug, Clone)]
 pub struct Quiescent {
+    /// The uniform tension, or the exit tension of a tension field (N/m).
     pub tension: f64,
+    pub field: TensionField,
     /// Displacement w_q (m) from the reference path.
     pub displacement: Vec<f64>,
     /// Contact pressure Pc(w_q + δ) (Pa).
@@ -112,6 +144,8 @@ pub struct Profiles {
     pub contact_pressure: Vec<f64>,
     /// Web displacement w from the reference path (m), positive away from the roller.
     pub displacement: Vec<f64>,
+    /// Tension at each node (N/m).
+    pub tension: Vec<f64>,
 }
 
 /// Converged solution at one speed.
@@ -119,23 +153,27 @@ pub struct Profiles {
 pub struct SpeedPoint {
     /// Transport speed V = Vw = Vr (m/s).
     pub speed: f64,
-    /// Tension used in eqs. 6 and 8 (N/m).
+    /// Tension used in eqs. 6 and 8 (N/m): Ta, or the exit tension of a tension field.
     pub tension: f64,
-    /// μm/μ0 = Fc/Fb.
+    /// μm/μ(T) = Fc/Fb.
     pub mu_ratio: f64,
-    /// μm.
+    /// μm, the model's equivalent friction.
     pub mu: f64,
+    /// What the traction tester would report (eq. 2) at this point: μm in the paper's
+    /// model; with `inertia` or `entry-tension`, ln(Te/Ti)/θ from the model's Ti.
+    /// Equal to `mu` when the exit tension is not known (fixed-tension solves).
+    pub mu_tester: f64,
     /// Minimum clearance over the domain (m).
     pub min_clearance: f64,
     /// Clearance at mid-wrap (m).
     pub mid_wrap_clearance: f64,
     /// Minimum clearance from mid-wrap to the exit end (m).
     pub exit_min_clearance: f64,
-    /// Fraction of the wrap length with h < α.
+    /// Fraction of the wrap length with h below the engagement height.
     pub contact_fraction: f64,
     /// Fc = ∫ Pc dx (N/m).
     pub contact_force: f64,
-    /// Fb = T θ (N/m).
+    /// Fb = ∫ T/R dx over the wrap (N/m): T θ, (T − ρV²) θ with inertia.
     pub belt_wrap_force: f64,
     /// Newton iterations spent on this point (continuation and tension rule included).
     pub newton_iterations: usize,
@@ -151,7 +189,6 @@ pub struct Model {
     pub case: Case,
     pub grid: Grid,
     coef: Coefficients,
-    extras: Vec<Box<dyn ExtraTerm>>,
     pub newton: NewtonOptions,
 }
 
@@ -163,43 +200,47 @@ impl Model {
                 "lowest tension must be > 0 N/m, got {t_min}"
             )));
         }
+        let grid = Grid::build(&case.roller, &case.web, t_min, &case.numerics);
+        Self::on_grid(case, grid)
+    }
+
+    fn on_grid(case: Case, grid: Grid) -> Result<Self, SolveError> {
         if !(case.mu0.is_finite() && case.mu0 >= 0.0) {
             return Err(SolveError::InvalidInput(format!(
                 "mu0 must be >= 0, got {}",
                 case.mu0
             )));
         }
-        let grid = Grid::build(&case.roller, &case.web, t_min, &case.numerics);
-        let k = case.web.shell_stiffness(case.roller.radius);
-        let coef = Coefficients {
-            bending: case.web.bending_stiffness(),
-            shell: grid.wrap_fraction.iter().map(|f| k * f).collect(),
-            areal_mass: case.web.areal_mass(),
-            contact: case.contact,
-            air: case.air,
-            options: case.options,
-            air_gap_floor: case.numerics.air_gap_floor,
-            radius: case.roller.radius,
-            reynolds_scale: Coefficients::reynolds_row_scale(&grid, case.contact.alpha),
-        };
+        let extensions = case
+            .extensions
+            .validated()
+            .map_err(|e| SolveError::InvalidInput(e.to_string()))?;
+        let mut validated = case.clone();
+        validated.extensions = extensions;
+        let coef = Coefficients::new(&grid, &validated);
         Ok(Self {
             case,
             grid,
             coef,
-            extras: Vec::new(),
             newton: NewtonOptions::default(),
         })
     }
 
-    fn system<'a>(&'a self, speed: f64, tension: &'a [f64], q: &'a Quiescent) -> System<'a> {
+    /// The same grid with another case (same roller, web bending and numerics).
+    fn with_case(&self, case: Case) -> Result<Self, SolveError> {
+        let mut m = Self::on_grid(case, self.grid.clone())?;
+        m.newton = self.newton;
+        Ok(m)
+    }
+
+    fn system<'a>(&'a self, speed: f64, q: &'a Quiescent) -> System<'a> {
         System {
             grid: &self.grid,
             coef: &self.coef,
             speed,
-            tension,
+            tension: &q.field.face,
             w_ref: &q.displacement,
             pc_ref: &q.contact_pressure,
-            extras: &self.extras,
         }
     }
 
@@ -207,37 +248,49 @@ impl Model {
     pub fn quiescent_state(&self, q: &Quiescent) -> Vec<f64> {
         let mut x = vec![1.0; 2 * self.grid.n];
         for (i, w) in q.displacement.iter().enumerate() {
-            x[2 * i + 1] = w / W_SCALE;
+            x[w_index(i)] = w / W_SCALE;
         }
         x
     }
 
-    /// The quiescent sweep at tension T (N/m), optionally from a previous displacement.
-    /// Solved on the displacement alone (`QuiescentSystem`, pentadiagonal).
+    /// The quiescent sweep at a uniform tension T (N/m), optionally from a previous
+    /// displacement.
     pub fn solve_quiescent(
         &self,
         tension: f64,
         guess: Option<&[f64]>,
         ws: &mut NewtonWorkspace,
     ) -> Result<Quiescent, SolveError> {
+        let field = TensionField::uniform(tension, self.grid.n);
+        self.solve_quiescent_field(tension, field, guess, ws)
+    }
+
+    /// The quiescent sweep under a tension field. Solved on the displacement alone
+    /// (`QuiescentSystem`, pentadiagonal, LDLᵀ).
+    pub fn solve_quiescent_field(
+        &self,
+        tension: f64,
+        field: TensionField,
+        guess: Option<&[f64]>,
+        ws: &mut NewtonWorkspace,
+    ) -> Result<Quiescent, SolveError> {
         let g = &self.grid;
         let n = g.n;
-        let tfield = vec![tension; n];
         let mut x = vec![0.0; n];
         match guess {
             Some(w) => {
-                for i in 0..n {
+                for i in 1..n - 1 {
                     x[i] = w[i] / W_SCALE;
                 }
             }
             None => {
                 // Sitting on the asperities where they carry T/R, ramping to 0 at the ends.
-                let h_eq = self
-                    .case
-                    .contact
-                    .clearance_at(tension / self.case.roller.radius);
                 let l = g.length();
                 for i in 1..n - 1 {
+                    let h_eq = self
+                        .case
+                        .contact
+                        .clearance_at(field.node[i] / self.case.roller.radius);
                     let xi = g.x(i);
                     let shape = if xi < g.x_entry {
                         xi / g.x_entry
@@ -253,7 +306,8 @@ impl Model {
         let sys = QuiescentSystem {
             grid: &self.grid,
             coef: &self.coef,
-            tension: &tfield,
+            tension: &field.face,
+            tension_node: &field.node,
         };
         let report = newton::solve(&sys, &mut x, &self.newton, ws);
         if !report.converged() {
@@ -273,6 +327,7 @@ impl Model {
             .collect();
         Ok(Quiescent {
             tension,
+            field,
             displacement,
             contact_pressure,
             report,
@@ -287,8 +342,7 @@ impl Model {
         x: &mut [f64],
         ws: &mut NewtonWorkspace,
     ) -> NewtonReport {
-        let tfield = vec![q.tension; self.grid.n];
-        let sys = self.system(speed, &tfield, q);
+        let sys = self.system(speed, q);
         newton::solve(&sys, x, &self.newton, ws)
     }
 
@@ -357,18 +411,19 @@ impl Model {
         let n = g.n;
         let patm = self.case.air.ambient_pressure;
         let mut prof = Profiles {
-            x: (0..n).map(|i| g.x(i)).collect(),
+            x: g.x.clone(),
             clearance: Vec::with_capacity(n),
             air_pressure: Vec::with_capacity(n),
             contact_pressure: Vec::with_capacity(n),
             displacement: Vec::with_capacity(n),
+            tension: q.field.node.clone(),
         };
         for i in 0..n {
-            let w = x[2 * i + 1] * W_SCALE;
+            let w = x[w_index(i)] * W_SCALE;
             let h = w + g.delta[i];
             prof.displacement.push(w);
             prof.clearance.push(h);
-            prof.air_pressure.push(x[2 * i] * patm);
+            prof.air_pressure.push(x[p_index(i)] * patm);
             prof.contact_pressure.push(self.case.contact.pressure(h).0);
         }
         let all_finite = [&prof.clearance, &prof.air_pressure, &prof.contact_pressure]
@@ -380,16 +435,25 @@ impl Model {
                 quantity: "profile",
             });
         }
-        let contact_force = g.integrate(&prof.contact_pressure);
-        let belt_wrap_force = q.tension * self.case.roller.wrap_angle;
-        let i_mid = (g.x_mid() / g.dx).floor() as usize;
-        let alpha = self.case.contact.alpha;
-        let wrap_in_contact: f64 = (0..n)
-            .filter(|&i| prof.clearance[i] < alpha)
-            .map(|i| g.wrap_fraction[i])
-            .sum::<f64>()
-            * g.dx
-            + 0.0; // an empty sum is −0.0
+        // Fc = ∫ Pc dx with the clearance linear across each cell, integrated exactly
+        // (a contact edge inside a coarse cell of the graded grid costs nothing).
+        let law = &self.case.contact;
+        let contact_force: f64 = (0..n - 1)
+            .map(|f| law.cell_integral(prof.clearance[f], prof.clearance[f + 1], g.face[f]))
+            .sum();
+        let rho_v2 = if self.case.extensions.inertia {
+            self.case.web.areal_mass() * speed * speed
+        } else {
+            0.0
+        };
+        // Fb = ∫ (T − ρV²)/R over the wrap, with the nodal tension field.
+        let r = self.case.roller.radius;
+        let belt_wrap_force: f64 = (0..n)
+            .map(|i| (q.field.node[i] - rho_v2) / r * g.wrap_fraction[i] * g.volume[i])
+            .sum();
+        let i_mid = g.node_at_or_before(g.x_mid());
+        let h_eng = self.case.contact.engagement_height();
+        let wrap_in_contact = g.wrap_length_where(|i| prof.clearance[i] < h_eng);
         let tr = Traction {
             mu_ratio: contact_force / belt_wrap_force,
             contact_force,
@@ -405,24 +469,54 @@ impl Model {
         Ok((prof, tr))
     }
 
-    /// Discrete face fluxes G = Λ p h − (p h³ + 6 λa Patm h²) dp/dx (Pa²·m²... scaled to
-    /// Pa·m²/s after division by 12 μa) at a coupled state: the quantity the finite-volume
-    /// rows conserve. Returned per face (n − 1 values), in Pa·m²/s.
+    /// Discrete face fluxes G = Λ p h − (p h³ + 6 λa Patm h²) dp/dx at a coupled state,
+    /// divided by 12 μa: the quantity the finite-volume rows conserve, per face (n − 1
+    /// values), in Pa·m²/s.
     pub fn face_fluxes(&self, speed: f64, x: &[f64]) -> Vec<f64> {
         let g = &self.grid;
         let air = &self.case.air;
-        let kn = if self.case.options.slip {
-            air.mean_free_path / W_SCALE
-        } else {
-            0.0
-        };
-        let sigma =
-            6.0 * air.viscosity * 2.0 * speed * g.dx / (air.ambient_pressure * W_SCALE * W_SCALE);
+        let kn = self.coef.kn();
+        let sig = self.coef.sigma_per_spacing(speed);
         let floor = self.case.numerics.air_gap_floor / W_SCALE;
-        let gap = |i: usize| super::system::air_gap(x[2 * i + 1] + g.delta[i] / W_SCALE, floor).0;
-        let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3) / g.dx / (12.0 * air.viscosity);
+        let gap = |i: usize| super::system::air_gap(x[w_index(i)] + g.delta[i] / W_SCALE, floor).0;
         (0..g.n - 1)
-            .map(|f| face_flux(x[2 * f], x[2 * f + 2], gap(f), gap(f + 1), kn, sigma)[0] * scale)
+            .map(|f| {
+                let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3)
+                    / g.face[f]
+                    / (12.0 * air.viscosity);
+                face_flux(
+                    x[p_index(f)],
+                    x[p_index(f + 1)],
+                    gap(f),
+                    gap(f + 1),
+                    kn,
+                    sig * g.face[f],
+                )[0] * scale
+            })
+            .collect()
+    }
+
+    /// Air leaving the film through the sinks (side leakage and Darcy through-flow), per
+    /// node, divided by 12 μa like [`Model::face_fluxes`] (Pa·m²/s): entry flux − exit
+    /// flux = the sum of these.
+    pub fn sink_fluxes(&self, x: &[f64]) -> Vec<f64> {
+        let g = &self.grid;
+        let air = &self.case.air;
+        let kn = self.coef.kn();
+        let floor = self.case.numerics.air_gap_floor / W_SCALE;
+        let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3)
+            / self.coef.dx_ref
+            / (12.0 * air.viscosity);
+        (0..g.n)
+            .map(|i| {
+                if i == 0 || i + 1 == g.n {
+                    return 0.0;
+                }
+                let h = super::system::air_gap(x[w_index(i)] + g.delta[i] / W_SCALE, floor).0;
+                let p = x[p_index(i)];
+                let a = p * h * h * h + 6.0 * kn * h * h;
+                (self.coef.leak[i] * a * (p - 1.0) + self.coef.perm[i] * (p * p - 1.0)) * scale
+            })
             .collect()
     }
 }
@@ -451,7 +545,7 @@ pub struct Simulator {
     quiescent: Option<Quiescent>,
     /// Quiescent states at other tensions (and for earlier contact laws): warm starts.
     quiescent_cache: Vec<Quiescent>,
-    /// Bumped by `set_contact`; a quiescent state of an older version is only a guess.
+    /// Bumped when the quiescent state changes (contact law); an older one is a guess.
     contact_version: u64,
     quiescent_version: u64,
     /// Newton iterations of quiescent solves not yet charged to a speed point.
@@ -467,13 +561,15 @@ pub struct Simulator {
 pub struct Continuation {
     pub speed: f64,
     pub tension: f64,
-    /// Scaled unknowns (p/Patm, w/1 µm interleaved).
+    /// Scaled unknowns (w/1 µm, p/Patm interleaved).
     pub x: Vec<f64>,
     pub mu: f64,
     /// The quiescent displacement (m) the state was solved about. A warm start under a
     /// new quiescent state (another contact law) is shifted by the change in w_q, so
     /// Newton only corrects the coupled part u = w − w_q.
     pub quiescent: Option<Vec<f64>>,
+    /// The tension field of an `entry-tension` solve (its warm start).
+    pub field: Option<TensionField>,
 }
 
 /// Quiescent states kept as warm starts.
@@ -507,7 +603,7 @@ impl Simulator {
             model,
             rule,
             ws: NewtonWorkspace::new(2 * n, 4, 4),
-            ws_quiescent: NewtonWorkspace::new(n, 2, 2),
+            ws_quiescent: NewtonWorkspace::new_symmetric(n, 2),
             t_min,
             quiescent: None,
             quiescent_cache: Vec::new(),
@@ -525,15 +621,40 @@ impl Simulator {
         self.history.clear();
     }
 
+    /// Factorisations of the coupled and quiescent systems so far, by kind (how often
+    /// the structure-aware factorisation fell back to partial pivoting).
+    pub fn factor_counts(&self) -> (FactorCounts, FactorCounts) {
+        (self.ws.factor_counts(), self.ws_quiescent.factor_counts())
+    }
+
+    /// Use only the partially pivoted LU (benchmarks and tests of the fallback).
+    pub fn force_pivoting(&mut self, on: bool) {
+        self.ws.force_pivoting(on);
+        self.ws_quiescent.force_pivoting(on);
+    }
+
     /// Replace the contact law, keeping every converged state as a warm start (the grid
     /// does not depend on the contact law). Used by parameter searches.
-    pub fn set_contact(&mut self, contact: super::params::Parabolic) -> Result<(), SolveError> {
+    pub fn set_contact(&mut self, contact: impl Into<ContactLaw>) -> Result<(), SolveError> {
         let mut case = self.model.case.clone();
-        case.contact = contact;
-        let newton = self.model.newton;
-        self.model = Model::new(case, self.t_min)?;
-        self.model.newton = newton;
-        self.contact_version += 1;
+        case.contact = contact.into();
+        self.set_case(case)
+    }
+
+    /// Replace the case (contact law, extensions, air, μ0, web width) keeping warm starts.
+    /// When the grid would change (another roller, web bending or numerics) the
+    /// simulator starts afresh on the new grid.
+    pub fn set_case(&mut self, case: Case) -> Result<(), SolveError> {
+        if !self.model.case.same_grid(&case) {
+            let rule = self.rule;
+            *self = Self::with_min_tension(case, rule, self.t_min)?;
+            return Ok(());
+        }
+        let same_q = self.model.case.same_quiescent(&case);
+        self.model = self.model.with_case(case)?;
+        if !same_q {
+            self.contact_version += 1;
+        }
         Ok(())
     }
 
@@ -552,17 +673,29 @@ impl Simulator {
     /// Quiescent state at tension T, cached; earlier states at the same (or the nearest)
     /// tension are the starting guess.
     pub fn quiescent(&mut self, tension: f64) -> Result<&Quiescent, SolveError> {
+        self.quiescent_with_guess(tension, None)
+    }
+
+    /// As [`Simulator::quiescent`], with an explicit starting displacement (m) used when
+    /// the state must be recomputed (e.g. a secant prediction across contact laws).
+    pub fn quiescent_with_guess(
+        &mut self,
+        tension: f64,
+        guess: Option<&[f64]>,
+    ) -> Result<&Quiescent, SolveError> {
         let reuse = self.quiescent_version == self.contact_version
-            && matches!(&self.quiescent, Some(q) if q.tension == tension);
+            && matches!(&self.quiescent, Some(q) if q.tension == tension && is_uniform(&q.field, tension));
         if !reuse {
             if let Some(old) = self.quiescent.take() {
-                self.quiescent_cache.retain(|q| q.tension != old.tension);
-                self.quiescent_cache.push(old);
-                if self.quiescent_cache.len() > QUIESCENT_CACHE {
-                    self.quiescent_cache.remove(0);
+                if is_uniform(&old.field, old.tension) {
+                    self.quiescent_cache.retain(|q| q.tension != old.tension);
+                    self.quiescent_cache.push(old);
+                    if self.quiescent_cache.len() > QUIESCENT_CACHE {
+                        self.quiescent_cache.remove(0);
+                    }
                 }
             }
-            let guess = self
+            let cached = self
                 .quiescent_cache
                 .iter()
                 .min_by(|a, b| {
@@ -571,6 +704,7 @@ impl Simulator {
                         .total_cmp(&(b.tension - tension).abs())
                 })
                 .map(|q| q.displacement.clone());
+            let guess = guess.map(|g| g.to_vec()).or(cached);
             let q =
                 match self
                     .model
@@ -593,11 +727,7 @@ impl Simulator {
     /// Solve at `speed` with a prescribed midwrap tension (the fitting mode: Ta from the
     /// measured μd). Continues from the previous solution when there is one.
     pub fn solve_at_tension(&mut self, speed: f64, tension: f64) -> Result<SpeedPoint, SolveError> {
-        if !(speed.is_finite() && speed >= 0.0) {
-            return Err(SolveError::InvalidInput(format!(
-                "speed must be finite and >= 0 m/s, got {speed}"
-            )));
-        }
+        check_speed(speed)?;
         if !(tension.is_finite() && tension > 0.0) {
             return Err(SolveError::InvalidInput(format!(
                 "tension must be > 0 N/m, got {tension}"
@@ -605,7 +735,7 @@ impl Simulator {
         }
         self.quiescent(tension)?;
         let q = self.quiescent.take().expect("quiescent solved");
-        let result = self.solve_with(&q, speed);
+        let result = self.solve_with(&q, speed, None);
         self.quiescent = Some(q);
         result
     }
@@ -642,7 +772,7 @@ impl Simulator {
                 *xi += w * ci;
             }
         }
-        x.iter().step_by(2).all(|&p| p > 0.0).then_some(x)
+        x.iter().skip(1).step_by(2).all(|&p| p > 0.0).then_some(x)
     }
 
     /// Last resort for crushed contact: where asperities are pressed past their mean
@@ -661,9 +791,7 @@ impl Simulator {
         let with_floor = |m: &Model, f: f64| -> Result<Model, SolveError> {
             let mut case = m.case.clone();
             case.numerics.air_gap_floor = f;
-            let mut model = Model::new(case, self.t_min)?;
-            model.newton = m.newton;
-            Ok(model)
+            m.with_case(case)
         };
         let mut model = with_floor(&self.model, start)?;
         let mut x = model.quiescent_state(q);
@@ -703,7 +831,15 @@ impl Simulator {
         Ok((x, iterations, solves, rep))
     }
 
-    fn solve_with(&mut self, q: &Quiescent, speed: f64) -> Result<SpeedPoint, SolveError> {
+    /// The coupled solve at `speed` about `q`: secant predictor, continuation from the
+    /// last state, from the quiescent state, then the floor homotopy. `field` is kept in
+    /// the continuation state (entry-tension warm starts).
+    fn solve_with(
+        &mut self,
+        q: &Quiescent,
+        speed: f64,
+        field: Option<TensionField>,
+    ) -> Result<SpeedPoint, SolveError> {
         let mut iterations = std::mem::take(&mut self.quiescent_iterations);
         let mut solves = 0;
         let mut outcome = None;
@@ -722,7 +858,7 @@ impl Simulator {
                 let (v_from, mut x) = (last.speed, last.x.clone());
                 if let Some(wq_old) = &last.quiescent {
                     for (i, (new, old)) in q.displacement.iter().zip(wq_old).enumerate() {
-                        x[2 * i + 1] += (new - old) / W_SCALE;
+                        x[w_index(i)] += (new - old) / W_SCALE;
                     }
                 }
                 match self
@@ -788,13 +924,14 @@ impl Simulator {
             }
         };
         let (profiles, tr) = self.model.evaluate(q, speed, &x)?;
-        let mu = self.model.case.mu0 * tr.mu_ratio;
+        let mu = self.model.case.friction_at(q.tension) * tr.mu_ratio;
         let state = Continuation {
             speed,
             tension: q.tension,
             x,
             mu,
             quiescent: Some(q.displacement.clone()),
+            field,
         };
         // Keep two distinct speeds for the predictor.
         if let Some(prev) = self.last.take() {
@@ -809,6 +946,7 @@ impl Simulator {
             tension: q.tension,
             mu_ratio: tr.mu_ratio,
             mu,
+            mu_tester: mu,
             min_clearance: tr.min_clearance,
             mid_wrap_clearance: tr.mid_wrap_clearance,
             exit_min_clearance: tr.exit_min_clearance,
@@ -822,44 +960,205 @@ impl Simulator {
         })
     }
 
+    /// Entry tension Ti (N/m) that the tester relation gives for exit tension Te and the
+    /// friction μ at speed V: Te e^{−μθ}, or ρV² + (Te − ρV²) e^{−μθ} with `inertia`.
+    pub fn entry_tension(&self, exit_tension: f64, mu: f64, speed: f64) -> f64 {
+        let theta = self.model.case.roller.wrap_angle;
+        let c = self.centrifugal(speed);
+        c + (exit_tension - c) * (-mu * theta).exp()
+    }
+
+    /// ρV² (N/m) with the `inertia` extension, else 0.
+    fn centrifugal(&self, speed: f64) -> f64 {
+        if self.model.case.extensions.inertia {
+            self.model.case.web.areal_mass() * speed * speed
+        } else {
+            0.0
+        }
+    }
+
+    /// What the tester reports (eq. 2) for the model's friction μm at exit tension Te:
+    /// μm itself, or ln(Te/Ti)/θ with Ti from the `inertia` capstan relation.
+    pub fn tester_reading(&self, mu: f64, exit_tension: f64, speed: f64) -> f64 {
+        if !self.model.case.extensions.inertia {
+            return mu;
+        }
+        let theta = self.model.case.roller.wrap_angle;
+        (exit_tension / self.entry_tension(exit_tension, mu, speed)).ln() / theta
+    }
+
+    /// The model's prediction of what the traction tester reports at `p` (eq. 2). With
+    /// a measured μd, Ta = (Te + Te e^{−μd θ})/2 (the tester's own Ti, the paper's
+    /// fitting protocol); without, the exit-held fixed point. With `entry-tension` the
+    /// tension field is solved to self-consistency from Te.
+    pub fn solve_test_point(&mut self, p: &TestPoint) -> Result<SpeedPoint, SolveError> {
+        check_speed(p.speed)?;
+        if !(p.exit_tension.is_finite() && p.exit_tension > 0.0) {
+            return Err(SolveError::InvalidInput(format!(
+                "exit tension must be > 0 N/m, got {}",
+                p.exit_tension
+            )));
+        }
+        if self.model.case.extensions.entry_tension {
+            return self.solve_tension_field(p.speed, p.exit_tension);
+        }
+        let theta = self.model.case.roller.wrap_angle;
+        match p.measured_mu {
+            Some(mu_d) => {
+                let ta = 0.5 * p.exit_tension * (1.0 + (-mu_d * theta).exp());
+                let mut pt = self.solve_at_tension(p.speed, ta)?;
+                pt.mu_tester = self.tester_reading(pt.mu, p.exit_tension, p.speed);
+                Ok(pt)
+            }
+            None => self.solve_exit_held(p.speed, p.exit_tension),
+        }
+    }
+
+    /// The exit-held fixed point μ ↔ Ta (eq. 10, with the tester relation of
+    /// [`Simulator::entry_tension`]).
+    fn solve_exit_held(&mut self, speed: f64, te: f64) -> Result<SpeedPoint, SolveError> {
+        let mu0 = self.model.case.mu0;
+        let mut mu = self.last.as_ref().map(|l| l.mu).unwrap_or(mu0);
+        let mut iterations = 0;
+        let mut solves = 0;
+        let mut prev: Option<(f64, f64)> = None; // (mu, g = mu_m(mu) − mu)
+        let mut change = f64::INFINITY;
+        // Friction at the lowest tension the grid serves bounds the fixed point (μ rises
+        // as T falls with friction-load, n < 1).
+        let mu_cap = 2.0 * self.model.case.friction_at(self.t_min).max(mu0).max(1e-3);
+        for k in 0..MAX_TENSION_ITERATIONS {
+            let ta = 0.5 * (te + self.entry_tension(te, mu, speed));
+            let mut pt = self.solve_at_tension(speed, ta)?;
+            iterations += pt.newton_iterations;
+            solves += pt.coupled_solves;
+            let gk = pt.mu - mu;
+            change = gk.abs();
+            if change < TENSION_MU_TOLERANCE {
+                pt.newton_iterations = iterations;
+                pt.coupled_solves = solves;
+                pt.mu_tester = self.tester_reading(pt.mu, te, speed);
+                return Ok(pt);
+            }
+            // Secant on g(μ) = μm(μ) − μ after one plain step, kept in [0, μ_cap].
+            let next = match prev {
+                Some((mp, gp)) if k >= 1 && (gk - gp).abs() > 1e-14 => {
+                    mu - gk * (mu - mp) / (gk - gp)
+                }
+                _ => pt.mu,
+            };
+            prev = Some((mu, gk));
+            mu = next.clamp(0.0, mu_cap);
+        }
+        Err(SolveError::TensionFixedPoint {
+            speed,
+            iterations: MAX_TENSION_ITERATIONS,
+            change,
+        })
+    }
+
+    /// `entry-tension`: the tension field T(x) = Te − ∫ₓ^L μ(T) Pc dx' (the local capstan
+    /// law with air support, dT/dx = μ Pc), iterated with the coupled solution to a fixed
+    /// point; the quiescent reference is solved under the same field. Starts from the
+    /// last field at this exit tension, or from the classical capstan field
+    /// T = Te e^{−μ0 (x_D − x)/R} of full contact.
+    fn solve_tension_field(&mut self, speed: f64, te: f64) -> Result<SpeedPoint, SolveError> {
+        let mut field = match self.last.as_ref() {
+            Some(l) if l.tension == te => l.field.clone(),
+            _ => None,
+        }
+        .unwrap_or_else(|| self.capstan_field(te));
+        let mut iterations = 0;
+        let mut solves = 0;
+        let mut change = f64::INFINITY;
+        let mut guess: Option<Vec<f64>> = self.quiescent.as_ref().map(|q| q.displacement.clone());
+        for _ in 0..MAX_FIELD_ITERATIONS {
+            let q = self.model.solve_quiescent_field(
+                te,
+                field.clone(),
+                guess.as_deref(),
+                &mut self.ws_quiescent,
+            )?;
+            iterations += q.report.iterations;
+            let mut pt = self.solve_with(&q, speed, Some(field.clone()))?;
+            iterations += pt.newton_iterations;
+            solves += pt.coupled_solves;
+            guess = Some(q.displacement.clone());
+            let next = self.field_from_contact(te, &pt.profiles.contact_pressure);
+            change = next
+                .node
+                .iter()
+                .zip(&field.node)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+                / te;
+            if change < FIELD_TOLERANCE {
+                let theta = self.model.case.roller.wrap_angle;
+                let ti = field.node[0];
+                pt.mu_tester = (te / ti).ln() / theta;
+                pt.mu = pt.mu_tester;
+                pt.newton_iterations = iterations;
+                pt.coupled_solves = solves;
+                if let Some(l) = self.last.as_mut() {
+                    l.mu = pt.mu;
+                }
+                return Ok(pt);
+            }
+            field = next;
+        }
+        Err(SolveError::TensionFixedPoint {
+            speed,
+            iterations: MAX_FIELD_ITERATIONS,
+            change,
+        })
+    }
+
+    /// The capstan field of full contact: T = Te e^{−μ0 (x_D − x)/R} on the wrap.
+    fn capstan_field(&self, te: f64) -> TensionField {
+        let g = &self.model.grid;
+        let r = self.model.case.roller.radius;
+        let mu = self.model.case.mu0;
+        let at = |x: f64| te * (-mu * (g.x_exit - x.clamp(g.x_entry, g.x_exit)) / r).exp();
+        TensionField {
+            node: g.x.iter().map(|&x| at(x)).collect(),
+            face: (0..g.n - 1)
+                .map(|f| at(0.5 * (g.x[f] + g.x[f + 1])))
+                .collect(),
+        }
+    }
+
+    /// T from the exit end: the face tension is Te minus the friction μ(T)·Pc·vol of the
+    /// nodes downstream of the face; a node's tension is the mean of its faces.
+    fn field_from_contact(&self, te: f64, pc: &[f64]) -> TensionField {
+        let g = &self.model.grid;
+        let case = &self.model.case;
+        let n = g.n;
+        let mut face = vec![te; n - 1];
+        let mut t = te;
+        for f in (0..n - 1).rev() {
+            let i = f + 1;
+            t -= case.friction_at(t) * pc[i] * g.volume[i];
+            face[f] = t;
+        }
+        let mut node = vec![te; n];
+        node[0] = face[0] - case.friction_at(face[0]) * pc[0] * g.volume[0];
+        for i in 1..n - 1 {
+            node[i] = 0.5 * (face[i - 1] + face[i]);
+        }
+        node[n - 1] = te;
+        TensionField { face, node }
+    }
+
     /// Solve at `speed` under the simulator's tension rule (the predicting mode).
     pub fn solve(&mut self, speed: f64) -> Result<SpeedPoint, SolveError> {
-        let theta = self.model.case.roller.wrap_angle;
         match self.rule {
-            TensionRule::Fixed(t) => self.solve_at_tension(speed, t),
-            TensionRule::ExitHeld(_) => {
-                let mu0 = self.model.case.mu0;
-                let mut mu = self.last.as_ref().map(|l| l.mu).unwrap_or(mu0);
-                let mut iterations = 0;
-                let mut solves = 0;
-                let mut prev: Option<(f64, f64)> = None; // (mu, g = mu_m(mu) − mu)
-                let mut change = f64::INFINITY;
-                for k in 0..MAX_TENSION_ITERATIONS {
-                    let ta = self.rule.mid_wrap_tension(mu, theta);
-                    let mut pt = self.solve_at_tension(speed, ta)?;
-                    iterations += pt.newton_iterations;
-                    solves += pt.coupled_solves;
-                    let gk = pt.mu - mu;
-                    change = gk.abs();
-                    if change < TENSION_MU_TOLERANCE {
-                        pt.newton_iterations = iterations;
-                        pt.coupled_solves = solves;
-                        return Ok(pt);
-                    }
-                    // Secant on g(μ) = μm(μ) − μ after one plain step, kept in [0, 2 μ0].
-                    let next = match prev {
-                        Some((mp, gp)) if k >= 1 && (gk - gp).abs() > 1e-14 => {
-                            mu - gk * (mu - mp) / (gk - gp)
-                        }
-                        _ => pt.mu,
-                    };
-                    prev = Some((mu, gk));
-                    mu = next.clamp(0.0, 2.0 * mu0.max(1e-3));
-                }
-                Err(SolveError::TensionFixedPoint {
+            TensionRule::Fixed(t) if !self.model.case.extensions.entry_tension => {
+                self.solve_at_tension(speed, t)
+            }
+            TensionRule::Fixed(te) | TensionRule::ExitHeld(te) => {
+                self.solve_test_point(&TestPoint {
                     speed,
-                    iterations: MAX_TENSION_ITERATIONS,
-                    change,
+                    exit_tension: te,
+                    measured_mu: None,
                 })
             }
         }
@@ -872,6 +1171,20 @@ impl Simulator {
     }
 }
 
+fn is_uniform(f: &TensionField, t: f64) -> bool {
+    f.face.iter().all(|&v| v == t)
+}
+
+fn check_speed(speed: f64) -> Result<(), SolveError> {
+    if speed.is_finite() && speed >= 0.0 {
+        Ok(())
+    } else {
+        Err(SolveError::InvalidInput(format!(
+            "speed must be finite and >= 0 m/s, got {speed}"
+        )))
+    }
+}
+
 /// Speed (m/s) at which the mid-wrap clearance reaches α, by bisection in log V between
 /// `lo` (in contact) and `hi` (lifted off), to relative width `rel_tol`.
 pub fn lift_off_speed(
@@ -880,7 +1193,7 @@ pub fn lift_off_speed(
     hi: f64,
     rel_tol: f64,
 ) -> Result<f64, SolveError> {
-    let alpha = sim.model.case.contact.alpha;
+    let alpha = sim.model.case.contact.engagement_height();
     let (mut a, mut b) = (lo, hi);
     let fa = sim.solve(a)?.mid_wrap_clearance - alpha;
     let fb = sim.solve(b)?.mid_wrap_clearance - alpha;
@@ -903,17 +1216,21 @@ pub fn lift_off_speed(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::params::{
+        Air, Extensions, Numerics, Parabolic, PhysicsOptions, Roller, Web,
+    };
 
     #[test]
     fn floor_homotopy_lands_on_the_same_solution_as_continuation() {
         let case = Case {
             roller: Roller::try_new(0.0508, std::f64::consts::FRAC_PI_2).unwrap(),
             web: Web::try_new(10e-6, 4.83e9, 0.3, 0.0, 0.75).unwrap(),
-            contact: Parabolic::try_new(3e-6, 10e6).unwrap(),
+            contact: Parabolic::try_new(3e-6, 10e6).unwrap().into(),
             mu0: 0.2,
             air: Air::STANDARD,
             numerics: Numerics::default(),
             options: PhysicsOptions::default(),
+            extensions: Extensions::default(),
         };
         let mut sim = Simulator::new(case, TensionRule::Fixed(175.0)).unwrap();
         sim.model.newton.step_tolerance = 1e-10;

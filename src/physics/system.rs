@@ -1,38 +1,67 @@
-//! Residual and analytic Jacobian of the discretised model (eqs. 3, 4, 6, 7).
+//! Residual and analytic Jacobian of the discretised model (eqs. 3, 4, 6, 7) on a
+//! uniform or graded grid, with the extensions as coefficient values.
 //!
-//! Unknowns are interleaved and scaled: x[2i] = p_i / Patm, x[2i+1] = w_i / h₀ with
-//! h₀ = 1 µm. With that ordering the Jacobian has 4 sub- and 4 super-diagonals.
+//! Unknowns are interleaved and scaled: x[2i] = w_i / h₀ (h₀ = 1 µm), x[2i+1] = p_i / Patm
+//! (see [`w_index`], [`p_index`]). The web row of node i comes before its Reynolds row, so
+//! the pressure load −(p − Patm) of a web row lies *above* the diagonal: elimination
+//! without row interchanges never divides a web row by a (possibly tiny) Reynolds
+//! coefficient. The Jacobian has 4 sub- and 4 super-diagonals.
 //!
 //! **Air film** (eq. 4, compressible, first-order slip): written as a constant flux
 //! G = Λ p h − (p h³ + 6 λa Patm h²) dp/dx, Λ = 6 μa (Vw + Vr), and discretised by finite
-//! volumes with the exponentially fitted (Scharfetter–Gummel / Il'in) face flux
-//!   G_{i+½} = (A/Δx) [B(−z) p_i − B(z) p_{i+1}],  z = Λ h Δx / A,  B(z) = z/(eᶻ − 1),
-//! with A and h at the face. It is exact for locally constant coefficients, reduces to
-//! central differences for small z and to upwinding for large z, so pressures stay
-//! monotone at any bearing number. The row of node i is G_{i+½} − G_{i−½} = 0: the
-//! discrete mass flux is the same through every face. p = Patm at both ends.
+//! volumes on the actual nodes with the exponentially fitted (Scharfetter–Gummel / Il'in)
+//! face flux
+//!   G_{i+½} = (A/Δ) [B(−z) p_i − B(z) p_{i+1}],  z = Λ h Δ / A,  B(z) = z/(eᶻ − 1),
+//! with A and h at the face and Δ = x_{i+1} − x_i. It is exact for locally constant
+//! coefficients on any spacing, reduces to central differences for small z and to
+//! upwinding for large z, so pressures stay monotone at any bearing number. The row of
+//! node i is G_{i+½} − G_{i−½} + S_i = 0, S_i the sinks integrated over the control volume:
+//! side leakage 12 A (p − Patm)/W² and Darcy through-flow 6 (k/c)(p² − Patm²) (both zero
+//! in the baseline). p = Patm at both ends.
 //!
-//! **Web** (eq. 6 as fixed in the model notes): with u = w − w_q,
-//!   D u'''' + k u + (ρV² − T) u'' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ)   (System)
-//!   D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap]                             (QuiescentSystem)
-//! Central differences; simple supports w = w'' = 0 at both ends via odd ghost nodes.
-//! The shell stiffness k and the belt-wrap load act on the wrap only (node weights from
-//! `Grid::wrap_fraction`).
+//! **Web** (eq. 6 as fixed in the model notes), integrated over each control volume, with
+//! u = w − w_q:
+//!   D u'''' + k u − ((T − ρV²) u')' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ) + f_I   (System)
+//!   D w'''' − (T w')' = Pc(w + δ) − (T/R)·[wrap]                              (QuiescentSystem)
+//! f_I = ρV²/R on the wrap with the `inertia` extension, else 0. With the difference
+//! operator (S u)_i = (u_{i+1} − u_i)/Δ_{i+½} − (u_i − u_{i−1})/Δ_{i−½} ≈ vol_i u''_i,
+//! the control-volume integral of u'' is S u and that of u'''' is S V⁻¹ S u with
+//! V = diag(vol) — the second derivative applied twice, second order on a smooth mapping
+//! x(ξ), and symmetric. Simple supports w = w'' = 0 at both ends: the moments
+//! M = V⁻¹ S u vanish at the end nodes. On a uniform grid this is the 5-point stencil
+//! (1, −4, 6, −4, 1) with the odd ghost nodes of the supports ((5, −4, 1) next to them).
+//! The tension T lives on the faces (a field: uniform in the baseline, varying around the
+//! wrap with `entry-tension`). The shell stiffness k and the belt-wrap load act on the wrap
+//! only (weights from `Grid::wrap_fraction`).
 //!
-//! **Contact** (eq. 3) on the mechanical clearance h = w + δ (eq. 7). The air sees
-//! max-like smooth floor h_air = f + ½((h − f) + sqrt((h − f)² + f²)), f = `air_gap_floor`,
-//! so crushed asperities (h ≤ 0, extreme loads only) never close the film.
+//! **Contact** (eq. 3, or Greenwood–Tripp) on the mechanical clearance h = w + δ (eq. 7).
+//! The air sees the max-like smooth floor h_air = f + ½((h − f) + sqrt((h − f)² + f²)),
+//! f = `air_gap_floor`, so crushed asperities (h ≤ 0, extreme loads only) never close
+//! the film.
 //!
-//! Extensions enter through [`ExtraTerm`]: a local source added to a node's Reynolds
-//! and/or web row with its derivatives, without touching the rest of the assembly.
+//! Rows are scaled: web rows are forces per control volume in units of Patm·Δ_ref
+//! (Δ_ref the finest spacing), Reynolds rows fluxes in units of Patm² h₀³/Δ_ref times a
+//! constant row factor. Each Jacobian row is written once (no clearing and accumulating).
 
 use super::banded::BandMatrix;
 use super::grid::Grid;
 use super::newton::BandedSystem;
-use super::params::{Air, Parabolic, PhysicsOptions};
+use super::params::{Air, Case, ContactLaw};
 
 /// Displacement scale h₀ (m) of the scaled unknowns.
 pub const W_SCALE: f64 = 1e-6;
+
+/// Position of w_i / h₀ in the unknown vector.
+#[inline]
+pub const fn w_index(i: usize) -> usize {
+    2 * i
+}
+
+/// Position of p_i / Patm in the unknown vector.
+#[inline]
+pub const fn p_index(i: usize) -> usize {
+    2 * i + 1
+}
 
 /// Which sweep is being solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,21 +70,6 @@ pub enum Stage {
     Quiescent,
     /// Air film and web coupled, about the quiescent state.
     Coupled,
-}
-
-/// A local term added to the equations of one node. Values are in the units of the
-/// row: Reynolds rows in the scaled flux units of [`face_flux`], web rows in Pa (the
-/// assembly divides by Patm). Derivatives are with respect to the *scaled* unknowns
-/// P = p/Patm and W = w/h₀.
-pub trait ExtraTerm: Send + Sync {
-    /// Reynolds-row source at node i: (value, ∂/∂P_i, ∂/∂W_i).
-    fn reynolds(&self, _i: usize, _p: f64, _w: f64) -> (f64, f64, f64) {
-        (0.0, 0.0, 0.0)
-    }
-    /// Web-row load at node i (Pa, positive lifts the web): (value, ∂/∂P_i, ∂/∂W_i).
-    fn web(&self, _i: usize, _p: f64, _w: f64) -> (f64, f64, f64) {
-        (0.0, 0.0, 0.0)
-    }
 }
 
 /// B(z) = z/(eᶻ − 1) and its derivative, stable for every z; one exponential.
@@ -84,8 +98,8 @@ pub fn bernoulli(z: f64) -> (f64, f64) {
 
 /// Scaled face flux G̃ = A [B(−z) P_a − B(z) P_b], A = P_f H_f³ + 6 Kn H_f², z = σ H_f / A,
 /// and its derivatives (∂P_a, ∂P_b, ∂H_a, ∂H_b). H are air gaps in units of h₀,
-/// Kn = λa/h₀ (0 without slip), σ = Λ Δx / (Patm h₀²). The physical flux is
-/// G = G̃ · Patm² h₀³ / Δx.
+/// Kn = λa/h₀ (0 without slip), σ = Λ Δ / (Patm h₀²) for the face spacing Δ. The
+/// physical flux is G = G̃ · Patm² h₀³ / Δ.
 #[inline]
 pub fn face_flux(pa: f64, pb: f64, ha: f64, hb: f64, kn: f64, sigma: f64) -> [f64; 5] {
     let hf = 0.5 * (ha + hb);
@@ -127,96 +141,179 @@ pub fn air_gap(h: f64, floor: f64) -> (f64, f64) {
 pub struct Coefficients {
     /// Bending stiffness D (N·m).
     pub bending: f64,
-    /// Shell stiffness per node, k·wrap_fraction (Pa/m).
+    /// Shell stiffness per node, k·wrap_fraction (Pa/m); zero with shell stiffness off.
     pub shell: Vec<f64>,
     /// Mass per unit area (kg/m²).
     pub areal_mass: f64,
-    pub contact: Parabolic,
+    pub contact: ContactLaw,
     pub air: Air,
-    pub options: PhysicsOptions,
+    /// First-order slip in the Reynolds equation.
+    pub slip: bool,
     /// Air-gap floor (m).
     pub air_gap_floor: f64,
     /// Roller radius (m), for the belt-wrap load T/R.
     pub radius: f64,
     /// Constant factor applied to each Reynolds row so that its residual is a relative
-    /// flux imbalance: 1/(1 + ((δ + α)/h₀)³). Constant row scaling leaves the Newton
-    /// steps unchanged; it makes the reported residual meaningful in the spans, where
-    /// h³ reaches 10¹¹ µm³.
+    /// flux imbalance: 1/(1 + ((δ + α)/h₀)³), α the engagement height. Constant row
+    /// scaling leaves the Newton steps unchanged; it makes the reported residual
+    /// meaningful in the spans, where h³ reaches 10¹¹ µm³.
     pub reynolds_scale: Vec<f64>,
+    /// Bending rows: coefficient of W_{i−2..=i+2} in D·(S V⁻¹ S W)_i, scaled to the web
+    /// row units (end columns dropped: w = 0 there).
+    pub bend_stencil: Vec<[f64; 5]>,
+    /// Δ_ref/Δ_f per face: converts face fluxes to the common row unit.
+    pub face_weight: Vec<f64>,
+    /// vol_i/Δ_ref per node.
+    pub vol_weight: Vec<f64>,
+    /// h₀/(Patm Δ_ref Δ_f) per face: membrane coefficient per unit tension.
+    pub membrane_unit: Vec<f64>,
+    /// Side-leakage coefficient per node, 12 vol Δ_ref/W² (zero when off).
+    pub leak: Vec<f64>,
+    /// Darcy coefficient per node, 6 k vol Δ_ref/(c h₀³) (zero when off).
+    pub perm: Vec<f64>,
+    /// Inertia: the belt-wrap load is (T − ρV²)/R (coupled stage).
+    pub inertia: bool,
+    /// Reference spacing Δ_ref (m): the finest spacing.
+    pub dx_ref: f64,
 }
 
 impl Coefficients {
-    /// The row scale of [`Coefficients::reynolds_scale`] for a grid and engagement height.
-    pub fn reynolds_row_scale(grid: &Grid, alpha: f64) -> Vec<f64> {
-        grid.delta
+    /// The coefficients of one case on one grid.
+    pub fn new(grid: &Grid, case: &Case) -> Self {
+        let (roller, web, contact, air) = (&case.roller, &case.web, case.contact, case.air);
+        let (options, ext) = (&case.options, &case.extensions);
+        let air_gap_floor = case.numerics.air_gap_floor;
+        let n = grid.n;
+        let patm = air.ambient_pressure;
+        let dref = grid.dx_min;
+        let k = if options.shell_stiffness {
+            web.shell_stiffness(roller.radius)
+        } else {
+            0.0
+        };
+        let d = web.bending_stiffness();
+        let vol_weight: Vec<f64> = grid.volume.iter().map(|v| v / dref).collect();
+        let face_weight: Vec<f64> = grid.face.iter().map(|f| dref / f).collect();
+        let membrane_unit: Vec<f64> = grid
+            .face
             .iter()
-            .map(|d| 1.0 / (1.0 + ((d + alpha) / W_SCALE).powi(3)))
-            .collect()
+            .map(|f| W_SCALE / (patm * dref * f))
+            .collect();
+        let bend_scale = d * W_SCALE / (patm * dref);
+        let bend_stencil = (0..n)
+            .map(|i| bending_row(grid, i).map(|c| c * bend_scale))
+            .collect();
+        let alpha = contact.engagement_height();
+        let leak = match (ext.side_leakage, web.width) {
+            (true, w) => grid
+                .volume
+                .iter()
+                .map(|v| 12.0 * v * dref / (w * w))
+                .collect(),
+            _ => vec![0.0; n],
+        };
+        let perm = match ext.permeability {
+            Some(kp) if kp > 0.0 => grid
+                .volume
+                .iter()
+                .map(|v| 6.0 * kp * v * dref / (web.thickness * W_SCALE.powi(3)))
+                .collect(),
+            _ => vec![0.0; n],
+        };
+        Self {
+            bending: d,
+            shell: grid.wrap_fraction.iter().map(|f| k * f).collect(),
+            areal_mass: web.areal_mass(),
+            contact,
+            air,
+            slip: options.slip,
+            air_gap_floor,
+            radius: roller.radius,
+            reynolds_scale: grid
+                .delta
+                .iter()
+                .map(|d| 1.0 / (1.0 + ((d + alpha) / W_SCALE).powi(3)))
+                .collect(),
+            bend_stencil,
+            face_weight,
+            vol_weight,
+            membrane_unit,
+            leak,
+            perm,
+            inertia: ext.inertia,
+            dx_ref: dref,
+        }
     }
-}
 
-/// The coupled problem at a speed and tension, about the quiescent state.
-pub struct System<'a> {
-    pub grid: &'a Grid,
-    pub coef: &'a Coefficients,
-    /// Transport speed V (m/s); Vw = Vr = V.
-    pub speed: f64,
-    /// Tension at each node (N/m).
-    pub tension: &'a [f64],
-    /// Quiescent displacement w_q (m).
-    pub w_ref: &'a [f64],
-    /// Quiescent contact pressure Pc(w_q + δ) (Pa).
-    pub pc_ref: &'a [f64],
-    pub extras: &'a [Box<dyn ExtraTerm>],
-}
-
-impl System<'_> {
-    fn kn(&self) -> f64 {
-        if self.coef.options.slip {
-            self.coef.air.mean_free_path / W_SCALE
+    /// Knudsen-like slip number λa/h₀ (0 without slip).
+    pub fn kn(&self) -> f64 {
+        if self.slip {
+            self.air.mean_free_path / W_SCALE
         } else {
             0.0
         }
     }
 
-    /// Cell bearing number σ = 6 μa (Vw + Vr) Δx / (Patm h₀²).
-    pub fn sigma(&self) -> f64 {
-        6.0 * self.coef.air.viscosity * 2.0 * self.speed * self.grid.dx
-            / (self.coef.air.ambient_pressure * W_SCALE * W_SCALE)
-    }
-
-    /// Mechanical clearance (µm) of node i from the scaled unknowns.
-    #[inline]
-    fn clearance(&self, x: &[f64], i: usize) -> f64 {
-        x[2 * i + 1] + self.grid.delta[i] / W_SCALE
-    }
-
-    /// Air gap (units of h₀) and its slope with respect to W at node i.
-    #[inline]
-    fn gap(&self, x: &[f64], i: usize) -> (f64, f64) {
-        air_gap(self.clearance(x, i), self.coef.air_gap_floor / W_SCALE)
+    /// Cell bearing number per unit face spacing: σ_f = `sigma_per_spacing` · Δ_f.
+    pub fn sigma_per_spacing(&self, speed: f64) -> f64 {
+        6.0 * self.air.viscosity * 2.0 * speed / (self.air.ambient_pressure * W_SCALE * W_SCALE)
     }
 }
 
-/// Coefficients of the 4th-difference stencil at node i with odd reflection at the ends.
+/// Coefficients of u_{i−2..=i+2} in (S V⁻¹ S u)_i, with u = 0 and the moment V⁻¹ S u = 0
+/// at the end nodes (simple supports); zero rows at the ends.
+fn bending_row(g: &Grid, i: usize) -> [f64; 5] {
+    let n = g.n;
+    let mut c = [0.0; 5];
+    if i == 0 || i + 1 >= n {
+        return c;
+    }
+    // (S v)_j = a_j v_{j−1} − (a_j + b_j) v_j + b_j v_{j+1}, a_j = 1/Δ_{j−½}, b_j = 1/Δ_{j+½}.
+    let s_row = |j: usize| -> [f64; 3] {
+        let (a, b) = (1.0 / g.face[j - 1], 1.0 / g.face[j]);
+        [a, -(a + b), b]
+    };
+    let outer = s_row(i);
+    for (m, &w) in outer.iter().enumerate() {
+        let j = i + m - 1; // moment node j ∈ {i−1, i, i+1}
+        if j == 0 || j + 1 >= n {
+            continue; // M = 0 at the supports
+        }
+        let inner = s_row(j);
+        for (q, &v) in inner.iter().enumerate() {
+            let k = j + q - 1; // displacement node
+            if k == 0 || k + 1 >= n {
+                continue; // w = 0 at the supports
+            }
+            c[k + 2 - i] += w * v / g.volume[j];
+        }
+    }
+    c
+}
+
+/// The coupled problem at a speed and tension field, about the quiescent state.
+pub struct System<'a> {
+    pub grid: &'a Grid,
+    pub coef: &'a Coefficients,
+    /// Transport speed V (m/s); Vw = Vr = V.
+    pub speed: f64,
+    /// Tension on each face (N/m), n − 1 values.
+    pub tension: &'a [f64],
+    /// Quiescent displacement w_q (m).
+    pub w_ref: &'a [f64],
+    /// Quiescent contact pressure Pc(w_q + δ) (Pa).
+    pub pc_ref: &'a [f64],
+}
+
+/// Write one row of a (4, 4)-band matrix: `v[k]` is the entry of column row − 4 + k.
 #[inline]
-fn fourth_difference(i: usize, n: usize) -> ([usize; 5], [f64; 5]) {
-    let mut idx = [i - 1, i - 1, i, i + 1, i + 1];
-    let mut c = [1.0, -4.0, 6.0, -4.0, 1.0];
-    if i >= 2 {
-        idx[0] = i - 2;
-    } else {
-        // ghost w_{-1} = −w_1: fold into node 1 (= i)
-        idx[0] = i;
-        c[0] = -1.0;
+fn write_row(jac: &mut BandMatrix, row: usize, v: &[f64; 9]) {
+    let n = jac.order();
+    let lo = row.saturating_sub(4);
+    let hi = (row + 4).min(n - 1);
+    for c in lo..=hi {
+        jac.set(row, c, v[c + 4 - row]);
     }
-    if i + 2 < n {
-        idx[4] = i + 2;
-    } else {
-        idx[4] = i;
-        c[4] = -1.0;
-    }
-    (idx, c)
 }
 
 impl BandedSystem for System<'_> {
@@ -229,7 +326,11 @@ impl BandedSystem for System<'_> {
     }
 
     fn admissible(&self, x: &[f64]) -> bool {
-        x.iter().step_by(2).all(|&p| p > 0.0)
+        x.iter().skip(1).step_by(2).all(|&p| p > 0.0)
+    }
+
+    fn writes_full_rows(&self) -> bool {
+        true
     }
 
     fn assemble(&self, x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
@@ -237,101 +338,195 @@ impl BandedSystem for System<'_> {
         let n = g.n;
         let c = self.coef;
         let patm = c.air.ambient_pressure;
-        let kn = self.kn();
-        let sigma = self.sigma();
+        let kn = c.kn();
+        let sig = c.sigma_per_spacing(self.speed);
+        let floor = c.air_gap_floor / W_SCALE;
 
-        // --- Reynolds rows: face fluxes computed once per face, scattered to both nodes.
-        let (mut h_prev, mut dh_prev) = self.gap(x, 0);
-        r[0] = x[0] - 1.0;
-        r[2 * (n - 1)] = x[2 * (n - 1)] - 1.0;
-        for i in 1..n - 1 {
-            r[2 * i] = 0.0;
+        // Pass 1, nodes: air gap, contact, and the A coefficient of the leakage sink.
+        let mut gap = vec![(0.0, 0.0); n];
+        let mut contact = vec![(0.0, 0.0); n];
+        for i in 0..n {
+            let hm = x[w_index(i)] + g.delta[i] / W_SCALE; // mechanical clearance (µm)
+            gap[i] = air_gap(hm, floor);
+            contact[i] = c.contact.pressure(hm * W_SCALE);
         }
-        if let Some(j) = jac.as_deref_mut() {
-            j.add(0, 0, 1.0);
-            j.add(2 * (n - 1), 2 * (n - 1), 1.0);
-        }
+        // Pass 2, faces: scaled fluxes in the common row unit.
+        let mut flux = vec![[0.0; 5]; n - 1];
         for f in 0..n - 1 {
             let (a, b) = (f, f + 1);
-            let (hb, dhb) = self.gap(x, b);
-            let ff = face_flux(x[2 * a], x[2 * b], h_prev, hb, kn, sigma);
-            // + into row a (outflow face), − into row b (inflow face)
-            for (row, sign) in [(a, 1.0), (b, -1.0)] {
-                if row == 0 || row == n - 1 {
-                    continue;
-                }
-                let sign = sign * c.reynolds_scale[row];
-                r[2 * row] += sign * ff[0];
-                if let Some(j) = jac.as_deref_mut() {
-                    j.add(2 * row, 2 * a, sign * ff[1]);
-                    j.add(2 * row, 2 * b, sign * ff[2]);
-                    j.add(2 * row, 2 * a + 1, sign * ff[3] * dh_prev);
-                    j.add(2 * row, 2 * b + 1, sign * ff[4] * dhb);
-                }
-            }
-            h_prev = hb;
-            dh_prev = dhb;
+            let ff = face_flux(
+                x[p_index(a)],
+                x[p_index(b)],
+                gap[a].0,
+                gap[b].0,
+                kn,
+                sig * g.face[f],
+            );
+            let w = c.face_weight[f];
+            flux[f] = ff.map(|v| v * w);
         }
-        for e in self.extras {
-            for i in 1..n - 1 {
-                let (v, dp, dw) = e.reynolds(i, x[2 * i], x[2 * i + 1]);
-                let s = c.reynolds_scale[i];
-                r[2 * i] += s * v;
-                if let Some(j) = jac.as_deref_mut() {
-                    j.add(2 * i, 2 * i, s * dp);
-                    j.add(2 * i, 2 * i + 1, s * dw);
-                }
+        // Pass 3, rows. Ends: w = 0, p = Patm.
+        for i in [0, n - 1] {
+            r[w_index(i)] = x[w_index(i)];
+            r[p_index(i)] = x[p_index(i)] - 1.0;
+            if let Some(j) = jac.as_deref_mut() {
+                let mut e = [0.0; 9];
+                e[4] = 1.0;
+                write_row(j, w_index(i), &e);
+                write_row(j, p_index(i), &e);
             }
         }
-
-        // --- Web rows, about the quiescent state: u = w − w_q.
-        let dx2 = g.dx * g.dx;
-        let bend = c.bending * W_SCALE / (dx2 * dx2) / patm;
-        let u: Vec<f64> = (0..n)
-            .map(|k| x[2 * k + 1] - self.w_ref[k] / W_SCALE)
-            .collect();
-        r[1] = x[1];
-        r[2 * n - 1] = x[2 * n - 1];
-        if let Some(j) = jac.as_deref_mut() {
-            j.add(1, 1, 1.0);
-            j.add(2 * n - 1, 2 * n - 1, 1.0);
-        }
+        let rho_v2 = c.areal_mass * self.speed * self.speed;
+        let inertia_load = if c.inertia {
+            rho_v2 / c.radius / patm
+        } else {
+            0.0
+        };
+        let u = |k: usize| x[w_index(k)] - self.w_ref[k] / W_SCALE;
         for i in 1..n - 1 {
-            let row = 2 * i + 1;
-            let t = self.tension[i];
-            let membrane = (c.areal_mass * self.speed * self.speed - t) * W_SCALE / dx2 / patm;
-            let (idx4, c4) = fourth_difference(i, n);
+            // --- Web row (force per control volume).
+            let v = c.vol_weight[i];
+            let bs = &c.bend_stencil[i];
+            let cl = (rho_v2 - self.tension[i - 1]) * c.membrane_unit[i - 1];
+            let cr = (rho_v2 - self.tension[i]) * c.membrane_unit[i];
+            let (pc, dpc) = contact[i];
+            let shell = c.shell[i] * W_SCALE / patm;
+            let p = x[p_index(i)];
+            let ui = u(i);
             let mut res = 0.0;
             for k in 0..5 {
-                res += bend * c4[k] * u[idx4[k]];
-            }
-            res += membrane * (u[i - 1] - 2.0 * u[i] + u[i + 1]);
-            let shell = if c.options.shell_stiffness {
-                c.shell[i] * W_SCALE / patm
-            } else {
-                0.0
-            };
-            res += shell * u[i];
-            let h = self.clearance(x, i) * W_SCALE;
-            let (pc, dpc) = c.contact.pressure(h);
-            res += (self.pc_ref[i] - pc) / patm - (x[2 * i] - 1.0);
-            let mut dres_dp = -1.0;
-            let mut dres_dw = shell - dpc * W_SCALE / patm;
-            for e in self.extras {
-                let (v, dp, dw) = e.web(i, x[2 * i], x[2 * i + 1]);
-                res -= v / patm;
-                dres_dp -= dp / patm;
-                dres_dw -= dw / patm;
-            }
-            r[row] = res;
-            if let Some(j) = jac.as_deref_mut() {
-                for k in 0..5 {
-                    j.add(row, 2 * idx4[k] + 1, bend * c4[k]);
+                let m = i + k;
+                if m >= 2 && m - 2 < n {
+                    res += bs[k] * u(m - 2);
                 }
-                j.add(row, 2 * (i - 1) + 1, membrane);
-                j.add(row, 2 * i + 1, -2.0 * membrane + dres_dw);
-                j.add(row, 2 * (i + 1) + 1, membrane);
-                j.add(row, 2 * i, dres_dp);
+            }
+            res += cr * (u(i + 1) - ui) - cl * (ui - u(i - 1));
+            res += v
+                * (shell * ui + (self.pc_ref[i] - pc) / patm
+                    - (p - 1.0)
+                    - inertia_load * g.wrap_fraction[i]);
+            r[w_index(i)] = res;
+            if let Some(j) = jac.as_deref_mut() {
+                // Columns w_index(i) − 4 ..= + 4: W_{i−2}, P_{i−2}, W_{i−1}, P_{i−1}, W_i, P_i,
+                // W_{i+1}, P_{i+1}, W_{i+2}.
+                let mut e = [0.0; 9];
+                e[0] = bs[0];
+                e[2] = bs[1] + cl;
+                e[4] = bs[2] - cl - cr + v * (shell - dpc * W_SCALE / patm);
+                e[5] = -v;
+                e[6] = bs[3] + cr;
+                e[8] = bs[4];
+                write_row(j, w_index(i), &e);
+            }
+            // --- Reynolds row (flux balance of the control volume).
+            let s = c.reynolds_scale[i];
+            let (fl, fr) = (&flux[i - 1], &flux[i]);
+            let (h, dh) = gap[i];
+            let a_i = p * h * h * h + 6.0 * kn * h * h;
+            let da_dp = h * h * h;
+            let da_dh = 3.0 * p * h * h + 12.0 * kn * h;
+            let (lk, pm) = (c.leak[i], c.perm[i]);
+            r[p_index(i)] = s * (fr[0] - fl[0] + lk * a_i * (p - 1.0) + pm * (p * p - 1.0));
+            if let Some(j) = jac.as_deref_mut() {
+                // Columns p_index(i) − 4 ..= + 4: P_{i−2}, W_{i−1}, P_{i−1}, W_i, P_i, W_{i+1},
+                // P_{i+1}, W_{i+2}, P_{i+2}.
+                let mut e = [0.0; 9];
+                e[1] = -s * fl[3] * gap[i - 1].1;
+                e[2] = -s * fl[1];
+                e[3] = s * (fr[3] - fl[4] + lk * da_dh * (p - 1.0)) * dh;
+                e[4] = s * (fr[1] - fl[2] + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p);
+                e[5] = s * fr[4] * gap[i + 1].1;
+                e[6] = s * fr[2];
+                write_row(j, p_index(i), &e);
+            }
+        }
+    }
+}
+
+/// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal and,
+/// with the end columns dropped (w = 0 there), symmetric positive definite.
+/// Same stencils and load weights as [`System`]:
+/// D w'''' − (T w')' = Pc(w + δ) − (T/R)·[wrap].
+pub struct QuiescentSystem<'a> {
+    pub grid: &'a Grid,
+    pub coef: &'a Coefficients,
+    /// Tension on each face (N/m), n − 1 values.
+    pub tension: &'a [f64],
+    /// Tension at each node (N/m), for the belt-wrap load.
+    pub tension_node: &'a [f64],
+}
+
+impl BandedSystem for QuiescentSystem<'_> {
+    fn dim(&self) -> usize {
+        self.grid.n
+    }
+
+    fn bandwidths(&self) -> (usize, usize) {
+        (2, 2)
+    }
+
+    fn symmetric(&self) -> bool {
+        true
+    }
+
+    fn writes_full_rows(&self) -> bool {
+        true
+    }
+
+    fn assemble(&self, x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
+        let g = self.grid;
+        let n = g.n;
+        let c = self.coef;
+        let patm = c.air.ambient_pressure;
+        for i in [0, n - 1] {
+            r[i] = x[i];
+            if let Some(j) = jac.as_deref_mut() {
+                let lo = i.saturating_sub(2);
+                let hi = (i + 2).min(n - 1);
+                for col in lo..=hi {
+                    j.set(i, col, if col == i { 1.0 } else { 0.0 });
+                }
+            }
+        }
+        for i in 1..n - 1 {
+            let bs = &c.bend_stencil[i];
+            let cl = -self.tension[i - 1] * c.membrane_unit[i - 1];
+            let cr = -self.tension[i] * c.membrane_unit[i];
+            let mut res = 0.0;
+            for k in 0..5 {
+                let m = i + k;
+                if m >= 2 && m - 2 < n {
+                    res += bs[k] * x[m - 2];
+                }
+            }
+            // End columns dropped for symmetry (x = 0 there).
+            let xl = if i > 1 { x[i - 1] } else { 0.0 };
+            let xr = if i + 2 < n { x[i + 1] } else { 0.0 };
+            res += cr * (xr - x[i]) - cl * (x[i] - xl);
+            let h = (x[i] + g.delta[i] / W_SCALE) * W_SCALE;
+            let (pc, dpc) = c.contact.pressure(h);
+            let v = c.vol_weight[i];
+            res += v * (self.tension_node[i] / c.radius * g.wrap_fraction[i] - pc) / patm;
+            r[i] = res;
+            if let Some(j) = jac.as_deref_mut() {
+                let mut e = [
+                    bs[0],
+                    bs[1] + cl,
+                    bs[2] - cl - cr - v * dpc * W_SCALE / patm,
+                    bs[3] + cr,
+                    bs[4],
+                ];
+                if i == 1 {
+                    e[1] = 0.0;
+                }
+                if i + 2 == n {
+                    e[3] = 0.0;
+                }
+                let lo = i.saturating_sub(2);
+                let hi = (i + 2).min(n - 1);
+                for col in lo..=hi {
+                    j.set(i, col, e[col + 2 - i]);
+                }
             }
         }
     }
@@ -411,71 +606,121 @@ mod tests {
 #[cfg(test)]
 mod jacobian_tests {
     use super::*;
-    use crate::physics::params::{Numerics, Roller, Web};
+    use crate::physics::grid::Grading;
+    use crate::physics::params::{
+        Extensions, FrictionLoad, Numerics, Parabolic, PhysicsOptions, Roller, Web,
+    };
+
+    fn small_case(grading: Grading, ext: Extensions) -> (Grid, Coefficients) {
+        let roller = Roller::try_new(0.01, 0.6).unwrap();
+        let web = Web::try_new(20e-6, 4.83e9, 0.3, 1358.0, 0.05).unwrap();
+        let mut num = Numerics::try_new(200e-6, 0.2, 0.05e-6).unwrap();
+        num.grading = grading;
+        let grid = Grid::build(&roller, &web, 100.0, &num);
+        let case = Case {
+            roller,
+            web,
+            contact: Parabolic::try_new(3e-6, 1e6).unwrap().into(),
+            mu0: 0.2,
+            air: Air::STANDARD,
+            numerics: num,
+            options: PhysicsOptions::default(),
+            extensions: ext,
+        };
+        let coef = Coefficients::new(&grid, &case);
+        (grid, coef)
+    }
 
     /// Analytic Jacobian against central finite differences on a small, strongly
-    /// nonlinear coupled state (partial contact, large pressures, slip on).
+    /// nonlinear coupled state (partial contact, large pressures, slip on), on a uniform
+    /// and a graded grid, with the Reynolds sinks and inertia switched on.
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
-        let roller = Roller::try_new(0.01, 0.6).unwrap();
-        let web = Web::try_new(20e-6, 4.83e9, 0.3, 1358.0, 0.75).unwrap();
-        let num = Numerics::try_new(200e-6, 0.2, 0.05e-6).unwrap();
-        let grid = Grid::build(&roller, &web, 100.0, &num);
-        let n = grid.n;
-        assert!(n > 20 && n < 200, "n = {n}");
-        let k = web.shell_stiffness(roller.radius);
-        let coef = Coefficients {
-            bending: web.bending_stiffness(),
-            shell: grid.wrap_fraction.iter().map(|f| k * f).collect(),
-            areal_mass: web.areal_mass(),
-            contact: Parabolic::try_new(3e-6, 1e6).unwrap(),
-            air: Air::STANDARD,
-            options: PhysicsOptions::default(),
-            air_gap_floor: 0.05e-6,
-            radius: roller.radius,
-            reynolds_scale: Coefficients::reynolds_row_scale(&grid, 3e-6),
+        let all = Extensions {
+            entry_tension: false,
+            friction_load: Some(FrictionLoad::try_new(0.8, 100.0).unwrap()),
+            side_leakage: true,
+            permeability: Some(1e-13),
+            inertia: true,
         };
-        let tension = vec![100.0; n];
-        let w_ref: Vec<f64> = (0..n)
-            .map(|i| 2.5e-6 * (i as f64 * 0.1).sin().abs())
-            .collect();
-        let pc_ref: Vec<f64> = (0..n)
-            .map(|i| coef.contact.pressure(w_ref[i] + grid.delta[i]).0)
-            .collect();
-        let extras: Vec<Box<dyn ExtraTerm>> = Vec::new();
-        let sys = System {
-            grid: &grid,
-            coef: &coef,
-            speed: 3.0,
-            tension: &tension,
-            w_ref: &w_ref,
-            pc_ref: &pc_ref,
-            extras: &extras,
-        };
-        let x: Vec<f64> = (0..2 * n)
-            .map(|k| {
-                let i = (k / 2) as f64;
-                if k % 2 == 0 {
-                    1.0 + 0.3 * (i * 0.21).cos()
-                } else {
-                    1.5 + 2.0 * (i * 0.13).sin()
+        for (grading, ext) in [
+            (Grading::Uniform, Extensions::default()),
+            (
+                Grading::Graded {
+                    growth: 0.1,
+                    max_spacing: 1e-3,
+                    smoothing: 1e-3,
+                },
+                all,
+            ),
+        ] {
+            let (grid, coef) = small_case(grading, ext);
+            let n = grid.n;
+            assert!(n > 20 && n < 200, "n = {n}");
+            // A tension field varying along the faces, as with entry-tension.
+            let tension: Vec<f64> = (0..n - 1).map(|f| 100.0 + 0.1 * f as f64).collect();
+            let tension_node: Vec<f64> = (0..n).map(|i| 100.0 + 0.1 * i as f64).collect();
+            let w_ref: Vec<f64> = (0..n)
+                .map(|i| {
+                    if i == 0 || i + 1 == n {
+                        0.0
+                    } else {
+                        2.5e-6 * (i as f64 * 0.1).sin().abs()
+                    }
+                })
+                .collect();
+            let pc_ref: Vec<f64> = (0..n)
+                .map(|i| coef.contact.pressure(w_ref[i] + grid.delta[i]).0)
+                .collect();
+            let sys = System {
+                grid: &grid,
+                coef: &coef,
+                speed: 3.0,
+                tension: &tension,
+                w_ref: &w_ref,
+                pc_ref: &pc_ref,
+            };
+            let x: Vec<f64> = (0..2 * n)
+                .map(|k| {
+                    let i = (k / 2) as f64;
+                    if k % 2 == 1 {
+                        1.0 + 0.3 * (i * 0.21).cos()
+                    } else {
+                        1.5 + 2.0 * (i * 0.13).sin()
+                    }
+                })
+                .collect();
+            check_jacobian(&sys, &x, "coupled");
+            let q = QuiescentSystem {
+                grid: &grid,
+                coef: &coef,
+                tension: &tension,
+                tension_node: &tension_node,
+            };
+            let mut w: Vec<f64> = (0..n)
+                .map(|i| 1.5 + 2.0 * (i as f64 * 0.13).sin())
+                .collect();
+            w[0] = 0.0;
+            w[n - 1] = 0.0;
+            check_jacobian(&q, &w, "quiescent");
+            // The quiescent Jacobian is symmetric.
+            let mut r = vec![0.0; n];
+            let mut jac = BandMatrix::zeros(n, 2, 2);
+            q.assemble(&w, &mut r, Some(&mut jac));
+            for i in 0..n {
+                for k in i..(i + 3).min(n) {
+                    assert!(
+                        (jac.get(i, k) - jac.get(k, i)).abs() <= 1e-12 * jac.get(i, i).abs(),
+                        "asymmetric at ({i},{k})"
+                    );
                 }
-            })
-            .collect();
-        check_jacobian(&sys, &x, "coupled");
-        let q = QuiescentSystem {
-            grid: &grid,
-            coef: &coef,
-            tension: &tension,
-        };
-        let w: Vec<f64> = (0..n)
-            .map(|i| 1.5 + 2.0 * (i as f64 * 0.13).sin())
-            .collect();
-        check_jacobian(&q, &w, "quiescent");
+            }
+        }
     }
 
     /// Every entry of the analytic Jacobian against central differences, relative to
     /// its row's largest entry (FD roundoff scales with it); nothing outside the band.
+    /// Columns of the fixed end displacements are skipped (they stay 0 by their rows).
     fn check_jacobian<S: BandedSystem>(sys: &S, x: &[f64], label: &str) {
         let m = sys.dim();
         let (kl, ku) = sys.bandwidths();
@@ -485,9 +730,17 @@ mod jacobian_tests {
         let row_scale: Vec<f64> = (0..m)
             .map(|i| (0..m).map(|j| jac.get(i, j).abs()).fold(0.0, f64::max))
             .collect();
+        let fixed: Vec<usize> = if m == x.len() && kl == 2 {
+            vec![0, m - 1]
+        } else {
+            vec![0, m - 2]
+        };
         let mut worst = 0.0f64;
         let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
         for col in 0..m {
+            if fixed.contains(&col) {
+                continue;
+            }
             let e = 1e-6 * (1.0 + x[col].abs());
             let mut xp = x.to_vec();
             xp[col] += e;
@@ -513,60 +766,64 @@ mod jacobian_tests {
             "{label}: worst relative Jacobian error {worst:.3e}"
         );
     }
-}
 
-/// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal.
-/// Same stencils and load weights as [`System`], on the displacement alone: D w'''' − T w'' = Pc(w + δ) − (T/R)·[wrap].
-pub struct QuiescentSystem<'a> {
-    pub grid: &'a Grid,
-    pub coef: &'a Coefficients,
-    /// Tension at each node (N/m).
-    pub tension: &'a [f64],
-}
-
-impl BandedSystem for QuiescentSystem<'_> {
-    fn dim(&self) -> usize {
-        self.grid.n
-    }
-
-    fn bandwidths(&self) -> (usize, usize) {
-        (2, 2)
-    }
-
-    fn assemble(&self, x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
-        let g = self.grid;
-        let n = g.n;
-        let c = self.coef;
-        let patm = c.air.ambient_pressure;
-        let dx2 = g.dx * g.dx;
-        let bend = c.bending * W_SCALE / (dx2 * dx2) / patm;
-        r[0] = x[0];
-        r[n - 1] = x[n - 1];
-        if let Some(j) = jac.as_deref_mut() {
-            j.add(0, 0, 1.0);
-            j.add(n - 1, n - 1, 1.0);
+    #[test]
+    fn bending_operator_reproduces_the_stencil_and_converges_at_second_order() {
+        // With simple supports, the bending rows of a uniform grid reproduce the
+        // (1, -4, 6, -4, 1) stencil; on a graded grid (the same mapping refined: h0, the
+        // growth and h_max halved together) the control-volume average of the fourth
+        // derivative of u = sin(3 pi x/L), which satisfies the supports, converges at
+        // second order.
+        let roller = Roller::try_new(0.0508, std::f64::consts::FRAC_PI_2).unwrap();
+        let web = Web::try_new(10e-6, 4.83e9, 0.3, 0.0, 0.75).unwrap();
+        let g = Grid::build(&roller, &web, 175.0, &Numerics::default().uniform());
+        let c = bending_row(&g, 10);
+        let h3 = g.dx_min.powi(3);
+        let expect = [1.0, -4.0, 6.0, -4.0, 1.0];
+        for k in 0..5 {
+            assert!((c[k] * h3 - expect[k]).abs() < 1e-9, "{c:?}");
         }
-        for i in 1..n - 1 {
-            let t = self.tension[i];
-            let membrane = -t * W_SCALE / dx2 / patm;
-            let (idx4, c4) = fourth_difference(i, n);
-            let mut res = 0.0;
-            for k in 0..5 {
-                res += bend * c4[k] * x[idx4[k]];
-            }
-            res += membrane * (x[i - 1] - 2.0 * x[i] + x[i + 1]);
-            let h = (x[i] + g.delta[i] / W_SCALE) * W_SCALE;
-            let (pc, dpc) = c.contact.pressure(h);
-            res += (t / c.radius * g.wrap_fraction[i] - pc) / patm;
-            r[i] = res;
-            if let Some(j) = jac.as_deref_mut() {
-                for k in 0..5 {
-                    j.add(i, idx4[k], bend * c4[k]);
+        let c1 = bending_row(&g, 1);
+        assert!((c1[2] * h3 - 5.0).abs() < 1e-9 && (c1[3] * h3 + 4.0).abs() < 1e-9);
+        let err_at = |h0: f64| {
+            let num = Numerics {
+                grid_spacing: h0,
+                grading: Grading::Graded {
+                    growth: 0.05 * h0 / 400e-6,
+                    max_spacing: 20.0 * h0,
+                    smoothing: 5e-3,
+                },
+                ..Default::default()
+            };
+            let g = Grid::build(&roller, &web, 175.0, &num);
+            let l = g.length();
+            let k = std::f64::consts::PI * 3.0 / l;
+            let u: Vec<f64> = g.x.iter().map(|x| (k * x).sin()).collect();
+            let mut worst: f64 = 0.0;
+            let mut at = 0.0;
+            for i in 2..g.n - 2 {
+                let row = bending_row(&g, i);
+                let approx: f64 = (0..5).map(|m| row[m] * u[i + m - 2]).sum::<f64>() / g.volume[i];
+                let exact = k.powi(4) * u[i];
+                let e = (approx - exact).abs() / k.powi(4);
+                if e > worst {
+                    worst = e;
+                    at = g.x[i];
                 }
-                j.add(i, i - 1, membrane);
-                j.add(i, i, -2.0 * membrane - dpc * W_SCALE / patm);
-                j.add(i, i + 1, membrane);
             }
-        }
+            eprintln!(
+                "h0 {h0}: n {} worst {worst:.3e} at x = {at:.4} (L {:.4}, xC {:.4}, xD {:.4})",
+                g.n,
+                g.length(),
+                g.x_entry,
+                g.x_exit
+            );
+            worst
+        };
+        let (e1, e2) = (err_at(400e-6), err_at(200e-6));
+        assert!(
+            e1 / e2 > 3.5 && e1 / e2 < 4.5,
+            "order: {e1:.3e} -> {e2:.3e}"
+        );
     }
 }

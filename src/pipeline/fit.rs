@@ -19,7 +19,7 @@ pub fn tables(m: &Measurements, s: &Study, cfg: &StudyConfig) -> Vec<Table> {
         "mu0_sensitivity": cfg.fit.mu0_sensitivity,
         "mu0_sensitivity_override": cfg.fit.mu0_sensitivity_override, "mu0_override": cfg.fit.mu0_override,
         "measurement_ci95": cfg.fit.measurement_ci95, "refine": cfg.fit.refine,
-        "grid_spacing_um": cfg.fit.grid_spacing_um,
+        "grid_spacing_um": cfg.fit.grid_spacing_um, "grid_tolerance": cfg.fit.grid_tolerance,
     }))
     .unwrap_or_default();
     let mut out = Vec::new();

@@ -14,11 +14,12 @@ pub fn fig2_case(grid_spacing: f64) -> Case {
     Case {
         roller: paper_roller(),
         web: Web::try_new(10e-6, 4.83e9, 0.3, 0.0, 0.75).unwrap(),
-        contact: Parabolic::try_new(3e-6, 10e6).unwrap(),
+        contact: Parabolic::try_new(3e-6, 10e6).unwrap().into(),
         mu0: 0.2,
         air: Air::STANDARD,
         numerics: Numerics::try_new(grid_spacing, 1.0, 0.05e-6).unwrap(),
         options: PhysicsOptions::default(),
+        extensions: Default::default(),
     }
 }
 
@@ -44,11 +45,12 @@ pub fn table1_case(web: usize, alpha: f64, beta: f64) -> Case {
     Case {
         roller: paper_roller(),
         web: Web::try_new(c, e, 0.3, rho, 0.75).unwrap(),
-        contact: Parabolic::try_new(alpha, beta).unwrap(),
+        contact: Parabolic::try_new(alpha, beta).unwrap().into(),
         mu0,
         air: Air::STANDARD,
         numerics: Numerics::default(),
         options: PhysicsOptions::default(),
+        extensions: Default::default(),
     }
 }
 

@@ -5,6 +5,7 @@
 use webtraction::physics::newton::NewtonStatus;
 use webtraction::physics::reference::foil_bearing_clearance;
 use webtraction::physics::solver::lift_off_speed;
+use webtraction::physics::system::{p_index, w_index};
 use webtraction::physics::{
     Numerics, Parabolic, PhysicsOptions, Roller, Simulator, SolveError, TensionRule, Web,
 };
@@ -45,7 +46,7 @@ fn fig2_contact_then_lift_off_between_075_and_082() {
 fn foil_ratios(options: PhysicsOptions) -> Vec<f64> {
     let mut case = fig2_case(50e-6);
     // A smooth web: asperities 0.5 µm high never touch at these speeds.
-    case.contact = Parabolic::try_new(0.5e-6, 10e6).unwrap();
+    case.contact = Parabolic::try_new(0.5e-6, 10e6).unwrap().into();
     case.options = options;
     let mut sim = Simulator::new(case, TensionRule::Fixed(175.0)).unwrap();
     [1.0, 2.0, 5.0, 10.0]
@@ -118,8 +119,8 @@ fn air_mass_flux_is_constant_along_the_gap() {
         // The discrete flux through every face, from the solver's own state.
         let mut x = vec![0.0; 2 * model.grid.n];
         for i in 0..model.grid.n {
-            x[2 * i] = p.profiles.air_pressure[i] / 101_325.0;
-            x[2 * i + 1] = p.profiles.displacement[i] / UM;
+            x[p_index(i)] = p.profiles.air_pressure[i] / 101_325.0;
+            x[w_index(i)] = p.profiles.displacement[i] / UM;
         }
         let g = model.face_fluxes(v, &x);
         // The lubrication film: faces where the gap is below 100 µm. Beyond that the
@@ -139,12 +140,11 @@ fn air_mass_flux_is_constant_along_the_gap() {
             "V = {v}: discrete flux {mean:.4e} Pa m^2/s over {} film faces, max relative spread {spread:.2e}",
             film.len()
         );
-        assert!(film.len() > 1500);
+        assert!(film.len() > 300, "{} film faces", film.len());
         assert!(spread < 1e-8, "discrete flux varies by {spread}");
         // Independent check: the continuous flux p h U − p h³ Q p'/(12 μa) from the
         // profiles with central differences, on the wrap, against the Couette flux.
         let (mu_a, lam, patm) = (1.81e-5, 0.0635e-6, 101_325.0);
-        let dx = model.grid.dx;
         let pr = &p.profiles;
         let mut worst = 0.0f64;
         let mut reference = None;
@@ -154,7 +154,8 @@ fn air_mass_flux_is_constant_along_the_gap() {
                 continue;
             }
             let (pp, h) = (pr.air_pressure[i], pr.clearance[i]);
-            let dp = (pr.air_pressure[i + 1] - pr.air_pressure[i - 1]) / (2.0 * dx);
+            let dp =
+                (pr.air_pressure[i + 1] - pr.air_pressure[i - 1]) / (pr.x[i + 1] - pr.x[i - 1]);
             let q = pp * h * v - (pp * h.powi(3) + 6.0 * lam * patm * h * h) * dp / (12.0 * mu_a);
             let r = *reference.get_or_insert(q);
             worst = worst.max((q / r - 1.0).abs());
@@ -284,7 +285,7 @@ fn corners_of_the_lab_range() {
         let mut case = fig2_case(50e-6);
         case.roller = Roller::try_new(r, theta.to_radians()).unwrap();
         case.web = Web::try_new(c, 4.83e9, 0.3, 1358.0, 0.75).unwrap();
-        case.contact = Parabolic::try_new(alpha, beta).unwrap();
+        case.contact = Parabolic::try_new(alpha, beta).unwrap().into();
         let mut sim = Simulator::new(case, TensionRule::Fixed(t)).unwrap();
         total += 1;
         match sim.solve(v) {
@@ -473,5 +474,94 @@ fn pressures_do_not_oscillate_at_15_m_per_s() {
         );
         assert!(min_gap > 20.0 * 50e-6, "extrema {min_gap} m apart");
         assert!((coarse.len() as i64 - fine.len() as i64).abs() <= 2);
+    }
+}
+
+/// The 38 operating points of the grid study: Fig. 2 at 0.70, 0.75 and 0.80 m/s, and
+/// every web of Table 2 at its test points with Table 4's α_m, β_m and Ta from the
+/// measured μd (exit tension 175 N/m).
+fn paper_points() -> Vec<(Option<usize>, f64, f64, f64, f64)> {
+    let theta = std::f64::consts::FRAC_PI_2;
+    let mut pts = vec![
+        (None, 3e-6, 10e6, 0.70, 175.0),
+        (None, 3e-6, 10e6, 0.75, 175.0),
+        (None, 3e-6, 10e6, 0.80, 175.0),
+    ];
+    for k in 0..8 {
+        let (a, b, ..) = webtraction::paper::TABLE4[k];
+        for (v, mus) in webtraction::paper::TRACTION.iter() {
+            if let Some(mu) = mus[k] {
+                let ta = 0.5 * 175.0 * (1.0 + (-mu * theta).exp());
+                pts.push((Some(k), a * 1e-6, b, *v, ta));
+            }
+        }
+    }
+    pts
+}
+
+/// (μm/μ0, minimum clearance) at every paper point on the given grid.
+fn solve_paper_points(num: Numerics) -> Vec<(f64, f64, usize)> {
+    paper_points()
+        .iter()
+        .map(|&(web, alpha, beta, v, t)| {
+            let mut case = match web {
+                None => fig2_case(50e-6),
+                Some(k) => table1_case(k, alpha, beta),
+            };
+            case.contact = Parabolic::try_new(alpha, beta).unwrap().into();
+            case.numerics = num;
+            let mut sim = Simulator::new(case, TensionRule::Fixed(t)).unwrap();
+            let n = sim.model.grid.n;
+            let p = sim.solve(v).unwrap();
+            (p.mu_ratio, p.min_clearance, n)
+        })
+        .collect()
+}
+
+fn worst(a: &[(f64, f64, usize)], b: &[(f64, f64, usize)]) -> (f64, f64) {
+    a.iter().zip(b).fold((0.0f64, 0.0f64), |m, (x, y)| {
+        (m.0.max((x.0 - y.0).abs()), m.1.max((x.1 - y.1).abs()))
+    })
+}
+
+#[test]
+fn graded_grid_meets_its_accuracy_target() {
+    let grid = |h: f64, tol: f64| Numerics::with_tolerance(h, 1.0, 0.05e-6, tol).unwrap();
+    let reference = solve_paper_points(grid(12.5e-6, 0.0));
+    let default = solve_paper_points(Numerics::default());
+    let uniform25 = solve_paper_points(grid(25e-6, 0.0));
+    let uniform50 = solve_paper_points(grid(50e-6, 0.0));
+    let nodes = |r: &[(f64, f64, usize)]| r.iter().map(|p| p.2).sum::<usize>() / r.len();
+    let (dmu, dh) = worst(&default, &reference);
+    let (dmu50, dh50) = worst(&uniform50, &reference);
+    eprintln!(
+        "against uniform 12.5 um (mean {} nodes) over {} points:",
+        nodes(&reference),
+        reference.len()
+    );
+    eprintln!(
+        "  default graded grid (mean {} nodes): mu_m/mu0 within {dmu:.2e}, h_min within {:.2} nm",
+        nodes(&default),
+        dh * 1e9
+    );
+    eprintln!(
+        "  paper's uniform 50 um (mean {} nodes): {dmu50:.2e}, {:.2} nm",
+        nodes(&uniform50),
+        dh50 * 1e9
+    );
+    // The acceptance: within 3e-4 and 5 nm of the uniform 12.5 µm solution.
+    assert!(dmu <= 3e-4 && dh <= 5e-9, "{dmu:e} {dh:e}");
+    assert!(nodes(&default) * 3 < nodes(&uniform50));
+    // The grading's own error against the uniform grid at the finest spacing stays below
+    // the stated target, at the default and at a 4x tighter target.
+    for tol in [2e-4, 5e-5] {
+        let graded = solve_paper_points(grid(25e-6, tol));
+        let (g, gh) = worst(&graded, &uniform25);
+        eprintln!(
+            "  grading at target {tol:e} (mean {} nodes): {g:.2e} from uniform 25 um, {:.2} nm",
+            nodes(&graded),
+            gh * 1e9
+        );
+        assert!(g <= tol, "target {tol}: grading error {g}");
     }
 }
