@@ -1,21 +1,27 @@
-//! Solver benchmark (issue 2): prints numbers, asserts nothing about time.
+//! Solver benchmark: prints numbers, asserts nothing about time.
 //!
 //! Web 5 of the paper's Table 1 (183 µm PET, α 4 µm, β 22.5 kPa, T 147 N/m fixed,
-//! R 50.8 mm, θ 90°), 50 µm grid:
-//! 1. a 40-point sweep 0.05–10 m/s with continuation: median time and Newton iterations
-//!    per converged point;
-//! 2. the same 40 speeds cold (each from the quiescent state);
+//! R 50.8 mm, θ 90°):
+//! 1. a 40-point sweep 0.05–10 m/s with continuation, and the same speeds cold (each from
+//!    the quiescent state): time (fastest of the repeats' medians) and Newton iterations
+//!    per point, on the default graded grid, the paper's uniform 50 µm grid and the
+//!    uniform grid at the graded grid's finest spacing;
+//! 2. one Newton iteration taken apart at a converged state: assembly, factorisation
+//!    (structure-aware and partially pivoted), the two solves, against the serial-chain
+//!    bound of a banded factorisation;
 //! 3. time per continuation point against the number of grid points N.
 //!
 //! Run: `cargo bench --bench solver` (one thread; the solver itself is serial).
 
 use std::time::Instant;
 
+use webtraction::physics::banded::BandMatrix;
+use webtraction::physics::newton::BandedSystem;
 use webtraction::physics::{
     Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
 };
 
-fn web5(grid_spacing: f64) -> Case {
+fn web5(numerics: Numerics) -> Case {
     Case {
         roller: Roller::try_new(0.0508, 90f64.to_radians()).expect("valid roller"),
         web: Web::try_new(183e-6, 4.83e9, 0.3, 1358.0, 0.75).expect("valid web"),
@@ -24,7 +30,7 @@ fn web5(grid_spacing: f64) -> Case {
             .into(),
         mu0: 0.18,
         air: Air::STANDARD,
-        numerics: Numerics::try_new(grid_spacing, 1.0, 0.05e-6).expect("valid numerics"),
+        numerics,
         options: PhysicsOptions::default(),
         extensions: Default::default(),
     }
@@ -52,23 +58,20 @@ struct SweepStats {
     median_ms: f64,
     mean_iterations: f64,
     failures: usize,
-    quiescent_ms: f64,
+    fallbacks: u64,
+    factorisations: u64,
 }
 
-/// Time a sweep; `cold` resets continuation before every speed.
-fn run(grid_spacing: f64, cold: bool, repeats: usize) -> SweepStats {
-    let mut times = Vec::new();
-    let mut iters = Vec::new();
-    let mut failures = 0;
-    let mut n = 0;
-    let mut quiescent_ms = 0.0;
+/// Time a sweep; `cold` resets continuation before every speed. The fastest of the
+/// repeats' medians (other processes only ever slow a run down).
+fn run(numerics: Numerics, cold: bool, pivoting: bool, repeats: usize) -> SweepStats {
+    let mut best = f64::INFINITY;
+    let mut stats = None;
     for _ in 0..repeats {
-        let mut sim =
-            Simulator::new(web5(grid_spacing), TensionRule::Fixed(147.0)).expect("valid case");
-        n = sim.model.grid.n;
-        let t = Instant::now();
+        let mut sim = Simulator::new(web5(numerics), TensionRule::Fixed(147.0)).expect("case");
+        sim.force_pivoting(pivoting);
         sim.quiescent(147.0).expect("quiescent converges");
-        quiescent_ms = t.elapsed().as_secs_f64() * 1e3;
+        let (mut times, mut iters, mut failures) = (Vec::new(), Vec::new(), 0);
         for v in speeds() {
             if cold {
                 sim.reset();
@@ -84,41 +87,142 @@ fn run(grid_spacing: f64, cold: bool, repeats: usize) -> SweepStats {
                 Err(_) => failures += 1,
             }
         }
+        let m = median(&mut times);
+        if m < best {
+            best = m;
+            let (c, _) = sim.factor_counts();
+            stats = Some(SweepStats {
+                n: sim.model.grid.n,
+                median_ms: m,
+                mean_iterations: iters.iter().sum::<f64>() / iters.len().max(1) as f64,
+                failures,
+                fallbacks: c.pivoted_fallbacks,
+                factorisations: c.unpivoted + c.pivoted_fallbacks + c.pivoted,
+            });
+        }
     }
-    let mean_iterations = iters.iter().sum::<f64>() / iters.len().max(1) as f64;
-    SweepStats {
-        n,
-        median_ms: median(&mut times),
-        mean_iterations,
-        failures,
-        quiescent_ms,
+    stats.expect("at least one repeat")
+}
+
+/// Fastest time (µs) of `reps` calls of `f`, over 5 rounds.
+fn time_us(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        best = best.min(t.elapsed().as_secs_f64() * 1e6 / reps as f64);
     }
+    best
+}
+
+/// One Newton iteration taken apart at the converged 0.5 m/s state.
+fn iteration_parts(numerics: Numerics, label: &str) {
+    let mut sim = Simulator::new(web5(numerics), TensionRule::Fixed(147.0)).expect("case");
+    sim.solve(0.5).expect("converges");
+    let x = sim.state().expect("state").x.clone();
+    let q = sim.quiescent(147.0).expect("quiescent").clone();
+    let model = &sim.model;
+    let sys = webtraction::physics::system::System {
+        grid: &model.grid,
+        coef: model.coefficients(),
+        speed: 0.5,
+        tension: &q.field.face,
+        w_ref: &q.displacement,
+        pc_ref: &q.contact_pressure,
+    };
+    let m = sys.dim();
+    let mut r = vec![0.0; m];
+    let mut jac = BandMatrix::zeros(m, 4, 4);
+    let reps = (200_000 / m).max(20);
+    let assemble = time_us(reps, || sys.assemble(&x, &mut r, Some(&mut jac)));
+    let residual = time_us(reps, || sys.assemble(&x, &mut r, None));
+    sys.assemble(&x, &mut r, Some(&mut jac));
+    let original = jac.clone();
+    let mut work = original.clone();
+    let factor = time_us(reps, || {
+        work.clone_from(&original);
+        work.factor().expect("factors");
+    });
+    let copy = time_us(reps, || work.clone_from(&original));
+    work.clone_from(&original);
+    work.factor().expect("factors");
+    let mut pivoted = original.clone();
+    pivoted.force_pivoting = true;
+    let factor_pivoted = time_us(reps, || {
+        pivoted.clone_from(&original);
+        pivoted.force_pivoting = true;
+        pivoted.factor().expect("factors");
+    });
+    pivoted.clone_from(&original);
+    pivoted.force_pivoting = true;
+    pivoted.factor().expect("factors");
+    let mut b = r.clone();
+    let solve = time_us(reps, || {
+        b.copy_from_slice(&r);
+        work.solve_in_place(&mut b);
+    });
+    let solve_pivoted = time_us(reps, || {
+        b.copy_from_slice(&r);
+        pivoted.solve_in_place(&mut b);
+    });
+    // Serial-chain bound measured on this machine with a tight kernel: 45 µs factor and
+    // 31 µs solve for the 5256 rows of the uniform 50 µm grid.
+    let (bf, bs) = (45.0 * m as f64 / 5256.0, 31.0 * m as f64 / 5256.0);
+    println!(
+        "  {label:34} rows {m:5}: assemble {assemble:6.1} us (residual only {residual:5.1}), \
+         factor {:6.1} us ({:?}; pivoted {:6.1}), solve {solve:5.1} us (pivoted {solve_pivoted:5.1}); \
+         iteration = assemble + factor + 2 solves = {:6.1} us; serial-chain bound {:.1} + 2 x {:.1} us",
+        factor - copy,
+        work.factor_kind(),
+        factor_pivoted - copy,
+        assemble + factor - copy + 2.0 * solve,
+        bf,
+        bs
+    );
 }
 
 fn main() {
     println!("webtraction solver benchmark: web 5, T = 147 N/m, 40 speeds 0.05-10 m/s");
-    let warm = run(50e-6, false, 5);
+    let graded = Numerics::default();
+    let uniform50 = Numerics::with_tolerance(50e-6, 1.0, 0.05e-6, 0.0).expect("numerics");
+    let uniform25 = Numerics::with_tolerance(25e-6, 1.0, 0.05e-6, 0.0).expect("numerics");
+    for (label, num) in [
+        ("graded (default, 25 um finest)", graded),
+        ("uniform 50 um (the paper's)", uniform50),
+        ("uniform 25 um", uniform25),
+    ] {
+        for (mode, cold, pivoting) in [
+            ("continuation", false, false),
+            ("continuation, pivoted LU", false, true),
+            ("cold", true, false),
+        ] {
+            if pivoting && label.starts_with("uniform 25") {
+                continue;
+            }
+            let s = run(num, cold, pivoting, if cold { 3 } else { 7 });
+            println!(
+                "{label:32} {mode:26} N = {:5}  {:.3} ms/point  {:.2} Newton iterations/point  failures {}  LU fallbacks {} of {}",
+                s.n, s.median_ms, s.mean_iterations, s.failures, s.fallbacks, s.factorisations
+            );
+        }
+    }
+    println!("one Newton iteration at 0.5 m/s:");
+    iteration_parts(graded, "graded (default)");
+    iteration_parts(uniform50, "uniform 50 um");
+    println!("scaling with grid points (continuation sweep, graded grid, finest spacing varied):");
     println!(
-        "continuation: N = {:5}  median {:.3} ms/point  mean Newton iterations {:.2}/point  failures {}  (quiescent solve {:.2} ms, once)",
-        warm.n, warm.median_ms, warm.mean_iterations, warm.failures, warm.quiescent_ms
+        "  {:>6} {:>10} {:>12} {:>12} {:>18}",
+        "N", "finest um", "ms/point", "iter/point", "us/(point*N/1000)"
     );
-    let cold = run(50e-6, true, 3);
-    println!(
-        "cold:         N = {:5}  median {:.3} ms/point  mean Newton iterations {:.2}/point  failures {}",
-        cold.n, cold.median_ms, cold.mean_iterations, cold.failures
-    );
-    println!("scaling with grid points (continuation sweep):");
-    println!(
-        "  {:>6} {:>12} {:>12} {:>14}",
-        "N", "ms/point", "iter/point", "us/(point*N/1000)"
-    );
-    let length = 0.0508 * 90f64.to_radians() + 2.0 * 0.0262;
-    for target_n in [1000usize, 2000, 5000, 10000, 20000] {
-        let dx = length / target_n as f64;
-        let s = run(dx, false, 1);
+    for finest in [100e-6, 50e-6, 25e-6, 12.5e-6, 6.25e-6] {
+        let num = Numerics::try_new(finest, 1.0, 0.05e-6).expect("numerics");
+        let s = run(num, false, false, 3);
         println!(
-            "  {:>6} {:>12.3} {:>12.2} {:>14.1}",
+            "  {:>6} {:>10.2} {:>12.3} {:>12.2} {:>18.1}",
             s.n,
+            finest * 1e6,
             s.median_ms,
             s.mean_iterations,
             s.median_ms * 1e3 / (s.n as f64 / 1000.0)

@@ -124,6 +124,8 @@ pub struct Quiescent {
     /// The uniform tension, or the exit tension of a tension field (N/m).
     pub tension: f64,
     pub field: TensionField,
+    /// ρV² (N/m) of the belt-wrap balance with `inertia`, else 0.
+    pub centrifugal: f64,
     /// Displacement w_q (m) from the reference path.
     pub displacement: Vec<f64>,
     /// Contact pressure Pc(w_q + δ) (Pa).
@@ -233,6 +235,11 @@ impl Model {
         Ok(m)
     }
 
+    /// The discretised coefficients (benchmarks and tests assemble systems from them).
+    pub fn coefficients(&self) -> &Coefficients {
+        &self.coef
+    }
+
     fn system<'a>(&'a self, speed: f64, q: &'a Quiescent) -> System<'a> {
         System {
             grid: &self.grid,
@@ -261,8 +268,19 @@ impl Model {
         guess: Option<&[f64]>,
         ws: &mut NewtonWorkspace,
     ) -> Result<Quiescent, SolveError> {
+        self.solve_quiescent_at(tension, 0.0, guess, ws)
+    }
+
+    /// The quiescent sweep at a uniform tension with the belt-wrap load (T − C)/R.
+    pub fn solve_quiescent_at(
+        &self,
+        tension: f64,
+        centrifugal: f64,
+        guess: Option<&[f64]>,
+        ws: &mut NewtonWorkspace,
+    ) -> Result<Quiescent, SolveError> {
         let field = TensionField::uniform(tension, self.grid.n);
-        self.solve_quiescent_field(tension, field, guess, ws)
+        self.solve_quiescent_field(tension, field, centrifugal, guess, ws)
     }
 
     /// The quiescent sweep under a tension field. Solved on the displacement alone
@@ -271,6 +289,7 @@ impl Model {
         &self,
         tension: f64,
         field: TensionField,
+        centrifugal: f64,
         guess: Option<&[f64]>,
         ws: &mut NewtonWorkspace,
     ) -> Result<Quiescent, SolveError> {
@@ -290,7 +309,7 @@ impl Model {
                     let h_eq = self
                         .case
                         .contact
-                        .clearance_at(field.node[i] / self.case.roller.radius);
+                        .clearance_at((field.node[i] - centrifugal) / self.case.roller.radius);
                     let xi = g.x(i);
                     let shape = if xi < g.x_entry {
                         xi / g.x_entry
@@ -308,6 +327,7 @@ impl Model {
             coef: &self.coef,
             tension: &field.face,
             tension_node: &field.node,
+            centrifugal,
         };
         let report = newton::solve(&sys, &mut x, &self.newton, ws);
         if !report.converged() {
@@ -328,6 +348,7 @@ impl Model {
         Ok(Quiescent {
             tension,
             field,
+            centrifugal,
             displacement,
             contact_pressure,
             report,
@@ -441,11 +462,7 @@ impl Model {
         let contact_force: f64 = (0..n - 1)
             .map(|f| law.cell_integral(prof.clearance[f], prof.clearance[f + 1], g.face[f]))
             .sum();
-        let rho_v2 = if self.case.extensions.inertia {
-            self.case.web.areal_mass() * speed * speed
-        } else {
-            0.0
-        };
+        let rho_v2 = q.centrifugal;
         // Fb = ∫ (T − ρV²)/R over the wrap, with the nodal tension field.
         let r = self.case.roller.radius;
         let belt_wrap_force: f64 = (0..n)
@@ -670,8 +687,8 @@ impl Simulator {
         self.last = Some(state);
     }
 
-    /// Quiescent state at tension T, cached; earlier states at the same (or the nearest)
-    /// tension are the starting guess.
+    /// Quiescent state at tension T (at rest), cached; earlier states at the same (or the
+    /// nearest) tension are the starting guess.
     pub fn quiescent(&mut self, tension: f64) -> Result<&Quiescent, SolveError> {
         self.quiescent_with_guess(tension, None)
     }
@@ -683,12 +700,27 @@ impl Simulator {
         tension: f64,
         guess: Option<&[f64]>,
     ) -> Result<&Quiescent, SolveError> {
+        self.quiescent_for(tension, 0.0, guess)
+    }
+
+    /// The reference state for tension T and belt-wrap reduction C = ρV² (`inertia`).
+    fn quiescent_for(
+        &mut self,
+        tension: f64,
+        centrifugal: f64,
+        guess: Option<&[f64]>,
+    ) -> Result<&Quiescent, SolveError> {
+        let matches = |q: &Quiescent| {
+            q.tension == tension && q.centrifugal == centrifugal && is_uniform(&q.field, tension)
+        };
         let reuse = self.quiescent_version == self.contact_version
-            && matches!(&self.quiescent, Some(q) if q.tension == tension && is_uniform(&q.field, tension));
+            && self.quiescent.as_ref().is_some_and(matches);
         if !reuse {
             if let Some(old) = self.quiescent.take() {
                 if is_uniform(&old.field, old.tension) {
-                    self.quiescent_cache.retain(|q| q.tension != old.tension);
+                    self.quiescent_cache.retain(|q| {
+                        !(q.tension == old.tension && q.centrifugal == old.centrifugal)
+                    });
                     self.quiescent_cache.push(old);
                     if self.quiescent_cache.len() > QUIESCENT_CACHE {
                         self.quiescent_cache.remove(0);
@@ -699,24 +731,28 @@ impl Simulator {
                 .quiescent_cache
                 .iter()
                 .min_by(|a, b| {
-                    (a.tension - tension)
-                        .abs()
-                        .total_cmp(&(b.tension - tension).abs())
+                    let d = |q: &Quiescent| {
+                        (q.tension - tension).abs() + (q.centrifugal - centrifugal).abs()
+                    };
+                    d(a).total_cmp(&d(b))
                 })
                 .map(|q| q.displacement.clone());
             let guess = guess.map(|g| g.to_vec()).or(cached);
-            let q =
-                match self
-                    .model
-                    .solve_quiescent(tension, guess.as_deref(), &mut self.ws_quiescent)
-                {
-                    Ok(q) => q,
-                    Err(_) if guess.is_some() => {
-                        self.model
-                            .solve_quiescent(tension, None, &mut self.ws_quiescent)?
-                    }
-                    Err(e) => return Err(e),
-                };
+            let q = match self.model.solve_quiescent_at(
+                tension,
+                centrifugal,
+                guess.as_deref(),
+                &mut self.ws_quiescent,
+            ) {
+                Ok(q) => q,
+                Err(_) if guess.is_some() => self.model.solve_quiescent_at(
+                    tension,
+                    centrifugal,
+                    None,
+                    &mut self.ws_quiescent,
+                )?,
+                Err(e) => return Err(e),
+            };
             self.quiescent_iterations += q.report.iterations;
             self.quiescent = Some(q);
             self.quiescent_version = self.contact_version;
@@ -733,7 +769,8 @@ impl Simulator {
                 "tension must be > 0 N/m, got {tension}"
             )));
         }
-        self.quiescent(tension)?;
+        let c = self.centrifugal(speed);
+        self.quiescent_for(tension, c, None)?;
         let q = self.quiescent.take().expect("quiescent solved");
         let result = self.solve_with(&q, speed, None);
         self.quiescent = Some(q);
@@ -1075,6 +1112,7 @@ impl Simulator {
             let q = self.model.solve_quiescent_field(
                 te,
                 field.clone(),
+                self.centrifugal(speed),
                 guess.as_deref(),
                 &mut self.ws_quiescent,
             )?;

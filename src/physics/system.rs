@@ -21,9 +21,10 @@
 //!
 //! **Web** (eq. 6 as fixed in the model notes), integrated over each control volume, with
 //! u = w − w_q:
-//!   D u'''' + k u − ((T − ρV²) u')' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ) + f_I   (System)
-//!   D w'''' − (T w')' = Pc(w + δ) − (T/R)·[wrap]                              (QuiescentSystem)
-//! f_I = ρV²/R on the wrap with the `inertia` extension, else 0. With the difference
+//!   D u'''' + k u − ((T − ρV²) u')' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ)   (System)
+//!   D w'''' − (T w')' = Pc(w + δ) − ((T − C)/R)·[wrap]                     (QuiescentSystem)
+//! C = ρV² with the `inertia` extension (the belt-wrap balance of a moving web, so the
+//! reference state depends on the speed), else 0. With the difference
 //! operator (S u)_i = (u_{i+1} − u_i)/Δ_{i+½} − (u_i − u_{i−1})/Δ_{i−½} ≈ vol_i u''_i,
 //! the control-volume integral of u'' is S u and that of u'''' is S V⁻¹ S u with
 //! V = diag(vol) — the second derivative applied twice, second order on a smooth mapping
@@ -171,8 +172,6 @@ pub struct Coefficients {
     pub leak: Vec<f64>,
     /// Darcy coefficient per node, 6 k vol Δ_ref/(c h₀³) (zero when off).
     pub perm: Vec<f64>,
-    /// Inertia: the belt-wrap load is (T − ρV²)/R (coupled stage).
-    pub inertia: bool,
     /// Reference spacing Δ_ref (m): the finest spacing.
     pub dx_ref: f64,
 }
@@ -240,7 +239,6 @@ impl Coefficients {
             membrane_unit,
             leak,
             perm,
-            inertia: ext.inertia,
             dx_ref: dref,
         }
     }
@@ -377,11 +375,6 @@ impl BandedSystem for System<'_> {
             }
         }
         let rho_v2 = c.areal_mass * self.speed * self.speed;
-        let inertia_load = if c.inertia {
-            rho_v2 / c.radius / patm
-        } else {
-            0.0
-        };
         let u = |k: usize| x[w_index(k)] - self.w_ref[k] / W_SCALE;
         for i in 1..n - 1 {
             // --- Web row (force per control volume).
@@ -401,10 +394,7 @@ impl BandedSystem for System<'_> {
                 }
             }
             res += cr * (u(i + 1) - ui) - cl * (ui - u(i - 1));
-            res += v
-                * (shell * ui + (self.pc_ref[i] - pc) / patm
-                    - (p - 1.0)
-                    - inertia_load * g.wrap_fraction[i]);
+            res += v * (shell * ui + (self.pc_ref[i] - pc) / patm - (p - 1.0));
             r[w_index(i)] = res;
             if let Some(j) = jac.as_deref_mut() {
                 // Columns w_index(i) − 4 ..= + 4: W_{i−2}, P_{i−2}, W_{i−1}, P_{i−1}, W_i, P_i,
@@ -446,7 +436,7 @@ impl BandedSystem for System<'_> {
 /// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal and,
 /// with the end columns dropped (w = 0 there), symmetric positive definite.
 /// Same stencils and load weights as [`System`]:
-/// D w'''' − (T w')' = Pc(w + δ) − (T/R)·[wrap].
+/// D w'''' − (T w')' = Pc(w + δ) − ((T − C)/R)·[wrap].
 pub struct QuiescentSystem<'a> {
     pub grid: &'a Grid,
     pub coef: &'a Coefficients,
@@ -454,6 +444,8 @@ pub struct QuiescentSystem<'a> {
     pub tension: &'a [f64],
     /// Tension at each node (N/m), for the belt-wrap load.
     pub tension_node: &'a [f64],
+    /// C = ρV² (N/m) with `inertia`, else 0.
+    pub centrifugal: f64,
 }
 
 impl BandedSystem for QuiescentSystem<'_> {
@@ -506,7 +498,9 @@ impl BandedSystem for QuiescentSystem<'_> {
             let h = (x[i] + g.delta[i] / W_SCALE) * W_SCALE;
             let (pc, dpc) = c.contact.pressure(h);
             let v = c.vol_weight[i];
-            res += v * (self.tension_node[i] / c.radius * g.wrap_fraction[i] - pc) / patm;
+            res += v
+                * ((self.tension_node[i] - self.centrifugal) / c.radius * g.wrap_fraction[i] - pc)
+                / patm;
             r[i] = res;
             if let Some(j) = jac.as_deref_mut() {
                 let mut e = [
@@ -696,6 +690,7 @@ mod jacobian_tests {
                 coef: &coef,
                 tension: &tension,
                 tension_node: &tension_node,
+                centrifugal: 3.0,
             };
             let mut w: Vec<f64> = (0..n)
                 .map(|i| 1.5 + 2.0 * (i as f64 * 0.13).sin())
