@@ -121,6 +121,12 @@ impl<'a> Evaluator<'a> {
         };
         for (i, p) in problem.points.iter().enumerate() {
             if let Some(seed) = secant_seed(&self.warm[i], alpha, beta) {
+                // The quiescent state under the new contact law starts from the secant
+                // extrapolation of this point's own quiescent states (not the cached state
+                // of another contact law); a failure here is retried cold inside.
+                if let Some(wq) = seed.quiescent.as_deref() {
+                    let _ = sim.quiescent_with_guess(p.tension, Some(wq));
+                }
                 sim.seed(seed);
             }
             match sim.solve_at_tension(p.speed, p.tension) {

@@ -161,6 +161,24 @@ impl BandMatrix {
         self.data[k] = v;
     }
 
+    /// Row `row` of a (KL, KU) band matrix at once: `v[k]` is A(row, row − KL + k). The
+    /// row must lie away from both ends (row ≥ KL, row + KU < n).
+    #[inline]
+    pub fn set_band_row<const KL: usize, const KU: usize>(&mut self, row: usize, v: &[f64]) {
+        debug_assert!(self.kl == KL && self.ku == KU && row >= KL && row + KU < self.n);
+        // A(row, c) sits at c·ld + kl + ku + row − c = c·(ld − 1) + kl + ku + row.
+        let step = self.ld - 1;
+        let base = (row - KL) * step + KL + KU + row;
+        let last = base + (KL + KU) * step;
+        assert!(last < self.data.len() && v.len() > KL + KU);
+        for k in 0..KL + KU + 1 {
+            // SAFETY: base + k·step ≤ last < data.len() (asserted), k ≤ KL + KU < v.len().
+            unsafe {
+                *self.data.get_unchecked_mut(base + k * step) = *v.get_unchecked(k);
+            }
+        }
+    }
+
     /// A(i, j) += v. Panics (a programming error) outside the declared band.
     #[inline]
     pub fn add(&mut self, i: usize, j: usize, v: f64) {
@@ -188,11 +206,25 @@ impl BandMatrix {
     }
 
     /// Factor in place: LDLᵀ (symmetric) or unpivoted LU, falling back to LU with
-    /// partial pivoting when the pivot check fails (see the module doc).
+    /// partial pivoting when the pivot check fails (see the module doc). Keeps a copy of
+    /// the matrix for the fallback; [`BandMatrix::factor_with_refill`] avoids the copy.
     pub fn factor(&mut self) -> Result<(), BandedError> {
+        let mut backup = std::mem::take(&mut self.backup);
+        backup.clone_from(&self.data);
+        let r = self.factor_with_refill(|m| m.data.copy_from_slice(&backup));
+        self.backup = backup;
+        r
+    }
+
+    /// As [`BandMatrix::factor`], but when the structure-aware factorisation is rejected
+    /// the matrix is rebuilt by `refill` (e.g. assembled again) before the pivoted LU: no
+    /// copy of the matrix on the common path.
+    pub fn factor_with_refill(
+        &mut self,
+        refill: impl FnOnce(&mut BandMatrix),
+    ) -> Result<(), BandedError> {
         if !self.force_pivoting {
             self.compute_row_scale();
-            self.backup.clone_from(&self.data);
             let ok = if self.symmetric && self.kl == self.ku {
                 factor_ldlt(self.n, self.kl, self.ld, &mut self.data, &self.row_scale)
             } else {
@@ -226,7 +258,7 @@ impl BandMatrix {
                 self.factored = true;
                 return Ok(());
             }
-            std::mem::swap(&mut self.data, &mut self.backup);
+            refill(self);
             self.counts.pivoted_fallbacks += 1;
         } else {
             self.counts.pivoted += 1;
@@ -237,16 +269,80 @@ impl BandMatrix {
 
     /// Largest |A(i, j)| of each row i, before factorisation.
     fn compute_row_scale(&mut self) {
+        match (self.kl, self.ku) {
+            (4, 4) => return self.compute_row_scale_band::<4, 4>(),
+            (2, 2) => return self.compute_row_scale_band::<2, 2>(),
+            _ => {}
+        }
         let (n, kl, ku, ld) = (self.n, self.kl, self.ku, self.ld);
-        let kv = kl + ku;
+        let w = kl + ku + 1;
         self.row_scale.iter_mut().for_each(|v| *v = 0.0);
+        // Column j holds rows j − ku ..= j + kl at storage rows kl ..< kl + w.
         for j in 0..n {
-            let lo = j.saturating_sub(ku);
-            let hi = (j + kl).min(n - 1);
-            for i in lo..=hi {
-                let a = self.data[j * ld + kv + i - j].abs();
-                if a > self.row_scale[i] {
-                    self.row_scale[i] = a;
+            let col = &self.data[j * ld + kl..j * ld + kl + w];
+            if j >= ku && j + kl < n {
+                let rows = &mut self.row_scale[j - ku..j - ku + w];
+                for (s, a) in rows.iter_mut().zip(col) {
+                    *s = s.max(a.abs());
+                }
+            } else {
+                for (t, a) in col.iter().enumerate() {
+                    let i = j + t;
+                    if i >= ku && i - ku < n {
+                        let s = &mut self.row_scale[i - ku];
+                        *s = s.max(a.abs());
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`BandMatrix::compute_row_scale`] with the bandwidths known at compile time.
+    fn compute_row_scale_band<const KL: usize, const KU: usize>(&mut self) {
+        let (n, ld) = (self.n, self.ld);
+        let w = KL + KU + 1;
+        self.row_scale.iter_mut().for_each(|v| *v = 0.0);
+        if n < w + 1 {
+            return self.compute_row_scale_general();
+        }
+        assert!(self.data.len() >= n * ld && self.row_scale.len() >= n);
+        for j in 0..n {
+            let start = j * ld + KL;
+            if j >= KU && j + KL < n {
+                for t in 0..KL + KU + 1 {
+                    // SAFETY: j − KU + t ≤ j + KL < n and start + t < (j + 1)·ld ≤ n·ld.
+                    unsafe {
+                        let a = self.data.get_unchecked(start + t).abs();
+                        let s = self.row_scale.get_unchecked_mut(j - KU + t);
+                        if a > *s {
+                            *s = a;
+                        }
+                    }
+                }
+            } else {
+                for t in 0..KL + KU + 1 {
+                    let i = j + t;
+                    if i >= KU && i - KU < n {
+                        let a = self.data[start + t].abs();
+                        let s = &mut self.row_scale[i - KU];
+                        if a > *s {
+                            *s = a;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn compute_row_scale_general(&mut self) {
+        let (n, kl, ku, ld) = (self.n, self.kl, self.ku, self.ld);
+        for j in 0..n {
+            for t in 0..=kl + ku {
+                let i = j + t;
+                if i >= ku && i - ku < n {
+                    let a = self.data[j * ld + kl + t].abs();
+                    let s = &mut self.row_scale[i - ku];
+                    *s = s.max(a);
                 }
             }
         }
@@ -331,7 +427,7 @@ fn factor_unpivoted<const KL: usize, const KU: usize>(
             data[col + 1 + r] *= inv;
             l[r] = data[col + 1 + r];
         }
-        for c in 1..=KU {
+        for c in 1..KU + 1 {
             let base = (j + c) * ld + kv - c; // A(j, j + c)
                                               // SAFETY: j + c < n and kv − c + KL < ld, so base + KL < n·ld (asserted above).
             unsafe {

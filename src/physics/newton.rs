@@ -166,8 +166,20 @@ impl NewtonWorkspace {
     }
 }
 
+/// Max-norm; NaN when any entry is NaN (`f64::max` would skip it and hide a broken
+/// residual).
 fn max_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, a| m.max(a.abs()))
+    let (mut m, mut nan) = (0.0f64, false);
+    for a in v {
+        let a = a.abs();
+        m = m.max(a);
+        nan |= a.is_nan();
+    }
+    if nan {
+        f64::NAN
+    } else {
+        m
+    }
 }
 
 /// Solve `sys` from the starting point `x` (overwritten with the last iterate).
@@ -204,7 +216,15 @@ pub fn solve<S: BandedSystem>(
             report.status = NewtonStatus::NonFiniteResidual;
             return report;
         }
-        if let Err(BandedError::Singular { .. }) = ws.jac.factor() {
+        // On a rejected unpivoted factorisation the Jacobian is assembled again (same x)
+        // for the pivoted LU, instead of copying every matrix before factoring.
+        let refill = |m: &mut BandMatrix| {
+            if !full_rows {
+                m.clear();
+            }
+            sys.assemble(x, &mut ws.r, Some(m))
+        };
+        if let Err(BandedError::Singular { .. }) = ws.jac.factor_with_refill(refill) {
             report.status = NewtonStatus::SingularJacobian;
             return report;
         }
@@ -327,6 +347,12 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn max_norm_sees_nan() {
+        assert!(max_norm(&[1.0, f64::NAN, 2.0]).is_nan());
+        assert_eq!(max_norm(&[1.0, -3.0, 2.0]), 3.0);
     }
 
     #[test]

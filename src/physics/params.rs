@@ -280,7 +280,14 @@ impl ContactLaw {
             let um = 0.5 * (ua + ub);
             return scale * dx * um.max(0.0).powf(q);
         }
-        let pw = |u: f64| u.max(0.0).powf(q + 1.0);
+        let pw = |u: f64| {
+            let u = u.max(0.0);
+            if q == 2.0 {
+                u * u * u
+            } else {
+                u.powf(q + 1.0)
+            }
+        };
         scale * dx * (pw(ua) - pw(ub)) / ((q + 1.0) * du)
     }
 

@@ -307,6 +307,10 @@ pub struct System<'a> {
 #[inline]
 fn write_row(jac: &mut BandMatrix, row: usize, v: &[f64; 9]) {
     let n = jac.order();
+    if row >= 4 && row + 4 < n {
+        jac.set_band_row::<4, 4>(row, v);
+        return;
+    }
     let lo = row.saturating_sub(4);
     let hi = (row + 4).min(n - 1);
     for c in lo..=hi {
@@ -336,34 +340,55 @@ impl BandedSystem for System<'_> {
         let n = g.n;
         let c = self.coef;
         let patm = c.air.ambient_pressure;
+        let inv_patm = 1.0 / patm;
+        let inv_h0 = 1.0 / W_SCALE;
         let kn = c.kn();
         let sig = c.sigma_per_spacing(self.speed);
-        let floor = c.air_gap_floor / W_SCALE;
-
-        // Pass 1, nodes: air gap, contact, and the A coefficient of the leakage sink.
-        let mut gap = vec![(0.0, 0.0); n];
-        let mut contact = vec![(0.0, 0.0); n];
-        for i in 0..n {
-            let hm = x[w_index(i)] + g.delta[i] / W_SCALE; // mechanical clearance (µm)
-            gap[i] = air_gap(hm, floor);
-            contact[i] = c.contact.pressure(hm * W_SCALE);
-        }
-        // Pass 2, faces: scaled fluxes in the common row unit.
-        let mut flux = vec![[0.0; 5]; n - 1];
-        for f in 0..n - 1 {
-            let (a, b) = (f, f + 1);
-            let ff = face_flux(
-                x[p_index(a)],
-                x[p_index(b)],
-                gap[a].0,
-                gap[b].0,
-                kn,
-                sig * g.face[f],
-            );
-            let w = c.face_weight[f];
-            flux[f] = ff.map(|v| v * w);
-        }
-        // Pass 3, rows. Ends: w = 0, p = Patm.
+        let floor = c.air_gap_floor * inv_h0;
+        let rho_v2 = c.areal_mass * self.speed * self.speed;
+        // Every field sliced to its exact length once, so that indexing below is checked
+        // against one bound.
+        let x = &x[..2 * n];
+        let r = &mut r[..2 * n];
+        let (delta, w_ref, pc_ref) = (&g.delta[..n], &self.w_ref[..n], &self.pc_ref[..n]);
+        let (spacing, fw, mu) = (
+            &g.face[..n - 1],
+            &c.face_weight[..n - 1],
+            &c.membrane_unit[..n - 1],
+        );
+        let tension = &self.tension[..n - 1];
+        let (vol, shell_k, rs) = (&c.vol_weight[..n], &c.shell[..n], &c.reynolds_scale[..n]);
+        let (leak, perm, bend) = (&c.leak[..n], &c.perm[..n], &c.bend_stencil[..n]);
+        let contact_law = c.contact;
+        // One pass along the grid with the node quantities of i − 1, i, i + 1 and the face
+        // flux of i − ½ carried over: no scratch arrays, every Jacobian row written once.
+        let node = |i: usize| -> Node {
+            let w = x[w_index(i)];
+            let hm = w + delta[i] * inv_h0; // mechanical clearance (µm)
+            let (h, dh) = air_gap(hm, floor);
+            let (pc, dpc) = contact_law.pressure(hm * W_SCALE);
+            Node {
+                u: w - w_ref[i] * inv_h0,
+                p: x[p_index(i)],
+                h,
+                dh,
+                pc,
+                dpc,
+            }
+        };
+        let face = |f: usize, a: &Node, b: &Node| -> [f64; 5] {
+            let ff = face_flux(a.p, b.p, a.h, b.h, kn, sig * spacing[f]);
+            let w = fw[f];
+            // Derivatives with respect to W (not H) of both nodes.
+            [
+                ff[0] * w,
+                ff[1] * w,
+                ff[2] * w,
+                ff[3] * w * a.dh,
+                ff[4] * w * b.dh,
+            ]
+        };
+        // Ends: w = 0, p = Patm.
         for i in [0, n - 1] {
             r[w_index(i)] = x[w_index(i)];
             r[p_index(i)] = x[p_index(i)] - 1.0;
@@ -374,63 +399,93 @@ impl BandedSystem for System<'_> {
                 write_row(j, p_index(i), &e);
             }
         }
-        let rho_v2 = c.areal_mass * self.speed * self.speed;
-        let u = |k: usize| x[w_index(k)] - self.w_ref[k] / W_SCALE;
+        let mut prev = node(0);
+        let mut cur = node(1);
+        let mut fl = face(0, &prev, &cur);
+        let mut u_m2 = 0.0; // u at i − 2 (the support node before i = 1... is w = 0)
         for i in 1..n - 1 {
+            let next = node(i + 1);
+            let fr = face(i, &cur, &next);
             // --- Web row (force per control volume).
-            let v = c.vol_weight[i];
-            let bs = &c.bend_stencil[i];
-            let cl = (rho_v2 - self.tension[i - 1]) * c.membrane_unit[i - 1];
-            let cr = (rho_v2 - self.tension[i]) * c.membrane_unit[i];
-            let (pc, dpc) = contact[i];
-            let shell = c.shell[i] * W_SCALE / patm;
-            let p = x[p_index(i)];
-            let ui = u(i);
-            let mut res = 0.0;
-            for k in 0..5 {
-                let m = i + k;
-                if m >= 2 && m - 2 < n {
-                    res += bs[k] * u(m - 2);
-                }
-            }
-            res += cr * (u(i + 1) - ui) - cl * (ui - u(i - 1));
-            res += v * (shell * ui + (self.pc_ref[i] - pc) / patm - (p - 1.0));
+            let v = vol[i];
+            let bs = &bend[i];
+            let cl = (rho_v2 - tension[i - 1]) * mu[i - 1];
+            let cr = (rho_v2 - tension[i]) * mu[i];
+            let shell = shell_k[i] * W_SCALE * inv_patm;
+            let u_p2 = if i + 2 < n {
+                x[w_index(i + 2)] - w_ref[i + 2] * inv_h0
+            } else {
+                0.0
+            };
+            let res = bs[0] * u_m2
+                + bs[1] * prev.u
+                + bs[2] * cur.u
+                + bs[3] * next.u
+                + bs[4] * u_p2
+                + cr * (next.u - cur.u)
+                - cl * (cur.u - prev.u)
+                + v * (shell * cur.u + (pc_ref[i] - cur.pc) * inv_patm - (cur.p - 1.0));
             r[w_index(i)] = res;
-            if let Some(j) = jac.as_deref_mut() {
-                // Columns w_index(i) − 4 ..= + 4: W_{i−2}, P_{i−2}, W_{i−1}, P_{i−1}, W_i, P_i,
-                // W_{i+1}, P_{i+1}, W_{i+2}.
-                let mut e = [0.0; 9];
-                e[0] = bs[0];
-                e[2] = bs[1] + cl;
-                e[4] = bs[2] - cl - cr + v * (shell - dpc * W_SCALE / patm);
-                e[5] = -v;
-                e[6] = bs[3] + cr;
-                e[8] = bs[4];
-                write_row(j, w_index(i), &e);
-            }
             // --- Reynolds row (flux balance of the control volume).
-            let s = c.reynolds_scale[i];
-            let (fl, fr) = (&flux[i - 1], &flux[i]);
-            let (h, dh) = gap[i];
-            let a_i = p * h * h * h + 6.0 * kn * h * h;
-            let da_dp = h * h * h;
-            let da_dh = 3.0 * p * h * h + 12.0 * kn * h;
-            let (lk, pm) = (c.leak[i], c.perm[i]);
+            let s = rs[i];
+            let (p, h) = (cur.p, cur.h);
+            let h2 = h * h;
+            let a_i = p * h2 * h + 6.0 * kn * h2;
+            let (lk, pm) = (leak[i], perm[i]);
             r[p_index(i)] = s * (fr[0] - fl[0] + lk * a_i * (p - 1.0) + pm * (p * p - 1.0));
             if let Some(j) = jac.as_deref_mut() {
-                // Columns p_index(i) − 4 ..= + 4: P_{i−2}, W_{i−1}, P_{i−1}, W_i, P_i, W_{i+1},
-                // P_{i+1}, W_{i+2}, P_{i+2}.
-                let mut e = [0.0; 9];
-                e[1] = -s * fl[3] * gap[i - 1].1;
-                e[2] = -s * fl[1];
-                e[3] = s * (fr[3] - fl[4] + lk * da_dh * (p - 1.0)) * dh;
-                e[4] = s * (fr[1] - fl[2] + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p);
-                e[5] = s * fr[4] * gap[i + 1].1;
-                e[6] = s * fr[2];
-                write_row(j, p_index(i), &e);
+                // Web row, columns w_index(i) − 4 ..= + 4: W_{i−2}, P_{i−2}, W_{i−1}, P_{i−1},
+                // W_i, P_i, W_{i+1}, P_{i+1}, W_{i+2}.
+                let web = [
+                    bs[0],
+                    0.0,
+                    bs[1] + cl,
+                    0.0,
+                    bs[2] - cl - cr + v * (shell - cur.dpc * W_SCALE * inv_patm),
+                    -v,
+                    bs[3] + cr,
+                    0.0,
+                    bs[4],
+                ];
+                // Reynolds row, columns p_index(i) − 4 ..= + 4: P_{i−2}, W_{i−1}, P_{i−1},
+                // W_i, P_i, W_{i+1}, P_{i+1}, W_{i+2}, P_{i+2}.
+                let da_dp = h2 * h;
+                let da_dh = 3.0 * p * h2 + 12.0 * kn * h;
+                let rey = [
+                    0.0,
+                    -s * fl[3],
+                    -s * fl[1],
+                    s * (fr[3] - fl[4] + lk * da_dh * (p - 1.0) * cur.dh),
+                    s * (fr[1] - fl[2] + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p),
+                    s * fr[4],
+                    s * fr[2],
+                    0.0,
+                    0.0,
+                ];
+                write_row(j, w_index(i), &web);
+                write_row(j, p_index(i), &rey);
             }
+            u_m2 = prev.u;
+            prev = cur;
+            cur = next;
+            fl = fr;
         }
     }
+}
+
+/// Node quantities of the coupled assembly.
+#[derive(Clone, Copy)]
+struct Node {
+    /// u = w − w_q (µm).
+    u: f64,
+    /// p/Patm.
+    p: f64,
+    /// Air gap (µm) and its slope with respect to w.
+    h: f64,
+    dh: f64,
+    /// Contact pressure (Pa) and dPc/dh (Pa/m).
+    pc: f64,
+    dpc: f64,
 }
 
 /// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal and,
