@@ -9,7 +9,7 @@ use crate::cli::{Cli, Command, FitArgs, IngestArgs, InspectArgs, SimulateArgs, S
 use crate::config::case::{check_speeds, load_case};
 use crate::error::Error;
 use crate::output::parquet::write_atomic;
-use crate::output::profiles::profiles_table;
+use crate::output::provenance::Provenance;
 use crate::physics::{Simulator, SolveError, SpeedPoint};
 
 pub fn run(cli: Cli) -> Result<(), Error> {
@@ -86,12 +86,21 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
         Ok::<_, std::io::Error>((m, s))
     })?
     .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
-    let mut tables = crate::pipeline::ingest::tables(&m);
-    tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg));
+    let prov = match &args.config {
+        Some(p) => Provenance::with_pipeline(p, &std::fs::read(p).unwrap_or_default()),
+        None => Provenance::without_pipeline(),
+    }
+    .inputs(&m.inputs)
+    .config(crate::pipeline::fit::config_json(&cfg));
+    let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
+    tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg, &prov)?);
     crate::pipeline::ingest::write_tables(&tables, &args.out)?;
     if args.json {
-        for row in crate::pipeline::fit::fits_json(&study) {
-            println!("{row}");
+        // The contact_fits rows, keys and units as its columns.
+        for t in tables.iter().filter(|t| t.name == "contact_fits") {
+            for row in t.json_rows() {
+                println!("{row}");
+            }
         }
     }
     eprintln!(
@@ -118,7 +127,8 @@ fn ingest(args: &IngestArgs) -> Result<(), Error> {
         crate::pipeline::ingest::measure(&args.dataset, &opts)
     })?
     .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
-    let tables = crate::pipeline::ingest::tables(&m);
+    let prov = Provenance::without_pipeline().inputs(&m.inputs);
+    let tables = crate::pipeline::ingest::tables(&m, &prov)?;
     crate::pipeline::ingest::write_tables(&tables, &args.out)?;
     eprintln!(
         "webtraction: {} inputs; {} height maps, {} compression fits, {} friction strips, {} traction points; {} tables written to {}",
@@ -141,7 +151,7 @@ fn inspect(args: &InspectArgs) -> Result<(), Error> {
                 if args.json {
                     println!("{v}");
                 } else {
-                    println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+                    print!("{}", crate::pipeline::inspect::readable(&v));
                 }
             }
             Err(e) => {
@@ -370,8 +380,16 @@ fn simulate(args: &SimulateArgs) -> Result<(), Error> {
         }
     }
     if let Some(path) = &args.out {
-        let ok: Vec<&SpeedPoint> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
-        let table = profiles_table(&ok, &args.case.display().to_string());
+        let (contact, mu0) = (spec.case.contact, spec.case.mu0);
+        let nodes: Vec<_> = results
+            .iter()
+            .filter_map(|r| r.as_ref().ok())
+            .flat_map(|p| crate::pipeline::profiles::nodes(p, "", contact, mu0))
+            .collect();
+        let case_file = std::fs::read(&args.case).unwrap_or_default();
+        let prov = Provenance::with_pipeline(&args.case, &case_file);
+        let mut table = crate::pipeline::tables::profiles().build(&nodes, &prov)?;
+        table.meta("webtraction.case", &args.case.display().to_string());
         write_atomic(&table, path)?;
     }
     if failed > 0 {

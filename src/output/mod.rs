@@ -1,7 +1,9 @@
-//! Writing results: Parquet tables with units in the Arrow field metadata, written
-//! atomically (temporary file in the target folder, then rename).
+//! Writing results: table declarations (`schema`), Parquet tables with units in the
+//! Arrow field metadata and a file-level `units` map, written atomically (`parquet`),
+//! and the provenance every table carries (`provenance`).
 
 pub mod parquet;
-pub mod profiles;
+pub mod provenance;
+pub mod schema;
 
-pub use self::parquet::{write_atomic, Column, Table};
+pub use self::parquet::{read_table, write_atomic, Column, Table};

@@ -1,5 +1,7 @@
 //! `webtraction inspect FILE...`: what one file is and what it reduces to, for a person
-//! checking a file. Keys are named as the table columns.
+//! checking a file. The reduction is the file's row of its table (`roughness_samples`,
+//! `traction_points`, `friction_low_speed`), built by the same declaration, so keys and
+//! units are the table's columns; [`readable`] prints it as aligned text.
 
 use std::path::Path;
 
@@ -10,19 +12,42 @@ use crate::ingest::{
     read_ascii, read_compression, read_friction, read_rollers, read_traction, read_webs, read_x3p,
     ErrorKind, IngestError,
 };
-use crate::stats::logs::{compression_curve, fit_curvature, reduce_friction, reduce_traction};
+use crate::output::provenance::Provenance;
+use crate::output::schema::TableDef;
+use crate::pipeline::dataset::{role_of, FileRole};
+use crate::pipeline::ingest::{friction_strip, traction_row, RoughnessSample};
+use crate::pipeline::tables;
+use crate::stats::logs::{compression_curve, fit_curvature};
 use crate::stats::roughness::{roughness, FeatureOptions};
 
 fn meta(kv: Vec<(String, String)>) -> Value {
     Value::Object(kv.into_iter().map(|(k, v)| (k, Value::String(v))).collect())
 }
 
-fn um(v: f64) -> Value {
-    json!(v * 1e6)
+/// The one row of `def` built from `row`, as JSON object entries.
+fn row_of<R>(def: TableDef<R>, row: R) -> Map<String, Value> {
+    def.build(&[row], &Provenance::default())
+        .ok()
+        .and_then(|t| t.json_rows().into_iter().next())
+        .and_then(|v| match v {
+            Value::Object(o) => Some(o),
+            _ => None,
+        })
+        .unwrap_or_default()
 }
 
-fn opt_um(v: Option<f64>) -> Value {
-    v.map_or(Value::Null, um)
+/// The dataset role of `path` when it lies under a dataset root (a folder with
+/// `catalog/`), else None.
+fn dataset_role(path: &Path) -> Option<FileRole> {
+    let abs = std::fs::canonicalize(path).ok()?;
+    let mut dir = abs.parent();
+    while let Some(d) = dir {
+        if d.join("catalog").is_dir() {
+            return Some(role_of(d, &abs));
+        }
+        dir = d.parent();
+    }
+    None
 }
 
 /// Roller radius from a `catalog/rollers.csv` above the file, if there is one.
@@ -54,33 +79,42 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
     };
     if let Some(m) = map {
         o.insert("kind".into(), json!("heightmap"));
-        o.insert("nx".into(), json!(m.nx));
-        o.insert("ny".into(), json!(m.ny));
-        o.insert("pixel_size_x_um".into(), um(m.dx));
-        o.insert("pixel_size_y_um".into(), um(m.dy));
-        o.insert(
-            "valid_fraction".into(),
-            json!(m.valid_count() as f64 / m.z.len() as f64),
-        );
         let r = roughness(m.nx, m.ny, m.dx, m.dy, &m.z, &FeatureOptions::default());
-        if let Some(r) = r {
-            o.insert("invalid_points".into(), json!(r.invalid_points));
-            for (k, v) in [
-                ("Sa_um", r.sa),
-                ("Sq_um", r.sq),
-                ("Sp_um", r.sp),
-                ("Sv_um", r.sv),
-                ("Sz_um", r.sz),
-            ] {
-                o.insert(k.into(), um(v));
+        let stem = path
+            .file_stem()
+            .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+        let (surface_id, location, sample) = match dataset_role(path) {
+            Some(FileRole::HeightMap {
+                surface_id,
+                location,
+                sample,
+            }) => (surface_id, location, sample),
+            _ => (
+                m.surface_id.clone().unwrap_or_default(),
+                m.location.clone().unwrap_or_default(),
+                m.sample.clone().unwrap_or(stem),
+            ),
+        };
+        match r {
+            Some(r) => {
+                let row = RoughnessSample {
+                    file: path.display().to_string(),
+                    surface_id,
+                    location,
+                    sample,
+                    nx: m.nx,
+                    ny: m.ny,
+                    dx: m.dx,
+                    dy: m.dy,
+                    r,
+                };
+                o.extend(row_of(tables::roughness_samples(), row));
             }
-            o.insert("Ssk".into(), json!(r.ssk));
-            o.insert("Sku".into(), json!(r.sku));
-            o.insert("S5p_um".into(), opt_um(r.s5p));
-            o.insert("S5v_um".into(), opt_um(r.s5v));
-            o.insert("S10z_um".into(), opt_um(r.s10z));
-            o.insert("peaks_found".into(), json!(r.peaks_found));
-            o.insert("pits_found".into(), json!(r.pits_found));
+            None => {
+                o.insert("nx".into(), json!(m.nx));
+                o.insert("ny".into(), json!(m.ny));
+                o.insert("valid_points".into(), json!(m.valid_count()));
+            }
         }
         o.insert("metadata".into(), meta(m.metadata));
         o.insert("warnings".into(), json!(m.warnings));
@@ -99,19 +133,10 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
         Some("traction-log/1") => {
             let log = read_traction(path)?;
             let radius = catalog_radius(path, &log.roller_id).unwrap_or(f64::NAN);
-            let p = reduce_traction(&log, radius);
+            let row = traction_row(&log, radius, path.display().to_string());
+            let p = row.point.clone();
             o.insert("kind".into(), json!("traction-log/1"));
-            o.insert("web_id".into(), json!(log.web_id));
-            o.insert("test_id".into(), json!(log.test_id));
-            o.insert("speed_m_per_s".into(), json!(log.speed_setpoint_m_per_s));
-            o.insert("mu_d_mean".into(), json!(p.mu_d.map(|s| s.mean)));
-            o.insert("mu_d_std".into(), json!(p.mu_d.and_then(|s| s.std)));
-            o.insert("n_ramps".into(), json!(p.limits.len()));
-            o.insert("n_ramps_rejected".into(), json!(p.problems.len()));
-            o.insert(
-                "mid_wrap_tension_N_per_m".into(),
-                json!(p.mid_wrap_tension_n_per_m),
-            );
+            o.extend(row_of(tables::traction_points(), row));
             o.insert(
                 "torque_check".into(),
                 json!(if radius.is_finite() {
@@ -133,13 +158,12 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
         Some("friction-log/1") => {
             let log = read_friction(path)?;
             o.insert("kind".into(), json!("friction-log/1"));
-            o.insert("web_id".into(), json!(log.web_id));
-            o.insert("strip_id".into(), json!(log.strip_id));
-            if let Some(r) = reduce_friction(&log) {
-                o.insert("mu_static".into(), json!(r.mu_static));
-                o.insert("mu_kinetic".into(), json!(r.mu_kinetic));
-                o.insert("mu_kinetic_std".into(), json!(r.mu_kinetic_std));
-                o.insert("steady_samples".into(), json!(r.steady_samples));
+            match friction_strip(&log, path.display().to_string()) {
+                Some(strip) => o.extend(row_of(tables::friction_low_speed(), strip)),
+                None => {
+                    o.insert("web_id".into(), json!(log.web_id));
+                    o.insert("strip_id".into(), json!(log.strip_id));
+                }
             }
         }
         Some("compression-log/1") => {
@@ -154,8 +178,8 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                 json!(p.iter().cloned().fold(0.0, f64::max)),
             );
             o.insert(
-                "max_compression_per_ply_um".into(),
-                um(d.iter().cloned().fold(0.0, f64::max)),
+                "max_compression_per_ply_m".into(),
+                json!(d.iter().cloned().fold(0.0, f64::max)),
             );
             if let Some(c) = fit_curvature(&p, &d) {
                 o.insert(
@@ -201,4 +225,53 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
     }
     o.insert("metadata".into(), meta(f.metadata()));
     Ok(Value::Object(o))
+}
+
+/// A person's view of an `inspect` object: one `key  value` line per entry, aligned,
+/// lengths also in µm, nested lists as indented rows.
+pub fn readable(v: &Value) -> String {
+    let Value::Object(o) = v else {
+        return format!("{v}\n");
+    };
+    let width = o.keys().map(|k| k.chars().count()).max().unwrap_or(0);
+    let mut s = String::new();
+    for (k, val) in o {
+        let text = match val {
+            Value::String(x) => x.clone(),
+            Value::Null => "null".into(),
+            Value::Number(n) => {
+                let x = n.as_f64().unwrap_or(f64::NAN);
+                if k.ends_with("_m") && x.abs() < 1e-2 && x != 0.0 {
+                    format!("{x:.6e}  ({:.4} µm)", x * 1e6)
+                } else {
+                    n.to_string()
+                }
+            }
+            Value::Array(a) if a.is_empty() => "none".into(),
+            Value::Array(a) => a
+                .iter()
+                .map(|e| format!("\n{:w$}  - {}", "", compact(e), w = width))
+                .collect(),
+            Value::Object(m) if m.is_empty() => "none".into(),
+            Value::Object(m) => m
+                .iter()
+                .map(|(a, b)| format!("\n{:w$}  {a} = {}", "", compact(b), w = width))
+                .collect(),
+            other => other.to_string(),
+        };
+        s.push_str(&format!("{k:width$}  {text}\n"));
+    }
+    s
+}
+
+fn compact(v: &Value) -> String {
+    match v {
+        Value::String(x) => x.clone(),
+        Value::Object(m) => m
+            .iter()
+            .map(|(k, x)| format!("{k} {}", compact(x)))
+            .collect::<Vec<_>>()
+            .join(", "),
+        other => other.to_string(),
+    }
 }

@@ -6,3 +6,5 @@ pub mod dataset;
 pub mod fit;
 pub mod ingest;
 pub mod inspect;
+pub mod profiles;
+pub mod tables;

@@ -151,7 +151,7 @@ fn synthesised_single_files_reduce_to_their_targets() {
         &p("c.csv"),
     ]));
     let f = |k: usize, key: &str| v[k][key].as_f64().unwrap();
-    assert!((f(0, "S5p_um") - 2.0).abs() < 0.01 && (f(0, "S5v_um") - 1.5).abs() < 0.01);
+    assert!((f(0, "S5p_m") - 2.0e-6).abs() < 0.01e-6 && (f(0, "S5v_m") - 1.5e-6).abs() < 0.01e-6);
     assert!((f(1, "mu_d_mean") - 0.12).abs() < 0.005);
     assert!((f(2, "mu_kinetic") - 0.21).abs() < 0.005);
     // The curve is a parabola in compression: power-law exponent 2, curvature beta/alpha^2.
@@ -184,6 +184,38 @@ fn fit_writes_every_table_and_prints_the_fits() {
     assert_eq!(rows.len(), 8);
     assert_eq!(rows[0]["web_id"], "web1");
     assert_eq!(rows[0]["mu0"], 0.33);
+    // `--json` prints exactly the contact_fits rows, keys and units as the columns.
+    let fits = webtraction::output::read_table(&out.join("contact_fits.parquet")).unwrap();
+    assert_eq!(rows, fits.json_rows());
+    assert!(
+        rows[0]["alpha_fit_m"].as_f64().unwrap() < 1e-4,
+        "metres, not µm"
+    );
+    // Identical tables, byte for byte, on one thread.
+    let out1 = dir.path().join("out1");
+    let st = bin()
+        .args(["fit", "--jobs", "1", "--dataset"])
+        .arg(&data)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out1)
+        .output()
+        .unwrap();
+    assert!(st.status.success());
+    let mut names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 14);
+    for n in &names {
+        let (a, b) = (
+            std::fs::read(out.join(n)).unwrap(),
+            std::fs::read(out1.join(n)).unwrap(),
+        );
+        assert!(a == b, "{n:?} differs between --jobs 2 and --jobs 1");
+    }
     for t in [
         "engagement_heights",
         "contact_fits",

@@ -8,12 +8,12 @@ use webtraction::fit::study::{engagement_row, run, Study, StudyConfig};
 use webtraction::paper;
 
 /// The committed pipeline file (μ0 = 0.33 for web 1, its μ0 range 0.30–0.45).
-fn config() -> StudyConfig {
+pub fn config() -> StudyConfig {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/paper-1999.toml");
     webtraction::app::load_study_config(&path).unwrap()
 }
 
-fn study() -> &'static Study {
+pub fn study() -> &'static Study {
     static S: OnceLock<Study> = OnceLock::new();
     S.get_or_init(|| run(crate::dataset::measurements(), &config()))
 }

@@ -259,34 +259,73 @@ fn read_rejects(path: &Path) -> Vec<(String, String, String)> {
 }
 
 #[test]
-fn inspect_json_names_keys_as_the_tables() {
+fn inspect_json_is_the_files_row_of_its_table() {
     let ds = crate::dataset::dataset_dir();
     let v = crate::common::json_lines(
         crate::common::bin()
             .args(["inspect", "--json"])
             .arg(ds.join("roughness/web5/loc1/s1.x3p"))
-            .arg(ds.join("traction/web5/web5-v0.28.csv")),
+            .arg(ds.join("traction/web5/web5-v0.28.csv"))
+            .arg(ds.join("friction/web5/strip1.csv")),
     );
-    assert_eq!(v.len(), 2);
-    for k in [
-        "nx",
-        "ny",
-        "pixel_size_x_um",
-        "valid_fraction",
-        "Sa_um",
-        "Sq_um",
-        "Ssk",
-        "Sku",
-        "Sp_um",
-        "Sv_um",
-        "Sz_um",
-        "S5p_um",
-        "S5v_um",
-        "S10z_um",
+    assert_eq!(v.len(), 3);
+    // The same file's row in the tables of a whole-dataset ingest: every column is an
+    // inspect key with the same value (the path aside, absolute in inspect).
+    let m = crate::dataset::measurements();
+    let prov = webtraction::output::provenance::Provenance::default();
+    let tables = webtraction::pipeline::ingest::tables(m, &prov).unwrap();
+    for (k, table, file) in [
+        (0, "roughness_samples", "roughness/web5/loc1/s1.x3p"),
+        (1, "traction_points", "traction/web5/web5-v0.28.csv"),
+        (2, "friction_low_speed", "friction/web5/strip1.csv"),
     ] {
-        assert!(v[0].get(k).is_some(), "missing {k}");
+        let t = tables.iter().find(|t| t.name == table).unwrap();
+        let rows = t.json_rows();
+        let row = rows
+            .iter()
+            .find(|r| r["file"] == file)
+            .unwrap_or_else(|| panic!("{file} not in {table}"));
+        for (col, value) in row.as_object().unwrap() {
+            if col == "file" {
+                assert!(v[k]["file"].as_str().unwrap().ends_with(file));
+                continue;
+            }
+            assert_eq!(&v[k][col], value, "{table}.{col} of {file}");
+        }
     }
-    assert!(v[0]["S5p_um"].as_f64().unwrap() > 1.5);
+    // Lengths in metres, as the columns: S5p of web 5 is about 2 µm (Table 3: 2.07).
+    let s5p = v[0]["S5p_m"].as_f64().unwrap();
+    assert!(s5p > 1.5e-6 && s5p < 2.5e-6, "{s5p}");
+    assert!(v[0].get("S5p_um").is_none());
     assert!((v[1]["mu_d_mean"].as_f64().unwrap() - 0.13).abs() < 0.005);
     assert_eq!(v[1]["torque_check"], "done");
+}
+
+#[test]
+fn inspect_without_json_prints_aligned_text() {
+    let ds = crate::dataset::dataset_dir();
+    let out = crate::common::bin()
+        .arg("inspect")
+        .arg(ds.join("roughness/web5/loc1/s1.x3p"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        !text.trim_start().starts_with('{'),
+        "JSON, not text: {text}"
+    );
+    let line = text.lines().find(|l| l.starts_with("S5p_m ")).unwrap();
+    assert!(line.contains(" µm)"), "{line}");
+    // Values start in one column.
+    let col = |l: &str| {
+        l.find("  ")
+            .map(|i| i + l[i..].chars().take_while(|c| *c == ' ').count())
+    };
+    let starts: Vec<_> = text
+        .lines()
+        .filter(|l| !l.starts_with(' '))
+        .map(col)
+        .collect();
+    assert!(starts.windows(2).all(|w| w[0] == w[1]), "{text}");
 }

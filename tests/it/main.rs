@@ -6,3 +6,4 @@ mod dataset;
 mod fit;
 mod ingest;
 mod physics;
+mod tables;

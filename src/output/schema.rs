@@ -1,0 +1,485 @@
+//! Table declarations: one [`TableDef`] per table, one line per column.
+//!
+//! A column is declared once with its name, type, unit, description, the reason it may
+//! be null (if it may) and how to get its value from a row. The same declaration builds
+//! the table (`TableDef::build`, rows sorted by the table's key), documents it
+//! (`TableDef::doc`, rendered into `docs/tables.md` by [`markdown`]) and names the JSON
+//! keys of `--json` outputs. A non-finite value in a column declared non-null is an
+//! error, not a silent null.
+
+use std::cmp::Ordering;
+
+use super::parquet::{Column, ColumnData, OutputError, Table};
+use super::provenance::Provenance;
+
+/// How to read a column's value from a row of type `R`.
+pub enum Get<R> {
+    F64(fn(&R) -> f64),
+    OptF64(fn(&R) -> Option<f64>),
+    I64(fn(&R) -> i64),
+    OptI64(fn(&R) -> Option<i64>),
+    Bool(fn(&R) -> bool),
+    Str(fn(&R) -> String),
+    OptStr(fn(&R) -> Option<String>),
+}
+
+impl<R> Get<R> {
+    fn type_name(&self) -> &'static str {
+        match self {
+            Get::F64(_) | Get::OptF64(_) => "float64",
+            Get::I64(_) | Get::OptI64(_) => "int64",
+            Get::Bool(_) => "bool",
+            Get::Str(_) | Get::OptStr(_) => "string",
+        }
+    }
+    fn optional(&self) -> bool {
+        matches!(self, Get::OptF64(_) | Get::OptI64(_) | Get::OptStr(_))
+    }
+}
+
+/// One column of a table declaration.
+pub struct Col<R> {
+    pub name: &'static str,
+    /// Unit symbol ("m", "Pa", "m/s", "1" dimensionless, "" for labels and flags).
+    pub unit: &'static str,
+    pub description: &'static str,
+    /// When the column is null, for an optional getter; None for a non-null column.
+    pub null_when: Option<&'static str>,
+    pub get: Get<R>,
+}
+
+/// A non-null float column.
+pub fn f64<R>(name: &'static str, unit: &'static str, d: &'static str, g: fn(&R) -> f64) -> Col<R> {
+    col(name, unit, d, None, Get::F64(g))
+}
+/// A float column that is null when `null_when` says.
+pub fn opt_f64<R>(
+    name: &'static str,
+    unit: &'static str,
+    d: &'static str,
+    null_when: &'static str,
+    g: fn(&R) -> Option<f64>,
+) -> Col<R> {
+    col(name, unit, d, Some(null_when), Get::OptF64(g))
+}
+/// A non-null integer column (counts have unit "1").
+pub fn i64<R>(name: &'static str, unit: &'static str, d: &'static str, g: fn(&R) -> i64) -> Col<R> {
+    col(name, unit, d, None, Get::I64(g))
+}
+pub fn opt_i64<R>(
+    name: &'static str,
+    unit: &'static str,
+    d: &'static str,
+    null_when: &'static str,
+    g: fn(&R) -> Option<i64>,
+) -> Col<R> {
+    col(name, unit, d, Some(null_when), Get::OptI64(g))
+}
+pub fn bool<R>(name: &'static str, d: &'static str, g: fn(&R) -> bool) -> Col<R> {
+    col(name, "", d, None, Get::Bool(g))
+}
+/// A non-null text column.
+pub fn str<R>(name: &'static str, d: &'static str, g: fn(&R) -> String) -> Col<R> {
+    col(name, "", d, None, Get::Str(g))
+}
+pub fn opt_str<R>(
+    name: &'static str,
+    d: &'static str,
+    null_when: &'static str,
+    g: fn(&R) -> Option<String>,
+) -> Col<R> {
+    col(name, "", d, Some(null_when), Get::OptStr(g))
+}
+
+fn col<R>(
+    name: &'static str,
+    unit: &'static str,
+    description: &'static str,
+    null_when: Option<&'static str>,
+    get: Get<R>,
+) -> Col<R> {
+    Col {
+        name,
+        unit,
+        description,
+        null_when,
+        get,
+    }
+}
+
+/// Which provenance entries a table carries besides the common ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inputs {
+    /// Hashes of the inputs under these dataset-relative prefixes ("" = all).
+    Prefixes(&'static [&'static str]),
+}
+
+/// The declaration of one table.
+pub struct TableDef<R> {
+    pub name: &'static str,
+    /// What one row is.
+    pub about: &'static str,
+    /// Sort key (column names); rows are written in this order and the key is unique.
+    pub key: &'static [&'static str],
+    /// Which input files the table is computed from (their SHA-256 go into the metadata).
+    pub inputs: Inputs,
+    pub cols: Vec<Col<R>>,
+}
+
+impl<R> TableDef<R> {
+    /// The table of `rows`, sorted by key, with the provenance in its metadata.
+    pub fn build(&self, rows: &[R], prov: &Provenance) -> Result<Table, OutputError> {
+        let mut columns = Vec::with_capacity(self.cols.len());
+        for c in &self.cols {
+            let data = match c.get {
+                Get::F64(g) => {
+                    let mut v = Vec::with_capacity(rows.len());
+                    for (k, r) in rows.iter().enumerate() {
+                        let x = g(r);
+                        if !x.is_finite() {
+                            return Err(OutputError::NotFinite {
+                                table: self.name.into(),
+                                column: c.name.into(),
+                                row: k,
+                                value: x,
+                            });
+                        }
+                        v.push(Some(x));
+                    }
+                    ColumnData::F64(v)
+                }
+                // A non-finite optional value is a null (its reason says when).
+                Get::OptF64(g) => ColumnData::F64(
+                    rows.iter()
+                        .map(|r| g(r).filter(|x| x.is_finite()))
+                        .collect(),
+                ),
+                Get::I64(g) => ColumnData::I64(rows.iter().map(|r| Some(g(r))).collect()),
+                Get::OptI64(g) => ColumnData::I64(rows.iter().map(g).collect()),
+                Get::Bool(g) => ColumnData::Bool(rows.iter().map(|r| Some(g(r))).collect()),
+                Get::Str(g) => ColumnData::Str(rows.iter().map(|r| Some(g(r))).collect()),
+                Get::OptStr(g) => ColumnData::Str(rows.iter().map(g).collect()),
+            };
+            columns.push(Column {
+                name: c.name.into(),
+                unit: c.unit.into(),
+                description: c.description.into(),
+                null_when: c.null_when.map(str::to_string),
+                data,
+            });
+        }
+        let order = sort_order(&columns, self.key, rows.len());
+        for c in &mut columns {
+            c.data = c.data.permuted(&order);
+        }
+        let mut t = Table::new(self.name);
+        t.columns = columns;
+        t.meta("webtraction.table", self.name);
+        t.meta(
+            "webtraction.key",
+            &serde_json::to_string(self.key).unwrap_or_default(),
+        );
+        let Inputs::Prefixes(p) = self.inputs;
+        prov.apply(&mut t, p);
+        Ok(t)
+    }
+
+    /// The declaration without rows, for the documentation.
+    pub fn doc(&self) -> TableDoc {
+        TableDoc {
+            name: self.name,
+            about: self.about,
+            key: self.key,
+            inputs: self.inputs,
+            columns: self
+                .cols
+                .iter()
+                .map(|c| ColumnDoc {
+                    name: c.name,
+                    type_name: c.get.type_name(),
+                    unit: c.unit,
+                    description: c.description,
+                    null_when: c.null_when,
+                })
+                .collect(),
+        }
+    }
+
+    /// Declarations must be consistent: unique names, key columns exist, an optional
+    /// getter has a reason and a plain one has none. Checked by the tests for every table.
+    pub fn check(&self) -> Result<(), String> {
+        let mut names: Vec<&str> = self.cols.iter().map(|c| c.name).collect();
+        for k in self.key {
+            if !names.contains(k) {
+                return Err(format!("{}: key column `{k}` is not declared", self.name));
+            }
+        }
+        for c in &self.cols {
+            if c.get.optional() != c.null_when.is_some() {
+                return Err(format!(
+                    "{}.{}: null reason and getter disagree",
+                    self.name, c.name
+                ));
+            }
+            if c.description.is_empty() {
+                return Err(format!("{}.{}: no description", self.name, c.name));
+            }
+        }
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(format!("{}: column `{}` declared twice", self.name, w[0]));
+        }
+        Ok(())
+    }
+}
+
+/// Row order by the key columns: text in natural order (web2 before web10), numbers
+/// ascending, nulls first; ties keep the input order.
+fn sort_order(columns: &[Column], key: &[&str], rows: usize) -> Vec<usize> {
+    let keys: Vec<&ColumnData> = key
+        .iter()
+        .filter_map(|k| columns.iter().find(|c| c.name == *k).map(|c| &c.data))
+        .collect();
+    let mut order: Vec<usize> = (0..rows).collect();
+    order.sort_by(|&a, &b| {
+        for d in &keys {
+            let o = match d {
+                ColumnData::F64(v) => cmp_opt(&v[a], &v[b], |x, y| x.total_cmp(y)),
+                ColumnData::I64(v) => cmp_opt(&v[a], &v[b], Ord::cmp),
+                ColumnData::Bool(v) => cmp_opt(&v[a], &v[b], Ord::cmp),
+                ColumnData::Str(v) => cmp_opt(&v[a], &v[b], |x, y| natural_cmp(x, y)),
+            };
+            if o != Ordering::Equal {
+                return o;
+            }
+        }
+        Ordering::Equal
+    });
+    order
+}
+
+fn cmp_opt<T>(a: &Option<T>, b: &Option<T>, f: impl Fn(&T, &T) -> Ordering) -> Ordering {
+    match (a, b) {
+        (None, None) => Ordering::Equal,
+        (None, Some(_)) => Ordering::Less,
+        (Some(_), None) => Ordering::Greater,
+        (Some(x), Some(y)) => f(x, y),
+    }
+}
+
+/// Compare strings with runs of ASCII digits compared as numbers.
+pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+    let (mut x, mut y) = (a.as_bytes(), b.as_bytes());
+    loop {
+        match (x.first(), y.first()) {
+            (None, None) => return a.cmp(b),
+            (None, _) => return Ordering::Less,
+            (_, None) => return Ordering::Greater,
+            (Some(p), Some(q)) if p.is_ascii_digit() && q.is_ascii_digit() => {
+                let dx = x.iter().take_while(|c| c.is_ascii_digit()).count();
+                let dy = y.iter().take_while(|c| c.is_ascii_digit()).count();
+                let (nx, ny) = (trim_zeros(&x[..dx]), trim_zeros(&y[..dy]));
+                let o = nx.len().cmp(&ny.len()).then_with(|| nx.cmp(ny));
+                if o != Ordering::Equal {
+                    return o;
+                }
+                x = &x[dx..];
+                y = &y[dy..];
+            }
+            (Some(p), Some(q)) => {
+                if p != q {
+                    return p.cmp(q);
+                }
+                x = &x[1..];
+                y = &y[1..];
+            }
+        }
+    }
+}
+
+fn trim_zeros(d: &[u8]) -> &[u8] {
+    let k = d.iter().take_while(|&&c| c == b'0').count();
+    &d[k.min(d.len().saturating_sub(1))..]
+}
+
+/// A column's documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColumnDoc {
+    pub name: &'static str,
+    pub type_name: &'static str,
+    pub unit: &'static str,
+    pub description: &'static str,
+    pub null_when: Option<&'static str>,
+}
+
+/// A table's documentation (its declaration without the getters).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableDoc {
+    pub name: &'static str,
+    pub about: &'static str,
+    pub key: &'static [&'static str],
+    pub inputs: Inputs,
+    pub columns: Vec<ColumnDoc>,
+}
+
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// `docs/tables.md` from the declarations: every table, every column with type, unit,
+/// when it is null and what it means, and the metadata every file carries.
+pub fn markdown(tables: &[TableDoc], intro: &str, metadata: &[(&str, &str)]) -> String {
+    let mut s = String::new();
+    s.push_str("# Tables\n\n");
+    s.push_str(intro.trim_end());
+    s.push_str("\n\n");
+    s.push_str("| table | one row is | sorted by |\n|---|---|---|\n");
+    for t in tables {
+        s.push_str(&format!(
+            "| [`{}`](#{}) | {} | {} |\n",
+            t.name,
+            t.name,
+            cell(t.about),
+            t.key.join(", ")
+        ));
+    }
+    s.push_str("\n## File metadata (every table)\n\n| key | value |\n|---|---|\n");
+    for (k, v) in metadata {
+        s.push_str(&format!("| `{k}` | {} |\n", cell(v)));
+    }
+    for t in tables {
+        s.push_str(&format!("\n## {}\n\n{}", t.name, t.about));
+        s.push_str(&format!(
+            " Sorted by {}. ",
+            t.key
+                .iter()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        let Inputs::Prefixes(p) = t.inputs;
+        let inputs = if p == [""] {
+            "every input file".to_string()
+        } else {
+            p.iter()
+                .map(|x| format!("`{x}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        s.push_str(&format!("`inputs.sha256` covers: {inputs}.\n\n"));
+        s.push_str("| column | type | unit | null when | description |\n|---|---|---|---|---|\n");
+        for c in &t.columns {
+            let unit = match c.unit {
+                "" => "—".to_string(),
+                u => format!("`{u}`"),
+            };
+            s.push_str(&format!(
+                "| `{}` | {} | {} | {} | {} |\n",
+                c.name,
+                c.type_name,
+                unit,
+                cell(c.null_when.unwrap_or("never")),
+                cell(c.description)
+            ));
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Row {
+        id: String,
+        v: f64,
+        o: Option<f64>,
+    }
+
+    fn def() -> TableDef<Row> {
+        TableDef {
+            name: "demo",
+            about: "one demo row",
+            key: &["id"],
+            inputs: Inputs::Prefixes(&[""]),
+            cols: vec![
+                str("id", "row id", |r: &Row| r.id.clone()),
+                f64("v_m", "m", "a length", |r: &Row| r.v),
+                opt_f64("o_Pa", "Pa", "a pressure", "not measured", |r: &Row| r.o),
+            ],
+        }
+    }
+
+    fn row(id: &str, v: f64, o: Option<f64>) -> Row {
+        Row {
+            id: id.into(),
+            v,
+            o,
+        }
+    }
+
+    #[test]
+    fn build_sorts_naturally_and_keeps_declared_nullability() {
+        let rows = [
+            row("web10", 1.0, None),
+            row("web2", 2.0, Some(f64::NAN)),
+            row("web1", 3.0, Some(5.0)),
+        ];
+        let t = def().build(&rows, &Provenance::default()).unwrap();
+        assert_eq!(
+            t.strs("id").unwrap(),
+            &[
+                Some("web1".into()),
+                Some("web2".into()),
+                Some("web10".into())
+            ]
+        );
+        assert_eq!(t.f64s("v_m").unwrap(), &[Some(3.0), Some(2.0), Some(1.0)]);
+        // NaN in an optional column is a null.
+        assert_eq!(t.f64s("o_Pa").unwrap(), &[Some(5.0), None, None]);
+        assert_eq!(t.column("v_m").unwrap().null_when, None);
+        assert_eq!(
+            t.column("o_Pa").unwrap().null_when.as_deref(),
+            Some("not measured")
+        );
+        assert_eq!(t.get_meta("webtraction.table"), Some("demo"));
+        def().check().unwrap();
+    }
+
+    #[test]
+    fn non_finite_value_in_a_non_null_column_is_an_error() {
+        let e = def()
+            .build(&[row("a", f64::INFINITY, None)], &Provenance::default())
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`v_m` is declared non-null but row 0 is inf"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn check_finds_inconsistent_declarations() {
+        let mut d = def();
+        d.cols.push(f64("v_m", "m", "again", |r: &Row| r.v));
+        assert!(d.check().unwrap_err().contains("declared twice"));
+        let mut d = def();
+        d.key = &["nope"];
+        assert!(d.check().unwrap_err().contains("`nope`"));
+    }
+
+    #[test]
+    fn natural_order() {
+        let mut v = vec!["b2", "a10", "a9", "a09x", "a", "web10", "web1"];
+        v.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(v, ["a", "a9", "a09x", "a10", "b2", "web1", "web10"]);
+    }
+
+    #[test]
+    fn markdown_lists_every_column() {
+        let md = markdown(&[def().doc()], "Intro.", &[("units", "JSON")]);
+        assert!(md.contains("| `o_Pa` | float64 | `Pa` | not measured | a pressure |"));
+        assert!(md.contains("| `v_m` | float64 | `m` | never | a length |"));
+        assert!(md.contains("## demo"));
+    }
+}

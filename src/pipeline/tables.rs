@@ -1,0 +1,578 @@
+//! Every table the pipeline writes, declared once: name, what a row is, sort key, the
+//! inputs it depends on, and one line per column (name, unit, description, when null,
+//! how to get the value). `docs/tables.md` is generated from these declarations
+//! ([`catalog`]); the builders below turn stage results into [`Table`]s.
+//!
+//! Adding a column is one line in its table's declaration.
+
+use crate::fit::study::{
+    EngagementRow, LossSpeed, Prediction, Study, StudyConfig, SurfacePoint, WebFit,
+};
+use crate::output::parquet::{OutputError, Table};
+use crate::output::provenance::Provenance;
+use crate::output::schema::{
+    bool, f64, i64, markdown, opt_f64, opt_i64, opt_str, str, Inputs, TableDef, TableDoc,
+};
+use crate::pipeline::ingest::{
+    ComplianceRow, FrictionStrip, LocationMean, Measurements, Reject, RoughnessSample,
+    SurfaceSummary, TractionRow,
+};
+use crate::pipeline::profiles::{ProfileNode, ProfileSpeed, WebProfiles};
+use crate::stats::summary::{summarize, Summary};
+
+const ROUGHNESS: Inputs = Inputs::Prefixes(&["roughness/"]);
+const ALL: Inputs = Inputs::Prefixes(&[""]);
+
+// ---------------------------------------------------------------------------------------
+// Measurement tables
+
+#[rustfmt::skip]
+pub fn roughness_samples() -> TableDef<RoughnessSample> {
+    TableDef { name: "roughness_samples", about: "One height map (one sample of one location of one surface), levelled and reduced to ISO 25178-2 parameters.", key: &["surface_id", "location", "sample", "file"], inputs: ROUGHNESS, cols: vec![
+        str("surface_id", "web or roller id (folder under roughness/)", |r| r.surface_id.clone()),
+        str("location", "measurement location on the surface (folder)", |r| r.location.clone()),
+        str("sample", "sample name (file stem)", |r| r.sample.clone()),
+        str("file", "path relative to the dataset root", |r| r.file.clone()),
+        i64("nx", "1", "points along x", |r| r.nx as i64),
+        i64("ny", "1", "points along y", |r| r.ny as i64),
+        f64("pixel_size_x_m", "m", "point spacing along x", |r| r.dx),
+        f64("pixel_size_y_m", "m", "point spacing along y", |r| r.dy),
+        i64("invalid_points", "1", "points excluded as dropouts (non-finite heights)", |r| r.r.invalid_points as i64),
+        f64("valid_fraction", "1", "valid points / (nx ny)", |r| r.r.valid_points as f64 / (r.nx * r.ny) as f64),
+        f64("Sa_m", "m", "arithmetic mean height about the least-squares plane", |r| r.r.sa),
+        f64("Sq_m", "m", "root mean square height", |r| r.r.sq),
+        f64("Ssk", "1", "skewness (0 on a flat map)", |r| r.r.ssk),
+        f64("Sku", "1", "kurtosis (0 on a flat map)", |r| r.r.sku),
+        f64("Sp_m", "m", "maximum peak height", |r| r.r.sp),
+        f64("Sv_m", "m", "maximum pit depth", |r| r.r.sv),
+        f64("Sz_m", "m", "maximum height Sp + Sv", |r| r.r.sz),
+        opt_f64("S5p_m", "m", "five-point peak height: the paper's Rpm (rule.Rpm)", "no significant peak survived the pruning", |r| r.r.s5p),
+        opt_f64("S5v_m", "m", "five-point pit depth", "no significant pit survived the pruning", |r| r.r.s5v),
+        opt_f64("S10z_m", "m", "ten-point height S5p + S5v: the paper's Rz (rule.Rz)", "S5p or S5v is null", |r| r.r.s10z),
+        i64("peaks_found", "1", "significant interior peaks (S5p averages up to five)", |r| r.r.peaks_found as i64),
+        i64("pits_found", "1", "significant interior pits (S5v averages up to five)", |r| r.r.pits_found as i64),
+    ]}
+}
+
+#[rustfmt::skip]
+pub fn roughness_locations() -> TableDef<LocationMean> {
+    TableDef { name: "roughness_locations", about: "One location of a surface: means over its samples (locations without S5p and S10z are left out).", key: &["surface_id", "location"], inputs: ROUGHNESS, cols: vec![
+        str("surface_id", "web or roller id", |r| r.surface_id.clone()),
+        str("location", "measurement location", |r| r.location.clone()),
+        i64("n_samples", "1", "height maps at this location", |r| r.n_samples as i64),
+        f64("S5p_mean_m", "m", "mean S5p (Rpm) over the location's samples", |r| r.s5p),
+        f64("S10z_mean_m", "m", "mean S10z (Rz) over the location's samples", |r| r.s10z),
+        f64("Sa_mean_m", "m", "mean Sa over the location's samples", |r| r.sa),
+        f64("Sq_mean_m", "m", "mean Sq over the location's samples", |r| r.sq),
+    ]}
+}
+
+const ONE_LOCATION: &str = "the surface has a single location";
+
+#[rustfmt::skip]
+pub fn roughness_summary() -> TableDef<SurfaceSummary> {
+    TableDef { name: "roughness_summary", about: "One surface (web or roller): the paper's Table 3, statistics over location means.", key: &["surface_id"], inputs: ROUGHNESS, cols: vec![
+        str("surface_id", "web or roller id", |r| r.surface_id.clone()),
+        bool("is_roller", "true for a roller of catalog/rollers.csv", |r| r.is_roller),
+        i64("n_locations", "1", "locations averaged", |r| r.s5p.n as i64),
+        i64("n_samples", "1", "height maps over all locations", |r| r.n_samples as i64),
+        f64("S5p_mean_m", "m", "Rpm: mean over locations of the location means of S5p", |r| r.s5p.mean),
+        opt_f64("S5p_std_m", "m", "standard deviation over locations", ONE_LOCATION, |r| r.s5p.std),
+        opt_f64("S5p_ci95_m", "m", "half-width of the 95 % interval of the mean (Student t over locations)", ONE_LOCATION, |r| r.s5p.ci95),
+        f64("S10z_mean_m", "m", "Rz: mean over locations of the location means of S10z", |r| r.s10z.mean),
+        opt_f64("S10z_std_m", "m", "standard deviation over locations", ONE_LOCATION, |r| r.s10z.std),
+        opt_f64("S10z_ci95_m", "m", "half-width of the 95 % interval of the mean", ONE_LOCATION, |r| r.s10z.ci95),
+        f64("Sa_mean_m", "m", "mean Sa over locations", |r| r.sa.mean),
+        opt_f64("Sa_std_m", "m", "standard deviation over locations", ONE_LOCATION, |r| r.sa.std),
+        opt_f64("Sa_ci95_m", "m", "half-width of the 95 % interval of the mean", ONE_LOCATION, |r| r.sa.ci95),
+        f64("Sq_mean_m", "m", "mean Sq over locations", |r| r.sq.mean),
+        opt_f64("Sq_std_m", "m", "standard deviation over locations", ONE_LOCATION, |r| r.sq.std),
+        opt_f64("Sq_ci95_m", "m", "half-width of the 95 % interval of the mean", ONE_LOCATION, |r| r.sq.ci95),
+        f64("S10z_over_S5p", "1", "Rz/Rpm of the means (selects the composite rule of eq. 13)", |r| r.s10z.mean / r.s5p.mean),
+        f64("alpha_eq12_m", "m", "engagement height of this surface alone (eq. 12) from the means", |r| r.alpha),
+        opt_f64("alpha_eq12_std_m", "m", "eq. 12 evaluated per location: standard deviation over locations", ONE_LOCATION, |r| r.alpha_locations.std),
+    ]}
+}
+
+#[rustfmt::skip]
+pub fn compliance() -> TableDef<ComplianceRow> {
+    TableDef { name: "compliance", about: "One compression stack of a web, plus a `pooled` row over all its stacks: β of eq. 3 with α given.", key: &["web_id", "stack_id"], inputs: Inputs::Prefixes(&["compression/", "roughness/"]), cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        str("stack_id", "stack id from the log, or `pooled` for all stacks of the web", |r| r.stack_id.clone()),
+        opt_str("file", "compression log, path relative to the dataset root", "the pooled row", |r| r.file.clone()),
+        opt_i64("plies", "1", "plies in the stack", "the pooled row", |r| r.plies.map(i64::from)),
+        f64("alpha_c_m", "m", "composite engagement height held fixed in the fit (eq. 13 with the web and the first roller)", |r| r.alpha_m),
+        str("alpha_rule", "composite rule of eq. 13 giving alpha_c_m: sum or rms", |r| r.alpha_rule.to_string()),
+        bool("alpha_rule_applies", "false: the web's Rz/Rpm (rounded to 0.1) is outside the paper's rule [1.1, 1.8], rms used", |r| r.rule_applies),
+        f64("beta_stack_Pa", "Pa", "contact compliance β of eq. 3 per ply, least squares through the origin", |r| r.fit.beta_pa),
+        f64("beta_stack_ci95_Pa", "Pa", "half-width of the 95 % interval of beta_stack_Pa", |r| r.fit.beta_ci95_pa),
+        f64("rms_residual_Pa", "Pa", "root-mean-square pressure residual of the fit", |r| r.fit.rms_residual_pa),
+        i64("points", "1", "load points fitted", |r| r.fit.points as i64),
+        opt_f64("beta_over_alpha2_Pa_per_m2", "Pa/m^2", "two-parameter fit P = (β/α²) d²: only β/α² is identifiable from a curve measured from zero load", "fewer than three points above 10 % of the peak pressure", |r| r.curvature.map(|k| k.beta_over_alpha2_pa_per_m2)),
+        opt_f64("power_law_exponent", "1", "free exponent m of P ∝ d^m above 10 % of the peak pressure; 2 for eq. 3", "fewer than three points above 10 % of the peak pressure", |r| r.curvature.map(|k| k.power_law_exponent)),
+    ]}
+}
+
+const NO_HEADER: &str = "not given in the log header";
+
+#[rustfmt::skip]
+pub fn friction_low_speed() -> TableDef<FrictionStrip> {
+    TableDef { name: "friction_low_speed", about: "One low-speed (ASTM G143) friction strip test.", key: &["web_id", "strip_id", "file"], inputs: Inputs::Prefixes(&["friction/"]), cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        str("strip_id", "strip id from the log", |r| r.strip_id.clone()),
+        str("file", "path relative to the dataset root", |r| r.file.clone()),
+        f64("mu_static", "1", "static coefficient from the breakaway peak, ln(max high/low)/θ", |r| r.result.mu_static),
+        f64("mu_kinetic", "1", "kinetic coefficient: mean of ln(high/low)/θ over the steady sliding part", |r| r.result.mu_kinetic),
+        f64("mu_kinetic_std", "1", "standard deviation of ln(high/low)/θ over the steady part", |r| r.result.mu_kinetic_std),
+        i64("steady_samples", "1", "samples in the steady part", |r| r.result.steady_samples as i64),
+        f64("mean_tension_N_per_m", "N/m", "average of low- and high-side tension per unit strip width", |r| r.mean_tension_n_per_m),
+        opt_f64("temperature_C", "degC", "ambient temperature", NO_HEADER, |r| r.temperature_c),
+        opt_f64("relative_humidity_pct", "%", "relative humidity", NO_HEADER, |r| r.rh_pct),
+    ]}
+}
+
+/// One web's strips summarised (a row of `friction_webs`).
+#[derive(Debug, Clone)]
+pub struct FrictionWeb {
+    pub web_id: String,
+    pub kinetic: Summary,
+    pub static_: Summary,
+}
+
+const ONE_STRIP: &str = "the web has a single strip";
+
+#[rustfmt::skip]
+pub fn friction_webs() -> TableDef<FrictionWeb> {
+    TableDef { name: "friction_webs", about: "One web: its low-speed friction over strips (Table 2, first row; μ0 of the model).", key: &["web_id"], inputs: Inputs::Prefixes(&["friction/"]), cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        i64("n_strips", "1", "strips tested", |r| r.kinetic.n as i64),
+        f64("mu_kinetic_mean", "1", "mean kinetic coefficient over strips: the model's μ0 unless the pipeline overrides it", |r| r.kinetic.mean),
+        opt_f64("mu_kinetic_std", "1", "standard deviation over strips", ONE_STRIP, |r| r.kinetic.std),
+        opt_f64("mu_kinetic_ci95", "1", "half-width of the 95 % interval of the mean (Student t)", ONE_STRIP, |r| r.kinetic.ci95),
+        f64("mu_static_mean", "1", "mean static coefficient over strips", |r| r.static_.mean),
+        opt_f64("mu_static_std", "1", "standard deviation over strips", ONE_STRIP, |r| r.static_.std),
+    ]}
+}
+
+const NO_LIMIT: &str = "no ramp gave a traction limit (see rejects)";
+
+#[rustfmt::skip]
+pub fn traction_points() -> TableDef<TractionRow> {
+    TableDef { name: "traction_points", about: "One dynamic traction test (one log: a web at one speed set point), reduced over its ramps (Table 2 in long form).", key: &["web_id", "speed_m_per_s", "test_id", "file"], inputs: Inputs::Prefixes(&["traction/", "catalog/rollers.csv"]), cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        str("test_id", "test id from the log", |r| r.test_id.clone()),
+        str("roller_id", "roller of the test (catalog/rollers.csv)", |r| r.roller_id.clone()),
+        str("file", "path relative to the dataset root", |r| r.file.clone()),
+        str("date", "test date from the log header (ISO 8601)", |r| r.date.clone()),
+        f64("speed_m_per_s", "m/s", "transport speed set point", |r| r.speed_setpoint),
+        opt_f64("measured_speed_m_per_s", "m/s", "mean logged web speed at the slip onsets", NO_LIMIT, |r| r.point.measured_speed_m_per_s),
+        opt_f64("mu_d_mean", "1", "dynamic traction coefficient: mean over ramps of ln(Te/Ti)/θ at the slip threshold", NO_LIMIT, |r| r.point.mu_d.map(|s| s.mean)),
+        opt_f64("mu_d_std", "1", "standard deviation of μd over ramps", "fewer than two ramps gave a traction limit", |r| r.point.mu_d.and_then(|s| s.std)),
+        i64("n_ramps", "1", "ramps that gave a traction limit", |r| r.point.limits.len() as i64),
+        i64("n_ramps_rejected", "1", "ramps that never slipped or failed the torque check (see rejects)", |r| r.point.problems.len() as i64),
+        opt_f64("mid_wrap_tension_N_per_m", "N/m", "Ta = (Te + Ti)/2 per unit width at the onsets, mean over ramps", NO_LIMIT, |r| r.point.mid_wrap_tension_n_per_m),
+        f64("exit_tension_setpoint_N_per_m", "N/m", "exit tension Te held by the tester", |r| r.exit_tension_setpoint),
+        f64("wrap_angle_rad", "rad", "wrap angle θ", |r| r.wrap_angle),
+        opt_f64("temperature_C", "degC", "ambient temperature", NO_HEADER, |r| r.temperature_c),
+        opt_f64("relative_humidity_pct", "%", "relative humidity", NO_HEADER, |r| r.rh_pct),
+    ]}
+}
+
+#[rustfmt::skip]
+pub fn rejects() -> TableDef<Reject> {
+    TableDef { name: "rejects", about: "One problem with an input: a file skipped (`error`) or a part of a file skipped or a data-quality note (`warning`).", key: &["file", "line", "entry", "field", "reason"], inputs: ALL, cols: vec![
+        str("file", "path relative to the dataset root", |r| r.file.clone()),
+        opt_i64("line", "1", "1-based line of the problem", "the problem concerns the whole file or an archive entry", |r| r.line.map(|l| l as i64)),
+        opt_str("entry", "entry inside an archive (X3P)", "the file is not an archive", |r| r.entry.clone()),
+        opt_str("field", "header key or column at fault", "the problem is not tied to one field", |r| r.field.clone()),
+        str("reason", "what is wrong, in words", |r| r.reason.clone()),
+        str("severity", "error: file skipped; warning: part of a file skipped, or a quality note", |r| r.severity.to_string()),
+    ]}
+}
+
+// ---------------------------------------------------------------------------------------
+// Study tables
+
+const NO_RULE: &str = "the web's Rz/Rpm, rounded to 0.1, is below 1.1 or above 1.8: the paper's selection rule does not apply";
+const ONE_LOC_EITHER: &str = "web or roller has a single roughness location";
+
+#[rustfmt::skip]
+pub fn engagement_heights() -> TableDef<EngagementRow> {
+    TableDef { name: "engagement_heights", about: "One web against the roller: engagement heights from the measured roughness (the paper's Table 5).", key: &["web_id"], inputs: ROUGHNESS, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        f64("alpha_web_m", "m", "α_w: eq. 12 from the web's mean Rpm (S5p) and Rz (S10z)", |r| r.alpha_web),
+        f64("alpha_roller_m", "m", "α_r: eq. 12 for the roller", |r| r.alpha_roller),
+        f64("alpha_c_sum_m", "m", "composite α_c = α_w + α_r (eq. 13, sum)", |r| r.sum),
+        f64("alpha_c_rms_m", "m", "composite α_c = sqrt(α_w² + α_r²) (eq. 13, rms)", |r| r.rms),
+        f64("alpha_c_max_m", "m", "composite α_c = max(α_w, α_r)", |r| r.max),
+        opt_f64("alpha_c_sum_ci95_m", "m", "95 % half-width of alpha_c_sum_m: location spread of web and roller propagated (Student t)", ONE_LOC_EITHER, |r| r.sum_ci95),
+        opt_f64("alpha_c_rms_ci95_m", "m", "95 % half-width of alpha_c_rms_m, propagated likewise", ONE_LOC_EITHER, |r| r.rms_ci95),
+        f64("Rz_over_Rpm_web", "1", "S10z/S5p of the web's means: selects the rule", |r| r.ratio_web),
+        f64("Rz_over_Rpm_roller", "1", "S10z/S5p of the roller's means", |r| r.ratio_roller),
+        opt_str("selected_rule", "the paper's rule: sum for the web's Rz/Rpm (rounded to 0.1) in [1.1, 1.4), rms in [1.4, 1.8]", NO_RULE, |r| r.rule.map(|x| x.name().to_string())),
+        opt_f64("alpha_c_selected_m", "m", "α_c by the selected rule", NO_RULE, |r| r.selected()),
+        f64("Rz_sum_m", "m", "Rz of web plus Rz of roller (Table 5's last columns)", |r| r.rz_sum),
+        f64("Rz_rms_m", "m", "sqrt(Rz_web² + Rz_roller²)", |r| r.rz_rms),
+    ]}
+}
+
+/// A fit with the Table-4 range columns computed over the μ0 study.
+pub struct FitRow<'a> {
+    pub fit: &'a WebFit,
+    pub alpha_range: (Option<f64>, Option<f64>),
+    pub beta_range: (Option<f64>, Option<f64>),
+    pub mu0_range: (Option<f64>, Option<f64>),
+}
+
+const NO_GRID: &str = "every grid point of the sweep had a failed solve";
+const OPEN_END: &str = "the interval does not close inside the searched range on this side";
+
+/// The columns `contact_fits` and `mu0_sensitivity` share.
+#[rustfmt::skip]
+fn fit_columns<'a>() -> Vec<crate::output::schema::Col<FitRow<'a>>> {
+    vec![
+        str("web_id", "web id", |r| r.fit.web_id.clone()),
+        f64("mu0", "1", "low-speed friction μ0 the fit used", |r| r.fit.mu0),
+        str("mu0_source", "low-speed test, config (pipeline [fit.mu0_override]) or sensitivity (the μ0 study)", |r| r.fit.mu0_source.to_string()),
+        i64("points", "1", "dynamic test points fitted", |r| r.fit.points as i64),
+        opt_f64("alpha_sweep1_m", "m", "α at the optimum of the first (coarse) grid sweep", NO_GRID, |r| r.fit.first.map(|v| v.alpha)),
+        opt_f64("beta_sweep1_Pa", "Pa", "β at the optimum of the first grid sweep", NO_GRID, |r| r.fit.first.map(|v| v.beta)),
+        opt_f64("alpha_fit_m", "m", "α at the second-sweep optimum: the paper's α_m", NO_GRID, |r| r.fit.second.map(|v| v.alpha)),
+        opt_f64("beta_fit_Pa", "Pa", "β at the second-sweep optimum: the paper's β_m", NO_GRID, |r| r.fit.second.map(|v| v.beta)),
+        opt_f64("error2_fit", "1", "ε² = Σ (μd − μm)² over the test points at (alpha_fit_m, beta_fit_Pa)", NO_GRID, |r| r.fit.second.map(|v| v.error2)),
+        opt_f64("chi2_min", "1", "smallest ε²/σ² over this fit's grids, σ = measurement_ci95/1.96", NO_GRID, |r| r.fit.chi2_min),
+        opt_f64("alpha_ci95_low_m", "m", "profile-likelihood 95 % interval of α (Δχ² = 3.84 over the grid points), low end", OPEN_END, |r| r.fit.alpha_ci.0),
+        opt_f64("alpha_ci95_high_m", "m", "profile-likelihood 95 % interval of α, high end", OPEN_END, |r| r.fit.alpha_ci.1),
+        opt_f64("beta_ci95_low_Pa", "Pa", "profile-likelihood 95 % interval of β, low end", OPEN_END, |r| r.fit.beta_ci.0),
+        opt_f64("beta_ci95_high_Pa", "Pa", "profile-likelihood 95 % interval of β, high end", OPEN_END, |r| r.fit.beta_ci.1),
+        bool("alpha_determined", "both ends of the α interval lie inside the searched range", |r| r.fit.alpha_ci.0.is_some() && r.fit.alpha_ci.1.is_some()),
+        bool("beta_determined", "both ends of the β interval lie inside the searched range", |r| r.fit.beta_ci.0.is_some() && r.fit.beta_ci.1.is_some()),
+        f64("birge_ratio", "1", "max(1, chi2_min/dof), dof = points − 2: misfit beyond the stated measurement error", |r| r.fit.birge_ratio),
+        opt_f64("alpha_ci95_scaled_low_m", "m", "α interval with Δχ² = 3.84 × birge_ratio, low end", OPEN_END, |r| r.fit.alpha_ci_scaled.0),
+        opt_f64("alpha_ci95_scaled_high_m", "m", "α interval with Δχ² = 3.84 × birge_ratio, high end", OPEN_END, |r| r.fit.alpha_ci_scaled.1),
+        opt_f64("beta_ci95_scaled_low_Pa", "Pa", "β interval with Δχ² = 3.84 × birge_ratio, low end", OPEN_END, |r| r.fit.beta_ci_scaled.0),
+        opt_f64("beta_ci95_scaled_high_Pa", "Pa", "β interval with Δχ² = 3.84 × birge_ratio, high end", OPEN_END, |r| r.fit.beta_ci_scaled.1),
+        bool("beta_determined_scaled", "both ends of the scaled β interval lie inside the searched range", |r| r.fit.beta_ci_scaled.0.is_some() && r.fit.beta_ci_scaled.1.is_some()),
+        f64("alpha_profile_rise", "1", "rise of the α profile's χ² across the searched α range (< 3.84: α not determined at all)", |r| r.fit.alpha_profile_rise),
+        f64("beta_profile_rise", "1", "rise of the β profile's χ² across the searched β range (< 3.84: β not determined at all)", |r| r.fit.beta_profile_rise),
+        i64("evaluations", "1", "(α, β) pairs evaluated for this web (all sweeps, every μ0)", |r| r.fit.evaluations as i64),
+        i64("failed_evaluations", "1", "evaluations with at least one failed solve (no ε² there)", |r| r.fit.failed_evaluations as i64),
+        i64("failed_solves", "1", "solver failures among this web's evaluations and this fit's refinement", |r| r.fit.failed_solves as i64),
+    ]
+}
+
+#[rustfmt::skip]
+pub fn contact_fits<'a>() -> TableDef<FitRow<'a>> {
+    let mut cols: Vec<crate::output::schema::Col<FitRow<'a>>> = fit_columns();
+    cols.extend([
+        opt_f64("alpha_refined_m", "m", "α after Nelder–Mead from the grid optimum (kept only when it lowers ε²)", "refinement is off in the pipeline ([fit] refine = false) or the grid had no optimum", |r: &FitRow<'a>| r.fit.refined.map(|v| v.alpha)),
+        opt_f64("beta_refined_Pa", "Pa", "β after Nelder–Mead", "refinement is off or the grid had no optimum", |r| r.fit.refined.map(|v| v.beta)),
+        opt_f64("error2_refined", "1", "ε² at the refined point", "refinement is off or the grid had no optimum", |r| r.fit.refined.map(|v| v.error2)),
+        opt_f64("alpha_range_low_m", "m", "lowest α_m over the μ0 study and this fit (Table 4's α range)", NO_GRID, |r| r.alpha_range.0),
+        opt_f64("alpha_range_high_m", "m", "highest α_m over the μ0 study and this fit", NO_GRID, |r| r.alpha_range.1),
+        opt_f64("beta_range_low_Pa", "Pa", "lowest β_m over the μ0 study and this fit (Table 4's β range)", NO_GRID, |r| r.beta_range.0),
+        opt_f64("beta_range_high_Pa", "Pa", "highest β_m over the μ0 study and this fit", NO_GRID, |r| r.beta_range.1),
+        f64("mu0_range_low", "1", "lowest μ0 of the study and this fit (Table 4's μ0 range)", |r| r.mu0_range.0.unwrap_or(r.fit.mu0)),
+        f64("mu0_range_high", "1", "highest μ0 of the study and this fit", |r| r.mu0_range.1.unwrap_or(r.fit.mu0)),
+    ]);
+    TableDef { name: "contact_fits", about: "One web: the contact parameters fitted to its traction points at its μ0 (the paper's Table 4), with intervals and solver accounting.", key: &["web_id"], inputs: ALL, cols }
+}
+
+#[rustfmt::skip]
+pub fn mu0_sensitivity<'a>() -> TableDef<FitRow<'a>> {
+    // No refinement runs at the study's μ0 values, so the refined columns are not here.
+    TableDef { name: "mu0_sensitivity", about: "One web at one μ0 of the sensitivity study: the grid fits behind Table 4's range columns and Fig. 4.", key: &["web_id", "mu0"], inputs: ALL, cols: fit_columns() }
+}
+
+#[rustfmt::skip]
+pub fn fit_error_surface() -> TableDef<SurfacePoint> {
+    TableDef { name: "fit_error_surface", about: "One (α, β) grid point of one web's fit at one μ0 (the data of Fig. 4's contours).", key: &["web_id", "mu0", "sweep", "alpha_grid_m", "beta_grid_Pa"], inputs: ALL, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        f64("mu0", "1", "μ0 of the fit", |r| r.mu0),
+        i64("sweep", "1", "1: the first grid over the whole range; 2: the refined grid about the first optimum", |r| r.sweep as i64),
+        f64("alpha_grid_m", "m", "α of this grid point", |r| r.alpha),
+        f64("beta_grid_Pa", "Pa", "β of this grid point", |r| r.beta),
+        opt_f64("error2", "1", "ε² = Σ (μd − μm)² over the web's test points", "a solve failed at one of the test points (counted in failed_solves)", |r| r.error2),
+        i64("failed_solves", "1", "test points whose solve failed at this grid point", |r| r.failures as i64),
+    ]}
+}
+
+const NOT_CONVERGED: &str = "the solve did not converge (converged = false)";
+
+#[rustfmt::skip]
+pub fn traction_predictions() -> TableDef<Prediction> {
+    TableDef { name: "traction_predictions", about: "One speed of one predicted μ(V) curve of a web (Fig. 11), the exit tension held.", key: &["web_id", "model", "speed_m_per_s"], inputs: ALL, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        str("model", "fitted: (alpha_fit_m, beta_fit_Pa); sum / rms / max: α_c by that rule of eq. 13", |r| r.model.to_string()),
+        f64("alpha_model_m", "m", "α of this curve", |r| r.alpha),
+        f64("beta_model_Pa", "Pa", "β of this curve", |r| r.beta),
+        str("beta_source", "fitted (beta_fit_Pa) or stack compression (compliance.beta_stack_Pa, pooled)", |r| r.beta_source.to_string()),
+        f64("mu0", "1", "μ0 of the curve", |r| r.mu0),
+        f64("speed_m_per_s", "m/s", "transport speed", |r| r.speed),
+        opt_f64("mu", "1", "predicted traction coefficient μm with the exit tension held (eq. 10 iterated)", NOT_CONVERGED, |r| r.mu),
+        opt_f64("tension_N_per_m", "N/m", "mid-wrap tension at the fixed point", NOT_CONVERGED, |r| r.tension),
+        bool("converged", "the solve converged; false rows are solver failures, listed in the report", |r| r.converged),
+    ]}
+}
+
+fn predicted(l: &LossSpeed, model: &str) -> Option<f64> {
+    l.predicted.iter().find(|p| p.0 == model).and_then(|p| p.1)
+}
+
+fn selected_speed(l: &LossSpeed) -> Option<f64> {
+    l.selected_rule.and_then(|r| predicted(l, r))
+}
+
+const NO_CROSSING: &str =
+    "μm stays above μ0/2 over the predicted speeds, or a solve failed while bisecting";
+
+#[rustfmt::skip]
+pub fn traction_loss_speeds() -> TableDef<LossSpeed> {
+    TableDef { name: "traction_loss_speeds", about: "One web: the speed at 50 % traction loss (μ = μ0/2), measured and predicted (Fig. 10).", key: &["web_id"], inputs: ALL, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        f64("mu0", "1", "μ0 of the web's fit", |r| r.mu0),
+        opt_f64("measured_speed_m_per_s", "m/s", "where measured μd crosses μ0/2, interpolated in log V between test points", "the measured μd never falls below μ0/2 between two test points", |r| r.measured),
+        opt_f64("fitted_speed_m_per_s", "m/s", "predicted with (alpha_fit_m, beta_fit_Pa), bisected in log V with the solver to 0.1 %", NO_CROSSING, |r| predicted(r, "fitted")),
+        opt_f64("sum_speed_m_per_s", "m/s", "predicted with α_c by the sum rule", NO_CROSSING, |r| predicted(r, "sum")),
+        opt_f64("rms_speed_m_per_s", "m/s", "predicted with α_c by the rms rule", NO_CROSSING, |r| predicted(r, "rms")),
+        opt_f64("max_speed_m_per_s", "m/s", "predicted with α_c by the max rule", NO_CROSSING, |r| predicted(r, "max")),
+        opt_str("selected_rule", "the paper's rule for this web (see engagement_heights.selected_rule)", NO_RULE, |r| r.selected_rule.map(str::to_string)),
+        opt_f64("selected_speed_m_per_s", "m/s", "predicted with α_c by the selected rule", "no rule applies, or no crossing (see the rule's column)", selected_speed),
+        opt_f64("selected_relative_error", "1", "selected_speed / measured_speed − 1", "either speed is null", |r| r.measured.zip(selected_speed(r)).map(|(m, p)| p / m - 1.0)),
+    ]}
+}
+
+// ---------------------------------------------------------------------------------------
+// Profiles
+
+const PROFILE_COLUMNS_ABOUT: &str = "position along the web from the entry end of the domain";
+
+#[rustfmt::skip]
+pub fn profiles() -> TableDef<ProfileNode> {
+    TableDef { name: "profiles", about: "One grid node of the solution at one speed (`simulate --out`, Fig. 2).", key: &["speed_m_per_s", "x_m"], inputs: ALL, cols: profile_columns() }
+}
+
+#[rustfmt::skip]
+fn profile_columns() -> Vec<crate::output::schema::Col<ProfileNode>> {
+    vec![
+        f64("speed_m_per_s", "m/s", "transport speed V = Vw = Vr", |r| r.speed),
+        f64("tension_N_per_m", "N/m", "tension used in eqs. 6 and 8", |r| r.tension),
+        f64("x_m", "m", PROFILE_COLUMNS_ABOUT, |r| r.x),
+        bool("on_wrap", "the node lies on the wrapped arc (between the tangency points)", |r| r.on_wrap),
+        f64("clearance_m", "m", "web-roller clearance h = w + δ", |r| r.clearance),
+        f64("air_pressure_Pa", "Pa", "absolute air pressure p in the gap", |r| r.air_pressure),
+        f64("contact_pressure_Pa", "Pa", "asperity contact pressure Pc (eq. 3)", |r| r.contact_pressure),
+        f64("displacement_m", "m", "web displacement w from the string path, positive away from the roller", |r| r.displacement),
+    ]
+}
+
+#[rustfmt::skip]
+pub fn web_profiles() -> TableDef<ProfileNode> {
+    let mut cols = vec![
+        str("web_id", "web id", |r: &ProfileNode| r.web_id.clone()),
+        f64("alpha_model_m", "m", "α of the solution: the web's alpha_fit_m", |r| r.alpha),
+        f64("beta_model_Pa", "Pa", "β of the solution: the web's beta_fit_Pa", |r| r.beta),
+        f64("mu0", "1", "μ0 of the web's fit", |r| r.mu0),
+        f64("mu", "1", "traction coefficient μm of the solution", |r| r.mu),
+    ];
+    cols.extend(profile_columns());
+    TableDef { name: "web_profiles", about: "One grid node of a web's solution at its fitted parameters, exit tension held, at half, once and twice its predicted 50 % traction-loss speed (Fig. 2 per web).", key: &["web_id", "speed_m_per_s", "x_m"], inputs: ALL, cols }
+}
+
+#[rustfmt::skip]
+pub fn web_profile_speeds() -> TableDef<ProfileSpeed> {
+    TableDef { name: "web_profile_speeds", about: "One solve behind `web_profiles`: a web at one speed, converged or not (a failure is a row, with its residual and iterations).", key: &["web_id", "speed_m_per_s"], inputs: ALL, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        f64("speed_m_per_s", "m/s", "transport speed", |r| r.speed),
+        bool("converged", "the solve converged (its nodes are in web_profiles)", |r| r.converged),
+        opt_f64("mu", "1", "traction coefficient μm", NOT_CONVERGED, |r| r.mu),
+        opt_f64("min_clearance_m", "m", "smallest clearance over the domain", NOT_CONVERGED, |r| r.min_clearance),
+        opt_i64("newton_iterations", "1", "Newton iterations spent (continuation and tension rule included; for a failure, in the failed solve)", "the failure happened before a Newton solve (invalid input or non-finite values)", |r| r.newton_iterations.map(|n| n as i64)),
+        opt_f64("residual_norm", "1", "max-norm of the scaled residual at the last Newton evaluation", "the failure has no Newton residual (tension fixed point, invalid input or non-finite values)", |r| r.residual_norm),
+        opt_str("error", "why the solve failed", "the solve converged", |r| r.error.clone()),
+    ]}
+}
+
+// ---------------------------------------------------------------------------------------
+// Builders
+
+/// The measurement tables of `m`.
+pub fn measurement_tables(m: &Measurements, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
+    let mut webs: Vec<String> = m.friction.iter().map(|x| x.web_id.clone()).collect();
+    webs.sort();
+    webs.dedup();
+    let friction_webs_rows: Vec<FrictionWeb> = webs
+        .into_iter()
+        .filter_map(|w| {
+            let of = |g: fn(&FrictionStrip) -> f64| {
+                summarize(
+                    &m.friction
+                        .iter()
+                        .filter(|x| x.web_id == w)
+                        .map(g)
+                        .collect::<Vec<_>>(),
+                )
+            };
+            Some(FrictionWeb {
+                kinetic: of(|x| x.result.mu_kinetic)?,
+                static_: of(|x| x.result.mu_static)?,
+                web_id: w,
+            })
+        })
+        .collect();
+    Ok(vec![
+        roughness_samples().build(&m.samples, prov)?,
+        roughness_locations().build(&m.locations, prov)?,
+        roughness_summary().build(&m.surfaces, prov)?,
+        compliance().build(&m.compliance, prov)?,
+        friction_low_speed().build(&m.friction, prov)?,
+        friction_webs().build(&friction_webs_rows, prov)?,
+        traction_points().build(&m.traction, prov)?,
+        rejects().build(&m.rejects, prov)?,
+    ])
+}
+
+fn span(v: impl Iterator<Item = f64>) -> (Option<f64>, Option<f64>) {
+    v.fold((None, None), |(lo, hi): (Option<f64>, Option<f64>), x| {
+        (
+            Some(lo.map_or(x, |l| l.min(x))),
+            Some(hi.map_or(x, |h| h.max(x))),
+        )
+    })
+}
+
+/// The study's tables.
+pub fn study_tables(s: &Study, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
+    let row = |f: &'_ WebFit, ranges: bool| {
+        let same: Vec<&WebFit> = if ranges {
+            s.sensitivity
+                .iter()
+                .chain(s.fits.iter())
+                .filter(|g| g.web_id == f.web_id)
+                .collect()
+        } else {
+            vec![]
+        };
+        (
+            span(same.iter().filter_map(|g| g.second.map(|o| o.alpha))),
+            span(same.iter().filter_map(|g| g.second.map(|o| o.beta))),
+            span(same.iter().map(|g| g.mu0)),
+        )
+    };
+    let fits: Vec<FitRow> = s
+        .fits
+        .iter()
+        .map(|f| {
+            let (a, b, m) = row(f, true);
+            FitRow {
+                fit: f,
+                alpha_range: a,
+                beta_range: b,
+                mu0_range: m,
+            }
+        })
+        .collect();
+    let sens: Vec<FitRow> = s
+        .sensitivity
+        .iter()
+        .map(|f| FitRow {
+            fit: f,
+            alpha_range: (None, None),
+            beta_range: (None, None),
+            mu0_range: (None, None),
+        })
+        .collect();
+    Ok(vec![
+        engagement_heights().build(&s.engagement, prov)?,
+        contact_fits().build(&fits, prov)?,
+        mu0_sensitivity().build(&sens, prov)?,
+        fit_error_surface().build(&s.surface, prov)?,
+        traction_predictions().build(&s.predictions, prov)?,
+        traction_loss_speeds().build(&s.loss_speeds, prov)?,
+    ])
+}
+
+/// The profiles stage's tables.
+pub fn profile_tables(w: &WebProfiles, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
+    Ok(vec![
+        web_profiles().build(&w.nodes, prov)?,
+        web_profile_speeds().build(&w.speeds, prov)?,
+    ])
+}
+
+/// The effective `[fit]` and `[predict]` configuration as JSON (for `pipeline.config`).
+pub fn config_json(cfg: &StudyConfig) -> String {
+    let (f, p) = (&cfg.fit, &cfg.predict);
+    serde_json::json!({
+        "fit": {
+            "alpha_um": f.alpha_um, "beta_Pa": f.beta_pa, "grid_points": f.grid_points,
+            "mu0_sensitivity": f.mu0_sensitivity,
+            "mu0_sensitivity_override": f.mu0_sensitivity_override,
+            "mu0_override": f.mu0_override, "measurement_ci95": f.measurement_ci95,
+            "refine": f.refine, "grid_spacing_um": f.grid_spacing_um,
+        },
+        "predict": {"speeds_m_per_s": p.speeds_m_per_s, "points": p.points},
+    })
+    .to_string()
+}
+
+/// Every table's documentation, in the order of `docs/tables.md`.
+pub fn catalog() -> Vec<TableDoc> {
+    vec![
+        roughness_samples().doc(),
+        roughness_locations().doc(),
+        roughness_summary().doc(),
+        compliance().doc(),
+        friction_low_speed().doc(),
+        friction_webs().doc(),
+        traction_points().doc(),
+        rejects().doc(),
+        engagement_heights().doc(),
+        contact_fits().doc(),
+        mu0_sensitivity().doc(),
+        fit_error_surface().doc(),
+        traction_predictions().doc(),
+        traction_loss_speeds().doc(),
+        web_profiles().doc(),
+        web_profile_speeds().doc(),
+        profiles().doc(),
+    ]
+}
+
+/// Every declaration checked for consistency (`TableDef::check`).
+pub fn check_all() -> Result<(), String> {
+    roughness_samples().check()?;
+    roughness_locations().check()?;
+    roughness_summary().check()?;
+    compliance().check()?;
+    friction_low_speed().check()?;
+    friction_webs().check()?;
+    traction_points().check()?;
+    rejects().check()?;
+    engagement_heights().check()?;
+    contact_fits().check()?;
+    mu0_sensitivity().check()?;
+    fit_error_surface().check()?;
+    traction_predictions().check()?;
+    traction_loss_speeds().check()?;
+    web_profiles().check()?;
+    web_profile_speeds().check()?;
+    profiles().check()
+}
+
+const INTRO: &str =
+    "Generated from the table declarations in `src/pipeline/tables.rs` (the same ones the
+writer uses); do not edit by hand. Regenerate with
+`UPDATE_DOCS=1 cargo test --release --test it docs_tables_md_is_current`.
+
+Every table is one Parquet file (zstd) named `<table>.parquet`. Units are SI, in the column
+name and in each field's Arrow metadata (`unit`, with `description` and, for a column that
+may be null, `null_when`); the file-level `units` entry maps every column to its unit. A
+column is null only for the reason in its *null when* cell; numbers are never NaN. Rows are
+sorted by the table's key (natural order: `web2` before `web10`) and are identical for any
+`--jobs`.";
+
+/// `docs/tables.md`.
+pub fn tables_markdown() -> String {
+    markdown(&catalog(), INTRO, crate::output::provenance::METADATA_DOC)
+}

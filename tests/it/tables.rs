@@ -1,0 +1,298 @@
+//! The tables of the paper run (issue 10, item 3): declarations against what is written,
+//! docs/tables.md generated from them, sorted unique keys, nulls only where declared,
+//! units and provenance in every file, and a real client (pyarrow, DuckDB, polars)
+//! reading them.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use webtraction::output::parquet::{read_table, ColumnData, Table};
+use webtraction::output::provenance::Provenance;
+use webtraction::pipeline::profiles::{web_profiles, WebProfiles};
+use webtraction::pipeline::tables;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn provenance() -> Provenance {
+    let p = root().join("pipelines/paper-1999.toml");
+    Provenance::with_pipeline(
+        Path::new("pipelines/paper-1999.toml"),
+        &std::fs::read(p).unwrap(),
+    )
+    .inputs(&crate::dataset::measurements().inputs)
+    .config(tables::config_json(&crate::fit::config()))
+}
+
+pub fn profiles() -> &'static WebProfiles {
+    static P: OnceLock<WebProfiles> = OnceLock::new();
+    P.get_or_init(|| {
+        web_profiles(
+            crate::dataset::measurements(),
+            crate::fit::study(),
+            &crate::fit::config(),
+        )
+    })
+}
+
+/// Every table of the paper run (measurements, study, profiles).
+pub fn paper_tables() -> &'static [Table] {
+    static T: OnceLock<Vec<Table>> = OnceLock::new();
+    T.get_or_init(|| {
+        let m = crate::dataset::measurements();
+        let prov = provenance();
+        let mut t = webtraction::pipeline::ingest::tables(m, &prov).unwrap();
+        t.extend(
+            webtraction::pipeline::fit::tables(
+                m,
+                crate::fit::study(),
+                &crate::fit::config(),
+                &prov,
+            )
+            .unwrap(),
+        );
+        t.extend(tables::profile_tables(profiles(), &prov).unwrap());
+        t
+    })
+}
+
+#[test]
+fn declarations_are_consistent() {
+    tables::check_all().unwrap();
+}
+
+#[test]
+fn docs_tables_md_is_current() {
+    let path = root().join("docs/tables.md");
+    let want = tables::tables_markdown();
+    if std::env::var_os("UPDATE_DOCS").is_some() {
+        std::fs::write(&path, &want).unwrap();
+    }
+    let have = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        have == want,
+        "docs/tables.md is stale: regenerate it with \
+         `UPDATE_DOCS=1 cargo test --release --test it docs_tables_md_is_current`"
+    );
+}
+
+#[test]
+fn every_table_is_documented_column_by_column() {
+    let docs = tables::catalog();
+    let written = paper_tables();
+    for t in written {
+        let d = docs
+            .iter()
+            .find(|d| d.name == t.name)
+            .unwrap_or_else(|| panic!("table {} is not in docs/tables.md", t.name));
+        let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
+        let documented: Vec<&str> = d.columns.iter().map(|c| c.name).collect();
+        assert_eq!(names, documented, "{}", t.name);
+        for (c, dc) in t.columns.iter().zip(&d.columns) {
+            assert_eq!(c.unit, dc.unit, "{}.{}", t.name, c.name);
+            assert_eq!(c.data.type_name(), dc.type_name, "{}.{}", t.name, c.name);
+        }
+    }
+    // Every documented table but `profiles` (simulate --out) is written by the run.
+    for d in &docs {
+        assert!(
+            d.name == "profiles" || written.iter().any(|t| t.name == d.name),
+            "{} documented but not written",
+            d.name
+        );
+    }
+}
+
+fn cell(c: &ColumnData, k: usize) -> String {
+    c.json(k).to_string()
+}
+
+#[test]
+fn rows_are_sorted_by_a_unique_key_and_nulls_are_declared() {
+    for t in paper_tables() {
+        assert!(t.rows() > 0, "{} is empty on the paper dataset", t.name);
+        let key: Vec<String> =
+            serde_json::from_str(t.get_meta("webtraction.key").unwrap()).unwrap();
+        let keys: Vec<&ColumnData> = key.iter().map(|k| &t.column(k).unwrap().data).collect();
+        let tuple = |k: usize| keys.iter().map(|c| cell(c, k)).collect::<Vec<_>>();
+        let mut seen = std::collections::BTreeSet::new();
+        for k in 0..t.rows() {
+            assert!(
+                seen.insert(tuple(k)),
+                "{}: key {:?} repeated",
+                t.name,
+                tuple(k)
+            );
+        }
+        // Sorted: web ids in natural order, then numbers ascending.
+        if let Some(ColumnData::Str(ids)) = keys.first() {
+            let ids: Vec<&str> = ids.iter().map(|s| s.as_deref().unwrap_or("")).collect();
+            assert!(
+                ids.windows(2)
+                    .all(|w| webtraction::output::schema::natural_cmp(w[0], w[1]).is_le()),
+                "{} not sorted by {}",
+                t.name,
+                key[0]
+            );
+        }
+        for c in &t.columns {
+            if c.null_when.is_none() {
+                assert_eq!(c.data.null_count(), 0, "{}.{}", t.name, c.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn no_column_is_null_in_every_row_of_the_paper_run() {
+    // The defect of issue 10 (mu0_sensitivity's *_refined columns, null in every row)
+    // must not come back. The three listed are null for their declared reason: the clean
+    // paper dataset has only ramp warnings (no archive entry, no field at fault), and
+    // every profile solve converged (no error).
+    let mut empty = Vec::new();
+    for t in paper_tables() {
+        for c in &t.columns {
+            if t.rows() > 0 && c.data.null_count() == t.rows() {
+                empty.push(format!("{}.{}", t.name, c.name));
+            }
+        }
+    }
+    assert_eq!(
+        empty,
+        ["rejects.entry", "rejects.field", "web_profile_speeds.error"],
+        "columns null in every row"
+    );
+}
+
+#[test]
+fn provenance_and_units_are_in_every_table() {
+    let prov = provenance();
+    for t in paper_tables() {
+        for k in [
+            "webtraction.version",
+            "pipeline.file",
+            "pipeline.sha256",
+            "pipeline.config",
+            "inputs.sha256",
+            "rule.Rpm",
+            "rule.Rz",
+        ] {
+            let v = t
+                .get_meta(k)
+                .unwrap_or_else(|| panic!("{} lacks {k}", t.name));
+            assert!(!v.is_empty(), "{}: {k} empty", t.name);
+        }
+        assert_eq!(
+            t.get_meta("pipeline.sha256"),
+            Some(prov.pipeline_sha256.as_str())
+        );
+        let inputs: std::collections::BTreeMap<String, String> =
+            serde_json::from_str(t.get_meta("inputs.sha256").unwrap()).unwrap();
+        assert!(!inputs.is_empty(), "{}: no inputs", t.name);
+        for (f, h) in &inputs {
+            assert_eq!(prov.inputs.get(f), Some(h), "{}: {f}", t.name);
+        }
+    }
+    // The hash is the file's: recompute it independently of the writer.
+    let bytes = std::fs::read(root().join("pipelines/paper-1999.toml")).unwrap();
+    use sha2::Digest;
+    let h: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(prov.pipeline_sha256, h);
+}
+
+#[test]
+fn written_files_round_trip_with_units_in_field_and_file_metadata() {
+    let dir = crate::common::TempDir::new();
+    webtraction::pipeline::ingest::write_tables(paper_tables(), dir.path()).unwrap();
+    for t in paper_tables() {
+        let path = dir.path().join(format!("{}.parquet", t.name));
+        let back = read_table(&path).unwrap();
+        assert_eq!(&back, t, "{} does not round-trip", t.name);
+        let r = crate::common::parquet_reader(&path);
+        let kv = r.metadata().file_metadata().key_value_metadata().unwrap();
+        let units: std::collections::BTreeMap<String, String> = serde_json::from_str(
+            kv.iter()
+                .find(|k| k.key == "units")
+                .and_then(|k| k.value.as_deref())
+                .unwrap(),
+        )
+        .unwrap();
+        for f in r.schema().fields() {
+            assert_eq!(
+                units.get(f.name()),
+                f.metadata().get("unit"),
+                "{}.{}",
+                t.name,
+                f.name()
+            );
+        }
+        assert!(r.schema().metadata().contains_key("rule.Rpm"));
+    }
+}
+
+/// The venv's python (pyarrow, duckdb, polars), from the environment.
+fn python() -> PathBuf {
+    match std::env::var_os("WEBTRACTION_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None => panic!(
+            "WEBTRACTION_PYTHON is not set: this test runs tests/python/check_tables.py with a \
+             Python that has pyarrow, duckdb and polars (versions in \
+             tests/python/requirements.txt). Run the tests with `tests/run`, which creates \
+             that environment and sets the variable, or set it to such an interpreter yourself."
+        ),
+    }
+}
+
+#[test]
+fn pyarrow_duckdb_and_polars_read_every_table() {
+    let py = python();
+    let dir = crate::common::TempDir::new();
+    let tables_dir = dir.path().join("tables");
+    webtraction::pipeline::ingest::write_tables(paper_tables(), &tables_dir).unwrap();
+    // What the Python side must find, from the Rust side: every table's columns, units,
+    // row count, key and a few values (first and last row of every table, plus the
+    // paper's published numbers the run reproduces, checked there against tolerances).
+    let mut expected = serde_json::Map::new();
+    for t in paper_tables() {
+        let rows = t.json_rows();
+        expected.insert(
+            t.name.clone(),
+            serde_json::json!({
+                "rows": t.rows(),
+                "columns": t.columns.iter().map(|c| serde_json::json!({
+                    "name": c.name, "unit": c.unit, "type": c.data.type_name(),
+                    "nullable": c.null_when.is_some(),
+                })).collect::<Vec<_>>(),
+                "key": serde_json::from_str::<serde_json::Value>(t.get_meta("webtraction.key").unwrap()).unwrap(),
+                "first": rows.first(),
+                "last": rows.last(),
+                "pipeline_sha256": t.get_meta("pipeline.sha256"),
+            }),
+        );
+    }
+    let exp = dir.path().join("expected.json");
+    std::fs::write(&exp, serde_json::Value::Object(expected).to_string()).unwrap();
+    let script = root().join("tests/python/check_tables.py");
+    let out = std::process::Command::new(&py)
+        .arg(&script)
+        .arg(&tables_dir)
+        .arg(&exp)
+        .output()
+        .unwrap_or_else(|e| panic!("{}: {e} (WEBTRACTION_PYTHON)", py.display()));
+    let (so, se) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    eprintln!("{so}{se}");
+    assert!(out.status.success(), "check_tables.py failed:\n{so}\n{se}");
+    // The script reports what it checked; it must have opened every table with all three.
+    let n = paper_tables().len();
+    assert!(
+        so.contains(&format!("{n} tables checked with pyarrow, duckdb, polars")),
+        "{so}"
+    );
+}
