@@ -30,6 +30,7 @@ pub mod output;
 pub mod paper;
 pub mod physics;
 pub mod pipeline;
+pub mod report;
 pub mod rng;
 pub mod stats;
 pub mod synth;

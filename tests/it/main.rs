@@ -6,4 +6,5 @@ mod dataset;
 mod fit;
 mod ingest;
 mod physics;
+mod report;
 mod tables;

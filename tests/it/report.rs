@@ -1,0 +1,213 @@
+//! The report of the paper run (issue 10, item 4): report.html self-contained and
+//! rendered by headless Chromium into a screenshot that is checked, and
+//! docs/validation.md equal to what the run generates.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use webtraction::report::{render, validation, RunResults};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn results() -> RunResults {
+    let mut r = RunResults::new("paper-1999", crate::tables::paper_tables().to_vec());
+    r.facts.push(("dataset".into(), "data/paper-1999".into()));
+    r
+}
+
+#[test]
+fn docs_validation_md_is_current() {
+    let path = root().join("docs/validation.md");
+    let want = validation::markdown(&results(), None).unwrap();
+    if std::env::var_os("UPDATE_DOCS").is_some() {
+        std::fs::write(&path, &want).unwrap();
+    }
+    let have = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        have == want,
+        "docs/validation.md differs from what the run generates: regenerate it with \
+         `UPDATE_DOCS=1 cargo test --release --test it docs_validation_md_is_current`"
+    );
+}
+
+#[test]
+fn validation_prose_carries_the_run_numbers() {
+    let md = validation::markdown(&results(), None).unwrap();
+    // The counts in the prose come from the tables: recount them here from the study.
+    let s = crate::fit::study();
+    let within = s
+        .loss_speeds
+        .iter()
+        .filter(|l| {
+            let p = l
+                .predicted
+                .iter()
+                .find(|p| Some(p.0) == l.selected_rule)
+                .and_then(|p| p.1);
+            matches!((l.measured, p), (Some(m), Some(p)) if (p / m - 1.0).abs() <= 0.25)
+        })
+        .count();
+    assert!(
+        md.contains(&format!("{within} of 8 webs are within ±25 %")),
+        "{md}"
+    );
+    assert!(
+        md.contains("| 5 | 4 | 4.00 | 22500 |"),
+        "web 5's Table 4 row"
+    );
+}
+
+#[test]
+fn report_is_one_self_contained_page_with_every_section() {
+    let html = render(&results());
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    for banned in ["<script", "src=", "<link", "@import", "url(http"] {
+        assert!(!html.contains(banned), "report contains {banned}");
+    }
+    // The only URLs are the SVG namespace.
+    let urls = html.matches("http").count();
+    assert_eq!(urls, html.matches("http://www.w3.org/2000/svg").count());
+    for id in [
+        "profiles",
+        "contours",
+        "loss",
+        "mu",
+        "tables",
+        "diagnosis",
+        "rejects",
+        "failures",
+    ] {
+        assert!(html.contains(&format!("<section id=\"{id}\">")), "{id}");
+    }
+    assert!(
+        !html.contains("class=\"missing\""),
+        "a section could not be drawn"
+    );
+    // Fig. 2: two panels per web; Fig. 4: one per web plus web 5's four μ0; Fig. 11: one per web.
+    for w in 1..=8 {
+        for p in ["prof-h", "prof-p", "ctr", "mu"] {
+            assert!(
+                html.contains(&format!("clipPath id=\"{p}-web{w}\"")),
+                "{p}-web{w}"
+            );
+        }
+    }
+    assert_eq!(
+        html.matches("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"330\"")
+            .count(),
+        8 * 5 + 4
+    );
+    // The error contours have segments: every contour panel draws paths of the level colours.
+    assert!(html.matches("stroke=\"#440154\"").count() >= 8);
+    // Tables 3–5 carry the paper's numbers the run reproduces (web 5: Rpm 2.07 µm).
+    assert!(
+        html.contains(r#"<td>web5</td><td class="n">4</td><td class="n">2.0"#),
+        "Table 3 row of web 5"
+    );
+}
+
+/// Sum of |channel − 255| over the pixels of rows `rows`, as the fraction of non-white pixels.
+fn ink(img: &[u8], width: usize, channels: usize, rows: std::ops::Range<usize>) -> f64 {
+    let mut n = 0usize;
+    for y in rows.clone() {
+        for x in 0..width {
+            let p = &img[(y * width + x) * channels..][..3];
+            if p.iter().any(|&c| c < 235) {
+                n += 1;
+            }
+        }
+    }
+    n as f64 / (width * rows.len()) as f64
+}
+
+fn count_colour(img: &[u8], channels: usize, rgb: [u8; 3], tol: i32) -> usize {
+    img.chunks(channels)
+        .filter(|p| (0..3).all(|c| (p[c] as i32 - rgb[c] as i32).abs() <= tol))
+        .count()
+}
+
+fn chromium() -> PathBuf {
+    let p = PathBuf::from(
+        std::env::var_os("WEBTRACTION_CHROMIUM").unwrap_or("/usr/bin/chromium".into()),
+    );
+    assert!(
+        p.is_file(),
+        "{} not found: this test renders report.html with headless Chromium. Install it with \
+         `apt-get install -y chromium` (Debian; `tests/run` does this when run as root) or set \
+         WEBTRACTION_CHROMIUM to a Chromium binary.",
+        p.display()
+    );
+    p
+}
+
+/// Screenshot `html` at 1400 × `height` pixels.
+fn screenshot(html: &Path, png: &Path, height: usize) {
+    let profile = html.parent().unwrap().join("chromium-profile");
+    std::fs::create_dir_all(&profile).unwrap();
+    let out = Command::new(chromium())
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--screenshot={}", png.display()))
+        .arg(format!("--window-size=1400,{height}"))
+        .arg(format!("file://{}", html.display()))
+        .output()
+        .unwrap();
+    assert!(
+        png.is_file(),
+        "chromium wrote no screenshot: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn chromium_renders_the_report() {
+    let dir = crate::common::TempDir::new();
+    let html = dir.path().join("report.html");
+    std::fs::write(&html, render(&results())).unwrap();
+    let png_path = dir.path().join("report.png");
+    // Taller than the page: the screenshot holds all of it, white below.
+    let height = 9000;
+    screenshot(&html, &png_path, height);
+    let decoder = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let (w, h) = (info.width as usize, info.height as usize);
+    assert_eq!((w, h), (1400, height), "screenshot size");
+    if let Some(keep) = std::env::var_os("KEEP_SCREENSHOTS") {
+        std::fs::copy(&png_path, Path::new(&keep).join("report.png")).unwrap();
+        std::fs::copy(&html, Path::new(&keep).join("report.html")).unwrap();
+    }
+    let img = &buf[..info.buffer_size()];
+    // Where the page ends: the last row with ink. The whole report fits, and it is long
+    // (eight sections of figures and tables).
+    let last = (0..h)
+        .rev()
+        .find(|&y| ink(img, w, channels, y..y + 1) > 0.0)
+        .unwrap_or(0);
+    assert!(last + 100 < h, "the page is taller than {h} px");
+    assert!(last > 3000, "the page ends at {last} px");
+    // Not blank, and drawn all the way down: every tenth of the page has ink.
+    for k in 0..10 {
+        let band = k * last / 10..(k + 1) * last / 10;
+        let f = ink(img, w, channels, band.clone());
+        assert!(f > 0.01, "rows {band:?} are blank ({:.1} % ink)", 100.0 * f);
+    }
+    // The charts were painted: the first series colour (#4e79a7, fitted curves and the
+    // lowest-speed profiles) and the darkest contour level (#440154) cover many pixels.
+    assert!(count_colour(img, channels, [0x4e, 0x79, 0xa7], 12) > 2000);
+    assert!(count_colour(img, channels, [0x44, 0x01, 0x54], 20) > 300);
+}
