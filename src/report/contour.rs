@@ -67,19 +67,20 @@ mod tests {
 
     #[test]
     fn circle_of_a_paraboloid_lies_on_its_radius() {
-        // z = x² + y² on [-1, 1]²: the level 0.25 is the circle of radius 0.5.
+        // z = x² + y² on [-1, 1]²: the level 0.23 is the circle of radius sqrt(0.23), which
+        // passes through no grid node (92 is not a sum of two squares).
         let xs: Vec<f64> = (0..41).map(|i| -1.0 + i as f64 * 0.05).collect();
         let z: Vec<Vec<Option<f64>>> = xs
             .iter()
             .map(|x| xs.iter().map(|y| Some(x * x + y * y)).collect())
             .collect();
-        let segs = contour(&xs, &xs, &z, 0.25);
+        let segs = contour(&xs, &xs, &z, 0.23);
         assert!(segs.len() > 30);
         for s in &segs {
             for (x, y) in s {
                 let r = (x * x + y * y).sqrt();
                 // Linear interpolation of a quadratic on a 0.05 grid: error below h²/4.
-                assert!((r - 0.5).abs() < 0.0007, "r = {r}");
+                assert!((r - 0.23f64.sqrt()).abs() < 0.0007, "r = {r}");
             }
         }
         // Closed: every end point is shared by two segments.
