@@ -80,10 +80,11 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
     };
     let opts = crate::stats::roughness::FeatureOptions::default();
     let t0 = std::time::Instant::now();
-    let (m, study) = with_jobs(args.jobs, || {
+    let (m, study, profiles) = with_jobs(args.jobs, || {
         let m = crate::pipeline::ingest::measure(&args.dataset, &opts)?;
         let s = crate::fit::study::run(&m, &cfg);
-        Ok::<_, std::io::Error>((m, s))
+        let p = crate::pipeline::profiles::web_profiles(&m, &s, &cfg);
+        Ok::<_, std::io::Error>((m, s, p))
     })?
     .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
     let prov = match &args.config {
@@ -94,7 +95,25 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
     .config(crate::pipeline::fit::config_json(&cfg));
     let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
     tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg, &prov)?);
+    tables.extend(crate::pipeline::tables::profile_tables(&profiles, &prov)?);
     crate::pipeline::ingest::write_tables(&tables, &args.out)?;
+    // The report and the validation text, from the tables just written.
+    let title = args
+        .config
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map_or_else(|| "fit".to_string(), |s| s.to_string_lossy().into_owned());
+    let mut results = crate::report::RunResults::new(&title, tables.clone());
+    results
+        .facts
+        .push(("dataset".into(), args.dataset.display().to_string()));
+    crate::output::write_text_atomic(
+        &crate::report::render(&results),
+        &args.out.join("report.html"),
+    )?;
+    if let Ok(md) = crate::report::validation::markdown(&results, None) {
+        crate::output::write_text_atomic(&md, &args.out.join("validation.md"))?;
+    }
     if args.json {
         // The contact_fits rows, keys and units as its columns.
         for t in tables.iter().filter(|t| t.name == "contact_fits") {

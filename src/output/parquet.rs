@@ -498,6 +498,33 @@ pub fn write_atomic(table: &Table, path: &Path) -> Result<(), OutputError> {
     result
 }
 
+/// Write a text file (a report) atomically, as [`write_atomic`] does for tables.
+pub fn write_text_atomic(text: &str, path: &Path) -> Result<(), OutputError> {
+    let label = path.display().to_string();
+    let io = |source| OutputError::Io {
+        path: label.clone(),
+        source,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    let file_name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "report".into());
+    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = File::create(&tmp).map_err(io)?;
+        f.write_all(text.as_bytes()).map_err(io)?;
+        f.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -208,7 +208,11 @@ fn fit_writes_every_table_and_prints_the_fits() {
         .map(|e| e.unwrap().file_name())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 14);
+    // 16 tables, the report and the validation text.
+    assert_eq!(names.len(), 18, "{names:?}");
+    assert!(std::fs::read_to_string(out.join("report.html"))
+        .unwrap()
+        .contains("<section id=\"contours\">"));
     for n in &names {
         let (a, b) = (
             std::fs::read(out.join(n)).unwrap(),
