@@ -14,7 +14,9 @@
 //!   air-film / web / contact equations with their analytic Jacobian, a banded LU,
 //!   damped Newton, continuation in speed and the tension rule. No I/O, no threads.
 //! - [`config`] turns a case file into validated physics inputs (SI units).
-//! - [`output`] writes Parquet tables with units in the field metadata, atomically.
+//! - [`output`] declares tables (one line per column), writes them as Parquet with units
+//!   and provenance, atomically; [`pipeline::tables`] holds every declaration.
+//! - [`report`] renders `report.html` and `docs/validation.md` from a run's tables.
 //! - [`app`] and [`cli`] are the command line; [`error`] documents the exit codes.
 
 // Finite-difference code reads best with explicit indices into several parallel arrays.
