@@ -107,7 +107,7 @@ pub fn compliance() -> TableDef<ComplianceRow> {
         f64("beta_stack_Pa", "Pa", "contact compliance β of eq. 3 per ply, least squares through the origin", |r| r.fit.beta_pa),
         f64("beta_stack_ci95_Pa", "Pa", "half-width of the 95 % interval of beta_stack_Pa", |r| r.fit.beta_ci95_pa),
         f64("rms_residual_Pa", "Pa", "root-mean-square pressure residual of the fit", |r| r.fit.rms_residual_pa),
-        i64("points", "1", "load points fitted", |r| r.fit.points as i64),
+        i64("load_points", "1", "load points of the compression curve fitted", |r| r.fit.points as i64),
         opt_f64("beta_over_alpha2_Pa_per_m2", "Pa/m^2", "two-parameter fit P = (β/α²) d²: only β/α² is identifiable from a curve measured from zero load", "fewer than three points above 10 % of the peak pressure", |r| r.curvature.map(|k| k.beta_over_alpha2_pa_per_m2)),
         opt_f64("power_law_exponent", "1", "free exponent m of P ∝ d^m above 10 % of the peak pressure; 2 for eq. 3", "fewer than three points above 10 % of the peak pressure", |r| r.curvature.map(|k| k.power_law_exponent)),
     ]}
@@ -123,7 +123,7 @@ pub fn friction_low_speed() -> TableDef<FrictionStrip> {
         str("file", "path relative to the dataset root", |r| r.file.clone()),
         f64("mu_static", "1", "static coefficient from the breakaway peak, ln(max high/low)/θ", |r| r.result.mu_static),
         f64("mu_kinetic", "1", "kinetic coefficient: mean of ln(high/low)/θ over the steady sliding part", |r| r.result.mu_kinetic),
-        f64("mu_kinetic_std", "1", "standard deviation of ln(high/low)/θ over the steady part", |r| r.result.mu_kinetic_std),
+        f64("mu_kinetic_sample_std", "1", "standard deviation of ln(high/low)/θ over the samples of the steady part", |r| r.result.mu_kinetic_std),
         i64("steady_samples", "1", "samples in the steady part", |r| r.result.steady_samples as i64),
         f64("mean_tension_N_per_m", "N/m", "average of low- and high-side tension per unit strip width", |r| r.mean_tension_n_per_m),
         opt_f64("temperature_C", "degC", "ambient temperature", NO_HEADER, |r| r.temperature_c),
@@ -147,10 +147,10 @@ pub fn friction_webs() -> TableDef<FrictionWeb> {
         str("web_id", "web id", |r| r.web_id.clone()),
         i64("n_strips", "1", "strips tested", |r| r.kinetic.n as i64),
         f64("mu_kinetic_mean", "1", "mean kinetic coefficient over strips: the model's μ0 unless the pipeline overrides it", |r| r.kinetic.mean),
-        opt_f64("mu_kinetic_std", "1", "standard deviation over strips", ONE_STRIP, |r| r.kinetic.std),
-        opt_f64("mu_kinetic_ci95", "1", "half-width of the 95 % interval of the mean (Student t)", ONE_STRIP, |r| r.kinetic.ci95),
+        opt_f64("mu_kinetic_strip_std", "1", "standard deviation of the strips' mu_kinetic", ONE_STRIP, |r| r.kinetic.std),
+        opt_f64("mu_kinetic_mean_ci95", "1", "half-width of the 95 % interval of mu_kinetic_mean (Student t over strips)", ONE_STRIP, |r| r.kinetic.ci95),
         f64("mu_static_mean", "1", "mean static coefficient over strips", |r| r.static_.mean),
-        opt_f64("mu_static_std", "1", "standard deviation over strips", ONE_STRIP, |r| r.static_.std),
+        opt_f64("mu_static_strip_std", "1", "standard deviation of the strips' mu_static", ONE_STRIP, |r| r.static_.std),
     ]}
 }
 
@@ -234,7 +234,7 @@ fn fit_columns<'a>() -> Vec<crate::output::schema::Col<FitRow<'a>>> {
         str("web_id", "web id", |r| r.fit.web_id.clone()),
         f64("mu0", "1", "low-speed friction μ0 the fit used", |r| r.fit.mu0),
         str("mu0_source", "low-speed test, config (pipeline [fit.mu0_override]) or sensitivity (the μ0 study)", |r| r.fit.mu0_source.to_string()),
-        i64("points", "1", "dynamic test points fitted", |r| r.fit.points as i64),
+        i64("test_points", "1", "dynamic test points (traction_points rows with a μd) fitted", |r| r.fit.points as i64),
         opt_f64("alpha_sweep1_m", "m", "α at the optimum of the first (coarse) grid sweep", NO_GRID, |r| r.fit.first.map(|v| v.alpha)),
         opt_f64("beta_sweep1_Pa", "Pa", "β at the optimum of the first grid sweep", NO_GRID, |r| r.fit.first.map(|v| v.beta)),
         opt_f64("alpha_fit_m", "m", "α at the second-sweep optimum: the paper's α_m", NO_GRID, |r| r.fit.second.map(|v| v.alpha)),

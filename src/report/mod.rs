@@ -1262,3 +1262,42 @@ fn status(r: &RunResults) -> String {
     s.push_str("</div>");
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::provenance::Provenance;
+    use crate::pipeline::ingest::Measurements;
+
+    #[test]
+    fn an_ingest_only_run_renders_with_the_missing_sections_named() {
+        let tables = crate::pipeline::tables::measurement_tables(
+            &Measurements::default(),
+            &Provenance::without_pipeline(),
+        )
+        .unwrap();
+        let html = render(&RunResults::new("ingest", tables));
+        assert!(html.contains("Not part of this run (no <code>fit_error_surface</code> table)"));
+        assert!(html.contains("Not part of this run (no <code>web_profiles</code> table)"));
+        // The rejects section is drawn from its (empty) table.
+        assert!(html.contains("<b>0</b> file(s) rejected"));
+        assert!(!html.contains("Cannot draw"));
+    }
+
+    #[test]
+    fn the_diagnosis_tables_plug_in_when_present() {
+        use crate::output::parquet::Column;
+        let mut d = Table::new("diagnosis");
+        d.push(Column::str("scope", "", vec![Some("dataset".into())]))
+            .push(Column::str("cause", "", vec![Some("side-leakage".into())]))
+            .push(Column::f64("gain_pct", "%", "", vec![12.5]));
+        let mut res = Table::new("residuals");
+        res.push(Column::str("web_id", "", vec![Some("web1".into()); 3]))
+            .push(Column::f64("speed_m_per_s", "m/s", "", vec![0.1, 0.5, 1.0]))
+            .push(Column::f64("residual", "1", "", vec![0.01, -0.02, 0.005]));
+        let html = render(&RunResults::new("d", vec![d, res]));
+        assert!(html.contains("<td>side-leakage</td>"));
+        assert!(html.contains("the diagnosis stage's <code>residuals</code> table"));
+        assert!(html.contains("clipPath id=\"res-web1\""));
+    }
+}

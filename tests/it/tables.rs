@@ -109,6 +109,26 @@ fn cell(c: &ColumnData, k: usize) -> String {
 }
 
 #[test]
+fn a_column_name_shared_by_tables_has_one_unit_and_type() {
+    let mut seen: std::collections::BTreeMap<&str, (&str, &str, &str)> = Default::default();
+    for t in tables::catalog() {
+        for c in &t.columns {
+            let (unit, ty, first) = *seen.entry(c.name).or_insert((c.unit, c.type_name, t.name));
+            assert_eq!(
+                (unit, ty),
+                (c.unit, c.type_name),
+                "{}.{} against {first}.{}",
+                t.name,
+                c.name,
+                c.name
+            );
+        }
+    }
+    // The names issue 10 found ambiguous are gone.
+    assert!(!seen.contains_key("alpha_m") && !seen.contains_key("points"));
+}
+
+#[test]
 fn rows_are_sorted_by_a_unique_key_and_nulls_are_declared() {
     for t in paper_tables() {
         assert!(t.rows() > 0, "{} is empty on the paper dataset", t.name);
