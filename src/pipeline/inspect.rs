@@ -244,7 +244,7 @@ pub fn readable(v: &Value) -> String {
                 if k.ends_with("_m") && x.abs() < 1e-2 && x != 0.0 {
                     format!("{x:.6e}  ({:.4} µm)", x * 1e6)
                 } else {
-                    n.to_string()
+                    short(n)
                 }
             }
             Value::Array(a) if a.is_empty() => "none".into(),
@@ -264,8 +264,25 @@ pub fn readable(v: &Value) -> String {
     s
 }
 
+/// A number to six significant digits (integers as they are).
+fn short(n: &serde_json::Number) -> String {
+    match n.as_f64() {
+        Some(x) if !n.is_i64() && !n.is_u64() && x != 0.0 && x.is_finite() => {
+            let dec = (5 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+            let s = format!("{x:.dec$}");
+            if s.contains('.') {
+                s.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                s
+            }
+        }
+        _ => n.to_string(),
+    }
+}
+
 fn compact(v: &Value) -> String {
     match v {
+        Value::Number(n) => short(n),
         Value::String(x) => x.clone(),
         Value::Object(m) => m
             .iter()
