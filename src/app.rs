@@ -9,7 +9,7 @@ use crate::cli::{Cli, Command, FitArgs, IngestArgs, InspectArgs, SimulateArgs, S
 use crate::config::case::{check_speeds, load_case};
 use crate::error::Error;
 use crate::output::parquet::write_atomic;
-use crate::output::profiles::profiles_table;
+use crate::output::provenance::Provenance;
 use crate::physics::{Simulator, SolveError, SpeedPoint};
 
 pub fn run(cli: Cli) -> Result<(), Error> {
@@ -80,18 +80,46 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
     };
     let opts = crate::stats::roughness::FeatureOptions::default();
     let t0 = std::time::Instant::now();
-    let (m, study) = with_jobs(args.jobs, || {
+    let (m, study, profiles) = with_jobs(args.jobs, || {
         let m = crate::pipeline::ingest::measure(&args.dataset, &opts)?;
         let s = crate::fit::study::run(&m, &cfg);
-        Ok::<_, std::io::Error>((m, s))
+        let p = crate::pipeline::profiles::web_profiles(&m, &s, &cfg);
+        Ok::<_, std::io::Error>((m, s, p))
     })?
     .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
-    let mut tables = crate::pipeline::ingest::tables(&m);
-    tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg));
+    let prov = match &args.config {
+        Some(p) => Provenance::with_pipeline(p, &std::fs::read(p).unwrap_or_default()),
+        None => Provenance::without_pipeline(),
+    }
+    .inputs(&m.inputs)
+    .config(crate::pipeline::fit::config_json(&cfg));
+    let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
+    tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg, &prov)?);
+    tables.extend(crate::pipeline::tables::profile_tables(&profiles, &prov)?);
     crate::pipeline::ingest::write_tables(&tables, &args.out)?;
+    // The report and the validation text, from the tables just written.
+    let title = args
+        .config
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map_or_else(|| "fit".to_string(), |s| s.to_string_lossy().into_owned());
+    let mut results = crate::report::RunResults::new(&title, tables.clone());
+    results
+        .facts
+        .push(("dataset".into(), args.dataset.display().to_string()));
+    crate::output::write_text_atomic(
+        &crate::report::render(&results),
+        &args.out.join("report.html"),
+    )?;
+    if let Ok(md) = crate::report::validation::markdown(&results, None) {
+        crate::output::write_text_atomic(&md, &args.out.join("validation.md"))?;
+    }
     if args.json {
-        for row in crate::pipeline::fit::fits_json(&study) {
-            println!("{row}");
+        // The contact_fits rows, keys and units as its columns.
+        for t in tables.iter().filter(|t| t.name == "contact_fits") {
+            for row in t.json_rows() {
+                println!("{row}");
+            }
         }
     }
     eprintln!(
@@ -118,7 +146,8 @@ fn ingest(args: &IngestArgs) -> Result<(), Error> {
         crate::pipeline::ingest::measure(&args.dataset, &opts)
     })?
     .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
-    let tables = crate::pipeline::ingest::tables(&m);
+    let prov = Provenance::without_pipeline().inputs(&m.inputs);
+    let tables = crate::pipeline::ingest::tables(&m, &prov)?;
     crate::pipeline::ingest::write_tables(&tables, &args.out)?;
     eprintln!(
         "webtraction: {} inputs; {} height maps, {} compression fits, {} friction strips, {} traction points; {} tables written to {}",
@@ -141,7 +170,7 @@ fn inspect(args: &InspectArgs) -> Result<(), Error> {
                 if args.json {
                     println!("{v}");
                 } else {
-                    println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+                    print!("{}", crate::pipeline::inspect::readable(&v));
                 }
             }
             Err(e) => {
@@ -370,8 +399,16 @@ fn simulate(args: &SimulateArgs) -> Result<(), Error> {
         }
     }
     if let Some(path) = &args.out {
-        let ok: Vec<&SpeedPoint> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
-        let table = profiles_table(&ok, &args.case.display().to_string());
+        let (contact, mu0) = (spec.case.contact, spec.case.mu0);
+        let nodes: Vec<_> = results
+            .iter()
+            .filter_map(|r| r.as_ref().ok())
+            .flat_map(|p| crate::pipeline::profiles::nodes(p, "", contact, mu0))
+            .collect();
+        let case_file = std::fs::read(&args.case).unwrap_or_default();
+        let prov = Provenance::with_pipeline(&args.case, &case_file);
+        let mut table = crate::pipeline::tables::profiles().build(&nodes, &prov)?;
+        table.meta("webtraction.case", &args.case.display().to_string());
         write_atomic(&table, path)?;
     }
     if failed > 0 {

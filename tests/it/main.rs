@@ -7,3 +7,5 @@ mod extensions;
 mod fit;
 mod ingest;
 mod physics;
+mod report;
+mod tables;
