@@ -1,19 +1,31 @@
-//! Subcommand dispatch and the top-level loops. Prints results; errors go back to
-//! `main` with an exit code.
+//! Subcommand dispatch and the top-level loops. Prints progress, warnings and the closing
+//! summary (in that order, on stderr) and results (stdout); errors go back to `main`
+//! with an exit code.
 
 use std::io::Write;
 
 use serde_json::json;
 
-use crate::cli::{Cli, Command, FitArgs, IngestArgs, InspectArgs, SimulateArgs, SynthCommand};
+use std::path::{Path, PathBuf};
+
+use crate::cli::{
+    Cli, Command, FitArgs, IngestArgs, InspectArgs, RunArgs, SimulateArgs, StageOpts, SynthCommand,
+    ValidateArgs,
+};
 use crate::config::case::{check_speeds, load_case};
+use crate::config::pipeline::{self, Pipeline};
 use crate::error::Error;
 use crate::output::parquet::write_atomic;
+use crate::output::parquet::ColumnData;
 use crate::output::profiles::profiles_table;
 use crate::physics::{Simulator, SolveError, SpeedPoint};
+use crate::pipeline::progress::Progress;
+use crate::pipeline::run::{self, RunError, RunRequest, StageId, ALL_STAGES};
 
 pub fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
+        Command::Run(args) => run_cmd(&args),
+        Command::Validate(args) => validate(&args),
         Command::Simulate(args) => simulate(&args),
         Command::Ingest(args) => ingest(&args),
         Command::Fit(args) => fit(&args),
@@ -37,100 +49,275 @@ pub fn with_jobs<T: Send>(jobs: Option<usize>, f: impl FnOnce() -> T + Send) -> 
     Ok(pool.install(f))
 }
 
-/// Print every reject and turn rejected files into the partial exit status.
-fn report_rejects(m: &crate::pipeline::ingest::Measurements) -> Result<(), Error> {
-    for r in &m.rejects {
-        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
-        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
-    }
-    let failed = m.rejected_files();
-    if failed > 0 {
-        return Err(Error::Partial {
-            failed,
-            total: m.inputs.len(),
-            what: "input files",
-        });
-    }
-    Ok(())
+/// Read a pipeline file's `[fit]` and `[predict]` (merged with the defaults).
+pub fn load_study_config(path: &Path) -> Result<crate::fit::study::StudyConfig, Error> {
+    Ok(pipeline::load(path)?.study())
 }
 
-/// Read a pipeline file (`[fit]`, `[predict]`); unknown keys are errors.
-pub fn load_study_config(path: &std::path::Path) -> Result<crate::fit::study::StudyConfig, Error> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Usage(format!("{}: cannot read: {e}", path.display())))?;
-    toml::from_str(text.strip_prefix('\u{feff}').unwrap_or(&text)).map_err(|e| {
-        Error::Usage(format!(
-            "{}: {}",
-            path.display(),
-            e.to_string().trim_end().replace('\n', " | ")
-        ))
+/// The pipeline file, with a hint when the default one is missing.
+fn load_pipeline(path: &Path) -> Result<Pipeline, Error> {
+    pipeline::load(path).map_err(|e| match e {
+        pipeline::PipelineError::Io { ref source, .. }
+            if source.kind() == std::io::ErrorKind::NotFound
+                && path == Path::new(pipeline::DEFAULT_PIPELINE) =>
+        {
+            Error::Usage(format!(
+                "{e} (the default pipeline is looked up relative to the current directory: run from the repository folder or name a pipeline file)"
+            ))
+        }
+        e => e.into(),
     })
 }
 
-fn fit(args: &FitArgs) -> Result<(), Error> {
-    if !args.dataset.is_dir() {
-        return Err(Error::Usage(format!(
-            "{}: not a dataset folder",
-            args.dataset.display()
-        )));
-    }
-    let cfg = match &args.config {
-        Some(p) => load_study_config(p)?,
-        None => crate::fit::study::StudyConfig::default(),
+/// One line per reject, with the fields of the `rejects` table.
+fn print_rejects(tables: &[crate::output::Table]) {
+    let str_col = |c: &str| match run::column(tables, "rejects", c) {
+        Some(ColumnData::Str(v)) => v.clone(),
+        _ => Vec::new(),
     };
-    let opts = crate::stats::roughness::FeatureOptions::default();
-    let t0 = std::time::Instant::now();
-    let (m, study) = with_jobs(args.jobs, || {
-        let m = crate::pipeline::ingest::measure(&args.dataset, &opts)?;
-        let s = crate::fit::study::run(&m, &cfg);
-        Ok::<_, std::io::Error>((m, s))
-    })?
-    .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
-    let mut tables = crate::pipeline::ingest::tables(&m);
-    tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg));
-    crate::pipeline::ingest::write_tables(&tables, &args.out)?;
-    if args.json {
-        for row in crate::pipeline::fit::fits_json(&study) {
-            println!("{row}");
+    let (file, entry, field, reason, sev) = (
+        str_col("file"),
+        str_col("entry"),
+        str_col("field"),
+        str_col("reason"),
+        str_col("severity"),
+    );
+    let line = match run::column(tables, "rejects", "line") {
+        Some(ColumnData::I64(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let get = |v: &[Option<String>], i: usize| v.get(i).cloned().flatten();
+    for i in 0..file.len() {
+        let mut loc = get(&file, i).unwrap_or_default();
+        if let Some(l) = line.get(i).copied().flatten().filter(|l| *l > 0) {
+            loc.push_str(&format!(":{l}"));
+        }
+        if let Some(e) = get(&entry, i) {
+            loc.push_str(&format!(" [{e}]"));
+        }
+        if let Some(f) = get(&field, i) {
+            loc.push_str(&format!(" ({f})"));
+        }
+        eprintln!(
+            "webtraction: {}: {loc}: {}",
+            get(&sev, i).unwrap_or_default(),
+            get(&reason, i).unwrap_or_default()
+        );
+    }
+}
+
+/// Exit status 1 when the published set has rejected files or failed solves.
+fn status(p: &crate::pipeline::manifest::Problems) -> Result<(), Error> {
+    if p.rejected_files == 0 && p.failed_solves == 0 {
+        return Ok(());
+    }
+    Err(Error::Finished(format!(
+        "finished with {} rejected file{} and {} failed solve{} (each reported above; see the rejects table)",
+        p.rejected_files,
+        if p.rejected_files == 1 { "" } else { "s" },
+        p.failed_solves,
+        if p.failed_solves == 1 { "" } else { "s" }
+    )))
+}
+
+/// What `run`, `fit` and `ingest` share: run the stages, print warnings, then the summary.
+fn run_stages(
+    pipeline: &Pipeline,
+    dataset: PathBuf,
+    out: PathBuf,
+    stages: Vec<StageId>,
+    opts: &StageOpts,
+    json_table: Option<&str>,
+) -> Result<(), Error> {
+    let progress = Progress::new(!opts.quiet);
+    let outcome = with_jobs(opts.jobs, || {
+        let req = RunRequest {
+            dataset: dataset.clone(),
+            out: out.clone(),
+            pipeline,
+            stages,
+            full: opts.full,
+            jobs: rayon::current_num_threads(),
+        };
+        run::run(&req, &progress)
+    })??;
+    let current = out.join(crate::output::generation::CURRENT);
+    if let Some(name) = json_table {
+        let rows = if outcome.nothing_to_do {
+            crate::output::merge::read_rows_json(&current.join(format!("{name}.parquet")))
+                .map_err(RunError::from)?
+        } else {
+            outcome
+                .tables
+                .iter()
+                .find(|t| t.name == name)
+                .map(run::rows_json)
+                .unwrap_or_default()
+        };
+        for r in rows {
+            println!("{r}");
         }
     }
-    eprintln!(
-        "webtraction: {} webs fitted, {} solves ({} failed) in {:.1} s; {} tables written to {}",
-        study.fits.len(),
-        study.solves,
-        study.failed_solves,
-        t0.elapsed().as_secs_f64(),
-        tables.len(),
-        args.out.display()
-    );
-    report_rejects(&m)
+    if !outcome.nothing_to_do {
+        print_rejects(&outcome.tables);
+    }
+    if !opts.quiet {
+        for c in &outcome.cleaned {
+            eprintln!(
+                "webtraction: removed {} (left by an interrupted run)",
+                out.join(c).display()
+            );
+        }
+        let p = &outcome.problems;
+        if outcome.nothing_to_do {
+            eprintln!(
+                "webtraction: nothing new: {} inputs unchanged since generation {}; no work done ({:.2} s)",
+                outcome.inputs, outcome.generation, outcome.wall_s
+            );
+        } else {
+            let what = if outcome.full {
+                format!(
+                    "all {} units recomputed ({})",
+                    outcome.recomputed.len(),
+                    outcome.reason
+                )
+            } else {
+                format!(
+                    "recomputed {} ({}), reused {} from the previous run",
+                    outcome.recomputed.join(", "),
+                    outcome.reason,
+                    outcome.reused.len()
+                )
+            };
+            eprintln!("webtraction: summary");
+            eprintln!("  generation  {} — {what}", outcome.generation);
+            eprintln!(
+                "  inputs      {} files read, {} rejected, {} warning{}",
+                outcome.inputs,
+                p.rejected_files,
+                p.warnings,
+                if p.warnings == 1 { "" } else { "s" }
+            );
+            if let Some(ColumnData::Str(v)) = run::column(&outcome.tables, "contact_fits", "web_id")
+            {
+                eprintln!(
+                    "  fits        {} webs; {} solves this run ({} failed); {} failed solves in the published results",
+                    v.len(),
+                    outcome.solves,
+                    outcome.failed_solves,
+                    p.failed_solves
+                );
+            }
+            eprintln!("  wall time   {:.1} s", outcome.wall_s);
+        }
+        eprintln!(
+            "  tables      {}/ (also linked as {}/<table>.parquet; manifest.json)",
+            current.display(),
+            out.display()
+        );
+    }
+    status(&outcome.problems)
+}
+
+fn dataset_and_out(
+    pipeline: &Pipeline,
+    dataset: &Option<PathBuf>,
+    out: &Option<PathBuf>,
+) -> Result<(PathBuf, PathBuf), Error> {
+    let section = &pipeline.config.pipeline;
+    let file = pipeline
+        .path
+        .as_ref()
+        .map_or("the pipeline file".to_string(), |p| p.display().to_string());
+    let dataset = match dataset {
+        Some(d) => d.clone(),
+        None if !section.dataset.is_empty() => PathBuf::from(&section.dataset),
+        None => {
+            return Err(Error::Usage(format!(
+                "no dataset: set [pipeline] dataset in {file} or give --dataset DIR"
+            )))
+        }
+    };
+    let out = match out {
+        Some(o) => o.clone(),
+        None if !section.out.is_empty() => PathBuf::from(&section.out),
+        None => Path::new("out").join(pipeline.name()),
+    };
+    Ok((dataset, out))
+}
+
+fn run_cmd(args: &RunArgs) -> Result<(), Error> {
+    let pipeline = load_pipeline(&args.pipeline)?;
+    let (dataset, out) = dataset_and_out(&pipeline, &args.dataset, &args.out)?;
+    run_stages(
+        &pipeline,
+        dataset,
+        out,
+        ALL_STAGES.to_vec(),
+        &args.opts,
+        None,
+    )
+}
+
+fn fit(args: &FitArgs) -> Result<(), Error> {
+    let pipeline = match &args.config {
+        Some(p) => pipeline::load(p)?,
+        None => pipeline::defaults(),
+    };
+    let json = args.json.then_some("contact_fits");
+    run_stages(
+        &pipeline,
+        args.dataset.clone(),
+        args.out.clone(),
+        vec![StageId::Measure, StageId::Fit],
+        &args.opts,
+        json,
+    )
 }
 
 fn ingest(args: &IngestArgs) -> Result<(), Error> {
-    if !args.dataset.is_dir() {
-        return Err(Error::Usage(format!(
-            "{}: not a dataset folder",
-            args.dataset.display()
-        )));
-    }
-    let opts = crate::stats::roughness::FeatureOptions::default();
-    let m = with_jobs(args.jobs, || {
-        crate::pipeline::ingest::measure(&args.dataset, &opts)
-    })?
-    .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
+    run_stages(
+        &pipeline::defaults(),
+        args.dataset.clone(),
+        args.out.clone(),
+        vec![StageId::Measure],
+        &args.opts,
+        None,
+    )
+}
+
+fn validate(args: &ValidateArgs) -> Result<(), Error> {
+    let pipeline = load_pipeline(&args.pipeline)?;
+    let (dataset, _) = dataset_and_out(&pipeline, &args.dataset, &None)?;
+    let progress = Progress::new(true);
+    let (files, m) = with_jobs(args.jobs, || -> Result<_, RunError> {
+        let files = run::scan_dataset(&dataset)?;
+        let n = files.len();
+        let bar = progress.stage("measure", None, "");
+        let opts = crate::stats::roughness::FeatureOptions::default();
+        let m = crate::pipeline::ingest::measure_files(&dataset, files, &opts)
+            .map_err(|e| RunError::Dataset(format!("{}: {e}", dataset.display())))?;
+        bar.finish(&format!("{n} files read"));
+        Ok((n, m))
+    })??;
     let tables = crate::pipeline::ingest::tables(&m);
-    crate::pipeline::ingest::write_tables(&tables, &args.out)?;
+    print_rejects(&tables);
+    let p = run::problems(&tables);
+    let mut webs: Vec<&str> = m.traction.iter().map(|t| t.web_id.as_str()).collect();
+    webs.sort_unstable();
+    webs.dedup();
     eprintln!(
-        "webtraction: {} inputs; {} height maps, {} compression fits, {} friction strips, {} traction points; {} tables written to {}",
-        m.inputs.len(),
+        "webtraction: {}: {files} files: {} height maps, {} compression stacks, {} friction strips, {} traction points over {} webs; {} rejected, {} warnings. Nothing was fitted or written.",
+        dataset.display(),
         m.samples.len(),
-        m.compliance.len(),
+        m.compliance.iter().filter(|c| c.stack_id != "pooled").count(),
         m.friction.len(),
         m.traction.len(),
-        tables.len(),
-        args.out.display()
+        webs.len(),
+        p.rejected_files,
+        p.warnings
     );
-    report_rejects(&m)
+    status(&p)
 }
 
 fn inspect(args: &InspectArgs) -> Result<(), Error> {

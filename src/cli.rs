@@ -1,15 +1,35 @@
 //! Command-line surface (clap derive only). Values are converted into the engine's own
-//! types in `app.rs`; clap types never reach the library.
+//! types in `app.rs`; clap types never reach the library. Every subcommand and option
+//! has a help text; every subcommand's `--help` ends with examples.
 
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+const EXIT_CODES: &str = "\
+Exit codes:
+  0  everything was computed and written
+  1  finished, but some inputs were rejected or some solves failed (each one reported)
+  2  usage or configuration error: bad arguments, bad pipeline or case file, dataset
+     path wrong, empty dataset
+  3  output not writable (not a folder, no permission, disk full, locked by another run)";
+
 #[derive(Debug, Parser)]
 #[command(
     name = "webtraction",
     version,
-    about = "Web traction over rollers: simulate, measure, fit"
+    about = "Web traction over rollers: measure a lab's files, fit the air-film / contact model, predict",
+    long_about = "Web traction over rollers: reads a lab's measurement files (roughness maps, \
+stack compression, low-speed friction, traction-tester logs), fits the contact parameters \
+of the Rice, Cole & Müftü (1999) model per web and predicts traction against speed.",
+    after_help = "Examples:
+  webtraction run                                  # pipelines/paper-1999.toml, the nightly job
+  webtraction run pipelines/lab.toml --jobs 2
+  webtraction validate --dataset data/paper-1999   # what would be rejected, no fits
+  webtraction simulate --case pipelines/cases/fig2.toml --speeds 0.7,0.8
+
+Run `webtraction <command> --help` for each command's options.",
+    after_long_help = EXIT_CODES
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -18,9 +38,13 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run every stage of a pipeline (measure, fit, predict), recomputing only what changed.
+    Run(RunArgs),
+    /// Check a dataset's files and print what would be rejected, without fitting.
+    Validate(ValidateArgs),
     /// Solve the coupled air-film / web / contact model for one case at given speeds.
     Simulate(SimulateArgs),
-    /// Read a dataset, reduce it to measurements and write the measurement tables.
+    /// Measure a dataset and write only the measurement tables.
     Ingest(IngestArgs),
     /// Measure a dataset, then fit the contact parameters (α, β) per web and predict.
     Fit(FitArgs),
@@ -31,39 +55,139 @@ pub enum Command {
     Synth(SynthCommand),
 }
 
+/// Options shared by every command that runs stages and publishes tables.
+#[derive(Debug, Clone, clap::Args)]
+pub struct StageOpts {
+    /// Worker threads (default: all cores). Results are identical for any number.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Recompute everything, even what the previous run's results still cover.
+    #[arg(long)]
+    pub full: bool,
+    /// No progress bars and no closing summary (warnings and errors are still printed).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Paths are relative to the current directory. Without PIPELINE the run uses
+pipelines/paper-1999.toml, whose dataset is data/paper-1999 and output out/paper-1999.
+
+The tables are published together as one set: out/<pipeline>/current/<table>.parquet
+(and a link out/<pipeline>/<table>.parquet to each); a run killed or stopped by a full
+disk leaves the previous set in place. A rerun with no new or changed file does no work;
+a new traction log refits only its web.
+
+Examples:
+  webtraction run
+  webtraction run pipelines/paper-1999.toml --jobs 2 --full
+  webtraction run pipelines/lab.toml --dataset /srv/lab/data --out /srv/lab/results --quiet",
+    after_long_help = EXIT_CODES
+)]
+pub struct RunArgs {
+    /// Pipeline file (TOML): [pipeline] dataset and out, [fit], [predict]; it sets only
+    /// what differs from the defaults (pipelines/defaults.toml).
+    #[arg(
+        value_name = "PIPELINE.toml",
+        default_value = "pipelines/paper-1999.toml"
+    )]
+    pub pipeline: PathBuf,
+    /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/);
+    /// overrides the pipeline file's [pipeline] dataset.
+    #[arg(long, value_name = "DIR")]
+    pub dataset: Option<PathBuf>,
+    /// Output folder; overrides the pipeline file's [pipeline] out (default
+    /// out/<pipeline file name>). Created if missing.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub opts: StageOpts,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Reads and reduces every file as a run would (roughness, compression, friction,
+traction logs) and prints each rejected file and warning with file, line and field; fits
+nothing and writes nothing. Exit code 1 when a file would be rejected.
+
+Examples:
+  webtraction validate --dataset data/paper-1999
+  webtraction validate pipelines/lab.toml",
+    after_long_help = EXIT_CODES
+)]
+pub struct ValidateArgs {
+    /// Pipeline file naming the dataset ([pipeline] dataset).
+    #[arg(
+        value_name = "PIPELINE.toml",
+        default_value = "pipelines/paper-1999.toml"
+    )]
+    pub pipeline: PathBuf,
+    /// Dataset folder; overrides the pipeline file's.
+    #[arg(long, value_name = "DIR")]
+    pub dataset: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Writes roughness_samples, roughness_locations, roughness_summary, compliance,
+friction_low_speed, friction_webs, traction_points and rejects as one set in
+DIR/current/ (see `webtraction run --help`).
+
+Example:
+  webtraction ingest --dataset data/paper-1999 --out out/measured",
+    after_long_help = EXIT_CODES
+)]
 pub struct IngestArgs {
     /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
-    #[arg(long)]
+    #[arg(long, value_name = "DIR")]
     pub dataset: PathBuf,
-    /// Output folder for the Parquet tables.
-    #[arg(long)]
+    /// Output folder for the Parquet tables (created if missing).
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    #[command(flatten)]
+    pub opts: StageOpts,
 }
 
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "The measurement tables plus engagement_heights, contact_fits, mu0_sensitivity,
+fit_error_surface, traction_predictions and traction_loss_speeds, published as one set in
+DIR/current/. `webtraction run` does the same from a pipeline file.
+
+Examples:
+  webtraction fit --dataset data/paper-1999 --config pipelines/paper-1999.toml --out out/fit
+  webtraction fit --dataset data/paper-1999 --out out/fit --json | head -1",
+    after_long_help = EXIT_CODES
+)]
 pub struct FitArgs {
-    #[arg(long)]
+    /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
+    #[arg(long, value_name = "DIR")]
     pub dataset: PathBuf,
-    #[arg(long)]
+    /// Output folder for the Parquet tables (created if missing).
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Pipeline file with [fit] and [predict] tables (default: the paper's protocol).
-    #[arg(long)]
+    /// Pipeline file with [fit] and [predict] tables (default: pipelines/defaults.toml,
+    /// the paper's protocol without its web-1 overrides).
+    #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    #[arg(long)]
-    pub jobs: Option<usize>,
-    /// Also print the contact_fits rows as JSON lines.
+    /// Also print the contact_fits rows as JSON lines (keys and units as the columns).
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub opts: StageOpts,
 }
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:
+  webtraction inspect data/paper-1999/roughness/web1/loc1/s1.x3p
+  webtraction inspect --json data/paper-1999/traction/web5/*.csv")]
 pub struct InspectArgs {
-    /// Files to inspect.
-    #[arg(required = true)]
+    /// Files to inspect (height maps .x3p/.asc, traction, friction, compression logs).
+    #[arg(required = true, value_name = "FILE")]
     pub files: Vec<PathBuf>,
     /// One JSON object per file on stdout.
     #[arg(long)]
@@ -71,81 +195,183 @@ pub struct InspectArgs {
 }
 
 #[derive(Debug, Subcommand)]
+#[command(after_help = "Examples:
+  webtraction synth paper-1999 --out /tmp/paper-1999
+  webtraction synth traction --mu-d 0.12 --speed-m-per-s 0.3 --web-id web5 --out t.csv")]
 pub enum SynthCommand {
     /// The paper's eight webs and roller: reduces to its Tables 2 and 3 and stack β.
-    #[command(name = "paper-1999")]
+    #[command(
+        name = "paper-1999",
+        after_help = "Example:\n  webtraction synth paper-1999 --out /tmp/paper-1999 --seed 1999"
+    )]
     Paper1999 {
         /// Output dataset folder.
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Random seed (the same seed writes byte-identical files).
         #[arg(long, default_value_t = 1999)]
         seed: u64,
     },
     /// One stack-compression log from α and β (per ply, parabolic law).
+    #[command(
+        after_help = "Example:\n  webtraction synth compression --alpha-um 3.8 --beta-pa 12500 --out c.csv"
+    )]
     Compression {
+        /// Engagement height α (µm).
         #[arg(long)]
         alpha_um: f64,
+        /// Compliance β (Pa).
         #[arg(long = "beta-pa")]
         beta_pa: f64,
+        /// Plies in the stack.
         #[arg(long, default_value_t = 28)]
         plies: u32,
+        /// Web id written in the header.
         #[arg(long, default_value = "web")]
         web_id: String,
-        #[arg(long)]
+        /// Output file (.csv).
+        #[arg(long, value_name = "FILE")]
         out: PathBuf,
+        /// Random seed for the measurement noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
     /// One low-speed friction log with kinetic coefficient μk (breakaway 0.015 above).
+    #[command(after_help = "Example:\n  webtraction synth friction --mu-kinetic 0.21 --out f.csv")]
     Friction {
+        /// Kinetic friction coefficient μk.
         #[arg(long)]
         mu_kinetic: f64,
+        /// Web id written in the header.
         #[arg(long, default_value = "web")]
         web_id: String,
-        #[arg(long)]
+        /// Output file (.csv).
+        #[arg(long, value_name = "FILE")]
         out: PathBuf,
+        /// Random seed for the measurement noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
     /// One traction-tester log: three ramps slipping at a target μd.
+    #[command(
+        after_help = "Example:\n  webtraction synth traction --mu-d 0.12 --speed-m-per-s 0.3 --out t.csv"
+    )]
     Traction {
+        /// Traction coefficient at slip μd.
         #[arg(long)]
         mu_d: f64,
+        /// Speed set point (m/s).
         #[arg(long)]
         speed_m_per_s: f64,
+        /// Web id written in the header (and the test id `<web>-v<speed>`).
         #[arg(long, default_value = "web")]
         web_id: String,
-        #[arg(long)]
+        /// Output file (.csv).
+        #[arg(long, value_name = "FILE")]
         out: PathBuf,
+        /// Random seed for the measurement noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
     /// One X3P height map with prescribed five-point peak height and pit depth.
+    #[command(
+        after_help = "Example:\n  webtraction synth heightmap --s5p-um 2.0 --s5v-um 1.5 --out m.x3p"
+    )]
     Heightmap {
+        /// Five-point peak height S5p (µm).
         #[arg(long)]
         s5p_um: f64,
+        /// Five-point pit depth S5v (µm).
         #[arg(long)]
         s5v_um: f64,
-        #[arg(long)]
+        /// Output file (.x3p).
+        #[arg(long, value_name = "FILE")]
         out: PathBuf,
+        /// Random seed for the surface.
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
 }
 
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Examples:
+  webtraction simulate --case pipelines/cases/fig2.toml
+  webtraction simulate --case pipelines/cases/fig2.toml --speeds 0.7,0.75,0.8 --json
+  webtraction simulate --case pipelines/cases/fig2.toml --out fig2.parquet",
+    after_long_help = EXIT_CODES
+)]
 pub struct SimulateArgs {
     /// Case file (TOML): [roller], [web], [operation], [contact], optional [numerics].
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub case: PathBuf,
     /// Comma-separated speeds in m/s, solved in this order with continuation
     /// (default: `speeds_m_per_s` of the case file).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "V1,V2,..."
+    )]
     pub speeds: Option<Vec<f64>>,
     /// Write the profiles (x, h, p, Pc, w per speed) to this Parquet file.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Print one JSON object per speed instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn every_subcommand_and_option_has_help_and_examples() {
+        fn walk(c: &clap::Command, path: &str) {
+            for a in c.get_arguments() {
+                let id = a.get_id().as_str();
+                if id == "help" || id == "version" {
+                    continue;
+                }
+                assert!(a.get_help().is_some(), "{path} {id} has no help text");
+            }
+            let subs: Vec<&clap::Command> = c.get_subcommands().collect();
+            if subs.is_empty() {
+                let after = c
+                    .get_after_help()
+                    .map(|s| s.to_string())
+                    .unwrap_or_default();
+                assert!(after.contains("Example"), "{path} has no example");
+            }
+            for s in subs {
+                assert!(
+                    s.get_about().is_some(),
+                    "{path} {} has no about",
+                    s.get_name()
+                );
+                walk(s, &format!("{path} {}", s.get_name()));
+            }
+        }
+        Cli::command().debug_assert();
+        walk(&Cli::command(), "webtraction");
+    }
+
+    #[test]
+    fn negative_speeds_parse_without_equals() {
+        let c = Cli::try_parse_from([
+            "webtraction",
+            "simulate",
+            "--case",
+            "c.toml",
+            "--speeds",
+            "-1,0.5",
+        ])
+        .unwrap();
+        match c.command {
+            Command::Simulate(a) => assert_eq!(a.speeds, Some(vec![-1.0, 0.5])),
+            _ => unreachable!(),
+        }
+    }
 }

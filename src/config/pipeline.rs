@@ -209,17 +209,16 @@ fn check_keys(
             });
         };
         match (d, v.get_ref()) {
-            (toml::Value::Table(dt), DeValue::Table(ut)) => {
-                // An empty table in the defaults is a map keyed by ids.
-                if !dt.is_empty() {
-                    let p = if prefix.is_empty() {
-                        key.to_string()
-                    } else {
-                        format!("{prefix}.{key}")
-                    };
-                    check_keys(path, text, ut, dt, &p)?;
-                }
+            (toml::Value::Table(dt), DeValue::Table(ut)) if !dt.is_empty() => {
+                let p = if prefix.is_empty() {
+                    key.to_string()
+                } else {
+                    format!("{prefix}.{key}")
+                };
+                check_keys(path, text, ut, dt, &p)?;
             }
+            // An empty table in the defaults is a map keyed by ids: any key.
+            (toml::Value::Table(_), DeValue::Table(_)) => {}
             (toml::Value::Table(_), _) => {
                 return Err(PipelineError::Shape {
                     path: path.to_path_buf(),

@@ -313,7 +313,16 @@ fn parse_one(
 
 /// Read and reduce a dataset.
 pub fn measure(root: &Path, opts: &FeatureOptions) -> std::io::Result<Measurements> {
-    let files = scan(root)?;
+    measure_files(root, scan(root)?, opts)
+}
+
+/// Read and reduce the given files of the dataset at `root` (from [`scan`], possibly a
+/// subset: an incremental run reads only what changed, the catalogs and the rollers).
+pub fn measure_files(
+    root: &Path,
+    files: Vec<(PathBuf, FileRole)>,
+    opts: &FeatureOptions,
+) -> std::io::Result<Measurements> {
     let mut m = Measurements::default();
     let hashes: Vec<(String, Option<String>)> = files
         .par_iter()

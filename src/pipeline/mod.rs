@@ -6,3 +6,6 @@ pub mod dataset;
 pub mod fit;
 pub mod ingest;
 pub mod inspect;
+pub mod manifest;
+pub mod progress;
+pub mod run;

@@ -1,4 +1,5 @@
-//! Integration tests: physics against the paper and closed forms, and the CLI.
+//! Integration tests: physics against the paper and closed forms, the CLI, and `run`
+//! (incremental, atomic, killed, full disk).
 
 mod cli;
 mod common;
@@ -6,3 +7,4 @@ mod dataset;
 mod fit;
 mod ingest;
 mod physics;
+mod run;

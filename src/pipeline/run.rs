@@ -1,0 +1,785 @@
+//! `webtraction run`: every stage over a dataset, recomputing only what changed, and
+//! publishing the tables as one generation (`output::generation`).
+//!
+//! Stages, in order: ingest and measure (read every file, reduce it: one function,
+//! [`super::ingest::measure_files`]), fit and predict ([`crate::fit::study::run`], per
+//! web). A stage is either per web (its rows for one web depend only on that web's files,
+//! the roller's maps and the catalogs) or dataset-wide (it needs every web's results,
+//! like a leave-one-web-out diagnosis): see [`StageId::scope`]. A dataset-wide stage
+//! plugs in as one more [`StageId`] with its tables; with one in the run, any change
+//! recomputes every web.
+//!
+//! Incremental rule. Every input file belongs to a *unit*: the web or surface its
+//! folder names (`traction/web5/...` → `web5`), or `""` for the catalogs and files
+//! outside the layout. What every unit depends on — the program (its executable's
+//! SHA-256), the merged pipeline settings, the stage list, the catalogs and the roller's
+//! maps — forms the shared fingerprint: when it changes, or with `--full`, everything is
+//! recomputed. Otherwise a unit whose own files changed (added, edited, removed) is
+//! recomputed with the roller's maps and the catalogs; every other unit's rows are taken
+//! from the previous generation's tables (`output::merge`). Nothing changed: no work.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+use thiserror::Error;
+
+use super::dataset::{relative, role_of, scan, FileRole};
+use super::ingest::{measure_files, Measurements};
+use super::manifest::{self, Manifest};
+use super::progress::Progress;
+use crate::config::pipeline::{hex, Pipeline};
+use crate::fit::study::Study;
+use crate::output::generation::{test_hold, OutDir, PublishError, MANIFEST};
+use crate::output::merge::{merge, natural_cmp, unit_column, MergeError};
+use crate::output::parquet::{ColumnData, Table};
+
+/// The stages a run can include.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageId {
+    /// Read every file and reduce it: roughness, compliance, friction, traction points.
+    Measure,
+    /// Fit α, β per web, the μ0 study, predictions and loss speeds.
+    Fit,
+}
+
+/// Whether a stage's rows for one web depend only on that web.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    PerWeb,
+    Dataset,
+}
+
+impl StageId {
+    pub fn name(self) -> &'static str {
+        match self {
+            StageId::Measure => "measure",
+            StageId::Fit => "fit",
+        }
+    }
+    pub fn scope(self) -> Scope {
+        match self {
+            StageId::Measure | StageId::Fit => Scope::PerWeb,
+        }
+    }
+}
+
+/// Every stage, in order (what `run` does).
+pub const ALL_STAGES: &[StageId] = &[StageId::Measure, StageId::Fit];
+
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// Dataset path wrong, not a dataset, or empty (exit 2).
+    #[error("{0}")]
+    Dataset(String),
+    /// The output could not be written (exit 3).
+    #[error(transparent)]
+    Publish(#[from] PublishError),
+    #[error(transparent)]
+    Merge(#[from] MergeError),
+}
+
+pub struct RunRequest<'a> {
+    pub dataset: PathBuf,
+    pub out: PathBuf,
+    pub pipeline: &'a Pipeline,
+    pub stages: Vec<StageId>,
+    pub full: bool,
+    /// Worker threads in use (recorded in the manifest).
+    pub jobs: usize,
+}
+
+/// What a run did.
+pub struct RunOutcome {
+    /// Nothing changed since the current generation: nothing was computed or written.
+    pub nothing_to_do: bool,
+    pub generation: u64,
+    /// The published generation folder.
+    pub dir: PathBuf,
+    /// The tables as published (all units).
+    pub tables: Vec<Table>,
+    pub inputs: usize,
+    pub full: bool,
+    pub reason: String,
+    pub recomputed: Vec<String>,
+    pub reused: Vec<String>,
+    /// Solves this run did and how many of them failed.
+    pub solves: usize,
+    pub failed_solves: usize,
+    /// Stale files and folders of earlier runs that were removed.
+    pub cleaned: Vec<String>,
+    pub wall_s: f64,
+    /// What is wrong in the published set.
+    pub problems: manifest::Problems,
+}
+
+/// Count what is wrong in a set of tables.
+pub fn problems(tables: &[Table]) -> manifest::Problems {
+    let mut p = manifest::Problems::default();
+    if let (Some(ColumnData::Str(sev)), Some(ColumnData::Str(file))) = (
+        column(tables, "rejects", "severity"),
+        column(tables, "rejects", "file"),
+    ) {
+        let mut files = BTreeSet::new();
+        for (s, f) in sev.iter().zip(file) {
+            match s.as_deref() {
+                Some("error") => {
+                    files.insert(f.clone());
+                }
+                Some("warning") => p.warnings += 1,
+                _ => {}
+            }
+        }
+        p.rejected_files = files.len();
+    }
+    if let Some(ColumnData::I64(v)) = column(tables, "contact_fits", "failed_solves") {
+        p.failed_solves += v.iter().flatten().sum::<i64>().max(0) as usize;
+    }
+    if let Some(ColumnData::Bool(v)) = column(tables, "traction_predictions", "converged") {
+        p.failed_solves += v.iter().filter(|c| **c == Some(false)).count();
+    }
+    p
+}
+
+const LAYOUT: [&str; 5] = [
+    "catalog",
+    "roughness",
+    "compression",
+    "friction",
+    "traction",
+];
+
+fn looks_like_dataset(p: &Path) -> bool {
+    LAYOUT.iter().any(|d| p.join(d).is_dir())
+}
+
+/// Check that `root` is a dataset folder; when it is one level off (a folder holding
+/// datasets, or a folder inside one), say which path was meant.
+pub fn check_dataset(root: &Path) -> Result<(), RunError> {
+    let d = root.display();
+    if !root.exists() {
+        return Err(RunError::Dataset(format!("{d}: no such dataset folder")));
+    }
+    if !root.is_dir() {
+        return Err(RunError::Dataset(format!(
+            "{d}: is a file; --dataset takes a dataset folder"
+        )));
+    }
+    if looks_like_dataset(root) {
+        return Ok(());
+    }
+    let expected = "catalog/, roughness/, compression/, friction/, traction/ (docs/formats.md)";
+    let mut below: Vec<PathBuf> = std::fs::read_dir(root)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.is_dir() && looks_like_dataset(p))
+                .collect()
+        })
+        .unwrap_or_default();
+    below.sort();
+    if !below.is_empty() {
+        let names: Vec<String> = below.iter().map(|p| p.display().to_string()).collect();
+        return Err(RunError::Dataset(format!(
+            "{d}: not a dataset folder but it holds {}: did you mean --dataset {}?",
+            if names.len() == 1 {
+                "one".to_string()
+            } else {
+                format!("{} datasets ({})", names.len(), names.join(", "))
+            },
+            names[0]
+        )));
+    }
+    let abs = std::path::absolute(root).unwrap_or_else(|_| root.to_path_buf());
+    if let Some(up) = abs
+        .ancestors()
+        .skip(1)
+        .take(3)
+        .find(|a| looks_like_dataset(a))
+    {
+        return Err(RunError::Dataset(format!(
+            "{d}: is inside the dataset {}: did you mean --dataset {}?",
+            up.display(),
+            up.display()
+        )));
+    }
+    Err(RunError::Dataset(format!(
+        "{d}: not a dataset folder: expected {expected}"
+    )))
+}
+
+/// Every file of the dataset, checked not to be empty.
+pub fn scan_dataset(root: &Path) -> Result<Vec<(PathBuf, FileRole)>, RunError> {
+    check_dataset(root)?;
+    let files = scan(root)
+        .map_err(|e| RunError::Dataset(format!("{}: cannot read: {e}", root.display())))?;
+    let measured = files.iter().any(|(_, r)| {
+        matches!(
+            r,
+            FileRole::HeightMap { .. }
+                | FileRole::Compression { .. }
+                | FileRole::Friction { .. }
+                | FileRole::Traction { .. }
+        )
+    });
+    if !measured {
+        return Err(RunError::Dataset(format!(
+            "{}: empty dataset: no measurement files under roughness/, compression/, friction/ or traction/ ({} other files)",
+            root.display(),
+            files.len()
+        )));
+    }
+    Ok(files)
+}
+
+/// The unit a file belongs to (see the module doc).
+pub fn unit_of_role(role: &FileRole) -> String {
+    match role {
+        FileRole::HeightMap { surface_id, .. } => surface_id.clone(),
+        FileRole::Compression { web_id }
+        | FileRole::Friction { web_id }
+        | FileRole::Traction { web_id } => web_id.clone(),
+        FileRole::WebCatalog | FileRole::RollerCatalog | FileRole::Unexpected => String::new(),
+    }
+}
+
+/// The unit of a dataset-relative path (as in the `file` column of `rejects`).
+pub fn unit_of_path(rel: &str) -> String {
+    unit_of_role(&role_of(Path::new(""), Path::new(rel)))
+}
+
+fn sha256_file(path: &Path) -> Option<String> {
+    let bytes = std::fs::read(path).ok()?;
+    Some(hex(&Sha256::digest(&bytes)))
+}
+
+fn fingerprint<'a>(lines: impl Iterator<Item = (&'a String, &'a String)>) -> String {
+    let mut h = Sha256::new();
+    for (k, v) in lines {
+        h.update(k.as_bytes());
+        h.update(b"\t");
+        h.update(v.as_bytes());
+        h.update(b"\n");
+    }
+    hex(&h.finalize())
+}
+
+/// A web's share of the measurements: its own rows, the rollers' and the catalogs.
+fn web_view(m: &Measurements, web: &str, rollers: &BTreeSet<String>) -> Measurements {
+    let keep = |id: &str| id == web || rollers.contains(id);
+    let mut v = m.clone();
+    v.samples.retain(|s| keep(&s.surface_id));
+    v.locations.retain(|s| keep(&s.surface_id));
+    v.surfaces.retain(|s| keep(&s.surface_id));
+    v.compliance.retain(|c| c.web_id == web);
+    v.friction.retain(|f| f.web_id == web);
+    v.traction.retain(|t| t.web_id == web);
+    v.rejects.clear();
+    v
+}
+
+/// Per-web studies, concatenated in the order given.
+fn concat_studies(parts: Vec<Study>) -> Study {
+    let mut s = Study::default();
+    for p in parts {
+        s.engagement.extend(p.engagement);
+        s.fits.extend(p.fits);
+        s.sensitivity.extend(p.sensitivity);
+        s.surface.extend(p.surface);
+        s.predictions.extend(p.predictions);
+        s.loss_speeds.extend(p.loss_speeds);
+        s.solves += p.solves;
+        s.failed_solves += p.failed_solves;
+    }
+    s
+}
+
+/// What one computation produced.
+struct Computed {
+    tables: Vec<Table>,
+    solves: usize,
+    failed_solves: usize,
+}
+
+/// Run the stages for the units in `recompute` and merge with `prev` (the previous
+/// generation's folder; None: a full run).
+#[allow(clippy::too_many_arguments)]
+fn compute(
+    req: &RunRequest,
+    files: &[(PathBuf, FileRole)],
+    hashes: &BTreeMap<String, String>,
+    rollers: &BTreeSet<String>,
+    recompute: &BTreeSet<String>,
+    prev: Option<&Path>,
+    progress: &Progress,
+) -> Result<Computed, RunError> {
+    let root = &req.dataset;
+    let subset: Vec<(PathBuf, FileRole)> = files
+        .iter()
+        .filter(|(_, r)| recompute.contains(&unit_of_role(r)))
+        .cloned()
+        .collect();
+    let bar = progress.stage("measure", None, "");
+    bar.message(format!("{} files", subset.len()));
+    let opts = crate::stats::roughness::FeatureOptions::default();
+    let mut m = measure_files(root, subset.clone(), &opts)
+        .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))?;
+    // Provenance names every input of the dataset, not only those read this time.
+    let read = std::mem::take(&mut m.inputs);
+    m.inputs = hashes.clone();
+    m.inputs.extend(read);
+    bar.finish(&format!(
+        "{} files read, {} height maps, {} traction points",
+        subset.len(),
+        m.samples.len(),
+        m.traction.len()
+    ));
+    let mut tables = crate::pipeline::ingest::tables(&m);
+    let (mut solves, mut failed_solves) = (0, 0);
+    if req.stages.contains(&StageId::Fit) {
+        let cfg = req.pipeline.study();
+        let mut webs: Vec<String> = m
+            .webs
+            .iter()
+            .map(|w| w.web_id.clone())
+            .filter(|w| recompute.contains(w))
+            .collect();
+        webs.sort_by(|a, b| natural_cmp(a, b));
+        webs.dedup();
+        let bar = progress.stage("fit", Some(webs.len() as u64), "webs");
+        let parts: Vec<Study> = webs
+            .par_iter()
+            .map(|w| {
+                let s = crate::fit::study::run(&web_view(&m, w, rollers), &cfg);
+                bar.inc();
+                s
+            })
+            .collect();
+        let study = concat_studies(parts);
+        bar.finish(&format!(
+            "{} webs fitted, {} solves ({} failed)",
+            study.fits.len(),
+            study.solves,
+            study.failed_solves
+        ));
+        solves = study.solves;
+        failed_solves = study.failed_solves;
+        tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg));
+    }
+    test_hold("computed");
+    let unit_of = |key: &'static str| -> Box<dyn Fn(&str) -> String> {
+        if key == "file" {
+            Box::new(unit_of_path)
+        } else {
+            Box::new(|s: &str| s.to_string())
+        }
+    };
+    let mut merged = Vec::new();
+    for t in &tables {
+        let key = unit_column(t).ok_or_else(|| MergeError::NoUnit {
+            table: t.name.clone(),
+        })?;
+        let p = prev.map(|d| d.join(format!("{}.parquet", t.name)));
+        merged.push(merge(t, p.as_deref(), recompute, &*unit_of(key))?);
+    }
+    Ok(Computed {
+        tables: merged,
+        solves,
+        failed_solves,
+    })
+}
+
+fn executable_sha256() -> String {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| sha256_file(&p))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Rows per unit of each table.
+fn rows_per_unit(tables: &[Table]) -> BTreeMap<String, BTreeMap<String, usize>> {
+    let mut out: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+    for t in tables {
+        let Some(key) = unit_column(t) else { continue };
+        if let Some(ColumnData::Str(v)) = t.columns.iter().find(|c| c.name == key).map(|c| &c.data)
+        {
+            for s in v {
+                let s = s.as_deref().unwrap_or("");
+                let u = if key == "file" {
+                    unit_of_path(s)
+                } else {
+                    s.to_string()
+                };
+                *out.entry(u).or_default().entry(t.name.clone()).or_default() += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Run the stages and publish. See the module doc for what is recomputed.
+pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError> {
+    let t0 = Instant::now();
+    let started_unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    check_dataset(&req.dataset)?;
+    // The output folder before any work: a file there, no write permission or another
+    // run holding it ends the run here.
+    let out = OutDir::open(&req.out)?;
+    let cleaned = out.clean_stale(None)?;
+    let mut gen = out.begin()?;
+    let files = scan_dataset(&req.dataset)?;
+    let root = &req.dataset;
+    let bar = progress.stage("hash", Some(files.len() as u64), "files");
+    let (hashed, exe) = rayon::join(
+        || {
+            files
+                .par_iter()
+                .map(|(p, _)| {
+                    let h = sha256_file(p).unwrap_or_else(|| "unreadable".into());
+                    bar.inc();
+                    (relative(root, p), h)
+                })
+                .collect::<Vec<_>>()
+        },
+        executable_sha256,
+    );
+    bar.finish(&format!("{} inputs", files.len()));
+    let hashes: BTreeMap<String, String> = hashed.into_iter().collect();
+    test_hold("hashed");
+    // Units and fingerprints.
+    let rollers: BTreeSet<String> = files
+        .iter()
+        .find(|(_, r)| *r == FileRole::RollerCatalog)
+        .and_then(|(p, _)| crate::ingest::read_rollers(p).ok())
+        .map(|v| v.into_iter().map(|r| r.roller_id).collect())
+        .unwrap_or_default();
+    let mut unit_files: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
+    let mut shared: BTreeMap<String, String> = BTreeMap::new();
+    let mut units_of_file: BTreeMap<String, String> = BTreeMap::new();
+    for (p, role) in &files {
+        let rel = relative(root, p);
+        let h = hashes.get(&rel).cloned().unwrap_or_default();
+        let u = unit_of_role(role);
+        if matches!(role, FileRole::WebCatalog | FileRole::RollerCatalog) || rollers.contains(&u) {
+            shared.insert(rel.clone(), h.clone());
+        }
+        unit_files
+            .entry(u.clone())
+            .or_default()
+            .insert(rel.clone(), h);
+        units_of_file.insert(rel, u);
+    }
+    unit_files.entry(String::new()).or_default();
+    let stage_names: Vec<String> = req.stages.iter().map(|s| s.name().to_string()).collect();
+    let settings = req.pipeline.effective_sha256();
+    let mut head: BTreeMap<String, String> = BTreeMap::new();
+    head.insert("program.version".into(), env!("CARGO_PKG_VERSION").into());
+    head.insert("program.executable_sha256".into(), exe.clone());
+    head.insert("pipeline.settings_sha256".into(), settings.clone());
+    head.insert("stages".into(), stage_names.join(","));
+    let shared_fp = fingerprint(head.iter().chain(shared.iter()));
+    let unit_fp: BTreeMap<String, String> = unit_files
+        .iter()
+        .map(|(u, f)| (u.clone(), fingerprint(f.iter())))
+        .collect();
+    // What to recompute.
+    let prev = out
+        .current()
+        .and_then(|d| Manifest::read(&d.join(MANIFEST)).map(|m| (d, m)));
+    let prev_complete = prev
+        .as_ref()
+        .filter(|(d, m)| m.tables.values().all(|t| d.join(&t.file).is_file()));
+    let all_units: BTreeSet<String> = unit_fp
+        .keys()
+        .cloned()
+        .chain(prev.iter().flat_map(|(_, m)| m.units.keys().cloned()))
+        .collect();
+    let dataset_wide = req.stages.iter().any(|s| s.scope() == Scope::Dataset);
+    let (full_reason, changed): (Option<String>, BTreeSet<String>) = match prev_complete {
+        _ if req.full => (Some("--full".into()), BTreeSet::new()),
+        None => (
+            Some(if prev.is_some() {
+                "the current tables are incomplete".into()
+            } else {
+                "no earlier results in this folder".into()
+            }),
+            BTreeSet::new(),
+        ),
+        Some((_, m)) => {
+            let why = if m.program.executable_sha256 != exe
+                || m.program.version != env!("CARGO_PKG_VERSION")
+            {
+                Some("the program changed".to_string())
+            } else if m.pipeline.settings_sha256 != settings {
+                Some("the pipeline settings changed".into())
+            } else if m.stages != stage_names {
+                Some("the stages changed".into())
+            } else if m.shared_fingerprint != shared_fp {
+                Some("a catalog or the roller's maps changed".into())
+            } else {
+                None
+            };
+            let changed: BTreeSet<String> = all_units
+                .iter()
+                .filter(|u| m.units.get(*u).map(|x| &x.fingerprint) != unit_fp.get(*u))
+                .cloned()
+                .collect();
+            match why {
+                None if changed.is_empty() => {
+                    drop(gen);
+                    let (dir, m) = prev.expect("checked");
+                    return Ok(RunOutcome {
+                        nothing_to_do: true,
+                        generation: m.generation,
+                        dir,
+                        tables: Vec::new(),
+                        inputs: files.len(),
+                        full: false,
+                        reason: "nothing new".into(),
+                        recomputed: Vec::new(),
+                        reused: m.units.keys().filter(|u| !u.is_empty()).cloned().collect(),
+                        solves: 0,
+                        failed_solves: 0,
+                        cleaned,
+                        wall_s: t0.elapsed().as_secs_f64(),
+                        problems: m.run.problems,
+                    });
+                }
+                None if dataset_wide => (
+                    Some("a dataset-wide stage needs every web".into()),
+                    BTreeSet::new(),
+                ),
+                why => (why, changed),
+            }
+        }
+    };
+    let partial = |changed: &BTreeSet<String>| -> BTreeSet<String> {
+        let mut r = changed.clone();
+        r.extend(rollers.iter().cloned());
+        r.insert(String::new());
+        r
+    };
+    let (mut full, mut reason) = match &full_reason {
+        Some(r) => (true, r.clone()),
+        None => (
+            false,
+            format!(
+                "files changed in {}",
+                changed
+                    .iter()
+                    .map(|u| if u.is_empty() { "(dataset)" } else { u })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ),
+    };
+    let mut recompute = if full {
+        all_units.clone()
+    } else {
+        partial(&changed)
+    };
+    let prev_dir = prev_complete.map(|(d, _)| d.clone());
+    let computed = match compute(
+        req,
+        &files,
+        &hashes,
+        &rollers,
+        &recompute,
+        if full { None } else { prev_dir.as_deref() },
+        progress,
+    ) {
+        Ok(c) => c,
+        Err(RunError::Merge(e)) if !full => {
+            full = true;
+            reason = format!("earlier tables not reusable ({e})");
+            recompute = all_units.clone();
+            compute(req, &files, &hashes, &rollers, &recompute, None, progress)?
+        }
+        Err(e) => return Err(e),
+    };
+    // Write the generation.
+    let bar = progress.stage("write", Some(computed.tables.len() as u64 + 1), "files");
+    for (k, t) in computed.tables.iter().enumerate() {
+        gen.write_table(t)?;
+        bar.inc();
+        test_hold(&format!("table-{}", k + 1));
+    }
+    let rows = rows_per_unit(&computed.tables);
+    let prev_units = prev
+        .as_ref()
+        .map(|(_, m)| m.units.clone())
+        .unwrap_or_default();
+    let mut units = BTreeMap::new();
+    let mut reused = Vec::new();
+    let mut recomputed = Vec::new();
+    for (u, fp) in &unit_fp {
+        let again = recompute.contains(u);
+        let computed_in = if again {
+            gen.number
+        } else {
+            prev_units.get(u).map_or(gen.number, |x| x.computed_in)
+        };
+        if !u.is_empty() {
+            if again {
+                recomputed.push(u.clone());
+            } else {
+                reused.push(u.clone());
+            }
+        }
+        units.insert(
+            u.clone(),
+            manifest::Unit {
+                fingerprint: fp.clone(),
+                files: unit_files.get(u).map_or(0, |f| f.len()),
+                computed_in,
+                rows: rows.get(u).cloned().unwrap_or_default(),
+            },
+        );
+    }
+    recomputed.sort_by(|a, b| natural_cmp(a, b));
+    reused.sort_by(|a, b| natural_cmp(a, b));
+    let every: Vec<String> = {
+        let mut v: Vec<String> = unit_fp.keys().filter(|u| !u.is_empty()).cloned().collect();
+        v.sort_by(|a, b| natural_cmp(a, b));
+        v
+    };
+    let inputs = hashes
+        .iter()
+        .map(|(rel, h)| {
+            let u = units_of_file.get(rel).cloned().unwrap_or_default();
+            let feeds = if shared.contains_key(rel) {
+                every.clone()
+            } else if u.is_empty() {
+                Vec::new()
+            } else {
+                vec![u.clone()]
+            };
+            (
+                rel.clone(),
+                manifest::Input {
+                    sha256: h.clone(),
+                    unit: u,
+                    feeds,
+                },
+            )
+        })
+        .collect();
+    let tables = computed
+        .tables
+        .iter()
+        .map(|t| {
+            (
+                t.name.clone(),
+                manifest::TableInfo {
+                    file: format!("{}.parquet", t.name),
+                    rows: t.columns.first().map_or(0, |c| column_len(&c.data)),
+                    unit_column: unit_column(t).unwrap_or("").to_string(),
+                },
+            )
+        })
+        .collect();
+    let manifest = Manifest {
+        format: manifest::FORMAT,
+        generation: gen.number,
+        program: manifest::Program {
+            version: env!("CARGO_PKG_VERSION").into(),
+            executable_sha256: exe,
+        },
+        pipeline: manifest::PipelineInfo {
+            file: req.pipeline.path.as_ref().map(|p| p.display().to_string()),
+            file_sha256: req.pipeline.file_sha256.clone(),
+            settings_sha256: settings,
+        },
+        stages: stage_names,
+        dataset: req.dataset.display().to_string(),
+        shared_fingerprint: shared_fp,
+        inputs,
+        units,
+        tables,
+        run: manifest::RunInfo {
+            started_unix_s,
+            wall_s: t0.elapsed().as_secs_f64(),
+            jobs: req.jobs,
+            full,
+            reason: reason.clone(),
+            recomputed: recomputed.clone(),
+            reused: reused.clone(),
+            problems: problems(&computed.tables),
+        },
+    };
+    let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
+    gen.write_file(MANIFEST, text.as_bytes())?;
+    bar.inc();
+    test_hold("manifest");
+    let number = gen.number;
+    let dir = out.publish(gen)?;
+    bar.finish(&format!(
+        "{} tables and the manifest in {}",
+        computed.tables.len(),
+        out.root()
+            .join(crate::output::generation::CURRENT)
+            .display()
+    ));
+    Ok(RunOutcome {
+        nothing_to_do: false,
+        generation: number,
+        dir,
+        tables: computed.tables,
+        inputs: files.len(),
+        full,
+        reason,
+        recomputed,
+        reused,
+        solves: computed.solves,
+        failed_solves: computed.failed_solves,
+        cleaned,
+        wall_s: t0.elapsed().as_secs_f64(),
+        problems: manifest.run.problems,
+    })
+}
+
+fn column_len(d: &ColumnData) -> usize {
+    match d {
+        ColumnData::F64(v) => v.len(),
+        ColumnData::I64(v) => v.len(),
+        ColumnData::Bool(v) => v.len(),
+        ColumnData::Str(v) => v.len(),
+    }
+}
+
+/// A column of a table by name.
+pub fn column<'a>(tables: &'a [Table], table: &str, col: &str) -> Option<&'a ColumnData> {
+    tables
+        .iter()
+        .find(|t| t.name == table)?
+        .columns
+        .iter()
+        .find(|c| c.name == col)
+        .map(|c| &c.data)
+}
+
+/// Rows of a table as JSON objects keyed by column name (the table's names and units).
+pub fn rows_json(t: &Table) -> Vec<serde_json::Value> {
+    let n = t.columns.first().map_or(0, |c| column_len(&c.data));
+    (0..n)
+        .map(|i| {
+            let mut o = serde_json::Map::new();
+            for c in &t.columns {
+                let v = match &c.data {
+                    ColumnData::F64(v) => v[i].map_or(serde_json::Value::Null, |x| x.into()),
+                    ColumnData::I64(v) => v[i].map_or(serde_json::Value::Null, |x| x.into()),
+                    ColumnData::Bool(v) => v[i].map_or(serde_json::Value::Null, |x| x.into()),
+                    ColumnData::Str(v) => v[i]
+                        .clone()
+                        .map_or(serde_json::Value::Null, serde_json::Value::String),
+                };
+                o.insert(c.name.clone(), v);
+            }
+            serde_json::Value::Object(o)
+        })
+        .collect()
+}
