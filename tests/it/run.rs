@@ -440,7 +440,13 @@ fn full_disk_tmpfs_leaves_the_previous_set() {
             .is_ok_and(|s| s.success())
     };
     if !mount("size=16m") {
-        eprintln!("full_disk_tmpfs: cannot mount a tmpfs here (not root?): covered by the RLIMIT_FSIZE test only");
+        // Only a user who may not mount gets past this; as root (CI) it is a failure.
+        let root = Command::new("id")
+            .arg("-u")
+            .output()
+            .is_ok_and(|o| o.stdout.trim_ascii() == b"0");
+        assert!(!root, "running as root but cannot mount a tmpfs");
+        eprintln!("full_disk_tmpfs: not root, cannot mount a tmpfs: covered by the RLIMIT_FSIZE test only");
         return;
     }
     struct Unmount(PathBuf);
