@@ -6,5 +6,8 @@ pub mod dataset;
 pub mod fit;
 pub mod ingest;
 pub mod inspect;
+pub mod manifest;
 pub mod profiles;
+pub mod progress;
+pub mod run;
 pub mod tables;

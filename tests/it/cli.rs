@@ -203,20 +203,22 @@ fn fit_writes_every_table_and_prints_the_fits() {
         .output()
         .unwrap();
     assert!(st.status.success());
-    let mut names: Vec<_> = std::fs::read_dir(&out)
+    // The published set: 16 tables, the report, the validation text and the manifest.
+    let current = out.join("current");
+    let mut names: Vec<_> = std::fs::read_dir(&current)
         .unwrap()
         .map(|e| e.unwrap().file_name())
+        .filter(|n| n != "manifest.json") // records the thread count
         .collect();
     names.sort();
-    // 16 tables, the report and the validation text.
     assert_eq!(names.len(), 18, "{names:?}");
     assert!(std::fs::read_to_string(out.join("report.html"))
         .unwrap()
         .contains("<section id=\"contours\">"));
     for n in &names {
         let (a, b) = (
-            std::fs::read(out.join(n)).unwrap(),
-            std::fs::read(out1.join(n)).unwrap(),
+            std::fs::read(current.join(n)).unwrap(),
+            std::fs::read(out1.join("current").join(n)).unwrap(),
         );
         assert!(a == b, "{n:?} differs between --jobs 2 and --jobs 1");
     }

@@ -1,4 +1,5 @@
-//! Integration tests: physics against the paper and closed forms, and the CLI.
+//! Integration tests: physics against the paper and closed forms, the CLI, and `run`
+//! (incremental, atomic, killed, full disk).
 
 mod cli;
 mod common;
@@ -8,4 +9,5 @@ mod fit;
 mod ingest;
 mod physics;
 mod report;
+mod run;
 mod tables;
