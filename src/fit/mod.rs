@@ -74,6 +74,16 @@ pub struct Evaluator<'a> {
 }
 
 impl<'a> Evaluator<'a> {
+    /// Factorisations so far (coupled, quiescent), by kind: Newton iterations of each.
+    pub fn factor_counts(
+        &self,
+    ) -> Option<(
+        crate::physics::banded::FactorCounts,
+        crate::physics::banded::FactorCounts,
+    )> {
+        self.sim.as_ref().map(|s| s.factor_counts())
+    }
+
     pub fn new(problem: &'a WebProblem) -> Self {
         Self {
             problem,

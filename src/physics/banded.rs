@@ -224,7 +224,16 @@ impl BandMatrix {
         refill: impl FnOnce(&mut BandMatrix),
     ) -> Result<(), BandedError> {
         if !self.force_pivoting {
-            self.compute_row_scale();
+            if self.symmetric && self.kl == self.ku {
+                // For LDLᵀ the scale of a pivot is its original diagonal (d_j ≤ a_jj for a
+                // positive definite matrix; d_j ≪ a_jj is cancellation).
+                let kv = self.kl + self.ku;
+                for j in 0..self.n {
+                    self.row_scale[j] = self.data[j * self.ld + kv].abs();
+                }
+            } else {
+                self.compute_row_scale();
+            }
             let ok = if self.symmetric && self.kl == self.ku {
                 factor_ldlt(self.n, self.kl, self.ld, &mut self.data, &self.row_scale)
             } else {

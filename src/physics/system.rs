@@ -535,46 +535,47 @@ impl BandedSystem for QuiescentSystem<'_> {
                 }
             }
         }
+        // Fields sliced to their exact lengths once; the load per node precomputed.
+        let x = &x[..n];
+        let r = &mut r[..n];
+        let (bend, mu, tension) = (&c.bend_stencil[..n], &c.membrane_unit[..n - 1], &self.tension[..n - 1]);
+        let (delta, vol, frac, tn) = (&g.delta[..n], &c.vol_weight[..n], &g.wrap_fraction[..n], &self.tension_node[..n]);
+        let contact = c.contact;
+        let inv_patm = 1.0 / patm;
+        let inv_r = 1.0 / c.radius;
         for i in 1..n - 1 {
-            let bs = &c.bend_stencil[i];
-            let cl = -self.tension[i - 1] * c.membrane_unit[i - 1];
-            let cr = -self.tension[i] * c.membrane_unit[i];
-            let mut res = 0.0;
-            for k in 0..5 {
-                let m = i + k;
-                if m >= 2 && m - 2 < n {
-                    res += bs[k] * x[m - 2];
-                }
-            }
-            // End columns dropped for symmetry (x = 0 there).
+            let bs = &bend[i];
+            let cl = -tension[i - 1] * mu[i - 1];
+            let cr = -tension[i] * mu[i];
+            // Neighbours two away; the end columns are dropped for symmetry (x = 0 there).
+            let xm2 = if i >= 2 { x[i - 2] } else { 0.0 };
+            let xp2 = if i + 2 < n { x[i + 2] } else { 0.0 };
             let xl = if i > 1 { x[i - 1] } else { 0.0 };
             let xr = if i + 2 < n { x[i + 1] } else { 0.0 };
-            res += cr * (xr - x[i]) - cl * (x[i] - xl);
-            let h = (x[i] + g.delta[i] / W_SCALE) * W_SCALE;
-            let (pc, dpc) = c.contact.pressure(h);
-            let v = c.vol_weight[i];
-            res += v
-                * ((self.tension_node[i] - self.centrifugal) / c.radius * g.wrap_fraction[i] - pc)
-                / patm;
-            r[i] = res;
+            let xi = x[i];
+            let h = xi * W_SCALE + delta[i];
+            let (pc, dpc) = contact.pressure(h);
+            let v = vol[i];
+            r[i] = bs[0] * xm2 + bs[1] * xl + bs[2] * xi + bs[3] * xr + bs[4] * xp2
+                + cr * (xr - xi)
+                - cl * (xi - xl)
+                + v * ((tn[i] - self.centrifugal) * inv_r * frac[i] - pc) * inv_patm;
             if let Some(j) = jac.as_deref_mut() {
-                let mut e = [
+                let e = [
                     bs[0],
-                    bs[1] + cl,
-                    bs[2] - cl - cr - v * dpc * W_SCALE / patm,
-                    bs[3] + cr,
+                    if i == 1 { 0.0 } else { bs[1] + cl },
+                    bs[2] - cl - cr - v * dpc * W_SCALE * inv_patm,
+                    if i + 2 == n { 0.0 } else { bs[3] + cr },
                     bs[4],
                 ];
-                if i == 1 {
-                    e[1] = 0.0;
-                }
-                if i + 2 == n {
-                    e[3] = 0.0;
-                }
-                let lo = i.saturating_sub(2);
-                let hi = (i + 2).min(n - 1);
-                for col in lo..=hi {
-                    j.set(i, col, e[col + 2 - i]);
+                if i >= 2 && i + 2 < n {
+                    j.set_band_row::<2, 2>(i, &e);
+                } else {
+                    let lo = i.saturating_sub(2);
+                    let hi = (i + 2).min(n - 1);
+                    for col in lo..=hi {
+                        j.set(i, col, e[col + 2 - i]);
+                    }
                 }
             }
         }
