@@ -5,7 +5,9 @@ use std::io::Write;
 
 use serde_json::json;
 
-use crate::cli::{Cli, Command, FitArgs, IngestArgs, InspectArgs, SimulateArgs, SynthCommand};
+use crate::cli::{
+    Cli, Command, DiagnoseArgs, FitArgs, IngestArgs, InspectArgs, SimulateArgs, SynthCommand,
+};
 use crate::config::case::{check_speeds, load_case};
 use crate::error::Error;
 use crate::output::parquet::write_atomic;
@@ -17,6 +19,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Simulate(args) => simulate(&args),
         Command::Ingest(args) => ingest(&args),
         Command::Fit(args) => fit(&args),
+        Command::Diagnose(args) => diagnose(&args),
         Command::Inspect(args) => inspect(&args),
         Command::Synth(cmd) => synth(&cmd),
     }
@@ -106,6 +109,51 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
     report_rejects(&m)
 }
 
+fn diagnose(args: &DiagnoseArgs) -> Result<(), Error> {
+    if !args.dataset.is_dir() {
+        return Err(Error::Usage(format!(
+            "{}: not a dataset folder",
+            args.dataset.display()
+        )));
+    }
+    let cfg = match &args.config {
+        Some(p) => load_study_config(p)?,
+        None => crate::fit::study::StudyConfig::default(),
+    };
+    let opts = crate::stats::roughness::FeatureOptions::default();
+    let t0 = std::time::Instant::now();
+    let (m, d) = with_jobs(args.jobs, || {
+        let m = crate::pipeline::ingest::measure(&args.dataset, &opts)
+            .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
+        let d = crate::diagnose::run(&m, &cfg)
+            .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
+        Ok::<_, Error>((m, d))
+    })??;
+    if let Some(out) = &args.out {
+        let mut tables = crate::pipeline::ingest::tables(&m);
+        tables.extend(crate::pipeline::diagnose::tables(&m, &d));
+        crate::pipeline::ingest::write_tables(&tables, out)?;
+    }
+    if args.json {
+        for row in crate::pipeline::diagnose::rows_json(&d) {
+            println!("{row}");
+        }
+    } else {
+        for r in &d.rows {
+            println!("{:>10}  {:<16} {}", r.scope, r.cause, r.evidence);
+        }
+    }
+    eprintln!(
+        "webtraction: diagnosed {} webs, {} points: {} solves ({} failed) in {:.1} s",
+        d.webs,
+        d.points,
+        d.solves,
+        d.failed_solves,
+        t0.elapsed().as_secs_f64()
+    );
+    report_rejects(&m)
+}
+
 fn ingest(args: &IngestArgs) -> Result<(), Error> {
     if !args.dataset.is_dir() {
         return Err(Error::Usage(format!(
@@ -181,6 +229,47 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                 s.files,
                 s.bytes,
                 out.display()
+            );
+        }
+        SynthCommand::Dataset {
+            out,
+            seed,
+            effect,
+            strength,
+            webs,
+            points,
+        } => {
+            let Some(e) = crate::synth::design::Effect::parse(effect, *strength) else {
+                return Err(Error::Usage(format!(
+                    "--effect {effect:?}: expected none, friction-load, air-temperature or humidity"
+                )));
+            };
+            if !(1..=5).contains(webs) || !(3..=30).contains(points) {
+                return Err(Error::Usage(
+                    "--webs must lie in 1..=5 and --points in 3..=30".into(),
+                ));
+            }
+            let design = crate::synth::design::Design {
+                webs: *webs,
+                points: vec![*points],
+                seed: *seed,
+                effect: e,
+            };
+            let s = crate::synth::design::build_designed_dataset(out, &design)
+                .map_err(|e| io(out, e))?;
+            println!(
+                "{}",
+                json!({
+                    "files": s.files,
+                    "effect": effect,
+                    "strength": strength,
+                    "effect_rms_over_sigma": s.effect_rms_over_sigma,
+                    "failed_points": s.failed_points,
+                    "webs": s.webs.iter().map(|w| json!({
+                        "web_id": w.web_id, "alpha_m": w.alpha, "beta_Pa": w.beta,
+                        "mu0": w.mu0, "thickness_m": w.thickness,
+                    })).collect::<Vec<_>>(),
+                })
             );
         }
         SynthCommand::Compression {

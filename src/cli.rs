@@ -24,6 +24,9 @@ pub enum Command {
     Ingest(IngestArgs),
     /// Measure a dataset, then fit the contact parameters (α, β) per web and predict.
     Fit(FitArgs),
+    /// Measure a dataset, fit the baseline, and diagnose what it gets wrong: residuals,
+    /// the catalogue of extensions compared out of sample, the cause named.
+    Diagnose(DiagnoseArgs),
     /// Show what files are and what they reduce to.
     Inspect(InspectArgs),
     /// Write synthetic lab files from target summary values (deterministic from a seed).
@@ -56,6 +59,23 @@ pub struct FitArgs {
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Also print the contact_fits rows as JSON lines.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct DiagnoseArgs {
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Output folder for the Parquet tables (default: no tables written).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Pipeline file with [fit] and [diagnose] tables.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Print one JSON object per diagnosis row.
     #[arg(long)]
     pub json: bool,
 }
@@ -95,6 +115,25 @@ pub enum SynthCommand {
         out: PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+    /// A whole designed dataset (catalogs, friction strips, traction logs) with a hidden
+    /// effect at a known strength, from a seed; prints a JSON summary.
+    Dataset {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// none, friction-load (strength = n), air-temperature (strength = span in C),
+        /// humidity (strength = relative change of mu0 per 10 % RH).
+        #[arg(long, default_value = "none")]
+        effect: String,
+        #[arg(long, default_value_t = 0.0)]
+        strength: f64,
+        #[arg(long, default_value_t = 3)]
+        webs: usize,
+        /// Test points per web.
+        #[arg(long, default_value_t = 8)]
+        points: usize,
     },
     /// One low-speed friction log with kinetic coefficient μk (breakaway 0.015 above).
     Friction {

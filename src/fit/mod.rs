@@ -10,12 +10,16 @@
 //! - grid search: a 10 × 10 sweep, then a 10 × 10 sweep one first-sweep step either side
 //!   of the optimum, shifted so that it contains the first optimum itself;
 //! - refinement: Nelder–Mead in (α, ln β) from the grid optimum;
-//! - uncertainty: profile likelihood over every evaluated point with the tester's stated
-//!   95 % confidence ±0.01 as measurement error (σ = 0.01/1.96), Δχ² = 3.84.
+//! - uncertainty: profile likelihood about the best point found, each parameter's axis
+//!   over its whole allowed range with the other minimised (`profile`), with the tester's
+//!   stated 95 % confidence ±0.01 as measurement error (σ = 0.01/1.96), Δχ² = 3.84;
+//! - `lm`: bounded Levenberg–Marquardt with finite-difference Jacobians (the diagnosis).
 //!
 //! Solver failures are counted per evaluation; an evaluation with a failed point has no
 //! ε² (it is never treated as a bad fit).
 
+pub mod lm;
+pub mod profile;
 pub mod study;
 
 use crate::physics::{Case, Continuation, Parabolic, Simulator, TensionRule};

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 use serde::Deserialize;
 
+use super::profile::{interval, profile, ProfilePoint};
 use super::{
     argmin, linspace, nelder_mead, profile_interval, refined_axis, Evaluation, Evaluator,
     TractionDatum, WebProblem,
@@ -19,6 +20,9 @@ use crate::physics::{
 use crate::pipeline::ingest::Measurements;
 use crate::stats::logs::{engagement_height, select_rule, CompositeRule};
 use crate::stats::summary::t975;
+
+/// Values on each profile axis (α linear, β logarithmic, over the whole allowed range).
+pub const PROFILE_POINTS: usize = 17;
 
 /// `[fit]` and `[predict]` of a pipeline file (defaults: the paper's protocol).
 #[derive(Debug, Clone, Deserialize)]
@@ -38,6 +42,8 @@ pub struct FitConfig {
     /// Refine the grid optimum with Nelder–Mead.
     pub refine: bool,
     pub grid_spacing_um: f64,
+    /// Profile intervals about the best point (off: no intervals, e.g. inside `diagnose`).
+    pub profiles: bool,
 }
 
 impl Default for FitConfig {
@@ -52,6 +58,7 @@ impl Default for FitConfig {
             measurement_ci95: 0.01,
             refine: true,
             grid_spacing_um: 50.0,
+            profiles: true,
         }
     }
 }
@@ -78,6 +85,7 @@ impl Default for PredictConfig {
 pub struct StudyConfig {
     pub fit: FitConfig,
     pub predict: PredictConfig,
+    pub diagnose: crate::diagnose::DiagnoseConfig,
 }
 
 /// Table 5 row.
@@ -151,6 +159,13 @@ pub struct WebFit {
     pub second: Option<Optimum>,
     pub refined: Option<Optimum>,
     pub refine_evaluations: usize,
+    /// The lowest error found anywhere (refinement or profiles): the point the intervals
+    /// are about.
+    pub best: Option<Optimum>,
+    /// Profiles over the whole allowed range about `best` (paper's μ0 only; empty for the
+    /// sensitivity fits, whose intervals come from their grid points).
+    pub profile_alpha: Vec<ProfilePoint>,
+    pub profile_beta: Vec<ProfilePoint>,
     pub alpha_ci: (Option<f64>, Option<f64>),
     pub beta_ci: (Option<f64>, Option<f64>),
     /// The same intervals with Δχ² scaled by the Birge ratio max(1, χ²_min/dof): where
@@ -435,6 +450,9 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
                 second,
                 refined: None,
                 refine_evaluations: 0,
+                best: None,
+                profile_alpha: Vec::new(),
+                profile_beta: Vec::new(),
                 alpha_ci: (None, None),
                 beta_ci: (None, None),
                 alpha_ci_scaled: (None, None),
@@ -501,6 +519,65 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
             fits[k].failed_solves += e.failures;
         }
     }
+    // Honest intervals for the paper's μ0: profiles about the best point found, each over
+    // the whole allowed range (one work unit per web and parameter).
+    let profile_jobs: Vec<(usize, usize, u8)> = targets
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.3 && fc.profiles)
+        .flat_map(|(k, t)| [(k, t.0, 0u8), (k, t.0, 1u8)])
+        .collect();
+    let alpha_axis = linspace(alo, ahi, PROFILE_POINTS);
+    let beta_axis: Vec<f64> = linspace(blo.ln(), bhi.ln(), PROFILE_POINTS)
+        .into_iter()
+        .map(f64::exp)
+        .collect();
+    let profiles: Vec<(usize, u8, Vec<ProfilePoint>, usize, usize)> = profile_jobs
+        .par_iter()
+        .filter_map(|&(k, w, which)| {
+            let best = fits[k].refined.or(fits[k].second)?;
+            let p = &problems[w];
+            let mu0 = fits[k].mu0;
+            let mut ev = Evaluator::new(p);
+            let (mut solves, mut failed) = (0usize, 0usize);
+            let mut chi2 = |a: f64, b: f64| {
+                let e = ev.eval(a, b);
+                solves += e.ratios.len();
+                failed += e.failures;
+                e.error2(&p.points, mu0).map(|v| v / (sigma * sigma))
+            };
+            let c_best = best.error2 / (sigma * sigma);
+            let pts = if which == 0 {
+                profile(
+                    &mut chi2,
+                    (best.alpha, best.beta, c_best),
+                    &alpha_axis,
+                    (blo, bhi),
+                    true,
+                )
+            } else {
+                let mut swapped = |b: f64, a: f64| chi2(a, b);
+                profile(
+                    &mut swapped,
+                    (best.beta, best.alpha, c_best),
+                    &beta_axis,
+                    (alo, ahi),
+                    false,
+                )
+            };
+            Some((k, which, pts, solves, failed))
+        })
+        .collect();
+    for (k, which, pts, solves, failed) in profiles {
+        extra_solves.0 += solves;
+        extra_solves.1 += failed;
+        fits[k].failed_solves += failed;
+        if which == 0 {
+            fits[k].profile_alpha = pts;
+        } else {
+            fits[k].profile_beta = pts;
+        }
+    }
     for (k, fit) in fits.iter_mut().enumerate() {
         let (w, mu0) = (targets[k].0, targets[k].1);
         let p = &problems[w];
@@ -547,6 +624,41 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         fit.beta_ci = (blo_ci, bhi_ci);
         fit.alpha_profile_rise = arise;
         fit.beta_profile_rise = brise;
+        if !fit.profile_alpha.is_empty() && !fit.profile_beta.is_empty() {
+            // The profiles about the best point replace the grid-point intervals.
+            let all = fit.profile_alpha.iter().chain(&fit.profile_beta);
+            let (mut best_c, mut best_ab) = (f64::INFINITY, (f64::NAN, f64::NAN));
+            for q in all {
+                if let Some(c) = q.chi2.filter(|c| *c < best_c) {
+                    best_c = c;
+                    best_ab = if fit.profile_alpha.contains(q) {
+                        (q.value, q.other)
+                    } else {
+                        (q.other, q.value)
+                    };
+                }
+            }
+            fit.chi2_min = Some(best_c);
+            fit.best = Some(Optimum {
+                alpha: best_ab.0,
+                beta: best_ab.1,
+                error2: best_c * sigma * sigma,
+            });
+            fit.birge_ratio = (best_c / dof).max(1.0);
+            let (a0, a1, ar) = interval(&fit.profile_alpha, 3.84);
+            let (b0, b1, br) = interval(&fit.profile_beta, 3.84);
+            fit.alpha_ci = (a0, a1);
+            fit.beta_ci = (b0, b1);
+            fit.alpha_profile_rise = ar;
+            fit.beta_profile_rise = br;
+            let scaled = 3.84 * fit.birge_ratio;
+            let (a0, a1, _) = interval(&fit.profile_alpha, scaled);
+            let (b0, b1, _) = interval(&fit.profile_beta, scaled);
+            fit.alpha_ci_scaled = (a0, a1);
+            fit.beta_ci_scaled = (b0, b1);
+        } else {
+            fit.best = fit.refined.or(fit.second);
+        }
         // Error surfaces (Fig. 4): both sweeps at this μ0.
         let mut add = |sweep: u8, aa: &[f64], bb: &[f64]| {
             for &a in aa {

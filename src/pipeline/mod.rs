@@ -3,6 +3,7 @@
 //! written, so outputs do not depend on thread timing.
 
 pub mod dataset;
+pub mod diagnose;
 pub mod fit;
 pub mod ingest;
 pub mod inspect;

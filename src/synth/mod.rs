@@ -19,6 +19,7 @@
 //! - traction: three ramps per point with μd scattered by 0.002 (zero mean), load-cell
 //!   noise 0.03 N, speed noise 2·10⁻⁶ in slip, torque sensor noise 0.5 %.
 
+pub mod design;
 pub mod writers;
 
 use std::path::Path;
@@ -236,6 +237,42 @@ pub fn friction_log(rng: &mut Rng, web_id: &str, strip_id: &str, mu_k: f64) -> S
     s
 }
 
+/// Header values of a traction-tester log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TractionHeader {
+    pub web_id: String,
+    pub roller_id: String,
+    pub test_id: String,
+    pub date: String,
+    pub speed: f64,
+    /// Exit-tension set point (N/m).
+    pub exit_tension: f64,
+    pub web_width_m: f64,
+    pub temperature_c: f64,
+    pub rh_pct: f64,
+    pub pressure_pa: f64,
+    pub operator: String,
+}
+
+impl TractionHeader {
+    /// The paper's tester: 175 N/m on a 0.75 m web at 21.1 °C, 50 % RH, 101 325 Pa.
+    pub fn paper(web_id: &str, test_id: &str, speed: f64) -> Self {
+        Self {
+            web_id: web_id.into(),
+            roller_id: paper::ROLLER_ID.into(),
+            test_id: test_id.into(),
+            date: "1999-03-01T10:00:00".into(),
+            speed,
+            exit_tension: paper::EXIT_TENSION_N_PER_M,
+            web_width_m: paper::WEB_WIDTH_M,
+            temperature_c: 21.1,
+            rh_pct: 50.0,
+            pressure_pa: 101_325.0,
+            operator: "synth".into(),
+        }
+    }
+}
+
 /// A dynamic traction-tester log: `mus` holds the traction limit of each ramp; a ramp
 /// with `None` is stopped before the web slips.
 pub fn traction_log(
@@ -245,16 +282,29 @@ pub fn traction_log(
     speed: f64,
     mus: &[Option<f64>],
 ) -> String {
+    traction_log_with(rng, &TractionHeader::paper(web_id, test_id, speed), mus)
+}
+
+/// A dynamic traction-tester log with the given header values.
+pub fn traction_log_with(rng: &mut Rng, h: &TractionHeader, mus: &[Option<f64>]) -> String {
     let theta = paper::WRAP_ANGLE_DEG.to_radians();
-    let w = paper::WEB_WIDTH_M;
-    let te = paper::EXIT_TENSION_N_PER_M * w;
+    let w = h.web_width_m;
+    let te = h.exit_tension * w;
     let r = paper::ROLLER_RADIUS_M;
     let thr = 3e-4;
+    let speed = h.speed;
     let mut s = format!(
-        "# format = traction-log/1\n# web_id = {web_id}\n# roller_id = {}\n# test_id = {test_id}\n# date = 1999-03-01T10:00:00\n# wrap_angle_deg = {}\n# web_width_m = {w}\n# speed_setpoint_m_per_s = {speed}\n# exit_tension_setpoint_N_per_m = {}\n# ambient_temperature_C = 21.1\n# relative_humidity_pct = 50\n# barometric_pressure_Pa = 101325\n# slip_threshold = {thr}\n# operator = synth\ntime_s,ramp,web_speed_m_per_s,roller_speed_m_per_s,roller_torque_N_m,entry_tension_N,exit_tension_N\n",
-        paper::ROLLER_ID,
+        "# format = traction-log/1\n# web_id = {}\n# roller_id = {}\n# test_id = {}\n# date = {}\n# wrap_angle_deg = {}\n# web_width_m = {w}\n# speed_setpoint_m_per_s = {speed}\n# exit_tension_setpoint_N_per_m = {}\n# ambient_temperature_C = {}\n# relative_humidity_pct = {}\n# barometric_pressure_Pa = {}\n# slip_threshold = {thr}\n# operator = {}\ntime_s,ramp,web_speed_m_per_s,roller_speed_m_per_s,roller_torque_N_m,entry_tension_N,exit_tension_N\n",
+        h.web_id,
+        h.roller_id,
+        h.test_id,
+        h.date,
         paper::WRAP_ANGLE_DEG,
-        paper::EXIT_TENSION_N_PER_M
+        h.exit_tension,
+        h.temperature_c,
+        h.rh_pct,
+        h.pressure_pa,
+        h.operator
     );
     let mut t = 0.0;
     for (k, mu) in mus.iter().enumerate() {

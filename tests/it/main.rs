@@ -3,6 +3,7 @@
 mod cli;
 mod common;
 mod dataset;
+mod diagnose;
 mod fit;
 mod ingest;
 mod physics;

@@ -1,0 +1,128 @@
+//! Power study of the diagnosis (issue 8): the false-positive rate over null seeds, the
+//! detection rate of each hidden effect at its test strength, and the smallest strength at
+//! which each effect is still found 9 times in 10, in units of the point standard
+//! deviation (RMS over the design points of the effect's change in μd, over σ = 0.0051).
+//! Prints a markdown table.
+//!
+//! Run: `cargo run --release --example power -- [--seeds 20] [--scan-seeds 10]
+//! [--effects none,friction-load,humidity,air-temperature] [--no-scan]`.
+
+use webtraction::diagnose;
+use webtraction::fit::study::StudyConfig;
+use webtraction::pipeline::ingest::measure;
+use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
+
+/// (effect, test strength, webs, points per web, strengths to scan, largest first).
+const EFFECTS: [(&str, f64, usize, usize, [f64; 4]); 4] = [
+    ("none", 0.0, 3, 8, [0.0; 4]),
+    ("friction-load", 0.7, 3, 9, [0.8, 0.85, 0.9, 0.95]),
+    ("humidity", 0.04, 3, 8, [0.03, 0.02, 0.015, 0.01]),
+    ("air-temperature", 60.0, 3, 10, [45.0, 30.0, 20.0, 10.0]),
+];
+
+/// Found: the cause (and parameter) the test of that effect requires.
+fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
+    let r = &d.rows[0];
+    match effect {
+        "none" => r.cause == "none",
+        "friction-load" => {
+            r.cause == "friction-load" && r.estimate.is_some_and(|n| (n - strength).abs() <= 0.1)
+        }
+        "humidity" => {
+            r.cause == "unexplained" && r.covariate.as_deref() == Some("relative_humidity")
+        }
+        other => r.cause == other,
+    }
+}
+
+fn trial(
+    effect: &str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+    seed: u64,
+) -> (bool, DesignSummary, String) {
+    let dir = std::env::temp_dir().join(format!(
+        "webtraction-power-{}-{effect}-{seed}",
+        std::process::id()
+    ));
+    let design = Design {
+        webs,
+        points: vec![points],
+        seed,
+        effect: Effect::parse(effect, strength).expect("known effect"),
+    };
+    let s = build_designed_dataset(&dir, &design).expect("dataset");
+    let m = measure(&dir, &Default::default()).expect("measure");
+    let d = diagnose::run(&m, &StudyConfig::default()).expect("diagnosis");
+    let _ = std::fs::remove_dir_all(&dir);
+    (found(effect, strength, &d), s, d.rows[0].cause.clone())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |k: &str| {
+        args.iter()
+            .position(|a| a == k)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let seeds: u64 = arg("--seeds").and_then(|v| v.parse().ok()).unwrap_or(20);
+    let scan_seeds: u64 = arg("--scan-seeds")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10);
+    let scan = !args.iter().any(|a| a == "--no-scan");
+    let wanted: Vec<String> = arg("--effects")
+        .map(|v| v.split(',').map(str::to_string).collect())
+        .unwrap_or_else(|| EFFECTS.iter().map(|e| e.0.to_string()).collect());
+    let t0 = std::time::Instant::now();
+    println!("| effect | test strength | effect RMS / σ (mean) | seeds | found | rate | causes named | smallest strength found ≥ 9/10 (RMS / σ) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (effect, strength, webs, points, ladder) in EFFECTS {
+        if !wanted.iter().any(|w| w == effect) {
+            continue;
+        }
+        let mut hits = 0;
+        let mut rms = 0.0;
+        let mut causes: std::collections::BTreeMap<String, usize> = Default::default();
+        for seed in 1..=seeds {
+            let (ok, s, cause) = trial(effect, strength, webs, points, 1000 + seed);
+            hits += ok as usize;
+            rms += s.effect_rms_over_sigma;
+            *causes.entry(cause).or_default() += 1;
+        }
+        let mut smallest = format!("{strength} ({:.1})", rms / seeds as f64);
+        if scan && effect != "none" {
+            for &st in &ladder {
+                let mut h = 0;
+                let mut r = 0.0;
+                for seed in 1..=scan_seeds {
+                    let (ok, s, _) = trial(effect, st, webs, points, 5000 + seed);
+                    h += ok as usize;
+                    r += s.effect_rms_over_sigma;
+                }
+                eprintln!(
+                    "  {effect} at {st}: {h}/{scan_seeds} (RMS/sigma {:.2})",
+                    r / scan_seeds as f64
+                );
+                if (h as f64) < 0.9 * scan_seeds as f64 {
+                    break;
+                }
+                smallest = format!("{st} ({:.1})", r / scan_seeds as f64);
+            }
+        }
+        let named: Vec<String> = causes.iter().map(|(c, n)| format!("{c} {n}")).collect();
+        println!(
+            "| {effect} | {strength} | {:.2} | {seeds} | {hits} | {:.0} % | {} | {} |",
+            rms / seeds as f64,
+            100.0 * hits as f64 / seeds as f64,
+            named.join(", "),
+            if effect == "none" {
+                "–".to_string()
+            } else {
+                smallest
+            }
+        );
+    }
+    eprintln!("power study: {:.0} s", t0.elapsed().as_secs_f64());
+}

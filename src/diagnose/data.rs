@@ -1,0 +1,191 @@
+//! What the diagnosis works on: per web, its dynamic test points with their standard
+//! errors and every covariate, the baseline problem (the fit's `WebProblem`), and the
+//! same points grouped by air condition for the `air-temperature` candidate.
+//!
+//! Covariates are read from `TractionRow` and the web catalog in one place
+//! (`point_from_row`); barometric pressure and the operator are not yet carried by
+//! `TractionRow` and stay None (standard pressure) until they are.
+
+use crate::fit::study::{web_problem, FitConfig};
+use crate::fit::{TractionDatum, WebProblem};
+use crate::ingest::logs::WebEntry;
+use crate::physics::params::ParamError;
+use crate::physics::Air;
+use crate::pipeline::ingest::{Measurements, TractionRow};
+
+/// Sutherland's law and the kinetic mean free path at a temperature (°C) and pressure
+/// (Pa) (model notes, "air-temperature"): μa = 1.716·10⁻⁵ (T/273.15)^1.5 (273.15 +
+/// 110.4)/(T + 110.4) Pa·s; λ = (μa/p) √(π R_air T / 2), R_air = 287.05 J/(kg K).
+pub fn air_from_conditions(temperature_c: f64, pressure_pa: f64) -> Result<Air, ParamError> {
+    let t = temperature_c + 273.15;
+    if !(t.is_finite() && t > 0.0) {
+        return Err(ParamError {
+            name: "ambient_temperature_C",
+            value: temperature_c,
+            reason: "must be above absolute zero",
+        });
+    }
+    let mu = 1.716e-5 * (t / 273.15).powf(1.5) * (273.15 + 110.4) / (t + 110.4);
+    let lambda = mu / pressure_pa * (std::f64::consts::PI * 287.05 * t / 2.0).sqrt();
+    Air::try_new(mu, lambda, pressure_pa)
+}
+
+/// One dynamic test point and its covariates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    pub web_id: String,
+    pub test_id: String,
+    pub file: String,
+    /// Speed set point (m/s).
+    pub speed: f64,
+    /// Measured μd (mean over ramps).
+    pub mu_d: f64,
+    /// Standard error of μd: √(σ_tester² + s_ramps²/n_ramps).
+    pub se: f64,
+    /// Midwrap tension from the measured μd (eq. 10), N/m.
+    pub mid_wrap_tension: f64,
+    /// Exit-tension set point (N/m).
+    pub exit_tension: f64,
+    pub temperature_c: Option<f64>,
+    pub rh_pct: Option<f64>,
+    pub pressure_pa: Option<f64>,
+    pub date: String,
+    pub operator: Option<String>,
+    /// Web width the air sees (m).
+    pub web_width_m: f64,
+}
+
+/// One web: catalog entry, μ0, its points (sorted by speed) and solver problems.
+#[derive(Debug, Clone)]
+pub struct WebData {
+    pub web_id: String,
+    pub catalog: WebEntry,
+    pub mu0: f64,
+    /// Tension of the low-speed friction test that measured μ0 (N/m); the reference of
+    /// the friction-load law.
+    pub mu0_reference_tension: Option<f64>,
+    pub points: Vec<Point>,
+    /// The baseline problem (standard air), points in the order of `points`.
+    pub problem: WebProblem,
+    /// The points by air condition (Sutherland), for `air-temperature`: indices into
+    /// `points` and a problem with that air.
+    pub air_groups: Vec<(Vec<usize>, WebProblem)>,
+}
+
+/// The tester's stated 95 % confidence as a standard deviation.
+pub fn tester_sigma(ci95: f64) -> f64 {
+    ci95 / 1.959_963_984_540_054
+}
+
+fn point_from_row(t: &TractionRow, w: &WebEntry, sigma: f64) -> Option<Point> {
+    let s = t.point.mu_d?;
+    let ramp_se2 = s.std.map_or(0.0, |sd| sd * sd / s.n.max(1) as f64);
+    Some(Point {
+        web_id: t.web_id.clone(),
+        test_id: t.test_id.clone(),
+        file: t.file.clone(),
+        speed: t.speed_setpoint,
+        mu_d: s.mean,
+        se: (sigma * sigma + ramp_se2).sqrt(),
+        mid_wrap_tension: 0.5 * t.exit_tension_setpoint * (1.0 + (-s.mean * t.wrap_angle).exp()),
+        exit_tension: t.exit_tension_setpoint,
+        temperature_c: t.temperature_c,
+        rh_pct: t.rh_pct,
+        pressure_pa: None,
+        date: t.date.clone(),
+        operator: None,
+        web_width_m: w.width_m,
+    })
+}
+
+/// Every web with a catalog entry, μ0 and at least one dynamic point, in web-id order.
+/// `mu0s` gives μ0 per web (the fit's, with its overrides).
+pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Vec<WebData> {
+    let sigma = tester_sigma(cfg.measurement_ci95);
+    let mut out = Vec::new();
+    for (web_id, mu0) in mu0s {
+        let Some(w) = m.webs.iter().find(|w| &w.web_id == web_id) else {
+            continue;
+        };
+        let Some(mut problem) = web_problem(m, web_id, cfg) else {
+            continue;
+        };
+        let mut points: Vec<Point> = m
+            .traction
+            .iter()
+            .filter(|t| &t.web_id == web_id)
+            .filter_map(|t| point_from_row(t, w, sigma))
+            .collect();
+        points.sort_by(|a, b| a.speed.total_cmp(&b.speed));
+        problem.points = points
+            .iter()
+            .map(|p| TractionDatum {
+                speed: p.speed,
+                mu_d: p.mu_d,
+                tension: p.mid_wrap_tension,
+            })
+            .collect();
+        if points.is_empty() || !mu0.is_finite() {
+            continue;
+        }
+        let strips: Vec<f64> = m
+            .friction
+            .iter()
+            .filter(|f| &f.web_id == web_id)
+            .map(|f| f.mean_tension_n_per_m)
+            .collect();
+        let mu0_reference_tension =
+            (!strips.is_empty()).then(|| strips.iter().sum::<f64>() / strips.len() as f64);
+        // Air groups: points sharing (temperature, pressure); standard air where unknown.
+        let mut air_groups: Vec<(Vec<usize>, WebProblem)> = Vec::new();
+        let mut keys: Vec<(u64, u64)> = Vec::new();
+        for (i, p) in points.iter().enumerate() {
+            let air = match p.temperature_c {
+                Some(t) => air_from_conditions(t, p.pressure_pa.unwrap_or(101_325.0))
+                    .unwrap_or(Air::STANDARD),
+                None => Air::STANDARD,
+            };
+            let key = (air.viscosity.to_bits(), air.mean_free_path.to_bits());
+            let g = match keys.iter().position(|k| *k == key) {
+                Some(g) => g,
+                None => {
+                    keys.push(key);
+                    let mut pr = problem.clone();
+                    pr.case.air = air;
+                    pr.points.clear();
+                    air_groups.push((Vec::new(), pr));
+                    air_groups.len() - 1
+                }
+            };
+            air_groups[g].0.push(i);
+            air_groups[g].1.points.push(problem.points[i]);
+        }
+        out.push(WebData {
+            web_id: web_id.clone(),
+            catalog: w.clone(),
+            mu0: *mu0,
+            mu0_reference_tension,
+            points,
+            problem,
+            air_groups,
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sutherland_air_matches_the_model_notes() {
+        // 63.7 nm at 15 °C and 69.3 nm at 35 °C; μa near 1.81·10⁻⁵ at 20 °C.
+        let a15 = air_from_conditions(15.0, 101_325.0).unwrap();
+        let a35 = air_from_conditions(35.0, 101_325.0).unwrap();
+        let a20 = air_from_conditions(20.0, 101_325.0).unwrap();
+        assert!((a15.mean_free_path * 1e9 - 63.7).abs() < 0.3, "{a15:?}");
+        assert!((a35.mean_free_path * 1e9 - 69.3).abs() < 0.3, "{a35:?}");
+        assert!((a20.viscosity - 1.81e-5).abs() < 0.01e-5);
+        assert!(air_from_conditions(-300.0, 101_325.0).is_err());
+    }
+}

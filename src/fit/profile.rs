@@ -1,0 +1,175 @@
+//! Profile likelihood of a two-parameter fit about the best point found, over the whole
+//! allowed range.
+//!
+//! For each value of one parameter on a fine axis spanning its range, the other parameter
+//! is minimised over its whole range (a coarse scan, the previous axis value's optimum as
+//! a further candidate, then golden-section search in the bracket around the best
+//! candidate). The axis is walked outward from the best point so that consecutive
+//! minimisations (and the solver's warm starts) stay close. The interval is where the
+//! profile stays within Δχ² of its minimum; an end is open (None) when the profile does
+//! not rise that far before the range bound, and a parameter is determined only when both
+//! ends close inside the range.
+
+/// Points of the coarse scan over the free parameter's range.
+pub const COARSE_POINTS: usize = 5;
+/// Golden-section iterations after the coarse scan (bracket shrinks by 0.618 each).
+pub const GOLDEN_ITERATIONS: usize = 9;
+
+/// One profile point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfilePoint {
+    /// Value of the profiled parameter.
+    pub value: f64,
+    /// min over the other parameter of χ² (None when every trial failed).
+    pub chi2: Option<f64>,
+    /// The other parameter at that minimum.
+    pub other: f64,
+}
+
+/// 1-D minimisation of `g` over [lo, hi] (in `log` coordinates when asked), with an extra
+/// candidate `hint`: coarse scan, then golden section about the best candidate.
+pub fn minimise_1d(
+    g: &mut dyn FnMut(f64) -> Option<f64>,
+    lo: f64,
+    hi: f64,
+    log: bool,
+    hint: Option<f64>,
+) -> Option<(f64, f64)> {
+    let (to, from): (fn(f64) -> f64, fn(f64) -> f64) = if log {
+        (f64::ln, f64::exp)
+    } else {
+        (|x| x, |x| x)
+    };
+    let (u0, u1) = (to(lo), to(hi));
+    let mut cand: Vec<(f64, Option<f64>)> = (0..COARSE_POINTS)
+        .map(|k| u0 + (u1 - u0) * k as f64 / (COARSE_POINTS - 1) as f64)
+        .map(|u| (u, None))
+        .collect();
+    if let Some(h) = hint.filter(|h| *h >= lo && *h <= hi) {
+        cand.push((to(h), None));
+    }
+    for c in cand.iter_mut() {
+        c.1 = g(from(c.0).clamp(lo, hi));
+    }
+    cand.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let k = (0..cand.len())
+        .filter(|&k| cand[k].1.is_some())
+        .min_by(|&a, &b| {
+            cand[a]
+                .1
+                .unwrap_or(f64::MAX)
+                .total_cmp(&cand[b].1.unwrap_or(f64::MAX))
+        })?;
+    let mut best = (cand[k].0, cand[k].1?);
+    let (mut a, mut b) = (
+        cand[k.saturating_sub(1)].0,
+        cand[(k + 1).min(cand.len() - 1)].0,
+    );
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let mut eval = |u: f64, best: &mut (f64, f64)| {
+        let v = g(from(u).clamp(lo, hi)).unwrap_or(f64::MAX);
+        if v < best.1 {
+            *best = (u, v);
+        }
+        v
+    };
+    let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
+    let (mut fc, mut fd) = (eval(c, &mut best), eval(d, &mut best));
+    for _ in 0..GOLDEN_ITERATIONS {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - phi * (b - a);
+            fc = eval(c, &mut best);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + phi * (b - a);
+            fd = eval(d, &mut best);
+        }
+    }
+    Some((from(best.0).clamp(lo, hi), best.1))
+}
+
+/// The profile of χ²(x, y) along x over `axis`, about the best point (x*, y*, χ²*):
+/// `chi2(x, y)`; y is minimised over [y_lo, y_hi] (log coordinates when `log_y`).
+/// Returns the profile points sorted by x, the best point included.
+pub fn profile(
+    chi2: &mut dyn FnMut(f64, f64) -> Option<f64>,
+    best: (f64, f64, f64),
+    axis: &[f64],
+    y_range: (f64, f64),
+    log_y: bool,
+) -> Vec<ProfilePoint> {
+    let mut out = vec![ProfilePoint {
+        value: best.0,
+        chi2: Some(best.2),
+        other: best.1,
+    }];
+    let above: Vec<f64> = axis.iter().copied().filter(|v| *v > best.0).collect();
+    let mut below: Vec<f64> = axis.iter().copied().filter(|v| *v < best.0).collect();
+    below.reverse();
+    for side in [above, below] {
+        let mut hint = best.1;
+        for x in side {
+            let r = minimise_1d(&mut |y| chi2(x, y), y_range.0, y_range.1, log_y, Some(hint));
+            if let Some((y, _)) = r {
+                hint = y;
+            }
+            out.push(ProfilePoint {
+                value: x,
+                chi2: r.map(|r| r.1),
+                other: r.map_or(f64::NAN, |r| r.0),
+            });
+        }
+    }
+    out.sort_by(|a, b| a.value.total_cmp(&b.value));
+    out
+}
+
+/// The Δχ² interval of a profile: (low, high, rise), an end None where the profile does
+/// not rise by `delta` before the range bound; `rise` is the profile's total rise.
+pub fn interval(points: &[ProfilePoint], delta: f64) -> (Option<f64>, Option<f64>, f64) {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter_map(|p| p.chi2.map(|c| (p.value, c)))
+        .collect();
+    super::profile_interval(&pts, delta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profile_of_a_correlated_quadratic_matches_the_closed_form() {
+        // χ² = (x, y) C⁻¹ (x, y)ᵀ with unit variances and correlation 0.8: the profile in
+        // x is x²/1 (the marginal variance), so Δχ² = 3.84 at x = ±1.96, although the
+        // conditional width at y = 0 is only ±1.96·0.6.
+        let rho: f64 = 0.8;
+        let mut f = |x: f64, y: f64| Some((x * x - 2.0 * rho * x * y + y * y) / (1.0 - rho * rho));
+        let axis: Vec<f64> = (0..41).map(|k| -4.0 + 0.2 * k as f64).collect();
+        let p = profile(&mut f, (0.0, 0.0, 0.0), &axis, (-10.0, 10.0), false);
+        for q in &p {
+            assert!((q.chi2.unwrap() - q.value * q.value).abs() < 1e-3, "{q:?}");
+        }
+        let (lo, hi, _) = interval(&p, 3.84);
+        assert!((lo.unwrap() + 1.96).abs() < 0.02 && (hi.unwrap() - 1.96).abs() < 0.02);
+    }
+
+    #[test]
+    fn an_end_at_the_range_bound_is_open() {
+        // Best point at the upper bound of x: the upper end cannot close.
+        let mut f = |x: f64, y: f64| Some((x - 5.0).powi(2) + (y.ln() - 1.0).powi(2));
+        let axis: Vec<f64> = (0..11).map(|k| k as f64 * 0.5).collect();
+        let p = profile(&mut f, (5.0, 1f64.exp(), 0.0), &axis, (0.1, 100.0), true);
+        let (lo, hi, _) = interval(&p, 3.84);
+        assert!(hi.is_none());
+        assert!(
+            (lo.unwrap() - (5.0 - 3.84f64.sqrt())).abs() < 0.05,
+            "{lo:?}"
+        );
+    }
+}

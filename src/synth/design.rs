@@ -1,0 +1,282 @@
+//! Designed datasets for the diagnosis: a whole dataset folder (catalogs, low-speed
+//! friction strips, one traction log per test point) written from a seed, an effect and
+//! its strength, in the real file formats.
+//!
+//! Each web gets α ∈ [2.5, 5] µm, β ∈ [15, 35] kPa and μ0 ∈ [0.18, 0.28] from the seed;
+//! its speeds are log-spaced over [0.12, 0.8] of the foil-bearing speed at which the
+//! clearance equals α (where traction falls from near μ0 to a few hundredths). The true
+//! μd of a point is the model's prediction under the tester's rule (exit tension held, Ta
+//! and μ iterated to a fixed point), with the effect switched on; the lab's noise is added
+//! to it: ±0.01 at 95 % (σ = 0.0051) per point, ramps at ±0.002 about the noisy value.
+//!
+//! Effects and their strength (the design that makes each visible in brackets):
+//! - `none`: baseline physics;
+//! - `friction-load`: strength = n, μ = μ0 (Ta/Tref)^(n−1), Tref the friction strips'
+//!   mean tension [exit-tension set points 100, 175, 300 N/m];
+//! - `air-temperature`: strength = span of ambient temperature (°C) about 25 °C, Sutherland
+//!   air per point [temperatures spread over the span];
+//! - `humidity` (outside the catalogue): strength = relative change of μ0 per 10 % RH
+//!   about the strips' 40 % [RH spread over 20–80 %].
+//!
+//! The summary gives the effect's size in units of the point noise: the RMS over the
+//! design points of the change in μd that the effect causes, divided by σ.
+
+use std::path::Path;
+
+use super::writers::write_file;
+use super::{friction_log, traction_log_with, TractionHeader};
+use crate::diagnose::data::air_from_conditions;
+use crate::paper;
+use crate::physics::{
+    reference::foil_bearing_speed, Air, Case, Numerics, Parabolic, PhysicsOptions, Roller,
+    Simulator, TensionRule, Web,
+};
+use crate::rng::Rng;
+
+/// The tester's noise on μd: ±0.01 at 95 %.
+pub const MU_SIGMA: f64 = 0.01 / 1.959_963_984_540_054;
+
+/// A hidden effect.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Effect {
+    None,
+    FrictionLoad { n: f64 },
+    AirTemperature { span_c: f64 },
+    Humidity { per_10_pct: f64 },
+}
+
+impl Effect {
+    /// From a name and a strength (see the module doc).
+    pub fn parse(name: &str, strength: f64) -> Option<Effect> {
+        Some(match name {
+            "none" => Effect::None,
+            "friction-load" => Effect::FrictionLoad { n: strength },
+            "air-temperature" => Effect::AirTemperature { span_c: strength },
+            "humidity" => Effect::Humidity {
+                per_10_pct: strength,
+            },
+            _ => return None,
+        })
+    }
+}
+
+/// Shape of a designed dataset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    pub webs: usize,
+    /// Test points of each web (cycled when shorter than `webs`).
+    pub points: Vec<usize>,
+    pub seed: u64,
+    pub effect: Effect,
+}
+
+/// One web's true parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WebTruth {
+    pub web_id: String,
+    pub alpha: f64,
+    pub beta: f64,
+    pub mu0: f64,
+    pub thickness: f64,
+}
+
+/// What was written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignSummary {
+    pub files: usize,
+    pub webs: Vec<WebTruth>,
+    /// RMS over the design points of the effect's change in μd, over σ.
+    pub effect_rms_over_sigma: f64,
+    /// Solves that failed while computing the truth (their points are not written).
+    pub failed_points: usize,
+}
+
+const EXIT_TENSIONS: [f64; 3] = [100.0, 175.0, 300.0];
+const STRIP_LOW_SIDE: f64 = paper::STRIP_LOW_SIDE_N_PER_M;
+const REFERENCE_RH: f64 = 40.0;
+
+/// μ under the tester's rule at one point: Ta = Te (1 + e^{−μθ})/2 and
+/// μ = μ0(Ta) Fc/Fb(Ta) iterated to a fixed point.
+fn tester_mu(sim: &mut Simulator, speed: f64, te: f64, mu0: &dyn Fn(f64) -> f64) -> Option<f64> {
+    let theta = sim.model.case.roller.wrap_angle;
+    let mut mu = mu0(te);
+    for _ in 0..60 {
+        let ta = 0.5 * te * (1.0 + (-mu * theta).exp());
+        let r = sim.solve_at_tension(speed, ta).ok()?.mu_ratio;
+        let next = mu0(ta) * r;
+        if (next - mu).abs() < 1e-8 {
+            return Some(next);
+        }
+        mu = next;
+    }
+    None
+}
+
+/// Write a designed dataset under `dir`.
+pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignSummary> {
+    let root = Rng::new(d.seed);
+    let mut files = 0;
+    let mut put = |rel: String, bytes: &[u8]| -> std::io::Result<()> {
+        write_file(&dir.join(rel), bytes)?;
+        files += 1;
+        Ok(())
+    };
+    let theta = paper::WRAP_ANGLE_DEG.to_radians();
+    let width = paper::WEB_WIDTH_M;
+    let thicknesses = [98e-6, 150e-6, 182e-6, 122e-6, 250e-6];
+    let mut webs_csv = String::from(
+        "web_id,description,thickness_um,width_m,density_kg_per_m3,youngs_modulus_Pa,poisson_ratio,permeability_m2\n",
+    );
+    let mut truths = Vec::new();
+    let mut rng = root.fork(1);
+    for k in 0..d.webs {
+        let t = WebTruth {
+            web_id: format!("web{}", k + 1),
+            alpha: (2.5 + 2.5 * rng.uniform()) * 1e-6,
+            beta: 15e3 + 20e3 * rng.uniform(),
+            mu0: 0.18 + 0.10 * rng.uniform(),
+            thickness: thicknesses[k % thicknesses.len()],
+        };
+        webs_csv.push_str(&format!(
+            "{},designed PET web,{},{width},1358,4.83e9,0.3,\n",
+            t.web_id,
+            t.thickness * 1e6
+        ));
+        truths.push(t);
+    }
+    put("catalog/webs.csv".into(), webs_csv.as_bytes())?;
+    put(
+        "catalog/rollers.csv".into(),
+        format!(
+            "roller_id,description,radius_m,length_m\n{},nonvented anodized aluminum roller,{},{}\n",
+            paper::ROLLER_ID,
+            paper::ROLLER_RADIUS_M,
+            paper::ROLLER_LENGTH_M
+        )
+        .as_bytes(),
+    )?;
+    let mut sum_sq = 0.0;
+    let mut count = 0usize;
+    let mut failed = 0usize;
+    for (k, t) in truths.iter().enumerate() {
+        // Low-speed friction: three strips about μ0 (at 40 % RH, 21.1 °C).
+        for (st, off) in [-0.004, 0.0, 0.004].iter().enumerate() {
+            let mut r = root.fork(3000 + 10 * k as u64 + st as u64);
+            let text = friction_log(&mut r, &t.web_id, &format!("strip{}", st + 1), t.mu0 + off);
+            put(
+                format!("friction/{}/strip{}.csv", t.web_id, st + 1),
+                text.as_bytes(),
+            )?;
+        }
+        // Tension of the strips that measured μ0 (as the ingest reduces it).
+        let tref = 0.5 * STRIP_LOW_SIDE * (1.0 + (t.mu0 * theta).exp());
+        let web = Web::try_new(t.thickness, 4.83e9, 0.3, 1358.0, width)
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        let roller = Roller::try_new(paper::ROLLER_RADIUS_M, theta)
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        let case = |air: Air| Case {
+            roller,
+            web,
+            contact: Parabolic {
+                alpha: t.alpha,
+                beta: t.beta,
+            },
+            mu0: t.mu0,
+            air,
+            numerics: Numerics::default(),
+            options: PhysicsOptions::default(),
+        };
+        let te_min = match d.effect {
+            Effect::FrictionLoad { .. } => EXIT_TENSIONS[0],
+            _ => paper::EXIT_TENSION_N_PER_M,
+        };
+        let v_fb = foil_bearing_speed(
+            paper::ROLLER_RADIUS_M,
+            Air::STANDARD.viscosity,
+            t.alpha,
+            150.0,
+        );
+        let mut prng = root.fork(4000 + k as u64);
+        let n = d
+            .points
+            .get(k % d.points.len().max(1))
+            .copied()
+            .unwrap_or(8)
+            .max(2);
+        // Covariates of each point (exit tension, temperature, RH) from the design.
+        let mut order: Vec<usize> = (0..n).collect();
+        for j in (1..n).rev() {
+            let m = ((prng.uniform() * (j + 1) as f64) as usize).min(j);
+            order.swap(j, m);
+        }
+        let mut base_sim = Simulator::with_min_tension(
+            case(Air::STANDARD),
+            TensionRule::ExitHeld(te_min),
+            0.5 * te_min,
+        )
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+        for j in 0..n {
+            let speed = v_fb * 0.12 * (0.8f64 / 0.12).powf(j as f64 / (n - 1) as f64);
+            let frac = order[j] as f64 / (n - 1).max(1) as f64;
+            let mut header = TractionHeader::paper(&t.web_id, "", speed);
+            header.date = format!("2026-02-{:02}T10:00:00", 1 + (j % 27));
+            let mut effect_sim: Option<Simulator> = None;
+            let mu0 = t.mu0;
+            let mut mu0_fn: Box<dyn Fn(f64) -> f64> = Box::new(move |_| mu0);
+            match d.effect {
+                Effect::None => {}
+                Effect::FrictionLoad { n: e } => {
+                    header.exit_tension = EXIT_TENSIONS[j % EXIT_TENSIONS.len()];
+                    mu0_fn = Box::new(move |ta| mu0 * (ta / tref).powf(e - 1.0));
+                }
+                Effect::AirTemperature { span_c } => {
+                    header.temperature_c = 25.0 + span_c * (frac - 0.5);
+                    let air = air_from_conditions(header.temperature_c, header.pressure_pa)
+                        .map_err(|e| std::io::Error::other(e.to_string()))?;
+                    effect_sim = Some(
+                        Simulator::with_min_tension(
+                            case(air),
+                            TensionRule::ExitHeld(te_min),
+                            0.5 * te_min,
+                        )
+                        .map_err(|e| std::io::Error::other(e.to_string()))?,
+                    );
+                }
+                Effect::Humidity { per_10_pct } => {
+                    header.rh_pct = 20.0 + 60.0 * frac;
+                    let f = 1.0 + per_10_pct * (header.rh_pct - REFERENCE_RH) / 10.0;
+                    mu0_fn = Box::new(move |_| mu0 * f);
+                }
+            }
+            header.test_id = format!("{}-{:02}-v{speed:.3}", t.web_id, j + 1);
+            let te = header.exit_tension;
+            let plain = tester_mu(&mut base_sim, speed, te, &|_| mu0);
+            let truth = match effect_sim.as_mut() {
+                Some(s) => tester_mu(s, speed, te, &*mu0_fn),
+                None => tester_mu(&mut base_sim, speed, te, &*mu0_fn),
+            };
+            let (Some(plain), Some(truth)) = (plain, truth) else {
+                failed += 1;
+                continue;
+            };
+            sum_sq += (truth - plain).powi(2);
+            count += 1;
+            let mu = (truth + MU_SIGMA * prng.normal()).max(0.0);
+            let ramps: Vec<Option<f64>> = [-0.002, 0.0, 0.002]
+                .iter()
+                .map(|x| Some((mu + x).max(0.0)))
+                .collect();
+            let text = traction_log_with(&mut prng, &header, &ramps);
+            put(
+                format!("traction/{}/{}.csv", t.web_id, header.test_id),
+                text.as_bytes(),
+            )?;
+        }
+    }
+    Ok(DesignSummary {
+        files,
+        webs: truths,
+        effect_rms_over_sigma: (sum_sq / count.max(1) as f64).sqrt() / MU_SIGMA,
+        failed_points: failed,
+    })
+}

@@ -1,0 +1,122 @@
+//! The diagnosis finds hidden effects (issue 8): each test writes a designed dataset with
+//! `webtraction synth dataset` (real file formats, the lab's ±0.01 noise on μd, a seed
+//! fixed here), runs `webtraction diagnose --json` on it without telling it the effect,
+//! and checks the named cause and the recovered parameter. Tolerances: n within ±0.1.
+
+use serde_json::Value;
+
+use crate::common::{bin, json_lines, TempDir};
+
+/// Write a designed dataset and return its summary line.
+fn synth(
+    dir: &std::path::Path,
+    seed: u64,
+    effect: &str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+) -> Value {
+    let lines = json_lines(bin().args([
+        "synth",
+        "dataset",
+        "--out",
+        dir.to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--effect",
+        effect,
+        "--strength",
+        &strength.to_string(),
+        "--webs",
+        &webs.to_string(),
+        "--points",
+        &points.to_string(),
+    ]));
+    assert_eq!(lines.len(), 1);
+    lines[0].clone()
+}
+
+/// Diagnose a dataset; the rows as JSON objects (dataset row first).
+fn diagnose(dir: &std::path::Path) -> Vec<Value> {
+    let rows = json_lines(bin().args(["diagnose", "--dataset", dir.to_str().unwrap(), "--json"]));
+    for r in &rows {
+        eprintln!("  {} {} | {}", r["scope"], r["cause"], r["evidence"]);
+    }
+    rows
+}
+
+const COLUMNS: [&str; 12] = [
+    "scope",
+    "cause",
+    "parameter",
+    "estimate",
+    "ci95_low",
+    "ci95_high",
+    "baseline_cv_rmse",
+    "extended_cv_rmse",
+    "gain_pct",
+    "delta_aicc",
+    "covariate",
+    "evidence",
+];
+
+#[test]
+fn null_dataset_gives_none() {
+    let dir = TempDir::new();
+    let s = synth(dir.path(), 11, "none", 0.0, 3, 8);
+    assert!(s["effect_rms_over_sigma"].as_f64().unwrap() < 1e-6);
+    let rows = diagnose(dir.path());
+    assert_eq!(rows.len(), 4, "dataset row and one per web");
+    for r in &rows {
+        for k in COLUMNS {
+            assert!(r.get(k).is_some(), "missing key {k}");
+        }
+    }
+    assert_eq!(rows[0]["scope"], "dataset");
+    assert_eq!(rows[0]["cause"], "none", "{}", rows[0]["evidence"]);
+    assert!(rows[0]["covariate"].is_null());
+}
+
+#[test]
+fn friction_load_is_named_with_its_exponent() {
+    let dir = TempDir::new();
+    let s = synth(dir.path(), 21, "friction-load", 0.7, 3, 9);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_eq!(rows[0]["scope"], "dataset");
+    assert_eq!(rows[0]["cause"], "friction-load", "{}", rows[0]["evidence"]);
+    assert_eq!(rows[0]["parameter"], "n");
+    let n = rows[0]["estimate"].as_f64().unwrap();
+    assert!((n - 0.7).abs() <= 0.1, "n = {n}");
+    let (lo, hi) = (
+        rows[0]["ci95_low"].as_f64().unwrap(),
+        rows[0]["ci95_high"].as_f64().unwrap(),
+    );
+    assert!(lo < n && n < hi);
+    assert!(rows[0]["gain_pct"].as_f64().unwrap() > 0.0);
+    assert!(rows[0]["delta_aicc"].as_f64().unwrap() < -2.0);
+}
+
+#[test]
+fn air_temperature_is_named() {
+    let dir = TempDir::new();
+    let s = synth(dir.path(), 31, "air-temperature", 60.0, 3, 10);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_eq!(
+        rows[0]["cause"], "air-temperature",
+        "{}",
+        rows[0]["evidence"]
+    );
+    assert!(rows[0]["parameter"].is_null(), "no parameter of its own");
+}
+
+#[test]
+fn humidity_drift_is_unexplained_and_points_at_humidity() {
+    let dir = TempDir::new();
+    let s = synth(dir.path(), 41, "humidity", 0.04, 3, 8);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_eq!(rows[0]["cause"], "unexplained", "{}", rows[0]["evidence"]);
+    assert_eq!(rows[0]["covariate"], "relative_humidity");
+}
