@@ -17,7 +17,7 @@ const EFFECTS: [(&str, f64, usize, usize, [f64; 4]); 4] = [
     ("none", 0.0, 3, 8, [0.0; 4]),
     ("friction-load", 0.7, 3, 9, [0.8, 0.85, 0.9, 0.95]),
     ("humidity", 0.04, 3, 8, [0.03, 0.02, 0.015, 0.01]),
-    ("air-temperature", 60.0, 3, 10, [45.0, 30.0, 20.0, 10.0]),
+    ("air-temperature", 60.0, 4, 12, [45.0, 30.0, 20.0, 10.0]),
 ];
 
 /// Found: the cause (and parameter) the test of that effect requires.

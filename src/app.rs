@@ -139,9 +139,7 @@ fn diagnose(args: &DiagnoseArgs) -> Result<(), Error> {
             println!("{row}");
         }
     } else {
-        for r in &d.rows {
-            println!("{:>10}  {:<16} {}", r.scope, r.cause, r.evidence);
-        }
+        print!("{}", crate::diagnose::markdown(&d));
     }
     eprintln!(
         "webtraction: diagnosed {} webs, {} points: {} solves ({} failed) in {:.1} s",

@@ -1,8 +1,8 @@
 //! The diagnosis: where the 1999 model misfits measured traction data, which catalogued
 //! physical cause explains it, and what the extended model gains out of sample.
 //!
-//! Flow: the contact-parameter study (grid sweeps and Nelder–Mead, `fit::study`) gives
-//! each web's baseline (α, β) → [`data`] gathers the points, their standard errors and
+//! Flow: the contact-parameter study's two grid sweeps (`fit::study`) give each web's
+//! starting (α, β) → [`data`] gathers the points, their standard errors and
 //! covariates → every [`models::Candidate`] is fitted by Levenberg–Marquardt from the
 //! baseline and predicts each point held out ([`select`]) → the baseline's residuals are
 //! tested for structure ([`residuals`]) → the decision rule below names a cause per scope
@@ -10,8 +10,9 @@
 //!
 //! **Decision rule.** At a scope (all points of the dataset, or one web's), a candidate is
 //! *named* when all three hold:
-//! 1. its held-out squared errors beat the baseline's: the one-sided paired t test on
-//!    dᵢ = (e²_base,i − e²_cand,i)/seᵢ² over the held-out points gives p < `level` (5 %)
+//! 1. its held-out squared errors beat the baseline's: the one-sided Wilcoxon
+//!    signed-rank test on dᵢ = (e²_base,i − e²_cand,i)/seᵢ² over the held-out points
+//!    (robust to the heavy tails of squared-error differences) gives p < `level` (5 %)
 //!    after Holm's correction over the candidates tried;
 //! 2. ΔAICc = AICc_cand − AICc_base < `delta_aicc` (−2), AICc = N ln(SSE/N) + 2k +
 //!    2k(k+1)/(N − k − 1) with SSE the weighted in-sample residual sum and k the fitted
@@ -32,7 +33,7 @@ use thiserror::Error;
 
 use crate::fit::study::{self, StudyConfig};
 use crate::pipeline::ingest::Measurements;
-use crate::stats::hypothesis::{holm, paired_t_greater};
+use crate::stats::hypothesis::{holm, wilcoxon_greater};
 use data::WebData;
 use models::{AirTemperature, Baseline, Candidate, FrictionLoad, Physics, WebEngine, CATALOGUE};
 use residuals::{ResidualRow, Structure};
@@ -52,6 +53,9 @@ pub struct DiagnoseConfig {
     pub candidates: Vec<String>,
     pub full_iterations: usize,
     pub cv_iterations: usize,
+    /// Points per axis of the baseline's two grid sweeps that start the LM fits (the
+    /// `fit` command keeps the paper's 10 × 10).
+    pub grid_points: usize,
 }
 
 impl Default for DiagnoseConfig {
@@ -67,6 +71,7 @@ impl Default for DiagnoseConfig {
                 .collect(),
             full_iterations: 40,
             cv_iterations: 12,
+            grid_points: 6,
         }
     }
 }
@@ -259,9 +264,11 @@ fn fmt_p(p: f64) -> String {
 /// Run the diagnosis on measured data.
 pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseError> {
     let candidates = make_candidates(cfg)?;
-    // Baseline fits: the paper's protocol (grids, then Nelder–Mead), no sensitivity study,
-    // predictions or profiles (the `fit` command reports those).
+    // Baseline starts: the paper's two grid sweeps (coarser), no Nelder–Mead (LM refines),
+    // no sensitivity study, predictions or profiles (the `fit` command reports those).
     let mut scfg = cfg.clone();
+    scfg.fit.grid_points = cfg.diagnose.grid_points;
+    scfg.fit.refine = false;
     scfg.fit.mu0_sensitivity.clear();
     scfg.fit.mu0_sensitivity_override.clear();
     scfg.fit.profiles = false;
@@ -363,7 +370,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                 .iter()
                 .map(|p| (p[0] * p[0] - p[1] * p[1]) / (p[4] * p[4]))
                 .collect();
-            let test = paired_t_greater(&d);
+            let test = wilcoxon_greater(&d);
             let sse_b: f64 = pts.iter().map(|p| (p[2] / p[4]).powi(2)).sum();
             let sse_c: f64 = pts.iter().map(|p| (p[3] / p[4]).powi(2)).sum();
             let kb = webs.len() * np + 1;
@@ -424,7 +431,9 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
             .iter()
             .map(|(c, n)| format!("{c}: {n}"))
             .collect();
-        let tail = {
+        let tail = if scope != "dataset" {
+            String::new()
+        } else {
             let mut t = String::new();
             if !notes.is_empty() {
                 t.push_str(&format!("; design: {}", notes.join("; ")));
@@ -437,7 +446,17 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
             }
             t
         };
-        let row = if let Some(wr) = winner {
+        // A web inherits the dataset's named cause where that cause gains there too.
+        let inherited = (winner.is_none() && scope != "dataset")
+            .then(|| {
+                let dataset_cause = diag_rows.first().map(|r: &DiagnosisRow| r.cause.clone())?;
+                per.iter()
+                    .find(|r| r.candidate == dataset_cause && r.gain_pct > 0.0)
+                    .cloned()
+            })
+            .flatten();
+        let alone = inherited.is_some();
+        let row = if let Some(wr) = winner.or(inherited) {
             let f = fits
                 .iter()
                 .find(|f| f.id == wr.candidate)
@@ -458,7 +477,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                 delta_aicc: wr.delta_aicc,
                 covariate: None,
                 evidence: format!(
-                    "{}: held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points, paired t p = {} (Holm over {} candidates), dAICc = {:.1}{}{}",
+                    "{}{}: held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points, Wilcoxon signed-rank p = {} (Holm over {} candidates), dAICc = {:.1}{}{}",
+                    if alone { "named at dataset scope, not significant at this web alone; " } else { "" },
                     wr.candidate,
                     wr.baseline_cv_rmse,
                     wr.cv_rmse,
@@ -620,7 +640,7 @@ pub fn markdown(d: &Diagnosis) -> String {
             r.scope, r.cause, r.evidence
         ));
     }
-    s.push_str("\nEvery candidate at every scope (held-out RMSE of μd; p: one-sided paired t on the held-out squared errors, Holm over the candidates):\n\n| scope | candidate | points | baseline CV RMSE | CV RMSE | gain % | p | p (Holm) | ΔAICc | named |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("\nEvery candidate at every scope (held-out RMSE of μd; p: one-sided Wilcoxon signed-rank on the held-out squared errors, Holm over the candidates):\n\n| scope | candidate | points | baseline CV RMSE | CV RMSE | gain % | p | p (Holm) | ΔAICc | named |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &d.candidates {
         s.push_str(&format!(
             "| {} | {} | {} | {:.4} | {:.4} | {:.1} | {} | {} | {} | {} |\n",

@@ -48,10 +48,12 @@ pub fn minimise_1d(
     if let Some(h) = hint.filter(|h| *h >= lo && *h <= hi) {
         cand.push((to(h), None));
     }
+    cand.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let tiny = 1e-12 * (u1 - u0).abs().max(1e-300);
+    cand.dedup_by(|a, b| (a.0 - b.0).abs() <= tiny);
     for c in cand.iter_mut() {
         c.1 = g(from(c.0).clamp(lo, hi));
     }
-    cand.sort_by(|a, b| a.0.total_cmp(&b.0));
     let k = (0..cand.len())
         .filter(|&k| cand[k].1.is_some())
         .min_by(|&a, &b| {

@@ -33,7 +33,7 @@ pub fn tables(m: &Measurements, d: &Diagnosis) -> Vec<Table> {
         .push(Column::str("covariate", "covariate the residuals follow (unexplained only)", s(&|x| x.covariate.clone())))
         .push(Column::str("evidence", "one readable line", s(&|x| Some(x.evidence.clone()))))
         .meta("inputs.sha256", &inputs)
-        .meta("diagnosis.decision_rule", "named when Holm-adjusted one-sided paired t p < level on held-out squared errors, delta AICc < threshold and gain > 0; otherwise unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, covariate correlations), else none")
+        .meta("diagnosis.decision_rule", "named when Holm-adjusted one-sided Wilcoxon signed-rank p < level on held-out squared errors, delta AICc < threshold and gain > 0; otherwise unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, covariate correlations), else none")
         .meta("diagnosis.not_fitted", &d.unavailable.join(","));
     out.push(t);
     let c = &d.candidates;
@@ -75,7 +75,7 @@ pub fn tables(m: &Measurements, d: &Diagnosis) -> Vec<Table> {
     .push(Column::f64_opt(
         "p_value",
         "1",
-        "one-sided paired t on (e_base^2 - e_cand^2)/se^2",
+        "one-sided Wilcoxon signed-rank on (e_base^2 - e_cand^2)/se^2",
         c.iter().map(|x| x.p_value).collect(),
     ))
     .push(Column::f64_opt(

@@ -1,6 +1,6 @@
 //! Hypothesis tests of the diagnosis: the Wald–Wolfowitz runs test on residual signs, the
 //! χ² test of standardised residuals, Pearson correlation with its t test, the one-sided
-//! paired t test, and Holm's step-down correction for a family of p-values.
+//! paired t test, the one-sided Wilcoxon signed-rank test, and Holm's step-down correction for a family of p-values.
 //! Distribution functions come from `statrs`.
 
 use statrs::distribution::{ChiSquared, ContinuousCDF, Normal, StudentsT};
@@ -141,6 +141,67 @@ pub fn paired_t_greater(d: &[f64]) -> Option<TestResult> {
     })
 }
 
+/// Largest n for which the Wilcoxon signed-rank p is computed exactly (2ⁿ sign patterns).
+pub const WILCOXON_EXACT_MAX: usize = 16;
+
+/// One-sided Wilcoxon signed-rank test of a positive location of d (H1: d tends to be
+/// > 0). Zeros are dropped; tied |d| get mid-ranks. The p-value is exact for up to
+/// `WILCOXON_EXACT_MAX` differences (enumerating every sign pattern), else the normal
+/// approximation with the tie-corrected variance and a continuity correction.
+pub fn wilcoxon_greater(d: &[f64]) -> Option<TestResult> {
+    let v: Vec<f64> = d
+        .iter()
+        .copied()
+        .filter(|x| *x != 0.0 && x.is_finite())
+        .collect();
+    let n = v.len();
+    if n < 2 {
+        return None;
+    }
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()));
+    let mut ranks = vec![0.0; n];
+    let mut k = 0;
+    let mut tie_term = 0.0;
+    while k < n {
+        let mut e = k;
+        while e + 1 < n && v[idx[e + 1]].abs() == v[idx[k]].abs() {
+            e += 1;
+        }
+        let r = (k + e + 2) as f64 / 2.0;
+        for &i in &idx[k..=e] {
+            ranks[i] = r;
+        }
+        let t = (e - k + 1) as f64;
+        tie_term += t * t * t - t;
+        k = e + 1;
+    }
+    let w: f64 = (0..n).filter(|&i| v[i] > 0.0).map(|i| ranks[i]).sum();
+    let p = if n <= WILCOXON_EXACT_MAX {
+        let mut at_least = 0u64;
+        for mask in 0u64..(1u64 << n) {
+            let s: f64 = (0..n)
+                .filter(|&i| mask >> i & 1 == 1)
+                .map(|i| ranks[i])
+                .sum();
+            if s >= w - 1e-9 {
+                at_least += 1;
+            }
+        }
+        at_least as f64 / (1u64 << n) as f64
+    } else {
+        let nf = n as f64;
+        let mean = nf * (nf + 1.0) / 4.0;
+        let var = nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0 - tie_term / 48.0;
+        let z = (w - mean - 0.5) / var.sqrt();
+        Normal::standard().sf(z)
+    };
+    Some(TestResult {
+        statistic: w,
+        p_value: p,
+    })
+}
+
 /// Holm's step-down adjusted p-values (same order as given; None stays None and does not
 /// count towards the family size).
 pub fn holm(p: &[Option<f64>]) -> Vec<Option<f64>> {
@@ -205,6 +266,41 @@ mod tests {
         let d: Vec<f64> = (0..11).map(|k| 1.0 + (k as f64 - 5.0) / 3.3166).collect();
         let r = paired_t_greater(&d).unwrap();
         assert!((r.p_value - 0.0039).abs() < 3e-4, "{r:?}");
+    }
+
+    #[test]
+    fn wilcoxon_exact_and_normal_tails() {
+        // n = 5, all positive: W = 15 is the single most extreme of 32 patterns.
+        let r = wilcoxon_greater(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+        assert!((r.p_value - 1.0 / 32.0).abs() < 1e-12);
+        // n = 10, ranks 1 and 2 negative: W = 52; W ≥ 52 iff the negative ranks sum to
+        // at most 3: {}, {1}, {2}, {3}, {1, 2}, so p = 5/1024.
+        let d: Vec<f64> = (1..=10)
+            .map(|k| if k <= 2 { -(k as f64) } else { k as f64 })
+            .collect();
+        let r = wilcoxon_greater(&d).unwrap();
+        assert_eq!(r.statistic, 52.0);
+        assert!((r.p_value - 5.0 / 1024.0).abs() < 1e-12);
+        // n = 30 under the normal approximation: symmetric data give p near 0.5.
+        let sym: Vec<f64> = (1..=30)
+            .map(|k| if k % 2 == 0 { k as f64 } else { -(k as f64) })
+            .collect();
+        let p = wilcoxon_greater(&sym).unwrap().p_value;
+        assert!((p - 0.5).abs() < 0.1, "{p}");
+        // Exact and normal agree closely at n = 16.
+        let d16: Vec<f64> = (1..=16)
+            .map(|k| if k % 3 == 0 { -(k as f64) } else { k as f64 })
+            .collect();
+        let exact = wilcoxon_greater(&d16).unwrap();
+        let nf = 16.0;
+        let z = (exact.statistic - nf * (nf + 1.0) / 4.0 - 0.5)
+            / (nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0f64).sqrt();
+        let approx = Normal::standard().sf(z);
+        assert!(
+            (exact.p_value - approx).abs() < 0.01,
+            "{} vs {approx}",
+            exact.p_value
+        );
     }
 
     #[test]

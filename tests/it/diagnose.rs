@@ -100,7 +100,7 @@ fn friction_load_is_named_with_its_exponent() {
 #[test]
 fn air_temperature_is_named() {
     let dir = TempDir::new();
-    let s = synth(dir.path(), 31, "air-temperature", 60.0, 3, 10);
+    let s = synth(dir.path(), 31, "air-temperature", 60.0, 4, 12);
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
     let rows = diagnose(dir.path());
     assert_eq!(
