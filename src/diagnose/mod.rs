@@ -198,11 +198,10 @@ fn rmse(v: impl Iterator<Item = f64>) -> f64 {
 
 /// Parameters of a fitted candidate at a scope, physical units; with the 95 % interval
 /// (covariance scaled by the Birge ratio where the fit misfits).
-fn scope_parameters(
-    c: &CandidateFit,
-    data: &[WebData],
-    web: Option<usize>,
-) -> Vec<(String, String, f64, Option<(f64, f64)>)> {
+type ScopeParameter = (String, String, f64, Option<(f64, f64)>, bool);
+
+/// (name, unit, value, 95 % interval, at a bound of its allowed range).
+fn scope_parameters(c: &CandidateFit, data: &[WebData], web: Option<usize>) -> Vec<ScopeParameter> {
     let mut out = Vec::new();
     let chi2: f64 = (0..data.len())
         .flat_map(|w| {
@@ -477,7 +476,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                 delta_aicc: wr.delta_aicc,
                 covariate: None,
                 evidence: format!(
-                    "{}{}: held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points, Wilcoxon signed-rank p = {} (Holm over {} candidates), dAICc = {:.1}{}{}",
+                    "{}{}: held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points, Wilcoxon signed-rank p = {} (Holm over {} candidates), dAICc = {}{}{}",
                     if alone { "named at dataset scope, not significant at this web alone; " } else { "" },
                     wr.candidate,
                     wr.baseline_cv_rmse,
@@ -486,8 +485,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                     wr.points,
                     fmt_p(wr.p_holm.unwrap_or(1.0)),
                     per.len(),
-                    wr.delta_aicc.unwrap_or(f64::NAN),
-                    p0.map(|p| format!("; {} = {:.3}{}", p.0, p.2, p.3.map(|c| format!(" [{:.3}, {:.3}]", c.0, c.1)).unwrap_or_default())).unwrap_or_default(),
+                    wr.delta_aicc.map_or("n/a".into(), |d| format!("{d:.1}")),
+                    p0.map(|p| format!("; {} = {:.3}{}{}", p.0, p.2, p.3.map(|c| format!(" [{:.3}, {:.3}]", c.0, c.1)).unwrap_or_default(), if p.4 { " (at the bound of its allowed range: not determined)" } else { "" })).unwrap_or_default(),
                     tail
                 ),
             }
