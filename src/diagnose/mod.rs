@@ -198,6 +198,12 @@ fn rmse(v: impl Iterator<Item = f64>) -> f64 {
 
 /// Parameters of a fitted candidate at a scope, physical units; with the 95 % interval
 /// (covariance scaled by the Birge ratio where the fit misfits).
+/// Within 0.1 % of the allowed range from either bound.
+fn at_bound(s: &models::ParamSpec, v: f64) -> bool {
+    let w = 1e-3 * (s.hi - s.lo);
+    (v - s.lo).abs() < w || (s.hi - v).abs() < w
+}
+
 type ScopeParameter = (String, String, f64, Option<(f64, f64)>, bool);
 
 /// (name, unit, value, 95 % interval, at a bound of its allowed range).
@@ -230,6 +236,7 @@ fn scope_parameters(c: &CandidateFit, data: &[WebData], web: Option<usize>) -> V
             s.unit.to_string(),
             (s.to_physical)(v),
             ci,
+            at_bound(s, v),
         ));
     }
     if let Some(w) = web {
@@ -245,6 +252,7 @@ fn scope_parameters(c: &CandidateFit, data: &[WebData], web: Option<usize>) -> V
                     s.unit.to_string(),
                     (s.to_physical)(th[j]),
                     ci,
+                    at_bound(s, th[j]),
                 ));
             }
         }
