@@ -35,7 +35,8 @@ pub fn minimise_1d(
     log: bool,
     hint: Option<f64>,
 ) -> Option<(f64, f64)> {
-    let (to, from): (fn(f64) -> f64, fn(f64) -> f64) = if log {
+    type Map = fn(f64) -> f64;
+    let (to, from): (Map, Map) = if log {
         (f64::ln, f64::exp)
     } else {
         (|x| x, |x| x)

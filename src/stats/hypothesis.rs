@@ -145,7 +145,7 @@ pub fn paired_t_greater(d: &[f64]) -> Option<TestResult> {
 pub const WILCOXON_EXACT_MAX: usize = 16;
 
 /// One-sided Wilcoxon signed-rank test of a positive location of d (H1: d tends to be
-/// > 0). Zeros are dropped; tied |d| get mid-ranks. The p-value is exact for up to
+/// positive). Zeros are dropped; tied |d| get mid-ranks. The p-value is exact for up to
 /// `WILCOXON_EXACT_MAX` differences (enumerating every sign pattern), else the normal
 /// approximation with the tie-corrected variance and a continuity correction.
 pub fn wilcoxon_greater(d: &[f64]) -> Option<TestResult> {
