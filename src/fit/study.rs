@@ -645,6 +645,24 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
                 error2: best_c * sigma * sigma,
             });
             fit.birge_ratio = (best_c / dof).max(1.0);
+            // The best point found on either profile belongs to both, so each interval is
+            // about the global minimum and contains it.
+            for (list, value, other) in [
+                (&mut fit.profile_alpha, best_ab.0, best_ab.1),
+                (&mut fit.profile_beta, best_ab.1, best_ab.0),
+            ] {
+                if !list
+                    .iter()
+                    .any(|q| q.value == value && q.chi2 == Some(best_c))
+                {
+                    list.push(ProfilePoint {
+                        value,
+                        chi2: Some(best_c),
+                        other,
+                    });
+                    list.sort_by(|a, b| a.value.total_cmp(&b.value));
+                }
+            }
             let (a0, a1, ar) = interval(&fit.profile_alpha, 3.84);
             let (b0, b1, br) = interval(&fit.profile_beta, 3.84);
             fit.alpha_ci = (a0, a1);

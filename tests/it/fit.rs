@@ -204,3 +204,51 @@ fn results_are_identical_on_one_and_two_threads() {
         assert_eq!(x.mu.map(f64::to_bits), y.mu.map(f64::to_bits));
     }
 }
+
+#[test]
+fn issue8_intervals_contain_the_best_point_and_open_at_a_bound() {
+    // Issue 8, item 2: the profile is taken about the best point found (Nelder–Mead can
+    // beat the grid optimum) over the whole allowed range, so every interval contains
+    // that point, and a parameter whose best value sits at a range bound is not
+    // determined (its interval stays open on that side).
+    let s = study();
+    let (alo, ahi, blo, bhi) = (1e-6, 10e-6, 5e3, 45e3);
+    for f in &s.fits {
+        let b = f.best.expect("best point");
+        let r = f.refined.unwrap();
+        assert!(
+            b.error2 <= r.error2 + 1e-15,
+            "{}: best above refined",
+            f.web_id
+        );
+        let inside = |v: f64, ci: (Option<f64>, Option<f64>), lo: f64, hi: f64| {
+            ci.0.unwrap_or(lo) <= v + 1e-9 * v && v <= ci.1.unwrap_or(hi) * (1.0 + 1e-9)
+        };
+        assert!(
+            inside(b.alpha, f.alpha_ci, alo, ahi),
+            "{}: alpha {} vs {:?}",
+            f.web_id,
+            b.alpha,
+            f.alpha_ci
+        );
+        assert!(
+            inside(b.beta, f.beta_ci, blo, bhi),
+            "{}: beta {} vs {:?}",
+            f.web_id,
+            b.beta,
+            f.beta_ci
+        );
+        assert!(inside(b.alpha, f.alpha_ci_scaled, alo, ahi));
+        assert!(inside(b.beta, f.beta_ci_scaled, blo, bhi));
+        if b.beta > bhi * (1.0 - 1e-3) {
+            assert!(
+                f.beta_ci.1.is_none(),
+                "{}: beta at the bound must stay open",
+                f.web_id
+            );
+        }
+        // The whole axis was profiled (the best point is added to it).
+        assert!(f.profile_alpha.len() >= webtraction::fit::study::PROFILE_POINTS);
+        assert!(f.profile_beta.len() >= webtraction::fit::study::PROFILE_POINTS);
+    }
+}
