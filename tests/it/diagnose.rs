@@ -5,7 +5,7 @@
 
 use serde_json::Value;
 
-use crate::common::{bin, json_lines, TempDir};
+use crate::common::{bin, json_lines, parquet_reader, TempDir};
 
 /// Write a designed dataset and return its summary line.
 fn synth(
@@ -38,7 +38,14 @@ fn synth(
 
 /// Diagnose a dataset; the rows as JSON objects (dataset row first).
 fn diagnose(dir: &std::path::Path) -> Vec<Value> {
-    let rows = json_lines(bin().args(["diagnose", "--dataset", dir.to_str().unwrap(), "--json"]));
+    diagnose_with(dir, &[])
+}
+
+fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
+    let mut cmd = bin();
+    cmd.args(["diagnose", "--dataset", dir.to_str().unwrap(), "--json"]);
+    cmd.args(extra);
+    let rows = json_lines(&mut cmd);
     for r in &rows {
         eprintln!("  {} {} | {}", r["scope"], r["cause"], r["evidence"]);
     }
@@ -63,9 +70,35 @@ const COLUMNS: [&str; 12] = [
 #[test]
 fn null_dataset_gives_none() {
     let dir = TempDir::new();
-    let s = synth(dir.path(), 11, "none", 0.0, 3, 8);
+    let data = dir.path().join("data");
+    let out = dir.path().join("out");
+    let s = synth(&data, 11, "none", 0.0, 3, 8);
     assert!(s["effect_rms_over_sigma"].as_f64().unwrap() < 1e-6);
-    let rows = diagnose(dir.path());
+    let rows = diagnose_with(&data, &["--out", out.to_str().unwrap()]);
+    // The tables: the diagnosis columns in order (with the estimate's unit beside it),
+    // a unit on every field, one residual row per test point.
+    let r = parquet_reader(&out.join("diagnosis.parquet"));
+    let names: Vec<String> = r
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect();
+    let expected: Vec<&str> = COLUMNS[..3]
+        .iter()
+        .chain(&["parameter_unit"])
+        .chain(&COLUMNS[3..])
+        .copied()
+        .collect();
+    assert_eq!(names, expected);
+    for t in ["diagnosis", "diagnosis_candidates", "residuals"] {
+        let r = parquet_reader(&out.join(format!("{t}.parquet")));
+        for f in r.schema().fields() {
+            assert!(f.metadata().contains_key("unit"), "{t}.{}", f.name());
+        }
+    }
+    let res = parquet_reader(&out.join("residuals.parquet"));
+    assert_eq!(res.metadata().file_metadata().num_rows(), 24);
     assert_eq!(rows.len(), 4, "dataset row and one per web");
     for r in &rows {
         for k in COLUMNS {
