@@ -9,8 +9,8 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 
 use crate::cli::{
-    Cli, Command, FitArgs, IngestArgs, InspectArgs, RunArgs, SimulateArgs, StageOpts, SynthCommand,
-    ValidateArgs,
+    Cli, Command, DiagnoseArgs, FitArgs, IngestArgs, InspectArgs, RunArgs, SimulateArgs, StageOpts,
+    SynthCommand, ValidateArgs,
 };
 use crate::config::case::{check_speeds, load_case};
 use crate::config::pipeline::{self, Pipeline};
@@ -29,6 +29,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Simulate(args) => simulate(&args),
         Command::Ingest(args) => ingest(&args),
         Command::Fit(args) => fit(&args),
+        Command::Diagnose(args) => diagnose(&args),
         Command::Inspect(args) => inspect(&args),
         Command::Synth(cmd) => synth(&cmd),
     }
@@ -275,6 +276,31 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
     )
 }
 
+fn diagnose(args: &DiagnoseArgs) -> Result<(), Error> {
+    let pipeline = match &args.config {
+        Some(p) => pipeline::load(p)?,
+        None => pipeline::defaults(),
+    };
+    let json = args.json.then_some("diagnosis");
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = args
+            .dataset
+            .canonicalize()
+            .ok()
+            .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| "dataset".to_string());
+        Path::new("out").join(name)
+    });
+    run_stages(
+        &pipeline,
+        args.dataset.clone(),
+        out,
+        vec![StageId::Measure, StageId::Fit, StageId::Diagnose],
+        &args.opts,
+        json,
+    )
+}
+
 fn ingest(args: &IngestArgs) -> Result<(), Error> {
     run_stages(
         &pipeline::defaults(),
@@ -369,6 +395,47 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                 s.files,
                 s.bytes,
                 out.display()
+            );
+        }
+        SynthCommand::Dataset {
+            out,
+            seed,
+            effect,
+            strength,
+            webs,
+            points,
+        } => {
+            let Some(e) = crate::synth::design::Effect::parse(effect, *strength) else {
+                return Err(Error::Usage(format!(
+                    "--effect {effect:?}: expected none, friction-load, air-temperature or humidity"
+                )));
+            };
+            if !(1..=5).contains(webs) || !(3..=30).contains(points) {
+                return Err(Error::Usage(
+                    "--webs must lie in 1..=5 and --points in 3..=30".into(),
+                ));
+            }
+            let design = crate::synth::design::Design {
+                webs: *webs,
+                points: vec![*points],
+                seed: *seed,
+                effect: e,
+            };
+            let s = crate::synth::design::build_designed_dataset(out, &design)
+                .map_err(|e| io(out, e))?;
+            println!(
+                "{}",
+                json!({
+                    "files": s.files,
+                    "effect": effect,
+                    "strength": strength,
+                    "effect_rms_over_sigma": s.effect_rms_over_sigma,
+                    "failed_points": s.failed_points,
+                    "webs": s.webs.iter().map(|w| json!({
+                        "web_id": w.web_id, "alpha_m": w.alpha, "beta_Pa": w.beta,
+                        "mu0": w.mu0, "thickness_m": w.thickness,
+                    })).collect::<Vec<_>>(),
+                })
             );
         }
         SynthCommand::Compression {

@@ -48,6 +48,9 @@ pub enum Command {
     Ingest(IngestArgs),
     /// Measure a dataset, then fit the contact parameters (α, β) per web and predict.
     Fit(FitArgs),
+    /// Measure a dataset, fit the baseline, and diagnose what it gets wrong: residuals,
+    /// the catalogue of extensions compared out of sample, the cause named.
+    Diagnose(DiagnoseArgs),
     /// Show what files are and what they reduce to.
     Inspect(InspectArgs),
     /// Write synthetic lab files from target summary values (deterministic from a seed).
@@ -182,6 +185,38 @@ pub struct FitArgs {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Runs the measurement stage, the baseline fit and the diagnosis: the tables of
+`webtraction fit` plus diagnosis (the named cause per web and for the dataset, with its
+parameter, held-out RMSE of the baseline and of the extended model, gain, delta AICc and
+one line of evidence), diagnosis_candidates (every catalogue entry fitted) and residuals
+(each test point with the baseline prediction and every covariate), published as one set
+in DIR/current/. Without --json the diagnosis is printed as a readable table.
+
+Examples:
+  webtraction diagnose --dataset data/paper-1999 --config pipelines/paper-1999.toml --out out/diag
+  webtraction diagnose --dataset data/paper-1999 --out out/diag --json",
+    after_long_help = EXIT_CODES
+)]
+pub struct DiagnoseArgs {
+    /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
+    #[arg(long, value_name = "DIR")]
+    pub dataset: PathBuf,
+    /// Output folder for the Parquet tables (created if missing; default
+    /// out/<dataset folder name>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Pipeline file with [fit] and [diagnose] tables (default: pipelines/defaults.toml).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Print one JSON object per diagnosis row, keys named as the table's columns.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub opts: StageOpts,
+}
+
+#[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   webtraction inspect data/paper-1999/roughness/web1/loc1/s1.x3p
   webtraction inspect --json data/paper-1999/traction/web5/*.csv")]
@@ -235,6 +270,32 @@ pub enum SynthCommand {
         /// Random seed for the measurement noise.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+    /// A whole designed dataset (catalogs, friction strips, traction logs) with a hidden
+    /// effect at a known strength, from a seed; prints a JSON summary.
+    #[command(
+        after_help = "Example:\n  webtraction synth dataset --effect friction-load --strength 0.7 --out /tmp/hidden"
+    )]
+    Dataset {
+        /// Output dataset folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Random seed (the same seed writes byte-identical files).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// none, friction-load (strength = n), air-temperature (strength = span in C),
+        /// humidity (strength = relative change of mu0 per 10 % RH).
+        #[arg(long, default_value = "none")]
+        effect: String,
+        /// Strength of the hidden effect, in the unit named under --effect.
+        #[arg(long, default_value_t = 0.0)]
+        strength: f64,
+        /// Number of webs.
+        #[arg(long, default_value_t = 3)]
+        webs: usize,
+        /// Test points per web.
+        #[arg(long, default_value_t = 8)]
+        points: usize,
     },
     /// One low-speed friction log with kinetic coefficient μk (breakaway 0.015 above).
     #[command(after_help = "Example:\n  webtraction synth friction --mu-kinetic 0.21 --out f.csv")]

@@ -14,6 +14,7 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 use toml::de::{DeTable, DeValue};
 
+use crate::diagnose::DiagnoseConfig;
 use crate::fit::study::{FitConfig, PredictConfig, StudyConfig};
 
 /// The embedded defaults.
@@ -65,6 +66,7 @@ pub struct PipelineFile {
     pub pipeline: PipelineSection,
     pub fit: FitConfig,
     pub predict: PredictConfig,
+    pub diagnose: DiagnoseConfig,
 }
 
 /// A loaded pipeline: the merged configuration and what identifies it.
@@ -85,6 +87,7 @@ impl Pipeline {
         StudyConfig {
             fit: self.config.fit.clone(),
             predict: self.config.predict.clone(),
+            diagnose: self.config.diagnose.clone(),
         }
     }
 
@@ -267,6 +270,10 @@ mod tests {
         assert_eq!(
             format!("{:?}", d.config.predict),
             format!("{:?}", s.predict)
+        );
+        assert_eq!(
+            format!("{:?}", d.config.diagnose),
+            format!("{:?}", s.diagnose)
         );
         assert_eq!(d.config.pipeline, PipelineSection::default());
     }

@@ -538,8 +538,17 @@ impl BandedSystem for QuiescentSystem<'_> {
         // Fields sliced to their exact lengths once; the load per node precomputed.
         let x = &x[..n];
         let r = &mut r[..n];
-        let (bend, mu, tension) = (&c.bend_stencil[..n], &c.membrane_unit[..n - 1], &self.tension[..n - 1]);
-        let (delta, vol, frac, tn) = (&g.delta[..n], &c.vol_weight[..n], &g.wrap_fraction[..n], &self.tension_node[..n]);
+        let (bend, mu, tension) = (
+            &c.bend_stencil[..n],
+            &c.membrane_unit[..n - 1],
+            &self.tension[..n - 1],
+        );
+        let (delta, vol, frac, tn) = (
+            &g.delta[..n],
+            &c.vol_weight[..n],
+            &g.wrap_fraction[..n],
+            &self.tension_node[..n],
+        );
         let contact = c.contact;
         let inv_patm = 1.0 / patm;
         let inv_r = 1.0 / c.radius;
@@ -556,10 +565,10 @@ impl BandedSystem for QuiescentSystem<'_> {
             let h = xi * W_SCALE + delta[i];
             let (pc, dpc) = contact.pressure(h);
             let v = vol[i];
-            r[i] = bs[0] * xm2 + bs[1] * xl + bs[2] * xi + bs[3] * xr + bs[4] * xp2
-                + cr * (xr - xi)
-                - cl * (xi - xl)
-                + v * ((tn[i] - self.centrifugal) * inv_r * frac[i] - pc) * inv_patm;
+            r[i] =
+                bs[0] * xm2 + bs[1] * xl + bs[2] * xi + bs[3] * xr + bs[4] * xp2 + cr * (xr - xi)
+                    - cl * (xi - xl)
+                    + v * ((tn[i] - self.centrifugal) * inv_r * frac[i] - pc) * inv_patm;
             if let Some(j) = jac.as_deref_mut() {
                 let e = [
                     bs[0],

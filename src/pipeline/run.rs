@@ -44,6 +44,9 @@ pub enum StageId {
     Measure,
     /// Fit α, β per web, the μ0 study, predictions and loss speeds.
     Fit,
+    /// What the baseline gets wrong on the whole dataset: residuals, the catalogue of
+    /// extensions fitted and compared out of sample, the named cause.
+    Diagnose,
 }
 
 /// Whether a stage's rows for one web depend only on that web.
@@ -58,17 +61,23 @@ impl StageId {
         match self {
             StageId::Measure => "measure",
             StageId::Fit => "fit",
+            StageId::Diagnose => "diagnose",
         }
     }
     pub fn scope(self) -> Scope {
         match self {
             StageId::Measure | StageId::Fit => Scope::PerWeb,
+            StageId::Diagnose => Scope::Dataset,
         }
     }
 }
 
 /// Every stage, in order (what `run` does).
-pub const ALL_STAGES: &[StageId] = &[StageId::Measure, StageId::Fit];
+pub const ALL_STAGES: &[StageId] = &[StageId::Measure, StageId::Fit, StageId::Diagnose];
+
+/// Tables of dataset-wide stages: recomputed whole by every run that computes (their
+/// rows depend on every web), never merged with the previous generation's.
+pub const DATASET_TABLES: &[&str] = &["diagnosis", "diagnosis_candidates", "residuals"];
 
 #[derive(Debug, Error)]
 pub enum RunError {
@@ -384,6 +393,34 @@ fn compute(
         tables.extend(crate::pipeline::tables::profile_tables(&profiles, &prov)?);
         bar.finish("profiles solved");
     }
+    let mut dataset_tables = Vec::new();
+    if req.stages.contains(&StageId::Diagnose) {
+        // The diagnosis depends on every web: measure the whole dataset when only some
+        // units were recomputed (measuring is cheap; the fits of unchanged webs are not
+        // redone, the diagnosis makes its own).
+        let all = if subset.len() == files.len() {
+            None
+        } else {
+            let mut all = measure_files(root, files.to_vec(), &opts)
+                .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))?;
+            all.inputs = hashes.clone();
+            Some(all)
+        };
+        let m_all = all.as_ref().unwrap_or(&m);
+        let bar = progress.stage("diagnose", None, "");
+        let d = crate::diagnose::run(m_all, &cfg)
+            .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
+        bar.finish(&format!(
+            "{} webs, {} points, {} solves ({} failed)",
+            d.webs, d.points, d.solves, d.failed_solves
+        ));
+        solves += d.solves;
+        failed_solves += d.failed_solves;
+        for mut t in crate::pipeline::diagnose::tables(m_all, &d) {
+            prov.apply(&mut t, &["traction/", "catalog/", "friction/"]);
+            dataset_tables.push(t);
+        }
+    }
     test_hold("computed");
     let unit_of = |key: &'static str| -> Box<dyn Fn(&str) -> String> {
         if key == "file" {
@@ -393,6 +430,7 @@ fn compute(
         }
     };
     let mut merged = Vec::new();
+    merged.extend(dataset_tables);
     for t in &tables {
         let key = unit_column(t).ok_or_else(|| MergeError::NoUnit {
             table: t.name.clone(),
@@ -514,7 +552,6 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         .cloned()
         .chain(prev.iter().flat_map(|(_, m)| m.units.keys().cloned()))
         .collect();
-    let dataset_wide = req.stages.iter().any(|s| s.scope() == Scope::Dataset);
     let (full_reason, changed): (Option<String>, BTreeSet<String>) = match prev_complete {
         _ if req.full => (Some("--full".into()), BTreeSet::new()),
         None => (
@@ -565,10 +602,6 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
                         problems: m.run.problems,
                     });
                 }
-                None if dataset_wide => (
-                    Some("a dataset-wide stage needs every web".into()),
-                    BTreeSet::new(),
-                ),
                 why => (why, changed),
             }
         }

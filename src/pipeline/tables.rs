@@ -225,7 +225,7 @@ pub struct FitRow<'a> {
 }
 
 const NO_GRID: &str = "every grid point of the sweep had a failed solve";
-const OPEN_END: &str = "the interval does not close inside the searched range on this side";
+const OPEN_END: &str = "the profile does not rise by Δχ² before the bound of the allowed range on this side (the parameter is not determined there)";
 
 /// The columns `contact_fits` and `mu0_sensitivity` share.
 #[rustfmt::skip]
@@ -240,8 +240,8 @@ fn fit_columns<'a>() -> Vec<crate::output::schema::Col<FitRow<'a>>> {
         opt_f64("alpha_fit_m", "m", "α at the second-sweep optimum: the paper's α_m", NO_GRID, |r| r.fit.second.map(|v| v.alpha)),
         opt_f64("beta_fit_Pa", "Pa", "β at the second-sweep optimum: the paper's β_m", NO_GRID, |r| r.fit.second.map(|v| v.beta)),
         opt_f64("error2_fit", "1", "ε² = Σ (μd − μm)² over the test points at (alpha_fit_m, beta_fit_Pa)", NO_GRID, |r| r.fit.second.map(|v| v.error2)),
-        opt_f64("chi2_min", "1", "smallest ε²/σ² over this fit's grids, σ = measurement_ci95/1.96", NO_GRID, |r| r.fit.chi2_min),
-        opt_f64("alpha_ci95_low_m", "m", "profile-likelihood 95 % interval of α (Δχ² = 3.84 over the grid points), low end", OPEN_END, |r| r.fit.alpha_ci.0),
+        opt_f64("chi2_min", "1", "ε²/σ² at the best point found (contact_fits: grids, refinement and profiles; mu0_sensitivity: the grids), σ = measurement_ci95/1.96", NO_GRID, |r| r.fit.chi2_min),
+        opt_f64("alpha_ci95_low_m", "m", "profile-likelihood 95 % interval of α (Δχ² = 3.84) about the best point found, low end; contact_fits: each α of the profile minimised over β across the whole allowed range; mu0_sensitivity: over the sweeps' grid points", OPEN_END, |r| r.fit.alpha_ci.0),
         opt_f64("alpha_ci95_high_m", "m", "profile-likelihood 95 % interval of α, high end", OPEN_END, |r| r.fit.alpha_ci.1),
         opt_f64("beta_ci95_low_Pa", "Pa", "profile-likelihood 95 % interval of β, low end", OPEN_END, |r| r.fit.beta_ci.0),
         opt_f64("beta_ci95_high_Pa", "Pa", "profile-likelihood 95 % interval of β, high end", OPEN_END, |r| r.fit.beta_ci.1),

@@ -4,6 +4,7 @@
 mod cli;
 mod common;
 mod dataset;
+mod diagnose;
 mod extensions;
 mod fit;
 mod ingest;

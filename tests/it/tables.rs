@@ -169,7 +169,10 @@ fn no_column_is_null_in_every_row_of_the_paper_run() {
     // The defect of issue 10 (mu0_sensitivity's *_refined columns, null in every row)
     // must not come back. The three listed are null for their declared reason: the clean
     // paper dataset has only ramp warnings (no archive entry, no field at fault), and
-    // every profile solve converged (no error).
+    // every profile solve converged (no error). The two β high ends are null because on
+    // the paper's data the error is still within Δχ² = 3.84 of its minimum at the top of
+    // the β range for every web (β is not determined by traction alone: issue 8.2), which
+    // is what OPEN_END documents.
     let mut empty = Vec::new();
     for t in paper_tables() {
         for c in &t.columns {
@@ -180,7 +183,13 @@ fn no_column_is_null_in_every_row_of_the_paper_run() {
     }
     assert_eq!(
         empty,
-        ["rejects.entry", "rejects.field", "web_profile_speeds.error"],
+        [
+            "rejects.entry",
+            "rejects.field",
+            "contact_fits.beta_ci95_high_Pa",
+            "contact_fits.beta_ci95_scaled_high_Pa",
+            "web_profile_speeds.error"
+        ],
         "columns null in every row"
     );
 }
