@@ -37,11 +37,26 @@ pub fn with_jobs<T: Send>(jobs: Option<usize>, f: impl FnOnce() -> T + Send) -> 
     Ok(pool.install(f))
 }
 
-/// Print every reject and turn rejected files into the partial exit status.
+/// Print every reject with every field of the rejects table (severity, file, archive
+/// entry, line, field, reason) and turn rejected files into the partial exit status.
+/// The one place that formats rejects for the console.
 fn report_rejects(m: &crate::pipeline::ingest::Measurements) -> Result<(), Error> {
     for r in &m.rejects {
-        let loc = r.line.map(|l| format!(":{l}")).unwrap_or_default();
-        eprintln!("webtraction: {}: {}{loc}: {}", r.severity, r.file, r.reason);
+        let entry = r
+            .entry
+            .as_ref()
+            .map(|e| format!("[{e}]"))
+            .unwrap_or_default();
+        let line = r.line.map(|l| format!(":{l}")).unwrap_or_default();
+        let field = r
+            .field
+            .as_ref()
+            .map(|f| format!(": {f}"))
+            .unwrap_or_default();
+        eprintln!(
+            "webtraction: {}: {}{entry}{line}{field}: {}",
+            r.severity, r.file, r.reason
+        );
     }
     let failed = m.rejected_files();
     if failed > 0 {
@@ -52,6 +67,14 @@ fn report_rejects(m: &crate::pipeline::ingest::Measurements) -> Result<(), Error
         });
     }
     Ok(())
+}
+
+/// The ingest memory budget: `--memory-budget` bytes, or the machine's default.
+fn memory_budget(bytes: Option<u64>) -> crate::ingest::MemoryBudget {
+    bytes.map_or_else(
+        crate::ingest::MemoryBudget::machine_default,
+        crate::ingest::MemoryBudget::new,
+    )
 }
 
 /// Read a pipeline file (`[fit]`, `[predict]`); unknown keys are errors.
@@ -79,9 +102,10 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
         None => crate::fit::study::StudyConfig::default(),
     };
     let opts = crate::stats::roughness::FeatureOptions::default();
+    let budget = memory_budget(args.memory_budget);
     let t0 = std::time::Instant::now();
     let (m, study) = with_jobs(args.jobs, || {
-        let m = crate::pipeline::ingest::measure(&args.dataset, &opts)?;
+        let m = crate::pipeline::ingest::measure_with(&args.dataset, &opts, &budget)?;
         let s = crate::fit::study::run(&m, &cfg);
         Ok::<_, std::io::Error>((m, s))
     })?
@@ -114,8 +138,9 @@ fn ingest(args: &IngestArgs) -> Result<(), Error> {
         )));
     }
     let opts = crate::stats::roughness::FeatureOptions::default();
+    let budget = memory_budget(args.memory_budget);
     let m = with_jobs(args.jobs, || {
-        crate::pipeline::ingest::measure(&args.dataset, &opts)
+        crate::pipeline::ingest::measure_with(&args.dataset, &opts, &budget)
     })?
     .map_err(|e| Error::Usage(format!("{}: {e}", args.dataset.display())))?;
     let tables = crate::pipeline::ingest::tables(&m);

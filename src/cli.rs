@@ -42,6 +42,9 @@ pub struct IngestArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Bytes that height maps being read at once may use (default: half the memory).
+    #[arg(long, value_name = "BYTES")]
+    pub memory_budget: Option<u64>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -55,6 +58,9 @@ pub struct FitArgs {
     pub config: Option<PathBuf>,
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Bytes that height maps being read at once may use (default: half the memory).
+    #[arg(long, value_name = "BYTES")]
+    pub memory_budget: Option<u64>,
     /// Also print the contact_fits rows as JSON lines.
     #[arg(long)]
     pub json: bool,

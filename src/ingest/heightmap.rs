@@ -8,19 +8,37 @@
 //! z of type I (int16), L (int32) — both signed, as the standard defines them —,
 //! F (float32) or D (float64), with z = offset + increment·raw; invalid points from
 //! `valid.bin` (one bit per point, least significant bit first, 0 = invalid), from empty
-//! `<Datum/>` and from non-finite values. The point-data MD5 is verified; a mismatch is
-//! a warning, not a rejection. Rejected with the reason: point clouds (FeatureType PCL),
-//! multi-layer matrices (SizeZ > 1), absolute axes in binary data, archives holding fewer
-//! bytes than the header claims (checked before anything that size is allocated).
+//! `<Datum/>` and from non-finite values. Every MD5 the archive carries (main.xml in
+//! md5checksum.hex, the point data, the valid-point mask) is verified; a mismatch
+//! rejects the file. Rejected with the reason: point clouds (FeatureType PCL),
+//! multi-layer matrices (SizeZ > 1), absolute axes in binary data, a zero, negative or
+//! non-finite x or y increment, point data shorter or longer than the matrix needs, and
+//! a map whose working set does not fit in the memory budget (checked before anything
+//! that size is allocated; see `budget`).
+//!
+//! ASCII maps: the header as in the other text files, then one whitespace-separated row
+//! per line (at most [`MAX_MAP_LINE_BYTES`] a line). The file's bytes are reserved from
+//! the budget before it is read, the map's working set once its size is counted.
 
 use std::fs::File;
-use std::io::Read;
+use std::io::{Read, Seek};
 use std::path::Path;
 
 use md5::{Digest, Md5};
 
+use super::budget::{map_working_set, MemoryBudget, Reservation};
 use super::error::{ErrorKind, IngestError};
-use super::text::{parse_f64, read_text, TextFile};
+use super::text::{decode_utf8, line_column, parse_f64, TextFile};
+
+/// Longest row line of an ASCII map (bytes): 65 536 heights of 16 characters.
+pub const MAX_MAP_LINE_BYTES: usize = 1 << 20;
+
+/// Largest main.xml read (bytes). Its parsed tree costs about
+/// [`XML_BYTES_FACTOR`] times its size, reserved from the budget before parsing.
+pub const MAX_XML_BYTES: u64 = 64 << 20;
+
+/// Memory of a parsed main.xml per byte of it (roxmltree nodes of a `<DataList>`).
+pub const XML_BYTES_FACTOR: u64 = 8;
 
 /// A measured height map. Heights in metres relative to the instrument's datum; NaN
 /// marks an invalid point. Row-major with x fastest: z[iy * nx + ix].
@@ -92,11 +110,41 @@ struct Axis {
     offset: f64,
 }
 
-/// Read an X3P archive.
+/// Read an X3P archive within the machine's default memory budget.
 pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
+    let budget = MemoryBudget::machine_default();
+    read_x3p_with(path, &budget).map(|(m, _)| m)
+}
+
+/// Read an X3P archive; the reservation holds the map's working set (for the roughness
+/// reduction that follows) until it is dropped.
+pub fn read_x3p_with<'b>(
+    path: &Path,
+    budget: &'b MemoryBudget,
+) -> Result<(HeightMap, Reservation<'b>), IngestError> {
     let file =
         File::open(path).map_err(|e| IngestError::new(path, ErrorKind::Io(e.to_string())))?;
-    let mut zip = zip::ZipArchive::new(file)
+    read_x3p_from(path, file, budget)
+}
+
+fn over_budget(path: &Path, what: String, o: super::budget::OverBudget) -> IngestError {
+    IngestError::new(
+        path,
+        ErrorKind::OverBudget {
+            what,
+            needed: o.needed,
+            budget: o.budget,
+        },
+    )
+}
+
+/// Read an X3P archive from any seekable source (`path` names it in errors).
+pub fn read_x3p_from<'b, R: Read + Seek>(
+    path: &Path,
+    source: R,
+    budget: &'b MemoryBudget,
+) -> Result<(HeightMap, Reservation<'b>), IngestError> {
+    let mut zip = zip::ZipArchive::new(source)
         .map_err(|e| IngestError::new(path, ErrorKind::Archive(e.to_string())))?;
     // main.xml at the root or in one top folder; macOS resource forks are ignored.
     let names: Vec<String> = zip
@@ -116,10 +164,25 @@ pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
             )
         })?;
     let root = main.trim_end_matches("main.xml").to_string();
-    let xml_bytes = read_entry(&mut zip, path, &main, 64 << 20)?;
+    let main_size = zip.by_name(&main).map_or(0, |f| f.size());
+    if main_size > MAX_XML_BYTES {
+        return Err(xerr(
+            path,
+            &main,
+            ErrorKind::FileTooLarge {
+                bytes: main_size,
+                limit: MAX_XML_BYTES,
+            },
+        ));
+    }
+    let mut reservation = budget
+        .reserve(main_size.saturating_mul(XML_BYTES_FACTOR + 1))
+        .map_err(|o| over_budget(path, format!("main.xml of {main_size} bytes"), o))?;
+    let xml_bytes = read_entry(&mut zip, path, &main, MAX_XML_BYTES)?;
     let mut warnings = Vec::new();
     // md5checksum.hex covers main.xml.
-    if let Ok(sum) = read_entry(&mut zip, path, &format!("{root}md5checksum.hex"), 4096) {
+    let sum_name = format!("{root}md5checksum.hex");
+    if let Ok(sum) = read_entry(&mut zip, path, &sum_name, 4096) {
         let expected = String::from_utf8_lossy(&sum)
             .split_whitespace()
             .next()
@@ -127,13 +190,21 @@ pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
             .to_ascii_lowercase();
         let got = hex(&Md5::digest(&xml_bytes));
         if !expected.is_empty() && expected != got {
-            warnings.push(format!(
-                "main.xml MD5 {got} does not match md5checksum.hex ({expected})"
-            ));
+            return Err(xerr(
+                path,
+                &sum_name,
+                ErrorKind::Checksum {
+                    expected,
+                    found: got,
+                },
+            )
+            .field("main.xml"));
         }
     }
-    let xml = String::from_utf8(xml_bytes)
-        .map_err(|e| xerr(path, &main, ErrorKind::Xml(format!("not UTF-8: {e}"))))?;
+    let xml = String::from_utf8(xml_bytes).map_err(|e| {
+        let (line, column) = line_column(&e.as_bytes()[..e.utf8_error().valid_up_to()]);
+        xerr(path, &main, ErrorKind::Encoding { column }).at_line(line)
+    })?;
     let xml = xml.strip_prefix('\u{feff}').unwrap_or(&xml);
     let doc = roxmltree::Document::parse(xml).map_err(|e| {
         let pos = e.pos();
@@ -196,10 +267,31 @@ pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
                 .field(&format!("{name}/DataType")))
             }
         };
+        let increment = num("Increment", 1.0)?;
+        // A pixel size must be positive; z may have any non-zero scale.
+        let bad_increment = if name == "CZ" {
+            increment == 0.0
+        } else {
+            increment <= 0.0
+        };
+        if bad_increment {
+            let what = if name == "CZ" {
+                "must not be 0"
+            } else {
+                "pixel increment must be > 0"
+            };
+            return Err(xerr(
+                path,
+                &main,
+                ErrorKind::OutOfRange(format!("{increment} ({what})")),
+            )
+            .at_line(line_of(child(a, "Increment").unwrap_or(a)))
+            .field(&format!("{name}/Increment")));
+        }
         Ok(Axis {
             absolute: text_of(child(a, "AxisType")) == Some("A"),
             data_type,
-            increment: num("Increment", 1.0)?,
+            increment,
             offset: num("Offset", 0.0)?,
         })
     };
@@ -260,7 +352,18 @@ pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
         })?;
     let n = points as usize;
     let z_scale = |raw: f64| cz.offset + cz.increment * raw;
-    let mut z = vec![f64::NAN; 0];
+    let raw_size = match child(record3, "DataLink") {
+        Some(_) => cz.data_type.unwrap_or(DataType::F64).size() as u64,
+        None => 0,
+    };
+    reservation
+        .grow(map_working_set(sx, sy, raw_size))
+        .map_err(|o| {
+            over_budget(path, format!("height map {sx} x {sy}"), o)
+                .entry(&main)
+                .field("MatrixDimension")
+        })?;
+    let mut z: Vec<f64> = Vec::new();
     let mut dy = cy.increment;
     if let Some(link) = child(record3, "DataLink") {
         if cy.absolute {
@@ -277,18 +380,32 @@ pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
         let dt = cz.data_type.unwrap_or(DataType::F64);
         let expected = points * dt.size() as u64;
         let bytes = read_entry_exact(&mut zip, path, &entry, expected)?;
-        if let Some(sum) = text_of(child(link, "MD5ChecksumPointData")) {
-            let got = hex(&Md5::digest(&bytes));
-            if got != sum.to_ascii_lowercase() {
-                warnings.push(format!(
-                    "point data MD5 {got} does not match main.xml ({sum})"
-                ));
+        let check = |bytes: &[u8], tag: &str, entry: &str| -> Result<(), IngestError> {
+            if let Some(sum) = child(link, tag) {
+                let declared = text_of(Some(sum)).unwrap_or("").to_ascii_lowercase();
+                let got = hex(&Md5::digest(bytes));
+                if got != declared {
+                    return Err(xerr(
+                        path,
+                        entry,
+                        ErrorKind::Checksum {
+                            expected: declared,
+                            found: got,
+                        },
+                    )
+                    .at_line(line_of(sum))
+                    .field(tag));
+                }
             }
-        }
+            Ok(())
+        };
+        check(&bytes, "MD5ChecksumPointData", &entry)?;
         z = decode(&bytes, dt, n, z_scale);
+        drop(bytes);
         if let Some(valid_name) = text_of(child(link, "ValidPointsLink")) {
             let ventry = format!("{root}{valid_name}");
             let vbytes = read_entry_exact(&mut zip, path, &ventry, points.div_ceil(8))?;
+            check(&vbytes, "MD5ChecksumValidPoints", &ventry)?;
             for (i, zi) in z.iter_mut().enumerate() {
                 if vbytes[i / 8] >> (i % 8) & 1 == 0 {
                     *zi = f64::NAN;
@@ -373,18 +490,21 @@ pub fn read_x3p(path: &Path) -> Result<HeightMap, IngestError> {
             }
         }
     }
-    Ok(HeightMap {
-        nx: sx as usize,
-        ny: sy as usize,
-        dx: cx.increment,
-        dy,
-        z,
-        surface_id: None,
-        location: None,
-        sample: None,
-        metadata,
-        warnings,
-    })
+    Ok((
+        HeightMap {
+            nx: sx as usize,
+            ny: sy as usize,
+            dx: cx.increment,
+            dy,
+            z,
+            surface_id: None,
+            location: None,
+            sample: None,
+            metadata,
+            warnings,
+        },
+        reservation,
+    ))
 }
 
 /// Spacing of absolute y values that are constant along rows and uniform across rows.
@@ -413,9 +533,10 @@ fn uniform_row_spacing(ys: &[Option<f64>], nx: usize, ny: usize) -> Option<f64> 
 
 fn decode(bytes: &[u8], dt: DataType, n: usize, scale: impl Fn(f64) -> f64) -> Vec<f64> {
     let s = dt.size();
-    (0..n)
-        .map(|i| {
-            let b = &bytes[i * s..(i + 1) * s];
+    bytes
+        .chunks_exact(s)
+        .take(n)
+        .map(|b| {
             let raw = match dt {
                 DataType::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
                 DataType::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
@@ -434,8 +555,8 @@ fn hex(d: &[u8]) -> String {
 }
 
 /// Read a whole (small) entry, at most `limit` bytes.
-fn read_entry(
-    zip: &mut zip::ZipArchive<File>,
+fn read_entry<R: Read + Seek>(
+    zip: &mut zip::ZipArchive<R>,
     path: &Path,
     name: &str,
     limit: u64,
@@ -450,15 +571,16 @@ fn read_entry(
     Ok(buf)
 }
 
-/// Read exactly `expected` bytes of an entry. The buffer grows only with what the
-/// archive really delivers, so a header claiming a huge matrix allocates nothing big.
-fn read_entry_exact(
-    zip: &mut zip::ZipArchive<File>,
+/// Read exactly `expected` bytes of an entry: fewer is truncation, more is extra data
+/// (named with its length). The buffer grows only with what the archive really
+/// delivers, so a header claiming a huge matrix allocates nothing big.
+fn read_entry_exact<R: Read + Seek>(
+    zip: &mut zip::ZipArchive<R>,
     path: &Path,
     name: &str,
     expected: u64,
 ) -> Result<Vec<u8>, IngestError> {
-    let f = zip
+    let mut f = zip
         .by_name(name)
         .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
     let declared = f.size();
@@ -472,8 +594,19 @@ fn read_entry_exact(
             },
         ));
     }
-    let mut buf = Vec::with_capacity(expected.min(declared).min(1 << 24) as usize);
-    f.take(expected)
+    if declared > expected {
+        return Err(xerr(
+            path,
+            name,
+            ErrorKind::ExtraData {
+                expected,
+                found: declared,
+            },
+        ));
+    }
+    let mut buf = Vec::with_capacity(expected.min(1 << 24) as usize);
+    (&mut f)
+        .take(expected)
         .read_to_end(&mut buf)
         .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
     if (buf.len() as u64) < expected {
@@ -486,13 +619,72 @@ fn read_entry_exact(
             },
         ));
     }
+    // The size in the zip directory may lie: look for one byte more.
+    let mut one = [0u8; 1];
+    if f.read(&mut one).map_or(0, |k| k) > 0 {
+        return Err(xerr(
+            path,
+            name,
+            ErrorKind::ExtraData {
+                expected,
+                found: expected + 1,
+            },
+        ));
+    }
     Ok(buf)
 }
 
-/// Read the lab's ASCII height-map export (`format = heightmap-ascii/1`).
+/// Read the lab's ASCII height-map export (`format = heightmap-ascii/1`) within the
+/// machine's default memory budget.
 pub fn read_ascii(path: &Path) -> Result<HeightMap, IngestError> {
-    let text = read_text(path)?;
-    let f = TextFile::parse(path, &text, None)?;
+    let budget = MemoryBudget::machine_default();
+    read_ascii_with(path, &budget).map(|(m, _)| m)
+}
+
+/// Read an ASCII map; the reservation holds its working set until dropped.
+pub fn read_ascii_with<'b>(
+    path: &Path,
+    budget: &'b MemoryBudget,
+) -> Result<(HeightMap, Reservation<'b>), IngestError> {
+    let io = |e: std::io::Error| IngestError::new(path, ErrorKind::Io(e.to_string()));
+    let mut file = File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    let mut reservation = budget
+        .reserve(len)
+        .map_err(|o| over_budget(path, format!("ASCII map file of {len} bytes"), o))?;
+    let mut bytes = Vec::with_capacity(len as usize);
+    (&mut file).take(len).read_to_end(&mut bytes).map_err(io)?;
+    let text = decode_utf8(path, bytes)?;
+    let m = parse_ascii(path, &text, |nx, ny| {
+        reservation
+            .grow(map_working_set(nx as u64, ny as u64, 0))
+            .map_err(|o| over_budget(path, format!("height map {nx} x {ny}"), o))
+    })?;
+    Ok((m, reservation))
+}
+
+/// Parse an ASCII map from its text; `admit(nx, ny)` is asked once the size is counted
+/// and before the heights are allocated.
+pub fn parse_ascii(
+    path: &Path,
+    text: &str,
+    mut admit: impl FnMut(usize, usize) -> Result<(), IngestError>,
+) -> Result<HeightMap, IngestError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // The header: every line before the first data line.
+    let mut data_start = text.len();
+    let mut offset = 0;
+    let mut first_data_line = 1;
+    for (k, raw) in text.split_inclusive('\n').enumerate() {
+        let t = raw.trim();
+        if !t.is_empty() && !t.starts_with('#') {
+            data_start = offset;
+            first_data_line = k + 1;
+            break;
+        }
+        offset += raw.len();
+    }
+    let f = TextFile::parse(path, &text[..data_start], None)?;
     f.require_format("heightmap-ascii/1")?;
     let surface = f.require("surface_id")?.0.to_string();
     let location = f.require("location")?.0.to_string();
@@ -506,38 +698,68 @@ pub fn read_ascii(path: &Path) -> Result<HeightMap, IngestError> {
         "m" => 1.0,
         other => {
             return Err(f
-                .err(ErrorKind::OutOfRange(format!("{other:?} (nm, um or m)")))
+                .err(ErrorKind::OutOfRange(format!(
+                    "{} (nm, um or m)",
+                    super::error::quote(other)
+                )))
                 .at_line(uline)
                 .field("z_unit"))
         }
     };
-    if f.rows.is_empty() {
-        return Err(f.err(ErrorKind::EmptyData));
-    }
-    let nx = f.rows[0].1.len();
-    let mut z = Vec::with_capacity(nx * f.rows.len());
-    for (line, cells) in &f.rows {
-        if cells.len() != nx {
+    // Pass 1: the size, without allocating per cell.
+    let rows = || {
+        text[data_start..]
+            .split('\n')
+            .enumerate()
+            .map(move |(k, raw)| (first_data_line + k, raw))
+            .filter(|(_, raw)| {
+                let t = raw.trim();
+                !t.is_empty() && !t.starts_with('#')
+            })
+    };
+    let (mut nx, mut ny) = (0usize, 0usize);
+    for (line, raw) in rows() {
+        if raw.len() > MAX_MAP_LINE_BYTES {
+            return Err(f
+                .err(ErrorKind::LineTooLong {
+                    bytes: raw.len(),
+                    limit: MAX_MAP_LINE_BYTES,
+                })
+                .at_line(line));
+        }
+        let cells = raw.split_whitespace().count();
+        if ny == 0 {
+            nx = cells;
+        } else if cells != nx {
             return Err(f
                 .err(ErrorKind::Ragged {
                     expected: nx,
-                    found: cells.len(),
+                    found: cells,
                 })
-                .at_line(*line));
+                .at_line(line));
         }
-        for c in cells {
+        ny += 1;
+    }
+    if ny == 0 {
+        return Err(f.err(ErrorKind::EmptyData));
+    }
+    admit(nx, ny)?;
+    // Pass 2: the heights.
+    let mut z = Vec::with_capacity(nx * ny);
+    for (line, raw) in rows() {
+        for c in raw.split_whitespace() {
             if c.eq_ignore_ascii_case("nan") {
                 z.push(f64::NAN);
             } else {
                 let v = parse_f64(c)
-                    .ok_or_else(|| f.err(ErrorKind::BadNumber(c.clone())).at_line(*line))?;
+                    .ok_or_else(|| f.err(ErrorKind::BadNumber(c.to_string())).at_line(line))?;
                 z.push(v * scale);
             }
         }
     }
     Ok(HeightMap {
         nx,
-        ny: f.rows.len(),
+        ny,
         dx: px * 1e-6,
         dy: py * 1e-6,
         z,

@@ -1,11 +1,39 @@
 //! Instrument logs and catalogs: `traction-log/1`, `friction-log/1`,
 //! `compression-log/1`, `catalog/webs.csv`, `catalog/rollers.csv`. SI on output
 //! (tensions stay total forces in N as logged; per-width values are derived later).
+//!
+//! Plausibility (a value that parses and is physical, yet cannot be what was measured):
+//! - the median logged web and roller speeds of a traction log lie within
+//!   [`SPEED_TOLERANCE`] of `speed_setpoint_m_per_s`; the blame goes to the logged column
+//!   when its median is outside the tester's speed range (mm/s under a m/s header), to
+//!   the set point otherwise;
+//! - speeds (set points and logged) lie within the tester's range, at most
+//!   [`TESTER_MAX_SPEED_M_PER_S`];
+//! - every logged tension and the set points, per unit of web (or strip) width, lie in
+//!   the tester's load-cell range [`TESTER_TENSION_N_PER_M`]; the median logged exit
+//!   tension lies within [`EXIT_TENSION_TOLERANCE`] of its set point (the float roller
+//!   holds it).
+//!
+//! Catalog ids are unique: [`read_webs`] and [`read_rollers`] reject a catalog with a
+//! duplicated id; [`read_webs_catalog`] and [`read_rollers_catalog`] keep the other rows
+//! and drop both rows of a duplicated id (neither is trusted), reporting each.
 
 use std::path::Path;
 
-use super::error::{ErrorKind, IngestError};
-use super::text::{parse_f64, read_text, TextFile};
+use super::error::{quote, ErrorKind, IngestError};
+use super::text::{decode_utf8, parse_f64, read_text, TextFile};
+
+/// Largest relative difference between a median logged speed and its set point.
+pub const SPEED_TOLERANCE: f64 = 0.10;
+
+/// Fastest web speed the traction and friction testers run (m/s).
+pub const TESTER_MAX_SPEED_M_PER_S: f64 = 20.0;
+
+/// Range of the testers' load cells per unit of web width (N/m).
+pub const TESTER_TENSION_N_PER_M: (f64, f64) = (1.0, 2000.0);
+
+/// Largest relative difference between the median logged exit tension and its set point.
+pub const EXIT_TENSION_TOLERANCE: f64 = 0.10;
 
 /// Common identification of a test file.
 #[derive(Debug, Clone, PartialEq)]
@@ -13,7 +41,21 @@ pub struct Provenance {
     pub date: String,
     pub ambient_temperature_c: Option<f64>,
     pub relative_humidity_pct: Option<f64>,
+    /// Optional `operator` header.
+    pub operator: Option<String>,
     pub metadata: Vec<(String, String)>,
+    /// 1-based line of every header key.
+    pub key_lines: Vec<(String, usize)>,
+}
+
+impl Provenance {
+    /// Line of header key `key`, if the file has it.
+    pub fn line_of(&self, key: &str) -> Option<usize> {
+        self.key_lines
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, l)| *l)
+    }
 }
 
 /// One dynamic traction test point (several torque ramps).
@@ -116,7 +158,9 @@ fn provenance(f: &TextFile, with_ambient: bool) -> Result<Provenance, IngestErro
         date,
         ambient_temperature_c: t,
         relative_humidity_pct: rh,
+        operator: f.get("operator").map(|(v, _)| v.to_string()),
         metadata: f.metadata(),
+        key_lines: f.header.iter().map(|(k, _, l)| (k.clone(), *l)).collect(),
     })
 }
 
@@ -129,13 +173,130 @@ fn wrap_angle(f: &TextFile) -> Result<f64, IngestError> {
     .to_radians())
 }
 
-fn parse_file(path: &Path) -> Result<TextFile, IngestError> {
-    let text = read_text(path)?;
-    TextFile::parse(path, &text, Some(','))
+fn parse_csv(path: &Path, text: &str) -> Result<TextFile, IngestError> {
+    TextFile::parse(path, text, Some(','))
+}
+
+/// The file's text, for the `parse_*` readers (limits and encoding as `text::read_text`).
+pub fn read_log_text(path: &Path) -> Result<String, IngestError> {
+    read_text(path)
+}
+
+/// Text of raw bytes (UTF-8, optional byte-order mark), for the `parse_*` readers.
+pub fn log_text(path: &Path, bytes: &[u8]) -> Result<String, IngestError> {
+    if bytes.len() as u64 > super::text::MAX_TEXT_BYTES {
+        return Err(IngestError::new(
+            path,
+            ErrorKind::FileTooLarge {
+                bytes: bytes.len() as u64,
+                limit: super::text::MAX_TEXT_BYTES,
+            },
+        ));
+    }
+    decode_utf8(path, bytes.to_vec())
+}
+
+/// Median of a non-empty slice of finite values.
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+fn header_line(f: &TextFile, key: &str) -> usize {
+    f.get(key).map_or(1, |(_, l)| l)
+}
+
+/// A tension per unit width inside the load cells' range, or the implausibility named.
+fn tension_in_range(
+    f: &TextFile,
+    v_n: f64,
+    width_m: f64,
+    line: usize,
+    field: &str,
+) -> Result<(), IngestError> {
+    let per_width = v_n / width_m;
+    let (lo, hi) = TESTER_TENSION_N_PER_M;
+    if (lo..=hi).contains(&per_width) {
+        Ok(())
+    } else {
+        Err(f
+            .err(ErrorKind::Implausible(format!(
+                "{v_n} N over {width_m} m of width is {per_width:.4} N/m, outside the tester's range [{lo}, {hi}] N/m"
+            )))
+            .at_line(line)
+            .field(field))
+    }
+}
+
+/// Every row of a tension column inside the load cells' range.
+fn tensions_in_range(
+    f: &TextFile,
+    v: &[f64],
+    width_m: f64,
+    column: &str,
+) -> Result<(), IngestError> {
+    for (k, &x) in v.iter().enumerate() {
+        tension_in_range(f, x, width_m, f.row_line(k), column)?;
+    }
+    Ok(())
+}
+
+/// Speeds of a traction log against the set point and the tester's range.
+fn check_speeds(
+    f: &TextFile,
+    setpoint: f64,
+    columns: [(&str, &[f64]); 2],
+) -> Result<(), IngestError> {
+    let max = TESTER_MAX_SPEED_M_PER_S;
+    let set_line = header_line(f, "speed_setpoint_m_per_s");
+    for (name, v) in columns {
+        let m = median(v);
+        if (m - setpoint).abs() <= SPEED_TOLERANCE * setpoint {
+            continue;
+        }
+        let ratio = m / setpoint;
+        let both = format!(
+            "median logged {name} = {m} m/s is {ratio:.3} times speed_setpoint_m_per_s = {setpoint} m/s (tolerance {} %)",
+            SPEED_TOLERANCE * 100.0
+        );
+        return Err(if m > max {
+            f.err(ErrorKind::Implausible(format!(
+                "{both}; above the tester's {max} m/s: mm/s under a m/s header?"
+            )))
+            .at_line(f.row_line(0))
+            .field(name)
+        } else {
+            f.err(ErrorKind::Implausible(format!(
+                "{both}: the set point does not match the logged speed"
+            )))
+            .at_line(set_line)
+            .field("speed_setpoint_m_per_s")
+        });
+    }
+    if setpoint > max {
+        return Err(f
+            .err(ErrorKind::Implausible(format!(
+                "{setpoint} m/s is above the tester's {max} m/s"
+            )))
+            .at_line(set_line)
+            .field("speed_setpoint_m_per_s"));
+    }
+    Ok(())
 }
 
 pub fn read_traction(path: &Path) -> Result<TractionLog, IngestError> {
-    let f = parse_file(path)?;
+    parse_traction(path, &read_text(path)?)
+}
+
+/// A traction log from its text (`path` names it in errors).
+pub fn parse_traction(path: &Path, text: &str) -> Result<TractionLog, IngestError> {
+    let f = parse_csv(path, text)?;
     f.require_format("traction-log/1")?;
     let web_id = f.require("web_id")?.0.to_string();
     let roller_id = f.require("roller_id")?.0.to_string();
@@ -194,6 +355,35 @@ pub fn read_traction(path: &Path) -> Result<TractionLog, IngestError> {
         |v| v > 0.0,
         "tension must be > 0",
     )?;
+    // Plausibility against the set points and the tester's range.
+    check_speeds(
+        &f,
+        speed,
+        [
+            ("web_speed_m_per_s", &cols[2]),
+            ("roller_speed_m_per_s", &cols[3]),
+        ],
+    )?;
+    tension_in_range(
+        &f,
+        te * width,
+        width,
+        header_line(&f, "exit_tension_setpoint_N_per_m"),
+        "exit_tension_setpoint_N_per_m",
+    )?;
+    tensions_in_range(&f, &cols[5], width, "entry_tension_N")?;
+    tensions_in_range(&f, &cols[6], width, "exit_tension_N")?;
+    let exit_median = median(&cols[6]) / width;
+    if (exit_median - te).abs() > EXIT_TENSION_TOLERANCE * te {
+        return Err(f
+            .err(ErrorKind::Implausible(format!(
+                "median logged exit_tension_N / web_width_m = {exit_median:.4} N/m is {:.3} times exit_tension_setpoint_N_per_m = {te} N/m (tolerance {} %)",
+                exit_median / te,
+                EXIT_TENSION_TOLERANCE * 100.0
+            )))
+            .at_line(header_line(&f, "exit_tension_setpoint_N_per_m"))
+            .field("exit_tension_setpoint_N_per_m"));
+    }
     let lines = f.rows.iter().map(|(l, _)| *l).collect();
     let mut it = cols.into_iter();
     let mut next = || it.next().unwrap_or_default();
@@ -222,7 +412,12 @@ pub fn read_traction(path: &Path) -> Result<TractionLog, IngestError> {
 }
 
 pub fn read_friction(path: &Path) -> Result<FrictionLog, IngestError> {
-    let f = parse_file(path)?;
+    parse_friction(path, &read_text(path)?)
+}
+
+/// A friction log from its text.
+pub fn parse_friction(path: &Path, text: &str) -> Result<FrictionLog, IngestError> {
+    let f = parse_csv(path, text)?;
     f.require_format("friction-log/1")?;
     let web_id = f.require("web_id")?.0.to_string();
     let roller_id = f.require("roller_id")?.0.to_string();
@@ -240,6 +435,22 @@ pub fn read_friction(path: &Path) -> Result<FrictionLog, IngestError> {
         |v| v > 0.0,
         "tension must be > 0",
     )?;
+    tension_in_range(
+        &f,
+        low,
+        width,
+        header_line(&f, "low_side_tension_N"),
+        "low_side_tension_N",
+    )?;
+    tensions_in_range(&f, &cols[1], width, "high_side_tension_N")?;
+    if speed > TESTER_MAX_SPEED_M_PER_S {
+        return Err(f
+            .err(ErrorKind::Implausible(format!(
+                "{speed} m/s is above the tester's {TESTER_MAX_SPEED_M_PER_S} m/s"
+            )))
+            .at_line(header_line(&f, "slip_speed_m_per_s"))
+            .field("slip_speed_m_per_s"));
+    }
     let mut it = cols.into_iter();
     Ok(FrictionLog {
         web_id,
@@ -256,7 +467,12 @@ pub fn read_friction(path: &Path) -> Result<FrictionLog, IngestError> {
 }
 
 pub fn read_compression(path: &Path) -> Result<CompressionLog, IngestError> {
-    let f = parse_file(path)?;
+    parse_compression(path, &read_text(path)?)
+}
+
+/// A stack-compression log from its text.
+pub fn parse_compression(path: &Path, text: &str) -> Result<CompressionLog, IngestError> {
+    let f = parse_csv(path, text)?;
     f.require_format("compression-log/1")?;
     let web_id = f.require("web_id")?.0.to_string();
     let stack_id = f.require("stack_id")?.0.to_string();
@@ -308,7 +524,7 @@ fn catalog_rows<'a>(
                 return Err(f
                     .err(ErrorKind::Ragged {
                         expected: f.columns.len(),
-                        found: cells.len(),
+                        found: f.cells_found(*line, cells),
                     })
                     .at_line(*line));
             }
@@ -340,8 +556,74 @@ fn num(
     }
 }
 
+/// A catalog read with its duplicated ids set aside.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Catalog<T> {
+    /// Rows whose id is unique, in file order.
+    pub entries: Vec<T>,
+    /// (id, error) per duplicated id, the error at its second row naming the first;
+    /// both rows of such an id are left out of `entries`.
+    pub duplicates: Vec<(String, IngestError)>,
+}
+
+impl<T> Catalog<T> {
+    /// The whole catalog, or the first duplicate as an error.
+    fn strict(self) -> Result<Vec<T>, IngestError> {
+        match self.duplicates.into_iter().next() {
+            Some((_, e)) => Err(e),
+            None => Ok(self.entries),
+        }
+    }
+
+    /// The error that dropped `id` as a duplicate, if it was.
+    pub fn duplicate(&self, id: &str) -> Option<&IngestError> {
+        self.duplicates
+            .iter()
+            .find(|(i, _)| i == id)
+            .map(|(_, e)| e)
+    }
+}
+
+/// Split rows (line, id, entry) into unique ones and one error per repeated id.
+fn dedup<T>(f: &TextFile, field: &str, rows: Vec<(usize, String, T)>) -> Catalog<T> {
+    let mut duplicates: Vec<(String, IngestError)> = Vec::new();
+    for (k, (line, id, _)) in rows.iter().enumerate() {
+        if duplicates.iter().any(|(i, _)| i == id) {
+            continue;
+        }
+        if let Some((first, _, _)) = rows[..k].iter().find(|(_, i, _)| i == id) {
+            let e = f
+                .err(ErrorKind::DuplicateId(format!(
+                    "{field} {} appears twice (lines {first} and {line}): neither row is used",
+                    quote(id)
+                )))
+                .at_line(*line)
+                .field(field);
+            duplicates.push((id.clone(), e));
+        }
+    }
+    let entries = rows
+        .into_iter()
+        .filter(|(_, id, _)| !duplicates.iter().any(|(i, _)| i == id))
+        .map(|(_, _, t)| t)
+        .collect();
+    Catalog {
+        entries,
+        duplicates,
+    }
+}
+
 pub fn read_webs(path: &Path) -> Result<Vec<WebEntry>, IngestError> {
-    let f = parse_file(path)?;
+    read_webs_catalog(path)?.strict()
+}
+
+pub fn read_webs_catalog(path: &Path) -> Result<Catalog<WebEntry>, IngestError> {
+    parse_webs(path, &read_text(path)?)
+}
+
+/// `catalog/webs.csv` from its text.
+pub fn parse_webs(path: &Path, text: &str) -> Result<Catalog<WebEntry>, IngestError> {
+    let f = parse_csv(path, text)?;
     let names = [
         "web_id",
         "description",
@@ -353,15 +635,16 @@ pub fn read_webs(path: &Path) -> Result<Vec<WebEntry>, IngestError> {
     ];
     let perm = f.columns.iter().position(|c| c == "permeability_m2");
     let rows = catalog_rows(&f, &names)?;
-    rows.into_iter()
+    let rows = rows
+        .into_iter()
         .map(|(line, c)| {
             let pos = |v: f64| v > 0.0;
             let permeability = match perm.map(|i| {
                 f.rows
                     .iter()
                     .find(|r| r.0 == line)
-                    .map(|r| r.1[i].as_str())
-                    .unwrap_or("")
+                    .and_then(|r| r.1.get(i))
+                    .map_or("", String::as_str)
             }) {
                 None | Some("") => None,
                 Some(s) => Some(num(
@@ -373,7 +656,7 @@ pub fn read_webs(path: &Path) -> Result<Vec<WebEntry>, IngestError> {
                     "must be >= 0",
                 )?),
             };
-            Ok(WebEntry {
+            let w = WebEntry {
                 web_id: c[0].to_string(),
                 description: c[1].to_string(),
                 thickness_m: num(&f, line, names[2], c[2], pos, "must be > 0")? * 1e-6,
@@ -389,23 +672,37 @@ pub fn read_webs(path: &Path) -> Result<Vec<WebEntry>, IngestError> {
                     "must lie in [0, 0.5)",
                 )?,
                 permeability_m2: permeability,
-            })
+            };
+            Ok((line, w.web_id.clone(), w))
         })
-        .collect()
+        .collect::<Result<Vec<_>, IngestError>>()?;
+    Ok(dedup(&f, "web_id", rows))
 }
 
 pub fn read_rollers(path: &Path) -> Result<Vec<RollerEntry>, IngestError> {
-    let f = parse_file(path)?;
+    read_rollers_catalog(path)?.strict()
+}
+
+pub fn read_rollers_catalog(path: &Path) -> Result<Catalog<RollerEntry>, IngestError> {
+    parse_rollers(path, &read_text(path)?)
+}
+
+/// `catalog/rollers.csv` from its text.
+pub fn parse_rollers(path: &Path, text: &str) -> Result<Catalog<RollerEntry>, IngestError> {
+    let f = parse_csv(path, text)?;
     let names = ["roller_id", "description", "radius_m", "length_m"];
     let rows = catalog_rows(&f, &names)?;
-    rows.into_iter()
+    let rows = rows
+        .into_iter()
         .map(|(line, c)| {
-            Ok(RollerEntry {
+            let r = RollerEntry {
                 roller_id: c[0].to_string(),
                 description: c[1].to_string(),
                 radius_m: num(&f, line, names[2], c[2], |v| v > 0.0, "must be > 0")?,
                 length_m: num(&f, line, names[3], c[3], |v| v > 0.0, "must be > 0")?,
-            })
+            };
+            Ok((line, r.roller_id.clone(), r))
         })
-        .collect()
+        .collect::<Result<Vec<_>, IngestError>>()?;
+    Ok(dedup(&f, "roller_id", rows))
 }

@@ -1,11 +1,21 @@
 //! The lab's text files: `# key = value` header lines, a column line, comma-separated
 //! data rows. UTF-8 with or without a byte-order mark; LF or CRLF line endings.
 //! Header lines that are not `key = value` (plain `#` comments) are ignored; unknown
-//! keys are kept as metadata.
+//! keys are kept as metadata. A key given twice, a column named twice, a line longer
+//! than [`MAX_LINE_BYTES`] and a file larger than [`MAX_TEXT_BYTES`] are errors; a data
+//! row is split into at most one cell more than the column line has, so a pathological
+//! line costs no more memory than its own bytes.
 
+use std::io::Read;
 use std::path::Path;
 
 use super::error::{ErrorKind, IngestError};
+
+/// Largest log or catalog file accepted (bytes): 64 MiB, about a million tester samples.
+pub const MAX_TEXT_BYTES: u64 = 64 << 20;
+
+/// Longest line of a log or catalog (bytes).
+pub const MAX_LINE_BYTES: usize = 64 << 10;
 
 /// A parsed text file: header keys with their line numbers, the column line, data rows.
 #[derive(Debug, Clone)]
@@ -15,32 +25,86 @@ pub struct TextFile {
     pub header: Vec<(String, String, usize)>,
     pub columns: Vec<String>,
     pub columns_line: usize,
-    /// Each data row with its 1-based line number.
+    /// Each data row with its 1-based line number. A row with more cells than the
+    /// column line is cut after one extra cell; its true count is in `ragged`.
     pub rows: Vec<(usize, Vec<String>)>,
+    /// (line, cells found) of rows cut short because they had too many cells.
+    pub ragged: Vec<(usize, usize)>,
 }
 
-/// Read a file as UTF-8 text, stripping a byte-order mark.
-pub fn read_text(path: &Path) -> Result<String, IngestError> {
-    let bytes =
-        std::fs::read(path).map_err(|e| IngestError::new(path, ErrorKind::Io(e.to_string())))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|e| IngestError::new(path, ErrorKind::Invalid(format!("not UTF-8 text ({e})"))))?;
+/// Read at most `limit` bytes of a file; a larger file is an error before it is read.
+pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, IngestError> {
+    let io = |e: std::io::Error| IngestError::new(path, ErrorKind::Io(e.to_string()));
+    let f = std::fs::File::open(path).map_err(io)?;
+    let len = f.metadata().map_err(io)?.len();
+    if len > limit {
+        return Err(IngestError::new(
+            path,
+            ErrorKind::FileTooLarge { bytes: len, limit },
+        ));
+    }
+    let mut buf = Vec::with_capacity(len as usize);
+    f.take(limit + 1).read_to_end(&mut buf).map_err(io)?;
+    if buf.len() as u64 > limit {
+        return Err(IngestError::new(
+            path,
+            ErrorKind::FileTooLarge {
+                bytes: buf.len() as u64,
+                limit,
+            },
+        ));
+    }
+    Ok(buf)
+}
+
+/// Bytes as UTF-8 text without a byte-order mark; an invalid byte is reported by line
+/// and column (in characters), not by byte offset.
+pub fn decode_utf8(path: &Path, bytes: Vec<u8>) -> Result<String, IngestError> {
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let b = e.as_bytes();
+        let upto = e.utf8_error().valid_up_to();
+        let (line, column) = line_column(&b[..upto]);
+        IngestError::new(path, ErrorKind::Encoding { column }).at_line(line)
+    })?;
     Ok(match text.strip_prefix('\u{feff}') {
         Some(t) => t.to_string(),
         None => text,
     })
 }
 
+/// 1-based line and column (characters) just after `valid`, a valid UTF-8 prefix.
+pub fn line_column(valid: &[u8]) -> (usize, usize) {
+    let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+    let start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+    let column = std::str::from_utf8(&valid[start..]).map_or(1, |s| s.chars().count() + 1);
+    (line, column)
+}
+
+/// Read a log or catalog as UTF-8 text (at most [`MAX_TEXT_BYTES`]), stripping a
+/// byte-order mark.
+pub fn read_text(path: &Path) -> Result<String, IngestError> {
+    decode_utf8(path, read_limited(path, MAX_TEXT_BYTES)?)
+}
+
 impl TextFile {
-    /// Parse `text`; `delimiter` None splits data rows on whitespace (height maps).
+    /// Parse `text`; `delimiter` None splits data rows on whitespace.
     pub fn parse(path: &Path, text: &str, delimiter: Option<char>) -> Result<Self, IngestError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut header = Vec::new();
-        let mut columns = Vec::new();
+        let mut header: Vec<(String, String, usize)> = Vec::new();
+        let mut columns: Vec<String> = Vec::new();
         let mut columns_line = 0;
         let mut rows = Vec::new();
+        let mut ragged = Vec::new();
+        let err = |kind| IngestError::new(path, kind);
         for (k, raw) in text.split('\n').enumerate() {
             let line = k + 1;
+            if raw.len() > MAX_LINE_BYTES {
+                return Err(err(ErrorKind::LineTooLong {
+                    bytes: raw.len(),
+                    limit: MAX_LINE_BYTES,
+                })
+                .at_line(line));
+            }
             let l = raw.strip_suffix('\r').unwrap_or(raw);
             let t = l.trim();
             if t.is_empty() {
@@ -51,18 +115,54 @@ impl TextFile {
                     continue; // comments after the data start carry nothing
                 }
                 if let Some((key, value)) = h.split_once('=') {
-                    header.push((key.trim().to_string(), value.trim().to_string(), line));
+                    let key = key.trim();
+                    if let Some((_, _, first)) = header.iter().find(|(k, _, _)| k == key) {
+                        return Err(err(ErrorKind::DuplicateKey { first_line: *first })
+                            .at_line(line)
+                            .field(key));
+                    }
+                    header.push((key.to_string(), value.trim().to_string(), line));
                 }
                 continue;
             }
-            let cells: Vec<String> = match delimiter {
-                Some(d) => split_delimited(t, d),
-                None => t.split_whitespace().map(str::to_string).collect(),
+            let max_cells = if columns_line == 0 {
+                usize::MAX
+            } else {
+                columns.len() + 1
+            };
+            let (cells, found) = match delimiter {
+                Some(d) => split_delimited(t, d, max_cells),
+                None => {
+                    let cells: Vec<String> = t
+                        .split_whitespace()
+                        .take(max_cells)
+                        .map(str::to_string)
+                        .collect();
+                    let found = if cells.len() == max_cells {
+                        t.split_whitespace().count()
+                    } else {
+                        cells.len()
+                    };
+                    (cells, found)
+                }
             };
             if delimiter.is_some() && columns_line == 0 {
+                for (j, c) in cells.iter().enumerate() {
+                    if let Some(i) = cells[..j].iter().position(|x| x == c) {
+                        return Err(err(ErrorKind::DuplicateColumn {
+                            first: i,
+                            second: j,
+                        })
+                        .at_line(line)
+                        .field(c));
+                    }
+                }
                 columns = cells;
                 columns_line = line;
             } else {
+                if found != cells.len() {
+                    ragged.push((line, found));
+                }
                 rows.push((line, cells));
             }
         }
@@ -72,18 +172,26 @@ impl TextFile {
             columns,
             columns_line,
             rows,
+            ragged,
         })
+    }
+
+    /// Cells found on the row at `line` (its true count when it was cut short).
+    pub fn cells_found(&self, line: usize, cells: &[String]) -> usize {
+        self.ragged
+            .iter()
+            .find(|(l, _)| *l == line)
+            .map_or(cells.len(), |(_, n)| *n)
     }
 
     pub fn err(&self, kind: ErrorKind) -> IngestError {
         IngestError::new(&self.path, kind)
     }
 
-    /// Header value of `key` with its line, if present (the last one wins).
+    /// Header value of `key` with its line, if present (keys are unique).
     pub fn get(&self, key: &str) -> Option<(&str, usize)> {
         self.header
             .iter()
-            .rev()
             .find(|(k, _, _)| k == key)
             .map(|(_, v, l)| (v.as_str(), *l))
     }
@@ -176,7 +284,7 @@ impl TextFile {
                 return Err(self
                     .err(ErrorKind::Ragged {
                         expected: self.columns.len(),
-                        found: cells.len(),
+                        found: self.cells_found(*line, cells),
                     })
                     .at_line(*line));
             }
@@ -234,25 +342,40 @@ impl TextFile {
     }
 }
 
-/// Split one delimited line; double quotes protect delimiters ("" is a literal quote).
-fn split_delimited(line: &str, d: char) -> Vec<String> {
+/// Split one delimited line into at most `max_cells` cells; double quotes protect
+/// delimiters ("" is a literal quote). Returns the cells and the number the line holds.
+fn split_delimited(line: &str, d: char, max_cells: usize) -> (Vec<String>, usize) {
     let mut out = Vec::new();
     let mut cur = String::new();
     let mut quoted = false;
+    let mut found = 1;
     let mut chars = line.chars().peekable();
     while let Some(c) = chars.next() {
         match c {
             '"' if quoted && chars.peek() == Some(&'"') => {
-                cur.push('"');
+                if out.len() < max_cells {
+                    cur.push('"');
+                }
                 chars.next();
             }
             '"' => quoted = !quoted,
-            c if c == d && !quoted => out.push(std::mem::take(&mut cur).trim().to_string()),
-            c => cur.push(c),
+            c if c == d && !quoted => {
+                found += 1;
+                if out.len() < max_cells {
+                    out.push(std::mem::take(&mut cur).trim().to_string());
+                }
+            }
+            c => {
+                if out.len() < max_cells {
+                    cur.push(c);
+                }
+            }
         }
     }
-    out.push(cur.trim().to_string());
-    out
+    if out.len() < max_cells {
+        out.push(cur.trim().to_string());
+    }
+    (out, found)
 }
 
 /// Parse a finite decimal number (no NaN, no infinity).
@@ -285,5 +408,45 @@ mod tests {
         assert_eq!(e.to_string(), "f.csv:4: b: not a number: \"x\"");
         let e = f.require("speed").unwrap_err();
         assert_eq!(e.to_string(), "f.csv: speed: missing required header key");
+    }
+
+    #[test]
+    fn duplicated_columns_and_keys_are_errors() {
+        let t = "# format = x/1\na,b,a\n1,2,3\n";
+        let e = TextFile::parse(Path::new("f.csv"), t, Some(',')).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "f.csv:2: a: column appears twice (columns 1 and 3)"
+        );
+        let t = "# format = x/1\n# format = x/2\na\n1\n";
+        let e = TextFile::parse(Path::new("f.csv"), t, Some(',')).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "f.csv:2: format: header key appears twice (first on line 1)"
+        );
+    }
+
+    #[test]
+    fn long_lines_and_wide_rows_cost_bounded_memory() {
+        let t = format!("a,b\n{}\n", "1,".repeat(MAX_LINE_BYTES));
+        let e = TextFile::parse(Path::new("f.csv"), &t, Some(',')).unwrap_err();
+        assert_eq!(e.line, Some(2));
+        assert!(matches!(e.kind, ErrorKind::LineTooLong { .. }), "{e}");
+        let t = format!("a,b\n{}1\n", "1,".repeat(1000));
+        let f = TextFile::parse(Path::new("f.csv"), &t, Some(',')).unwrap();
+        assert_eq!(f.rows[0].1.len(), 3, "cut one cell past the column line");
+        let e = f.numeric_columns(&["a"]).unwrap_err();
+        assert_eq!(e.to_string(), "f.csv:2: row has 1001 cells, expected 2");
+    }
+
+    #[test]
+    fn invalid_utf8_is_located_by_line_and_column() {
+        let mut b = "# format = x\nab\u{e9}c,d\n".as_bytes().to_vec();
+        b.extend_from_slice(&[b'x', 0xff, b'\n']);
+        let e = decode_utf8(Path::new("f.csv"), b).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "f.csv:3: not UTF-8 text: invalid byte at column 2"
+        );
     }
 }

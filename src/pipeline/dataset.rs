@@ -1,4 +1,7 @@
-//! The dataset layout (`docs/formats.md`): which file is what.
+//! The dataset layout (`docs/formats.md`): which file is what. The tree is walked without
+//! following symbolic links, so a link (to a file or a folder, a loop included), a FIFO,
+//! a socket or a device is reported as what it is and never opened; a folder that
+//! cannot be listed is reported and the walk goes on.
 
 use std::path::{Path, PathBuf};
 
@@ -23,33 +26,89 @@ pub enum FileRole {
     },
     /// Anything else: reported and skipped.
     Unexpected,
+    /// Not a regular file or a folder (what it is: "symbolic link to a folder", "FIFO",
+    /// ...): reported, never opened.
+    NotRegular(String),
+    /// A folder (or entry) that could not be read, with the reason.
+    Unreadable(String),
 }
 
-/// Every regular file under `root`, sorted, with its role.
+/// Every entry under `root` that is not a folder, sorted, with its role. Only the root
+/// itself must be readable; problems below it become entries with their role.
 pub fn scan(root: &Path) -> std::io::Result<Vec<(PathBuf, FileRole)>> {
     let mut files = Vec::new();
-    walk(root, &mut files)?;
+    std::fs::read_dir(root)?;
+    walk(root, &mut files);
     files.sort();
     Ok(files
         .into_iter()
-        .map(|p| {
-            let role = role_of(root, &p);
+        .map(|(p, special)| {
+            let role = special.unwrap_or_else(|| role_of(root, &p));
             (p, role)
         })
         .collect())
 }
 
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
-    for e in std::fs::read_dir(dir)? {
-        let e = e?;
-        let t = e.file_type()?;
-        if t.is_dir() {
-            walk(&e.path(), out)?;
-        } else if t.is_file() {
-            out.push(e.path());
+fn kind_of(t: std::fs::FileType, path: &Path) -> String {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_symlink() {
+        // Say where it points without following it further than one metadata call.
+        match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => "symbolic link to a folder".into(),
+            Ok(_) => "symbolic link to a file".into(),
+            Err(e) => format!("symbolic link that cannot be resolved ({e})"),
+        }
+    } else if t.is_fifo() {
+        "FIFO (named pipe)".into()
+    } else if t.is_socket() {
+        "socket".into()
+    } else if t.is_block_device() || t.is_char_device() {
+        "device file".into()
+    } else {
+        "not a regular file".into()
+    }
+}
+
+fn walk(dir: &Path, out: &mut Vec<(PathBuf, Option<FileRole>)>) {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) => {
+            out.push((
+                dir.to_path_buf(),
+                Some(FileRole::Unreadable(format!("folder cannot be read: {e}"))),
+            ));
+            return;
+        }
+    };
+    for e in entries {
+        let e = match e {
+            Ok(e) => e,
+            Err(err) => {
+                out.push((
+                    dir.to_path_buf(),
+                    Some(FileRole::Unreadable(format!(
+                        "folder listing failed: {err}"
+                    ))),
+                ));
+                continue;
+            }
+        };
+        let path = e.path();
+        match e.file_type() {
+            Ok(t) if t.is_dir() => walk(&path, out),
+            Ok(t) if t.is_file() => out.push((path, None)),
+            Ok(t) => {
+                let kind = kind_of(t, &path);
+                out.push((path, Some(FileRole::NotRegular(kind))));
+            }
+            Err(err) => out.push((
+                path,
+                Some(FileRole::Unreadable(format!(
+                    "cannot tell what it is: {err}"
+                ))),
+            )),
         }
     }
-    Ok(())
 }
 
 /// Role of `path` inside the dataset rooted at `root`.

@@ -1,17 +1,26 @@
 //! `webtraction ingest`: read every file of a dataset, reduce it to measurements, and
 //! write the measurement tables. One bad file is recorded in `rejects` and skipped;
 //! inputs are only read.
+//!
+//! Cross-file rules: every log's `web_id` (and `roller_id`) must be in the catalog —
+//! the reject says whether the id is absent, listed twice, or the catalog itself is
+//! missing or rejected; a `test_id` used by two traction logs rejects both (neither is
+//! kept: nothing tells which is right). Height maps are admitted against a shared
+//! [`MemoryBudget`] held from reading to the end of their reduction.
 
 use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 use super::dataset::{relative, scan, FileRole};
+use crate::ingest::error::quote;
+use crate::ingest::logs::{read_rollers_catalog, read_webs_catalog, Catalog};
 use crate::ingest::{
-    read_ascii, read_compression, read_friction, read_rollers, read_traction, read_webs, read_x3p,
-    ErrorKind, HeightMap, IngestError, RollerEntry, WebEntry,
+    read_ascii_with, read_compression, read_friction, read_traction, read_x3p_with, ErrorKind,
+    HeightMap, IngestError, MemoryBudget, RollerEntry, WebEntry,
 };
 use crate::output::parquet::{write_atomic, Column, OutputError, Table};
 use crate::stats::logs::{
@@ -19,7 +28,7 @@ use crate::stats::logs::{
     reduce_traction, select_rule, BetaFit, CompositeRule, CurvatureFit, FrictionResult,
     TractionPoint,
 };
-use crate::stats::roughness::{roughness, FeatureOptions, Roughness};
+use crate::stats::roughness::{roughness_owned, FeatureOptions, Roughness};
 use crate::stats::summary::{summarize, Summary};
 
 /// One problem: a rejected file (severity "error") or a rejected part of a file or a
@@ -34,6 +43,19 @@ pub struct Reject {
     pub severity: &'static str,
 }
 
+/// Longest reject reason kept (characters); readers already bound what they quote.
+pub const MAX_REASON_CHARS: usize = 400;
+
+fn bounded(reason: String) -> String {
+    if reason.chars().count() <= MAX_REASON_CHARS {
+        reason
+    } else {
+        let mut r: String = reason.chars().take(MAX_REASON_CHARS).collect();
+        r.push_str("...");
+        r
+    }
+}
+
 impl Reject {
     fn from_error(root: &Path, e: &IngestError) -> Self {
         Self {
@@ -41,7 +63,7 @@ impl Reject {
             line: e.line,
             entry: e.entry.clone(),
             field: e.field.clone(),
-            reason: e.kind.to_string(),
+            reason: bounded(e.kind.to_string()),
             severity: "error",
         }
     }
@@ -121,18 +143,37 @@ pub struct FrictionStrip {
     pub rh_pct: Option<f64>,
 }
 
+/// One traction test point with every header value of its log and the catalog entries
+/// of its web and roller (the covariates of a diagnosis).
 #[derive(Debug, Clone)]
 pub struct TractionRow {
     pub file: String,
     pub web_id: String,
     pub roller_id: String,
     pub test_id: String,
+    /// Line of `test_id` in the log header.
+    pub test_id_line: usize,
     pub date: String,
+    /// Optional `operator` header.
+    pub operator: Option<String>,
+    /// Speed set point (m/s).
     pub speed_setpoint: f64,
+    /// Exit tension set point (N/m).
     pub exit_tension_setpoint: f64,
+    /// Wrap angle (rad).
     pub wrap_angle: f64,
+    /// `web_width_m` of the log header (m).
+    pub web_width_m: f64,
+    /// `barometric_pressure_Pa` of the log header (Pa; 101 325 when not logged).
+    pub barometric_pressure_pa: f64,
+    /// Ambient temperature (°C) and relative humidity (%) of the log header.
     pub temperature_c: Option<f64>,
     pub rh_pct: Option<f64>,
+    /// The web's catalog entry (thickness, density, modulus, Poisson ratio, width,
+    /// permeability).
+    pub web: WebEntry,
+    /// The roller's catalog entry (radius).
+    pub roller: RollerEntry,
     pub point: TractionPoint,
 }
 
@@ -177,21 +218,122 @@ impl Measurements {
     }
 }
 
+/// SHA-256 of a file, streamed (a large map is never held in memory for it).
 fn sha256_file(path: &Path) -> Option<String> {
-    let bytes = std::fs::read(path).ok()?;
-    Some(
-        Sha256::digest(&bytes)
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect(),
+    let mut f = std::fs::File::open(path).ok()?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let k = f.read(&mut buf).ok()?;
+        if k == 0 {
+            break;
+        }
+        h.update(&buf[..k]);
+    }
+    Some(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// A catalog as the logs see it.
+#[derive(Debug, Clone)]
+enum CatalogState<T> {
+    Missing,
+    /// Rejected as a whole: where and why, for the messages of the logs that need it.
+    Rejected(String),
+    Read(Catalog<T>),
+}
+
+/// Both catalogs, for looking up the ids of the logs.
+#[derive(Debug, Clone)]
+struct Catalogs {
+    webs: CatalogState<WebEntry>,
+    rollers: CatalogState<RollerEntry>,
+}
+
+fn located(e: &IngestError) -> String {
+    let mut s = String::new();
+    if let Some(l) = e.line {
+        s.push_str(&format!("line {l}: "));
+    }
+    if let Some(f) = &e.field {
+        s.push_str(&format!("{f}: "));
+    }
+    s.push_str(&e.kind.to_string());
+    s
+}
+
+/// Look `id` up in a catalog; the error names the log's header line and field and says
+/// why the id is unknown.
+fn lookup<'a, T>(
+    state: &'a CatalogState<T>,
+    file: &str,
+    id_of: impl Fn(&T) -> &str,
+    path: &Path,
+    field: &str,
+    id: &str,
+    line: Option<usize>,
+) -> Result<&'a T, IngestError> {
+    let why = match state {
+        CatalogState::Missing => format!("{file} is missing, so no {field} can be looked up"),
+        CatalogState::Rejected(r) => {
+            format!("{file} was rejected ({r}), so its ids cannot be looked up")
+        }
+        CatalogState::Read(c) => {
+            if let Some(t) = c.entries.iter().find(|t| id_of(t) == id) {
+                return Ok(t);
+            }
+            match c.duplicate(id) {
+                Some(e) => format!("{file}: {}", e.kind),
+                None => format!("not in {file}"),
+            }
+        }
+    };
+    let e = IngestError::new(
+        path,
+        ErrorKind::NotInCatalog(format!("{field} {}: {why}", quote(id))),
     )
+    .field(field);
+    Err(match line {
+        Some(l) => e.at_line(l),
+        None => e,
+    })
+}
+
+impl Catalogs {
+    fn web(&self, path: &Path, id: &str, line: Option<usize>) -> Result<&WebEntry, IngestError> {
+        lookup(
+            &self.webs,
+            "catalog/webs.csv",
+            |w: &WebEntry| w.web_id.as_str(),
+            path,
+            "web_id",
+            id,
+            line,
+        )
+    }
+
+    fn roller(
+        &self,
+        path: &Path,
+        id: &str,
+        line: Option<usize>,
+    ) -> Result<&RollerEntry, IngestError> {
+        lookup(
+            &self.rollers,
+            "catalog/rollers.csv",
+            |r: &RollerEntry| r.roller_id.as_str(),
+            path,
+            "roller_id",
+            id,
+            line,
+        )
+    }
 }
 
 enum Parsed {
     Map(Box<RoughnessSample>, Vec<String>),
     Compression(crate::ingest::CompressionLog),
     Friction(FrictionStrip),
-    Traction(TractionRow),
+    Traction(Box<TractionRow>),
 }
 
 fn mismatch(path: &Path, field: &str, found: &str, folder: &str) -> IngestError {
@@ -202,11 +344,59 @@ fn mismatch(path: &Path, field: &str, found: &str, folder: &str) -> IngestError 
     .field(field)
 }
 
+/// Why a traction log gave no traction limit at all, from its ramps' problems.
+fn no_limit_reason(point: &TractionPoint) -> (String, Option<usize>, Option<&'static str>) {
+    let n = point.problems.len();
+    let torque: Vec<f64> = point
+        .problems
+        .iter()
+        .filter_map(|p| p.torque_ratio)
+        .collect();
+    let line = point.problems.first().map(|p| p.line);
+    if n > 0 && torque.len() == n {
+        let mut r = torque.clone();
+        r.sort_by(f64::total_cmp);
+        let med = r[r.len() / 2];
+        let hint = if (med - 2.0).abs() < 0.1 {
+            ": the torque looks doubled"
+        } else if (med - 0.5).abs() < 0.05 {
+            ": the torque looks halved"
+        } else {
+            ""
+        };
+        (
+            format!(
+                "no ramp gave a traction limit: all {n} ramps fail the torque check, logged torque = {med:.3} x (Te - Ti) R at the slip onsets (tolerance {} %){hint}",
+                crate::stats::logs::TORQUE_TOLERANCE * 100.0
+            ),
+            line,
+            Some("roller_torque_N_m"),
+        )
+    } else if torque.is_empty() {
+        (
+            format!("no ramp gave a traction limit: none of {n} ramps reaches the slip threshold"),
+            line,
+            Some("roller_speed_m_per_s"),
+        )
+    } else {
+        (
+            format!(
+                "no ramp gave a traction limit: {} of {n} ramps fail the torque check, {} never reach the slip threshold",
+                torque.len(),
+                n - torque.len()
+            ),
+            line,
+            None,
+        )
+    }
+}
+
 fn parse_one(
     path: &Path,
     role: &FileRole,
-    rollers: &[RollerEntry],
+    catalogs: &Catalogs,
     opts: &FeatureOptions,
+    budget: &MemoryBudget,
 ) -> Result<Parsed, IngestError> {
     match role {
         FileRole::HeightMap {
@@ -214,17 +404,21 @@ fn parse_one(
             location,
             sample,
         } => {
-            let map: HeightMap = if path.extension().is_some_and(|e| e == "x3p") {
-                read_x3p(path)?
-            } else {
-                read_ascii(path)?
-            };
+            // The reservation is held until the reduction is done.
+            let (map, _reservation): (HeightMap, _) =
+                if path.extension().is_some_and(|e| e == "x3p") {
+                    read_x3p_with(path, budget)?
+                } else {
+                    read_ascii_with(path, budget)?
+                };
             if let Some(s) = &map.surface_id {
                 if s != surface_id {
                     return Err(mismatch(path, "surface_id", s, surface_id));
                 }
             }
-            let r = roughness(map.nx, map.ny, map.dx, map.dy, &map.z, opts).ok_or_else(|| {
+            let (nx, ny, dx, dy) = (map.nx, map.ny, map.dx, map.dy);
+            let warnings = map.warnings;
+            let r = roughness_owned(nx, ny, dx, dy, map.z, opts).ok_or_else(|| {
                 IngestError::new(
                     path,
                     ErrorKind::Invalid("fewer than three valid points".into()),
@@ -236,13 +430,13 @@ fn parse_one(
                     surface_id: surface_id.clone(),
                     location: location.clone(),
                     sample: sample.clone(),
-                    nx: map.nx,
-                    ny: map.ny,
-                    dx: map.dx,
-                    dy: map.dy,
+                    nx,
+                    ny,
+                    dx,
+                    dy,
                     r,
                 }),
-                map.warnings,
+                warnings,
             ))
         }
         FileRole::Compression { web_id } => {
@@ -250,6 +444,7 @@ fn parse_one(
             if &log.web_id != web_id {
                 return Err(mismatch(path, "web_id", &log.web_id, web_id));
             }
+            catalogs.web(path, &log.web_id, log.provenance.line_of("web_id"))?;
             Ok(Parsed::Compression(log))
         }
         FileRole::Friction { web_id } => {
@@ -257,6 +452,9 @@ fn parse_one(
             if &log.web_id != web_id {
                 return Err(mismatch(path, "web_id", &log.web_id, web_id));
             }
+            let lines = &log.provenance;
+            catalogs.web(path, &log.web_id, lines.line_of("web_id"))?;
+            catalogs.roller(path, &log.roller_id, lines.line_of("roller_id"))?;
             let result = reduce_friction(&log)
                 .ok_or_else(|| IngestError::new(path, ErrorKind::EmptyData))?;
             let mean_high =
@@ -277,46 +475,85 @@ fn parse_one(
             if &log.web_id != web_id {
                 return Err(mismatch(path, "web_id", &log.web_id, web_id));
             }
-            let roller = rollers
-                .iter()
-                .find(|r| r.roller_id == log.roller_id)
-                .ok_or_else(|| {
-                    IngestError::new(
-                        path,
-                        ErrorKind::Invalid(format!(
-                            "roller {:?} is not in catalog/rollers.csv",
-                            log.roller_id
-                        )),
-                    )
-                    .field("roller_id")
-                })?;
+            let lines = &log.provenance;
+            let web = catalogs.web(path, &log.web_id, lines.line_of("web_id"))?;
+            let roller = catalogs.roller(path, &log.roller_id, lines.line_of("roller_id"))?;
             let point = reduce_traction(&log, roller.radius_m);
-            Ok(Parsed::Traction(TractionRow {
+            if point.mu_d.is_none() {
+                let (reason, line, field) = no_limit_reason(&point);
+                let mut e = IngestError::new(path, ErrorKind::Invalid(reason));
+                e.line = line;
+                e.field = field.map(str::to_string);
+                return Err(e);
+            }
+            Ok(Parsed::Traction(Box::new(TractionRow {
                 file: String::new(),
                 web_id: log.web_id.clone(),
                 roller_id: log.roller_id.clone(),
                 test_id: log.test_id.clone(),
+                test_id_line: lines.line_of("test_id").unwrap_or(1),
                 date: log.provenance.date.clone(),
+                operator: log.provenance.operator.clone(),
                 speed_setpoint: log.speed_setpoint_m_per_s,
                 exit_tension_setpoint: log.exit_tension_setpoint_n_per_m,
                 wrap_angle: log.wrap_angle,
+                web_width_m: log.web_width_m,
+                barometric_pressure_pa: log.barometric_pressure_pa,
                 temperature_c: log.provenance.ambient_temperature_c,
                 rh_pct: log.provenance.relative_humidity_pct,
+                web: web.clone(),
+                roller: roller.clone(),
                 point,
-            }))
+            })))
         }
-        FileRole::WebCatalog | FileRole::RollerCatalog | FileRole::Unexpected => Err(
-            IngestError::new(path, ErrorKind::Invalid("not a measurement file".into())),
-        ),
+        FileRole::WebCatalog
+        | FileRole::RollerCatalog
+        | FileRole::Unexpected
+        | FileRole::NotRegular(_)
+        | FileRole::Unreadable(_) => Err(IngestError::new(
+            path,
+            ErrorKind::Invalid("not a measurement file".into()),
+        )),
     }
 }
 
-/// Read and reduce a dataset.
+/// Read a catalog into its state, recording its rejects.
+fn read_catalog<T>(
+    root: &Path,
+    p: &Path,
+    read: impl Fn(&Path) -> Result<Catalog<T>, IngestError>,
+    rejects: &mut Vec<Reject>,
+) -> CatalogState<T> {
+    match read(p) {
+        Ok(c) => {
+            for (_, e) in &c.duplicates {
+                rejects.push(Reject::from_error(root, e));
+            }
+            CatalogState::Read(c)
+        }
+        Err(e) => {
+            rejects.push(Reject::from_error(root, &e));
+            CatalogState::Rejected(bounded(located(&e)))
+        }
+    }
+}
+
+/// Read and reduce a dataset within the machine's default memory budget.
 pub fn measure(root: &Path, opts: &FeatureOptions) -> std::io::Result<Measurements> {
+    measure_with(root, opts, &MemoryBudget::machine_default())
+}
+
+/// Read and reduce a dataset; height maps share `budget` across the workers.
+pub fn measure_with(
+    root: &Path,
+    opts: &FeatureOptions,
+    budget: &MemoryBudget,
+) -> std::io::Result<Measurements> {
     let files = scan(root)?;
     let mut m = Measurements::default();
     let hashes: Vec<(String, Option<String>)> = files
         .par_iter()
+        .filter(|(_, role)| !matches!(role, FileRole::NotRegular(_) | FileRole::Unreadable(_)))
         .map(|(p, _)| (relative(root, p), sha256_file(p)))
         .collect();
     for (k, h) in hashes {
@@ -324,24 +561,40 @@ pub fn measure(root: &Path, opts: &FeatureOptions) -> std::io::Result<Measuremen
             m.inputs.insert(k, h);
         }
     }
+    let mut catalogs = Catalogs {
+        webs: CatalogState::Missing,
+        rollers: CatalogState::Missing,
+    };
+    let whole = |p: &Path, reason: String| Reject {
+        file: relative(root, p),
+        line: None,
+        entry: None,
+        field: None,
+        reason,
+        severity: "error",
+    };
     for (p, role) in &files {
         match role {
-            FileRole::WebCatalog => match read_webs(p) {
-                Ok(w) => m.webs = w,
-                Err(e) => m.rejects.push(Reject::from_error(root, &e)),
-            },
-            FileRole::RollerCatalog => match read_rollers(p) {
-                Ok(r) => m.rollers = r,
-                Err(e) => m.rejects.push(Reject::from_error(root, &e)),
-            },
-            FileRole::Unexpected => m.rejects.push(Reject {
-                file: relative(root, p),
-                line: None,
-                entry: None,
-                field: None,
-                reason: "not part of the dataset layout (skipped)".into(),
-                severity: "error",
-            }),
+            FileRole::WebCatalog => {
+                catalogs.webs = read_catalog(root, p, read_webs_catalog, &mut m.rejects);
+                if let CatalogState::Read(c) = &catalogs.webs {
+                    m.webs = c.entries.clone();
+                }
+            }
+            FileRole::RollerCatalog => {
+                catalogs.rollers = read_catalog(root, p, read_rollers_catalog, &mut m.rejects);
+                if let CatalogState::Read(c) = &catalogs.rollers {
+                    m.rollers = c.entries.clone();
+                }
+            }
+            FileRole::Unexpected => m
+                .rejects
+                .push(whole(p, "not part of the dataset layout (skipped)".into())),
+            FileRole::NotRegular(kind) => m.rejects.push(Reject::from_error(
+                root,
+                &IngestError::new(p, ErrorKind::NotRegular(kind.clone())),
+            )),
+            FileRole::Unreadable(why) => m.rejects.push(whole(p, bounded(why.clone()))),
             _ => {}
         }
     }
@@ -350,16 +603,25 @@ pub fn measure(root: &Path, opts: &FeatureOptions) -> std::io::Result<Measuremen
         .filter(|(_, r)| {
             !matches!(
                 r,
-                FileRole::WebCatalog | FileRole::RollerCatalog | FileRole::Unexpected
+                FileRole::WebCatalog
+                    | FileRole::RollerCatalog
+                    | FileRole::Unexpected
+                    | FileRole::NotRegular(_)
+                    | FileRole::Unreadable(_)
             )
         })
         .collect();
-    let rollers = m.rollers.clone();
     let parsed: Vec<(String, Result<Parsed, IngestError>)> = work
         .par_iter()
-        .map(|(p, role)| (relative(root, p), parse_one(p, role, &rollers, opts)))
+        .map(|(p, role)| {
+            (
+                relative(root, p),
+                parse_one(p, role, &catalogs, opts, budget),
+            )
+        })
         .collect();
     let mut compression = Vec::new();
+    let mut traction = Vec::new();
     for (rel, r) in parsed {
         match r {
             Err(e) => m.rejects.push(Reject::from_error(root, &e)),
@@ -380,18 +642,47 @@ pub fn measure(root: &Path, opts: &FeatureOptions) -> std::io::Result<Measuremen
                     m.rejects
                         .push(Reject::warning(&rel, Some(p.line), p.reason.clone()));
                 }
-                if t.point.mu_d.is_none() {
-                    m.rejects.push(Reject::warning(
-                        &rel,
-                        None,
-                        "no ramp gave a traction limit".into(),
-                    ));
-                }
                 t.file = rel;
-                m.traction.push(t);
+                traction.push(*t);
             }
         }
     }
+    // A test_id in two files: both rejected, neither kept.
+    let mut by_test: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    for t in &traction {
+        by_test.entry(&t.test_id).or_default().push(&t.file);
+    }
+    for t in &traction {
+        let others: Vec<&str> = by_test[t.test_id.as_str()]
+            .iter()
+            .copied()
+            .filter(|f| *f != t.file)
+            .collect();
+        if !others.is_empty() {
+            m.rejects.push(Reject {
+                file: t.file.clone(),
+                line: Some(t.test_id_line),
+                entry: None,
+                field: Some("test_id".into()),
+                reason: bounded(format!(
+                    "test_id {} is also used by {}: neither file is used",
+                    quote(&t.test_id),
+                    others.join(", ")
+                )),
+                severity: "error",
+            });
+        }
+    }
+    let unique: Vec<bool> = traction
+        .iter()
+        .map(|t| by_test[t.test_id.as_str()].len() == 1)
+        .collect();
+    drop(by_test);
+    m.traction = traction
+        .into_iter()
+        .zip(unique)
+        .filter_map(|(t, u)| u.then_some(t))
+        .collect();
     summarize_roughness(&mut m);
     fit_compliance(&mut m, compression);
     Ok(m)
@@ -1081,21 +1372,78 @@ pub fn tables(m: &Measurements) -> Vec<Table> {
         tr.iter().map(|x| x.wrap_angle).collect(),
     ))
     .push(Column::f64_opt(
-        "temperature_C",
-        "degC",
-        "",
+        "ambient_temperature_C",
+        "°C",
+        "ambient_temperature_C of the log header",
         tr.iter().map(|x| x.temperature_c).collect(),
     ))
     .push(Column::f64_opt(
         "relative_humidity_pct",
         "%",
-        "",
+        "relative_humidity_pct of the log header",
         tr.iter().map(|x| x.rh_pct).collect(),
     ))
-    .meta(
-        "inputs.sha256",
-        &inputs_json(m, &["traction/", "catalog/rollers.csv"]),
-    );
+    // Covariates (issue 8): every header value of the log and the catalog entries.
+    .push(Column::f64(
+        "web_width_m",
+        "m",
+        "web_width_m of the log header",
+        tr.iter().map(|x| x.web_width_m).collect(),
+    ))
+    .push(Column::f64(
+        "barometric_pressure_Pa",
+        "Pa",
+        "barometric_pressure_Pa of the log header (101325 when not logged)",
+        tr.iter().map(|x| x.barometric_pressure_pa).collect(),
+    ))
+    .push(Column::str(
+        "operator",
+        "operator of the log header (optional)",
+        tr.iter().map(|x| x.operator.clone()).collect(),
+    ))
+    .push(Column::f64(
+        "web_thickness_m",
+        "m",
+        "catalog/webs.csv thickness",
+        tr.iter().map(|x| x.web.thickness_m).collect(),
+    ))
+    .push(Column::f64(
+        "web_density_kg_per_m3",
+        "kg/m3",
+        "catalog/webs.csv",
+        tr.iter().map(|x| x.web.density_kg_per_m3).collect(),
+    ))
+    .push(Column::f64(
+        "web_youngs_modulus_Pa",
+        "Pa",
+        "catalog/webs.csv",
+        tr.iter().map(|x| x.web.youngs_modulus_pa).collect(),
+    ))
+    .push(Column::f64(
+        "web_poisson_ratio",
+        "1",
+        "catalog/webs.csv",
+        tr.iter().map(|x| x.web.poisson_ratio).collect(),
+    ))
+    .push(Column::f64(
+        "web_catalog_width_m",
+        "m",
+        "catalog/webs.csv width",
+        tr.iter().map(|x| x.web.width_m).collect(),
+    ))
+    .push(Column::f64_opt(
+        "web_permeability_m2",
+        "m2",
+        "catalog/webs.csv (blank for film)",
+        tr.iter().map(|x| x.web.permeability_m2).collect(),
+    ))
+    .push(Column::f64(
+        "roller_radius_m",
+        "m",
+        "catalog/rollers.csv",
+        tr.iter().map(|x| x.roller.radius_m).collect(),
+    ))
+    .meta("inputs.sha256", &inputs_json(m, &["traction/", "catalog/"]));
     out.push(t);
     // rejects
     let r = &m.rejects;

@@ -31,6 +31,9 @@ pub struct RampProblem {
     pub ramp: i64,
     pub line: usize,
     pub reason: String,
+    /// Logged torque over (Te − Ti)·R at the onset, for a ramp that failed the torque
+    /// check (None: the ramp never slipped).
+    pub torque_ratio: Option<f64>,
 }
 
 /// A traction test point reduced.
@@ -69,6 +72,7 @@ pub fn reduce_traction(log: &TractionLog, roller_radius_m: f64) -> TractionPoint
                     log.slip_threshold,
                     (start..end).map(slip).fold(f64::NEG_INFINITY, f64::max)
                 ),
+                torque_ratio: None,
             }),
             Some(k) => {
                 // Interpolate linearly between the last sample below and the first at or
@@ -110,6 +114,7 @@ pub fn reduce_traction(log: &TractionLog, roller_radius_m: f64) -> TractionPoint
                         reason: format!(
                             "ramp {ramp}: torque {torque:.4} N m disagrees with (Te - Ti) R = {from_tensions:.4} N m by more than 5 %"
                         ),
+                        torque_ratio: Some(torque / from_tensions),
                     });
                 } else {
                     speeds.push(lerp(&log.web_speed));

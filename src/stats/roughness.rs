@@ -20,7 +20,11 @@
 //!      mean is over those found and the count is reported.
 //!
 //! The paper's R_pm is S5p and its R_z is S10z (both "measured from the mean plane").
-//! Cost: one sort (O(N log N)) and near-linear union–find per map.
+//! Cost: one sort (O(N log N)) and near-linear union–find per map. Memory: the map is
+//! levelled in place ([`roughness_owned`]); pits are segmented on the same array with
+//! the sign flipped; the segmentation holds five u32 arrays per point (order, basin,
+//! union–find parent, key saddle, motif across the saddle) and one byte of border flag,
+//! so the whole reduction needs about 29 bytes per point with the heights.
 
 /// Options of the feature parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,6 +68,12 @@ pub struct Roughness {
 /// Least-squares mean plane removed; NaN stays NaN. Coordinates are centred for
 /// conditioning. Returns None when fewer than three valid points.
 pub fn level(nx: usize, ny: usize, dx: f64, dy: f64, z: &[f64]) -> Option<Vec<f64>> {
+    let mut out = z.to_vec();
+    level_in_place(nx, ny, dx, dy, &mut out).then_some(out)
+}
+
+/// [`level`] on the map itself; false (map untouched) when fewer than three valid points.
+pub fn level_in_place(nx: usize, ny: usize, dx: f64, dy: f64, z: &mut [f64]) -> bool {
     let (mut n, mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0, 0.0);
     for iy in 0..ny {
         for ix in 0..nx {
@@ -77,7 +87,7 @@ pub fn level(nx: usize, ny: usize, dx: f64, dy: f64, z: &[f64]) -> Option<Vec<f6
         }
     }
     if n < 3.0 {
-        return None;
+        return false;
     }
     let (mx, my, mz) = (sx / n, sy / n, sz / n);
     let (mut xx, mut xy, mut yy, mut xz, mut yz) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -104,19 +114,18 @@ pub fn level(nx: usize, ny: usize, dx: f64, dy: f64, z: &[f64]) -> Option<Vec<f6
     } else {
         (0.0, 0.0)
     };
-    let mut out = z.to_vec();
     for iy in 0..ny {
         for ix in 0..nx {
             let k = iy * nx + ix;
-            if out[k].is_finite() {
-                out[k] -= mz + b * (ix as f64 * dx - mx) + c * (iy as f64 * dy - my);
+            if z[k].is_finite() {
+                z[k] -= mz + b * (ix as f64 * dx - mx) + c * (iy as f64 * dy - my);
             }
         }
     }
-    Some(out)
+    true
 }
 
-/// All parameters of a levelled or raw map (levels it first).
+/// All parameters of a levelled or raw map (levels a copy first).
 pub fn roughness(
     nx: usize,
     ny: usize,
@@ -125,35 +134,49 @@ pub fn roughness(
     z: &[f64],
     opts: &FeatureOptions,
 ) -> Option<Roughness> {
-    let lz = level(nx, ny, dx, dy, z)?;
-    let valid: Vec<f64> = lz.iter().copied().filter(|v| v.is_finite()).collect();
-    let n = valid.len() as f64;
-    let sa = valid.iter().map(|v| v.abs()).sum::<f64>() / n;
-    let m2 = valid.iter().map(|v| v * v).sum::<f64>() / n;
+    roughness_owned(nx, ny, dx, dy, z.to_vec(), opts)
+}
+
+/// [`roughness`] of a map that is no longer needed: levelled in place, no copy.
+pub fn roughness_owned(
+    nx: usize,
+    ny: usize,
+    dx: f64,
+    dy: f64,
+    mut lz: Vec<f64>,
+    opts: &FeatureOptions,
+) -> Option<Roughness> {
+    if !level_in_place(nx, ny, dx, dy, &mut lz) {
+        return None;
+    }
+    let valid = || lz.iter().copied().filter(|v| v.is_finite());
+    let count = valid().count();
+    let n = count as f64;
+    let sa = valid().map(|v| v.abs()).sum::<f64>() / n;
+    let m2 = valid().map(|v| v * v).sum::<f64>() / n;
     let sq = m2.sqrt();
     let (ssk, sku) = if sq > 0.0 {
         (
-            valid.iter().map(|v| v.powi(3)).sum::<f64>() / n / sq.powi(3),
-            valid.iter().map(|v| v.powi(4)).sum::<f64>() / n / (m2 * m2),
+            valid().map(|v| v.powi(3)).sum::<f64>() / n / sq.powi(3),
+            valid().map(|v| v.powi(4)).sum::<f64>() / n / (m2 * m2),
         )
     } else {
         (0.0, 0.0)
     };
-    let sp = valid.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let sv = -valid.iter().copied().fold(f64::INFINITY, f64::min);
+    let sp = valid().fold(f64::NEG_INFINITY, f64::max);
+    let sv = -valid().fold(f64::INFINITY, f64::min);
     let sz = sp + sv;
     let threshold = opts.wolf_fraction * sz;
-    let peaks = significant_peaks(nx, ny, &lz, threshold, opts.exclude_border);
-    let neg: Vec<f64> = lz.iter().map(|v| -v).collect();
-    let pits = significant_peaks(nx, ny, &neg, threshold, opts.exclude_border);
+    let peaks = significant_features(nx, ny, &lz, 1.0, threshold, opts.exclude_border);
+    let pits = significant_features(nx, ny, &lz, -1.0, threshold, opts.exclude_border);
     let top5 = |v: &[f64]| -> Option<f64> {
         let k = v.len().min(5);
         (k > 0).then(|| v[..k].iter().sum::<f64>() / k as f64)
     };
     let (s5p, s5v) = (top5(&peaks), top5(&pits));
     Some(Roughness {
-        valid_points: valid.len(),
-        invalid_points: z.len() - valid.len(),
+        valid_points: count,
+        invalid_points: lz.len() - count,
         sa,
         sq,
         ssk,
@@ -187,14 +210,32 @@ pub fn significant_peaks(
     threshold: f64,
     exclude_border: bool,
 ) -> Vec<f64> {
+    significant_features(nx, ny, z, 1.0, threshold, exclude_border)
+}
+
+/// The significant peaks of `sign` · z (sign −1: the pits, as depths), highest first.
+///
+/// Arrays per point: the order of descent, the basin (written over the steepest-ascent
+/// pointer), the union–find parent (whose roots are always their region's highest
+/// point, so no separate region peak is kept), and for local maxima their key saddle and
+/// the basin across it; the owner of each motif reuses the parent array.
+fn significant_features(
+    nx: usize,
+    ny: usize,
+    z: &[f64],
+    sign: f64,
+    threshold: f64,
+    exclude_border: bool,
+) -> Vec<f64> {
     let n = nx * ny;
     const NONE: u32 = u32::MAX;
-    // Total order: higher z first, ties broken by index (plateaus stay consistent).
-    let higher = |a: usize, b: usize| z[a] > z[b] || (z[a] == z[b] && a < b);
+    let h = |i: usize| sign * z[i];
+    // Total order: higher first, ties broken by index (plateaus stay consistent).
+    let higher = |a: usize, b: usize| h(a) > h(b) || (h(a) == h(b) && a < b);
     let mut order: Vec<u32> = (0..n as u32)
         .filter(|&i| z[i as usize].is_finite())
         .collect();
-    order.sort_unstable_by(|&a, &b| z[b as usize].total_cmp(&z[a as usize]).then(a.cmp(&b)));
+    order.sort_unstable_by(|&a, &b| h(b as usize).total_cmp(&h(a as usize)).then(a.cmp(&b)));
     let neighbours = |i: usize, out: &mut [usize; 8]| -> usize {
         let (ix, iy) = ((i % nx) as isize, (i / nx) as isize);
         let mut k = 0;
@@ -216,7 +257,9 @@ pub fn significant_peaks(
         k
     };
     // 1. Basins of steepest (highest-neighbour) ascent: basin[i] = its local maximum.
-    let mut up = vec![NONE; n];
+    //    First the pointer up, then (from the top, where the pixel above is resolved)
+    //    the basin over it.
+    let mut basin = vec![NONE; n];
     let mut nb = [0usize; 8];
     for &i in &order {
         let i = i as usize;
@@ -227,20 +270,22 @@ pub fn significant_peaks(
                 best = j;
             }
         }
-        up[i] = best as u32;
+        basin[i] = best as u32;
     }
-    let mut basin = vec![NONE; n];
     for &i in &order {
-        // Processing from the top, the pixel above is already resolved.
         let i = i as usize;
-        let u = up[i] as usize;
-        basin[i] = if u == i { i as u32 } else { basin[u] };
+        let u = basin[i] as usize;
+        if u != i {
+            basin[i] = basin[u];
+        }
     }
-    // 2. Descending flood with union–find; each root keeps its region's highest peak.
+    // 2. Descending flood with union–find. A region's root is its highest point: a new
+    //    region starts at its peak, and a merge hangs the lower regions under the root
+    //    of the highest one.
     let mut parent: Vec<u32> = vec![NONE; n];
-    let mut region_peak: Vec<u32> = vec![NONE; n];
-    // For every local maximum: prominence and the basin across its key saddle.
-    let mut prominence = vec![f64::INFINITY; n];
+    // For every local maximum merged into a higher region: its key saddle and the
+    // basin across it.
+    let mut saddle = vec![NONE; n];
     let mut owner_basin = vec![NONE; n];
     for &i in &order {
         let i = i as usize;
@@ -261,16 +306,12 @@ pub fn significant_peaks(
         }
         if nr == 0 {
             parent[i] = i as u32;
-            region_peak[i] = i as u32;
             continue;
         }
         // The region with the highest peak survives.
         let mut best = 0;
         for m in 1..nr {
-            if higher(
-                region_peak[roots[m] as usize] as usize,
-                region_peak[roots[best] as usize] as usize,
-            ) {
+            if higher(roots[m] as usize, roots[best] as usize) {
                 best = m;
             }
         }
@@ -279,48 +320,53 @@ pub fn significant_peaks(
             if m == best {
                 continue;
             }
-            let r = roots[m];
-            let pk = region_peak[r as usize] as usize;
-            prominence[pk] = z[pk] - z[i];
+            let pk = roots[m] as usize;
+            saddle[pk] = i as u32;
             // The motif across the key saddle: the survivor's basin next to this pixel.
             owner_basin[pk] = across[best];
-            parent[r as usize] = survivor;
+            parent[pk] = survivor;
         }
         parent[i] = survivor;
     }
+    let prominence = |p: usize| match saddle[p] {
+        NONE => f64::INFINITY,
+        s => h(p) - h(s as usize),
+    };
     // 3. Resolve every local maximum to the significant peak owning its motif.
-    let significant = |p: usize| prominence[p] >= threshold;
-    let mut owner = vec![NONE; n];
+    let significant = |p: usize| prominence(p) >= threshold;
+    let mut owner = parent;
+    owner.fill(NONE);
     // Insignificant peaks point across their key saddle; saddle heights rise along the
     // chain, so it ends at a significant peak.
-    let mut maxima: Vec<usize> = order
+    let mut maxima: Vec<u32> = order
         .iter()
-        .map(|&i| i as usize)
-        .filter(|&i| basin[i] as usize == i)
+        .copied()
+        .filter(|&i| basin[i as usize] == i)
         .collect();
+    drop(order);
     // Resolve in order of decreasing key-saddle height (= decreasing z − prominence).
-    maxima.sort_by(|&a, &b| {
-        (z[b] - prominence[b].min(1e300)).total_cmp(&(z[a] - prominence[a].min(1e300)))
-    });
+    let key = |p: usize| h(p) - prominence(p).min(1e300);
+    maxima.sort_by(|&a, &b| key(b as usize).total_cmp(&key(a as usize)));
     for &m in &maxima {
-        if significant(m) {
-            owner[m] = m as u32;
+        if significant(m as usize) {
+            owner[m as usize] = m;
         }
     }
+    let mut chain = Vec::new();
     for &m in &maxima {
-        let mut chain = Vec::new();
-        let mut c = m;
+        chain.clear();
+        let mut c = m as usize;
         while owner[c] == NONE {
             chain.push(c);
             c = owner_basin[c] as usize;
         }
         let o = owner[c];
-        for x in chain {
+        for &x in &chain {
             owner[x] = o;
         }
     }
     // 4. Border test on merged motifs.
-    let mut touches = vec![false; n];
+    let mut touches = vec![false; if exclude_border { n } else { 0 }];
     if exclude_border {
         for i in 0..n {
             if !z[i].is_finite() {
@@ -334,8 +380,9 @@ pub fn significant_peaks(
     }
     let mut peaks: Vec<f64> = maxima
         .iter()
-        .filter(|&&m| significant(m) && !touches[m])
-        .map(|&m| z[m])
+        .map(|&m| m as usize)
+        .filter(|&m| significant(m) && !(exclude_border && touches[m]))
+        .map(h)
         .collect();
     peaks.sort_by(|a, b| b.total_cmp(a));
     peaks

@@ -108,10 +108,6 @@ fn every_invalid_fixture_is_rejected_with_a_precise_message() {
                 );
                 format!("rejected: {msg}")
             }
-            Ok(warnings) if name.contains("checksum") => {
-                assert_eq!(warnings.len(), 1, "{name}: {warnings:?}");
-                format!("warning:  {name}: {}", warnings[0])
-            }
             Ok(_) => panic!("{name} was accepted"),
         };
         snapshot.push_str(&line);

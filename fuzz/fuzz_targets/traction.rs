@@ -1,0 +1,12 @@
+//! Fuzz target: the traction reader and its reduction on arbitrary bytes.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use webtraction::ingest::bytes::{read_bytes, Reader};
+use webtraction::ingest::MemoryBudget;
+
+fuzz_target!(|data: &[u8]| {
+    // 256 MiB: what one fuzzing process may hold in a map (libFuzzer's -rss_limit_mb is 2048).
+    let budget = MemoryBudget::new(256 << 20);
+    let _ = read_bytes(Reader::Traction, std::path::Path::new("input"), data, &budget);
+});

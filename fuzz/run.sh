@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Build one fuzz target with libFuzzer's coverage instrumentation and run it, niced.
+#   fuzz/run.sh TARGET [SECONDS]      targets: x3p ascii traction friction compression webs rollers
+#   fuzz/run.sh build                 build every target
+# Stable toolchain only: the coverage passes are stable codegen options (-C passes,
+# -C llvm-args); no sanitizer (that would need nightly's -Z sanitizer). Debug assertions
+# and overflow checks are on, so arithmetic overflow is found as a crash.
+# New inputs go to fuzz/work/TARGET (not committed); `fuzz/run.sh merge TARGET` minimises
+# work + corpus back into fuzz/corpus/TARGET. Crashes land in fuzz/artifacts/TARGET.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+cd "$here"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$here/target}"
+export RUSTFLAGS="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \
+-Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table \
+-Cllvm-args=-sanitizer-coverage-trace-compares --cfg fuzzing -Cdebug-assertions -Coverflow-checks"
+merge=0
+if [ "${1:-}" = build ]; then exec cargo build --release --bins; fi
+if [ "${1:-}" = merge ]; then merge=1; shift; fi
+target="$1"
+secs="${2:-600}"
+cargo build --release --bin "$target"
+bin="$CARGO_TARGET_DIR/release/$target"
+mkdir -p "corpus/$target" "work/$target" "artifacts/$target"
+if [ "$merge" = 1 ]; then
+  rm -rf "work/$target.min" && mkdir -p "work/$target.min"
+  "$bin" -merge=1 "work/$target.min" "corpus/$target" "work/$target"
+  rm -rf "corpus/$target" && mv "work/$target.min" "corpus/$target"
+  exit 0
+fi
+exec nice -n 10 "$bin" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 \
+  -max_len=65536 -artifact_prefix="artifacts/$target/" "work/$target" "corpus/$target"
