@@ -14,13 +14,16 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$here/target}"
 export RUSTFLAGS="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \
 -Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table \
 -Cllvm-args=-sanitizer-coverage-trace-compares --cfg fuzzing -Cdebug-assertions -Coverflow-checks"
+# With an explicit --target, RUSTFLAGS reach only the target code, not the build scripts
+# and proc macros (which would not link without the libFuzzer runtime).
+triple="$(rustc -vV | sed -n 's/^host: //p')"
 merge=0
-if [ "${1:-}" = build ]; then exec cargo build --release --bins; fi
+if [ "${1:-}" = build ]; then exec cargo build --release --target "$triple" --bins; fi
 if [ "${1:-}" = merge ]; then merge=1; shift; fi
 target="$1"
 secs="${2:-600}"
-cargo build --release --bin "$target"
-bin="$CARGO_TARGET_DIR/release/$target"
+cargo build --release --target "$triple" --bin "$target"
+bin="$CARGO_TARGET_DIR/$triple/release/$target"
 mkdir -p "corpus/$target" "work/$target" "artifacts/$target"
 if [ "$merge" = 1 ]; then
   rm -rf "work/$target.min" && mkdir -p "work/$target.min"

@@ -139,7 +139,7 @@ impl fmt::Display for ErrorKind {
             ErrorKind::Implausible(m) => write!(f, "implausible: {m}"),
             ErrorKind::NotInCatalog(m) => write!(f, "{m}"),
             ErrorKind::DuplicateId(m) => write!(f, "{m}"),
-            ErrorKind::NotRegular(m) => write!(f, "{m} (skipped, not followed)"),
+            ErrorKind::NotRegular(m) => write!(f, "{m}: skipped, never opened or followed"),
             ErrorKind::MissingKey => write!(f, "missing required header key"),
             ErrorKind::MissingColumn => write!(f, "missing required column"),
             ErrorKind::BadNumber(s) => write!(f, "not a number: {}", quote(s)),
