@@ -243,12 +243,75 @@ fn rewrite_x3p(path: &Path, f: impl Fn(&str, Vec<u8>) -> Vec<u8>) {
 }
 
 #[test]
-fn intact_dataset_is_accepted_whole() {
+fn intact_dataset_is_accepted_whole_with_every_covariate() {
     let (tmp, ds) = defective(|_| {});
     let r = ingest(&tmp, &ds, &[]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert_eq!(r.errors(), 0, "{:?}", r.rejects);
     r.counts(TRACTION, MAPS, FRICTION, COMPLIANCE);
+    // Issue 8: traction_points carries every header value and the catalog entries, with
+    // units; web1's row against its log header and catalog/webs.csv.
+    let reader = parquet_reader(&tmp.path().join("tables/traction_points.parquet"));
+    let schema = reader.schema().clone();
+    let b = reader.build().unwrap().next().unwrap().unwrap();
+    let row = (0..b.num_rows())
+        .find(|&i| {
+            b.column_by_name("test_id")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<StringArray>()
+                .unwrap()
+                .value(i)
+                == "web1-v0.25"
+        })
+        .unwrap();
+    let num = |name: &str| {
+        b.column_by_name(name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+            .as_any()
+            .downcast_ref::<arrow_array::Float64Array>()
+            .unwrap()
+            .value(row)
+    };
+    for (name, unit, value) in [
+        ("web_width_m", "m", 0.75),
+        ("barometric_pressure_Pa", "Pa", 101_325.0),
+        ("ambient_temperature_C", "°C", 21.1),
+        ("relative_humidity_pct", "%", 50.0),
+        ("exit_tension_setpoint_N_per_m", "N/m", 175.0),
+        ("web_thickness_m", "m", 272e-6),
+        ("web_density_kg_per_m3", "kg/m3", 1108.0),
+        ("web_youngs_modulus_Pa", "Pa", 4.14e9),
+        ("web_poisson_ratio", "1", 0.3),
+        ("web_catalog_width_m", "m", 0.75),
+        ("roller_radius_m", "m", 0.0508),
+    ] {
+        let f = schema.field_with_name(name).unwrap();
+        assert_eq!(
+            f.metadata().get("unit").map(String::as_str),
+            Some(unit),
+            "{name}"
+        );
+        assert!(
+            (num(name) / value - 1.0).abs() < 1e-12,
+            "{name}: {}",
+            num(name)
+        );
+    }
+    let s = |name: &str| {
+        let a = b.column_by_name(name).unwrap();
+        let a = a.as_any().downcast_ref::<StringArray>().unwrap();
+        (!a.is_null(row)).then(|| a.value(row).to_string())
+    };
+    assert_eq!(s("date").as_deref(), Some("1999-03-01T10:00:00"));
+    assert_eq!(s("operator").as_deref(), Some("synth"));
+    let perm = b.column_by_name("web_permeability_m2").unwrap();
+    assert!(perm.is_null(row), "film: blank permeability");
+    assert!(schema
+        .field_with_name("web_permeability_m2")
+        .unwrap()
+        .is_nullable());
+    assert!(schema.field_with_name("operator").unwrap().is_nullable());
 }
 
 #[test]

@@ -7,3 +7,4 @@ mod dataset;
 mod fit;
 mod ingest;
 mod physics;
+mod roundtrip;
