@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use super::budget::{map_working_set, MemoryBudget};
-use super::error::{ErrorKind, IngestError};
-use super::heightmap::{parse_ascii, read_x3p_from, HeightMap};
+use super::error::IngestError;
+use super::heightmap::{over_budget, parse_ascii, read_x3p_from, HeightMap};
 use super::logs::{
     log_text, parse_compression, parse_friction, parse_rollers, parse_traction, parse_webs,
 };
@@ -84,28 +84,12 @@ pub fn read_bytes(
         }
         Reader::Ascii => {
             let mut held = budget.reserve(bytes.len() as u64).map_err(|o| {
-                IngestError::new(
-                    label,
-                    ErrorKind::OverBudget {
-                        what: format!("ASCII map of {} bytes", bytes.len()),
-                        needed: o.needed,
-                        budget: o.budget,
-                    },
-                )
+                over_budget(label, format!("ASCII map of {} bytes", bytes.len()), o)
             })?;
             let text = super::text::decode_utf8(label, bytes.to_vec())?;
             let m = parse_ascii(label, &text, |nx, ny| {
                 held.grow(map_working_set(nx as u64, ny as u64, 0))
-                    .map_err(|o| {
-                        IngestError::new(
-                            label,
-                            ErrorKind::OverBudget {
-                                what: format!("height map {nx} x {ny}"),
-                                needed: o.needed,
-                                budget: o.budget,
-                            },
-                        )
-                    })
+                    .map_err(|o| over_budget(label, format!("height map {nx} x {ny}"), o))
             })?;
             Ok(reduce_map(m))
         }

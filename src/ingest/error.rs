@@ -5,6 +5,22 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// A height map (or its file) whose working set exceeds the memory budget.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BudgetExceeded {
+    /// What was asked for, e.g. "height map 16384 x 16384".
+    pub what: String,
+    pub needed: u64,
+    pub budget: u64,
+}
+
+/// A declared MD5 and the one the data hash to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChecksumMismatch {
+    pub expected: String,
+    pub found: String,
+}
+
 /// What is wrong with an input file.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ErrorKind {
@@ -24,12 +40,7 @@ pub enum ErrorKind {
         limit: u64,
     },
     /// A height map whose working set does not fit in the memory budget.
-    OverBudget {
-        /// What was asked for, e.g. "map 16384 x 16384 (int16)".
-        what: String,
-        needed: u64,
-        budget: u64,
-    },
+    OverBudget(Box<BudgetExceeded>),
     /// The same column twice on the column line (0-based positions).
     DuplicateColumn {
         first: usize,
@@ -40,10 +51,7 @@ pub enum ErrorKind {
         first_line: usize,
     },
     /// A checksum in the file does not match the data it covers.
-    Checksum {
-        expected: String,
-        found: String,
-    },
+    Checksum(Box<ChecksumMismatch>),
     /// An archive entry holding more bytes than the header declares.
     ExtraData {
         expected: u64,
@@ -93,6 +101,20 @@ pub enum ErrorKind {
     Invalid(String),
 }
 
+impl ErrorKind {
+    pub fn over_budget(what: String, needed: u64, budget: u64) -> Self {
+        ErrorKind::OverBudget(Box::new(BudgetExceeded {
+            what,
+            needed,
+            budget,
+        }))
+    }
+
+    pub fn checksum(expected: String, found: String) -> Self {
+        ErrorKind::Checksum(Box::new(ChecksumMismatch { expected, found }))
+    }
+}
+
 impl fmt::Display for ErrorKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -106,15 +128,12 @@ impl fmt::Display for ErrorKind {
             ErrorKind::FileTooLarge { bytes, limit } => {
                 write!(f, "file of {bytes} bytes (at most {limit} accepted)")
             }
-            ErrorKind::OverBudget {
-                what,
-                needed,
-                budget,
-            } => write!(
+            ErrorKind::OverBudget(b) => write!(
                 f,
-                "{what} needs {} of working memory; the memory budget is {} (--memory-budget)",
-                human_bytes(*needed),
-                human_bytes(*budget)
+                "{} needs {} of working memory; the memory budget is {} (--memory-budget)",
+                b.what,
+                human_bytes(b.needed),
+                human_bytes(b.budget)
             ),
             ErrorKind::DuplicateColumn { first, second } => write!(
                 f,
@@ -125,11 +144,11 @@ impl fmt::Display for ErrorKind {
             ErrorKind::DuplicateKey { first_line } => {
                 write!(f, "header key appears twice (first on line {first_line})")
             }
-            ErrorKind::Checksum { expected, found } => write!(
+            ErrorKind::Checksum(c) => write!(
                 f,
                 "MD5 checksum mismatch: the file declares {}, the data hash to {}",
-                quote(expected),
-                quote(found)
+                quote(&c.expected),
+                quote(&c.found)
             ),
             ErrorKind::ExtraData { expected, found } => write!(
                 f,

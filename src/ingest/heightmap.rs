@@ -127,15 +127,9 @@ pub fn read_x3p_with<'b>(
     read_x3p_from(path, file, budget)
 }
 
-fn over_budget(path: &Path, what: String, o: super::budget::OverBudget) -> IngestError {
-    IngestError::new(
-        path,
-        ErrorKind::OverBudget {
-            what,
-            needed: o.needed,
-            budget: o.budget,
-        },
-    )
+/// The error of a refused reservation.
+pub(crate) fn over_budget(path: &Path, what: String, o: super::budget::OverBudget) -> IngestError {
+    IngestError::new(path, ErrorKind::over_budget(what, o.needed, o.budget))
 }
 
 /// Read an X3P archive from any seekable source (`path` names it in errors).
@@ -190,15 +184,7 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
             .to_ascii_lowercase();
         let got = hex(&Md5::digest(&xml_bytes));
         if !expected.is_empty() && expected != got {
-            return Err(xerr(
-                path,
-                &sum_name,
-                ErrorKind::Checksum {
-                    expected,
-                    found: got,
-                },
-            )
-            .field("main.xml"));
+            return Err(xerr(path, &sum_name, ErrorKind::checksum(expected, got)).field("main.xml"));
         }
     }
     let xml = String::from_utf8(xml_bytes).map_err(|e| {
@@ -385,16 +371,9 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
                 let declared = text_of(Some(sum)).unwrap_or("").to_ascii_lowercase();
                 let got = hex(&Md5::digest(bytes));
                 if got != declared {
-                    return Err(xerr(
-                        path,
-                        entry,
-                        ErrorKind::Checksum {
-                            expected: declared,
-                            found: got,
-                        },
-                    )
-                    .at_line(line_of(sum))
-                    .field(tag));
+                    return Err(xerr(path, entry, ErrorKind::checksum(declared, got))
+                        .at_line(line_of(sum))
+                        .field(tag));
                 }
             }
             Ok(())
