@@ -5,6 +5,7 @@ mod common;
 mod corpus;
 mod dataset;
 mod fit;
+mod fuzz_corpus;
 mod ingest;
 mod physics;
 mod roundtrip;
