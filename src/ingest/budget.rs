@@ -13,9 +13,10 @@
 use std::sync::{Condvar, Mutex};
 
 /// Bytes per point of a height map while it is read and reduced: the f64 heights
-/// (levelled in place, 8 B) and the watershed segmentation (five u32 arrays, 20 B) plus
-/// the border flags (1 B) and slack for the lists of maxima; the measured peak is 29.1
-/// bytes per point on 4096 × 4096 maps (`cargo bench --bench roughness`).
+/// (levelled in place, 8 B) and the watershed segmentation (five u32 arrays, 20 B), with
+/// room for the border flags and the list of local maxima. The measured peak of reading
+/// and reducing a 4096 × 4096 int16 X3P map is 28.5 bytes per point (it was 68.5 before
+/// the segmentation was slimmed; `cargo bench --bench roughness`).
 pub const MAP_BYTES_PER_PIXEL: u64 = 32;
 
 /// Default share of the machine's memory that ingest may hold in height maps.
@@ -104,25 +105,35 @@ impl Reservation<'_> {
         self.bytes
     }
 
-    /// Hold `extra` bytes more (waiting like [`MemoryBudget::reserve`]); on refusal the
-    /// bytes already held stay held. The total asked for is what the error names.
+    /// Hold `extra` bytes more; on refusal the bytes already held stay held, and the
+    /// total asked for is what the error names. When the extra bytes are not free at
+    /// once, the bytes held are given back while waiting for the whole total, so that
+    /// two workers that each hold a part never wait for each other.
     pub fn grow(&mut self, extra: u64) -> Result<(), OverBudget> {
         let total = self.bytes.saturating_add(extra);
-        if total > self.budget.limit {
+        let limit = self.budget.limit;
+        if total > limit {
             return Err(OverBudget {
                 needed: total,
-                budget: self.budget.limit,
+                budget: limit,
             });
         }
         let mut used = self.budget.used.lock().unwrap_or_else(|p| p.into_inner());
-        while self.budget.limit - *used < extra {
-            used = self
-                .budget
-                .freed
-                .wait(used)
-                .unwrap_or_else(|p| p.into_inner());
+        if limit - *used < extra {
+            *used -= self.bytes;
+            self.bytes = 0;
+            self.budget.freed.notify_all();
+            while limit - *used < total {
+                used = self
+                    .budget
+                    .freed
+                    .wait(used)
+                    .unwrap_or_else(|p| p.into_inner());
+            }
+            *used += total;
+        } else {
+            *used += extra;
         }
-        *used += extra;
         self.bytes = total;
         Ok(())
     }
@@ -208,6 +219,28 @@ mod tests {
         assert_eq!(b.in_use(), 600);
         r.grow(400).unwrap();
         assert_eq!(b.in_use(), 1000);
+    }
+
+    #[test]
+    fn two_workers_growing_partial_reservations_do_not_deadlock() {
+        // Each holds 30 of 100 and needs 60 more: one must let go while it waits.
+        let b = Arc::new(MemoryBudget::new(100));
+        let gate = Arc::new(std::sync::Barrier::new(2));
+        let workers: Vec<_> = (0..2)
+            .map(|_| {
+                let (b, gate) = (Arc::clone(&b), Arc::clone(&gate));
+                std::thread::spawn(move || {
+                    let mut r = b.reserve(30).unwrap();
+                    gate.wait();
+                    r.grow(60).unwrap();
+                    assert_eq!(r.bytes(), 90);
+                })
+            })
+            .collect();
+        for w in workers {
+            w.join().unwrap();
+        }
+        assert_eq!(b.in_use(), 0);
     }
 
     #[test]
