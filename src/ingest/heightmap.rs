@@ -722,6 +722,13 @@ pub fn parse_ascii(
     if ny == 0 {
         return Err(f.err(ErrorKind::EmptyData));
     }
+    if (nx as u64).saturating_mul(ny as u64) > MAX_POINTS {
+        return Err(f
+            .err(ErrorKind::OutOfRange(format!(
+                "map {nx} x {ny} (at most {MAX_POINTS} points)"
+            )))
+            .at_line(first_data_line));
+    }
     admit(nx, ny)?;
     // Pass 2: the heights.
     let mut z = Vec::with_capacity(nx * ny);

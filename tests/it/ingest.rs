@@ -286,3 +286,22 @@ fn inspect_json_names_keys_as_the_tables() {
     assert!((v[1]["mu_d_mean"].as_f64().unwrap() - 0.13).abs() < 0.005);
     assert_eq!(v[1]["torque_check"], "done");
 }
+
+#[test]
+fn the_budget_is_checked_before_the_points_are_read() {
+    // The fixture claims 100 000 000 int16 points in a 32 KB data.bin: within a 1 GB
+    // budget the reader gets as far as the data and finds it truncated; within 100 MB it
+    // stops at the header, naming the working set and the budget.
+    use webtraction::ingest::{read_x3p_with, ErrorKind, MemoryBudget};
+    let p = fixtures().join("invalid/x3p_claims_more_points.x3p");
+    let e = read_x3p_with(&p, &MemoryBudget::new(10_000_000_000)).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::Truncated { .. }), "{e}");
+    let small = MemoryBudget::new(100_000_000);
+    let e = read_x3p_with(&p, &small).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::OverBudget(_)), "{e}");
+    assert!(
+        e.to_string().contains("the memory budget is 100.0 MB"),
+        "{e}"
+    );
+    assert_eq!(small.in_use(), 0, "a refused map holds nothing");
+}
