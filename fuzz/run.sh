@@ -6,7 +6,8 @@
 # -C llvm-args); no sanitizer (that would need nightly's -Z sanitizer). Debug assertions
 # and overflow checks are on, so arithmetic overflow is found as a crash.
 # New inputs go to fuzz/work/TARGET (not committed); `fuzz/run.sh merge TARGET` minimises
-# work + corpus back into fuzz/corpus/TARGET. Crashes land in fuzz/artifacts/TARGET.
+# work + corpus back into fuzz/corpus/TARGET (set cover, smallest files up to 256 KiB).
+# Crashes land in fuzz/artifacts/TARGET.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 cd "$here"
@@ -26,9 +27,17 @@ cargo build --release --target "$triple" --bin "$target"
 bin="$CARGO_TARGET_DIR/$triple/release/$target"
 mkdir -p "corpus/$target" "work/$target" "artifacts/$target"
 if [ "$merge" = 1 ]; then
-  rm -rf "work/$target.min" && mkdir -p "work/$target.min"
-  "$bin" -merge=1 "work/$target.min" "corpus/$target" "work/$target"
-  rm -rf "corpus/$target" && mv "work/$target.min" "corpus/$target"
+  # Set-cover minimisation, then the smallest files up to 256 KiB are kept.
+  rm -rf "work/$target.min" "work/$target.keep" && mkdir -p "work/$target.min" "work/$target.keep"
+  "$bin" -set_cover_merge=1 "work/$target.min" "corpus/$target" "work/$target"
+  total=0
+  for f in $(ls -Sr "work/$target.min"); do
+    s=$(stat -c %s "work/$target.min/$f")
+    if [ $((total + s)) -gt 262144 ]; then break; fi
+    cp "work/$target.min/$f" "work/$target.keep/"
+    total=$((total + s))
+  done
+  rm -rf "corpus/$target" "work/$target.min" && mv "work/$target.keep" "corpus/$target"
   exit 0
 fi
 exec nice -n 10 "$bin" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 \
