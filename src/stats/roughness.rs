@@ -233,10 +233,19 @@ fn significant_features(
     let h = |i: usize| sign * z[i];
     // Total order: higher first, ties broken by index (plateaus stay consistent).
     let higher = |a: usize, b: usize| h(a) > h(b) || (h(a) == h(b) && a < b);
-    let mut order: Vec<u32> = (0..n as u32)
+    // Sort (key, index) pairs whose key orders like `total_cmp` reversed: the sort then
+    // reads no heights (no random access), and the ties fall to the index as above.
+    let descending = |x: f64| {
+        let b = x.to_bits();
+        !(if b >> 63 == 1 { !b } else { b | (1 << 63) })
+    };
+    let mut keyed: Vec<(u64, u32)> = (0..n as u32)
         .filter(|&i| z[i as usize].is_finite())
+        .map(|i| (descending(h(i as usize)), i))
         .collect();
-    order.sort_unstable_by(|&a, &b| h(b as usize).total_cmp(&h(a as usize)).then(a.cmp(&b)));
+    keyed.sort_unstable();
+    let order: Vec<u32> = keyed.iter().map(|&(_, i)| i).collect();
+    drop(keyed);
     let neighbours = |i: usize, out: &mut [usize; 8]| -> usize {
         let (ix, iy) = ((i % nx) as isize, (i / nx) as isize);
         let mut k = 0;
@@ -339,15 +348,19 @@ fn significant_features(
     owner.fill(NONE);
     // Insignificant peaks point across their key saddle; saddle heights rise along the
     // chain, so it ends at a significant peak.
-    let mut maxima: Vec<u32> = order
+    let maxima: Vec<u32> = order
         .iter()
         .copied()
         .filter(|&i| basin[i as usize] == i)
         .collect();
     drop(order);
     // Resolve in order of decreasing key-saddle height (= decreasing z − prominence).
-    let key = |p: usize| h(p) - prominence(p).min(1e300);
-    maxima.sort_by(|&a, &b| key(b as usize).total_cmp(&key(a as usize)));
+    let mut by_saddle: Vec<(f64, u32)> = maxima
+        .iter()
+        .map(|&m| (h(m as usize) - prominence(m as usize).min(1e300), m))
+        .collect();
+    by_saddle.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let maxima: Vec<u32> = by_saddle.into_iter().map(|(_, m)| m).collect();
     for &m in &maxima {
         if significant(m as usize) {
             owner[m as usize] = m;
