@@ -70,6 +70,11 @@ pub struct StageOpts {
     /// No progress bars and no closing summary (warnings and errors are still printed).
     #[arg(long, short)]
     pub quiet: bool,
+    /// Bytes that the height maps being read at once may use, shared by the workers; a
+    /// map whose working set does not fit is rejected before it is read (default: half
+    /// of the machine's memory).
+    #[arg(long, value_name = "BYTES")]
+    pub memory_budget: Option<u64>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -132,6 +137,10 @@ pub struct ValidateArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
+    /// Bytes that the height maps being read at once may use (default: half of the
+    /// machine's memory).
+    #[arg(long, value_name = "BYTES")]
+    pub memory_budget: Option<u64>,
 }
 
 #[derive(Debug, clap::Args)]

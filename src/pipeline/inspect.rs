@@ -3,14 +3,14 @@
 //! `traction_points`, `friction_low_speed`), built by the same declaration, so keys and
 //! units are the table's columns; [`readable`] prints it as aligned text.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::{json, Map, Value};
 
 use crate::ingest::text::{read_text, TextFile};
 use crate::ingest::{
     read_ascii, read_compression, read_friction, read_rollers, read_traction, read_webs, read_x3p,
-    ErrorKind, IngestError,
+    ErrorKind, IngestError, RollerEntry, WebEntry,
 };
 use crate::output::provenance::Provenance;
 use crate::output::schema::TableDef;
@@ -50,21 +50,41 @@ fn dataset_role(path: &Path) -> Option<FileRole> {
     None
 }
 
-/// Roller radius from a `catalog/rollers.csv` above the file, if there is one.
-fn catalog_radius(path: &Path, roller_id: &str) -> Option<f64> {
+/// The `catalog/` folder nearest above the file, if there is one.
+fn catalog_dir(path: &Path) -> Option<PathBuf> {
     let mut dir = path.parent();
     while let Some(d) = dir {
-        let c = d.join("catalog/rollers.csv");
-        if c.is_file() {
-            return read_rollers(&c)
-                .ok()?
-                .into_iter()
-                .find(|r| r.roller_id == roller_id)
-                .map(|r| r.radius_m);
+        let c = d.join("catalog");
+        if c.is_dir() {
+            return Some(c);
         }
         dir = d.parent();
     }
     None
+}
+
+/// The web and roller entries of a traction log from the catalog above it; entries not
+/// found are NaN placeholders (NaN radius: the torque check is skipped).
+fn catalog_entries(path: &Path, web_id: &str, roller_id: &str) -> (WebEntry, Option<RollerEntry>) {
+    let dir = catalog_dir(path);
+    let web = dir
+        .as_ref()
+        .and_then(|d| read_webs(&d.join("webs.csv")).ok())
+        .and_then(|v| v.into_iter().find(|w| w.web_id == web_id))
+        .unwrap_or_else(|| WebEntry {
+            web_id: web_id.to_string(),
+            description: String::new(),
+            thickness_m: f64::NAN,
+            width_m: f64::NAN,
+            density_kg_per_m3: f64::NAN,
+            youngs_modulus_pa: f64::NAN,
+            poisson_ratio: f64::NAN,
+            permeability_m2: None,
+        });
+    let roller = dir
+        .and_then(|d| read_rollers(&d.join("rollers.csv")).ok())
+        .and_then(|v| v.into_iter().find(|r| r.roller_id == roller_id));
+    (web, roller)
 }
 
 /// Inspect one file: a JSON object with `file`, `kind`, metadata and reductions.
@@ -132,11 +152,37 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
     match format.as_deref() {
         Some("traction-log/1") => {
             let log = read_traction(path)?;
-            let radius = catalog_radius(path, &log.roller_id).unwrap_or(f64::NAN);
-            let row = traction_row(&log, radius, path.display().to_string());
+            let (web, roller) = catalog_entries(path, &log.web_id, &log.roller_id);
+            let radius = roller.as_ref().map_or(f64::NAN, |r| r.radius_m);
+            let roller = roller.unwrap_or_else(|| RollerEntry {
+                roller_id: log.roller_id.clone(),
+                description: String::new(),
+                radius_m: f64::NAN,
+                length_m: f64::NAN,
+            });
+            let row = traction_row(&log, &web, &roller, path.display().to_string());
             let p = row.point.clone();
             o.insert("kind".into(), json!("traction-log/1"));
-            o.extend(row_of(tables::traction_points(), row));
+            // Without a catalog above the file its columns are left out, not invented.
+            let mut def = tables::traction_points();
+            let catalog = |name: &str| {
+                matches!(
+                    name,
+                    "web_thickness_m"
+                        | "web_density_kg_per_m3"
+                        | "web_youngs_modulus_Pa"
+                        | "web_poisson_ratio"
+                        | "web_catalog_width_m"
+                        | "web_permeability_m2"
+                )
+            };
+            if web.thickness_m.is_nan() {
+                def.cols.retain(|c| !catalog(c.name));
+            }
+            if radius.is_nan() {
+                def.cols.retain(|c| c.name != "roller_radius_m");
+            }
+            o.extend(row_of(def, row));
             o.insert(
                 "torque_check".into(),
                 json!(if radius.is_finite() {

@@ -126,7 +126,7 @@ pub fn friction_low_speed() -> TableDef<FrictionStrip> {
         f64("mu_kinetic_sample_std", "1", "standard deviation of ln(high/low)/θ over the samples of the steady part", |r| r.result.mu_kinetic_std),
         i64("steady_samples", "1", "samples in the steady part", |r| r.result.steady_samples as i64),
         f64("mean_tension_N_per_m", "N/m", "average of low- and high-side tension per unit strip width", |r| r.mean_tension_n_per_m),
-        opt_f64("temperature_C", "degC", "ambient temperature", NO_HEADER, |r| r.temperature_c),
+        opt_f64("ambient_temperature_C", "degC", "ambient temperature of the log header", NO_HEADER, |r| r.temperature_c),
         opt_f64("relative_humidity_pct", "%", "relative humidity", NO_HEADER, |r| r.rh_pct),
     ]}
 }
@@ -158,7 +158,7 @@ const NO_LIMIT: &str = "no ramp gave a traction limit (see rejects)";
 
 #[rustfmt::skip]
 pub fn traction_points() -> TableDef<TractionRow> {
-    TableDef { name: "traction_points", about: "One dynamic traction test (one log: a web at one speed set point), reduced over its ramps (Table 2 in long form).", key: &["web_id", "speed_m_per_s", "test_id", "file"], inputs: Inputs::Prefixes(&["traction/", "catalog/rollers.csv"]), cols: vec![
+    TableDef { name: "traction_points", about: "One dynamic traction test (one log: a web at one speed set point), reduced over its ramps (Table 2 in long form).", key: &["web_id", "speed_m_per_s", "test_id", "file"], inputs: Inputs::Prefixes(&["traction/", "catalog/"]), cols: vec![
         str("web_id", "web id", |r| r.web_id.clone()),
         str("test_id", "test id from the log", |r| r.test_id.clone()),
         str("roller_id", "roller of the test (catalog/rollers.csv)", |r| r.roller_id.clone()),
@@ -173,8 +173,19 @@ pub fn traction_points() -> TableDef<TractionRow> {
         opt_f64("mid_wrap_tension_N_per_m", "N/m", "Ta = (Te + Ti)/2 per unit width at the onsets, mean over ramps", NO_LIMIT, |r| r.point.mid_wrap_tension_n_per_m),
         f64("exit_tension_setpoint_N_per_m", "N/m", "exit tension Te held by the tester", |r| r.exit_tension_setpoint),
         f64("wrap_angle_rad", "rad", "wrap angle θ", |r| r.wrap_angle),
-        opt_f64("temperature_C", "degC", "ambient temperature", NO_HEADER, |r| r.temperature_c),
+        opt_f64("ambient_temperature_C", "degC", "ambient temperature of the log header", NO_HEADER, |r| r.temperature_c),
         opt_f64("relative_humidity_pct", "%", "relative humidity", NO_HEADER, |r| r.rh_pct),
+        // The covariates of a diagnosis: every other header value and the catalog entries.
+        f64("web_width_m", "m", "web width of the log header", |r| r.web_width_m),
+        f64("barometric_pressure_Pa", "Pa", "barometric pressure of the log header (101 325 Pa when not logged)", |r| r.barometric_pressure_pa),
+        opt_str("operator", "operator of the log header", NO_HEADER, |r| r.operator.clone()),
+        f64("web_thickness_m", "m", "web thickness (catalog/webs.csv)", |r| r.web.thickness_m),
+        f64("web_density_kg_per_m3", "kg/m3", "web density (catalog/webs.csv)", |r| r.web.density_kg_per_m3),
+        f64("web_youngs_modulus_Pa", "Pa", "web Young's modulus (catalog/webs.csv)", |r| r.web.youngs_modulus_pa),
+        f64("web_poisson_ratio", "1", "web Poisson ratio (catalog/webs.csv)", |r| r.web.poisson_ratio),
+        f64("web_catalog_width_m", "m", "web width in catalog/webs.csv", |r| r.web.width_m),
+        opt_f64("web_permeability_m2", "m2", "Darcy permeability of the web (catalog/webs.csv)", "not given in catalog/webs.csv (an impermeable film)", |r| r.web.permeability_m2),
+        f64("roller_radius_m", "m", "roller radius (catalog/rollers.csv)", |r| r.roller.radius_m),
     ]}
 }
 

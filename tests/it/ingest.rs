@@ -108,10 +108,6 @@ fn every_invalid_fixture_is_rejected_with_a_precise_message() {
                 );
                 format!("rejected: {msg}")
             }
-            Ok(warnings) if name.contains("checksum") => {
-                assert_eq!(warnings.len(), 1, "{name}: {warnings:?}");
-                format!("warning:  {name}: {}", warnings[0])
-            }
             Ok(_) => panic!("{name} was accepted"),
         };
         snapshot.push_str(&line);
@@ -328,4 +324,23 @@ fn inspect_without_json_prints_aligned_text() {
         .map(col)
         .collect();
     assert!(starts.windows(2).all(|w| w[0] == w[1]), "{text}");
+}
+
+#[test]
+fn the_budget_is_checked_before_the_points_are_read() {
+    // The fixture claims 100 000 000 int16 points in a 32 KB data.bin: within a 1 GB
+    // budget the reader gets as far as the data and finds it truncated; within 100 MB it
+    // stops at the header, naming the working set and the budget.
+    use webtraction::ingest::{read_x3p_with, ErrorKind, MemoryBudget};
+    let p = fixtures().join("invalid/x3p_claims_more_points.x3p");
+    let e = read_x3p_with(&p, &MemoryBudget::new(10_000_000_000)).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::Truncated { .. }), "{e}");
+    let small = MemoryBudget::new(100_000_000);
+    let e = read_x3p_with(&p, &small).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::OverBudget(_)), "{e}");
+    assert!(
+        e.to_string().contains("the memory budget is 100.0 MB"),
+        "{e}"
+    );
+    assert_eq!(small.in_use(), 0, "a refused map holds nothing");
 }

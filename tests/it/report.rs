@@ -109,6 +109,91 @@ fn report_is_one_self_contained_page_with_every_section() {
 }
 
 /// Sum of |channel − 255| over the pixels of rows `rows`, as the fraction of non-white pixels.
+/// Decode an 8-bit, non-interlaced RGB or RGBA PNG (what headless Chromium writes):
+/// (width, height, channels, pixels). Inflating is flate2's, which the release build
+/// already compiles with these features; a PNG crate as a dev-dependency would change
+/// the features of shared dependencies and make `cargo test --release` rebuild polars
+/// after `cargo build --release`.
+fn read_png(bytes: &[u8]) -> (usize, usize, usize, Vec<u8>) {
+    use std::io::Read;
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as usize;
+    let (mut pos, mut idat) = (8, Vec::new());
+    let (mut w, mut h, mut channels) = (0, 0, 0);
+    while pos + 8 <= bytes.len() {
+        let len = be(&bytes[pos..]);
+        let kind = &bytes[pos + 4..pos + 8];
+        let data = &bytes[pos + 8..pos + 8 + len];
+        match kind {
+            b"IHDR" => {
+                (w, h) = (be(data), be(&data[4..]));
+                assert_eq!(data[8], 8, "bit depth");
+                assert_eq!(data[12], 0, "interlaced");
+                channels = match data[9] {
+                    2 => 3,
+                    6 => 4,
+                    c => panic!("PNG colour type {c}"),
+                };
+            }
+            b"IDAT" => idat.extend_from_slice(data),
+            b"IEND" => break,
+            _ => {}
+        }
+        pos += 12 + len;
+    }
+    let mut raw = Vec::new();
+    flate2::read::ZlibDecoder::new(&idat[..])
+        .read_to_end(&mut raw)
+        .unwrap();
+    let stride = w * channels;
+    assert_eq!(raw.len(), h * (stride + 1), "PNG data size");
+    let mut img = vec![0u8; h * stride];
+    for y in 0..h {
+        let filter = raw[y * (stride + 1)];
+        let src = &raw[y * (stride + 1) + 1..(y + 1) * (stride + 1)];
+        let (done, row) = img.split_at_mut(y * stride);
+        let prev = if y > 0 {
+            &done[(y - 1) * stride..]
+        } else {
+            &[][..]
+        };
+        let row = &mut row[..stride];
+        for x in 0..stride {
+            let a = if x >= channels {
+                row[x - channels] as i32
+            } else {
+                0
+            };
+            let b = prev.get(x).map_or(0, |&v| v as i32);
+            let c = if x >= channels {
+                prev.get(x - channels).map_or(0, |&v| v as i32)
+            } else {
+                0
+            };
+            let pred = match filter {
+                0 => 0,
+                1 => a,
+                2 => b,
+                3 => (a + b) / 2,
+                4 => {
+                    let p = a + b - c;
+                    let (pa, pb, pc) = ((p - a).abs(), (p - b).abs(), (p - c).abs());
+                    if pa <= pb && pa <= pc {
+                        a
+                    } else if pb <= pc {
+                        b
+                    } else {
+                        c
+                    }
+                }
+                f => panic!("PNG filter {f}"),
+            };
+            row[x] = (src[x] as i32 + pred) as u8;
+        }
+    }
+    (w, h, channels, img)
+}
+
 fn ink(img: &[u8], width: usize, channels: usize, rows: std::ops::Range<usize>) -> f64 {
     let mut n = 0usize;
     for y in rows.clone() {
@@ -180,18 +265,13 @@ fn chromium_renders_the_report() {
     // Taller than the page: the screenshot holds all of it, white below.
     let height = 9000;
     screenshot(&html, &png_path, height);
-    let decoder = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let channels = info.color_type.samples();
-    let (w, h) = (info.width as usize, info.height as usize);
+    let (w, h, channels, buf) = read_png(&std::fs::read(&png_path).unwrap());
     assert_eq!((w, h), (1400, height), "screenshot size");
     if let Some(keep) = std::env::var_os("KEEP_SCREENSHOTS") {
         std::fs::copy(&png_path, Path::new(&keep).join("report.png")).unwrap();
         std::fs::copy(&html, Path::new(&keep).join("report.html")).unwrap();
     }
-    let img = &buf[..info.buffer_size()];
+    let img = &buf[..];
     // Where the page ends: the last row with ink. The whole report fits, and it is long
     // (eight sections of figures and tables).
     let last = (0..h)

@@ -172,7 +172,8 @@ fn no_column_is_null_in_every_row_of_the_paper_run() {
     // every profile solve converged (no error). The two β high ends are null because on
     // the paper's data the error is still within Δχ² = 3.84 of its minimum at the top of
     // the β range for every web (β is not determined by traction alone: issue 8.2), which
-    // is what OPEN_END documents.
+    // is what OPEN_END documents. The paper's eight webs are films: no permeability in
+    // catalog/webs.csv.
     let mut empty = Vec::new();
     for t in paper_tables() {
         for c in &t.columns {
@@ -184,6 +185,7 @@ fn no_column_is_null_in_every_row_of_the_paper_run() {
     assert_eq!(
         empty,
         [
+            "traction_points.web_permeability_m2",
             "rejects.entry",
             "rejects.field",
             "contact_fits.beta_ci95_high_Pa",
