@@ -11,6 +11,7 @@ mod fit;
 mod fuzz_corpus;
 mod ingest;
 mod physics;
+mod readme;
 mod report;
 mod roundtrip;
 mod run;
