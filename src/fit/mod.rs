@@ -88,6 +88,11 @@ impl<'a> Evaluator<'a> {
         self.sim.as_ref().map(|s| s.factor_counts())
     }
 
+    /// Nodes of the grid the points are solved on (once the first evaluation ran).
+    pub fn grid_points(&self) -> Option<usize> {
+        self.sim.as_ref().map(|s| s.model.grid.n)
+    }
+
     pub fn new(problem: &'a WebProblem) -> Self {
         Self {
             problem,
