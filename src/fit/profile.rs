@@ -3,17 +3,20 @@
 //!
 //! For each value of one parameter on a fine axis spanning its range, the other parameter
 //! is minimised over its whole range (a coarse scan, the previous axis value's optimum as
-//! a further candidate, then golden-section search in the bracket around the best
-//! candidate). The axis is walked outward from the best point so that consecutive
-//! minimisations (and the solver's warm starts) stay close. The interval is where the
+//! a further candidate, then Brent's method in the bracket around the best candidate).
+//! The axis is walked outward from the best point so that consecutive minimisations
+//! (and the solver's warm starts) stay close. The interval is where the
 //! profile stays within Δχ² of its minimum; an end is open (None) when the profile does
 //! not rise that far before the range bound, and a parameter is determined only when both
 //! ends close inside the range.
 
 /// Points of the coarse scan over the free parameter's range.
 pub const COARSE_POINTS: usize = 5;
-/// Golden-section iterations after the coarse scan (bracket shrinks by 0.618 each).
-pub const GOLDEN_ITERATIONS: usize = 9;
+/// Brent's method stops when the bracket about the minimum is about 4× this fraction of
+/// the bracket the coarse scan gave (the resolution nine golden-section steps reached).
+pub const BRENT_TOLERANCE: f64 = 0.003;
+/// Most evaluations after the coarse scan (as many as nine golden-section steps took).
+pub const BRENT_EVALUATIONS: usize = 11;
 
 /// One profile point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,7 +30,8 @@ pub struct ProfilePoint {
 }
 
 /// 1-D minimisation of `g` over [lo, hi] (in `log` coordinates when asked), with an extra
-/// candidate `hint`: coarse scan, then golden section about the best candidate.
+/// candidate `hint`: coarse scan, then Brent's method in the bracket about the best
+/// candidate, started from the three scan values that bracket it.
 pub fn minimise_1d(
     g: &mut dyn FnMut(f64) -> Option<f64>,
     lo: f64,
@@ -46,14 +50,25 @@ pub fn minimise_1d(
         .map(|k| u0 + (u1 - u0) * k as f64 / (COARSE_POINTS - 1) as f64)
         .map(|u| (u, None))
         .collect();
-    if let Some(h) = hint.filter(|h| *h >= lo && *h <= hi) {
-        cand.push((to(h), None));
+    let tiny = 1e-12 * (u1 - u0).abs().max(1e-300);
+    let hint = hint.filter(|h| *h >= lo && *h <= hi).map(to);
+    if let Some(h) = hint {
+        cand.push((h, None));
     }
     cand.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let tiny = 1e-12 * (u1 - u0).abs().max(1e-300);
     cand.dedup_by(|a, b| (a.0 - b.0).abs() <= tiny);
-    for c in cand.iter_mut() {
-        c.1 = g(from(c.0).clamp(lo, hi));
+    // The hint (the neighbouring profile point's optimum) first, then the scan outward
+    // from it: each solve starts from a neighbour's solution.
+    let start = hint.map_or(0, |h| {
+        (0..cand.len())
+            .min_by(|&a, &b| (cand[a].0 - h).abs().total_cmp(&(cand[b].0 - h).abs()))
+            .unwrap_or(0)
+    });
+    let order: Vec<usize> = std::iter::once(start)
+        .chain((start + 1..cand.len()).chain((0..start).rev()))
+        .collect();
+    for k in order {
+        cand[k].1 = g(from(cand[k].0).clamp(lo, hi));
     }
     let k = (0..cand.len())
         .filter(|&k| cand[k].1.is_some())
@@ -63,37 +78,102 @@ pub fn minimise_1d(
                 .unwrap_or(f64::MAX)
                 .total_cmp(&cand[b].1.unwrap_or(f64::MAX))
         })?;
-    let mut best = (cand[k].0, cand[k].1?);
-    let (mut a, mut b) = (
-        cand[k.saturating_sub(1)].0,
-        cand[(k + 1).min(cand.len() - 1)].0,
-    );
-    let phi = 0.5 * (5f64.sqrt() - 1.0);
-    let mut eval = |u: f64, best: &mut (f64, f64)| {
-        let v = g(from(u).clamp(lo, hi)).unwrap_or(f64::MAX);
-        if v < best.1 {
-            *best = (u, v);
+    let value = |c: &(f64, Option<f64>)| (c.0, c.1.unwrap_or(f64::MAX));
+    let below = value(&cand[k.saturating_sub(1)]);
+    let above = value(&cand[(k + 1).min(cand.len() - 1)]);
+    let best = value(&cand[k]);
+    let tol = BRENT_TOLERANCE * (above.0 - below.0).abs();
+    let mut h = |u: f64| g(from(u).clamp(lo, hi)).unwrap_or(f64::MAX);
+    let (u, v) = brent(&mut h, below, above, best, tol, BRENT_EVALUATIONS);
+    Some((from(u).clamp(lo, hi), v))
+}
+
+/// Brent's minimisation (Brent 1973, ch. 5: parabolic interpolation through the three
+/// best points, golden section when the parabola is not trusted) of `h` on the bracket
+/// [a.0, b.0] about `x` (all three with known values), to the absolute tolerance `tol`,
+/// at most `max_evals` evaluations. Returns the best point found.
+fn brent(
+    h: &mut dyn FnMut(f64) -> f64,
+    a: (f64, f64),
+    b: (f64, f64),
+    x: (f64, f64),
+    tol: f64,
+    max_evals: usize,
+) -> (f64, f64) {
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let (mut lo, mut hi) = (a.0, b.0);
+    let (mut x, mut fx) = x;
+    // w: second best, v: the previous w; start them at the bracket ends.
+    let ((mut w, mut fw), (mut v, mut fv)) = if a.1 <= b.1 { (a, b) } else { (b, a) };
+    if hi - lo <= tol {
+        return (x, fx);
+    }
+    // Allow a parabolic first step: the step before last is taken as the whole bracket.
+    let (mut d, mut e) = (hi - lo, hi - lo);
+    for _ in 0..max_evals {
+        let xm = 0.5 * (lo + hi);
+        let tol2 = 2.0 * tol;
+        if (x - xm).abs() <= tol2 - 0.5 * (hi - lo) {
+            break;
         }
-        v
-    };
-    let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
-    let (mut fc, mut fd) = (eval(c, &mut best), eval(d, &mut best));
-    for _ in 0..GOLDEN_ITERATIONS {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - phi * (b - a);
-            fc = eval(c, &mut best);
+        let mut parabolic = false;
+        if e.abs() > tol {
+            let r = (x - w) * (fx - fv);
+            let q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            let mut q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            } else {
+                q = -q;
+            }
+            let e_before = e;
+            // Trusted when it lands inside the bracket and moves less than half the step
+            // before last (NaN from failed evaluations fails every test).
+            if p.abs() < (0.5 * q * e_before).abs() && p > q * (lo - x) && p < q * (hi - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - lo < tol2 || hi - u < tol2 {
+                    d = tol.copysign(xm - x);
+                }
+                parabolic = true;
+            }
+        }
+        if !parabolic {
+            e = if x >= xm { lo - x } else { hi - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol {
+            x + d
         } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + phi * (b - a);
-            fd = eval(d, &mut best);
+            x + tol.copysign(d)
+        };
+        let fu = h(u);
+        if fu <= fx {
+            if u >= x {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            (v, fv) = (w, fw);
+            (w, fw) = (x, fx);
+            (x, fx) = (u, fu);
+        } else {
+            if u < x {
+                lo = u;
+            } else {
+                hi = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv) = (w, fw);
+                (w, fw) = (u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
         }
     }
-    Some((from(best.0).clamp(lo, hi), best.1))
+    (x, fx)
 }
 
 /// The profile of χ²(x, y) along x over `axis`, about the best point (x*, y*, χ²*):
