@@ -4,13 +4,14 @@
 //! predictions); then (c) one web's fit taken apart on one thread: per phase the
 //! evaluations, solves, Newton iterations per solve (coupled and quiescent) and time.
 //!
-//! Run: `cargo bench --bench fit`.
+//! Run: `cargo bench --bench fit`. With `FIT_BENCH_WEB=web5` only (a) for that web on one
+//! thread (a short, load-independent workload for `valgrind --tool=callgrind`).
 
 use std::path::Path;
 use std::time::Instant;
 
 use webtraction::fit::profile::profile;
-use webtraction::fit::study::{run, web_problem, StudyConfig, PROFILE_POINTS};
+use webtraction::fit::study::{run, web_problem, StudyConfig, PROFILE_POINTS, SWEEP_PATHS_PER_WEB};
 use webtraction::fit::{argmin, linspace, Evaluation, Evaluator};
 use webtraction::pipeline::ingest::{measure, Measurements};
 
@@ -68,13 +69,28 @@ fn taken_apart(m: &Measurements, cfg: &StudyConfig, web: &str) {
     let mut n = 0;
     let mut sweep = Phase::default();
     let mut cells = Vec::new();
-    for &a in &a1 {
+    // As the study walks it: serpentine over the columns, SWEEP_PATHS_PER_WEB paths.
+    let mut path: Vec<(f64, f64)> = Vec::new();
+    for (k, &a) in a1.iter().enumerate() {
+        let col = b1.iter().map(|&b| (a, b));
+        if k % 2 == 0 {
+            path.extend(col);
+        } else {
+            path.extend(col.rev());
+        }
+    }
+    let per_path = path.len().div_ceil(SWEEP_PATHS_PER_WEB);
+    for part in path.chunks(per_path) {
         let mut ev = Evaluator::new(&p);
         let t = Instant::now();
-        let evals: Vec<Evaluation> = b1.iter().map(|&b| ev.eval(a, b)).collect();
+        let evals: Vec<Evaluation> = part.iter().map(|&(a, b)| ev.eval(a, b)).collect();
         sweep.add(&ev, &evals, t.elapsed().as_secs_f64());
         n = ev.grid_points().unwrap_or(0);
-        cells.extend(evals.iter().map(|e| (a, e.beta, e.error2(&p.points, mu0))));
+        cells.extend(
+            evals
+                .iter()
+                .map(|e| (e.alpha, e.beta, e.error2(&p.points, mu0))),
+        );
     }
     sweep.print(&format!("{web} sweep 1 (10 x 10)"), n);
     let errs: Vec<Option<f64>> = cells.iter().map(|c| c.2).collect();
@@ -103,7 +119,13 @@ fn taken_apart(m: &Measurements, cfg: &StudyConfig, web: &str) {
             profile(&mut chi2, best, &alpha_axis, (blo, bhi), true);
         } else {
             let mut swapped = |b: f64, a: f64| chi2(a, b);
-            profile(&mut swapped, (best.1, best.0, best.2), &beta_axis, (alo, ahi), false);
+            profile(
+                &mut swapped,
+                (best.1, best.0, best.2),
+                &beta_axis,
+                (alo, ahi),
+                false,
+            );
         }
         let dt = t.elapsed().as_secs_f64();
         phase.add(&ev, &seen, dt);
@@ -113,7 +135,11 @@ fn taken_apart(m: &Measurements, cfg: &StudyConfig, web: &str) {
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper-1999");
-    let m = measure(&root, &Default::default()).expect("dataset");
+    let mut m = measure(&root, &Default::default()).expect("dataset");
+    let only = std::env::var("FIT_BENCH_WEB").ok();
+    if let Some(web) = &only {
+        m.webs.retain(|w| &w.web_id == web);
+    }
     let mut full = StudyConfig::default();
     full.fit.mu0_override.insert("web1".into(), 0.33);
     let mut paper = full.clone();
@@ -121,11 +147,17 @@ fn main() {
     paper.fit.refine = false;
     paper.predict.points = 0;
     println!("webtraction fit benchmark: data/paper-1999, 8 webs, 50 um grid");
-    for (label, cfg) in [
-        ("(a) paper mu0, both sweeps", &paper),
-        ("(b) whole study", &full),
-    ] {
-        for threads in [1, 2] {
+    let parts: &[(&str, &StudyConfig)] = if only.is_some() {
+        &[("(a) paper mu0, both sweeps", &paper)]
+    } else {
+        &[
+            ("(a) paper mu0, both sweeps", &paper),
+            ("(b) whole study", &full),
+        ]
+    };
+    let threads: &[usize] = if only.is_some() { &[1] } else { &[1, 2] };
+    for &(label, cfg) in parts {
+        for &threads in threads {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
@@ -140,6 +172,9 @@ fn main() {
                 s.failed_solves
             );
         }
+    }
+    if only.is_some() {
+        return;
     }
     println!("(c) one web's fit taken apart (one thread):");
     for web in ["web5", "web1"] {

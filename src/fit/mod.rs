@@ -5,8 +5,9 @@
 //! one set of solves serves every μ0 of the sensitivity study. The objective is the
 //! paper's ε² = Σ (μd − μm)² (eq. 11).
 //!
-//! - [`evaluate_column`]: the work unit — one α, a list of β, every test point of a web —
-//!   with warm starts along β (each point starts from its own solution at the previous β).
+//! - [`evaluate_path`]: the work unit — a path of (α, β), every test point of a web —
+//!   with warm starts (each point starts from its own solutions at earlier (α, β));
+//!   the grid sweeps walk a web's columns in serpentine order;
 //! - grid search: a 10 × 10 sweep, then a 10 × 10 sweep one first-sweep step either side
 //!   of the optimum, shifted so that it contains the first optimum itself;
 //! - refinement: Nelder–Mead in (α, ln β) from the grid optimum;
@@ -68,12 +69,16 @@ fn contact(alpha: f64, beta: f64) -> Parabolic {
     Parabolic { alpha, beta }
 }
 
+/// Converged states kept per point as warm starts (most recent last).
+pub const WARM_STATES: usize = 8;
+
 /// Solves a web's points for successive contact laws, each point warm-started from its
-/// own previous solution.
+/// own earlier solutions: a secant along the parameter that changed, else the solution
+/// at the nearest (α, β) solved so far.
 pub struct Evaluator<'a> {
     problem: &'a WebProblem,
     sim: Option<Simulator>,
-    /// Per point: the last two solutions with the (α, β) they were solved for.
+    /// Per point: the last [`WARM_STATES`] solutions with the (α, β) they were solved for.
     warm: Vec<Vec<(f64, f64, Continuation)>>,
 }
 
@@ -155,7 +160,7 @@ impl<'a> Evaluator<'a> {
                     if let Some(st) = sim.state() {
                         let w = &mut self.warm[i];
                         w.push((alpha, beta, st.clone()));
-                        if w.len() > 2 {
+                        if w.len() > WARM_STATES {
                             w.remove(0);
                         }
                     }
@@ -174,12 +179,13 @@ impl<'a> Evaluator<'a> {
     }
 }
 
-/// Warm start for (α, β) from a point's last solutions: a secant extrapolation along
-/// the parameter that changed (β down a grid column), or the last solution.
+/// Warm start for (α, β) from a point's earlier solutions (most recent last): a secant
+/// extrapolation through the last two along the parameter that changed (β down a grid
+/// column), else the solution at the nearest (α, β) in (ln α, ln β), the most recent on
+/// ties.
 fn secant_seed(prev: &[(f64, f64, Continuation)], alpha: f64, beta: f64) -> Option<Continuation> {
     let (a1, b1, s1) = prev.last()?;
-    let mut seed = s1.clone();
-    if let [(a0, b0, s0), _] = prev {
+    if let [.., (a0, b0, s0), _] = prev {
         let t = if *a0 == *a1 && *a1 == alpha && b1 != b0 {
             Some((beta - b1) / (b1 - b0))
         } else if *b0 == *b1 && *b1 == beta && a1 != a0 {
@@ -188,6 +194,7 @@ fn secant_seed(prev: &[(f64, f64, Continuation)], alpha: f64, beta: f64) -> Opti
             None
         };
         if let Some(t) = t.filter(|t| (0.0..=1.5).contains(t)) {
+            let mut seed = s1.clone();
             for (x, (x1, x0)) in seed.x.iter_mut().zip(s1.x.iter().zip(&s0.x)) {
                 *x = x1 + t * (x1 - x0);
             }
@@ -196,19 +203,34 @@ fn secant_seed(prev: &[(f64, f64, Continuation)], alpha: f64, beta: f64) -> Opti
             if let (Some(q1), Some(q0)) = (&s1.quiescent, &s0.quiescent) {
                 seed.quiescent = Some(q1.iter().zip(q0).map(|(a, b)| a + t * (a - b)).collect());
             }
-            if seed.x.iter().step_by(2).any(|&p| p <= 0.0) {
+            // Pressures (odd entries) must stay positive.
+            if seed.x.iter().skip(1).step_by(2).any(|&p| p <= 0.0) {
                 seed.x.clone_from(&s1.x);
                 seed.quiescent.clone_from(&s1.quiescent);
             }
+            return Some(seed);
         }
     }
-    Some(seed)
+    let distance = |a: f64, b: f64| (a / alpha).ln().powi(2) + (b / beta).ln().powi(2);
+    let mut best = prev.len() - 1;
+    for (k, (a, b, _)) in prev.iter().enumerate() {
+        if distance(*a, *b) < distance(prev[best].0, prev[best].1) {
+            best = k;
+        }
+    }
+    Some(prev[best].2.clone())
 }
 
 /// The work unit: every point of `problem` for one α and each β in order.
 pub fn evaluate_column(problem: &WebProblem, alpha: f64, betas: &[f64]) -> Vec<Evaluation> {
     let mut e = Evaluator::new(problem);
     betas.iter().map(|&b| e.eval(alpha, b)).collect()
+}
+
+/// A work unit along a path of (α, β): each evaluation warm-started from the earlier ones.
+pub fn evaluate_path(problem: &WebProblem, path: &[(f64, f64)]) -> Vec<Evaluation> {
+    let mut e = Evaluator::new(problem);
+    path.iter().map(|&(a, b)| e.eval(a, b)).collect()
 }
 
 /// n points evenly over [lo, hi].

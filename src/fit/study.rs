@@ -295,15 +295,46 @@ fn key(w: usize, a: f64, b: f64) -> Key {
     (w, a.to_bits(), b.to_bits())
 }
 
-/// Run every (web, α) column in parallel and store the evaluations.
+/// Work units of a sweep per web. Each walks its share of the web's columns in
+/// serpentine order (β up one column, down the next), so every evaluation but the first
+/// starts from the solutions at a neighbouring grid point.
+pub const SWEEP_PATHS_PER_WEB: usize = 2;
+
+/// Run every web's (α, β list) columns as serpentine paths in parallel and store the
+/// evaluations. The paths depend only on the columns, never on the number of threads.
 fn run_columns(
     problems: &[WebProblem],
     columns: Vec<(usize, f64, Vec<f64>)>,
     cache: &mut BTreeMap<Key, Evaluation>,
 ) {
-    let results: Vec<(usize, Vec<Evaluation>)> = columns
+    let mut by_web: BTreeMap<usize, Vec<(f64, Vec<f64>)>> = BTreeMap::new();
+    for (w, a, bs) in columns {
+        by_web.entry(w).or_default().push((a, bs));
+    }
+    let mut paths: Vec<(usize, Vec<(f64, f64)>)> = Vec::new();
+    for (w, mut cols) in by_web {
+        cols.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let total: usize = cols.iter().map(|c| c.1.len()).sum();
+        let per_path = total.div_ceil(SWEEP_PATHS_PER_WEB).max(1);
+        let mut path = Vec::new();
+        for (k, (a, bs)) in cols.into_iter().enumerate() {
+            let column = bs.into_iter().map(|b| (a, b));
+            if k % 2 == 0 {
+                path.extend(column);
+            } else {
+                path.extend(column.rev());
+            }
+            if path.len() >= per_path {
+                paths.push((w, std::mem::take(&mut path)));
+            }
+        }
+        if !path.is_empty() {
+            paths.push((w, path));
+        }
+    }
+    let results: Vec<(usize, Vec<Evaluation>)> = paths
         .par_iter()
-        .map(|(w, a, betas)| (*w, super::evaluate_column(&problems[*w], *a, betas)))
+        .map(|(w, path)| (*w, super::evaluate_path(&problems[*w], path)))
         .collect();
     for (w, evs) in results {
         for e in evs {
