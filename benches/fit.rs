@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use webtraction::fit::profile::profile;
 use webtraction::fit::study::{run, web_problem, StudyConfig, PROFILE_POINTS, SWEEP_PATHS_PER_WEB};
-use webtraction::fit::{argmin, linspace, Evaluation, Evaluator};
+use webtraction::fit::{argmin, linspace, Evaluation, Evaluator, FIT_STEP_TOLERANCE};
 use webtraction::pipeline::ingest::{measure, Measurements};
 
 /// Counters of one phase of (c).
@@ -81,7 +81,7 @@ fn taken_apart(m: &Measurements, cfg: &StudyConfig, web: &str) {
     }
     let per_path = path.len().div_ceil(SWEEP_PATHS_PER_WEB);
     for part in path.chunks(per_path) {
-        let mut ev = Evaluator::new(&p);
+        let mut ev = Evaluator::new(&p).with_step_tolerance(FIT_STEP_TOLERANCE);
         let t = Instant::now();
         let evals: Vec<Evaluation> = part.iter().map(|&(a, b)| ev.eval(a, b)).collect();
         sweep.add(&ev, &evals, t.elapsed().as_secs_f64());
@@ -106,7 +106,7 @@ fn taken_apart(m: &Measurements, cfg: &StudyConfig, web: &str) {
         .collect();
     for which in 0..2 {
         let mut phase = Phase::default();
-        let mut ev = Evaluator::new(&p);
+        let mut ev = Evaluator::new(&p).with_step_tolerance(FIT_STEP_TOLERANCE);
         let mut seen = Vec::new();
         let t = Instant::now();
         let mut chi2 = |a: f64, b: f64| {

@@ -69,6 +69,13 @@ fn contact(alpha: f64, beta: f64) -> Parabolic {
     Parabolic { alpha, beta }
 }
 
+/// Newton step tolerance of the study's fit solves (scaled units, relative to
+/// 1 + ‖x‖∞), against the solver's default 10⁻⁶: measured on webs 1, 3, 5 and 8 over a
+/// 6 × 6 (α, β) grid, it moves μm/μ0 by at most 8·10⁻⁶ (a twenty-fifth of the graded
+/// grid's accuracy target, 2·10⁻⁴) and takes 2.1–2.2 coupled and 2.4 quiescent Newton
+/// iterations per solve instead of 2.6–2.8 and 3.0.
+pub const FIT_STEP_TOLERANCE: f64 = 5e-5;
+
 /// Converged states kept per point as warm starts (most recent last).
 pub const WARM_STATES: usize = 8;
 
@@ -80,6 +87,8 @@ pub struct Evaluator<'a> {
     sim: Option<Simulator>,
     /// Per point: the last [`WARM_STATES`] solutions with the (α, β) they were solved for.
     warm: Vec<Vec<(f64, f64, Continuation)>>,
+    /// Newton step tolerance of the solves (the solver's default unless set).
+    step_tolerance: f64,
 }
 
 impl<'a> Evaluator<'a> {
@@ -103,7 +112,15 @@ impl<'a> Evaluator<'a> {
             problem,
             sim: None,
             warm: vec![Vec::new(); problem.points.len()],
+            step_tolerance: crate::physics::newton::NewtonOptions::default().step_tolerance,
         }
+    }
+
+    /// Solve with another Newton step tolerance (before the first evaluation; the study
+    /// uses [`FIT_STEP_TOLERANCE`]).
+    pub fn with_step_tolerance(mut self, tol: f64) -> Self {
+        self.step_tolerance = tol;
+        self
     }
 
     fn failed(&self, alpha: f64, beta: f64) -> Evaluation {
@@ -129,6 +146,9 @@ impl<'a> Evaluator<'a> {
                 .map(|p| p.tension)
                 .fold(f64::INFINITY, f64::min);
             self.sim = Simulator::with_min_tension(case, TensionRule::Fixed(t_min), t_min).ok();
+            if let Some(sim) = self.sim.as_mut() {
+                sim.model.newton.step_tolerance = self.step_tolerance;
+            }
         }
         let Some(sim) = self.sim.as_mut() else {
             return self.failed(alpha, beta);
@@ -229,7 +249,7 @@ pub fn evaluate_column(problem: &WebProblem, alpha: f64, betas: &[f64]) -> Vec<E
 
 /// A work unit along a path of (α, β): each evaluation warm-started from the earlier ones.
 pub fn evaluate_path(problem: &WebProblem, path: &[(f64, f64)]) -> Vec<Evaluation> {
-    let mut e = Evaluator::new(problem);
+    let mut e = Evaluator::new(problem).with_step_tolerance(FIT_STEP_TOLERANCE);
     path.iter().map(|&(a, b)| e.eval(a, b)).collect()
 }
 

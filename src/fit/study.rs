@@ -12,7 +12,7 @@ use serde::Deserialize;
 use super::profile::{interval, profile, ProfilePoint};
 use super::{
     argmin, linspace, nelder_mead, profile_interval, refined_axis, Evaluation, Evaluator,
-    TractionDatum, WebProblem,
+    TractionDatum, WebProblem, FIT_STEP_TOLERANCE,
 };
 use crate::physics::{
     Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
@@ -523,7 +523,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         .map(|&(k, w, start)| {
             let p = &problems[w];
             let mu0 = fits[k].mu0;
-            let mut ev = Evaluator::new(p);
+            let mut ev = Evaluator::new(p).with_step_tolerance(FIT_STEP_TOLERANCE);
             let mut seen = Vec::new();
             let mut f = |x: [f64; 2]| {
                 let (a, b) = (x[0] * 1e-6, x[1].exp());
@@ -581,7 +581,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
             let best = fits[k].refined.or(fits[k].second)?;
             let p = &problems[w];
             let mu0 = fits[k].mu0;
-            let mut ev = Evaluator::new(p);
+            let mut ev = Evaluator::new(p).with_step_tolerance(FIT_STEP_TOLERANCE);
             let (mut solves, mut failed) = (0usize, 0usize);
             let mut chi2 = |a: f64, b: f64| {
                 let e = ev.eval(a, b);
