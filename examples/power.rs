@@ -5,7 +5,8 @@
 //! Prints a markdown table.
 //!
 //! Run: `cargo run --release --example power -- [--seeds 20] [--scan-seeds 10]
-//! [--effects none,friction-load,humidity,air-temperature] [--no-scan]`.
+//! [--effects none,friction-load,humidity,air-temperature,entry-tension,side-leakage,
+//! permeability,contact-gt,inertia] [--no-scan]`.
 
 use webtraction::diagnose;
 use webtraction::fit::study::StudyConfig;
@@ -13,11 +14,16 @@ use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
 
 /// (effect, test strength, webs, points per web, strengths to scan, largest first).
-const EFFECTS: [(&str, f64, usize, usize, [f64; 4]); 4] = [
+const EFFECTS: [(&str, f64, usize, usize, [f64; 4]); 9] = [
     ("none", 0.0, 3, 8, [0.0; 4]),
     ("friction-load", 0.7, 3, 9, [0.8, 0.85, 0.9, 0.95]),
     ("humidity", 0.04, 3, 8, [0.03, 0.02, 0.015, 0.01]),
     ("air-temperature", 60.0, 4, 12, [45.0, 30.0, 20.0, 10.0]),
+    ("entry-tension", 0.45, 3, 8, [0.4, 0.35, 0.3, 0.25]),
+    ("side-leakage", 0.025, 3, 8, [0.035, 0.05, 0.07, 0.1]),
+    ("permeability", 1e-15, 3, 8, [5e-16, 2e-16, 1e-16, 5e-17]),
+    ("contact-gt", 2.5, 3, 10, [2.0, 1.5, 1.0, 0.75]),
+    ("inertia", 1.5, 3, 8, [1.0, 0.7, 0.5, 0.3]),
 ];
 
 /// Found: the cause (and parameter) the test of that effect requires.
@@ -30,6 +36,15 @@ fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
         }
         "humidity" => {
             r.cause == "unexplained" && r.covariate.as_deref() == Some("relative_humidity")
+        }
+        // Named for the dataset, and k within a factor of 2 at every web.
+        "permeability" => {
+            r.cause == "permeability"
+                && d.rows[1..].iter().all(|w| {
+                    w.cause == "permeability"
+                        && w.estimate
+                            .is_some_and(|k| k / strength < 2.0 && strength / k < 2.0)
+                })
         }
         other => r.cause == other,
     }

@@ -407,7 +407,7 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
         } => {
             let Some(e) = crate::synth::design::Effect::parse(effect, *strength) else {
                 return Err(Error::Usage(format!(
-                    "--effect {effect:?}: expected none, friction-load, air-temperature or humidity"
+                    "--effect {effect:?}: expected none, friction-load, air-temperature, humidity, entry-tension, side-leakage, permeability, contact-gt or inertia"
                 )));
             };
             if !(1..=5).contains(webs) || !(3..=30).contains(points) {

@@ -1,6 +1,6 @@
 //! What the diagnosis works on: per web, its dynamic test points with their standard
-//! errors and every covariate, the baseline problem (the fit's `WebProblem`), and the
-//! same points grouped by air condition for the `air-temperature` candidate.
+//! errors and every covariate, the baseline problem (the fit's `WebProblem`) and the
+//! measured composite roughness that starts the `contact-gt` fit.
 //!
 //! Covariates are read from `TractionRow` and the web catalog in one place
 //! (`point_from_row`); barometric pressure and the operator are not yet carried by
@@ -9,26 +9,7 @@
 use crate::fit::study::{web_problem, FitConfig};
 use crate::fit::{TractionDatum, WebProblem};
 use crate::ingest::logs::WebEntry;
-use crate::physics::params::ParamError;
-use crate::physics::Air;
 use crate::pipeline::ingest::{Measurements, TractionRow};
-
-/// Sutherland's law and the kinetic mean free path at a temperature (°C) and pressure
-/// (Pa) (model notes, "air-temperature"): μa = 1.716·10⁻⁵ (T/273.15)^1.5 (273.15 +
-/// 110.4)/(T + 110.4) Pa·s; λ = (μa/p) √(π R_air T / 2), R_air = 287.05 J/(kg K).
-pub fn air_from_conditions(temperature_c: f64, pressure_pa: f64) -> Result<Air, ParamError> {
-    let t = temperature_c + 273.15;
-    if !(t.is_finite() && t > 0.0) {
-        return Err(ParamError {
-            name: "ambient_temperature_C",
-            value: temperature_c,
-            reason: "must be above absolute zero",
-        });
-    }
-    let mu = 1.716e-5 * (t / 273.15).powf(1.5) * (273.15 + 110.4) / (t + 110.4);
-    let lambda = mu / pressure_pa * (std::f64::consts::PI * 287.05 * t / 2.0).sqrt();
-    Air::try_new(mu, lambda, pressure_pa)
-}
 
 /// One dynamic test point and its covariates.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,11 +46,12 @@ pub struct WebData {
     /// the friction-load law.
     pub mu0_reference_tension: Option<f64>,
     pub points: Vec<Point>,
-    /// The baseline problem (standard air), points in the order of `points`.
+    /// The baseline problem (standard air), points in the order of `points`; its case
+    /// carries the web's μ0.
     pub problem: WebProblem,
-    /// The points by air condition (Sutherland), for `air-temperature`: indices into
-    /// `points` and a problem with that air.
-    pub air_groups: Vec<(Vec<usize>, WebProblem)>,
+    /// Composite rms roughness sqrt(Sq_web² + Sq_roller²) (m) where both surfaces were
+    /// measured.
+    pub composite_sq: Option<f64>,
 }
 
 /// The tester's stated 95 % confidence as a standard deviation.
@@ -136,30 +118,11 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
             .collect();
         let mu0_reference_tension =
             (!strips.is_empty()).then(|| strips.iter().sum::<f64>() / strips.len() as f64);
-        // Air groups: points sharing (temperature, pressure); standard air where unknown.
-        let mut air_groups: Vec<(Vec<usize>, WebProblem)> = Vec::new();
-        let mut keys: Vec<(u64, u64)> = Vec::new();
-        for (i, p) in points.iter().enumerate() {
-            let air = match p.temperature_c {
-                Some(t) => air_from_conditions(t, p.pressure_pa.unwrap_or(101_325.0))
-                    .unwrap_or(Air::STANDARD),
-                None => Air::STANDARD,
-            };
-            let key = (air.viscosity.to_bits(), air.mean_free_path.to_bits());
-            let g = match keys.iter().position(|k| *k == key) {
-                Some(g) => g,
-                None => {
-                    keys.push(key);
-                    let mut pr = problem.clone();
-                    pr.case.air = air;
-                    pr.points.clear();
-                    air_groups.push((Vec::new(), pr));
-                    air_groups.len() - 1
-                }
-            };
-            air_groups[g].0.push(i);
-            air_groups[g].1.points.push(problem.points[i]);
-        }
+        problem.case.mu0 = *mu0;
+        let composite_sq = m.surface(web_id).and_then(|ws| {
+            let r = m.surfaces.iter().find(|s| s.is_roller)?;
+            Some((ws.sq.mean.powi(2) + r.sq.mean.powi(2)).sqrt())
+        });
         out.push(WebData {
             web_id: web_id.clone(),
             catalog: w.clone(),
@@ -167,25 +130,8 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
             mu0_reference_tension,
             points,
             problem,
-            air_groups,
+            composite_sq,
         });
     }
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sutherland_air_matches_the_model_notes() {
-        // 63.7 nm at 15 °C and 69.3 nm at 35 °C; μa near 1.81·10⁻⁵ at 20 °C.
-        let a15 = air_from_conditions(15.0, 101_325.0).unwrap();
-        let a35 = air_from_conditions(35.0, 101_325.0).unwrap();
-        let a20 = air_from_conditions(20.0, 101_325.0).unwrap();
-        assert!((a15.mean_free_path * 1e9 - 63.7).abs() < 0.3, "{a15:?}");
-        assert!((a35.mean_free_path * 1e9 - 69.3).abs() < 0.3, "{a35:?}");
-        assert!((a20.viscosity - 1.81e-5).abs() < 0.01e-5);
-        assert!(air_from_conditions(-300.0, 101_325.0).is_err());
-    }
 }

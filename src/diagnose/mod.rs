@@ -19,7 +19,9 @@
 //!    parameters plus the variance;
 //! 3. the held-out RMSE falls (gain > 0).
 //!
-//! The winner is the named candidate with the largest gain. With none named, the cause is
+//! The winner is the named candidate with the largest gain; every other named candidate
+//! whose held-out squared errors the winner's do not beat (the same test, at `level`) is
+//! listed in the evidence as one this design cannot tell apart. With none named, the cause is
 //! `unexplained` when the baseline's residual structure is real (the Holm family of
 //! `residuals`), with the covariate the residuals follow, and `none` otherwise.
 
@@ -28,6 +30,7 @@ pub mod models;
 pub mod residuals;
 pub mod select;
 
+use rayon::prelude::*;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -35,7 +38,10 @@ use crate::fit::study::{self, StudyConfig};
 use crate::pipeline::ingest::Measurements;
 use crate::stats::hypothesis::{holm, wilcoxon_greater};
 use data::WebData;
-use models::{AirTemperature, Baseline, Candidate, FrictionLoad, Physics, WebEngine, CATALOGUE};
+use models::{
+    AirTemperature, Baseline, Candidate, ContactGt, FrictionLoad, Permeability, Physics, Switched,
+    WebEngine, CATALOGUE,
+};
 use residuals::{ResidualRow, Structure};
 use select::{run_candidate, CandidateFit, FitLimits};
 
@@ -49,6 +55,12 @@ pub struct DiagnoseConfig {
     pub delta_aicc: f64,
     /// Allowed range of the friction-load exponent n.
     pub exponent: [f64; 2],
+    /// Allowed range of the permeability k (m²).
+    pub permeability_m2: [f64; 2],
+    /// Allowed range of the Greenwood–Tripp composite roughness σ (µm).
+    pub gt_sigma_um: [f64; 2],
+    /// Allowed range of the Greenwood–Tripp scale K (Pa).
+    pub gt_scale_pa: [f64; 2],
     /// Catalogue entries to try (default: every one this build can fit).
     pub candidates: Vec<String>,
     pub full_iterations: usize,
@@ -64,6 +76,9 @@ impl Default for DiagnoseConfig {
             level: 0.05,
             delta_aicc: -2.0,
             exponent: [0.2, 2.0],
+            permeability_m2: [1e-22, 1e-13],
+            gt_sigma_um: [0.1, 5.0],
+            gt_scale_pa: [1e3, 1e12],
             candidates: CATALOGUE
                 .iter()
                 .filter(|c| c.1)
@@ -154,6 +169,25 @@ fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, Diagnos
                 alpha_um: a,
                 beta_pa: b,
             })),
+            id @ ("entry-tension" | "side-leakage" | "inertia") => out.push(Box::new(Switched {
+                id: CATALOGUE
+                    .iter()
+                    .map(|c| c.0)
+                    .find(|c| *c == id)
+                    .expect("catalogue id"),
+                alpha_um: a,
+                beta_pa: b,
+            })),
+            "permeability" => out.push(Box::new(Permeability {
+                alpha_um: a,
+                beta_pa: b,
+                k_m2: cfg.diagnose.permeability_m2,
+                k_start: (cfg.diagnose.permeability_m2[0] * cfg.diagnose.permeability_m2[1]).sqrt(),
+            })),
+            "contact-gt" => out.push(Box::new(ContactGt {
+                sigma_um: cfg.diagnose.gt_sigma_um,
+                scale_pa: cfg.diagnose.gt_scale_pa,
+            })),
             n if CATALOGUE.iter().any(|c| c.0 == n) => {}
             n => return Err(DiagnoseError::UnknownCandidate(n.to_string())),
         }
@@ -241,7 +275,7 @@ fn scope_parameters(c: &CandidateFit, data: &[WebData], web: Option<usize>) -> V
     }
     if let Some(w) = web {
         // Per-web parameters beyond the contact law (α, β are reported by `fit`).
-        for (j, s) in c.web_params.iter().enumerate().skip(2) {
+        for (j, s) in c.web_params.iter().enumerate().skip(c.reported_from) {
             if let Some(th) = &c.theta[w] {
                 let ci = c.web_cov[w].as_ref().map(|m| {
                     let h = 1.96 * (m[(j, j)] * birge).max(0.0).sqrt();
@@ -258,6 +292,15 @@ fn scope_parameters(c: &CandidateFit, data: &[WebData], web: Option<usize>) -> V
         }
     }
     out
+}
+
+/// A parameter value: 4 significant digits, in e-notation outside [10⁻³, 10⁵).
+fn fmt_v(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
 }
 
 fn fmt_p(p: f64) -> String {
@@ -313,34 +356,35 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         .iter()
         .map(|w| WebEngine::new(w, Physics::Standard))
         .collect();
-    let mut air: Option<Vec<WebEngine>> = None;
     let base = run_candidate(&baseline, &mut standard, &starts, limits);
     let base_starts: Vec<Vec<f64>> = (0..data.len())
         .map(|w| base.theta[w].clone().unwrap_or_else(|| starts[w].clone()))
         .collect();
+    let mut tester: Vec<Vec<WebEngine>> = Vec::new();
     let mut fits: Vec<CandidateFit> = Vec::new();
     for c in &candidates {
+        // One simulator per web and candidate: its warm starts stay with its own cases.
         let engines = match c.physics() {
             Physics::Standard => &mut standard,
-            Physics::AirFromConditions => air.get_or_insert_with(|| {
-                data.iter()
-                    .map(|w| WebEngine::new(w, Physics::AirFromConditions))
-                    .collect()
-            }),
+            Physics::Tester => {
+                tester.push(
+                    data.iter()
+                        .map(|w| WebEngine::new(w, Physics::Tester))
+                        .collect(),
+                );
+                tester.last_mut().expect("just pushed")
+            }
         };
-        let st: Vec<Vec<f64>> = base_starts
-            .iter()
-            .map(|s| {
-                let mut v = s.clone();
-                v.resize(c.web_params().len(), 0.0);
-                v
-            })
+        let st: Vec<Vec<f64>> = engines
+            .par_iter_mut()
+            .zip(&base_starts)
+            .map(|(eng, b)| select::best_start(c.as_ref(), eng, &c.web_starts(eng.web, b)))
             .collect();
         fits.push(run_candidate(c.as_ref(), engines, &st, limits));
     }
     let mut solves = 0;
     let mut failed = 0;
-    for e in standard.iter().chain(air.iter().flatten()) {
+    for e in standard.iter().chain(tester.iter().flatten()) {
         solves += e.solves;
         failed += e.failed_solves;
     }
@@ -470,6 +514,31 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                 .expect("winner is a fit");
             let params = scope_parameters(f, &data, (webs.len() == 1).then(|| webs[0]));
             let p0 = params.first();
+            // Other named causes the design cannot tell from the winner: the winner's
+            // held-out squared errors are not significantly below theirs (the same
+            // one-sided Wilcoxon signed-rank test at `level`).
+            let rivals: Vec<String> = per
+                .iter()
+                .filter(|r| r.named && r.candidate != wr.candidate)
+                .filter_map(|r| {
+                    let other = fits.iter().find(|g| g.id == r.candidate)?;
+                    let pts = paired(other, f, &data, webs);
+                    let d: Vec<f64> = pts
+                        .iter()
+                        .map(|p| (p[0] * p[0] - p[1] * p[1]) / (p[4] * p[4]))
+                        .collect();
+                    let p = wilcoxon_greater(&d).map_or(1.0, |t| t.p_value);
+                    (p >= level).then(|| format!("{} (p = {})", r.candidate, fmt_p(p)))
+                })
+                .collect();
+            let rivals_txt = if rivals.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; this design cannot tell it apart from {} (held-out errors not significantly larger)",
+                    rivals.join(", ")
+                )
+            };
             DiagnosisRow {
                 scope: scope.clone(),
                 cause: wr.candidate.to_string(),
@@ -484,7 +553,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                 delta_aicc: wr.delta_aicc,
                 covariate: None,
                 evidence: format!(
-                    "{}{}: held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points, Wilcoxon signed-rank p = {} (Holm over {} candidates), dAICc = {}{}{}",
+                    "{}{}: held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points, Wilcoxon signed-rank p = {} (Holm over {} candidates), dAICc = {}{}{}{}",
                     if alone { "named at dataset scope, not significant at this web alone; " } else { "" },
                     wr.candidate,
                     wr.baseline_cv_rmse,
@@ -494,7 +563,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                     fmt_p(wr.p_holm.unwrap_or(1.0)),
                     per.len(),
                     wr.delta_aicc.map_or("n/a".into(), |d| format!("{d:.1}")),
-                    p0.map(|p| format!("; {} = {:.3}{}{}", p.0, p.2, p.3.map(|c| format!(" [{:.3}, {:.3}]", c.0, c.1)).unwrap_or_default(), if p.4 { " (at the bound of its allowed range: not determined)" } else { "" })).unwrap_or_default(),
+                    p0.map(|p| format!("; {} = {}{}{}", p.0, fmt_v(p.2), p.3.map(|c| format!(" [{}, {}]", fmt_v(c.0), fmt_v(c.1))).unwrap_or_default(), if p.4 { " (at the bound of its allowed range: not determined)" } else { "" })).unwrap_or_default(),
+                    rivals_txt,
                     tail
                 ),
             }
@@ -628,9 +698,9 @@ pub fn markdown(d: &Diagnosis) -> String {
             r.scope,
             r.cause,
             r.parameter.clone().unwrap_or_else(|| "–".into()),
-            opt(r.estimate, 3),
+            r.estimate.map_or("–".into(), fmt_v),
             match (r.ci95_low, r.ci95_high) {
-                (Some(a), Some(b)) => format!("{a:.3}–{b:.3}"),
+                (Some(a), Some(b)) => format!("{}–{}", fmt_v(a), fmt_v(b)),
                 _ => "–".into(),
             },
             opt(r.baseline_cv_rmse, 4),

@@ -55,6 +55,8 @@ pub struct CandidateFit {
     pub shared_without: Vec<Option<Vec<f64>>>,
     pub terminations: Vec<Termination>,
     pub evaluations: usize,
+    /// First per-web parameter reported at a web's scope.
+    pub reported_from: usize,
 }
 
 fn options(specs: &[ParamSpec], iterations: usize, f_tol: f64) -> LmOptions {
@@ -83,6 +85,25 @@ fn residuals(eng: &WebEngine, mu: &[f64], subset: &[usize]) -> Vec<f64> {
             (mu[i] - p.mu_d) / p.se
         })
         .collect()
+}
+
+/// The start with the lowest χ² over the web's points (the shared parameters at their
+/// starting values); the first when none can be evaluated.
+pub fn best_start(c: &dyn Candidate, eng: &mut WebEngine, starts: &[Vec<f64>]) -> Vec<f64> {
+    if starts.len() == 1 {
+        return starts[0].clone();
+    }
+    let shared = c.shared_start();
+    let all: Vec<usize> = (0..eng.web.points.len()).collect();
+    starts
+        .iter()
+        .filter_map(|s| {
+            let mu = c.predict(eng, s, &shared)?;
+            let chi2: f64 = residuals(eng, &mu, &all).iter().map(|r| r * r).sum();
+            Some((chi2, s))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or_else(|| starts[0].clone(), |(_, s)| s.clone())
 }
 
 /// Fit one web's parameters on `subset` with the shared parameters fixed.
@@ -184,6 +205,7 @@ pub fn run_candidate(
         shared_without: vec![None; nw],
         terminations: Vec::new(),
         evaluations: 0,
+        reported_from: c.reported_web_params(),
     };
     // Full fit.
     if ns == 0 {

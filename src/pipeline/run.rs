@@ -416,10 +416,7 @@ fn compute(
         ));
         solves += d.solves;
         failed_solves += d.failed_solves;
-        for mut t in crate::pipeline::diagnose::tables(m_all, &d) {
-            prov.apply(&mut t, &["traction/", "catalog/", "friction/"]);
-            dataset_tables.push(t);
-        }
+        dataset_tables.extend(crate::pipeline::tables::diagnosis_tables(&d, &prov)?);
     }
     test_hold("computed");
     let unit_of = |key: &'static str| -> Box<dyn Fn(&str) -> String> {

@@ -5,6 +5,8 @@
 //!
 //! Adding a column is one line in its table's declaration.
 
+use crate::diagnose::residuals::ResidualRow;
+use crate::diagnose::{CandidateRow, Diagnosis, DiagnosisRow};
 use crate::fit::study::{
     EngagementRow, LossSpeed, Prediction, Study, StudyConfig, SurfacePoint, WebFit,
 };
@@ -394,6 +396,98 @@ pub fn web_profile_speeds() -> TableDef<ProfileSpeed> {
 }
 
 // ---------------------------------------------------------------------------------------
+// Diagnosis tables (dataset-wide)
+
+const DIAGNOSIS_INPUTS: Inputs = Inputs::Prefixes(&["traction/", "catalog/", "friction/"]);
+const NO_PARAMETER: &str = "the cause has no parameter of its own at this scope (none, unexplained, a parameter-free entry, or per-web parameters at the dataset scope)";
+const NO_CI: &str = "no parameter, or its covariance is singular";
+const NO_HELD_OUT: &str = "no point of the scope has a held-out prediction (every refit failed)";
+const NO_CANDIDATE: &str = "no candidate was fitted at this scope";
+const NO_AICC: &str = "too few points for AICc (N ≤ k + 1) or a zero residual sum";
+const NO_FIT: &str = "the baseline fit failed at this point";
+const NOT_LOGGED: &str = "not in the traction log header";
+const NO_TEST: &str = "fewer than one nonzero paired difference (no Wilcoxon test)";
+
+/// The decision rule, as stated in the `diagnosis` table's metadata.
+pub const DECISION_RULE: &str = "named when the Holm-adjusted one-sided Wilcoxon signed-rank p < level on the held-out squared errors (leave one point out; shared parameters estimated leaving the web out), delta AICc < threshold and gain > 0; the named candidate with the largest gain wins, and other named candidates whose held-out errors the winner's do not beat at level are listed in the evidence as not separable by the design; otherwise unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, covariate correlations), else none";
+
+#[rustfmt::skip]
+pub fn diagnosis() -> TableDef<DiagnosisRow> {
+    TableDef { name: "diagnosis", about: "One scope of the diagnosis: the dataset (first row), then each web in web-id order; the named cause, its parameter and the gain out of sample (rows in that order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
+        str("scope", "`dataset` (first row) or a web id", |r| r.scope.clone()),
+        str("cause", "catalogue identifier named by the decision rule (table metadata `diagnosis.decision_rule`), `none` or `unexplained`", |r| r.cause.clone()),
+        opt_str("parameter", "the named cause's parameter: n (friction-load, dataset), k (permeability, per web), sigma (contact-gt, per web)", NO_PARAMETER, |r| r.parameter.clone()),
+        opt_str("parameter_unit", "unit of estimate, ci95_low and ci95_high", NO_PARAMETER, |r| r.unit.clone()),
+        opt_f64("estimate", "parameter_unit", "fitted value of the parameter", NO_PARAMETER, |r| r.estimate),
+        opt_f64("ci95_low", "parameter_unit", "1.96 σ from the Levenberg–Marquardt covariance (in fit coordinates, scaled by the Birge ratio where > 1), low end", NO_CI, |r| r.ci95_low),
+        opt_f64("ci95_high", "parameter_unit", "the same interval, high end", NO_CI, |r| r.ci95_high),
+        opt_f64("baseline_cv_rmse", "1", "RMSE of μd over the scope's held-out points, baseline (leave one point out)", NO_HELD_OUT, |r| r.baseline_cv_rmse),
+        opt_f64("extended_cv_rmse", "1", "the same for the named cause (none/unexplained: the candidate with the largest gain)", NO_CANDIDATE, |r| r.extended_cv_rmse),
+        opt_f64("gain_pct", "%", "100 (1 − extended_cv_rmse/baseline_cv_rmse)", NO_CANDIDATE, |r| r.gain_pct),
+        opt_f64("delta_aicc", "1", "AICc of the extended model − AICc of the baseline (weighted in-sample residuals, variance estimated)", NO_AICC, |r| r.delta_aicc),
+        opt_str("covariate", "covariate the baseline residuals follow (unexplained only)", "the cause is not `unexplained`, or the structure follows no covariate", |r| r.covariate.clone()),
+        str("evidence", "one readable line: the test results behind the cause, design notes and causes the design cannot separate", |r| r.evidence.clone()),
+    ]}
+}
+
+#[rustfmt::skip]
+pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
+    TableDef { name: "diagnosis_candidates", about: "One candidate at one scope (the dataset, then each web): held-out error, test and ΔAICc of the decision rule (rows in the diagnosis's order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
+        str("scope", "`dataset` or a web id", |r| r.scope.clone()),
+        str("candidate", "catalogue identifier", |r| r.candidate.to_string()),
+        i64("points", "1", "held-out points compared (both models predicted them)", |r| r.points as i64),
+        f64("baseline_cv_rmse", "1", "held-out RMSE of μd, baseline, over these points", |r| r.baseline_cv_rmse),
+        f64("cv_rmse", "1", "held-out RMSE of μd, this candidate", |r| r.cv_rmse),
+        f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", |r| r.gain_pct),
+        opt_f64("p_value", "1", "one-sided Wilcoxon signed-rank p on (e²_base − e²_cand)/se² over the held-out points", NO_TEST, |r| r.p_value),
+        opt_f64("p_holm", "1", "p_value adjusted by Holm over the candidates at this scope", NO_TEST, |r| r.p_holm),
+        opt_f64("delta_aicc", "1", "AICc candidate − AICc baseline", NO_AICC, |r| r.delta_aicc),
+        bool("named", "passes the decision rule", |r| r.named),
+        str("parameters", "fitted parameters at this scope beyond the contact law: name=value [unit]; … (empty: none)", |r| r.parameters.iter().map(|p| format!("{}={} [{}]", p.0, p.2, p.1)).collect::<Vec<_>>().join("; ")),
+    ]}
+}
+
+#[rustfmt::skip]
+pub fn residuals() -> TableDef<ResidualRow> {
+    TableDef { name: "residuals", about: "One dynamic test point: measured μd, the baseline at the fitted α, β, the residual, its standard error and every covariate.", key: &["web_id", "speed_m_per_s", "test_id"], inputs: DIAGNOSIS_INPUTS, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        str("test_id", "test id from the log", |r| r.test_id.clone()),
+        f64("speed_m_per_s", "m/s", "speed set point", |r| r.speed),
+        f64("mu_d", "1", "measured μd (mean over ramps)", |r| r.mu_d),
+        opt_f64("mu_baseline", "1", "baseline model at the fitted α, β (what the tester reports)", NO_FIT, |r| r.mu_baseline),
+        opt_f64("residual", "1", "mu_d − mu_baseline", NO_FIT, |r| r.residual),
+        f64("se", "1", "standard error of mu_d: sqrt(σ_tester² + s_ramps²/n_ramps), σ_tester = measurement_ci95/1.96", |r| r.se),
+        opt_f64("z", "1", "residual/se", NO_FIT, |r| r.residual.map(|x| x / r.se)),
+        opt_f64("mu_held_out", "1", "baseline with this point left out of the fit", "the refit without this point failed", |r| r.mu_held_out),
+        f64("mid_wrap_tension_N_per_m", "N/m", "Ta of eq. 10 from the measured μd", |r| r.mid_wrap_tension),
+        f64("exit_tension_setpoint_N_per_m", "N/m", "exit tension Te held by the tester", |r| r.exit_tension),
+        opt_f64("ambient_temperature_C", "degC", "ambient temperature of the test", NOT_LOGGED, |r| r.temperature_c),
+        opt_f64("relative_humidity_pct", "%", "relative humidity of the test", NOT_LOGGED, |r| r.rh_pct),
+        opt_f64("barometric_pressure_Pa", "Pa", "barometric pressure of the test", NOT_LOGGED, |r| r.pressure_pa),
+        str("date", "test date from the log header (ISO 8601)", |r| r.date.clone()),
+        opt_str("operator", "operator from the log header", NOT_LOGGED, |r| r.operator.clone()),
+        f64("web_width_m", "m", "web width the air sees (side-leakage)", |r| r.web_width_m),
+        f64("thickness_m", "m", "web thickness (catalog)", |r| r.thickness_m),
+        f64("density_kg_per_m3", "kg/m^3", "web density (catalog)", |r| r.density),
+        f64("youngs_modulus_Pa", "Pa", "web Young's modulus (catalog)", |r| r.youngs_modulus),
+        opt_f64("permeability_m2", "m^2", "web permeability (catalog)", "not given in catalog/webs.csv", |r| r.permeability),
+    ]}
+}
+
+/// The diagnosis's tables, with the decision rule and the catalogue entries this build
+/// cannot fit in the `diagnosis` table's metadata.
+pub fn diagnosis_tables(d: &Diagnosis, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
+    let mut t = diagnosis().build(&d.rows, prov)?;
+    t.meta("diagnosis.decision_rule", DECISION_RULE)
+        .meta("diagnosis.not_fitted", &d.unavailable.join(","));
+    Ok(vec![
+        t,
+        diagnosis_candidates().build(&d.candidates, prov)?,
+        residuals().build(&d.residuals, prov)?,
+    ])
+}
+
+// ---------------------------------------------------------------------------------------
 // Builders
 
 /// The measurement tables of `m`.
@@ -535,6 +629,9 @@ pub fn catalog() -> Vec<TableDoc> {
         traction_loss_speeds().doc(),
         web_profiles().doc(),
         web_profile_speeds().doc(),
+        diagnosis().doc(),
+        diagnosis_candidates().doc(),
+        residuals().doc(),
         profiles().doc(),
     ]
 }
@@ -557,6 +654,9 @@ pub fn check_all() -> Result<(), String> {
     traction_loss_speeds().check()?;
     web_profiles().check()?;
     web_profile_speeds().check()?;
+    diagnosis().check()?;
+    diagnosis_candidates().check()?;
+    residuals().check()?;
     profiles().check()
 }
 

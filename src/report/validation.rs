@@ -588,7 +588,8 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
         s.push('\n');
     }
     s.push_str("\n## Diagnosis\n\n");
-    match diagnosis {
+    let from_table = r.table("diagnosis").map(diagnosis_markdown);
+    match diagnosis.map(str::to_string).or(from_table) {
         Some(d) => s.push_str(d.trim_end()),
         None => s.push_str(
             "This run has no diagnosis stage: the residuals beyond the tester's error (the Birge \
@@ -597,4 +598,80 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
     }
     s.push('\n');
     Ok(s)
+}
+
+/// The diagnosis section from the run's `diagnosis` table: one row per scope (the dataset
+/// first) and the evidence of each, and where the power study lives.
+fn diagnosis_markdown(t: &Table) -> String {
+    let text = |name: &str, k: usize| -> String {
+        t.columns
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| match c.data.json(k) {
+                serde_json::Value::Null => "–".to_string(),
+                serde_json::Value::String(x) => x,
+                v => v.to_string(),
+            })
+            .unwrap_or_else(|| "–".into())
+    };
+    let num = |name: &str, k: usize, fmt: &dyn Fn(f64) -> String| -> String {
+        t.columns
+            .iter()
+            .find(|c| c.name == name)
+            .and_then(|c| c.data.json(k).as_f64())
+            .map_or("–".into(), fmt)
+    };
+    let sig = |x: f64| {
+        if x != 0.0 && !(1e-3..1e5).contains(&x.abs()) {
+            format!("{x:.3e}")
+        } else {
+            format!("{x:.4}")
+        }
+    };
+    let mut s = String::from(
+        "What the paper's model gets wrong on these data, which catalogued physical cause \
+         explains it, and the gain out of sample (the `diagnosis` table; decision rule in its \
+         metadata `diagnosis.decision_rule` and in `src/diagnose/mod.rs`). Held-out RMSE: leave \
+         one test point out per web, every parameter refitted. How often the rule finds each \
+         hidden effect, and how often it names a cause on null data, is measured in \
+         [docs/power.md](power.md).\n\n\
+         | scope | cause | parameter | estimate | 95 % CI | baseline CV RMSE | extended CV RMSE | gain % | ΔAICc | covariate |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for k in 0..t.rows() {
+        let ci = match (
+            num("ci95_low", k, &|x| sig(x)),
+            num("ci95_high", k, &|x| sig(x)),
+        ) {
+            (a, b) if a != "–" && b != "–" => format!("{a}–{b}"),
+            _ => "–".into(),
+        };
+        let param = match text("parameter_unit", k).as_str() {
+            "–" => text("parameter", k),
+            u => format!("{} [{u}]", text("parameter", k)),
+        };
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            text("scope", k),
+            text("cause", k),
+            param,
+            num("estimate", k, &|x| sig(x)),
+            ci,
+            num("baseline_cv_rmse", k, &|x| format!("{x:.4}")),
+            num("extended_cv_rmse", k, &|x| format!("{x:.4}")),
+            num("gain_pct", k, &|x| format!("{x:.1}")),
+            num("delta_aicc", k, &|x| format!("{x:.1}")),
+            text("covariate", k),
+        ));
+    }
+    s.push_str("\nEvidence:\n\n");
+    for k in 0..t.rows() {
+        s.push_str(&format!(
+            "- **{}** ({}): {}\n",
+            text("scope", k),
+            text("cause", k),
+            text("evidence", k)
+        ));
+    }
+    s
 }

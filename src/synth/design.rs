@@ -16,7 +16,19 @@
 //! - `air-temperature`: strength = span of ambient temperature (°C) about 25 °C, Sutherland
 //!   air per point [temperatures spread over the span];
 //! - `humidity` (outside the catalogue): strength = relative change of μ0 per 10 % RH
-//!   about the strips' 40 % [RH spread over 20–80 %].
+//!   about the strips' 40 % [RH spread over 20–80 %];
+//! - `entry-tension`: strength = μ0 of every web (± 0.02) [high μ0, speeds 0.08–0.6 of
+//!   the foil-bearing speed];
+//! - `side-leakage`: strength = web width (m) in the catalog and the logs [narrow web];
+//! - `permeability`: strength = k (m²) of a 272 µm paper web [exit tension 300 N/m,
+//!   speeds 0.08–0.6 of the foil-bearing speed];
+//! - `contact-gt`: strength = σ (µm) of a Greenwood–Tripp law whose K carries the wrap
+//!   load at the parabolic law's clearance [speeds 0.05–1.5 of the foil-bearing speed];
+//! - `inertia`: strength = areal mass (kg/m²) of a 500 µm board with α ∈ [7, 9.5] µm
+//!   [exit tension 300 N/m, speeds 0.3–1.2 of the foil-bearing speed, up to about 9 m/s].
+//!
+//! The extensions' truth is the tester's reading under the extended case
+//! (`Simulator::solve_test_point`, exit tension held).
 //!
 //! The summary gives the effect's size in units of the point noise: the RMS over the
 //! design points of the change in μd that the effect causes, divided by σ.
@@ -25,11 +37,10 @@ use std::path::Path;
 
 use super::writers::write_file;
 use super::{friction_log, traction_log_with, TractionHeader};
-use crate::diagnose::data::air_from_conditions;
 use crate::paper;
 use crate::physics::{
-    reference::foil_bearing_speed, Air, Case, Numerics, Parabolic, PhysicsOptions, Roller,
-    Simulator, TensionRule, Web,
+    reference::foil_bearing_speed, Air, Case, GreenwoodTripp, Numerics, Parabolic, PhysicsOptions,
+    Roller, Simulator, TensionRule, TestPoint, Web,
 };
 use crate::rng::Rng;
 
@@ -43,6 +54,11 @@ pub enum Effect {
     FrictionLoad { n: f64 },
     AirTemperature { span_c: f64 },
     Humidity { per_10_pct: f64 },
+    EntryTension { mu0: f64 },
+    SideLeakage { width_m: f64 },
+    Permeability { k_m2: f64 },
+    ContactGt { sigma_um: f64 },
+    Inertia { areal_mass: f64 },
 }
 
 impl Effect {
@@ -54,6 +70,13 @@ impl Effect {
             "air-temperature" => Effect::AirTemperature { span_c: strength },
             "humidity" => Effect::Humidity {
                 per_10_pct: strength,
+            },
+            "entry-tension" => Effect::EntryTension { mu0: strength },
+            "side-leakage" => Effect::SideLeakage { width_m: strength },
+            "permeability" => Effect::Permeability { k_m2: strength },
+            "contact-gt" => Effect::ContactGt { sigma_um: strength },
+            "inertia" => Effect::Inertia {
+                areal_mass: strength,
             },
             _ => return None,
         })
@@ -92,6 +115,8 @@ pub struct DesignSummary {
 }
 
 const EXIT_TENSIONS: [f64; 3] = [100.0, 175.0, 300.0];
+/// Exit tension of the `permeability` and `inertia` designs (N/m).
+const HIGH_TENSION: f64 = 300.0;
 const STRIP_LOW_SIDE: f64 = paper::STRIP_LOW_SIDE_N_PER_M;
 const REFERENCE_RH: f64 = 40.0;
 
@@ -122,23 +147,43 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         Ok(())
     };
     let theta = paper::WRAP_ANGLE_DEG.to_radians();
-    let width = paper::WEB_WIDTH_M;
-    let thicknesses = [98e-6, 150e-6, 182e-6, 122e-6, 250e-6];
+    let width = match d.effect {
+        Effect::SideLeakage { width_m } => width_m,
+        _ => paper::WEB_WIDTH_M,
+    };
+    // (thickness list, density, modulus, description) of the webs the design needs.
+    let (thicknesses, density, modulus, description): (&[f64], f64, f64, &str) = match d.effect {
+        Effect::Permeability { .. } => (&[272e-6], 700.0, 4e9, "designed paper web"),
+        Effect::Inertia { areal_mass } => (&[500e-6], areal_mass / 500e-6, 4e9, "designed board"),
+        _ => (
+            &[98e-6, 150e-6, 182e-6, 122e-6, 250e-6],
+            1358.0,
+            4.83e9,
+            "designed PET web",
+        ),
+    };
     let mut webs_csv = String::from(
         "web_id,description,thickness_um,width_m,density_kg_per_m3,youngs_modulus_Pa,poisson_ratio,permeability_m2\n",
     );
     let mut truths = Vec::new();
     let mut rng = root.fork(1);
     for k in 0..d.webs {
+        let (ua, ub, um) = (rng.uniform(), rng.uniform(), rng.uniform());
         let t = WebTruth {
             web_id: format!("web{}", k + 1),
-            alpha: (2.5 + 2.5 * rng.uniform()) * 1e-6,
-            beta: 15e3 + 20e3 * rng.uniform(),
-            mu0: 0.18 + 0.10 * rng.uniform(),
+            alpha: match d.effect {
+                Effect::Inertia { .. } => 7.0 + 2.5 * ua,
+                _ => 2.5 + 2.5 * ua,
+            } * 1e-6,
+            beta: 15e3 + 20e3 * ub,
+            mu0: match d.effect {
+                Effect::EntryTension { mu0 } => mu0 - 0.02 + 0.04 * um,
+                _ => 0.18 + 0.10 * um,
+            },
             thickness: thicknesses[k % thicknesses.len()],
         };
         webs_csv.push_str(&format!(
-            "{},designed PET web,{},{width},1358,4.83e9,0.3,\n",
+            "{},{description},{},{width},{density},{modulus},0.3,\n",
             t.web_id,
             t.thickness * 1e6
         ));
@@ -170,7 +215,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         }
         // Tension of the strips that measured μ0 (as the ingest reduces it).
         let tref = 0.5 * STRIP_LOW_SIDE * (1.0 + (t.mu0 * theta).exp());
-        let web = Web::try_new(t.thickness, 4.83e9, 0.3, 1358.0, width)
+        let web = Web::try_new(t.thickness, modulus, 0.3, density, width)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         let roller = Roller::try_new(paper::ROLLER_RADIUS_M, theta)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
@@ -190,13 +235,69 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         };
         let te_min = match d.effect {
             Effect::FrictionLoad { .. } => EXIT_TENSIONS[0],
+            Effect::Permeability { .. } | Effect::Inertia { .. } => HIGH_TENSION,
             _ => paper::EXIT_TENSION_N_PER_M,
+        };
+        // Speeds as fractions of the foil-bearing speed at clearance α.
+        let (f_lo, f_hi) = match d.effect {
+            Effect::EntryTension { .. } | Effect::Permeability { .. } => (0.08, 0.6),
+            Effect::ContactGt { .. } => (0.05, 1.5),
+            Effect::Inertia { .. } => (0.3, 1.2),
+            _ => (0.12, 0.8),
+        };
+        // The extended case whose tester reading is the truth.
+        let extended: Option<Case> = match d.effect {
+            Effect::EntryTension { .. } => {
+                let mut c = case(Air::STANDARD);
+                c.extensions.entry_tension = true;
+                Some(c)
+            }
+            Effect::SideLeakage { .. } => {
+                let mut c = case(Air::STANDARD);
+                c.extensions.side_leakage = true;
+                Some(c)
+            }
+            Effect::Permeability { k_m2 } => {
+                let mut c = case(Air::STANDARD);
+                c.extensions.permeability = Some(k_m2);
+                Some(c)
+            }
+            Effect::Inertia { .. } => {
+                let mut c = case(Air::STANDARD);
+                c.extensions.inertia = true;
+                Some(c)
+            }
+            Effect::ContactGt { sigma_um } => {
+                use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
+                let law = Parabolic {
+                    alpha: t.alpha,
+                    beta: t.beta,
+                };
+                let load = paper::EXIT_TENSION_N_PER_M / paper::ROLLER_RADIUS_M;
+                let h = law.clearance_at(load);
+                let sigma = sigma_um * 1e-6;
+                let x = (GT_CUTOFF - h / sigma).max(0.25);
+                let k_scale = load / (GT_F52_COEFFICIENT * x.powf(GT_F52_EXPONENT));
+                let mut c = case(Air::STANDARD);
+                c.contact = GreenwoodTripp::try_new(k_scale, sigma)
+                    .map_err(|e| std::io::Error::other(e.to_string()))?
+                    .into();
+                Some(c)
+            }
+            _ => None,
+        };
+        let mut extended_sim = match extended {
+            Some(c) => Some(
+                Simulator::with_min_tension(c, TensionRule::ExitHeld(te_min), 0.5 * te_min)
+                    .map_err(|e| std::io::Error::other(e.to_string()))?,
+            ),
+            None => None,
         };
         let v_fb = foil_bearing_speed(
             paper::ROLLER_RADIUS_M,
             Air::STANDARD.viscosity,
             t.alpha,
-            150.0,
+            150.0 * te_min.max(paper::EXIT_TENSION_N_PER_M) / paper::EXIT_TENSION_N_PER_M,
         );
         let mut prng = root.fork(4000 + k as u64);
         let n = d
@@ -218,9 +319,11 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         )
         .map_err(|e| std::io::Error::other(e.to_string()))?;
         for j in 0..n {
-            let speed = v_fb * 0.12 * (0.8f64 / 0.12).powf(j as f64 / (n - 1) as f64);
+            let speed = v_fb * f_lo * (f_hi / f_lo).powf(j as f64 / (n - 1) as f64);
             let frac = order[j] as f64 / (n - 1).max(1) as f64;
             let mut header = TractionHeader::paper(&t.web_id, "", speed);
+            header.web_width_m = width;
+            header.exit_tension = te_min.max(paper::EXIT_TENSION_N_PER_M);
             header.date = format!("2026-02-{:02}T10:00:00", 1 + (j % 27));
             let mut effect_sim: Option<Simulator> = None;
             let mu0 = t.mu0;
@@ -233,7 +336,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
                 }
                 Effect::AirTemperature { span_c } => {
                     header.temperature_c = 25.0 + span_c * (frac - 0.5);
-                    let air = air_from_conditions(header.temperature_c, header.pressure_pa)
+                    let air = Air::from_conditions(header.temperature_c, header.pressure_pa)
                         .map_err(|e| std::io::Error::other(e.to_string()))?;
                     effect_sim = Some(
                         Simulator::with_min_tension(
@@ -249,13 +352,22 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
                     let f = 1.0 + per_10_pct * (header.rh_pct - REFERENCE_RH) / 10.0;
                     mu0_fn = Box::new(move |_| mu0 * f);
                 }
+                _ => {}
             }
             header.test_id = format!("{}-{:02}-v{speed:.3}", t.web_id, j + 1);
             let te = header.exit_tension;
             let plain = tester_mu(&mut base_sim, speed, te, &|_| mu0);
-            let truth = match effect_sim.as_mut() {
-                Some(s) => tester_mu(s, speed, te, &*mu0_fn),
-                None => tester_mu(&mut base_sim, speed, te, &*mu0_fn),
+            let truth = match (effect_sim.as_mut(), extended_sim.as_mut()) {
+                (Some(s), _) => tester_mu(s, speed, te, &*mu0_fn),
+                (None, Some(s)) => s
+                    .solve_test_point(&TestPoint {
+                        speed,
+                        exit_tension: te,
+                        measured_mu: None,
+                    })
+                    .ok()
+                    .map(|p| p.mu_tester),
+                (None, None) => tester_mu(&mut base_sim, speed, te, &*mu0_fn),
             };
             let (Some(plain), Some(truth)) = (plain, truth) else {
                 failed += 1;

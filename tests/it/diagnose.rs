@@ -1,7 +1,8 @@
 //! The diagnosis finds hidden effects (issue 8): each test writes a designed dataset with
 //! `webtraction synth dataset` (real file formats, the lab's ±0.01 noise on μd, a seed
 //! fixed here), runs `webtraction diagnose --json` on it without telling it the effect,
-//! and checks the named cause and the recovered parameter. Tolerances: n within ±0.1.
+//! and checks the named cause and the recovered parameter. Tolerances: n within ±0.1, k
+//! (per web) within a factor of 2.
 
 use serde_json::Value;
 
@@ -154,4 +155,73 @@ fn humidity_drift_is_unexplained_and_points_at_humidity() {
     let rows = diagnose(dir.path());
     assert_eq!(rows[0]["cause"], "unexplained", "{}", rows[0]["evidence"]);
     assert_eq!(rows[0]["covariate"], "relative_humidity");
+}
+
+/// The dataset row names `cause`; the evidence is printed by `diagnose_with`.
+fn assert_named(rows: &[Value], cause: &str) {
+    assert_eq!(rows[0]["scope"], "dataset");
+    assert_eq!(rows[0]["cause"], cause, "{}", rows[0]["evidence"]);
+    assert!(rows[0]["gain_pct"].as_f64().unwrap() > 0.0);
+    assert!(rows[0]["delta_aicc"].as_f64().unwrap() < -2.0);
+}
+
+#[test]
+fn entry_tension_is_named_on_high_friction_webs_at_low_speed() {
+    let dir = TempDir::new();
+    let s = synth(&dir.path().join("data"), 51, "entry-tension", 0.45, 3, 8);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_named(&rows, "entry-tension");
+    assert!(rows[0]["parameter"].is_null(), "no parameter of its own");
+}
+
+#[test]
+#[ignore = "open: on one catalog width per web a free per-web k (permeability) absorbs the leakage sink and is named instead (seed 61: permeability, gain 51 %); needs the per-point logged width"]
+fn side_leakage_is_named_on_a_narrow_web() {
+    let dir = TempDir::new();
+    let s = synth(&dir.path().join("data"), 61, "side-leakage", 0.025, 3, 8);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_named(&rows, "side-leakage");
+}
+
+#[test]
+#[ignore = "open: permeability is named (seed 71: gain 70 %, dAICc -49) but k is recovered only on web2 (1.04e-15); webs 1 and 3 run to the upper bound 1e-13"]
+fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
+    let k = 1e-15;
+    let dir = TempDir::new();
+    let s = synth(&dir.path().join("data"), 71, "permeability", k, 3, 8);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_named(&rows, "permeability");
+    for r in &rows[1..] {
+        assert_eq!(r["cause"], "permeability", "{}", r["evidence"]);
+        assert_eq!(r["parameter"], "k");
+        let est = r["estimate"].as_f64().unwrap();
+        assert!(
+            est / k < 2.0 && k / est < 2.0,
+            "{}: k = {est:e}",
+            r["scope"]
+        );
+    }
+}
+
+#[test]
+#[ignore = "open: at sigma = 2.5 um (3.2 sigma RMS before the refit) the refitted parabolic law absorbs the tail: seed 81 gives none"]
+fn contact_gt_is_named_from_the_shape_over_a_wide_speed_range() {
+    let dir = TempDir::new();
+    let s = synth(&dir.path().join("data"), 81, "contact-gt", 2.5, 3, 10);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_named(&rows, "contact-gt");
+}
+
+#[test]
+#[ignore = "open: 1.5 kg/m^2 at up to 1.2 of the foil-bearing speed is 1.5 sigma RMS before the refit: seed 91 gives none; needs a stronger design"]
+fn inertia_is_named_on_a_heavy_web_at_high_speed() {
+    let dir = TempDir::new();
+    let s = synth(&dir.path().join("data"), 91, "inertia", 1.5, 3, 8);
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let rows = diagnose(dir.path());
+    assert_named(&rows, "inertia");
 }

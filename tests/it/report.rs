@@ -1,9 +1,13 @@
 //! The report of the paper run (issue 10, item 4): report.html self-contained and
 //! rendered by headless Chromium into a screenshot that is checked, and
-//! docs/validation.md equal to what the run generates.
+//! docs/validation.md equal to what the run generates (its diagnosis section from the
+//! diagnosis stage on the paper's data).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
+
+use webtraction::diagnose::Diagnosis;
 
 use webtraction::report::{render, validation, RunResults};
 
@@ -11,8 +15,25 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The diagnosis stage on the paper's data (computed once; the validation text and the
+/// report render its tables).
+pub fn paper_diagnosis() -> &'static Diagnosis {
+    static D: OnceLock<Diagnosis> = OnceLock::new();
+    D.get_or_init(|| {
+        webtraction::diagnose::run(crate::dataset::measurements(), &crate::fit::config()).unwrap()
+    })
+}
+
 pub fn results() -> RunResults {
-    let mut r = RunResults::new("paper-1999", crate::tables::paper_tables().to_vec());
+    let mut tables = crate::tables::paper_tables().to_vec();
+    tables.extend(
+        webtraction::pipeline::tables::diagnosis_tables(
+            paper_diagnosis(),
+            &crate::tables::provenance(),
+        )
+        .unwrap(),
+    );
+    let mut r = RunResults::new("paper-1999", tables);
     r.facts.push(("dataset".into(), "data/paper-1999".into()));
     r
 }
