@@ -88,16 +88,18 @@ fn print_rejects(tables: &[crate::output::Table]) {
         _ => Vec::new(),
     };
     let get = |v: &[Option<String>], i: usize| v.get(i).cloned().flatten();
+    // file[archive entry]:line: field: reason — the line is inside the entry when both
+    // are given.
     for i in 0..file.len() {
         let mut loc = get(&file, i).unwrap_or_default();
+        if let Some(e) = get(&entry, i) {
+            loc.push_str(&format!("[{e}]"));
+        }
         if let Some(l) = line.get(i).copied().flatten().filter(|l| *l > 0) {
             loc.push_str(&format!(":{l}"));
         }
-        if let Some(e) = get(&entry, i) {
-            loc.push_str(&format!(" [{e}]"));
-        }
         if let Some(f) = get(&field, i) {
-            loc.push_str(&format!(" ({f})"));
+            loc.push_str(&format!(": {f}"));
         }
         eprintln!(
             "webtraction: {}: {loc}: {}",
@@ -139,6 +141,7 @@ fn run_stages(
             stages,
             full: opts.full,
             jobs: rayon::current_num_threads(),
+            memory_budget: opts.memory_budget,
         };
         run::run(&req, &progress)
     })??;
@@ -321,7 +324,8 @@ fn validate(args: &ValidateArgs) -> Result<(), Error> {
         let n = files.len();
         let bar = progress.stage("measure", None, "");
         let opts = crate::stats::roughness::FeatureOptions::default();
-        let m = crate::pipeline::ingest::measure_files(&dataset, files, &opts)
+        let budget = crate::ingest::MemoryBudget::from_option(args.memory_budget);
+        let m = crate::pipeline::ingest::measure_files(&dataset, files, &opts, &budget)
             .map_err(|e| RunError::Dataset(format!("{}: {e}", dataset.display())))?;
         bar.finish(&format!("{n} files read"));
         Ok((n, m))

@@ -102,6 +102,8 @@ pub struct RunRequest<'a> {
     pub full: bool,
     /// Worker threads in use (recorded in the manifest).
     pub jobs: usize,
+    /// Bytes the height maps being read at once may use (None: the machine default).
+    pub memory_budget: Option<u64>,
 }
 
 /// What a run did.
@@ -254,7 +256,11 @@ pub fn unit_of_role(role: &FileRole) -> String {
         FileRole::Compression { web_id }
         | FileRole::Friction { web_id }
         | FileRole::Traction { web_id } => web_id.clone(),
-        FileRole::WebCatalog | FileRole::RollerCatalog | FileRole::Unexpected => String::new(),
+        FileRole::WebCatalog
+        | FileRole::RollerCatalog
+        | FileRole::Unexpected
+        | FileRole::NotRegular(_)
+        | FileRole::Unreadable(_) => String::new(),
     }
 }
 
@@ -263,10 +269,7 @@ pub fn unit_of_path(rel: &str) -> String {
     unit_of_role(&role_of(Path::new(""), Path::new(rel)))
 }
 
-fn sha256_file(path: &Path) -> Option<String> {
-    let bytes = std::fs::read(path).ok()?;
-    Some(hex(&Sha256::digest(&bytes)))
-}
+use super::ingest::sha256_file;
 
 fn fingerprint<'a>(lines: impl Iterator<Item = (&'a String, &'a String)>) -> String {
     let mut h = Sha256::new();
@@ -337,7 +340,8 @@ fn compute(
     let bar = progress.stage("measure", None, "");
     bar.message(format!("{} files", subset.len()));
     let opts = crate::stats::roughness::FeatureOptions::default();
-    let mut m = measure_files(root, subset.clone(), &opts)
+    let budget = crate::ingest::MemoryBudget::from_option(req.memory_budget);
+    let mut m = measure_files(root, subset.clone(), &opts, &budget)
         .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))?;
     // Provenance names every input of the dataset, not only those read this time.
     let read = std::mem::take(&mut m.inputs);
@@ -401,7 +405,7 @@ fn compute(
         let all = if subset.len() == files.len() {
             None
         } else {
-            let mut all = measure_files(root, files.to_vec(), &opts)
+            let mut all = measure_files(root, files.to_vec(), &opts, &budget)
                 .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))?;
             all.inputs = hashes.clone();
             Some(all)
@@ -489,8 +493,13 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         || {
             files
                 .par_iter()
-                .map(|(p, _)| {
-                    let h = sha256_file(p).unwrap_or_else(|| "unreadable".into());
+                .map(|(p, role)| {
+                    // A FIFO, device or symlink is never opened (it could block or lead
+                    // outside the dataset); it is reported by the measure stage.
+                    let h = match role {
+                        FileRole::NotRegular(_) => "not-a-regular-file".into(),
+                        _ => sha256_file(p).unwrap_or_else(|| "unreadable".into()),
+                    };
                     bar.inc();
                     (relative(root, p), h)
                 })

@@ -3,12 +3,15 @@
 
 mod cli;
 mod common;
+mod corpus;
 mod dataset;
 mod diagnose;
 mod extensions;
 mod fit;
+mod fuzz_corpus;
 mod ingest;
 mod physics;
 mod report;
+mod roundtrip;
 mod run;
 mod tables;
