@@ -3,8 +3,8 @@
 //! measured composite roughness that starts the `contact-gt` fit.
 //!
 //! Covariates are read from `TractionRow` and the web catalog in one place
-//! (`point_from_row`); barometric pressure and the operator are not yet carried by
-//! `TractionRow` and stay None (standard pressure) until they are.
+//! (`point_from_row`): the logged web width, barometric pressure and operator of each
+//! test point.
 
 use crate::fit::study::{web_problem, FitConfig};
 use crate::fit::{TractionDatum, WebProblem};
@@ -59,7 +59,7 @@ pub fn tester_sigma(ci95: f64) -> f64 {
     ci95 / 1.959_963_984_540_054
 }
 
-fn point_from_row(t: &TractionRow, w: &WebEntry, sigma: f64) -> Option<Point> {
+fn point_from_row(t: &TractionRow, sigma: f64) -> Option<Point> {
     let s = t.point.mu_d?;
     let ramp_se2 = s.std.map_or(0.0, |sd| sd * sd / s.n.max(1) as f64);
     Some(Point {
@@ -73,10 +73,10 @@ fn point_from_row(t: &TractionRow, w: &WebEntry, sigma: f64) -> Option<Point> {
         exit_tension: t.exit_tension_setpoint,
         temperature_c: t.temperature_c,
         rh_pct: t.rh_pct,
-        pressure_pa: None,
+        pressure_pa: Some(t.barometric_pressure_pa),
         date: t.date.clone(),
-        operator: None,
-        web_width_m: w.width_m,
+        operator: t.operator.clone(),
+        web_width_m: t.web_width_m,
     })
 }
 
@@ -96,7 +96,7 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
             .traction
             .iter()
             .filter(|t| &t.web_id == web_id)
-            .filter_map(|t| point_from_row(t, w, sigma))
+            .filter_map(|t| point_from_row(t, sigma))
             .collect();
         points.sort_by(|a, b| a.speed.total_cmp(&b.speed));
         problem.points = points

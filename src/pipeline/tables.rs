@@ -446,7 +446,7 @@ pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
     TableDef { name: "diagnosis_candidates", about: "One candidate at one scope (the dataset, then each web): held-out error, test and ΔAICc of the decision rule (rows in the diagnosis's order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
         str("scope", "`dataset` or a web id", |r| r.scope.clone()),
         str("candidate", "catalogue identifier", |r| r.candidate.to_string()),
-        i64("points", "1", "held-out points compared (both models predicted them)", |r| r.points as i64),
+        i64("held_out_points", "1", "held-out points compared (both models predicted them)", |r| r.points as i64),
         f64("baseline_cv_rmse", "1", "held-out RMSE of μd, baseline, over these points", |r| r.baseline_cv_rmse),
         f64("cv_rmse", "1", "held-out RMSE of μd, this candidate", |r| r.cv_rmse),
         f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", |r| r.gain_pct),

@@ -80,7 +80,11 @@ fn docs_tables_md_is_current() {
 #[test]
 fn every_table_is_documented_column_by_column() {
     let docs = tables::catalog();
-    let written = paper_tables();
+    // The run's tables: measurements, study and profiles, and the diagnosis stage's.
+    let mut written = paper_tables().to_vec();
+    written
+        .extend(tables::diagnosis_tables(crate::report::paper_diagnosis(), &provenance()).unwrap());
+    let written = &written;
     for t in written {
         let d = docs
             .iter()
