@@ -48,7 +48,13 @@ fn layout_lists_every_source_file() {
         .filter_map(|l| l.split_whitespace().next())
         .collect();
     let mut files = Vec::new();
-    for dir in ["src", "benches", "examples", "tests/it", "fuzz/fuzz_targets"] {
+    for dir in [
+        "src",
+        "benches",
+        "examples",
+        "tests/it",
+        "fuzz/fuzz_targets",
+    ] {
         files_under(&root().join(dir), "rs", &mut files);
     }
     assert!(files.len() > 50, "found only {} source files", files.len());
@@ -62,7 +68,10 @@ fn layout_lists_every_source_file() {
         .iter()
         .filter(|f| !root().join(f.trim_end_matches('/')).exists())
         .collect();
-    assert!(stale.is_empty(), "README layout lists missing paths {stale:?}");
+    assert!(
+        stale.is_empty(),
+        "README layout lists missing paths {stale:?}"
+    );
 }
 
 #[test]
