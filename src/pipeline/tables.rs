@@ -182,11 +182,11 @@ pub fn traction_points() -> TableDef<TractionRow> {
         f64("barometric_pressure_Pa", "Pa", "barometric pressure of the log header (101 325 Pa when not logged)", |r| r.barometric_pressure_pa),
         opt_str("operator", "operator of the log header", NO_HEADER, |r| r.operator.clone()),
         f64("web_thickness_m", "m", "web thickness (catalog/webs.csv)", |r| r.web.thickness_m),
-        f64("web_density_kg_per_m3", "kg/m3", "web density (catalog/webs.csv)", |r| r.web.density_kg_per_m3),
+        f64("web_density_kg_per_m3", "kg/m^3", "web density (catalog/webs.csv)", |r| r.web.density_kg_per_m3),
         f64("web_youngs_modulus_Pa", "Pa", "web Young's modulus (catalog/webs.csv)", |r| r.web.youngs_modulus_pa),
         f64("web_poisson_ratio", "1", "web Poisson ratio (catalog/webs.csv)", |r| r.web.poisson_ratio),
         f64("web_catalog_width_m", "m", "web width in catalog/webs.csv", |r| r.web.width_m),
-        opt_f64("web_permeability_m2", "m2", "Darcy permeability of the web (catalog/webs.csv)", "not given in catalog/webs.csv (an impermeable film)", |r| r.web.permeability_m2),
+        opt_f64("web_permeability_m2", "m^2", "Darcy permeability of the web (catalog/webs.csv)", "not given in catalog/webs.csv (an impermeable film)", |r| r.web.permeability_m2),
         f64("roller_radius_m", "m", "roller radius (catalog/rollers.csv)", |r| r.roller.radius_m),
     ]}
 }

@@ -281,7 +281,7 @@ fn intact_dataset_is_accepted_whole_with_every_covariate() {
         ("relative_humidity_pct", "%", 50.0),
         ("exit_tension_setpoint_N_per_m", "N/m", 175.0),
         ("web_thickness_m", "m", 272e-6),
-        ("web_density_kg_per_m3", "kg/m3", 1108.0),
+        ("web_density_kg_per_m3", "kg/m^3", 1108.0),
         ("web_youngs_modulus_Pa", "Pa", 4.14e9),
         ("web_poisson_ratio", "1", 0.3),
         ("web_catalog_width_m", "m", 0.75),
