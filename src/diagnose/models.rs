@@ -218,8 +218,10 @@ pub trait Candidate: Sync {
     fn physics(&self) -> Physics;
     /// Per-web parameters (the contact law's first).
     fn web_params(&self) -> Vec<ParamSpec>;
-    /// Parameters shared by every web of the dataset.
-    fn shared_params(&self) -> Vec<ParamSpec>;
+    /// Parameters shared by every web of the dataset (none unless a candidate says so).
+    fn shared_params(&self) -> Vec<ParamSpec> {
+        Vec::new()
+    }
     /// Starting values of the shared parameters.
     fn shared_start(&self) -> Vec<f64> {
         Vec::new()
@@ -267,9 +269,6 @@ impl Candidate for Baseline {
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
-    }
-    fn shared_params(&self) -> Vec<ParamSpec> {
-        Vec::new()
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
         let (a, b) = contact(web);
@@ -377,9 +376,6 @@ impl Candidate for AirTemperature {
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
     }
-    fn shared_params(&self) -> Vec<ParamSpec> {
-        Vec::new()
-    }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
         let w = eng.web;
         let base = parabolic_case(w, web)?;
@@ -416,9 +412,6 @@ impl Candidate for Switched {
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
-    }
-    fn shared_params(&self) -> Vec<ParamSpec> {
-        Vec::new()
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
         let w = eng.web;
@@ -515,9 +508,6 @@ impl Candidate for Permeability {
         });
         v
     }
-    fn shared_params(&self) -> Vec<ParamSpec> {
-        Vec::new()
-    }
     fn web_start(&self, w: &WebData, baseline: &[f64]) -> Vec<f64> {
         let k = w
             .catalog
@@ -600,9 +590,6 @@ impl Candidate for ContactGt {
                 to_physical: f64::exp,
             },
         ]
-    }
-    fn shared_params(&self) -> Vec<ParamSpec> {
-        Vec::new()
     }
     fn reported_web_params(&self) -> usize {
         0

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use arrow_array::{Array, Int64Array, StringArray};
 
-use crate::common::{bin, parquet_reader, TempDir};
+use crate::common::{bin, copy_dir, parquet_reader, TempDir};
 
 /// Rows of each table on the intact dataset.
 const TRACTION: usize = 35;
@@ -38,19 +38,6 @@ struct Run {
     maps: usize,
     friction: usize,
     compliance: usize,
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
 }
 
 /// A fresh copy of the dataset with `defect` applied to it.
