@@ -192,13 +192,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
     put("catalog/webs.csv".into(), webs_csv.as_bytes())?;
     put(
         "catalog/rollers.csv".into(),
-        format!(
-            "roller_id,description,radius_m,length_m\n{},nonvented anodized aluminum roller,{},{}\n",
-            paper::ROLLER_ID,
-            paper::ROLLER_RADIUS_M,
-            paper::ROLLER_LENGTH_M
-        )
-        .as_bytes(),
+        super::paper_rollers_csv().as_bytes(),
     )?;
     let mut sum_sq = 0.0;
     let mut count = 0usize;

@@ -364,16 +364,7 @@ pub fn build_paper_dataset(dir: &Path, seed: u64) -> std::io::Result<DatasetSumm
         ));
     }
     put("catalog/webs.csv".into(), webs.as_bytes())?;
-    put(
-        "catalog/rollers.csv".into(),
-        format!(
-            "roller_id,description,radius_m,length_m\n{},nonvented anodized aluminum roller,{},{}\n",
-            paper::ROLLER_ID,
-            paper::ROLLER_RADIUS_M,
-            paper::ROLLER_LENGTH_M
-        )
-        .as_bytes(),
-    )?;
+    put("catalog/rollers.csv".into(), paper_rollers_csv().as_bytes())?;
     // Roughness: four locations × five samples per web (X3P), two × five on the roller
     // (ASCII export).
     for (k, &(rpm, rpm_sd, rz, rz_sd)) in paper::ROUGHNESS.iter().enumerate() {
@@ -475,4 +466,15 @@ pub fn build_paper_dataset(dir: &Path, seed: u64) -> std::io::Result<DatasetSumm
         }
     }
     Ok(out)
+}
+
+/// `catalog/rollers.csv` with the paper's roller (the paper dataset and the designed
+/// datasets share it).
+pub(crate) fn paper_rollers_csv() -> String {
+    format!(
+        "roller_id,description,radius_m,length_m\n{},nonvented anodized aluminum roller,{},{}\n",
+        paper::ROLLER_ID,
+        paper::ROLLER_RADIUS_M,
+        paper::ROLLER_LENGTH_M
+    )
 }
