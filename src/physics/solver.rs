@@ -1098,6 +1098,14 @@ impl Simulator {
     /// point; the quiescent reference is solved under the same field. Starts from the
     /// last field at this exit tension, or from the classical capstan field
     /// T = Te e^{−μ0 (x_D − x)/R} of full contact.
+    ///
+    /// The fixed point T = G(T) (G: solve under T, integrate the friction of the contact
+    /// pressure) contracts by about 0.5 per plain step, so it is accelerated by Anderson
+    /// mixing of depth 2 (Walker & Ni 2011): the next field is G(Tₖ) − ΔG γ with γ the
+    /// least-squares fit of the last two changes of the residual fₖ = G(Tₖ) − Tₖ. The
+    /// convergence test is the plain one (max |fₖ| below `FIELD_TOLERANCE` · Te), so the
+    /// answer is the same fixed point; a mixed field whose solve fails is replaced by the
+    /// plain step G(Tₖ) and the history cleared.
     fn solve_tension_field(&mut self, speed: f64, te: f64) -> Result<SpeedPoint, SolveError> {
         let mut field = match self.last.as_ref() {
             Some(l) if l.tension == te => l.field.clone(),
@@ -1108,16 +1116,33 @@ impl Simulator {
         let mut solves = 0;
         let mut change = f64::INFINITY;
         let mut guess: Option<Vec<f64>> = self.quiescent.as_ref().map(|q| q.displacement.clone());
+        let mut mix = Anderson::default();
+        // The plain step from the last field that solved (the fallback of a failed mix).
+        let mut plain: Option<TensionField> = None;
         for _ in 0..MAX_FIELD_ITERATIONS {
-            let q = self.model.solve_quiescent_field(
-                te,
-                field.clone(),
-                self.centrifugal(speed),
-                guess.as_deref(),
-                &mut self.ws_quiescent,
-            )?;
+            let solved = self
+                .model
+                .solve_quiescent_field(
+                    te,
+                    field.clone(),
+                    self.centrifugal(speed),
+                    guess.as_deref(),
+                    &mut self.ws_quiescent,
+                )
+                .and_then(|q| {
+                    let pt = self.solve_with(&q, speed, Some(field.clone()))?;
+                    Ok((q, pt))
+                });
+            let (q, mut pt) = match (solved, plain.take()) {
+                (Ok(r), _) => r,
+                (Err(_), Some(p)) => {
+                    mix = Anderson::default();
+                    field = p;
+                    continue;
+                }
+                (Err(e), None) => return Err(e),
+            };
             iterations += q.report.iterations;
-            let mut pt = self.solve_with(&q, speed, Some(field.clone()))?;
             iterations += pt.newton_iterations;
             solves += pt.coupled_solves;
             guess = Some(q.displacement.clone());
@@ -1141,7 +1166,9 @@ impl Simulator {
                 }
                 return Ok(pt);
             }
-            field = next;
+            let mixed = mix.next(&field, &next);
+            plain = Some(next);
+            field = mixed;
         }
         Err(SolveError::TensionFixedPoint {
             speed,
@@ -1206,6 +1233,85 @@ impl Simulator {
     /// A failed speed is recorded and the sweep goes on from the last good state.
     pub fn sweep(&mut self, speeds: &[f64]) -> Vec<Result<SpeedPoint, SolveError>> {
         speeds.iter().map(|&v| self.solve(v)).collect()
+    }
+}
+
+/// Anderson mixing of depth 2 for the tension-field fixed point T = G(T), on the node and
+/// face values together.
+#[derive(Default)]
+struct Anderson {
+    /// (x, g) of earlier iterates, oldest first (at most 2).
+    history: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl Anderson {
+    fn flat(f: &TensionField) -> Vec<f64> {
+        f.node.iter().chain(&f.face).copied().collect()
+    }
+
+    /// The next iterate from x = `field` and g = G(x) = `mapped`.
+    fn next(&mut self, field: &TensionField, mapped: &TensionField) -> TensionField {
+        let (x, g) = (Self::flat(field), Self::flat(mapped));
+        let f: Vec<f64> = g.iter().zip(&x).map(|(g, x)| g - x).collect();
+        // Differences of f and g to the earlier iterates (newest last).
+        let mut df: Vec<Vec<f64>> = Vec::new();
+        let mut dg: Vec<Vec<f64>> = Vec::new();
+        for (xo, go) in &self.history {
+            df.push(
+                f.iter()
+                    .zip(go.iter().zip(xo))
+                    .map(|(f, (go, xo))| f - (go - xo))
+                    .collect(),
+            );
+            dg.push(g.iter().zip(go).map(|(g, go)| g - go).collect());
+        }
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        // γ minimising |f − Σ γⱼ Δfⱼ|: the normal equations (1 × 1 or 2 × 2).
+        let gamma: Vec<f64> = match df.len() {
+            1 => {
+                let a = dot(&df[0], &df[0]);
+                if a > 0.0 {
+                    vec![dot(&df[0], &f) / a]
+                } else {
+                    Vec::new()
+                }
+            }
+            2 => {
+                let (a, b, c) = (
+                    dot(&df[0], &df[0]),
+                    dot(&df[0], &df[1]),
+                    dot(&df[1], &df[1]),
+                );
+                let det = a * c - b * b;
+                if det > 1e-12 * a * c && det > 0.0 {
+                    let (r0, r1) = (dot(&df[0], &f), dot(&df[1], &f));
+                    vec![(c * r0 - b * r1) / det, (a * r1 - b * r0) / det]
+                } else if c > 0.0 {
+                    // Nearly parallel differences: the newest alone.
+                    df.remove(0);
+                    dg.remove(0);
+                    vec![dot(&df[0], &f) / c]
+                } else {
+                    Vec::new()
+                }
+            }
+            _ => Vec::new(),
+        };
+        let mut out = g.clone();
+        for (gj, d) in gamma.iter().zip(&dg) {
+            for (o, d) in out.iter_mut().zip(d) {
+                *o -= gj * d;
+            }
+        }
+        self.history.push((x, g));
+        if self.history.len() > 2 {
+            self.history.remove(0);
+        }
+        let n = field.node.len();
+        TensionField {
+            node: out[..n].to_vec(),
+            face: out[n..].to_vec(),
+        }
     }
 }
 
