@@ -109,13 +109,49 @@ fn print_rejects(tables: &[crate::output::Table]) {
     }
 }
 
+/// One line per web whose fit had failed solves and per prediction that did not converge
+/// (the `contact_fits.failed_solves` and `traction_predictions.converged` columns).
+fn print_failed_solves(tables: &[crate::output::Table]) {
+    let strs = |t: &str, c: &str| match run::column(tables, t, c) {
+        Some(ColumnData::Str(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let ids = strs("contact_fits", "web_id");
+    if let Some(ColumnData::I64(n)) = run::column(tables, "contact_fits", "failed_solves") {
+        for (id, n) in ids.iter().zip(n) {
+            if let (Some(id), Some(n)) = (id, n) {
+                if *n > 0 {
+                    eprintln!("webtraction: failed solves: {id}: {n} in the contact-parameter fit (contact_fits.failed_solves; each a point of the start grid or of the refinement, skipped)");
+                }
+            }
+        }
+    }
+    let (ids, models) = (
+        strs("traction_predictions", "web_id"),
+        strs("traction_predictions", "model"),
+    );
+    if let (Some(ColumnData::Bool(ok)), Some(ColumnData::F64(v))) = (
+        run::column(tables, "traction_predictions", "converged"),
+        run::column(tables, "traction_predictions", "speed_m_per_s"),
+    ) {
+        for i in (0..ok.len()).filter(|&i| ok[i] == Some(false)) {
+            eprintln!(
+                "webtraction: failed solves: {}: prediction ({}) at {} m/s did not converge (traction_predictions, with its residual and iterations)",
+                ids.get(i).cloned().flatten().unwrap_or_default(),
+                models.get(i).cloned().flatten().unwrap_or_default(),
+                v[i].map_or("?".into(), |x| format!("{x:.4}"))
+            );
+        }
+    }
+}
+
 /// Exit status 1 when the published set has rejected files or failed solves.
 fn status(p: &crate::pipeline::manifest::Problems) -> Result<(), Error> {
     if p.rejected_files == 0 && p.failed_solves == 0 {
         return Ok(());
     }
     Err(Error::Finished(format!(
-        "finished with {} rejected file{} and {} failed solve{} (each reported above; see the rejects table)",
+        "finished with {} rejected file{} and {} failed solve{} (each reported above; see the rejects, contact_fits and traction_predictions tables)",
         p.rejected_files,
         if p.rejected_files == 1 { "" } else { "s" },
         p.failed_solves,
@@ -164,6 +200,7 @@ fn run_stages(
     }
     if !outcome.nothing_to_do {
         print_rejects(&outcome.tables);
+        print_failed_solves(&outcome.tables);
     }
     if !opts.quiet {
         for c in &outcome.cleaned {
