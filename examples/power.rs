@@ -8,6 +8,7 @@
 //! [--effects none,friction-load,humidity,air-temperature,entry-tension,side-leakage,
 //! permeability,contact-gt,inertia] [--no-scan]`.
 
+use rayon::prelude::*;
 use webtraction::diagnose;
 use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
@@ -21,9 +22,9 @@ const EFFECTS: [(&str, f64, usize, usize, [f64; 4]); 9] = [
     ("air-temperature", 60.0, 4, 12, [45.0, 30.0, 20.0, 10.0]),
     ("entry-tension", 0.45, 3, 8, [0.4, 0.35, 0.3, 0.25]),
     ("side-leakage", 0.025, 3, 8, [0.035, 0.05, 0.07, 0.1]),
-    ("permeability", 1e-15, 3, 8, [5e-16, 2e-16, 1e-16, 5e-17]),
+    ("permeability", 1e-17, 3, 9, [5e-18, 3e-18, 2e-18, 1e-18]),
     ("contact-gt", 2.5, 3, 10, [2.0, 1.5, 1.0, 0.75]),
-    ("inertia", 1.5, 3, 8, [1.0, 0.7, 0.5, 0.3]),
+    ("inertia", 4.0, 4, 12, [3.0, 2.0, 1.5, 1.0]),
 ];
 
 /// Found: the cause (and parameter) the test of that effect requires.
@@ -58,7 +59,7 @@ fn trial(
     seed: u64,
 ) -> (bool, DesignSummary, String) {
     let dir = std::env::temp_dir().join(format!(
-        "webtraction-power-{}-{effect}-{seed}",
+        "webtraction-power-{}-{effect}-{strength}-{seed}",
         std::process::id()
     ));
     let design = Design {
@@ -97,22 +98,40 @@ fn main() {
         if !wanted.iter().any(|w| w == effect) {
             continue;
         }
+        let te = std::time::Instant::now();
         let mut hits = 0;
         let mut rms = 0.0;
         let mut causes: std::collections::BTreeMap<String, usize> = Default::default();
-        for seed in 1..=seeds {
-            let (ok, s, cause) = trial(effect, strength, webs, points, 1000 + seed);
+        // Seeds in parallel (each diagnosis is deterministic for any number of threads).
+        let trials: Vec<_> = (1..=seeds)
+            .into_par_iter()
+            .map(|seed| trial(effect, strength, webs, points, 1000 + seed))
+            .collect();
+        for (ok, s, cause) in trials {
             hits += ok as usize;
             rms += s.effect_rms_over_sigma;
             *causes.entry(cause).or_default() += 1;
         }
-        let mut smallest = format!("{strength} ({:.1})", rms / seeds as f64);
-        if scan && effect != "none" {
+        eprintln!(
+            "  {effect} at {strength}: {hits}/{seeds} ({:.0} s)",
+            te.elapsed().as_secs_f64()
+        );
+        // The smallest strength found 9 in 10: the test strength when its own rate reaches
+        // 90 %, then down the ladder while it holds.
+        let mut smallest = if hits as f64 >= 0.9 * seeds as f64 {
+            format!("{strength} ({:.1})", rms / seeds as f64)
+        } else {
+            "not reached at the test strength".to_string()
+        };
+        if scan && effect != "none" && hits as f64 >= 0.9 * seeds as f64 {
             for &st in &ladder {
                 let mut h = 0;
                 let mut r = 0.0;
-                for seed in 1..=scan_seeds {
-                    let (ok, s, _) = trial(effect, st, webs, points, 5000 + seed);
+                let trials: Vec<_> = (1..=scan_seeds)
+                    .into_par_iter()
+                    .map(|seed| trial(effect, st, webs, points, 5000 + seed))
+                    .collect();
+                for (ok, s, _) in trials {
                     h += ok as usize;
                     r += s.effect_rms_over_sigma;
                 }

@@ -43,6 +43,7 @@ use models::{
     WebEngine, CATALOGUE,
 };
 use residuals::{ResidualRow, Structure};
+pub use select::CvMethod;
 use select::{run_candidate, CandidateFit, FitLimits};
 
 /// `[diagnose]` of a pipeline file.
@@ -65,6 +66,8 @@ pub struct DiagnoseConfig {
     pub candidates: Vec<String>,
     pub full_iterations: usize,
     pub cv_iterations: usize,
+    /// How a held-out fold is refitted (`one-step` or `refit`; see [`select`]).
+    pub cv: CvMethod,
     /// Points per axis of the baseline's two grid sweeps that start the LM fits (the
     /// `fit` command keeps the paper's 10 × 10).
     pub grid_points: usize,
@@ -86,6 +89,7 @@ impl Default for DiagnoseConfig {
                 .collect(),
             full_iterations: 40,
             cv_iterations: 12,
+            cv: CvMethod::OneStep,
             grid_points: 6,
         }
     }
@@ -153,6 +157,9 @@ pub struct Diagnosis {
     pub solves: usize,
     pub failed_solves: usize,
     pub evaluations: usize,
+    /// Held-out folds by the one-step update and by an LM refit (over every fit).
+    pub folds_one_step: usize,
+    pub folds_refit: usize,
 }
 
 fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, DiagnoseError> {
@@ -346,6 +353,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
     let limits = FitLimits {
         full_iterations: cfg.diagnose.full_iterations,
         cv_iterations: cfg.diagnose.cv_iterations,
+        cv: cfg.diagnose.cv,
         ..FitLimits::default()
     };
     let baseline = Baseline {
@@ -389,6 +397,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         failed += e.failed_solves;
     }
     let evaluations = base.evaluations + fits.iter().map(|f| f.evaluations).sum::<usize>();
+    let folds_one_step = base.folds_one_step + fits.iter().map(|f| f.folds_one_step).sum::<usize>();
+    let folds_refit = base.folds_refit + fits.iter().map(|f| f.folds_refit).sum::<usize>();
     // What the baseline gets wrong.
     let rows = residuals::rows(&data, &base.fitted, &base.held_out);
     let structure = residuals::structure(&rows, data.len() * 2)?;
@@ -677,6 +687,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         solves,
         failed_solves: failed,
         evaluations,
+        folds_one_step,
+        folds_refit,
     })
 }
 
@@ -688,8 +700,8 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 pub fn markdown(d: &Diagnosis) -> String {
     let mut s = String::new();
     s.push_str(&format!(
-        "Diagnosis over {} webs and {} test points ({} solves, {} failed).\n\n",
-        d.webs, d.points, d.solves, d.failed_solves
+        "Diagnosis over {} webs and {} test points ({} solves, {} failed; held-out folds: {} by the one-step update, {} refitted).\n\n",
+        d.webs, d.points, d.solves, d.failed_solves, d.folds_one_step, d.folds_refit
     ));
     s.push_str("| scope | cause | parameter | estimate | 95 % CI | baseline CV RMSE | extended CV RMSE | gain % | ΔAICc | covariate |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &d.rows {

@@ -8,12 +8,33 @@
 //!   other points, from the full fit). Where a parameter is shared, it is first estimated
 //!   leaving the whole web out (a joint fit over the other webs), then held fixed in that
 //!   web's leave-one-point-out refits: no point ever informs its own prediction.
+//!
+//! The leave-one-point-out refit is by default Gauss–Newton from the web's fit on all its
+//! points with that fit's Jacobian J held fixed ([`CvMethod::OneStep`], a chord
+//! iteration): θ ← θ − (J₋ᵢᵀJ₋ᵢ)⁻¹ J₋ᵢᵀ r₋ᵢ(θ) from θ̂ (parameters on a bound held
+//! there), at most three steps, each one evaluation of the model, kept while the χ² of the
+//! other points falls; the held-out prediction is the *model* at the last θ, not its
+//! linearisation. For a model linear in θ the first step is the exact refit (the PRESS
+//! residual). When not even the first step lowers the other points' χ² below its value at
+//! θ̂, or an evaluation fails, that fold is refitted by Levenberg–Marquardt as with
+//! [`CvMethod::Refit`] (counted). A fold costs at most three evaluations instead of an LM
+//! run (`tests/it/diagnose.rs` compares the two).
 
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 use super::models::{Candidate, ParamSpec, WebEngine};
 use crate::fit::lm::{minimise, LmOptions, LmResult, Termination};
+
+/// How a leave-one-point-out fold is refitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CvMethod {
+    /// Guarded Gauss–Newton (chord) steps from the fit on all points (module doc).
+    OneStep,
+    /// A Levenberg–Marquardt refit of every fold.
+    Refit,
+}
 
 /// Iteration limits of the fits.
 #[derive(Debug, Clone, Copy)]
@@ -22,6 +43,7 @@ pub struct FitLimits {
     pub cv_iterations: usize,
     /// Relative fall of χ² that ends an LM run.
     pub f_tol: f64,
+    pub cv: CvMethod,
 }
 
 impl Default for FitLimits {
@@ -30,6 +52,7 @@ impl Default for FitLimits {
             full_iterations: 40,
             cv_iterations: 12,
             f_tol: 1e-7,
+            cv: CvMethod::OneStep,
         }
     }
 }
@@ -55,6 +78,9 @@ pub struct CandidateFit {
     pub shared_without: Vec<Option<Vec<f64>>>,
     pub terminations: Vec<Termination>,
     pub evaluations: usize,
+    /// Held-out folds predicted by the chord update, and refitted by LM instead.
+    pub folds_one_step: usize,
+    pub folds_refit: usize,
     /// First per-web parameter reported at a web's scope.
     pub reported_from: usize,
 }
@@ -205,9 +231,12 @@ pub fn run_candidate(
         shared_without: vec![None; nw],
         terminations: Vec::new(),
         evaluations: 0,
+        folds_one_step: 0,
+        folds_refit: 0,
         reported_from: c.reported_web_params(),
     };
     // Full fit.
+    let mut full_results: Vec<Option<LmResult>> = vec![None; nw];
     if ns == 0 {
         let results: Vec<LmResult> = engines
             .par_iter_mut()
@@ -222,7 +251,8 @@ pub fn run_candidate(
             fit.terminations.push(r.termination);
             if r.termination != Termination::FailedStart {
                 fit.web_cov[w] = r.covariance();
-                fit.theta[w] = Some(r.theta);
+                fit.theta[w] = Some(r.theta.clone());
+                full_results[w] = Some(r);
             }
         }
     } else {
@@ -278,8 +308,13 @@ pub fn run_candidate(
             }
         }
     }
-    // Leave one point out per web.
-    let jobs: Vec<(Option<Vec<f64>>, Vec<f64>)> = (0..nw)
+    // Leave one point out per web. With no shared parameter the one-step update starts
+    // from the full fit; otherwise the web is first refitted on all its points with the
+    // shared parameters estimated without it.
+    let mut full = full_results;
+    // (shared parameters for the web's folds, its start, its full fit).
+    type Job = (Option<Vec<f64>>, Vec<f64>, Option<LmResult>);
+    let jobs: Vec<Job> = (0..nw)
         .map(|w| {
             let shared = if ns == 0 {
                 Some(Vec::new())
@@ -289,46 +324,254 @@ pub fn run_candidate(
             (
                 shared,
                 fit.theta[w].clone().unwrap_or_else(|| starts[w].clone()),
+                if ns == 0 { full[w].take() } else { None },
             )
         })
         .collect();
-    let cv: Vec<(Vec<Option<f64>>, usize)> = engines
+    let cv: Vec<HeldOut> = engines
         .par_iter_mut()
-        .zip(&jobs)
-        .map(|(eng, (shared, start))| {
-            let n = eng.web.points.len();
-            let mut out = vec![None; n];
-            let mut evals = 0;
-            let Some(shared) = shared else {
-                return (out, evals);
-            };
-            for i in 0..n {
-                let subset: Vec<usize> = (0..n).filter(|&k| k != i).collect();
-                if subset.len() < np {
-                    continue;
-                }
-                let r = fit_web(
-                    c,
-                    eng,
-                    start,
-                    shared,
-                    &subset,
-                    limits.cv_iterations,
-                    limits.f_tol,
-                );
-                evals += r.evaluations;
-                if r.termination == Termination::FailedStart {
-                    continue;
-                }
-                out[i] = c.predict(eng, &r.theta, shared).map(|mu| mu[i]);
-            }
-            (out, evals)
+        .zip(jobs)
+        .map(|(eng, (shared, start, full))| match shared {
+            None => HeldOut::none(eng.web.points.len()),
+            Some(shared) => held_out(c, eng, &start, &shared, full, limits),
         })
         .collect();
-    for (w, (out, e)) in cv.into_iter().enumerate() {
-        fit.held_out[w] = out;
-        evaluations += e;
+    for (w, h) in cv.into_iter().enumerate() {
+        fit.held_out[w] = h.mu;
+        evaluations += h.evaluations;
+        fit.folds_one_step += h.one_step;
+        fit.folds_refit += h.refit;
     }
     fit.evaluations = evaluations;
     fit
+}
+
+/// Chord steps of a held-out fold at most (each one evaluation).
+const CHORD_STEPS: usize = 3;
+
+/// One web's held-out predictions.
+struct HeldOut {
+    mu: Vec<Option<f64>>,
+    evaluations: usize,
+    one_step: usize,
+    refit: usize,
+}
+
+impl HeldOut {
+    fn none(n: usize) -> Self {
+        Self {
+            mu: vec![None; n],
+            evaluations: 0,
+            one_step: 0,
+            refit: 0,
+        }
+    }
+}
+
+/// θ̂ − (J₋ᵢᵀJ₋ᵢ)⁻¹ J₋ᵢᵀ r₋ᵢ over the parameters not on a bound (those stay), clamped
+/// to the box; None when J₋ᵢᵀJ₋ᵢ is singular.
+pub fn one_step(
+    theta: &[f64],
+    jac: &DMatrix<f64>,
+    r: &[f64],
+    drop: usize,
+    specs: &[ParamSpec],
+) -> Option<Vec<f64>> {
+    let free: Vec<usize> = (0..theta.len())
+        .filter(|&k| {
+            let s = &specs[k];
+            theta[k] - s.lo > s.x_tol && s.hi - theta[k] > s.x_tol
+        })
+        .collect();
+    let mut out = theta.to_vec();
+    if free.is_empty() {
+        return Some(out);
+    }
+    let q = free.len();
+    let mut a = DMatrix::<f64>::zeros(q, q);
+    let mut g = nalgebra::DVector::<f64>::zeros(q);
+    for i in (0..jac.nrows()).filter(|&i| i != drop) {
+        for (x, &kx) in free.iter().enumerate() {
+            g[x] += jac[(i, kx)] * r[i];
+            for (y, &ky) in free.iter().enumerate() {
+                a[(x, y)] += jac[(i, kx)] * jac[(i, ky)];
+            }
+        }
+    }
+    let delta = a.cholesky()?.solve(&g);
+    for (x, &k) in free.iter().enumerate() {
+        out[k] = (theta[k] - delta[x]).clamp(specs[k].lo, specs[k].hi);
+    }
+    Some(out)
+}
+
+/// Every point of one web predicted with it held out (module doc), from the web's fit on
+/// all its points (`full`, refitted here when None) with the shared parameters fixed.
+fn held_out(
+    c: &dyn Candidate,
+    eng: &mut WebEngine,
+    start: &[f64],
+    shared: &[f64],
+    full: Option<LmResult>,
+    limits: FitLimits,
+) -> HeldOut {
+    let n = eng.web.points.len();
+    let specs = c.web_params();
+    let np = specs.len();
+    let mut h = HeldOut::none(n);
+    let all: Vec<usize> = (0..n).collect();
+    let full = match (limits.cv, full) {
+        (CvMethod::Refit, _) => None,
+        (CvMethod::OneStep, Some(f)) => Some(f),
+        (CvMethod::OneStep, None) => {
+            let r = fit_web(
+                c,
+                eng,
+                start,
+                shared,
+                &all,
+                limits.cv_iterations,
+                limits.f_tol,
+            );
+            h.evaluations += r.evaluations;
+            (r.termination != Termination::FailedStart).then_some(r)
+        }
+    };
+    let start = full.as_ref().map_or(start, |f| &f.theta[..]).to_vec();
+    for i in 0..n {
+        let subset: Vec<usize> = (0..n).filter(|&k| k != i).collect();
+        if subset.len() < np {
+            continue;
+        }
+        // The guarded update: Gauss–Newton steps with the full fit's Jacobian (a chord
+        // iteration: each step one evaluation), kept while the other points' χ² falls.
+        if let (Some(f), Some(jac)) = (&full, full.as_ref().and_then(|f| f.jacobian.as_ref())) {
+            let mut best: Option<(f64, f64)> = None; // (χ² of the others, μ_i)
+            let mut th = f.theta.clone();
+            let mut r = f.residuals.clone();
+            let mut prev = f.cost - f.residuals[i] * f.residuals[i];
+            for _ in 0..CHORD_STEPS {
+                let Some(next) = one_step(&th, jac, &r, i, &specs) else {
+                    break;
+                };
+                h.evaluations += 1;
+                let Some(mu) = c.predict(eng, &next, shared) else {
+                    break;
+                };
+                let rn = residuals(eng, &mu, &all);
+                let cost: f64 = rn
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| *k != i)
+                    .map(|(_, v)| v * v)
+                    .sum();
+                if cost > prev * (1.0 + 1e-9) + 1e-12 {
+                    break;
+                }
+                let small = next
+                    .iter()
+                    .zip(&th)
+                    .zip(&specs)
+                    .all(|((a, b), s)| (a - b).abs() < s.x_tol);
+                best = Some((cost, mu[i]));
+                prev = cost;
+                th = next;
+                r = rn;
+                if small {
+                    break;
+                }
+            }
+            if let Some((_, mu_i)) = best {
+                h.mu[i] = Some(mu_i);
+                h.one_step += 1;
+                continue;
+            }
+        }
+        let r = fit_web(
+            c,
+            eng,
+            &start,
+            shared,
+            &subset,
+            limits.cv_iterations,
+            limits.f_tol,
+        );
+        h.evaluations += r.evaluations;
+        if r.termination == Termination::FailedStart {
+            continue;
+        }
+        h.refit += 1;
+        h.mu[i] = c.predict(eng, &r.theta, shared).map(|mu| mu[i]);
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    fn spec(lo: f64, hi: f64) -> ParamSpec {
+        ParamSpec {
+            name: "x",
+            unit: "1",
+            lo,
+            hi,
+            fd_step: 1e-6,
+            x_tol: 1e-12,
+            to_physical: |v| v,
+        }
+    }
+
+    #[test]
+    fn one_step_is_the_exact_refit_of_a_linear_model() {
+        // y = a + b t + c t² with noise: for a model linear in θ the one-step update
+        // without point i is the least-squares fit to the other points (PRESS).
+        let t: Vec<f64> = (0..9).map(|k| k as f64 * 0.3).collect();
+        let noise = [0.3, -0.2, 0.5, -0.4, 0.1, 0.25, -0.35, 0.05, -0.15];
+        let y: Vec<f64> = t
+            .iter()
+            .zip(noise)
+            .map(|(t, e)| 1.0 + 2.0 * t - 0.5 * t * t + e)
+            .collect();
+        let design = DMatrix::from_fn(t.len(), 3, |i, k| t[i].powi(k as i32));
+        let fit = |rows: &[usize]| -> DVector<f64> {
+            let a = DMatrix::from_fn(rows.len(), 3, |i, k| design[(rows[i], k)]);
+            let b = DVector::from_iterator(rows.len(), rows.iter().map(|&i| y[i]));
+            (a.transpose() * &a)
+                .cholesky()
+                .unwrap()
+                .solve(&(a.transpose() * b))
+        };
+        let all: Vec<usize> = (0..t.len()).collect();
+        let th = fit(&all);
+        let r: Vec<f64> = (0..t.len())
+            .map(|i| (design.row(i) * &th)[(0, 0)] - y[i])
+            .collect();
+        let specs = vec![spec(-1e3, 1e3); 3];
+        for drop in 0..t.len() {
+            let step = one_step(th.as_slice(), &design, &r, drop, &specs).unwrap();
+            let rows: Vec<usize> = all.iter().copied().filter(|&i| i != drop).collect();
+            let exact = fit(&rows);
+            for k in 0..3 {
+                assert!(
+                    (step[k] - exact[k]).abs() < 1e-9,
+                    "{drop}: {step:?} vs {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn one_step_holds_a_parameter_on_its_bound() {
+        // Two parameters, the second on its upper bound: it stays there and the first
+        // is refitted alone.
+        let jac = DMatrix::from_row_slice(3, 2, &[1.0, 1.0, 1.0, 2.0, 1.0, 3.0]);
+        let r = [0.5, -0.1, 0.2];
+        let specs = [spec(-10.0, 10.0), spec(0.0, 1.0)];
+        let s = one_step(&[0.0, 1.0], &jac, &r, 0, &specs).unwrap();
+        assert_eq!(s[1], 1.0);
+        // Without point 0: min over x of (x − 0.1)² + (x + 0.2)² → δ = −(−0.1 + 0.2)/2.
+        assert!((s[0] - (-0.05)).abs() < 1e-12, "{s:?}");
+    }
 }

@@ -420,7 +420,7 @@ const NOT_LOGGED: &str = "not in the traction log header";
 const NO_TEST: &str = "fewer than one nonzero paired difference (no Wilcoxon test)";
 
 /// The decision rule, as stated in the `diagnosis` table's metadata.
-pub const DECISION_RULE: &str = "named when the Holm-adjusted one-sided Wilcoxon signed-rank p < level on the held-out squared errors (leave one point out; shared parameters estimated leaving the web out), delta AICc < threshold and gain > 0; the named candidate with the largest gain wins, and other named candidates whose held-out errors the winner's do not beat at level are listed in the evidence as not separable by the design; otherwise unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, covariate correlations), else none";
+pub const DECISION_RULE: &str = "named when the Holm-adjusted one-sided Wilcoxon signed-rank p < level on the held-out squared errors (leave one point out, every parameter refitted on the other points; shared parameters estimated leaving the web out), delta AICc < threshold and gain > 0; the named candidate with the largest gain wins, and other named candidates whose held-out errors the winner's do not beat at level are listed in the evidence as not separable by the design; otherwise unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, covariate correlations), else none";
 
 #[rustfmt::skip]
 pub fn diagnosis() -> TableDef<DiagnosisRow> {

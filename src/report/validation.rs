@@ -632,7 +632,9 @@ fn diagnosis_markdown(t: &Table) -> String {
         "What the paper's model gets wrong on these data, which catalogued physical cause \
          explains it, and the gain out of sample (the `diagnosis` table; decision rule in its \
          metadata `diagnosis.decision_rule` and in `src/diagnose/mod.rs`). Held-out RMSE: leave \
-         one test point out per web, every parameter refitted. How often the rule finds each \
+         one test point out per web, every parameter refitted on the other points (by Gauss–Newton \
+         steps from the web's full fit, an LM refit where a step does not lower their χ²; \
+         `[diagnose] cv`). How often the rule finds each \
          hidden effect, and how often it names a cause on null data, is measured in \
          [docs/power.md](power.md).\n\n\
          | scope | cause | parameter | estimate | 95 % CI | baseline CV RMSE | extended CV RMSE | gain % | ΔAICc | covariate |\n\

@@ -19,13 +19,17 @@
 //!   about the strips' 40 % [RH spread over 20–80 %];
 //! - `entry-tension`: strength = μ0 of every web (± 0.02) [high μ0, speeds 0.08–0.6 of
 //!   the foil-bearing speed];
-//! - `side-leakage`: strength = web width (m) in the catalog and the logs [narrow web];
-//! - `permeability`: strength = k (m²) of a 272 µm paper web [exit tension 300 N/m,
-//!   speeds 0.08–0.6 of the foil-bearing speed];
+//! - `side-leakage`: strength = the narrowest slit width (m) logged [the points of a
+//!   web cycle through slits of 1, 2 and 4 times it; the catalog gives the widest];
+//! - `permeability`: strength = k (m²) of a 272 µm paper web [exit-tension set points
+//!   200, 300, 600 N/m, speeds 0.08–0.6 of the foil-bearing speed at 300 N/m; above about
+//!   10⁻¹⁶ m² the film is fully vented over these speeds and k is no longer determined];
 //! - `contact-gt`: strength = σ (µm) of a Greenwood–Tripp law whose K carries the wrap
-//!   load at the parabolic law's clearance [speeds 0.05–1.5 of the foil-bearing speed];
+//!   load at the parabolic law's clearance [speeds 0.05–1.5 of the foil-bearing speed,
+//!   exit-tension set points 100, 175, 300 N/m: the contact law's shape over load];
 //! - `inertia`: strength = areal mass (kg/m²) of a 500 µm board with α ∈ [7, 9.5] µm
-//!   [exit tension 300 N/m, speeds 0.3–1.2 of the foil-bearing speed, up to about 9 m/s].
+//!   [exit-tension set points 200, 300, 600 N/m (ρV²/T varies at one speed), speeds
+//!   0.3–1.2 of the foil-bearing speed at 300 N/m, up to about 9 m/s].
 //!
 //! The extensions' truth is the tester's reading under the extended case
 //! (`Simulator::solve_test_point`, exit tension held).
@@ -115,8 +119,22 @@ pub struct DesignSummary {
 }
 
 const EXIT_TENSIONS: [f64; 3] = [100.0, 175.0, 300.0];
-/// Exit tension of the `permeability` and `inertia` designs (N/m).
+/// Exit-tension set points of the `inertia` and `permeability` designs (N/m).
+const HIGH_TENSIONS: [f64; 3] = [200.0, 300.0, 600.0];
+/// Tension whose foil-bearing speed scales the `inertia` and `permeability` speeds (N/m).
 const HIGH_TENSION: f64 = 300.0;
+/// Slit widths of the `side-leakage` design, in units of the narrowest.
+const SLITS: [f64; 3] = [1.0, 2.0, 4.0];
+
+/// The exit-tension set points a design cycles through (N/m; one when it holds one).
+fn design_tensions(e: &Effect) -> &'static [f64] {
+    match e {
+        Effect::FrictionLoad { .. } | Effect::ContactGt { .. } => &EXIT_TENSIONS,
+        Effect::Inertia { .. } => &HIGH_TENSIONS,
+        Effect::Permeability { .. } => &HIGH_TENSIONS,
+        _ => &[paper::EXIT_TENSION_N_PER_M],
+    }
+}
 const STRIP_LOW_SIDE: f64 = paper::STRIP_LOW_SIDE_N_PER_M;
 const REFERENCE_RH: f64 = 40.0;
 
@@ -147,10 +165,13 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         Ok(())
     };
     let theta = paper::WRAP_ANGLE_DEG.to_radians();
-    let width = match d.effect {
-        Effect::SideLeakage { width_m } => width_m,
-        _ => paper::WEB_WIDTH_M,
+    // Width of each point's slit, cycled over the points (the catalog gives the widest).
+    let slits: Vec<f64> = match d.effect {
+        Effect::SideLeakage { width_m } => SLITS.iter().map(|k| k * width_m).collect(),
+        _ => vec![paper::WEB_WIDTH_M],
     };
+    let width = slits.iter().cloned().fold(0.0, f64::max);
+    let tensions = design_tensions(&d.effect);
     // (thickness list, density, modulus, description) of the webs the design needs.
     let (thicknesses, density, modulus, description): (&[f64], f64, f64, &str) = match d.effect {
         Effect::Permeability { .. } => (&[272e-6], 700.0, 4e9, "designed paper web"),
@@ -227,10 +248,11 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             options: PhysicsOptions::default(),
             extensions: Default::default(),
         };
-        let te_min = match d.effect {
-            Effect::FrictionLoad { .. } => EXIT_TENSIONS[0],
-            Effect::Permeability { .. } | Effect::Inertia { .. } => HIGH_TENSION,
-            _ => paper::EXIT_TENSION_N_PER_M,
+        let te_min = tensions.iter().cloned().fold(f64::INFINITY, f64::min);
+        // Tension whose foil-bearing speed scales the design's speeds.
+        let te_ref = match d.effect {
+            Effect::Inertia { .. } | Effect::Permeability { .. } => HIGH_TENSION,
+            _ => te_min.max(paper::EXIT_TENSION_N_PER_M),
         };
         // Speeds as fractions of the foil-bearing speed at clearance α.
         let (f_lo, f_hi) = match d.effect {
@@ -280,18 +302,24 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             }
             _ => None,
         };
-        let mut extended_sim = match extended {
-            Some(c) => Some(
-                Simulator::with_min_tension(c, TensionRule::ExitHeld(te_min), 0.5 * te_min)
-                    .map_err(|e| std::io::Error::other(e.to_string()))?,
-            ),
-            None => None,
+        // One simulator per slit width (one unless the design varies it).
+        let mut extended_sims: Vec<Simulator> = match extended {
+            Some(c) => slits
+                .iter()
+                .map(|&w| {
+                    let mut c = c.clone();
+                    c.web.width = w;
+                    Simulator::with_min_tension(c, TensionRule::ExitHeld(te_min), 0.5 * te_min)
+                        .map_err(|e| std::io::Error::other(e.to_string()))
+                })
+                .collect::<Result<_, _>>()?,
+            None => Vec::new(),
         };
         let v_fb = foil_bearing_speed(
             paper::ROLLER_RADIUS_M,
             Air::STANDARD.viscosity,
             t.alpha,
-            150.0 * te_min.max(paper::EXIT_TENSION_N_PER_M) / paper::EXIT_TENSION_N_PER_M,
+            150.0 * te_ref / paper::EXIT_TENSION_N_PER_M,
         );
         let mut prng = root.fork(4000 + k as u64);
         let n = d
@@ -316,8 +344,9 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             let speed = v_fb * f_lo * (f_hi / f_lo).powf(j as f64 / (n - 1) as f64);
             let frac = order[j] as f64 / (n - 1).max(1) as f64;
             let mut header = TractionHeader::paper(&t.web_id, "", speed);
-            header.web_width_m = width;
-            header.exit_tension = te_min.max(paper::EXIT_TENSION_N_PER_M);
+            let slit = j % slits.len();
+            header.web_width_m = slits[slit];
+            header.exit_tension = tensions[j % tensions.len()];
             header.date = format!("2026-02-{:02}T10:00:00", 1 + (j % 27));
             let mut effect_sim: Option<Simulator> = None;
             let mu0 = t.mu0;
@@ -325,7 +354,6 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             match d.effect {
                 Effect::None => {}
                 Effect::FrictionLoad { n: e } => {
-                    header.exit_tension = EXIT_TENSIONS[j % EXIT_TENSIONS.len()];
                     mu0_fn = Box::new(move |ta| mu0 * (ta / tref).powf(e - 1.0));
                 }
                 Effect::AirTemperature { span_c } => {
@@ -351,7 +379,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             header.test_id = format!("{}-{:02}-v{speed:.3}", t.web_id, j + 1);
             let te = header.exit_tension;
             let plain = tester_mu(&mut base_sim, speed, te, &|_| mu0);
-            let truth = match (effect_sim.as_mut(), extended_sim.as_mut()) {
+            let truth = match (effect_sim.as_mut(), extended_sims.get_mut(slit)) {
                 (Some(s), _) => tester_mu(s, speed, te, &*mu0_fn),
                 (None, Some(s)) => s
                     .solve_test_point(&TestPoint {

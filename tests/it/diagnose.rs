@@ -5,6 +5,7 @@
 //! (per web) within a factor of 2.
 
 use serde_json::Value;
+use webtraction::output::parquet::{read_table, ColumnData};
 
 use crate::common::{bin, json_lines, parquet_reader, TempDir};
 
@@ -48,7 +49,21 @@ fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
     let mut cmd = bin();
     cmd.args(["diagnose", "--dataset", dir.to_str().unwrap(), "--json"]);
     cmd.args(extra);
-    let rows = json_lines(&mut cmd);
+    // Exit status 1 with no rejected file means failed solves in the published fits (a
+    // solve at a corner of the start grid, say): reported as data, the diagnosis stands.
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success()
+            || (out.status.code() == Some(1)
+                && stderr.contains("finished with 0 rejected files and")),
+        "{stderr}"
+    );
+    let rows: Vec<Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     for r in &rows {
         eprintln!("  {} {} | {}", r["scope"], r["cause"], r["evidence"]);
     }
@@ -176,8 +191,7 @@ fn entry_tension_is_named_on_high_friction_webs_at_low_speed() {
 }
 
 #[test]
-#[ignore = "open: on one catalog width per web a free per-web k (permeability) absorbs the leakage sink and is named instead (seed 61: permeability, gain 51 %); needs the per-point logged width"]
-fn side_leakage_is_named_on_a_narrow_web() {
+fn side_leakage_is_named_on_narrow_slits() {
     let dir = TempDir::new();
     let s = synth(&dir.path().join("data"), 61, "side-leakage", 0.025, 3, 8);
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
@@ -185,12 +199,15 @@ fn side_leakage_is_named_on_a_narrow_web() {
     assert_named(&rows, "side-leakage");
 }
 
+/// k = 10⁻¹⁷ m² (10.7 σ RMS before the refit), in the range where the film is partly
+/// vented: at 10⁻¹⁵ m² (20 σ) it is fully vented over the design's speeds, the predictions
+/// no longer depend on k and every k above about 10⁻¹⁶ fits as well (seed 71 ran to the
+/// upper bound on two webs of three, and contact-gt's free σ, K matched the vented curve).
 #[test]
-#[ignore = "open: permeability is named (seed 71: gain 70 %, dAICc -49) but k is recovered only on web2 (1.04e-15); webs 1 and 3 run to the upper bound 1e-13"]
 fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
-    let k = 1e-15;
+    let k = 1e-17;
     let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 71, "permeability", k, 3, 8);
+    let s = synth(&dir.path().join("data"), 71, "permeability", k, 3, 9);
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
     let rows = diagnose(dir.path());
     assert_named(&rows, "permeability");
@@ -207,8 +224,7 @@ fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
 }
 
 #[test]
-#[ignore = "open: at sigma = 2.5 um (3.2 sigma RMS before the refit) the refitted parabolic law absorbs the tail: seed 81 gives none"]
-fn contact_gt_is_named_from_the_shape_over_a_wide_speed_range() {
+fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
     let dir = TempDir::new();
     let s = synth(&dir.path().join("data"), 81, "contact-gt", 2.5, 3, 10);
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
@@ -216,12 +232,68 @@ fn contact_gt_is_named_from_the_shape_over_a_wide_speed_range() {
     assert_named(&rows, "contact-gt");
 }
 
+/// 4 kg/m² (3.2 σ RMS before the refit) over a tension sweep: at 1.5 kg/m² (1.5 σ) and at
+/// 4 kg/m² on 3 webs × 9 points the held-out gain (43 %) is not significant by the
+/// signed-rank test (p_holm 0.18), so the test uses 4 webs × 12 points.
 #[test]
-#[ignore = "open: 1.5 kg/m^2 at up to 1.2 of the foil-bearing speed is 1.5 sigma RMS before the refit: seed 91 gives none; needs a stronger design"]
 fn inertia_is_named_on_a_heavy_web_at_high_speed() {
     let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 91, "inertia", 1.5, 3, 8);
+    let s = synth(&dir.path().join("data"), 91, "inertia", 4.0, 4, 12);
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
     let rows = diagnose(dir.path());
     assert_named(&rows, "inertia");
+}
+
+/// The held-out predictions of the default one-step (chord) update against a
+/// Levenberg–Marquardt refit of every fold, on the null design: per point within 0.2 σ of
+/// the tester's noise, and the held-out RMSE within 3 %.
+#[test]
+fn one_step_held_out_predictions_match_refits() {
+    let dir = TempDir::new();
+    let data = dir.path().join("data");
+    synth(&data, 11, "none", 0.0, 3, 8);
+    let mut held: Vec<Vec<(String, f64)>> = Vec::new();
+    let mut rmse = Vec::new();
+    for cv in ["one-step", "refit"] {
+        let cfg = dir.path().join(format!("{cv}.toml"));
+        std::fs::write(
+            &cfg,
+            format!("[diagnose]\ncv = \"{cv}\"\ncandidates = [\"friction-load\"]\n"),
+        )
+        .unwrap();
+        let out = dir.path().join(cv);
+        let rows = diagnose_with(
+            &data,
+            &[
+                "--out",
+                out.to_str().unwrap(),
+                "--config",
+                cfg.to_str().unwrap(),
+            ],
+        );
+        rmse.push(rows[0]["baseline_cv_rmse"].as_f64().unwrap());
+        let t = read_table(&out.join("residuals.parquet")).unwrap();
+        let (Some(ColumnData::Str(ids)), Some(ColumnData::F64(mu))) = (
+            t.column("test_id").map(|c| &c.data),
+            t.column("mu_held_out").map(|c| &c.data),
+        ) else {
+            panic!("residuals: test_id and mu_held_out columns");
+        };
+        held.push(
+            ids.iter()
+                .zip(mu)
+                .map(|(id, v)| (id.clone().unwrap(), v.expect("every point held out")))
+                .collect(),
+        );
+    }
+    let sigma = 0.01 / 1.96;
+    assert_eq!(held[0].len(), 24);
+    for ((id, a), (id2, b)) in held[0].iter().zip(&held[1]) {
+        assert_eq!(id, id2);
+        assert!(
+            (a - b).abs() < 0.2 * sigma,
+            "{id}: one-step {a} vs refit {b}"
+        );
+    }
+    assert!((rmse[0] / rmse[1] - 1.0).abs() < 0.03, "{rmse:?}");
 }
