@@ -18,7 +18,10 @@
 //! residual). When not even the first step lowers the other points' χ² below its value at
 //! θ̂, or an evaluation fails, that fold is refitted by Levenberg–Marquardt as with
 //! [`CvMethod::Refit`] (counted). A fold costs at most three evaluations instead of an LM
-//! run (`tests/it/diagnose.rs` compares the two).
+//! run (`tests/it/diagnose.rs` compares the two). A web whose folds keep fewer than three
+//! residual degrees of freedom (points − 1 − parameters) is always refitted: there the
+//! fold's fit is nearly an interpolation, far from the linearisation (on the paper's
+//! webs with 3–5 points the chord update halved web 6's held-out RMSE).
 
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -348,6 +351,9 @@ pub fn run_candidate(
 
 /// Chord steps of a held-out fold at most (each one evaluation).
 const CHORD_STEPS: usize = 3;
+/// Residual degrees of freedom a fold needs (points − 1 − parameters) for the chord
+/// update; webs with fewer are refitted by LM.
+const MIN_CHORD_DOF: usize = 3;
 
 /// One web's held-out predictions.
 struct HeldOut {
@@ -420,10 +426,13 @@ fn held_out(
     let np = specs.len();
     let mut h = HeldOut::none(n);
     let all: Vec<usize> = (0..n).collect();
-    let full = match (limits.cv, full) {
-        (CvMethod::Refit, _) => None,
-        (CvMethod::OneStep, Some(f)) => Some(f),
-        (CvMethod::OneStep, None) => {
+    // With fewer than MIN_CHORD_DOF residual degrees of freedom in a fold the refit is
+    // nearly an interpolation, far from the full fit's linearisation: refit those.
+    let chord = limits.cv == CvMethod::OneStep && n >= np + 1 + MIN_CHORD_DOF;
+    let full = match (chord, full) {
+        (false, _) => None,
+        (true, Some(f)) => Some(f),
+        (true, None) => {
             let r = fit_web(
                 c,
                 eng,
