@@ -6,7 +6,8 @@
 //!
 //! Run: `cargo run --release --example power -- [--seeds 20] [--scan-seeds 10]
 //! [--effects none,friction-load,humidity,air-temperature,entry-tension,side-leakage,
-//! permeability,contact-gt,inertia] [--no-scan]`.
+//! permeability,contact-gt,inertia] [--no-scan] [--up]` (`--up`: only the scan towards
+//! stronger effects, for those a full run found less than 9 in 10 at the test strength).
 
 use rayon::prelude::*;
 use webtraction::diagnose;
@@ -14,17 +15,69 @@ use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
 
-/// (effect, test strength, webs, points per web, strengths to scan, largest first).
-const EFFECTS: [(&str, f64, usize, usize, [f64; 4]); 9] = [
-    ("none", 0.0, 3, 8, [0.0; 4]),
-    ("friction-load", 0.7, 3, 9, [0.8, 0.85, 0.9, 0.95]),
-    ("humidity", 0.04, 3, 8, [0.03, 0.02, 0.015, 0.01]),
-    ("air-temperature", 60.0, 4, 12, [45.0, 30.0, 20.0, 10.0]),
-    ("entry-tension", 0.45, 3, 8, [0.4, 0.35, 0.3, 0.25]),
-    ("side-leakage", 0.025, 3, 8, [0.035, 0.05, 0.07, 0.1]),
-    ("permeability", 1e-17, 3, 9, [5e-18, 3e-18, 2e-18, 1e-18]),
-    ("contact-gt", 2.5, 3, 10, [2.0, 1.5, 1.0, 0.75]),
-    ("inertia", 4.0, 4, 12, [3.0, 2.0, 1.5, 1.0]),
+/// (effect, test strength, webs, points per web, weaker strengths to scan (strongest
+/// first), stronger strengths to scan when the test strength is found less than 9 in 10
+/// (weakest first)).
+type Row = (&'static str, f64, usize, usize, [f64; 4], [f64; 3]);
+const EFFECTS: [Row; 9] = [
+    ("none", 0.0, 3, 8, [0.0; 4], [0.0; 3]),
+    (
+        "friction-load",
+        0.7,
+        3,
+        9,
+        [0.8, 0.85, 0.9, 0.95],
+        [0.6, 0.5, 0.4],
+    ),
+    (
+        "humidity",
+        0.04,
+        3,
+        8,
+        [0.03, 0.02, 0.015, 0.01],
+        [0.06, 0.08, 0.1],
+    ),
+    (
+        "air-temperature",
+        60.0,
+        4,
+        12,
+        [45.0, 30.0, 20.0, 10.0],
+        [80.0, 100.0, 120.0],
+    ),
+    (
+        "entry-tension",
+        0.45,
+        3,
+        8,
+        [0.4, 0.35, 0.3, 0.25],
+        [0.5, 0.55, 0.6],
+    ),
+    (
+        "side-leakage",
+        0.025,
+        3,
+        8,
+        [0.035, 0.05, 0.07, 0.1],
+        [0.02, 0.015, 0.01],
+    ),
+    (
+        "permeability",
+        1e-17,
+        3,
+        9,
+        [5e-18, 3e-18, 2e-18, 1e-18],
+        [1.5e-17, 2e-17, 3e-17],
+    ),
+    (
+        "contact-gt",
+        2.5,
+        3,
+        10,
+        [2.0, 1.5, 1.0, 0.75],
+        [3.0, 3.5, 4.0],
+    ),
+    ("inertia", 4.0, 4, 12, [3.0, 2.0, 1.5, 1.0], [4.5, 5.0, 6.0]),
 ];
 
 /// Found: the cause (and parameter) the test of that effect requires.
@@ -88,13 +141,17 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(10);
     let scan = !args.iter().any(|a| a == "--no-scan");
+    // `--up`: only the stronger strengths (for effects whose test strength a full run
+    // found less than 9 in 10); no rates.
+    let up_only = args.iter().any(|a| a == "--up");
+    let seeds = if up_only { 0 } else { seeds };
     let wanted: Vec<String> = arg("--effects")
         .map(|v| v.split(',').map(str::to_string).collect())
         .unwrap_or_else(|| EFFECTS.iter().map(|e| e.0.to_string()).collect());
     let t0 = std::time::Instant::now();
     println!("| effect | test strength | effect RMS / σ (mean) | seeds | found | rate | causes named | smallest strength found ≥ 9/10 (RMS / σ) |");
     println!("|---|---|---|---|---|---|---|---|");
-    for (effect, strength, webs, points, ladder) in EFFECTS {
+    for (effect, strength, webs, points, ladder, up) in EFFECTS {
         if !wanted.iter().any(|w| w == effect) {
             continue;
         }
@@ -118,12 +175,32 @@ fn main() {
         );
         // The smallest strength found 9 in 10: the test strength when its own rate reaches
         // 90 %, then down the ladder while it holds.
-        let mut smallest = if hits as f64 >= 0.9 * seeds as f64 {
+        let reached = !up_only && hits as f64 >= 0.9 * seeds as f64;
+        let mut smallest = if reached {
             format!("{strength} ({:.1})", rms / seeds as f64)
         } else {
-            "not reached at the test strength".to_string()
+            format!("above {}", up[up.len() - 1])
         };
-        if scan && effect != "none" && hits as f64 >= 0.9 * seeds as f64 {
+        // Below 9 in 10 at the test strength: stronger, until 9 in 10 is reached.
+        if scan && effect != "none" && !reached {
+            for &st in &up {
+                let trials: Vec<_> = (1..=scan_seeds)
+                    .into_par_iter()
+                    .map(|seed| trial(effect, st, webs, points, 5000 + seed))
+                    .collect();
+                let h = trials.iter().filter(|t| t.0).count();
+                let r: f64 = trials.iter().map(|t| t.1.effect_rms_over_sigma).sum();
+                eprintln!(
+                    "  {effect} at {st}: {h}/{scan_seeds} (RMS/sigma {:.2})",
+                    r / scan_seeds as f64
+                );
+                if h as f64 >= 0.9 * scan_seeds as f64 {
+                    smallest = format!("{st} ({:.1})", r / scan_seeds as f64);
+                    break;
+                }
+            }
+        }
+        if scan && effect != "none" && reached {
             for &st in &ladder {
                 let mut h = 0;
                 let mut r = 0.0;
@@ -146,10 +223,17 @@ fn main() {
             }
         }
         let named: Vec<String> = causes.iter().map(|(c, n)| format!("{c} {n}")).collect();
+        let per = |x: f64| {
+            if seeds == 0 {
+                "–".to_string()
+            } else {
+                format!("{:.2}", x / seeds as f64)
+            }
+        };
         println!(
-            "| {effect} | {strength} | {:.2} | {seeds} | {hits} | {:.0} % | {} | {} |",
-            rms / seeds as f64,
-            100.0 * hits as f64 / seeds as f64,
+            "| {effect} | {strength} | {} | {seeds} | {hits} | {} % | {} | {} |",
+            per(rms),
+            per(100.0 * hits as f64),
             named.join(", "),
             if effect == "none" {
                 "–".to_string()

@@ -24,16 +24,18 @@ fn meta(kv: Vec<(String, String)>) -> Value {
     Value::Object(kv.into_iter().map(|(k, v)| (k, Value::String(v))).collect())
 }
 
-/// The one row of `def` built from `row`, as JSON object entries.
+/// The one row of `def` built from `row`, as JSON object entries. A row that the
+/// reader produced always builds (its nulls are the declared ones), so a failure here is
+/// a declaration bug and says so rather than printing an empty object.
 fn row_of<R>(def: TableDef<R>, row: R) -> Map<String, Value> {
-    def.build(&[row], &Provenance::default())
-        .ok()
-        .and_then(|t| t.json_rows().into_iter().next())
-        .and_then(|v| match v {
-            Value::Object(o) => Some(o),
-            _ => None,
-        })
-        .unwrap_or_default()
+    let name = def.name;
+    let t = def
+        .build(&[row], &Provenance::default())
+        .unwrap_or_else(|e| panic!("inspect: the `{name}` row does not build: {e}"));
+    match t.json_rows().into_iter().next() {
+        Some(Value::Object(o)) => o,
+        other => panic!("inspect: the `{name}` row is not one JSON object: {other:?}"),
+    }
 }
 
 /// The dataset role of `path` when it lies under a dataset root (a folder with

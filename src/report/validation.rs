@@ -675,5 +675,53 @@ fn diagnosis_markdown(t: &Table) -> String {
             text("evidence", k)
         ));
     }
+    s.push_str(&power_summary());
     s
+}
+
+/// docs/power.md, built into the binary: the measured power of the decision rule.
+const POWER_MD: &str = include_str!("../../docs/power.md");
+
+/// The results of the power study (the part of docs/power.md between its `results`
+/// markers), under a heading of its own.
+fn power_summary() -> String {
+    let (start, end) = ("<!-- results -->", "<!-- /results -->");
+    let body = POWER_MD
+        .find(start)
+        .and_then(|a| {
+            let from = a + start.len();
+            POWER_MD[from..]
+                .find(end)
+                .map(|b| &POWER_MD[from..from + b])
+        })
+        .unwrap_or("\n(docs/power.md has no results section)\n");
+    format!(
+        "\n### Power of the decision rule\n\nMeasured on designed datasets by `examples/power.rs` ([docs/power.md](power.md): designs, seeds, what counts as found):\n{body}"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_power_summary_is_docs_power_md_results() {
+        // The section is the measured table of docs/power.md: one row per effect of
+        // examples/power.rs, the null first.
+        let s = power_summary();
+        assert!(!s.contains("has no results section"), "{s}");
+        for effect in [
+            "| none |",
+            "| friction-load |",
+            "| humidity",
+            "| air-temperature |",
+            "| entry-tension |",
+            "| side-leakage |",
+            "| permeability |",
+            "| contact-gt |",
+            "| inertia |",
+        ] {
+            assert!(s.contains(effect), "no row {effect} in {s}");
+        }
+    }
 }
