@@ -294,7 +294,7 @@ pub enum SynthCommand {
         seed: u64,
         /// none, friction-load (strength = n), air-temperature (strength = span in C),
         /// humidity (strength = relative change of mu0 per 10 % RH), entry-tension
-        /// (strength = mu0), side-leakage (strength = web width in m), permeability
+        /// (strength = mu0), side-leakage (strength = narrowest slit width in m), permeability
         /// (strength = k in m^2), contact-gt (strength = sigma in um), inertia (strength =
         /// areal mass in kg/m^2).
         #[arg(long, default_value = "none")]
