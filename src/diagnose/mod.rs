@@ -176,15 +176,18 @@ fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, Diagnos
                 alpha_um: a,
                 beta_pa: b,
             })),
-            id @ ("entry-tension" | "side-leakage" | "inertia") => out.push(Box::new(Switched {
-                id: CATALOGUE
-                    .iter()
-                    .map(|c| c.0)
-                    .find(|c| *c == id)
-                    .expect("catalogue id"),
-                alpha_um: a,
-                beta_pa: b,
-            })),
+            "entry-tension" | "side-leakage" | "inertia" => {
+                let id = match name.as_str() {
+                    "entry-tension" => "entry-tension",
+                    "side-leakage" => "side-leakage",
+                    _ => "inertia",
+                };
+                out.push(Box::new(Switched {
+                    id,
+                    alpha_um: a,
+                    beta_pa: b,
+                }))
+            }
             "permeability" => out.push(Box::new(Permeability {
                 alpha_um: a,
                 beta_pa: b,
@@ -375,12 +378,13 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         let engines = match c.physics() {
             Physics::Standard => &mut standard,
             Physics::Tester => {
+                let k = tester.len();
                 tester.push(
                     data.iter()
                         .map(|w| WebEngine::new(w, Physics::Tester))
                         .collect(),
                 );
-                tester.last_mut().expect("just pushed")
+                &mut tester[k]
             }
         };
         let st: Vec<Vec<f64>> = engines

@@ -24,17 +24,23 @@ fn meta(kv: Vec<(String, String)>) -> Value {
     Value::Object(kv.into_iter().map(|(k, v)| (k, Value::String(v))).collect())
 }
 
-/// The one row of `def` built from `row`, as JSON object entries. A row that the
-/// reader produced always builds (its nulls are the declared ones), so a failure here is
-/// a declaration bug and says so rather than printing an empty object.
-fn row_of<R>(def: TableDef<R>, row: R) -> Map<String, Value> {
+/// The one row of `def` built from `row`, as JSON object entries; a row the table
+/// refuses (a value the declaration does not allow, say a NaN where no null is declared)
+/// is an error naming the file and the table.
+fn row_of<R>(def: TableDef<R>, row: R, path: &Path) -> Result<Map<String, Value>, IngestError> {
     let name = def.name;
+    let refused = |why: String| {
+        IngestError::new(
+            path,
+            ErrorKind::Implausible(format!("its `{name}` row cannot be written: {why}")),
+        )
+    };
     let t = def
         .build(&[row], &Provenance::default())
-        .unwrap_or_else(|e| panic!("inspect: the `{name}` row does not build: {e}"));
+        .map_err(|e| refused(e.to_string()))?;
     match t.json_rows().into_iter().next() {
-        Some(Value::Object(o)) => o,
-        other => panic!("inspect: the `{name}` row is not one JSON object: {other:?}"),
+        Some(Value::Object(o)) => Ok(o),
+        other => Err(refused(format!("not one JSON object: {other:?}"))),
     }
 }
 
@@ -130,7 +136,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                     dy: m.dy,
                     r,
                 };
-                o.extend(row_of(tables::roughness_samples(), row));
+                o.extend(row_of(tables::roughness_samples(), row, path)?);
             }
             None => {
                 o.insert("nx".into(), json!(m.nx));
@@ -184,7 +190,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
             if radius.is_nan() {
                 def.cols.retain(|c| c.name != "roller_radius_m");
             }
-            o.extend(row_of(def, row));
+            o.extend(row_of(def, row, path)?);
             o.insert(
                 "torque_check".into(),
                 json!(if radius.is_finite() {
@@ -207,7 +213,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
             let log = read_friction(path)?;
             o.insert("kind".into(), json!("friction-log/1"));
             match friction_strip(&log, path.display().to_string()) {
-                Some(strip) => o.extend(row_of(tables::friction_low_speed(), strip)),
+                Some(strip) => o.extend(row_of(tables::friction_low_speed(), strip, path)?),
                 None => {
                     o.insert("web_id".into(), json!(log.web_id));
                     o.insert("strip_id".into(), json!(log.strip_id));
