@@ -134,3 +134,58 @@ pub fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
         }
     }
 }
+
+/// One row of a `rejects` table (line 0: no line, null in the table).
+#[derive(Debug)]
+pub struct RejectRow {
+    pub file: String,
+    pub line: i64,
+    pub entry: Option<String>,
+    pub field: Option<String>,
+    pub reason: String,
+    pub severity: String,
+}
+
+/// Every row of a `rejects.parquet`, read with arrow.
+pub fn read_rejects(path: &std::path::Path) -> Vec<RejectRow> {
+    use arrow_array::{Array, Int64Array, StringArray};
+    let mut out = Vec::new();
+    for b in parquet_reader(path).build().unwrap() {
+        let b = b.unwrap();
+        let s = |n: &str| {
+            b.column_by_name(n)
+                .unwrap()
+                .as_any()
+                .downcast_ref::<StringArray>()
+                .unwrap()
+                .clone()
+        };
+        let line = b
+            .column_by_name("line")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<Int64Array>()
+            .unwrap()
+            .clone();
+        let (f, e, fl, r, sv) = (
+            s("file"),
+            s("entry"),
+            s("field"),
+            s("reason"),
+            s("severity"),
+        );
+        let opt = |a: &StringArray, i: usize| (!a.is_null(i)).then(|| a.value(i).to_string());
+        for i in 0..f.len() {
+            out.push(RejectRow {
+                file: f.value(i).to_string(),
+                // 0: no line (null in the table).
+                line: if line.is_null(i) { 0 } else { line.value(i) },
+                entry: opt(&e, i),
+                field: opt(&fl, i),
+                reason: r.value(i).to_string(),
+                severity: sv.value(i).to_string(),
+            });
+        }
+    }
+    out
+}

@@ -7,9 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use arrow_array::{Array, Int64Array, StringArray};
+use arrow_array::{Array, StringArray};
 
-use crate::common::{bin, copy_dir, parquet_reader, TempDir};
+use crate::common::{bin, copy_dir, parquet_reader, read_rejects, RejectRow as Row, TempDir};
 
 /// Rows of each table on the intact dataset.
 const TRACTION: usize = 35;
@@ -19,16 +19,6 @@ const COMPLIANCE: usize = 12;
 
 /// The dataset's traction logs: header keys on lines 1-14, columns on 15, data from 16.
 const T: &str = "traction/web1/web1-v0.25.csv";
-
-#[derive(Debug)]
-struct Row {
-    file: String,
-    line: i64,
-    entry: Option<String>,
-    field: Option<String>,
-    reason: String,
-    severity: String,
-}
 
 struct Run {
     code: Option<i32>,
@@ -55,48 +45,6 @@ fn rows(path: &Path) -> usize {
         .unwrap()
         .map(|b| b.unwrap().num_rows())
         .sum()
-}
-
-fn read_rejects(path: &Path) -> Vec<Row> {
-    let mut out = Vec::new();
-    for b in parquet_reader(path).build().unwrap() {
-        let b = b.unwrap();
-        let s = |n: &str| {
-            b.column_by_name(n)
-                .unwrap()
-                .as_any()
-                .downcast_ref::<StringArray>()
-                .unwrap()
-                .clone()
-        };
-        let line = b
-            .column_by_name("line")
-            .unwrap()
-            .as_any()
-            .downcast_ref::<Int64Array>()
-            .unwrap()
-            .clone();
-        let (f, e, fl, r, sv) = (
-            s("file"),
-            s("entry"),
-            s("field"),
-            s("reason"),
-            s("severity"),
-        );
-        let opt = |a: &StringArray, i: usize| (!a.is_null(i)).then(|| a.value(i).to_string());
-        for i in 0..f.len() {
-            out.push(Row {
-                file: f.value(i).to_string(),
-                // 0: no line (null in the table).
-                line: if line.is_null(i) { 0 } else { line.value(i) },
-                entry: opt(&e, i),
-                field: opt(&fl, i),
-                reason: r.value(i).to_string(),
-                severity: sv.value(i).to_string(),
-            });
-        }
-    }
-    out
 }
 
 fn ingest(tmp: &TempDir, ds: &Path, extra: &[&str]) -> Run {

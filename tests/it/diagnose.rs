@@ -38,11 +38,21 @@ fn synth(
     lines[0].clone()
 }
 
-/// Diagnose the dataset in `dir/data` into `dir/out`; the rows as JSON objects
-/// (dataset row first).
-fn diagnose(dir: &std::path::Path) -> Vec<Value> {
-    let out = dir.join("out");
-    diagnose_with(&dir.join("data"), &["--out", out.to_str().unwrap()])
+/// Write a designed dataset with `effect` hidden at `strength`, diagnose it, and return
+/// the rows as JSON objects (dataset row first).
+fn hidden(seed: u64, effect: &str, strength: f64, webs: usize, points: usize) -> Vec<Value> {
+    let dir = TempDir::new();
+    let s = synth(
+        &dir.path().join("data"),
+        seed,
+        effect,
+        strength,
+        webs,
+        points,
+    );
+    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
+    let out = dir.path().join("out");
+    diagnose_with(&dir.path().join("data"), &["--out", out.to_str().unwrap()])
 }
 
 fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
@@ -130,10 +140,7 @@ fn null_dataset_gives_none() {
 
 #[test]
 fn friction_load_is_named_with_its_exponent() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 21, "friction-load", 0.7, 3, 9);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(21, "friction-load", 0.7, 3, 9);
     assert_eq!(rows[0]["scope"], "dataset");
     assert_eq!(rows[0]["cause"], "friction-load", "{}", rows[0]["evidence"]);
     assert_eq!(rows[0]["parameter"], "n");
@@ -150,10 +157,7 @@ fn friction_load_is_named_with_its_exponent() {
 
 #[test]
 fn air_temperature_is_named() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 31, "air-temperature", 60.0, 4, 12);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(31, "air-temperature", 60.0, 4, 12);
     assert_eq!(
         rows[0]["cause"], "air-temperature",
         "{}",
@@ -164,10 +168,7 @@ fn air_temperature_is_named() {
 
 #[test]
 fn humidity_drift_is_unexplained_and_points_at_humidity() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 41, "humidity", 0.04, 3, 8);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(41, "humidity", 0.04, 3, 8);
     assert_eq!(rows[0]["cause"], "unexplained", "{}", rows[0]["evidence"]);
     assert_eq!(rows[0]["covariate"], "relative_humidity");
 }
@@ -182,20 +183,14 @@ fn assert_named(rows: &[Value], cause: &str) {
 
 #[test]
 fn entry_tension_is_named_on_high_friction_webs_at_low_speed() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 51, "entry-tension", 0.45, 3, 8);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(51, "entry-tension", 0.45, 3, 8);
     assert_named(&rows, "entry-tension");
     assert!(rows[0]["parameter"].is_null(), "no parameter of its own");
 }
 
 #[test]
 fn side_leakage_is_named_on_narrow_slits() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 61, "side-leakage", 0.025, 3, 8);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(61, "side-leakage", 0.025, 3, 8);
     assert_named(&rows, "side-leakage");
 }
 
@@ -206,10 +201,7 @@ fn side_leakage_is_named_on_narrow_slits() {
 #[test]
 fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
     let k = 1e-17;
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 71, "permeability", k, 3, 9);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(71, "permeability", k, 3, 9);
     assert_named(&rows, "permeability");
     for r in &rows[1..] {
         assert_eq!(r["cause"], "permeability", "{}", r["evidence"]);
@@ -225,10 +217,7 @@ fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
 
 #[test]
 fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 81, "contact-gt", 2.5, 3, 10);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(81, "contact-gt", 2.5, 3, 10);
     assert_named(&rows, "contact-gt");
 }
 
@@ -237,10 +226,7 @@ fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
 /// signed-rank test (p_holm 0.18), so the test uses 4 webs × 12 points.
 #[test]
 fn inertia_is_named_on_a_heavy_web_at_high_speed() {
-    let dir = TempDir::new();
-    let s = synth(&dir.path().join("data"), 91, "inertia", 4.0, 4, 12);
-    eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
-    let rows = diagnose(dir.path());
+    let rows = hidden(91, "inertia", 4.0, 4, 12);
     assert_named(&rows, "inertia");
 }
 

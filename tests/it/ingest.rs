@@ -216,30 +216,12 @@ fn a_batch_with_bad_files_processes_the_rest_and_lists_every_bad_one() {
     assert!(neg.2.contains("tension must be > 0"), "{neg:?}");
 }
 
+/// (file, severity, reason) of every reject.
 fn read_rejects(path: &Path) -> Vec<(String, String, String)> {
-    use arrow_array::{Array, StringArray};
-    let reader = crate::common::parquet_reader(path).build().unwrap();
-    let mut out = Vec::new();
-    for b in reader {
-        let b = b.unwrap();
-        let col = |n: &str| {
-            b.column_by_name(n)
-                .unwrap()
-                .as_any()
-                .downcast_ref::<StringArray>()
-                .unwrap()
-                .clone()
-        };
-        let (f, s, r) = (col("file"), col("severity"), col("reason"));
-        for i in 0..f.len() {
-            out.push((
-                f.value(i).to_string(),
-                s.value(i).to_string(),
-                r.value(i).to_string(),
-            ));
-        }
-    }
-    out
+    crate::common::read_rejects(path)
+        .into_iter()
+        .map(|r| (r.file, r.severity, r.reason))
+        .collect()
 }
 
 #[test]
