@@ -128,6 +128,22 @@ fn trial(
     (found(effect, strength, &d), s, d.rows[0].cause.clone())
 }
 
+/// One strength of a scan: (seeds found, mean effect RMS / σ) over seeds 5001….
+fn scan_step(effect: &str, st: f64, webs: usize, points: usize, seeds: u64) -> (usize, f64) {
+    let trials: Vec<_> = (1..=seeds)
+        .into_par_iter()
+        .map(|seed| trial(effect, st, webs, points, 5000 + seed))
+        .collect();
+    let h = trials.iter().filter(|t| t.0).count();
+    let r = trials
+        .iter()
+        .map(|t| t.1.effect_rms_over_sigma)
+        .sum::<f64>()
+        / seeds as f64;
+    eprintln!("  {effect} at {st}: {h}/{seeds} (RMS/sigma {r:.2})");
+    (h, r)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let arg = |k: &str| {
@@ -182,44 +198,18 @@ fn main() {
             format!("above {}", up[up.len() - 1])
         };
         // Below 9 in 10 at the test strength: stronger, until 9 in 10 is reached.
-        if scan && effect != "none" && !reached {
-            for &st in &up {
-                let trials: Vec<_> = (1..=scan_seeds)
-                    .into_par_iter()
-                    .map(|seed| trial(effect, st, webs, points, 5000 + seed))
-                    .collect();
-                let h = trials.iter().filter(|t| t.0).count();
-                let r: f64 = trials.iter().map(|t| t.1.effect_rms_over_sigma).sum();
-                eprintln!(
-                    "  {effect} at {st}: {h}/{scan_seeds} (RMS/sigma {:.2})",
-                    r / scan_seeds as f64
-                );
-                if h as f64 >= 0.9 * scan_seeds as f64 {
-                    smallest = format!("{st} ({:.1})", r / scan_seeds as f64);
+        if scan && effect != "none" {
+            // Towards stronger effects until 9 in 10 holds, or weaker while it does.
+            let steps: &[f64] = if reached { &ladder } else { &up };
+            for &st in steps {
+                let (h, r) = scan_step(effect, st, webs, points, scan_seeds);
+                let holds = h as f64 >= 0.9 * scan_seeds as f64;
+                if holds {
+                    smallest = format!("{st} ({r:.1})");
+                }
+                if holds != reached {
                     break;
                 }
-            }
-        }
-        if scan && effect != "none" && reached {
-            for &st in &ladder {
-                let mut h = 0;
-                let mut r = 0.0;
-                let trials: Vec<_> = (1..=scan_seeds)
-                    .into_par_iter()
-                    .map(|seed| trial(effect, st, webs, points, 5000 + seed))
-                    .collect();
-                for (ok, s, _) in trials {
-                    h += ok as usize;
-                    r += s.effect_rms_over_sigma;
-                }
-                eprintln!(
-                    "  {effect} at {st}: {h}/{scan_seeds} (RMS/sigma {:.2})",
-                    r / scan_seeds as f64
-                );
-                if (h as f64) < 0.9 * scan_seeds as f64 {
-                    break;
-                }
-                smallest = format!("{st} ({:.1})", r / scan_seeds as f64);
             }
         }
         let named: Vec<String> = causes.iter().map(|(c, n)| format!("{c} {n}")).collect();

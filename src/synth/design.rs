@@ -262,27 +262,28 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             _ => (0.12, 0.8),
         };
         // The extended case whose tester reading is the truth.
+        let switched = |ext: crate::physics::Extensions| {
+            let mut c = case(Air::STANDARD);
+            c.extensions = ext;
+            Some(c)
+        };
         let extended: Option<Case> = match d.effect {
-            Effect::EntryTension { .. } => {
-                let mut c = case(Air::STANDARD);
-                c.extensions.entry_tension = true;
-                Some(c)
-            }
-            Effect::SideLeakage { .. } => {
-                let mut c = case(Air::STANDARD);
-                c.extensions.side_leakage = true;
-                Some(c)
-            }
-            Effect::Permeability { k_m2 } => {
-                let mut c = case(Air::STANDARD);
-                c.extensions.permeability = Some(k_m2);
-                Some(c)
-            }
-            Effect::Inertia { .. } => {
-                let mut c = case(Air::STANDARD);
-                c.extensions.inertia = true;
-                Some(c)
-            }
+            Effect::EntryTension { .. } => switched(crate::physics::Extensions {
+                entry_tension: true,
+                ..Default::default()
+            }),
+            Effect::SideLeakage { .. } => switched(crate::physics::Extensions {
+                side_leakage: true,
+                ..Default::default()
+            }),
+            Effect::Permeability { k_m2 } => switched(crate::physics::Extensions {
+                permeability: Some(k_m2),
+                ..Default::default()
+            }),
+            Effect::Inertia { .. } => switched(crate::physics::Extensions {
+                inertia: true,
+                ..Default::default()
+            }),
             Effect::ContactGt { sigma_um } => {
                 use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
                 let law = Parabolic {
