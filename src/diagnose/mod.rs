@@ -389,6 +389,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         };
         let st: Vec<Vec<f64>> = engines
             .par_iter_mut()
+            .with_max_len(1)
             .zip(&base_starts)
             .map(|(eng, b)| select::best_start(c.as_ref(), eng, &c.web_starts(eng.web, b)))
             .collect();

@@ -179,6 +179,7 @@ pub fn fit_joint(
         let shared = &th[..ns];
         let parts: Vec<Option<Vec<f64>>> = engines
             .par_iter_mut()
+            .with_max_len(1)
             .enumerate()
             .map(|(w, eng)| {
                 let slot = webs.iter().position(|&x| x == w)?;
@@ -243,6 +244,7 @@ pub fn run_candidate(
     if ns == 0 {
         let results: Vec<LmResult> = engines
             .par_iter_mut()
+            .with_max_len(1)
             .zip(starts)
             .map(|(eng, st)| {
                 let all: Vec<usize> = (0..eng.web.points.len()).collect();
@@ -333,6 +335,7 @@ pub fn run_candidate(
         .collect();
     let cv: Vec<HeldOut> = engines
         .par_iter_mut()
+        .with_max_len(1)
         .zip(jobs)
         .map(|(eng, (shared, start, full))| match shared {
             None => HeldOut::none(eng.web.points.len()),

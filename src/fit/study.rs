@@ -334,6 +334,7 @@ fn run_columns(
     }
     let results: Vec<(usize, Vec<Evaluation>)> = paths
         .par_iter()
+        .with_max_len(1)
         .map(|(w, path)| (*w, super::evaluate_path(&problems[*w], path)))
         .collect();
     for (w, evs) in results {
@@ -520,6 +521,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         .collect();
     let refined: Vec<(usize, Option<Optimum>, usize, Vec<Evaluation>)> = refine_jobs
         .par_iter()
+        .with_max_len(1)
         .map(|&(k, w, start)| {
             let p = &problems[w];
             let mu0 = fits[k].mu0;
@@ -577,6 +579,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         .collect();
     let profiles: Vec<(usize, u8, Vec<ProfilePoint>, usize, usize)> = profile_jobs
         .par_iter()
+        .with_max_len(1)
         .filter_map(|&(k, w, which)| {
             let best = fits[k].refined.or(fits[k].second)?;
             let p = &problems[w];
@@ -808,6 +811,7 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
     };
     let rows: Vec<(Vec<Prediction>, Option<f64>)> = jobs
         .par_iter()
+        .with_max_len(1)
         .map(|&(w, model, alpha, beta, src, mu0)| {
             let mut case = problems[w].case.clone();
             case.contact = Parabolic { alpha, beta }.into();

@@ -124,6 +124,7 @@ pub fn web_profiles(m: &Measurements, study: &Study, cfg: &StudyConfig) -> WebPr
         .collect();
     let per_web: Vec<WebProfiles> = jobs
         .into_par_iter()
+        .with_max_len(1)
         .map(|(web_id, mut case, best, mu0, te, speeds)| {
             let contact = Parabolic {
                 alpha: best.alpha,

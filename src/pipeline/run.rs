@@ -374,6 +374,7 @@ fn compute(
         let bar = progress.stage("fit", Some(webs.len() as u64), "webs");
         let parts: Vec<Study> = webs
             .par_iter()
+            .with_max_len(1)
             .map(|w| {
                 let s = crate::fit::study::run(&web_view(&m, w, rollers), &cfg);
                 bar.inc();
