@@ -15,6 +15,9 @@ pub const COARSE_POINTS: usize = 5;
 /// Brent's method stops when the bracket about the minimum is about 4× this fraction of
 /// the bracket the coarse scan gave (the resolution nine golden-section steps reached).
 pub const BRENT_TOLERANCE: f64 = 0.003;
+/// Distance inside a bound, in Brent tolerances, of the probe that decides whether a
+/// minimum found on the bound is one (Brent's own final resolution is about 2 of them).
+pub const BOUND_PROBE: f64 = 2.0;
 /// Most evaluations after the coarse scan (as many as nine golden-section steps took).
 pub const BRENT_EVALUATIONS: usize = 11;
 
@@ -79,11 +82,29 @@ pub fn minimise_1d(
                 .total_cmp(&cand[b].1.unwrap_or(f64::MAX))
         })?;
     let value = |c: &(f64, Option<f64>)| (c.0, c.1.unwrap_or(f64::MAX));
-    let below = value(&cand[k.saturating_sub(1)]);
-    let above = value(&cand[(k + 1).min(cand.len() - 1)]);
-    let best = value(&cand[k]);
+    let mut below = value(&cand[k.saturating_sub(1)]);
+    let mut above = value(&cand[(k + 1).min(cand.len() - 1)]);
+    let mut best = value(&cand[k]);
     let tol = BRENT_TOLERANCE * (above.0 - below.0).abs();
     let mut h = |u: f64| g(from(u).clamp(lo, hi)).unwrap_or(f64::MAX);
+    // Best candidate on a bound: a probe just inside tells whether g rises from there
+    // (the bound is the minimum; Brent would spend all its evaluations closing in on
+    // it) or falls (the minimum is inside: Brent from the probe).
+    let last = cand.len() - 1;
+    if (k == 0 || k == last) && last > 0 {
+        let inward = if k == 0 { 1.0 } else { -1.0 };
+        let u = best.0 + inward * BOUND_PROBE * tol;
+        let probe = (u, h(u));
+        if probe.1 >= best.1 {
+            return Some((from(best.0).clamp(lo, hi), best.1));
+        }
+        if k == 0 {
+            below = best;
+        } else {
+            above = best;
+        }
+        best = probe;
+    }
     let (u, v) = brent(&mut h, below, above, best, tol, BRENT_EVALUATIONS);
     Some((from(u).clamp(lo, hi), v))
 }
