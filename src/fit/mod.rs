@@ -77,7 +77,7 @@ fn contact(alpha: f64, beta: f64) -> Parabolic {
 pub const FIT_STEP_TOLERANCE: f64 = 5e-5;
 
 /// Converged states kept per point as warm starts (most recent last).
-pub const WARM_STATES: usize = 8;
+pub const WARM_STATES: usize = 24;
 
 /// Solves a web's points for successive contact laws, each point warm-started from its
 /// own earlier solutions: a secant along the parameter that changed, else the solution
@@ -200,45 +200,117 @@ impl<'a> Evaluator<'a> {
 }
 
 /// Warm start for (α, β) from a point's earlier solutions (most recent last): a secant
-/// extrapolation through the last two along the parameter that changed (β down a grid
-/// column), else the solution at the nearest (α, β) in (ln α, ln β), the most recent on
-/// ties.
+/// through two earlier solutions on a coordinate line through (α, β) (the same α, as down
+/// a grid column or in a profile's inner minimisation, or the same β, as from one
+/// profile point's coarse scan to the next): the one nearest to (α, β) on that line and
+/// the next nearest, extrapolating at most 1.5 of their spacing or interpolating between
+/// them; the line whose nearest solution is nearer wins, in (ln α, ln β). Without such a
+/// pair, or when the nearest solution anywhere is nearer still, the solution at the
+/// nearest (α, β) (the most recent on ties).
 fn secant_seed(prev: &[(f64, f64, Continuation)], alpha: f64, beta: f64) -> Option<Continuation> {
-    let (a1, b1, s1) = prev.last()?;
-    if let [.., (a0, b0, s0), _] = prev {
-        let t = if *a0 == *a1 && *a1 == alpha && b1 != b0 {
-            Some((beta - b1) / (b1 - b0))
-        } else if *b0 == *b1 && *b1 == beta && a1 != a0 {
-            Some((alpha - a1) / (a1 - a0))
-        } else {
-            None
-        };
-        if let Some(t) = t.filter(|t| (0.0..=1.5).contains(t)) {
-            let mut seed = s1.clone();
-            for (x, (x1, x0)) in seed.x.iter_mut().zip(s1.x.iter().zip(&s0.x)) {
-                *x = x1 + t * (x1 - x0);
-            }
-            // Extrapolate the quiescent state alongside, so the solver shifts the seed by
-            // the true change of w_q and the coupled part u follows the secant.
-            if let (Some(q1), Some(q0)) = (&s1.quiescent, &s0.quiescent) {
-                seed.quiescent = Some(q1.iter().zip(q0).map(|(a, b)| a + t * (a - b)).collect());
-            }
-            // Pressures (odd entries) must stay positive.
-            if seed.x.iter().skip(1).step_by(2).any(|&p| p <= 0.0) {
-                seed.x.clone_from(&s1.x);
-                seed.quiescent.clone_from(&s1.quiescent);
-            }
-            return Some(seed);
-        }
+    if prev.is_empty() {
+        return None;
     }
     let distance = |a: f64, b: f64| (a / alpha).ln().powi(2) + (b / beta).ln().powi(2);
-    let mut best = prev.len() - 1;
+    let mut nearest = prev.len() - 1;
     for (k, (a, b, _)) in prev.iter().enumerate() {
-        if distance(*a, *b) < distance(prev[best].0, prev[best].1) {
-            best = k;
+        if distance(*a, *b) < distance(prev[nearest].0, prev[nearest].1) {
+            nearest = k;
         }
     }
-    Some(prev[best].2.clone())
+    // (distance of s1, indices and Lagrange weights of two or three solutions on the line).
+    let mut line: Option<(f64, Vec<(usize, f64)>)> = None;
+    for along_beta in [true, false] {
+        let coord = |k: usize| if along_beta { prev[k].1 } else { prev[k].0 };
+        let on: Vec<usize> = (0..prev.len())
+            .filter(|&k| {
+                if along_beta {
+                    prev[k].0 == alpha
+                } else {
+                    prev[k].1 == beta
+                }
+            })
+            .collect();
+        let c = if along_beta { beta } else { alpha };
+        let gap = |k: usize| (coord(k) / c).ln().abs();
+        // Nearest on the line (the most recent on ties), then the nearest other value.
+        let Some(&k1) = on.iter().rev().min_by(|&&x, &&y| gap(x).total_cmp(&gap(y))) else {
+            continue;
+        };
+        let Some(&k0) = on
+            .iter()
+            .rev()
+            .filter(|&&k| coord(k) != coord(k1))
+            .min_by(|&&x, &&y| gap(x).total_cmp(&gap(y)))
+        else {
+            continue;
+        };
+        let t = (c - coord(k1)) / (coord(k1) - coord(k0));
+        if !(-1.0..=1.5).contains(&t) {
+            continue;
+        }
+        let (c1, c0) = (coord(k1), coord(k0));
+        // A third value beyond k0 on the same side makes it quadratic when the target
+        // lies within the span of the three or just outside it.
+        let km = on
+            .iter()
+            .rev()
+            .filter(|&&k| coord(k) != c1 && coord(k) != c0)
+            .filter(|&&k| (coord(k) - c0).signum() == (c0 - c1).signum())
+            .min_by(|&&x, &&y| gap(x).total_cmp(&gap(y)));
+        let weights = match km {
+            Some(&km) => {
+                let cm = coord(km);
+                let l = |a: f64, b: f64, e: f64| (c - b) * (c - e) / ((a - b) * (a - e));
+                vec![
+                    (k1, l(c1, c0, cm)),
+                    (k0, l(c0, c1, cm)),
+                    (km, l(cm, c1, c0)),
+                ]
+            }
+            _ => vec![(k1, 1.0 + t), (k0, -t)],
+        };
+        let d = distance(prev[k1].0, prev[k1].1);
+        if line.as_ref().is_none_or(|l| d < l.0) {
+            line = Some((d, weights));
+        }
+    }
+    let Some((d1, weights)) = line else {
+        return Some(prev[nearest].2.clone());
+    };
+    if distance(prev[nearest].0, prev[nearest].1) < d1 {
+        return Some(prev[nearest].2.clone());
+    }
+    let s1 = &prev[weights[0].0].2;
+    let mut seed = s1.clone();
+    let combine = |get: &dyn Fn(&Continuation) -> Option<&Vec<f64>>| -> Option<Vec<f64>> {
+        let parts: Option<Vec<(&Vec<f64>, f64)>> = weights
+            .iter()
+            .map(|&(k, w)| get(&prev[k].2).map(|v| (v, w)))
+            .collect();
+        let parts = parts?;
+        let mut out = vec![0.0; parts[0].0.len()];
+        for (v, w) in parts {
+            for (o, x) in out.iter_mut().zip(v) {
+                *o += w * x;
+            }
+        }
+        Some(out)
+    };
+    if let Some(x) = combine(&|s| Some(&s.x)) {
+        seed.x = x;
+    }
+    // Extrapolate the quiescent state alongside, so the solver shifts the seed by the true
+    // change of w_q and the coupled part u follows the secant.
+    if let Some(q) = combine(&|s| s.quiescent.as_ref()) {
+        seed.quiescent = Some(q);
+    }
+    // Pressures (odd entries) must stay positive.
+    if seed.x.iter().skip(1).step_by(2).any(|&p| p <= 0.0) {
+        seed.x.clone_from(&s1.x);
+        seed.quiescent.clone_from(&s1.quiescent);
+    }
+    Some(seed)
 }
 
 /// The work unit: every point of `problem` for one α and each β in order.
