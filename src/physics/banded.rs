@@ -67,6 +67,10 @@ pub struct BandMatrix {
     backup: Vec<f64>,
     /// Largest |entry| of each row before factorisation (pivot-size check).
     row_scale: Vec<f64>,
+    /// Every row's scale was set by the assembly since its entries were last written
+    /// ([`BandMatrix::set_band_row_scaled`], [`BandMatrix::set_row_scale`] and
+    /// [`BandMatrix::mark_row_scales_set`]): the factorisation need not compute them.
+    row_scales_set: bool,
     /// Declared symmetric: factor by LDLᵀ.
     symmetric: bool,
     /// Skip the structure-aware attempt (benchmarks and tests of the fallback).
@@ -95,6 +99,7 @@ impl BandMatrix {
             data: vec![0.0; ld * n],
             backup: Vec::new(),
             row_scale: vec![0.0; n],
+            row_scales_set: false,
             symmetric: false,
             force_pivoting: false,
             kind: FactorKind::Pivoted,
@@ -140,6 +145,7 @@ impl BandMatrix {
     pub fn clear(&mut self) {
         self.data.iter_mut().for_each(|v| *v = 0.0);
         self.factored = false;
+        self.row_scales_set = false;
     }
 
     #[inline]
@@ -159,6 +165,7 @@ impl BandMatrix {
         debug_assert!(self.in_band(i, j), "({i},{j}) outside band");
         let k = self.idx(i, j);
         self.data[k] = v;
+        self.row_scales_set = false;
     }
 
     /// Row `row` of a (KL, KU) band matrix at once: `v[k]` is A(row, row − KL + k). The
@@ -177,6 +184,52 @@ impl BandMatrix {
                 *self.data.get_unchecked_mut(base + k * step) = *v.get_unchecked(k);
             }
         }
+        self.row_scales_set = false;
+    }
+
+    /// [`BandMatrix::set_band_row`], also setting the row's scale max |v| (as the
+    /// factorisation would compute it from the stored row).
+    #[inline]
+    pub fn set_band_row_scaled<const KL: usize, const KU: usize>(&mut self, row: usize, v: &[f64]) {
+        debug_assert!(self.kl == KL && self.ku == KU && row >= KL && row + KU < self.n);
+        let step = self.ld - 1;
+        let base = (row - KL) * step + KL + KU + row;
+        let last = base + (KL + KU) * step;
+        assert!(last < self.data.len() && v.len() > KL + KU && row < self.row_scale.len());
+        let mut scale = 0.0f64;
+        for k in 0..KL + KU + 1 {
+            // SAFETY: base + k·step ≤ last < data.len() (asserted), k ≤ KL + KU < v.len().
+            unsafe {
+                let a = *v.get_unchecked(k);
+                *self.data.get_unchecked_mut(base + k * step) = a;
+                let a = a.abs();
+                if a > scale {
+                    scale = a;
+                }
+            }
+        }
+        self.row_scale[row] = scale;
+    }
+
+    /// (The row scales the assembly set, if it marked them, and those computed from the
+    /// stored matrix.)
+    #[cfg(test)]
+    pub(crate) fn row_scales_assembled_and_computed(&mut self) -> (Option<Vec<f64>>, Vec<f64>) {
+        let assembled = self.row_scales_set.then(|| self.row_scale.clone());
+        self.compute_row_scale();
+        (assembled, self.row_scale.clone())
+    }
+
+    /// The scale (largest |entry|) of a row the assembly wrote entry by entry.
+    #[inline]
+    pub fn set_row_scale(&mut self, row: usize, scale: f64) {
+        self.row_scale[row] = scale;
+    }
+
+    /// The assembly has set every row's scale after writing it: the next factorisation
+    /// uses them instead of scanning the matrix. Any later write clears this.
+    pub fn mark_row_scales_set(&mut self) {
+        self.row_scales_set = true;
     }
 
     /// A(i, j) += v. Panics (a programming error) outside the declared band.
@@ -185,6 +238,7 @@ impl BandMatrix {
         debug_assert!(self.in_band(i, j), "({i},{j}) outside band");
         let k = self.idx(i, j);
         self.data[k] += v;
+        self.row_scales_set = false;
     }
 
     /// A(i, j), zero outside the band. Valid before factorisation.
@@ -231,30 +285,33 @@ impl BandMatrix {
                 for j in 0..self.n {
                     self.row_scale[j] = self.data[j * self.ld + kv].abs();
                 }
-            } else {
+            } else if !self.row_scales_set {
                 self.compute_row_scale();
             }
-            let ok = if self.symmetric && self.kl == self.ku {
-                factor_ldlt(self.n, self.kl, self.ld, &mut self.data, &self.row_scale)
+            self.row_scales_set = false;
+            // Some(k): factored, 1/U(j, j) already stored for the columns j < k.
+            let (n, scale, inv) = (self.n, &self.row_scale, &mut self.inv_diag);
+            let done = if self.symmetric && self.kl == self.ku {
+                match self.kl {
+                    2 => factor_ldlt_k::<2, 3>(n, &mut self.data, scale, inv),
+                    _ => factor_ldlt(n, self.kl, self.ld, &mut self.data, scale).then_some(0),
+                }
             } else {
                 match (self.kl, self.ku) {
-                    (4, 4) => factor_unpivoted::<4, 4>(self.n, &mut self.data, &self.row_scale),
-                    (2, 2) => factor_unpivoted::<2, 2>(self.n, &mut self.data, &self.row_scale),
-                    _ => factor_unpivoted_general(
-                        self.n,
-                        self.kl,
-                        self.ku,
-                        &mut self.data,
-                        &self.row_scale,
-                    ),
+                    (4, 4) => factor_unpivoted_window::<4, 5>(n, &mut self.data, scale, inv),
+                    (2, 2) => factor_unpivoted_window::<2, 3>(n, &mut self.data, scale, inv),
+                    _ => factor_unpivoted_general(n, self.kl, self.ku, &mut self.data, scale)
+                        .then_some(0),
                 }
             };
-            if ok {
+            if let Some(done) = done {
                 let kv = self.kl + self.ku;
                 let ld = self.ld;
-                for j in 0..self.n {
+                for j in done..self.n {
                     self.inv_diag[j] = 1.0 / self.data[j * ld + kv];
-                    self.pivots[j] = j;
+                }
+                for (j, p) in self.pivots.iter_mut().enumerate() {
+                    *p = j;
                 }
                 self.u_width = self.ku;
                 self.kind = if self.symmetric && self.kl == self.ku {
@@ -388,7 +445,17 @@ impl BandMatrix {
     pub fn solve_in_place(&self, b: &mut [f64]) {
         debug_assert!(self.factored, "solve before factor");
         if self.kind == FactorKind::Ldlt {
-            return solve_ldlt(self.n, self.kl, self.ld, &self.data, &self.inv_diag, b);
+            return match self.kl {
+                2 => solve_ldlt_k::<2>(self.n, &self.data, &self.inv_diag, b),
+                _ => solve_ldlt(self.n, self.kl, self.ld, &self.data, &self.inv_diag, b),
+            };
+        }
+        if self.kind == FactorKind::Unpivoted {
+            match (self.kl, self.ku) {
+                (4, 4) => return solve_unpivoted::<4, 4>(self.n, &self.data, &self.inv_diag, b),
+                (2, 2) => return solve_unpivoted::<2, 2>(self.n, &self.data, &self.inv_diag, b),
+                _ => {}
+            }
         }
         match (self.kl, self.ku) {
             (4, 4) if self.u_width <= 4 => {
@@ -410,8 +477,11 @@ fn pivot_ok(p: f64, row_scale: f64) -> bool {
     p.is_finite() && p.abs() > PIVOT_TOLERANCE * row_scale && p != 0.0
 }
 
-/// LU without row interchanges, bandwidths known at compile time. Returns false (the
-/// matrix partly overwritten) when a pivot fails [`pivot_ok`].
+/// LU without row interchanges, bandwidths known at compile time, column by column.
+/// Returns false (the matrix partly overwritten) when a pivot fails [`pivot_ok`]. The
+/// solver factors by [`factor_unpivoted_window`]; this column form is the reference it is
+/// tested against.
+#[cfg(test)]
 fn factor_unpivoted<const KL: usize, const KU: usize>(
     n: usize,
     data: &mut [f64],
@@ -448,6 +518,87 @@ fn factor_unpivoted<const KL: usize, const KU: usize>(
         }
     }
     factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
+}
+
+/// `factor_unpivoted` (the column form) for KL = KU = K (W = K + 1) with the active (K + 1) × (K + 1)
+/// block held in local variables: at column j it holds A(j..=j+K, j..=j+K) with every
+/// update so far; the pivot row and the multipliers are stored as they are final, the
+/// block shifts by one, and the new row and column come from memory, where no update has
+/// touched them yet. The operations and their order are those of `factor_unpivoted`
+/// (the same factors to the last bit, unit test), but no value is stored and read back
+/// within the serial chain (in the column form, stores of one width read back at another
+/// stalled the store-to-load forwarding).
+fn factor_unpivoted_window<const K: usize, const W: usize>(
+    n: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+    inv_diag: &mut [f64],
+) -> Option<usize> {
+    assert_eq!(W, K + 1);
+    let ld = 3 * K + 1;
+    let kv = 2 * K;
+    if n <= 2 * K + 1 {
+        return factor_unpivoted_general(n, K, K, data, row_scale).then_some(0);
+    }
+    assert!(data.len() >= n * ld && row_scale.len() >= n && inv_diag.len() >= n);
+    let at = |i: usize, j: usize| j * ld + kv + i - j;
+    let body = n - K;
+    let mut win = [[0.0f64; W]; W];
+    for (r, row) in win.iter_mut().enumerate() {
+        for (c, v) in row.iter_mut().enumerate() {
+            *v = data[at(r, c)];
+        }
+    }
+    for j in 0..body {
+        let piv = win[0][0];
+        if !pivot_ok(piv, row_scale[j]) {
+            return None;
+        }
+        let inv = 1.0 / piv;
+        inv_diag[j] = inv;
+        let mut l = [0.0f64; K];
+        for r in 0..K {
+            l[r] = win[r + 1][0] * inv;
+        }
+        // SAFETY: j + K < n for j < body, so every (i, c) below has i, c < n and
+        // at(i, c) < n·ld (asserted); |i − c| ≤ K keeps it inside the band.
+        unsafe {
+            for c in 0..W {
+                *data.get_unchecked_mut(at(j, j + c)) = win[0][c];
+            }
+            for r in 0..K {
+                *data.get_unchecked_mut(at(j + 1 + r, j)) = l[r];
+            }
+        }
+        let mut next = [[0.0f64; W]; W];
+        for r in 0..K {
+            for c in 0..K {
+                next[r][c] = win[r + 1][c + 1] - l[r] * win[0][c + 1];
+            }
+        }
+        if j + 1 < body {
+            // Row j + 1 + K and column j + 1 + K enter the block untouched.
+            unsafe {
+                for c in 0..W {
+                    next[K][c] = *data.get_unchecked(at(j + 1 + K, j + 1 + c));
+                }
+                for r in 0..K {
+                    next[r][K] = *data.get_unchecked(at(j + 1 + r, j + 1 + K));
+                }
+            }
+        } else {
+            // The last K rows and columns go back for the tail.
+            unsafe {
+                for r in 0..K {
+                    for c in 0..K {
+                        *data.get_unchecked_mut(at(j + 1 + r, j + 1 + c)) = next[r][c];
+                    }
+                }
+            }
+        }
+        win = next;
+    }
+    factor_unpivoted_tail(body, n, K, K, data, row_scale).then_some(body)
 }
 
 fn factor_unpivoted_general(
@@ -499,8 +650,20 @@ fn factor_unpivoted_tail(
 /// column j holds d_j on the diagonal and l_{j+r, j} below. Returns false when a pivot
 /// is not positive or is tiny against its row's scale.
 fn factor_ldlt(n: usize, k: usize, ld: usize, data: &mut [f64], row_scale: &[f64]) -> bool {
+    factor_ldlt_tail(0, n, k, ld, data, row_scale)
+}
+
+/// Columns `from..n` of [`factor_ldlt`].
+fn factor_ldlt_tail(
+    from: usize,
+    n: usize,
+    k: usize,
+    ld: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+) -> bool {
     let kv = 2 * k; // kl + ku
-    for j in 0..n {
+    for j in from..n {
         let col = j * ld + kv;
         let d = data[col];
         if d.is_nan() || d <= PIVOT_TOLERANCE * row_scale[j] || !d.is_finite() {
@@ -521,6 +684,139 @@ fn factor_ldlt(n: usize, k: usize, ld: usize, data: &mut [f64], row_scale: &[f64
         }
     }
     true
+}
+
+/// [`factor_ldlt`] with the half-bandwidth known at compile time (the quiescent system's
+/// K = 2, W = K + 1), the active lower (K + 1) × (K + 1) block held in local variables:
+/// the same operations in the same order (the same factors to the last bit, unit test).
+fn factor_ldlt_k<const K: usize, const W: usize>(
+    n: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+    inv_diag: &mut [f64],
+) -> Option<usize> {
+    assert_eq!(W, K + 1);
+    let ld = 3 * K + 1;
+    let kv = 2 * K;
+    if n <= 2 * K + 1 {
+        return factor_ldlt(n, K, ld, data, row_scale).then_some(0);
+    }
+    assert!(data.len() >= n * ld && row_scale.len() >= n && inv_diag.len() >= n);
+    let at = |i: usize, j: usize| j * ld + kv + i - j; // i ≥ j: the lower band
+    let body = n - K;
+    // win[r][c] = A(j + r, j + c) for c ≤ r, with every update so far (as in
+    // `factor_unpivoted_window`: nothing of the serial chain goes through memory).
+    let mut win = [[0.0f64; W]; W];
+    for r in 0..W {
+        for c in 0..=r {
+            win[r][c] = data[at(r, c)];
+        }
+    }
+    for j in 0..body {
+        let d = win[0][0];
+        if d.is_nan() || d <= PIVOT_TOLERANCE * row_scale[j] || !d.is_finite() {
+            return None;
+        }
+        let inv = 1.0 / d;
+        inv_diag[j] = inv;
+        let mut a = [0.0f64; K];
+        for (c, a) in a.iter_mut().enumerate() {
+            *a = win[c + 1][0];
+        }
+        let l = a.map(|a| a * inv);
+        // SAFETY: j + K < n for j < body, so every (i, c) below has c ≤ i < n and
+        // at(i, c) < n·ld (asserted), inside the band.
+        unsafe {
+            *data.get_unchecked_mut(at(j, j)) = d;
+            for (r, l) in l.iter().enumerate() {
+                *data.get_unchecked_mut(at(j + 1 + r, j)) = *l;
+            }
+        }
+        let mut next = [[0.0f64; W]; W];
+        for c in 1..=K {
+            for r in c..=K {
+                next[r - 1][c - 1] = win[r][c] - l[r - 1] * a[c - 1];
+            }
+        }
+        if j + 1 < body {
+            // Row j + 1 + K enters the block untouched.
+            unsafe {
+                for c in 0..W {
+                    next[K][c] = *data.get_unchecked(at(j + 1 + K, j + 1 + c));
+                }
+            }
+        } else {
+            unsafe {
+                for r in 0..K {
+                    for c in 0..=r {
+                        *data.get_unchecked_mut(at(j + 1 + r, j + 1 + c)) = next[r][c];
+                    }
+                }
+            }
+        }
+        win = next;
+    }
+    factor_ldlt_tail(body, n, K, ld, data, row_scale).then_some(body)
+}
+
+/// [`solve_ldlt`] with the half-bandwidth known at compile time, row by row with the
+/// newest value carried in a register (as [`solve_unpivoted`]); every product is
+/// subtracted in the order [`solve_ldlt`] applies it, so the result is the same to the
+/// last bit.
+fn solve_ldlt_k<const K: usize>(n: usize, data: &[f64], inv_diag: &[f64], b: &mut [f64]) {
+    let ld = 3 * K + 1;
+    let kv = 2 * K;
+    if n <= K {
+        return solve_ldlt(n, K, ld, data, inv_diag, b);
+    }
+    assert!(data.len() >= n * ld && inv_diag.len() >= n && b.len() >= n);
+    // L y = b: y_i = b_i − Σ_(r = K..1) L(i, i − r) y_(i−r), L(i, i − r) in column i − r.
+    for i in 1..K {
+        let mut s = b[i];
+        for r in (1..=i).rev() {
+            s -= data[(i - r) * ld + kv + r] * b[i - r];
+        }
+        b[i] = s;
+    }
+    let mut last = b[K - 1];
+    for i in K..n {
+        // SAFETY: K ≤ i < n, so (i − r)·ld + kv + r < n·ld for 1 ≤ r ≤ K.
+        unsafe {
+            let mut s = *b.get_unchecked(i);
+            for r in (2..=K).rev() {
+                s -= *data.get_unchecked((i - r) * ld + kv + r) * *b.get_unchecked(i - r);
+            }
+            s -= *data.get_unchecked((i - 1) * ld + kv + 1) * last;
+            *b.get_unchecked_mut(i) = s;
+            last = s;
+        }
+    }
+    for j in 0..n {
+        b[j] *= inv_diag[j];
+    }
+    // Lᵀ x = z: x_j = z_j − Σ_(r = 1..K) L(j + r, j) x_(j+r), in column j.
+    let body = n - K;
+    for j in (body..n).rev() {
+        let col = j * ld + kv;
+        let mut s = b[j];
+        for r in 1..=K.min(n - 1 - j) {
+            s -= data[col + r] * b[j + r];
+        }
+        b[j] = s;
+    }
+    let mut next = b[body];
+    for j in (0..body).rev() {
+        let col = j * ld + kv;
+        // SAFETY: j + K < n, so col + K < n·ld and j + r < n.
+        unsafe {
+            let mut s = *b.get_unchecked(j) - *data.get_unchecked(col + 1) * next;
+            for r in 2..=K {
+                s -= *data.get_unchecked(col + r) * *b.get_unchecked(j + r);
+            }
+            *b.get_unchecked_mut(j) = s;
+            next = s;
+        }
+    }
 }
 
 /// Solve with the LDLᵀ factors: L y = b, D z = y, Lᵀ x = z.
@@ -776,6 +1072,75 @@ fn solve_band<const KL: usize, const KU: usize, const UW: usize>(
     }
 }
 
+/// Solve with the factors of [`factor_unpivoted_window`] (no interchanges, U of width KU), row
+/// by row: y_i = b_i − Σ L(i, i−r) y_(i−r), then x_i = (y_i − Σ U(i, i+r) x_(i+r))/u_ii,
+/// the newest value carried in a register. The products are subtracted in the
+/// order the column-oriented [`solve_band`] applies them (farthest first), so the result
+/// is the same to the last bit, but the serial chain from one row to the next is one
+/// multiply-subtract (and the scaling by 1/u_ii) instead of a store and a reload.
+fn solve_unpivoted<const KL: usize, const KU: usize>(
+    n: usize,
+    data: &[f64],
+    inv_diag: &[f64],
+    b: &mut [f64],
+) {
+    let ld = 2 * KL + KU + 1;
+    let kv = KL + KU;
+    assert!(data.len() >= n * ld && inv_diag.len() >= n && b.len() >= n);
+    // L(i, i − r) is in column i − r at offset kv + r; U(i, i + r) in column i + r at
+    // offset kv − r.
+    let head = KL.min(n);
+    for i in 0..head {
+        let mut s = b[i];
+        for r in (1..=i).rev() {
+            s -= data[(i - r) * ld + kv + r] * b[i - r];
+        }
+        b[i] = s;
+    }
+    if n > KL {
+        // y_(i−1) is carried in a register: only the last product waits for it.
+        let mut last = b[KL - 1];
+        for i in KL..n {
+            // SAFETY: KL ≤ i < n, so (i − r)·ld + kv + r < n·ld for 1 ≤ r ≤ KL, and i < n
+            // (asserted lengths).
+            unsafe {
+                let mut s = *b.get_unchecked(i);
+                for r in (2..=KL).rev() {
+                    s -= *data.get_unchecked((i - r) * ld + kv + r) * *b.get_unchecked(i - r);
+                }
+                s -= *data.get_unchecked((i - 1) * ld + kv + 1) * last;
+                *b.get_unchecked_mut(i) = s;
+                last = s;
+            }
+        }
+    }
+    let tail = n.saturating_sub(KU);
+    for i in (tail..n).rev() {
+        let mut s = b[i];
+        for r in (1..n - i).rev() {
+            s -= data[(i + r) * ld + kv - r] * b[i + r];
+        }
+        b[i] = s * inv_diag[i];
+    }
+    if n > KU {
+        // x_(i+1) is carried in a register.
+        let mut next = b[tail];
+        for i in (0..tail).rev() {
+            // SAFETY: i + KU < n, so (i + r)·ld + kv − r < n·ld for 1 ≤ r ≤ KU.
+            unsafe {
+                let mut s = *b.get_unchecked(i);
+                for r in (2..=KU).rev() {
+                    s -= *data.get_unchecked((i + r) * ld + kv - r) * *b.get_unchecked(i + r);
+                }
+                s -= *data.get_unchecked((i + 1) * ld + kv - 1) * next;
+                let x = s * *inv_diag.get_unchecked(i);
+                *b.get_unchecked_mut(i) = x;
+                next = x;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -846,6 +1211,155 @@ mod tests {
             .map(|(u, v)| (u - v).abs())
             .fold(0.0, f64::max);
         assert!(err < 1e-12, "max error {err}");
+    }
+
+    #[test]
+    fn row_oriented_unpivoted_solve_is_the_column_solve_to_the_last_bit() {
+        // Diagonally dominant: factored without interchanges. Every size from below the
+        // band width up, both compiled band shapes; the residual checked at every size.
+        for (kl, n_max) in [(4usize, 30usize), (2, 14)] {
+            for n in 1..=n_max {
+                let mut a = BandMatrix::zeros(n, kl, kl);
+                let mut s = 5u64 + n as u64;
+                for i in 0..n {
+                    for j in i.saturating_sub(kl)..=(i + kl).min(n - 1) {
+                        a.add(i, j, if i == j { 9.0 } else { lcg(&mut s) });
+                    }
+                }
+                let b0: Vec<f64> = (0..n).map(|_| lcg(&mut s)).collect();
+                let mut f = a.clone();
+                f.factor().unwrap();
+                assert_eq!(f.kind, FactorKind::Unpivoted);
+                let (mut rows, mut cols) = (b0.clone(), b0.clone());
+                f.solve_in_place(&mut rows);
+                match kl {
+                    4 => solve_band::<4, 4, 4>(n, &f.data, &f.pivots, &f.inv_diag, &mut cols),
+                    _ => solve_band::<2, 2, 2>(n, &f.data, &f.pivots, &f.inv_diag, &mut cols),
+                }
+                // (solve_band hands matrices up to 3·kl + 1 rows to the general loop,
+                // which subtracts in another order.)
+                if n > 3 * kl + 1 {
+                    assert_eq!(rows, cols, "kl = {kl}, n = {n}");
+                }
+                // And it solves the system.
+                let mut back = vec![0.0; n];
+                a.mul_vec(&rows, &mut back);
+                let err = back
+                    .iter()
+                    .zip(&b0)
+                    .map(|(u, v)| (u - v).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-13, "kl = {kl}, n = {n}: residual {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn windowed_unpivoted_factors_are_the_column_factors_to_the_last_bit() {
+        for (k, n_max) in [(4usize, 30usize), (2, 14)] {
+            for n in 1..=n_max {
+                let mut a = BandMatrix::zeros(n, k, k);
+                let mut s = 17u64 + n as u64;
+                for i in 0..n {
+                    for j in i.saturating_sub(k)..=(i + k).min(n - 1) {
+                        a.add(i, j, if i == j { 9.0 } else { lcg(&mut s) });
+                    }
+                }
+                a.compute_row_scale();
+                let (mut window, mut column) = (a.data.clone(), a.data.clone());
+                let mut inv = vec![f64::NAN; n];
+                let (done, ok_c) = match k {
+                    4 => (
+                        factor_unpivoted_window::<4, 5>(n, &mut window, &a.row_scale, &mut inv),
+                        factor_unpivoted::<4, 4>(n, &mut column, &a.row_scale),
+                    ),
+                    _ => (
+                        factor_unpivoted_window::<2, 3>(n, &mut window, &a.row_scale, &mut inv),
+                        factor_unpivoted::<2, 2>(n, &mut column, &a.row_scale),
+                    ),
+                };
+                let done = done.expect("factored");
+                assert!(ok_c, "k = {k}, n = {n}");
+                assert_eq!(window, column, "k = {k}, n = {n}");
+                // The reciprocal pivots it stored are those of the factors.
+                for (j, v) in inv.iter().enumerate().take(done) {
+                    assert_eq!(
+                        *v,
+                        1.0 / column[j * (3 * k + 1) + 2 * k],
+                        "k = {k}, j = {j}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ldlt_solves_symmetric_positive_definite_systems_of_every_size() {
+        // A = BᵀB + I with B banded: symmetric positive definite of half-bandwidth k. The
+        // unrolled K = 2 path (the quiescent system), its tail and the general loop for
+        // k = 3 all reproduce x to roundoff, and report an LDLᵀ factorisation; the
+        // unrolled solve gives the general loop's result to the last bit.
+        for (n, k) in [
+            (2, 2),
+            (3, 2),
+            (4, 2),
+            (5, 2),
+            (6, 2),
+            (7, 2),
+            (8, 2),
+            (57, 2),
+            (40, 3),
+        ] {
+            let mut a = BandMatrix::zeros_symmetric(n, k);
+            let mut s = 11u64;
+            let bands: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..=k).map(|_| lcg(&mut s)).collect())
+                .collect();
+            // B(i, i + d) = bands[i][d]; (BᵀB)(i, j) = Σ_m B(m, i) B(m, j).
+            for i in 0..n {
+                for j in i.saturating_sub(k)..=(i + k).min(n - 1) {
+                    let mut v = if i == j { 1.0 } else { 0.0 };
+                    for m in i.max(j).saturating_sub(k)..=i.min(j) {
+                        v += bands[m][i - m] * bands[m][j - m];
+                    }
+                    a.add(i, j, v);
+                }
+            }
+            let x_true: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).cos()).collect();
+            let mut b = vec![0.0; n];
+            a.mul_vec(&x_true, &mut b);
+            let mut f = a.clone();
+            f.factor().unwrap();
+            assert_eq!(f.kind, FactorKind::Ldlt, "n = {n}, k = {k}");
+            if k == 2 {
+                let mut loop_form = a.clone();
+                loop_form.row_scale = (0..n).map(|j| a.get(j, j).abs()).collect();
+                assert!(factor_ldlt(
+                    n,
+                    k,
+                    3 * k + 1,
+                    &mut loop_form.data,
+                    &loop_form.row_scale
+                ));
+                assert_eq!(
+                    loop_form.data, f.data,
+                    "n = {n}: the unrolled factors are the loop's"
+                );
+            }
+            let mut general = b.clone();
+            solve_ldlt(n, k, 3 * k + 1, &f.data, &f.inv_diag, &mut general);
+            f.solve_in_place(&mut b);
+            assert_eq!(
+                b, general,
+                "n = {n}, k = {k}: the unrolled solve is the loop's"
+            );
+            let err = b
+                .iter()
+                .zip(&x_true)
+                .map(|(u, v)| (u - v).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-12, "n = {n}, k = {k}: max error {err}");
+        }
     }
 
     #[test]

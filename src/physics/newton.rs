@@ -168,17 +168,29 @@ impl NewtonWorkspace {
 
 /// Max-norm; NaN when any entry is NaN (`f64::max` would skip it and hide a broken
 /// residual).
+/// Four running maxima (`if a > m` is one `maxpd` lane; a NaN never wins it and is
+/// flagged apart): the maximum is exact in any order, and the loop is not one chain of
+/// dependent compares.
 fn max_norm(v: &[f64]) -> f64 {
-    let (mut m, mut nan) = (0.0f64, false);
-    for a in v {
+    let (mut m, mut nan) = ([0.0f64; 4], false);
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            let a = c[k].abs();
+            m[k] = if a > m[k] { a } else { m[k] };
+            nan |= a.is_nan();
+        }
+    }
+    for (k, a) in rest.iter().enumerate() {
         let a = a.abs();
-        m = m.max(a);
+        m[k] = if a > m[k] { a } else { m[k] };
         nan |= a.is_nan();
     }
     if nan {
         f64::NAN
     } else {
-        m
+        m[0].max(m[1]).max(m[2].max(m[3]))
     }
 }
 
@@ -353,6 +365,20 @@ mod tests {
     fn max_norm_sees_nan() {
         assert!(max_norm(&[1.0, f64::NAN, 2.0]).is_nan());
         assert_eq!(max_norm(&[1.0, -3.0, 2.0]), 3.0);
+        assert_eq!(max_norm(&[]), 0.0);
+        // The largest entry, or a NaN, at every position of every length (in the
+        // four-wide body and in the remainder).
+        for n in 1..12 {
+            for k in 0..n {
+                let mut v: Vec<f64> = (0..n).map(|i| 0.5 + 0.01 * i as f64).collect();
+                v[k] = -7.0;
+                assert_eq!(max_norm(&v), 7.0, "n = {n}, k = {k}");
+                v[k] = f64::NAN;
+                assert!(max_norm(&v).is_nan(), "n = {n}, k = {k}");
+                v[k] = f64::INFINITY;
+                assert_eq!(max_norm(&v), f64::INFINITY, "n = {n}, k = {k}");
+            }
+        }
     }
 
     #[test]

@@ -303,19 +303,33 @@ pub struct System<'a> {
     pub pc_ref: &'a [f64],
 }
 
-/// Write one row of a (4, 4)-band matrix: `v[k]` is the entry of column row − 4 + k.
-#[inline]
+/// Write one row of a (4, 4)-band matrix and its scale (largest |entry|): `v[k]` is the
+/// entry of column row − 4 + k.
+#[inline(always)]
 fn write_row(jac: &mut BandMatrix, row: usize, v: &[f64; 9]) {
     let n = jac.order();
     if row >= 4 && row + 4 < n {
-        jac.set_band_row::<4, 4>(row, v);
+        jac.set_band_row_scaled::<4, 4>(row, v);
         return;
     }
+    write_edge_row(jac, row, v);
+}
+
+/// [`write_row`] for the first and last four rows, whose band leaves the matrix.
+#[inline(never)]
+fn write_edge_row(jac: &mut BandMatrix, row: usize, v: &[f64; 9]) {
+    let n = jac.order();
     let lo = row.saturating_sub(4);
     let hi = (row + 4).min(n - 1);
+    let mut scale = 0.0f64;
     for c in lo..=hi {
-        jac.set(row, c, v[c + 4 - row]);
+        let a = v[c + 4 - row];
+        jac.set(row, c, a);
+        if a.abs() > scale {
+            scale = a.abs();
+        }
     }
+    jac.set_row_scale(row, scale);
 }
 
 impl BandedSystem for System<'_> {
@@ -328,7 +342,7 @@ impl BandedSystem for System<'_> {
     }
 
     fn admissible(&self, x: &[f64]) -> bool {
-        x.iter().skip(1).step_by(2).all(|&p| p > 0.0)
+        x.chunks_exact(2).all(|c| c[1] > 0.0)
     }
 
     fn writes_full_rows(&self) -> bool {
@@ -360,8 +374,10 @@ impl BandedSystem for System<'_> {
         let (vol, shell_k, rs) = (&c.vol_weight[..n], &c.shell[..n], &c.reynolds_scale[..n]);
         let (leak, perm, bend) = (&c.leak[..n], &c.perm[..n], &c.bend_stencil[..n]);
         let contact_law = c.contact;
-        // One pass along the grid with the node quantities of i − 1, i, i + 1 and the face
-        // flux of i − ½ carried over: no scratch arrays, every Jacobian row written once.
+        // Three passes: the node quantities, then the face fluxes, each a loop of
+        // independent iterations (so that the long dependency chains of a face flux, a
+        // division and the Bernoulli polynomial, overlap from one face to the next), then
+        // the rows, every Jacobian row written once.
         let node = |i: usize| -> Node {
             let w = x[w_index(i)];
             let hm = w + delta[i] * inv_h0; // mechanical clearance (µm)
@@ -399,13 +415,16 @@ impl BandedSystem for System<'_> {
                 write_row(j, p_index(i), &e);
             }
         }
-        let mut prev = node(0);
-        let mut cur = node(1);
-        let mut fl = face(0, &prev, &cur);
+        let nodes: Vec<Node> = (0..n).map(node).collect();
+        let faces: Vec<[f64; 5]> = nodes
+            .windows(2)
+            .enumerate()
+            .map(|(f, ab)| face(f, &ab[0], &ab[1]))
+            .collect();
         let mut u_m2 = 0.0; // u at i − 2 (the support node before i = 1... is w = 0)
         for i in 1..n - 1 {
-            let next = node(i + 1);
-            let fr = face(i, &cur, &next);
+            let (prev, cur, next) = (&nodes[i - 1], &nodes[i], &nodes[i + 1]);
+            let (fl, fr) = (&faces[i - 1], &faces[i]);
             // --- Web row (force per control volume).
             let v = vol[i];
             let bs = &bend[i];
@@ -466,9 +485,10 @@ impl BandedSystem for System<'_> {
                 write_row(j, p_index(i), &rey);
             }
             u_m2 = prev.u;
-            prev = cur;
-            cur = next;
-            fl = fr;
+        }
+        if let Some(j) = jac {
+            // Every row was written by `write_row`, which set its scale.
+            j.mark_row_scales_set();
         }
     }
 }
@@ -750,6 +770,13 @@ mod jacobian_tests {
                 })
                 .collect();
             check_jacobian(&sys, &x, "coupled");
+            // The row scales the assembly sets are those the factorisation would compute
+            // from the stored matrix.
+            let mut jac = BandMatrix::zeros(2 * n, 4, 4);
+            let mut r = vec![0.0; 2 * n];
+            sys.assemble(&x, &mut r, Some(&mut jac));
+            let (assembled, computed) = jac.row_scales_assembled_and_computed();
+            assert_eq!(assembled, Some(computed));
             let q = QuiescentSystem {
                 grid: &grid,
                 coef: &coef,
