@@ -416,6 +416,8 @@ impl BandMatrix {
 
     /// In-place LU factorisation with partial (row) pivoting, as LAPACK `gbtf2`.
     fn factor_pivoted(&mut self) -> Result<(), BandedError> {
+        // The factors overwrite the matrix: its row scales no longer describe it.
+        self.row_scales_set = false;
         // Fill-in rows must start at zero.
         let ld = self.ld;
         for j in 0..self.n {
@@ -520,8 +522,8 @@ fn factor_unpivoted<const KL: usize, const KU: usize>(
     factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
 }
 
-/// `factor_unpivoted` (the column form) for KL = KU = K (W = K + 1) with the active (K + 1) × (K + 1)
-/// block held in local variables: at column j it holds A(j..=j+K, j..=j+K) with every
+/// `factor_unpivoted` (the column form) for KL = KU = K (W = K + 1) with the active
+/// (K + 1) × (K + 1) block held in local variables: at column j it holds A(j..=j+K, j..=j+K) with every
 /// update so far; the pivot row and the multipliers are stored as they are final, the
 /// block shifts by one, and the new row and column come from memory, where no update has
 /// touched them yet. The operations and their order are those of `factor_unpivoted`
@@ -770,27 +772,8 @@ fn solve_ldlt_k<const K: usize>(n: usize, data: &[f64], inv_diag: &[f64], b: &mu
         return solve_ldlt(n, K, ld, data, inv_diag, b);
     }
     assert!(data.len() >= n * ld && inv_diag.len() >= n && b.len() >= n);
-    // L y = b: y_i = b_i − Σ_(r = K..1) L(i, i − r) y_(i−r), L(i, i − r) in column i − r.
-    for i in 1..K {
-        let mut s = b[i];
-        for r in (1..=i).rev() {
-            s -= data[(i - r) * ld + kv + r] * b[i - r];
-        }
-        b[i] = s;
-    }
-    let mut last = b[K - 1];
-    for i in K..n {
-        // SAFETY: K ≤ i < n, so (i − r)·ld + kv + r < n·ld for 1 ≤ r ≤ K.
-        unsafe {
-            let mut s = *b.get_unchecked(i);
-            for r in (2..=K).rev() {
-                s -= *data.get_unchecked((i - r) * ld + kv + r) * *b.get_unchecked(i - r);
-            }
-            s -= *data.get_unchecked((i - 1) * ld + kv + 1) * last;
-            *b.get_unchecked_mut(i) = s;
-            last = s;
-        }
-    }
+    // L y = b (L as the unit lower factor of a (K, K) band matrix: the same storage).
+    forward_unit_lower::<K, K>(n, data, b);
     for j in 0..n {
         b[j] *= inv_diag[j];
     }
@@ -1072,23 +1055,14 @@ fn solve_band<const KL: usize, const KU: usize, const UW: usize>(
     }
 }
 
-/// Solve with the factors of [`factor_unpivoted_window`] (no interchanges, U of width KU), row
-/// by row: y_i = b_i − Σ L(i, i−r) y_(i−r), then x_i = (y_i − Σ U(i, i+r) x_(i+r))/u_ii,
-/// the newest value carried in a register. The products are subtracted in the
-/// order the column-oriented [`solve_band`] applies them (farthest first), so the result
-/// is the same to the last bit, but the serial chain from one row to the next is one
-/// multiply-subtract (and the scaling by 1/u_ii) instead of a store and a reload.
-fn solve_unpivoted<const KL: usize, const KU: usize>(
-    n: usize,
-    data: &[f64],
-    inv_diag: &[f64],
-    b: &mut [f64],
-) {
+/// L y = b in place for the unit lower factor of a (KL, KU) band matrix (L(i, i − r) in
+/// column i − r at offset KL + KU + r), row by row with y_(i−1) carried in a register and
+/// the products subtracted farthest first, as the column-oriented loop applies them.
+/// Shared by the unpivoted LU and the LDLᵀ solves (for LDLᵀ, KL = KU = K).
+fn forward_unit_lower<const KL: usize, const KU: usize>(n: usize, data: &[f64], b: &mut [f64]) {
     let ld = 2 * KL + KU + 1;
     let kv = KL + KU;
-    assert!(data.len() >= n * ld && inv_diag.len() >= n && b.len() >= n);
-    // L(i, i − r) is in column i − r at offset kv + r; U(i, i + r) in column i + r at
-    // offset kv − r.
+    assert!(data.len() >= n * ld && b.len() >= n);
     let head = KL.min(n);
     for i in 0..head {
         let mut s = b[i];
@@ -1114,6 +1088,25 @@ fn solve_unpivoted<const KL: usize, const KU: usize>(
             }
         }
     }
+}
+
+/// Solve with the factors of [`factor_unpivoted_window`] (no interchanges, U of width KU), row
+/// by row: y_i = b_i − Σ L(i, i−r) y_(i−r), then x_i = (y_i − Σ U(i, i+r) x_(i+r))/u_ii,
+/// the newest value carried in a register. The products are subtracted in the
+/// order the column-oriented [`solve_band`] applies them (farthest first), so the result
+/// is the same to the last bit, but the serial chain from one row to the next is one
+/// multiply-subtract (and the scaling by 1/u_ii) instead of a store and a reload.
+fn solve_unpivoted<const KL: usize, const KU: usize>(
+    n: usize,
+    data: &[f64],
+    inv_diag: &[f64],
+    b: &mut [f64],
+) {
+    let ld = 2 * KL + KU + 1;
+    let kv = KL + KU;
+    assert!(data.len() >= n * ld && inv_diag.len() >= n && b.len() >= n);
+    // U(i, i + r) is in column i + r at offset kv − r.
+    forward_unit_lower::<KL, KU>(n, data, b);
     let tail = n.saturating_sub(KU);
     for i in (tail..n).rev() {
         let mut s = b[i];
@@ -1153,6 +1146,24 @@ mod tests {
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
     }
 
+    /// A (k, k) band matrix with `diag` on the diagonal and entries in ±0.5 elsewhere.
+    fn dominant(n: usize, k: usize, diag: f64, seed: &mut u64) -> BandMatrix {
+        let mut a = BandMatrix::zeros(n, k, k);
+        for i in 0..n {
+            for j in i.saturating_sub(k)..=(i + k).min(n - 1) {
+                a.add(i, j, if i == j { diag } else { lcg(seed) });
+            }
+        }
+        a
+    }
+
+    fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max)
+    }
+
     #[test]
     fn solves_random_banded_system_needing_pivots() {
         for (n, kl, ku) in [(60, 4, 4), (61, 2, 2), (40, 3, 1), (5, 4, 4)] {
@@ -1180,24 +1191,14 @@ mod tests {
         let mut lu = a.clone();
         lu.factor().unwrap();
         lu.solve_in_place(&mut b);
-        let err = b
-            .iter()
-            .zip(&x_true)
-            .map(|(u, v)| (u - v).abs())
-            .fold(0.0, f64::max);
+        let err = max_abs_diff(&b, &x_true);
         assert!(err < 1e-9, "max error {err}");
     }
 
     #[test]
     fn diagonally_dominant_system_keeps_the_narrow_u_band() {
-        let (n, kl, ku) = (50, 4, 4);
-        let mut a = BandMatrix::zeros(n, kl, ku);
-        let mut s = 3u64;
-        for i in 0..n {
-            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
-                a.add(i, j, if i == j { 20.0 } else { lcg(&mut s) });
-            }
-        }
+        let (n, ku) = (50, 4);
+        let a = dominant(n, ku, 20.0, &mut 3u64);
         let x_true: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
         let mut b = vec![0.0; n];
         a.mul_vec(&x_true, &mut b);
@@ -1205,11 +1206,7 @@ mod tests {
         lu.factor().unwrap();
         assert_eq!(lu.u_width, ku, "no interchange expected");
         lu.solve_in_place(&mut b);
-        let err = b
-            .iter()
-            .zip(&x_true)
-            .map(|(u, v)| (u - v).abs())
-            .fold(0.0, f64::max);
+        let err = max_abs_diff(&b, &x_true);
         assert!(err < 1e-12, "max error {err}");
     }
 
@@ -1219,13 +1216,8 @@ mod tests {
         // band width up, both compiled band shapes; the residual checked at every size.
         for (kl, n_max) in [(4usize, 30usize), (2, 14)] {
             for n in 1..=n_max {
-                let mut a = BandMatrix::zeros(n, kl, kl);
                 let mut s = 5u64 + n as u64;
-                for i in 0..n {
-                    for j in i.saturating_sub(kl)..=(i + kl).min(n - 1) {
-                        a.add(i, j, if i == j { 9.0 } else { lcg(&mut s) });
-                    }
-                }
+                let a = dominant(n, kl, 9.0, &mut s);
                 let b0: Vec<f64> = (0..n).map(|_| lcg(&mut s)).collect();
                 let mut f = a.clone();
                 f.factor().unwrap();
@@ -1244,11 +1236,7 @@ mod tests {
                 // And it solves the system.
                 let mut back = vec![0.0; n];
                 a.mul_vec(&rows, &mut back);
-                let err = back
-                    .iter()
-                    .zip(&b0)
-                    .map(|(u, v)| (u - v).abs())
-                    .fold(0.0, f64::max);
+                let err = max_abs_diff(&back, &b0);
                 assert!(err < 1e-13, "kl = {kl}, n = {n}: residual {err}");
             }
         }
@@ -1258,13 +1246,7 @@ mod tests {
     fn windowed_unpivoted_factors_are_the_column_factors_to_the_last_bit() {
         for (k, n_max) in [(4usize, 30usize), (2, 14)] {
             for n in 1..=n_max {
-                let mut a = BandMatrix::zeros(n, k, k);
-                let mut s = 17u64 + n as u64;
-                for i in 0..n {
-                    for j in i.saturating_sub(k)..=(i + k).min(n - 1) {
-                        a.add(i, j, if i == j { 9.0 } else { lcg(&mut s) });
-                    }
-                }
+                let mut a = dominant(n, k, 9.0, &mut (17u64 + n as u64));
                 a.compute_row_scale();
                 let (mut window, mut column) = (a.data.clone(), a.data.clone());
                 let mut inv = vec![f64::NAN; n];
@@ -1353,11 +1335,7 @@ mod tests {
                 b, general,
                 "n = {n}, k = {k}: the unrolled solve is the loop's"
             );
-            let err = b
-                .iter()
-                .zip(&x_true)
-                .map(|(u, v)| (u - v).abs())
-                .fold(0.0, f64::max);
+            let err = max_abs_diff(&b, &x_true);
             assert!(err < 1e-12, "n = {n}, k = {k}: max error {err}");
         }
     }
