@@ -164,6 +164,13 @@ pub struct Diagnosis {
 
 fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, DiagnoseError> {
     let (a, b) = (cfg.fit.alpha_um, cfg.fit.beta_pa);
+    let switched = |id: &'static str| -> Box<dyn Candidate> {
+        Box::new(Switched {
+            id,
+            alpha_um: a,
+            beta_pa: b,
+        })
+    };
     let mut out: Vec<Box<dyn Candidate>> = Vec::new();
     for name in &cfg.diagnose.candidates {
         match name.as_str() {
@@ -176,18 +183,9 @@ fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, Diagnos
                 alpha_um: a,
                 beta_pa: b,
             })),
-            "entry-tension" | "side-leakage" | "inertia" => {
-                let id = match name.as_str() {
-                    "entry-tension" => "entry-tension",
-                    "side-leakage" => "side-leakage",
-                    _ => "inertia",
-                };
-                out.push(Box::new(Switched {
-                    id,
-                    alpha_um: a,
-                    beta_pa: b,
-                }))
-            }
+            "entry-tension" => out.push(switched("entry-tension")),
+            "side-leakage" => out.push(switched("side-leakage")),
+            "inertia" => out.push(switched("inertia")),
             "permeability" => out.push(Box::new(Permeability {
                 alpha_um: a,
                 beta_pa: b,

@@ -240,7 +240,7 @@ pub fn run_candidate(
         reported_from: c.reported_web_params(),
     };
     // Full fit.
-    let mut full_results: Vec<Option<LmResult>> = vec![None; nw];
+    let mut full: Vec<Option<LmResult>> = vec![None; nw];
     if ns == 0 {
         let results: Vec<LmResult> = engines
             .par_iter_mut()
@@ -257,7 +257,7 @@ pub fn run_candidate(
             if r.termination != Termination::FailedStart {
                 fit.web_cov[w] = r.covariance();
                 fit.theta[w] = Some(r.theta.clone());
-                full_results[w] = Some(r);
+                full[w] = Some(r);
             }
         }
     } else {
@@ -316,7 +316,6 @@ pub fn run_candidate(
     // Leave one point out per web. With no shared parameter the one-step update starts
     // from the full fit; otherwise the web is first refitted on all its points with the
     // shared parameters estimated without it.
-    let mut full = full_results;
     // (shared parameters for the web's folds, its start, its full fit).
     type Job = (Option<Vec<f64>>, Vec<f64>, Option<LmResult>);
     let jobs: Vec<Job> = (0..nw)
@@ -396,18 +395,13 @@ pub fn one_step(
     if free.is_empty() {
         return Some(out);
     }
-    let q = free.len();
-    let mut a = DMatrix::<f64>::zeros(q, q);
-    let mut g = nalgebra::DVector::<f64>::zeros(q);
-    for i in (0..jac.nrows()).filter(|&i| i != drop) {
-        for (x, &kx) in free.iter().enumerate() {
-            g[x] += jac[(i, kx)] * r[i];
-            for (y, &ky) in free.iter().enumerate() {
-                a[(x, y)] += jac[(i, kx)] * jac[(i, ky)];
-            }
-        }
-    }
-    let delta = a.cholesky()?.solve(&g);
+    // J and r without row `drop`, restricted to the free parameters.
+    let rows: Vec<usize> = (0..jac.nrows()).filter(|&i| i != drop).collect();
+    let j = DMatrix::from_fn(rows.len(), free.len(), |i, x| jac[(rows[i], free[x])]);
+    let rv = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|&i| r[i]));
+    let delta = (j.transpose() * &j)
+        .cholesky()?
+        .solve(&(j.transpose() * rv));
     for (x, &k) in free.iter().enumerate() {
         out[k] = (theta[k] - delta[x]).clamp(specs[k].lo, specs[k].hi);
     }
@@ -457,7 +451,10 @@ fn held_out(
         }
         // The guarded update: Gauss–Newton steps with the full fit's Jacobian (a chord
         // iteration: each step one evaluation), kept while the other points' χ² falls.
-        if let (Some(f), Some(jac)) = (&full, full.as_ref().and_then(|f| f.jacobian.as_ref())) {
+        if let Some((f, jac)) = full
+            .as_ref()
+            .and_then(|f| f.jacobian.as_ref().map(|j| (f, j)))
+        {
             let mut best: Option<(f64, f64)> = None; // (χ² of the others, μ_i)
             let mut th = f.theta.clone();
             let mut r = f.residuals.clone();

@@ -130,8 +130,7 @@ const SLITS: [f64; 3] = [1.0, 2.0, 4.0];
 fn design_tensions(e: &Effect) -> &'static [f64] {
     match e {
         Effect::FrictionLoad { .. } | Effect::ContactGt { .. } => &EXIT_TENSIONS,
-        Effect::Inertia { .. } => &HIGH_TENSIONS,
-        Effect::Permeability { .. } => &HIGH_TENSIONS,
+        Effect::Inertia { .. } | Effect::Permeability { .. } => &HIGH_TENSIONS,
         _ => &[paper::EXIT_TENSION_N_PER_M],
     }
 }

@@ -74,7 +74,12 @@ pub fn json_lines(cmd: &mut std::process::Command) -> Vec<serde_json::Value> {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    String::from_utf8(out.stdout)
+    parse_json_lines(&out.stdout)
+}
+
+/// Each line of a command's standard output as a JSON value.
+pub fn parse_json_lines(stdout: &[u8]) -> Vec<serde_json::Value> {
+    std::str::from_utf8(stdout)
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())

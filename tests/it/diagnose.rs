@@ -7,7 +7,7 @@
 use serde_json::Value;
 use webtraction::output::parquet::{read_table, ColumnData};
 
-use crate::common::{bin, json_lines, parquet_reader, TempDir};
+use crate::common::{bin, json_lines, parquet_reader, parse_json_lines, TempDir};
 
 /// Write a designed dataset and return its summary line.
 fn synth(
@@ -69,11 +69,7 @@ fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
                 && stderr.contains("finished with 0 rejected files and")),
         "{stderr}"
     );
-    let rows: Vec<Value> = String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let rows = parse_json_lines(&out.stdout);
     for r in &rows {
         eprintln!("  {} {} | {}", r["scope"], r["cause"], r["evidence"]);
     }
