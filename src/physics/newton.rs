@@ -166,6 +166,13 @@ impl NewtonWorkspace {
     }
 }
 
+/// Newton corrections at most this many step tolerances long have their trial point
+/// assembled without the Jacobian. Measured over the fits (`cargo bench --bench fit`,
+/// part (a)) of webs 1, 5 and 8, 11 700 trial points: of the corrections whose trial
+/// point ended the solve, 97.5 % were below 2⁷ tolerances; of those followed by a
+/// further iteration, 92 % were above.
+pub const LAZY_JACOBIAN_STEP: f64 = 128.0;
+
 /// Max-norm; NaN when any entry is NaN (`f64::max` would skip it and hide a broken
 /// residual).
 /// Four running maxima (`if a > m` is one `maxpd` lane; a NaN never wins it and is
@@ -258,6 +265,10 @@ pub fn solve<S: BandedSystem>(
             report.status = NewtonStatus::Converged;
             return report;
         }
+        // A step this close to the tolerance is almost always the last: its trial point
+        // is assembled without the Jacobian, which is assembled only if the iteration
+        // goes on (the iterates are the same either way; only the cost differs).
+        let lazy = ndx <= LAZY_JACOBIAN_STEP * tol;
         // Damping: start from a cautious guess after a damped step, full step otherwise.
         let mut lambda = (2.0 * lambda_prev).min(1.0);
         let accepted = loop {
@@ -271,10 +282,14 @@ pub fn solve<S: BandedSystem>(
                 lambda *= 0.5;
                 continue;
             }
-            if !full_rows {
-                ws.jac_trial.clear();
+            if lazy {
+                sys.assemble(&ws.trial, &mut ws.r_trial, None);
+            } else {
+                if !full_rows {
+                    ws.jac_trial.clear();
+                }
+                sys.assemble(&ws.trial, &mut ws.r_trial, Some(&mut ws.jac_trial));
             }
-            sys.assemble(&ws.trial, &mut ws.r_trial, Some(&mut ws.jac_trial));
             let rn = max_norm(&ws.r_trial);
             if !rn.is_finite() {
                 lambda *= 0.5;
@@ -321,6 +336,14 @@ pub fn solve<S: BandedSystem>(
             report.step_norm = nbar;
             report.status = NewtonStatus::Converged;
             return report;
+        }
+        if lazy {
+            // Same x, so the same residual: `assemble` computes F identically with or
+            // without the Jacobian.
+            if !full_rows {
+                ws.jac.clear();
+            }
+            sys.assemble(x, &mut ws.r, Some(&mut ws.jac));
         }
     }
     report

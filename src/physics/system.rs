@@ -97,6 +97,35 @@ pub fn bernoulli(z: f64) -> (f64, f64) {
     }
 }
 
+/// B(z) alone, computed exactly as [`bernoulli`] computes it (the same bits): for
+/// residual-only assemblies.
+#[inline]
+pub fn bernoulli_value(z: f64) -> f64 {
+    if z.abs() < 0.25 {
+        let z2 = z * z;
+        1.0 - 0.5 * z
+            + z2 * (1.0 / 12.0 + z2 * (-1.0 / 720.0 + z2 * (1.0 / 30240.0 - z2 / 1_209_600.0)))
+    } else if z > 1.0 {
+        let e = (-z).exp();
+        let em = e - 1.0;
+        z * e / (-em)
+    } else {
+        z / z.exp_m1()
+    }
+}
+
+/// The flux of [`face_flux`] alone (its first entry, the same bits).
+#[inline]
+pub fn face_flux_value(pa: f64, pb: f64, ha: f64, hb: f64, kn: f64, sigma: f64) -> f64 {
+    let hf = 0.5 * (ha + hb);
+    let pf = 0.5 * (pa + pb);
+    let a = pf * hf * hf * hf + 6.0 * kn * hf * hf;
+    let z = sigma * hf / a;
+    let bp = bernoulli_value(z);
+    let bm = bp + z;
+    a * (bm * pa - bp * pb)
+}
+
 /// Scaled face flux G̃ = A [B(−z) P_a − B(z) P_b], A = P_f H_f³ + 6 Kn H_f², z = σ H_f / A,
 /// and its derivatives (∂P_a, ∂P_b, ∂H_a, ∂H_b). H are air gaps in units of h₀,
 /// Kn = λa/h₀ (0 without slip), σ = Λ Δ / (Patm h₀²) for the face spacing Δ. The
@@ -135,6 +164,14 @@ pub fn air_gap(h: f64, floor: f64) -> (f64, f64) {
     let d = h - floor;
     let s = (d * d + floor * floor).sqrt();
     (floor + 0.5 * (d + s), 0.5 * (1.0 + d / s))
+}
+
+/// The gap of [`air_gap`] alone (the same bits).
+#[inline]
+pub fn air_gap_value(h: f64, floor: f64) -> f64 {
+    let d = h - floor;
+    let s = (d * d + floor * floor).sqrt();
+    floor + 0.5 * (d + s)
 }
 
 /// Coefficients of the model that do not depend on the unknowns.
@@ -349,7 +386,25 @@ impl BandedSystem for System<'_> {
         true
     }
 
-    fn assemble(&self, x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
+    fn assemble(&self, x: &[f64], r: &mut [f64], jac: Option<&mut BandMatrix>) {
+        match jac {
+            Some(j) => self.assemble_rows::<true>(x, r, Some(j)),
+            None => self.assemble_rows::<false>(x, r, None),
+        }
+    }
+}
+
+impl System<'_> {
+    /// The assembly, with the Jacobian when `JAC` (then `jac` is Some). Without it, the
+    /// face fluxes and node quantities are computed without their derivatives; the
+    /// residual is the same to the last bit either way (Newton relies on it).
+    #[inline(always)]
+    fn assemble_rows<const JAC: bool>(
+        &self,
+        x: &[f64],
+        r: &mut [f64],
+        mut jac: Option<&mut BandMatrix>,
+    ) {
         let g = self.grid;
         let n = g.n;
         let c = self.coef;
@@ -381,7 +436,11 @@ impl BandedSystem for System<'_> {
         let node = |i: usize| -> Node {
             let w = x[w_index(i)];
             let hm = w + delta[i] * inv_h0; // mechanical clearance (µm)
-            let (h, dh) = air_gap(hm, floor);
+            let (h, dh) = if JAC {
+                air_gap(hm, floor)
+            } else {
+                (air_gap_value(hm, floor), 0.0)
+            };
             let (pc, dpc) = contact_law.pressure(hm * W_SCALE);
             Node {
                 u: w - w_ref[i] * inv_h0,
@@ -393,6 +452,10 @@ impl BandedSystem for System<'_> {
             }
         };
         let face = |f: usize, a: &Node, b: &Node| -> [f64; 5] {
+            if !JAC {
+                let g = face_flux_value(a.p, b.p, a.h, b.h, kn, sig * spacing[f]);
+                return [g * fw[f], 0.0, 0.0, 0.0, 0.0];
+            }
             let ff = face_flux(a.p, b.p, a.h, b.h, kn, sig * spacing[f]);
             let w = fw[f];
             // Derivatives with respect to W (not H) of both nodes.
@@ -674,6 +737,37 @@ mod tests {
     }
 
     #[test]
+    fn value_only_forms_give_the_same_bits() {
+        // Every branch of B(z) (series, exp_m1, e^{−z}) and both signs.
+        for k in -400..=400 {
+            let z = 0.01 * k as f64 + 1e-3 * (k as f64).sin();
+            assert_eq!(
+                bernoulli_value(z).to_bits(),
+                bernoulli(z).0.to_bits(),
+                "z = {z}"
+            );
+        }
+        for k in 0..200 {
+            let t = k as f64;
+            let (pa, pb) = (1.0 + 0.3 * (0.7 * t).sin(), 1.0 + 0.3 * (0.5 * t).cos());
+            let (ha, hb) = (
+                0.1 + 2.0 * (0.3 * t).sin().abs(),
+                0.1 + 40.0 * (0.2 * t).cos().abs(),
+            );
+            let sigma = 0.01 * t;
+            assert_eq!(
+                face_flux_value(pa, pb, ha, hb, 0.0635, sigma).to_bits(),
+                face_flux(pa, pb, ha, hb, 0.0635, sigma)[0].to_bits()
+            );
+            let h = -1.0 + 0.05 * t;
+            assert_eq!(
+                air_gap_value(h, 0.05).to_bits(),
+                air_gap(h, 0.05).0.to_bits()
+            );
+        }
+    }
+
+    #[test]
     fn air_gap_floor_is_transparent_above_a_micron() {
         let (h, s) = air_gap(3.0, 0.05);
         assert!((h - 3.0).abs() / 3.0 < 1e-4 && (s - 1.0).abs() < 1e-3);
@@ -814,6 +908,16 @@ mod jacobian_tests {
         let mut r = vec![0.0; m];
         let mut jac = BandMatrix::zeros(m, kl, ku);
         sys.assemble(x, &mut r, Some(&mut jac));
+        // Newton's lazy Jacobian relies on the residual-only assembly giving the same
+        // bits.
+        let mut r_only = vec![0.0; m];
+        sys.assemble(x, &mut r_only, None);
+        assert!(
+            r.iter()
+                .zip(&r_only)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{label}: residual differs without the Jacobian"
+        );
         let row_scale: Vec<f64> = (0..m)
             .map(|i| (0..m).map(|j| jac.get(i, j).abs()).fold(0.0, f64::max))
             .collect();
