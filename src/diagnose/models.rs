@@ -182,6 +182,10 @@ impl<'a> WebEngine<'a> {
                 st.sim =
                     Simulator::with_min_tension(case.clone(), TensionRule::ExitHeld(t_min), t_min)
                         .ok();
+                // Only the tester's reading is used.
+                if let Some(s) = st.sim.as_mut() {
+                    s.keep_profiles(false);
+                }
             }
             let sim = st.sim.as_mut()?;
             if sim.model.case != case && sim.set_case(case).is_err() {

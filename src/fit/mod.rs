@@ -148,6 +148,7 @@ impl<'a> Evaluator<'a> {
             self.sim = Simulator::with_min_tension(case, TensionRule::Fixed(t_min), t_min).ok();
             if let Some(sim) = self.sim.as_mut() {
                 sim.model.newton.step_tolerance = self.step_tolerance;
+                sim.keep_profiles(false);
             }
         }
         let Some(sim) = self.sim.as_mut() else {

@@ -262,14 +262,25 @@ impl ContactLaw {
     /// contact edge inside a coarse cell is integrated exactly (the trapezoid rule's
     /// error there is ≈ Pc''·Δ³/12).
     pub fn cell_integral(&self, ha: f64, hb: f64, dx: f64) -> f64 {
-        let (scale, ua, ub, q) = match self {
-            ContactLaw::Parabolic(c) => (c.beta, 1.0 - ha / c.alpha, 1.0 - hb / c.alpha, 2.0),
-            ContactLaw::GreenwoodTripp(c) => (
-                c.scale * GT_F52_COEFFICIENT,
-                GT_CUTOFF - ha / c.sigma,
-                GT_CUTOFF - hb / c.sigma,
-                GT_F52_EXPONENT,
-            ),
+        self.cell_integral_of_arguments(self.cutoff_argument(ha), self.cutoff_argument(hb), dx)
+    }
+
+    /// The cut-off argument u at clearance h (m): 1 − h/α, or 4 − h/σ.
+    #[inline]
+    pub fn cutoff_argument(&self, h: f64) -> f64 {
+        match self {
+            ContactLaw::Parabolic(c) => 1.0 - h / c.alpha,
+            ContactLaw::GreenwoodTripp(c) => GT_CUTOFF - h / c.sigma,
+        }
+    }
+
+    /// [`ContactLaw::cell_integral`] from the cut-off arguments at the cell's ends (so
+    /// that a sum over cells computes each node's argument once).
+    #[inline]
+    pub fn cell_integral_of_arguments(&self, ua: f64, ub: f64, dx: f64) -> f64 {
+        let (scale, q) = match self {
+            ContactLaw::Parabolic(c) => (c.beta, 2.0),
+            ContactLaw::GreenwoodTripp(c) => (c.scale * GT_F52_COEFFICIENT, GT_F52_EXPONENT),
         };
         if ua <= 0.0 && ub <= 0.0 {
             return 0.0;

@@ -134,7 +134,7 @@ pub struct Quiescent {
 }
 
 /// Profiles along the domain, SI units.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Profiles {
     /// Position along the web (m).
     pub x: Vec<f64>,
@@ -183,6 +183,8 @@ pub struct SpeedPoint {
     pub coupled_solves: usize,
     /// Max-norm of the scaled residual at the last Newton evaluation.
     pub residual_norm: f64,
+    /// Empty (no nodes) when the simulator keeps no profiles
+    /// ([`Simulator::keep_profiles`]: the fits).
     pub profiles: Profiles,
 }
 
@@ -428,40 +430,61 @@ impl Model {
         speed: f64,
         x: &[f64],
     ) -> Result<(Profiles, Traction), SolveError> {
+        let tr = self.traction(q, speed, x)?;
+        Ok((self.profiles(q, x), tr))
+    }
+
+    /// Clearance h = w + δ (m) at every node of a coupled state.
+    fn clearance(&self, x: &[f64]) -> Vec<f64> {
+        let g = &self.grid;
+        (0..g.n)
+            .map(|i| x[w_index(i)] * W_SCALE + g.delta[i])
+            .collect()
+    }
+
+    /// The profiles along the domain at a coupled state.
+    pub fn profiles(&self, q: &Quiescent, x: &[f64]) -> Profiles {
+        let g = &self.grid;
+        let patm = self.case.air.ambient_pressure;
+        let clearance = self.clearance(x);
+        Profiles {
+            x: g.x.clone(),
+            contact_pressure: clearance
+                .iter()
+                .map(|&h| self.case.contact.pressure(h).0)
+                .collect(),
+            clearance,
+            air_pressure: (0..g.n).map(|i| x[p_index(i)] * patm).collect(),
+            displacement: (0..g.n).map(|i| x[w_index(i)] * W_SCALE).collect(),
+            tension: q.field.node.clone(),
+        }
+    }
+
+    /// Traction at a converged coupled state (no profiles: what the fits need).
+    pub fn traction(&self, q: &Quiescent, speed: f64, x: &[f64]) -> Result<Traction, SolveError> {
         let g = &self.grid;
         let n = g.n;
         let patm = self.case.air.ambient_pressure;
-        let mut prof = Profiles {
-            x: g.x.clone(),
-            clearance: Vec::with_capacity(n),
-            air_pressure: Vec::with_capacity(n),
-            contact_pressure: Vec::with_capacity(n),
-            displacement: Vec::with_capacity(n),
-            tension: q.field.node.clone(),
-        };
-        for i in 0..n {
-            let w = x[w_index(i)] * W_SCALE;
-            let h = w + g.delta[i];
-            prof.displacement.push(w);
-            prof.clearance.push(h);
-            prof.air_pressure.push(x[p_index(i)] * patm);
-            prof.contact_pressure.push(self.case.contact.pressure(h).0);
-        }
-        let all_finite = [&prof.clearance, &prof.air_pressure, &prof.contact_pressure]
-            .iter()
-            .all(|v| v.iter().all(|a| a.is_finite()));
-        if !all_finite {
+        let clearance = self.clearance(x);
+        let law = &self.case.contact;
+        // Each node's cut-off argument once, shared by its two cells.
+        let u: Vec<f64> = clearance.iter().map(|&h| law.cutoff_argument(h)).collect();
+        // Fc = ∫ Pc dx with the clearance linear across each cell, integrated exactly
+        // (a contact edge inside a coarse cell of the graded grid costs nothing).
+        let contact_force: f64 = (0..n - 1)
+            .map(|f| law.cell_integral_of_arguments(u[f], u[f + 1], g.face[f]))
+            .sum();
+        // Pc is a finite function of a finite clearance unless it overflows, and then
+        // so does Fc.
+        let finite = clearance.iter().all(|h| h.is_finite())
+            && (0..n).all(|i| (x[p_index(i)] * patm).is_finite())
+            && contact_force.is_finite();
+        if !finite {
             return Err(SolveError::NonFinite {
                 speed,
                 quantity: "profile",
             });
         }
-        // Fc = ∫ Pc dx with the clearance linear across each cell, integrated exactly
-        // (a contact edge inside a coarse cell of the graded grid costs nothing).
-        let law = &self.case.contact;
-        let contact_force: f64 = (0..n - 1)
-            .map(|f| law.cell_integral(prof.clearance[f], prof.clearance[f + 1], g.face[f]))
-            .sum();
         let rho_v2 = q.centrifugal;
         // Fb = ∫ (T − ρV²)/R over the wrap, with the nodal tension field.
         let r = self.case.roller.radius;
@@ -469,21 +492,20 @@ impl Model {
             .map(|i| (q.field.node[i] - rho_v2) / r * g.wrap_fraction[i] * g.volume[i])
             .sum();
         let i_mid = g.node_at_or_before(g.x_mid());
-        let h_eng = self.case.contact.engagement_height();
-        let wrap_in_contact = g.wrap_length_where(|i| prof.clearance[i] < h_eng);
-        let tr = Traction {
+        let h_eng = law.engagement_height();
+        let wrap_in_contact = g.wrap_length_where(|i| clearance[i] < h_eng);
+        Ok(Traction {
             mu_ratio: contact_force / belt_wrap_force,
             contact_force,
             belt_wrap_force,
-            min_clearance: prof.clearance.iter().cloned().fold(f64::INFINITY, f64::min),
-            mid_wrap_clearance: g.interpolate(&prof.clearance, g.x_mid()),
-            exit_min_clearance: prof.clearance[i_mid..]
+            min_clearance: clearance.iter().cloned().fold(f64::INFINITY, f64::min),
+            mid_wrap_clearance: g.interpolate(&clearance, g.x_mid()),
+            exit_min_clearance: clearance[i_mid..]
                 .iter()
                 .cloned()
                 .fold(f64::INFINITY, f64::min),
             contact_fraction: wrap_in_contact / self.case.roller.wrap_length(),
-        };
-        Ok((prof, tr))
+        })
     }
 
     /// Discrete face fluxes G = Λ p h − (p h³ + 6 λa Patm h²) dp/dx at a coupled state,
@@ -571,6 +593,8 @@ pub struct Simulator {
     last: Option<Continuation>,
     /// The two before it (most recent first), for the polynomial predictor.
     history: Vec<Continuation>,
+    /// Whether speed points carry their profiles (true unless told otherwise).
+    keep_profiles: bool,
 }
 
 /// A converged coupled state, usable as a warm start (`Simulator::seed`).
@@ -629,7 +653,14 @@ impl Simulator {
             quiescent_iterations: 0,
             last: None,
             history: Vec::new(),
+            keep_profiles: true,
         })
+    }
+
+    /// Whether speed points carry their profiles: a fit needs only the traction (an
+    /// `entry-tension` solve builds them anyway, its tension rule reads them).
+    pub fn keep_profiles(&mut self, keep: bool) {
+        self.keep_profiles = keep;
     }
 
     /// Forget the continuation state: the next solve starts from the quiescent state.
@@ -663,8 +694,9 @@ impl Simulator {
     /// simulator starts afresh on the new grid.
     pub fn set_case(&mut self, case: Case) -> Result<(), SolveError> {
         if !self.model.case.same_grid(&case) {
-            let rule = self.rule;
+            let (rule, keep) = (self.rule, self.keep_profiles);
             *self = Self::with_min_tension(case, rule, self.t_min)?;
+            self.keep_profiles = keep;
             return Ok(());
         }
         let same_q = self.model.case.same_quiescent(&case);
@@ -960,7 +992,12 @@ impl Simulator {
                 }
             }
         };
-        let (profiles, tr) = self.model.evaluate(q, speed, &x)?;
+        let tr = self.model.traction(q, speed, &x)?;
+        let profiles = if self.keep_profiles || field.is_some() {
+            self.model.profiles(q, &x)
+        } else {
+            Profiles::default()
+        };
         let mu = self.model.case.friction_at(q.tension) * tr.mu_ratio;
         let state = Continuation {
             speed,
