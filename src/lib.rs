@@ -37,3 +37,4 @@ pub mod report;
 pub mod rng;
 pub mod stats;
 pub mod synth;
+pub mod units;

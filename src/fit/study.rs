@@ -20,6 +20,7 @@ use crate::physics::{
 use crate::pipeline::ingest::Measurements;
 use crate::stats::logs::{engagement_height, select_rule, CompositeRule};
 use crate::stats::summary::t975;
+use crate::units::longest_first;
 
 /// Values on each profile axis (α linear, β logarithmic, over the whole allowed range).
 pub const PROFILE_POINTS: usize = 17;
@@ -332,11 +333,11 @@ fn run_columns(
             paths.push((w, path));
         }
     }
-    let results: Vec<(usize, Vec<Evaluation>)> = paths
-        .par_iter()
-        .with_max_len(1)
-        .map(|(w, path)| (*w, super::evaluate_path(&problems[*w], path)))
-        .collect();
+    let results: Vec<(usize, Vec<Evaluation>)> = longest_first(
+        &paths,
+        |(w, path)| (path.len() * problems[*w].points.len()) as f64,
+        |(w, path)| (*w, super::evaluate_path(&problems[*w], path)),
+    );
     for (w, evs) in results {
         for e in evs {
             cache.insert(key(w, e.alpha, e.beta), e);
@@ -519,10 +520,10 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         .filter(|(k, t)| t.3 && fc.refine && fits[*k].second.is_some())
         .map(|(k, t)| (k, t.0, fits[k].second.expect("filtered")))
         .collect();
-    let refined: Vec<(usize, Option<Optimum>, usize, Vec<Evaluation>)> = refine_jobs
-        .par_iter()
-        .with_max_len(1)
-        .map(|&(k, w, start)| {
+    let refined: Vec<(usize, Option<Optimum>, usize, Vec<Evaluation>)> = longest_first(
+        &refine_jobs,
+        |&(_, w, _)| problems[w].points.len() as f64,
+        |&(k, w, start)| {
             let p = &problems[w];
             let mu0 = fits[k].mu0;
             let mut ev = Evaluator::new(p).with_step_tolerance(FIT_STEP_TOLERANCE);
@@ -550,8 +551,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
                 error2: v,
             });
             (k, opt.or(Some(start)), evals, seen)
-        })
-        .collect();
+        },
+    );
     // Refinement evaluations count as solves but stay out of the profiles: a profile
     // needs each parameter value tried against several values of the other.
     let mut extra_solves = (0usize, 0usize);
@@ -577,10 +578,10 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         .into_iter()
         .map(f64::exp)
         .collect();
-    let profiles: Vec<(usize, u8, Vec<ProfilePoint>, usize, usize)> = profile_jobs
-        .par_iter()
-        .with_max_len(1)
-        .filter_map(|&(k, w, which)| {
+    let profiles: Vec<(usize, u8, Vec<ProfilePoint>, usize, usize)> = longest_first(
+        &profile_jobs,
+        |&(_, w, _)| problems[w].points.len() as f64,
+        |&(k, w, which)| {
             let best = fits[k].refined.or(fits[k].second)?;
             let p = &problems[w];
             let mu0 = fits[k].mu0;
@@ -612,8 +613,11 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
                 )
             };
             Some((k, which, pts, solves, failed))
-        })
-        .collect();
+        },
+    )
+    .into_iter()
+    .flatten()
+    .collect();
     for (k, which, pts, solves, failed) in profiles {
         extra_solves.0 += solves;
         extra_solves.1 += failed;

@@ -243,9 +243,11 @@ impl Grid {
 
     /// Length of the wrap covered by nodes where `pred` holds (control-volume weighted).
     pub fn wrap_length_where(&self, pred: impl Fn(usize) -> bool) -> f64 {
-        (0..self.n)
-            .filter(|&i| pred(i))
-            .map(|i| self.wrap_fraction[i] * self.volume[i])
+        let n = self.n;
+        (0..n)
+            .zip(self.wrap_fraction[..n].iter().zip(&self.volume[..n]))
+            .filter(|(i, _)| pred(*i))
+            .map(|(_, (f, v))| f * v)
             .sum::<f64>()
             + 0.0 // an empty sum is −0.0
     }

@@ -228,9 +228,11 @@ pub fn solve<S: BandedSystem>(
         ws.jac.clear();
     }
     sys.assemble(x, &mut ws.r, Some(&mut ws.jac));
+    // ‖F(x)‖ of the current iterate: an accepted trial point's norm is carried over.
+    let mut residual_norm = max_norm(&ws.r);
     for it in 0..opts.max_iterations {
         report.iterations = it + 1;
-        report.residual_norm = max_norm(&ws.r);
+        report.residual_norm = residual_norm;
         if !report.residual_norm.is_finite() {
             report.status = NewtonStatus::NonFiniteResidual;
             return report;
@@ -273,7 +275,7 @@ pub fn solve<S: BandedSystem>(
         let mut lambda = (2.0 * lambda_prev).min(1.0);
         let accepted = loop {
             if lambda < opts.min_damping {
-                break false;
+                break None;
             }
             for i in 0..n {
                 ws.trial[i] = x[i] + lambda * ws.dx[i];
@@ -303,7 +305,7 @@ pub fn solve<S: BandedSystem>(
             // Below tolerance the ratio test only sees roundoff: accept.
             if nbar.is_finite() && (nbar <= (1.0 - 0.25 * lambda) * ndx || nbar <= tol) {
                 report.residual_norm = rn;
-                break true;
+                break Some(nbar);
             }
             if lambda == 1.0
                 && ndx <= opts.stagnation_tolerance
@@ -319,16 +321,16 @@ pub fn solve<S: BandedSystem>(
             }
             lambda *= 0.5;
         };
-        if !accepted {
+        let Some(nbar) = accepted else {
             report.status = NewtonStatus::DampingFailed;
             return report;
-        }
+        };
         x.copy_from_slice(&ws.trial);
         std::mem::swap(&mut ws.r, &mut ws.r_trial);
         std::mem::swap(&mut ws.jac, &mut ws.jac_trial);
+        residual_norm = report.residual_norm;
         lambda_prev = lambda;
         // A full step whose simplified correction is already tiny: take it and stop.
-        let nbar = max_norm(&ws.dbar);
         if lambda == 1.0 && nbar <= tol {
             for i in 0..n {
                 x[i] += ws.dbar[i];

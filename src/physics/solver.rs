@@ -382,14 +382,15 @@ impl Model {
     ) -> Result<(usize, usize, NewtonReport), SolveError> {
         let mut current = from_speed;
         let mut targets = vec![to_speed];
-        let mut trial = x.clone();
+        let mut trial = Vec::with_capacity(x.len());
         let (mut iterations, mut solves) = (0usize, 0usize);
         let mut last_report;
         loop {
             let Some(&target) = targets.last() else {
                 unreachable!("loop exits when the final target is reached")
             };
-            trial.copy_from_slice(x);
+            trial.clear();
+            trial.extend_from_slice(x);
             let rep = self.solve_coupled(q, target, &mut trial, ws);
             iterations += rep.iterations;
             solves += 1;
@@ -471,9 +472,12 @@ impl Model {
         let u: Vec<f64> = clearance.iter().map(|&h| law.cutoff_argument(h)).collect();
         // Fc = ∫ Pc dx with the clearance linear across each cell, integrated exactly
         // (a contact edge inside a coarse cell of the graded grid costs nothing).
-        let contact_force: f64 = (0..n - 1)
+        // The cells first, then their sum: a sum over a loop that may call `powf` keeps
+        // its running total in memory (one store-to-load chain per cell).
+        let cells: Vec<f64> = (0..n - 1)
             .map(|f| law.cell_integral_of_arguments(u[f], u[f + 1], g.face[f]))
-            .sum();
+            .collect();
+        let contact_force: f64 = cells.iter().sum();
         // Pc is a finite function of a finite clearance unless it overflows, and then
         // so does Fc.
         let finite = clearance.iter().all(|h| h.is_finite())
@@ -488,8 +492,11 @@ impl Model {
         let rho_v2 = q.centrifugal;
         // Fb = ∫ (T − ρV²)/R over the wrap, with the nodal tension field.
         let r = self.case.roller.radius;
-        let belt_wrap_force: f64 = (0..n)
-            .map(|i| (q.field.node[i] - rho_v2) / r * g.wrap_fraction[i] * g.volume[i])
+        let belt_wrap_force: f64 = q.field.node[..n]
+            .iter()
+            .zip(&g.wrap_fraction[..n])
+            .zip(&g.volume[..n])
+            .map(|((t, frac), vol)| (t - rho_v2) / r * frac * vol)
             .sum();
         let i_mid = g.node_at_or_before(g.x_mid());
         let h_eng = law.engagement_height();
@@ -759,21 +766,22 @@ impl Simulator {
                     }
                 }
             }
-            let cached = self
-                .quiescent_cache
-                .iter()
-                .min_by(|a, b| {
-                    let d = |q: &Quiescent| {
-                        (q.tension - tension).abs() + (q.centrifugal - centrifugal).abs()
-                    };
-                    d(a).total_cmp(&d(b))
-                })
-                .map(|q| q.displacement.clone());
-            let guess = guess.map(|g| g.to_vec()).or(cached);
+            // Without an explicit guess, the cached state nearest in tension.
+            let guess = guess.or_else(|| {
+                self.quiescent_cache
+                    .iter()
+                    .min_by(|a, b| {
+                        let d = |q: &Quiescent| {
+                            (q.tension - tension).abs() + (q.centrifugal - centrifugal).abs()
+                        };
+                        d(a).total_cmp(&d(b))
+                    })
+                    .map(|q| q.displacement.as_slice())
+            });
             let q = match self.model.solve_quiescent_at(
                 tension,
                 centrifugal,
-                guess.as_deref(),
+                guess,
                 &mut self.ws_quiescent,
             ) {
                 Ok(q) => q,
