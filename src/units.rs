@@ -13,6 +13,7 @@
 
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 /// `f` over every unit on the current rayon pool, started in decreasing order of
 /// `cost` (ties in input order); results in input order.
@@ -24,6 +25,34 @@ where
     F: Fn(&T) -> R + Sync,
 {
     let costs: Vec<f64> = units.iter().map(cost).collect();
+    by_costs(units, &costs, f)
+}
+
+/// As [`longest_first`], each unit borrowed mutably (by the one worker that takes it)
+/// and passed with its index.
+pub fn longest_first_mut<T, R, C, F>(units: &mut [T], cost: C, f: F) -> Vec<R>
+where
+    T: Send,
+    R: Send,
+    C: Fn(&T) -> f64,
+    F: Fn(usize, &mut T) -> R + Sync,
+{
+    let costs: Vec<f64> = units.iter().map(cost).collect();
+    // Each lock is taken once, by the worker the unit was handed to.
+    let cells: Vec<Mutex<&mut T>> = units.iter_mut().map(Mutex::new).collect();
+    let indexed: Vec<(usize, &Mutex<&mut T>)> = cells.iter().enumerate().collect();
+    by_costs(&indexed, &costs, |(i, cell)| {
+        let mut unit = cell.lock().unwrap_or_else(PoisonError::into_inner);
+        f(*i, &mut unit)
+    })
+}
+
+fn by_costs<T, R, F>(units: &[T], costs: &[f64], f: F) -> Vec<R>
+where
+    T: Sync,
+    R: Send,
+    F: Fn(&T) -> R + Sync,
+{
     let mut order: Vec<usize> = (0..units.len()).collect();
     order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]));
     let next = AtomicUsize::new(0);
@@ -48,7 +77,6 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Mutex;
 
     #[test]
     fn every_unit_once_results_in_input_order_started_longest_first() {
@@ -84,6 +112,20 @@ mod tests {
             assert_eq!(out, vec![4, 10, 2, 10, 5, 1, 8]);
             let none: Vec<u64> = pool.install(|| longest_first(&[], |_: &u64| 0.0, |&u| u));
             assert!(none.is_empty());
+            // Mutably: each unit updated exactly once, in place.
+            let mut counts: Vec<(u64, u32)> = units.iter().map(|&u| (u, 0)).collect();
+            let idx = pool.install(|| {
+                longest_first_mut(
+                    &mut counts,
+                    |c| c.0 as f64,
+                    |i, c| {
+                        c.1 += 1;
+                        i
+                    },
+                )
+            });
+            assert_eq!(idx, (0..units.len()).collect::<Vec<_>>());
+            assert!(counts.iter().all(|c| c.1 == 1));
         }
     }
 }

@@ -30,7 +30,7 @@ pub mod models;
 pub mod residuals;
 pub mod select;
 
-use rayon::prelude::*;
+use crate::units::longest_first_mut;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -385,12 +385,10 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
                 &mut tester[k]
             }
         };
-        let st: Vec<Vec<f64>> = engines
-            .par_iter_mut()
-            .with_max_len(1)
-            .zip(&base_starts)
-            .map(|(eng, b)| select::best_start(c.as_ref(), eng, &c.web_starts(eng.web, b)))
-            .collect();
+        let st: Vec<Vec<f64>> = longest_first_mut(engines, select::points, |w, eng| {
+            let starts = c.web_starts(eng.web, &base_starts[w]);
+            select::best_start(c.as_ref(), eng, &starts)
+        });
         fits.push(run_candidate(c.as_ref(), engines, &st, limits));
     }
     let mut solves = 0;

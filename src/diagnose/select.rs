@@ -24,10 +24,10 @@
 //! webs with 3–5 points the chord update halved web 6's held-out RMSE).
 
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 
 use super::models::{Candidate, ParamSpec, WebEngine};
 use crate::fit::lm::{minimise, LmOptions, LmResult, Termination};
+use crate::units::longest_first_mut;
 
 /// How a leave-one-point-out fold is refitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
@@ -177,18 +177,13 @@ pub fn fit_joint(
     let (lo, hi) = bounds(&specs);
     let mut f = |th: &[f64]| {
         let shared = &th[..ns];
-        let parts: Vec<Option<Vec<f64>>> = engines
-            .par_iter_mut()
-            .with_max_len(1)
-            .enumerate()
-            .map(|(w, eng)| {
-                let slot = webs.iter().position(|&x| x == w)?;
-                let own = &th[ns + slot * np..ns + (slot + 1) * np];
-                let mu = c.predict(eng, own, shared)?;
-                let all: Vec<usize> = (0..mu.len()).collect();
-                Some(residuals(eng, &mu, &all))
-            })
-            .collect();
+        let parts: Vec<Option<Vec<f64>>> = longest_first_mut(engines, points, |w, eng| {
+            let slot = webs.iter().position(|&x| x == w)?;
+            let own = &th[ns + slot * np..ns + (slot + 1) * np];
+            let mu = c.predict(eng, own, shared)?;
+            let all: Vec<usize> = (0..mu.len()).collect();
+            Some(residuals(eng, &mu, &all))
+        });
         let mut r = Vec::new();
         for &w in &webs {
             r.extend(parts[w].as_ref()?);
@@ -202,6 +197,11 @@ pub fn fit_joint(
         &hi,
         &options(&specs, iterations, f_tol),
     )
+}
+
+/// A web's work-unit cost: its test points.
+pub(crate) fn points(eng: &WebEngine) -> f64 {
+    eng.web.points.len() as f64
 }
 
 /// Fit candidate `c` to every web from `starts` (per web, fit coordinates) and predict
@@ -242,15 +242,11 @@ pub fn run_candidate(
     // Full fit.
     let mut full: Vec<Option<LmResult>> = vec![None; nw];
     if ns == 0 {
-        let results: Vec<LmResult> = engines
-            .par_iter_mut()
-            .with_max_len(1)
-            .zip(starts)
-            .map(|(eng, st)| {
-                let all: Vec<usize> = (0..eng.web.points.len()).collect();
-                fit_web(c, eng, st, &[], &all, limits.full_iterations, limits.f_tol)
-            })
-            .collect();
+        let results: Vec<LmResult> = longest_first_mut(engines, points, |w, eng| {
+            let all: Vec<usize> = (0..eng.web.points.len()).collect();
+            let st = &starts[w];
+            fit_web(c, eng, st, &[], &all, limits.full_iterations, limits.f_tol)
+        });
         for (w, r) in results.into_iter().enumerate() {
             evaluations += r.evaluations;
             fit.terminations.push(r.termination);
@@ -332,15 +328,15 @@ pub fn run_candidate(
             )
         })
         .collect();
-    let cv: Vec<HeldOut> = engines
-        .par_iter_mut()
-        .with_max_len(1)
-        .zip(jobs)
-        .map(|(eng, (shared, start, full))| match shared {
+    let mut units: Vec<(&mut WebEngine, Job)> = engines.iter_mut().zip(jobs).collect();
+    let cv: Vec<HeldOut> = longest_first_mut(
+        &mut units,
+        |(eng, _)| points(eng),
+        |_, (eng, (shared, start, full))| match shared {
             None => HeldOut::none(eng.web.points.len()),
-            Some(shared) => held_out(c, eng, &start, &shared, full, limits),
-        })
-        .collect();
+            Some(shared) => held_out(c, eng, start, shared, full.take(), limits),
+        },
+    );
     for (w, h) in cv.into_iter().enumerate() {
         fit.held_out[w] = h.mu;
         evaluations += h.evaluations;

@@ -36,6 +36,7 @@ use crate::output::generation::{test_hold, OutDir, PublishError, MANIFEST, REPOR
 use crate::output::merge::{merge, natural_cmp, unit_column, MergeError};
 use crate::output::parquet::{ColumnData, OutputError, Table};
 use crate::output::provenance::Provenance;
+use crate::units::longest_first;
 
 /// The stages a run can include.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -372,15 +373,16 @@ fn compute(
         webs.sort_by(|a, b| natural_cmp(a, b));
         webs.dedup();
         let bar = progress.stage("fit", Some(webs.len() as u64), "webs");
-        let parts: Vec<Study> = webs
-            .par_iter()
-            .with_max_len(1)
-            .map(|w| {
+        // Longest first: a web's fit costs about its traction points.
+        let parts: Vec<Study> = longest_first(
+            &webs,
+            |w| m.traction.iter().filter(|t| &t.web_id == w).count() as f64,
+            |w| {
                 let s = crate::fit::study::run(&web_view(&m, w, rollers), &cfg);
                 bar.inc();
                 s
-            })
-            .collect();
+            },
+        );
         let study = concat_studies(parts);
         bar.finish(&format!(
             "{} webs fitted, {} solves ({} failed)",
