@@ -1,10 +1,11 @@
 //! Independent work units on the rayon pool, longest first.
 //!
-//! The fits' phases (sweep paths, profiles, predictions) and the diagnosis's per-web fits
-//! are a few to a few dozen units of uneven length, and each phase waits for its last
-//! unit. Handed out in input order, a long unit that comes last leaves the other workers
-//! idle until it ends (measured on the eight-web fit: the profile phase ended 0.13 s after
-//! the first worker ran out of units, 9 % of the fit on 2 threads). Handed out longest
+//! The fit's phases (sweep paths, refinement, profiles, predictions), the run's per-web
+//! studies and Fig. 2 profiles, and the diagnosis's per-web fits and folds are a few to a
+//! few dozen units of uneven length, and each phase waits for its last unit. Handed out
+//! in input order, a long unit that comes last leaves the other workers idle until it
+//! ends (measured on the eight-web fit: the profile phase ended 0.13 s after the first
+//! worker ran out of units, 8 % of the fit's 1.53 s on 2 threads). Handed out longest
 //! first from one shared counter (list scheduling in decreasing order, Graham 1969), the
 //! idle tail is at most about the shortest unit.
 //!

@@ -6,7 +6,6 @@
 
 use std::collections::BTreeMap;
 
-use rayon::prelude::*;
 use serde::Deserialize;
 
 use super::profile::{interval, profile, ProfilePoint};
@@ -813,10 +812,10 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
             .find(|t| t.web_id == problems[w].web_id)
             .map_or(175.0, |t| t.exit_tension_setpoint)
     };
-    let rows: Vec<(Vec<Prediction>, Option<f64>)> = jobs
-        .par_iter()
-        .with_max_len(1)
-        .map(|&(w, model, alpha, beta, src, mu0)| {
+    let rows: Vec<(Vec<Prediction>, Option<f64>)> = longest_first(
+        &jobs,
+        |_| 1.0, // every job solves the same speeds
+        |&(w, model, alpha, beta, src, mu0)| {
             let mut case = problems[w].case.clone();
             case.contact = Parabolic { alpha, beta }.into();
             case.mu0 = mu0;
@@ -864,8 +863,8 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
                 _ => None,
             };
             (out, crossing)
-        })
-        .collect();
+        },
+    );
     let crossings: Vec<((String, &'static str), Option<f64>)> = rows
         .iter()
         .zip(&jobs)

@@ -431,8 +431,19 @@ impl Model {
         speed: f64,
         x: &[f64],
     ) -> Result<(Profiles, Traction), SolveError> {
-        let tr = self.traction(q, speed, x)?;
-        Ok((self.profiles(q, x), tr))
+        let clearance = self.clearance(x);
+        let tr = self.traction_at(q, speed, x, &clearance)?;
+        let g = &self.grid;
+        let patm = self.case.air.ambient_pressure;
+        let prof = Profiles {
+            x: g.x.clone(),
+            contact_pressure: self.contact_pressure_at(&clearance),
+            clearance,
+            air_pressure: (0..g.n).map(|i| x[p_index(i)] * patm).collect(),
+            displacement: (0..g.n).map(|i| x[w_index(i)] * W_SCALE).collect(),
+            tension: q.field.node.clone(),
+        };
+        Ok((prof, tr))
     }
 
     /// Clearance h = w + δ (m) at every node of a coupled state.
@@ -443,30 +454,33 @@ impl Model {
             .collect()
     }
 
-    /// The profiles along the domain at a coupled state.
-    pub fn profiles(&self, q: &Quiescent, x: &[f64]) -> Profiles {
-        let g = &self.grid;
-        let patm = self.case.air.ambient_pressure;
-        let clearance = self.clearance(x);
-        Profiles {
-            x: g.x.clone(),
-            contact_pressure: clearance
-                .iter()
-                .map(|&h| self.case.contact.pressure(h).0)
-                .collect(),
-            clearance,
-            air_pressure: (0..g.n).map(|i| x[p_index(i)] * patm).collect(),
-            displacement: (0..g.n).map(|i| x[w_index(i)] * W_SCALE).collect(),
-            tension: q.field.node.clone(),
-        }
+    fn contact_pressure_at(&self, clearance: &[f64]) -> Vec<f64> {
+        clearance
+            .iter()
+            .map(|&h| self.case.contact.pressure(h).0)
+            .collect()
     }
 
-    /// Traction at a converged coupled state (no profiles: what the fits need).
+    /// Contact pressure Pc (Pa) at every node of a coupled state.
+    pub fn contact_pressure(&self, x: &[f64]) -> Vec<f64> {
+        self.contact_pressure_at(&self.clearance(x))
+    }
+
+    /// Traction at a converged coupled state, without the profiles (what the fits need).
     pub fn traction(&self, q: &Quiescent, speed: f64, x: &[f64]) -> Result<Traction, SolveError> {
+        self.traction_at(q, speed, x, &self.clearance(x))
+    }
+
+    fn traction_at(
+        &self,
+        q: &Quiescent,
+        speed: f64,
+        x: &[f64],
+        clearance: &[f64],
+    ) -> Result<Traction, SolveError> {
         let g = &self.grid;
         let n = g.n;
         let patm = self.case.air.ambient_pressure;
-        let clearance = self.clearance(x);
         let law = &self.case.contact;
         // Each node's cut-off argument once, shared by its two cells.
         let u: Vec<f64> = clearance.iter().map(|&h| law.cutoff_argument(h)).collect();
@@ -506,7 +520,7 @@ impl Model {
             contact_force,
             belt_wrap_force,
             min_clearance: clearance.iter().cloned().fold(f64::INFINITY, f64::min),
-            mid_wrap_clearance: g.interpolate(&clearance, g.x_mid()),
+            mid_wrap_clearance: g.interpolate(clearance, g.x_mid()),
             exit_min_clearance: clearance[i_mid..]
                 .iter()
                 .cloned()
@@ -664,8 +678,7 @@ impl Simulator {
         })
     }
 
-    /// Whether speed points carry their profiles: a fit needs only the traction (an
-    /// `entry-tension` solve builds them anyway, its tension rule reads them).
+    /// Whether speed points carry their profiles (a fit needs only the traction).
     pub fn keep_profiles(&mut self, keep: bool) {
         self.keep_profiles = keep;
     }
@@ -1000,11 +1013,10 @@ impl Simulator {
                 }
             }
         };
-        let tr = self.model.traction(q, speed, &x)?;
-        let profiles = if self.keep_profiles || field.is_some() {
-            self.model.profiles(q, &x)
+        let (profiles, tr) = if self.keep_profiles {
+            self.model.evaluate(q, speed, &x)?
         } else {
-            Profiles::default()
+            (Profiles::default(), self.model.traction(q, speed, &x)?)
         };
         let mu = self.model.case.friction_at(q.tension) * tr.mu_ratio;
         let state = Continuation {
@@ -1191,7 +1203,13 @@ impl Simulator {
             iterations += pt.newton_iterations;
             solves += pt.coupled_solves;
             guess = Some(q.displacement.clone());
-            let next = self.field_from_contact(te, &pt.profiles.contact_pressure);
+            // The contact pressure of the state just solved (whether or not the speed
+            // point carries its profiles).
+            let pc = match self.last.as_ref() {
+                Some(st) => self.model.contact_pressure(&st.x),
+                None => unreachable!("a converged solve sets the continuation state"),
+            };
+            let next = self.field_from_contact(te, &pc);
             change = next
                 .node
                 .iter()

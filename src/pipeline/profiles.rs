@@ -3,11 +3,10 @@
 //! 50 % traction-loss speed. Webs run in parallel; each web's speeds run in ascending
 //! order with continuation, so results do not depend on the number of threads.
 
-use rayon::prelude::*;
-
 use crate::fit::study::{web_problem, Study, StudyConfig};
 use crate::physics::{ContactLaw, Parabolic, Simulator, SolveError, SpeedPoint, TensionRule};
 use crate::pipeline::ingest::Measurements;
+use crate::units::longest_first;
 
 /// One grid node of one solution.
 #[derive(Debug, Clone, PartialEq)]
@@ -122,31 +121,33 @@ pub fn web_profiles(m: &Measurements, study: &Study, cfg: &StudyConfig) -> WebPr
             Some((f.web_id.clone(), p.case, best, f.mu0, te, speeds))
         })
         .collect();
-    let per_web: Vec<WebProfiles> = jobs
-        .into_par_iter()
-        .with_max_len(1)
-        .map(|(web_id, mut case, best, mu0, te, speeds)| {
+    let per_web: Vec<WebProfiles> = longest_first(
+        &jobs,
+        |job| job.5.len() as f64,
+        |(web_id, case, best, mu0, te, speeds)| {
+            let (mu0, te) = (*mu0, *te);
             let contact = Parabolic {
                 alpha: best.alpha,
                 beta: best.beta,
             };
+            let mut case = case.clone();
             case.contact = contact.into();
             case.mu0 = mu0;
             let mut out = WebProfiles::default();
             let mut sim = Simulator::new(case, TensionRule::ExitHeld(te));
-            for v in speeds {
+            for &v in speeds {
                 let r = match sim.as_mut() {
                     Ok(s) => s.solve(v),
                     Err(e) => Err(e.clone()),
                 };
-                out.speeds.push(summary(&web_id, v, &r));
+                out.speeds.push(summary(web_id, v, &r));
                 if let Ok(p) = &r {
-                    out.nodes.extend(nodes(p, &web_id, contact.into(), mu0));
+                    out.nodes.extend(nodes(p, web_id, contact.into(), mu0));
                 }
             }
             out
-        })
-        .collect();
+        },
+    );
     let mut all = WebProfiles::default();
     for w in per_web {
         all.nodes.extend(w.nodes);
