@@ -7,13 +7,13 @@
 use std::path::Path;
 use std::time::Instant;
 
-use webtraction::diagnose::{self, data::web_data};
+use webtraction::diagnose::{self, data::web_data, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::fit::Evaluator;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, Effect};
 
-fn time(label: &str, root: &Path, cfg: &StudyConfig) {
+fn time(label: &str, root: &Path, cfg: &StudyConfig, dcfg: &DiagnoseConfig) {
     let m = measure(root, &Default::default()).expect("dataset");
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -21,7 +21,9 @@ fn time(label: &str, root: &Path, cfg: &StudyConfig) {
             .build()
             .expect("pool");
         let t = Instant::now();
-        let d = pool.install(|| diagnose::run(&m, cfg)).expect("diagnosis");
+        let d = pool
+            .install(|| diagnose::run(&m, cfg, dcfg))
+            .expect("diagnosis");
         println!(
             "  {label:34} {threads} thread(s): {:6.1} s, {} webs, {} points, {} solves ({} failed), dataset cause {}",
             t.elapsed().as_secs_f64(),
@@ -49,13 +51,20 @@ fn main() {
         "designed: 5 webs, 7-18 points each",
         &dir,
         &StudyConfig::default(),
+        &DiagnoseConfig::default(),
     );
     let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper-1999");
-    let cfg = webtraction::app::load_study_config(
+    let pipeline = webtraction::config::pipeline::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/paper-1999.toml"),
     )
     .expect("pipeline file");
-    time("data/paper-1999 (8 webs)", &paper, &cfg);
+    let cfg = pipeline.study();
+    time(
+        "data/paper-1999 (8 webs)",
+        &paper,
+        &cfg,
+        &pipeline.config.diagnose,
+    );
     // Finite-difference noise: d(Fc/Fb)/d(alpha) by forward differences of relative step h
     // at one web's points; the spread between steps shows truncation (large h) and
     // solver noise (small h).

@@ -13,7 +13,8 @@ use std::time::Instant;
 use webtraction::fit::profile::profile;
 use webtraction::fit::study::{run, web_problem, StudyConfig, PROFILE_POINTS, SWEEP_PATHS_PER_WEB};
 use webtraction::fit::{argmin, linspace, Evaluation, Evaluator, FIT_STEP_TOLERANCE};
-use webtraction::pipeline::ingest::{measure, Measurements};
+use webtraction::measure::Measurements;
+use webtraction::pipeline::ingest::measure;
 
 /// Counters of one phase of (c).
 #[derive(Default)]

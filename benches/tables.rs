@@ -9,9 +9,11 @@
 use std::path::Path;
 use std::time::Instant;
 
+use webtraction::fit::web_profiles as profiles;
 use webtraction::output::provenance::Provenance;
-use webtraction::pipeline::{ingest, profiles, tables};
+use webtraction::pipeline::ingest;
 use webtraction::report::{render, validation, RunResults};
+use webtraction::tables;
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -10,7 +10,7 @@
 //! stronger effects, for those a full run found less than 9 in 10 at the test strength).
 
 use rayon::prelude::*;
-use webtraction::diagnose;
+use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
@@ -123,7 +123,8 @@ fn trial(
     };
     let s = build_designed_dataset(&dir, &design).expect("dataset");
     let m = measure(&dir, &Default::default()).expect("measure");
-    let d = diagnose::run(&m, &StudyConfig::default()).expect("diagnosis");
+    let d =
+        diagnose::run(&m, &StudyConfig::default(), &DiagnoseConfig::default()).expect("diagnosis");
     let _ = std::fs::remove_dir_all(&dir);
     (found(effect, strength, &d), s, d.rows[0].cause.clone())
 }

@@ -448,7 +448,8 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
         } => {
             let Some(e) = crate::synth::design::Effect::parse(effect, *strength) else {
                 return Err(Error::Usage(format!(
-                    "--effect {effect:?}: expected none, friction-load, air-temperature, humidity, entry-tension, side-leakage, permeability, contact-gt or inertia"
+                    "--effect {effect:?}: expected one of {}",
+                    crate::synth::design::Effect::names().join(", ")
                 )));
             };
             if !(1..=5).contains(webs) || !(3..=30).contains(points) {
@@ -670,11 +671,11 @@ fn simulate(args: &SimulateArgs) -> Result<(), Error> {
         let nodes: Vec<_> = results
             .iter()
             .filter_map(|r| r.as_ref().ok())
-            .flat_map(|p| crate::pipeline::profiles::nodes(p, "", contact, mu0))
+            .flat_map(|p| crate::fit::web_profiles::nodes(p, "", contact, mu0))
             .collect();
         let case_file = std::fs::read(&args.case).unwrap_or_default();
         let prov = Provenance::with_pipeline(&args.case, &case_file);
-        let mut table = crate::pipeline::tables::profiles().build(&nodes, &prov)?;
+        let mut table = crate::tables::profiles().build(&nodes, &prov)?;
         table.meta("webtraction.case", &args.case.display().to_string());
         write_atomic(&table, path)?;
     }

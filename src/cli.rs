@@ -292,12 +292,12 @@ pub enum SynthCommand {
         /// Random seed (the same seed writes byte-identical files).
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// none, friction-load (strength = n), air-temperature (strength = span in C),
-        /// humidity (strength = relative change of mu0 per 10 % RH), entry-tension
-        /// (strength = mu0), side-leakage (strength = narrowest slit width in m), permeability
-        /// (strength = k in m^2), contact-gt (strength = sigma in um), inertia (strength =
-        /// areal mass in kg/m^2).
-        #[arg(long, default_value = "none")]
+        /// The hidden effect: none, a catalogue extension or the humidity drift. Strengths:
+        /// friction-load n, air-temperature the span in C, humidity the relative change of
+        /// mu0 per 10 % RH, entry-tension mu0, side-leakage the narrowest slit width in m,
+        /// permeability k in m^2, contact-gt sigma in um, inertia the areal mass in kg/m^2.
+        #[arg(long, default_value = "none",
+              value_parser = clap::builder::PossibleValuesParser::new(crate::synth::design::Effect::names()))]
         effect: String,
         /// Strength of the hidden effect, in the unit named under --effect.
         #[arg(long, default_value_t = 0.0)]

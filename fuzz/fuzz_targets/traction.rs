@@ -2,7 +2,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use webtraction::ingest::bytes::{read_bytes, Reader};
+use webtraction::measure::bytes::{read_bytes, Reader};
 use webtraction::ingest::MemoryBudget;
 
 fuzz_target!(|data: &[u8]| {

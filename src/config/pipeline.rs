@@ -87,7 +87,6 @@ impl Pipeline {
         StudyConfig {
             fit: self.config.fit.clone(),
             predict: self.config.predict.clone(),
-            diagnose: self.config.diagnose.clone(),
         }
     }
 
@@ -273,7 +272,7 @@ mod tests {
         );
         assert_eq!(
             format!("{:?}", d.config.diagnose),
-            format!("{:?}", s.diagnose)
+            format!("{:?}", DiagnoseConfig::default())
         );
         assert_eq!(d.config.pipeline, PipelineSection::default());
     }

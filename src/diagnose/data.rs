@@ -9,7 +9,7 @@
 use crate::fit::study::{web_problem, FitConfig};
 use crate::fit::{TractionDatum, WebProblem};
 use crate::ingest::logs::WebEntry;
-use crate::pipeline::ingest::{Measurements, TractionRow};
+use crate::measure::{Measurements, TractionRow};
 
 /// One dynamic test point and its covariates.
 #[derive(Debug, Clone, PartialEq)]

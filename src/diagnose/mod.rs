@@ -34,13 +34,14 @@ use crate::units::longest_first_mut;
 use serde::Deserialize;
 use thiserror::Error;
 
-use crate::fit::study::{self, StudyConfig};
-use crate::pipeline::ingest::Measurements;
+use crate::fit::study::{self, FitConfig, StudyConfig};
+use crate::measure::Measurements;
+use crate::physics::Extension;
 use crate::stats::hypothesis::{holm, wilcoxon_greater};
 use data::WebData;
 use models::{
     AirTemperature, Baseline, Candidate, ContactGt, FrictionLoad, Permeability, Physics, Switched,
-    WebEngine, CATALOGUE,
+    WebEngine,
 };
 use residuals::{ResidualRow, Structure};
 pub use select::CvMethod;
@@ -62,8 +63,9 @@ pub struct DiagnoseConfig {
     pub gt_sigma_um: [f64; 2],
     /// Allowed range of the Greenwood–Tripp scale K (Pa).
     pub gt_scale_pa: [f64; 2],
-    /// Catalogue entries to try (default: every one this build can fit).
-    pub candidates: Vec<String>,
+    /// Catalogue entries to try (default: every one), by their kebab-case ids.
+    #[serde(deserialize_with = "extensions")]
+    pub candidates: Vec<Extension>,
     pub full_iterations: usize,
     pub cv_iterations: usize,
     /// How a held-out fold is refitted (`one-step` or `refit`; see [`select`]).
@@ -71,6 +73,14 @@ pub struct DiagnoseConfig {
     /// Points per axis of the baseline's two grid sweeps that start the LM fits (the
     /// `fit` command keeps the paper's 10 × 10).
     pub grid_points: usize,
+}
+
+/// A list of extension ids (an unknown id is an error that lists the catalogue).
+fn extensions<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Extension>, D::Error> {
+    Vec::<String>::deserialize(d)?
+        .iter()
+        .map(|s| s.parse().map_err(serde::de::Error::custom))
+        .collect()
 }
 
 impl Default for DiagnoseConfig {
@@ -82,11 +92,7 @@ impl Default for DiagnoseConfig {
             permeability_m2: [1e-22, 1e-13],
             gt_sigma_um: [0.1, 5.0],
             gt_scale_pa: [1e3, 1e12],
-            candidates: CATALOGUE
-                .iter()
-                .filter(|c| c.1)
-                .map(|c| c.0.to_string())
-                .collect(),
+            candidates: Extension::ALL.to_vec(),
             full_iterations: 40,
             cv_iterations: 12,
             cv: CvMethod::OneStep,
@@ -99,8 +105,6 @@ impl Default for DiagnoseConfig {
 pub enum DiagnoseError {
     #[error("residual table: {0}")]
     Table(#[from] polars::error::PolarsError),
-    #[error("unknown diagnosis candidate `{0}` (catalogue: entry-tension, friction-load, side-leakage, permeability, air-temperature, contact-gt, inertia)")]
-    UnknownCandidate(String),
 }
 
 /// One row of the `diagnosis` table.
@@ -150,8 +154,6 @@ pub struct Diagnosis {
     pub structure: Structure,
     /// (candidate, why the design cannot separate it).
     pub design_notes: Vec<(String, String)>,
-    /// Catalogue entries this build cannot fit.
-    pub unavailable: Vec<&'static str>,
     pub webs: usize,
     pub points: usize,
     pub solves: usize,
@@ -162,9 +164,12 @@ pub struct Diagnosis {
     pub folds_refit: usize,
 }
 
-fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, DiagnoseError> {
-    let (a, b) = (cfg.fit.alpha_um, cfg.fit.beta_pa);
-    let switched = |id: &'static str| -> Box<dyn Candidate> {
+fn make_candidates(
+    fit: &FitConfig,
+    cfg: &DiagnoseConfig,
+) -> Result<Vec<Box<dyn Candidate>>, DiagnoseError> {
+    let (a, b) = (fit.alpha_um, fit.beta_pa);
+    let switched = |id: Extension| -> Box<dyn Candidate> {
         Box::new(Switched {
             id,
             alpha_um: a,
@@ -172,33 +177,29 @@ fn make_candidates(cfg: &StudyConfig) -> Result<Vec<Box<dyn Candidate>>, Diagnos
         })
     };
     let mut out: Vec<Box<dyn Candidate>> = Vec::new();
-    for name in &cfg.diagnose.candidates {
-        match name.as_str() {
-            "friction-load" => out.push(Box::new(FrictionLoad {
+    for &e in &cfg.candidates {
+        out.push(match e {
+            Extension::FrictionLoad => Box::new(FrictionLoad {
                 alpha_um: a,
                 beta_pa: b,
-                exponent: cfg.diagnose.exponent,
-            })),
-            "air-temperature" => out.push(Box::new(AirTemperature {
+                exponent: cfg.exponent,
+            }),
+            Extension::AirTemperature => Box::new(AirTemperature {
                 alpha_um: a,
                 beta_pa: b,
-            })),
-            "entry-tension" => out.push(switched("entry-tension")),
-            "side-leakage" => out.push(switched("side-leakage")),
-            "inertia" => out.push(switched("inertia")),
-            "permeability" => out.push(Box::new(Permeability {
+            }),
+            Extension::EntryTension | Extension::SideLeakage | Extension::Inertia => switched(e),
+            Extension::Permeability => Box::new(Permeability {
                 alpha_um: a,
                 beta_pa: b,
-                k_m2: cfg.diagnose.permeability_m2,
-                k_start: (cfg.diagnose.permeability_m2[0] * cfg.diagnose.permeability_m2[1]).sqrt(),
-            })),
-            "contact-gt" => out.push(Box::new(ContactGt {
-                sigma_um: cfg.diagnose.gt_sigma_um,
-                scale_pa: cfg.diagnose.gt_scale_pa,
-            })),
-            n if CATALOGUE.iter().any(|c| c.0 == n) => {}
-            n => return Err(DiagnoseError::UnknownCandidate(n.to_string())),
-        }
+                k_m2: cfg.permeability_m2,
+                k_start: (cfg.permeability_m2[0] * cfg.permeability_m2[1]).sqrt(),
+            }),
+            Extension::ContactGt => Box::new(ContactGt {
+                sigma_um: cfg.gt_sigma_um,
+                scale_pa: cfg.gt_scale_pa,
+            }),
+        });
     }
     Ok(out)
 }
@@ -320,12 +321,16 @@ fn fmt_p(p: f64) -> String {
 }
 
 /// Run the diagnosis on measured data.
-pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseError> {
-    let candidates = make_candidates(cfg)?;
+pub fn run(
+    m: &Measurements,
+    study_cfg: &StudyConfig,
+    cfg: &DiagnoseConfig,
+) -> Result<Diagnosis, DiagnoseError> {
+    let candidates = make_candidates(&study_cfg.fit, cfg)?;
     // Baseline starts: the paper's two grid sweeps (coarser), no Nelder–Mead (LM refines),
     // no sensitivity study, predictions or profiles (the `fit` command reports those).
-    let mut scfg = cfg.clone();
-    scfg.fit.grid_points = cfg.diagnose.grid_points;
+    let mut scfg = study_cfg.clone();
+    scfg.fit.grid_points = cfg.grid_points;
     scfg.fit.refine = false;
     scfg.fit.mu0_sensitivity.clear();
     scfg.fit.mu0_sensitivity_override.clear();
@@ -338,7 +343,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         .filter(|f| f.best.is_some())
         .map(|f| (f.web_id.clone(), f.mu0))
         .collect();
-    let data = data::web_data(m, &mu0s, &cfg.fit);
+    let data = data::web_data(m, &mu0s, &study_cfg.fit);
     let starts: Vec<Vec<f64>> = data
         .iter()
         .map(|w| {
@@ -352,14 +357,14 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         })
         .collect();
     let limits = FitLimits {
-        full_iterations: cfg.diagnose.full_iterations,
-        cv_iterations: cfg.diagnose.cv_iterations,
-        cv: cfg.diagnose.cv,
+        full_iterations: cfg.full_iterations,
+        cv_iterations: cfg.cv_iterations,
+        cv: cfg.cv,
         ..FitLimits::default()
     };
     let baseline = Baseline {
-        alpha_um: cfg.fit.alpha_um,
-        beta_pa: cfg.fit.beta_pa,
+        alpha_um: study_cfg.fit.alpha_um,
+        beta_pa: study_cfg.fit.beta_pa,
     };
     let mut standard: Vec<WebEngine> = data
         .iter()
@@ -407,7 +412,6 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         .iter()
         .filter_map(|c| c.design_note(&data).map(|n| (c.id().to_string(), n)))
         .collect();
-    let unavailable: Vec<&'static str> = CATALOGUE.iter().filter(|c| !c.1).map(|c| c.0).collect();
     // Scopes: the dataset, then each web.
     let mut scopes: Vec<(String, Vec<usize>)> = vec![("dataset".into(), (0..data.len()).collect())];
     scopes.extend(
@@ -417,7 +421,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
     );
     let mut cand_rows = Vec::new();
     let mut diag_rows = Vec::new();
-    let level = cfg.diagnose.level;
+    let level = cfg.level;
     for (scope, webs) in &scopes {
         let np = 2;
         let mut per: Vec<CandidateRow> = Vec::new();
@@ -463,7 +467,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         for (r, a) in per.iter_mut().zip(&adj) {
             r.p_holm = *a;
             r.named = a.is_some_and(|p| p < level)
-                && r.delta_aicc.is_some_and(|d| d < cfg.diagnose.delta_aicc)
+                && r.delta_aicc.is_some_and(|d| d < cfg.delta_aicc)
                 && r.gain_pct > 0.0;
         }
         let winner = per
@@ -499,12 +503,6 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
             let mut t = String::new();
             if !notes.is_empty() {
                 t.push_str(&format!("; design: {}", notes.join("; ")));
-            }
-            if !unavailable.is_empty() {
-                t.push_str(&format!(
-                    "; not fitted in this build: {}",
-                    unavailable.join(", ")
-                ));
             }
             t
         };
@@ -682,7 +680,6 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         residuals: rows,
         structure,
         design_notes,
-        unavailable,
         webs: data.len(),
         points: data.iter().map(|w| w.points.len()).sum(),
         solves,
@@ -691,84 +688,4 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Result<Diagnosis, DiagnoseErr
         folds_one_step,
         folds_refit,
     })
-}
-
-fn opt(v: Option<f64>, digits: usize) -> String {
-    v.map_or("–".into(), |x| format!("{x:.digits$}"))
-}
-
-/// The diagnosis section of `docs/validation.md`, from a run (pure).
-pub fn markdown(d: &Diagnosis) -> String {
-    let mut s = String::new();
-    s.push_str(&format!(
-        "Diagnosis over {} webs and {} test points ({} solves, {} failed; held-out folds: {} by the one-step update, {} refitted).\n\n",
-        d.webs, d.points, d.solves, d.failed_solves, d.folds_one_step, d.folds_refit
-    ));
-    s.push_str("| scope | cause | parameter | estimate | 95 % CI | baseline CV RMSE | extended CV RMSE | gain % | ΔAICc | covariate |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    for r in &d.rows {
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            r.scope,
-            r.cause,
-            r.parameter.clone().unwrap_or_else(|| "–".into()),
-            r.estimate.map_or("–".into(), fmt_v),
-            match (r.ci95_low, r.ci95_high) {
-                (Some(a), Some(b)) => format!("{}–{}", fmt_v(a), fmt_v(b)),
-                _ => "–".into(),
-            },
-            opt(r.baseline_cv_rmse, 4),
-            opt(r.extended_cv_rmse, 4),
-            opt(r.gain_pct, 1),
-            opt(r.delta_aicc, 1),
-            r.covariate.clone().unwrap_or_else(|| "–".into()),
-        ));
-    }
-    s.push_str("\nEvidence:\n\n");
-    for r in &d.rows {
-        s.push_str(&format!(
-            "- **{}** ({}): {}\n",
-            r.scope, r.cause, r.evidence
-        ));
-    }
-    s.push_str("\nEvery candidate at every scope (held-out RMSE of μd; p: one-sided Wilcoxon signed-rank on the held-out squared errors, Holm over the candidates):\n\n| scope | candidate | points | baseline CV RMSE | CV RMSE | gain % | p | p (Holm) | ΔAICc | named |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    for c in &d.candidates {
-        s.push_str(&format!(
-            "| {} | {} | {} | {:.4} | {:.4} | {:.1} | {} | {} | {} | {} |\n",
-            c.scope,
-            c.candidate,
-            c.points,
-            c.baseline_cv_rmse,
-            c.cv_rmse,
-            c.gain_pct,
-            c.p_value.map_or("–".into(), fmt_p),
-            c.p_holm.map_or("–".into(), fmt_p),
-            opt(c.delta_aicc, 1),
-            if c.named { "yes" } else { "no" }
-        ));
-    }
-    let st = &d.structure;
-    s.push_str(&format!(
-        "\nBaseline residual structure (one Holm family, 5 %): χ² = {} on {:.0} dof (p_holm {}); runs test along speed z = {} (p_holm {})",
-        opt(st.chi2.map(|c| c.statistic), 1),
-        st.chi2_dof,
-        st.chi2_p_holm.map_or("–".into(), fmt_p),
-        opt(st.runs.map(|r| r.statistic), 2),
-        st.runs_p_holm.map_or("–".into(), fmt_p),
-    ));
-    for c in &st.covariates {
-        s.push_str(&format!(
-            "; {} r = {:+.2} (p_holm {})",
-            c.covariate,
-            c.r,
-            fmt_p(c.p_holm)
-        ));
-    }
-    s.push_str(".\n");
-    if !d.unavailable.is_empty() {
-        s.push_str(&format!(
-            "\nNot fitted (no solver term in this build): {}.\n",
-            d.unavailable.join(", ")
-        ));
-    }
-    s
 }

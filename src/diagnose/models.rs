@@ -26,19 +26,9 @@ use std::collections::HashMap;
 use super::data::{Point, WebData};
 use crate::fit::Evaluator;
 use crate::physics::{
-    Air, Case, Continuation, GreenwoodTripp, Parabolic, Simulator, TensionRule, TestPoint,
+    Air, Case, Continuation, Extension, GreenwoodTripp, Parabolic, Simulator, TensionRule,
+    TestPoint,
 };
-
-/// The catalogue's identifiers, in report order, with whether this build can fit them.
-pub const CATALOGUE: [(&str, bool); 7] = [
-    ("entry-tension", true),
-    ("friction-load", true),
-    ("side-leakage", true),
-    ("permeability", true),
-    ("air-temperature", true),
-    ("contact-gt", true),
-    ("inertia", true),
-];
 
 /// Which solver problems a candidate evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -402,14 +392,14 @@ impl Candidate for AirTemperature {
 /// A catalogue entry without a parameter of its own: the parabolic case with one
 /// extension switched on (`entry-tension`, `side-leakage`, `inertia`).
 pub struct Switched {
-    pub id: &'static str,
+    pub id: Extension,
     pub alpha_um: [f64; 2],
     pub beta_pa: [f64; 2],
 }
 
 impl Candidate for Switched {
     fn id(&self) -> &'static str {
-        self.id
+        self.id.id()
     }
     fn physics(&self) -> Physics {
         Physics::Tester
@@ -421,12 +411,12 @@ impl Candidate for Switched {
         let w = eng.web;
         let mut base = parabolic_case(w, web)?;
         match self.id {
-            "entry-tension" => base.extensions.entry_tension = true,
-            "side-leakage" => base.extensions.side_leakage = true,
-            "inertia" => base.extensions.inertia = true,
+            Extension::EntryTension => base.extensions.entry_tension = true,
+            Extension::SideLeakage => base.extensions.side_leakage = true,
+            Extension::Inertia => base.extensions.inertia = true,
             other => unreachable!("not a switched extension: {other}"),
         }
-        let leak = self.id == "side-leakage";
+        let leak = self.id == Extension::SideLeakage;
         eng.tester(web, &|p| {
             let mut c = base.clone();
             if leak {
@@ -437,7 +427,7 @@ impl Candidate for Switched {
     }
     fn design_note(&self, data: &[WebData]) -> Option<String> {
         match self.id {
-            "side-leakage" => {
+            Extension::SideLeakage => {
                 // Squeeze-film estimate (model notes): S = 2 T θ h0² / (μa V W²); below
                 // 2 % the width does not change the film measurably.
                 let worst = data
@@ -460,7 +450,7 @@ impl Candidate for Switched {
                     )
                 })
             }
-            "inertia" => {
+            Extension::Inertia => {
                 let worst = data
                     .iter()
                     .flat_map(|w| {

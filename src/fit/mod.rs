@@ -22,6 +22,7 @@
 pub mod lm;
 pub mod profile;
 pub mod study;
+pub mod web_profiles;
 
 use crate::physics::{Case, Continuation, Parabolic, Simulator, TensionRule};
 

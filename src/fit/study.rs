@@ -13,11 +13,11 @@ use super::{
     argmin, linspace, nelder_mead, profile_interval, refined_axis, Evaluation, Evaluator,
     TractionDatum, WebProblem, FIT_STEP_TOLERANCE,
 };
+use crate::measure::Measurements;
 use crate::physics::{
     Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
 };
-use crate::pipeline::ingest::Measurements;
-use crate::stats::logs::{engagement_height, select_rule, CompositeRule};
+use crate::stats::contact::{engagement_height, select_rule, CompositeRule};
 use crate::stats::summary::t975;
 use crate::units::longest_first;
 
@@ -89,7 +89,6 @@ impl Default for PredictConfig {
 pub struct StudyConfig {
     pub fit: FitConfig,
     pub predict: PredictConfig,
-    pub diagnose: crate::diagnose::DiagnoseConfig,
 }
 
 /// Table 5 row.

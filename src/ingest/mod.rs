@@ -4,7 +4,6 @@
 //! naming the file, the line or archive entry, and the field. Readers never modify inputs.
 
 pub mod budget;
-pub mod bytes;
 pub mod error;
 pub mod heightmap;
 pub mod logs;

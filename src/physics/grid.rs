@@ -22,66 +22,20 @@
 //! twice more, so a kink in h(x) (the plain distance |x − x_C|, or the switch between
 //! the two tangency points at mid-wrap) leaves an O(γ/h) error that grows under
 //! refinement. The smoothing length ℓ (4 mm) removes both kinks.
-//! [`Grading::from_tolerance`] chooses γ and h_max from a stated accuracy target.
+//! [`Grading::from_tolerance`](super::params::Grading::from_tolerance) chooses γ and h_max
+//! from a stated accuracy target.
 //!
 //! **Control volumes.** Node i owns [x_{i−½}, x_{i+½}] (face midpoints; half cells at
 //! the ends); `volume[i]` is its width and `wrap_fraction[i]` the part of it on the wrap,
 //! so loads defined "on the wrap only" integrate to exactly their continuous value
 //! (Σ (T/R)·frac·vol = Tθ).
 
-use super::params::{Numerics, Roller, Web};
+use super::params::{Grading, Numerics, Roller, Web};
 
 /// Shortest free span (m) regardless of bending length (model notes).
 pub const MIN_FREE_SPAN: f64 = 25e-3;
 /// Free spans are at least this many bending lengths long.
 pub const SPAN_BENDING_LENGTHS: f64 = 6.0;
-
-/// How node spacing varies along the domain.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Grading {
-    /// Every cell has the finest spacing (the paper's grid).
-    Uniform,
-    /// Finest spacing at the tangency points, growing by the factor ≈ 1 + `growth` per
-    /// cell up to `max_spacing` (m); the distance to the tangency points is smoothed over
-    /// `smoothing` (m).
-    Graded {
-        growth: f64,
-        max_spacing: f64,
-        smoothing: f64,
-    },
-}
-
-/// Growth of the graded grid per unit accuracy target: γ = `GROWTH_PER_TOLERANCE` · tol.
-/// Measured (examples... `graded_grid_meets_its_accuracy_target`, tests/it/physics.rs):
-/// over Fig. 2 and the paper's eight webs at their 38 test points, the largest change of
-/// μm/μ0 from grading the 25 µm grid is 4.6·10⁻⁵, 7.7·10⁻⁵, 1.5·10⁻⁴, 3.2·10⁻⁴ and
-/// 4.7·10⁻⁴ at γ = 0.01, 0.02, 0.04, 0.08, 0.12: about 3.7·10⁻³ γ, so γ = 200 tol keeps it
-/// below tol.
-pub const GROWTH_PER_TOLERANCE: f64 = 200.0;
-pub const MIN_GROWTH: f64 = 0.002;
-pub const MAX_GROWTH: f64 = 0.15;
-/// Largest spacing of a graded grid (m): the wrap interior and the far spans.
-pub const MAX_SPACING: f64 = 1e-3;
-/// Smoothing length ℓ of the distance to the tangency points (m): the fine zone around
-/// each tangency point is about this wide. It covers the air inlet (≈ 0.5 mm), the exit
-/// constriction (1–2 mm) and the bending length of the paper's thick webs (2–7 mm) where
-/// the spacing has grown only by a few per cent.
-pub const SMOOTHING_LENGTH: f64 = 4e-3;
-
-impl Grading {
-    /// The grading that keeps the extra discretisation error of μm/μ0 (relative to the
-    /// uniform grid at the finest spacing) below `tol`; `tol` = 0 gives a uniform grid.
-    pub fn from_tolerance(tol: f64, finest: f64) -> Self {
-        if tol.is_nan() || tol <= 0.0 || finest >= MAX_SPACING {
-            return Grading::Uniform;
-        }
-        Grading::Graded {
-            growth: (GROWTH_PER_TOLERANCE * tol).clamp(MIN_GROWTH, MAX_GROWTH),
-            max_spacing: MAX_SPACING,
-            smoothing: SMOOTHING_LENGTH.max(20.0 * finest),
-        }
-    }
-}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {

@@ -5,6 +5,7 @@
 //! sweep, continuation in speed, tension rule, traction) → `reference` (closed forms).
 
 pub mod banded;
+pub mod extension;
 pub mod grid;
 pub mod newton;
 pub mod params;
@@ -12,7 +13,8 @@ pub mod reference;
 pub mod solver;
 pub mod system;
 
-pub use grid::Grading;
+pub use extension::Extension;
+pub use params::Grading;
 pub use params::{
     Air, Case, ContactLaw, Extensions, FrictionLoad, GreenwoodTripp, Numerics, Parabolic,
     PhysicsOptions, Roller, Web,

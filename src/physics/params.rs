@@ -4,8 +4,6 @@
 
 use thiserror::Error;
 
-use super::grid::Grading;
-
 /// An input outside its physical domain.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("invalid parameter `{name}` = {value}: {reason}")]
@@ -474,6 +472,53 @@ impl Extensions {
             non_negative("permeability_m2", k)?;
         }
         Ok(self)
+    }
+}
+
+/// How node spacing varies along the domain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Grading {
+    /// Every cell has the finest spacing (the paper's grid).
+    Uniform,
+    /// Finest spacing at the tangency points, growing by the factor ≈ 1 + `growth` per
+    /// cell up to `max_spacing` (m); the distance to the tangency points is smoothed over
+    /// `smoothing` (m).
+    Graded {
+        growth: f64,
+        max_spacing: f64,
+        smoothing: f64,
+    },
+}
+
+/// Growth of the graded grid per unit accuracy target: γ = `GROWTH_PER_TOLERANCE` · tol.
+/// Measured (examples... `graded_grid_meets_its_accuracy_target`, tests/it/physics.rs):
+/// over Fig. 2 and the paper's eight webs at their 38 test points, the largest change of
+/// μm/μ0 from grading the 25 µm grid is 4.6·10⁻⁵, 7.7·10⁻⁵, 1.5·10⁻⁴, 3.2·10⁻⁴ and
+/// 4.7·10⁻⁴ at γ = 0.01, 0.02, 0.04, 0.08, 0.12: about 3.7·10⁻³ γ, so γ = 200 tol keeps it
+/// below tol.
+pub const GROWTH_PER_TOLERANCE: f64 = 200.0;
+pub const MIN_GROWTH: f64 = 0.002;
+pub const MAX_GROWTH: f64 = 0.15;
+/// Largest spacing of a graded grid (m): the wrap interior and the far spans.
+pub const MAX_SPACING: f64 = 1e-3;
+/// Smoothing length ℓ of the distance to the tangency points (m): the fine zone around
+/// each tangency point is about this wide. It covers the air inlet (≈ 0.5 mm), the exit
+/// constriction (1–2 mm) and the bending length of the paper's thick webs (2–7 mm) where
+/// the spacing has grown only by a few per cent.
+pub const SMOOTHING_LENGTH: f64 = 4e-3;
+
+impl Grading {
+    /// The grading that keeps the extra discretisation error of μm/μ0 (relative to the
+    /// uniform grid at the finest spacing) below `tol`; `tol` = 0 gives a uniform grid.
+    pub fn from_tolerance(tol: f64, finest: f64) -> Self {
+        if tol.is_nan() || tol <= 0.0 || finest >= MAX_SPACING {
+            return Grading::Uniform;
+        }
+        Grading::Graded {
+            growth: (GROWTH_PER_TOLERANCE * tol).clamp(MIN_GROWTH, MAX_GROWTH),
+            max_spacing: MAX_SPACING,
+            smoothing: SMOOTHING_LENGTH.max(20.0 * finest),
+        }
     }
 }
 

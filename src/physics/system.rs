@@ -711,7 +711,7 @@ mod tests {
 #[cfg(test)]
 mod jacobian_tests {
     use super::*;
-    use crate::physics::grid::Grading;
+    use crate::physics::params::Grading;
     use crate::physics::params::{
         Extensions, FrictionLoad, Numerics, Parabolic, PhysicsOptions, Roller, Web,
     };

@@ -1,5 +1,5 @@
 //! `webtraction diagnose`: its JSON rows (the tables are declared in
-//! `pipeline::tables`: `diagnosis`, `diagnosis_candidates`, `residuals`).
+//! `crate::tables`: `diagnosis`, `diagnosis_candidates`, `residuals`).
 
 use serde_json::json;
 

@@ -1,10 +1,10 @@
 //! `webtraction fit`: the measurement stage, then the contact-parameter study, and the
-//! study's tables (declared in `pipeline::tables`).
+//! study's tables (declared in `crate::tables`).
 
 use crate::fit::study::{Study, StudyConfig};
+use crate::measure::Measurements;
 use crate::output::parquet::{OutputError, Table};
 use crate::output::provenance::Provenance;
-use crate::pipeline::ingest::Measurements;
 
 /// The study's tables. The provenance should carry `config_json(cfg)`; it is added when
 /// the caller left it empty.
@@ -18,7 +18,7 @@ pub fn tables(
     if p.config_json.is_empty() {
         p.config_json = config_json(cfg);
     }
-    crate::pipeline::tables::study_tables(s, &p)
+    crate::tables::study_tables(s, &p)
 }
 
-pub use crate::pipeline::tables::config_json;
+pub use crate::tables::config_json;

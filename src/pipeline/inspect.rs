@@ -12,13 +12,14 @@ use crate::ingest::{
     read_ascii, read_compression, read_friction, read_rollers, read_traction, read_webs, read_x3p,
     ErrorKind, IngestError, RollerEntry, WebEntry,
 };
+use crate::measure::reduce::compression_curve;
+use crate::measure::{friction_strip, traction_row, RoughnessSample};
 use crate::output::provenance::Provenance;
 use crate::output::schema::TableDef;
 use crate::pipeline::dataset::{role_of, FileRole};
-use crate::pipeline::ingest::{friction_strip, traction_row, RoughnessSample};
-use crate::pipeline::tables;
-use crate::stats::logs::{compression_curve, fit_curvature};
+use crate::stats::contact::fit_curvature;
 use crate::stats::roughness::{roughness, FeatureOptions};
+use crate::tables;
 
 fn meta(kv: Vec<(String, String)>) -> Value {
     Value::Object(kv.into_iter().map(|(k, v)| (k, Value::String(v))).collect())

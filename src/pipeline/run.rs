@@ -27,11 +27,12 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 
 use super::dataset::{relative, role_of, scan, FileRole};
-use super::ingest::{measure_files, Measurements};
+use super::ingest::measure_files;
 use super::manifest::{self, Manifest};
 use super::progress::Progress;
 use crate::config::pipeline::{hex, Pipeline};
 use crate::fit::study::Study;
+use crate::measure::Measurements;
 use crate::output::generation::{test_hold, OutDir, PublishError, MANIFEST, REPORT, VALIDATION};
 use crate::output::merge::{merge, natural_cmp, unit_column, MergeError};
 use crate::output::parquet::{ColumnData, OutputError, Table};
@@ -360,7 +361,7 @@ fn compute(
         None => Provenance::without_pipeline(),
     }
     .inputs(&m.inputs)
-    .config(crate::pipeline::tables::config_json(&cfg));
+    .config(crate::tables::config_json(&cfg));
     let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
     let (mut solves, mut failed_solves) = (0, 0);
     if req.stages.contains(&StageId::Fit) {
@@ -396,8 +397,8 @@ fn compute(
         // Clearance and pressure profiles of each web at its fitted parameters (the
         // report's Fig. 2 panel).
         let bar = progress.stage("profiles", None, "");
-        let profiles = crate::pipeline::profiles::web_profiles(&m, &study, &cfg);
-        tables.extend(crate::pipeline::tables::profile_tables(&profiles, &prov)?);
+        let profiles = crate::fit::web_profiles::web_profiles(&m, &study, &cfg);
+        tables.extend(crate::tables::profile_tables(&profiles, &prov)?);
         bar.finish("profiles solved");
     }
     let mut dataset_tables = Vec::new();
@@ -415,7 +416,7 @@ fn compute(
         };
         let m_all = all.as_ref().unwrap_or(&m);
         let bar = progress.stage("diagnose", None, "");
-        let d = crate::diagnose::run(m_all, &cfg)
+        let d = crate::diagnose::run(m_all, &cfg, &req.pipeline.config.diagnose)
             .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
         bar.finish(&format!(
             "{} webs, {} points, {} solves ({} failed)",
@@ -423,7 +424,7 @@ fn compute(
         ));
         solves += d.solves;
         failed_solves += d.failed_solves;
-        dataset_tables.extend(crate::pipeline::tables::diagnosis_tables(&d, &prov)?);
+        dataset_tables.extend(crate::tables::diagnosis_tables(&d, &prov)?);
     }
     test_hold("computed");
     let unit_of = |key: &'static str| -> Box<dyn Fn(&str) -> String> {

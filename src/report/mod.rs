@@ -1266,12 +1266,12 @@ fn status(r: &RunResults) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::measure::Measurements;
     use crate::output::provenance::Provenance;
-    use crate::pipeline::ingest::Measurements;
 
     #[test]
     fn an_ingest_only_run_renders_with_the_missing_sections_named() {
-        let tables = crate::pipeline::tables::measurement_tables(
+        let tables = crate::tables::measurement_tables(
             &Measurements::default(),
             &Provenance::without_pipeline(),
         )

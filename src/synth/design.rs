@@ -43,8 +43,8 @@ use super::writers::write_file;
 use super::{friction_log, traction_log_with, TractionHeader};
 use crate::paper;
 use crate::physics::{
-    reference::foil_bearing_speed, Air, Case, GreenwoodTripp, Numerics, Parabolic, PhysicsOptions,
-    Roller, Simulator, TensionRule, TestPoint, Web,
+    reference::foil_bearing_speed, Air, Case, Extension, GreenwoodTripp, Numerics, Parabolic,
+    PhysicsOptions, Roller, Simulator, TensionRule, TestPoint, Web,
 };
 use crate::rng::Rng;
 
@@ -70,19 +70,48 @@ impl Effect {
     pub fn parse(name: &str, strength: f64) -> Option<Effect> {
         Some(match name {
             "none" => Effect::None,
-            "friction-load" => Effect::FrictionLoad { n: strength },
-            "air-temperature" => Effect::AirTemperature { span_c: strength },
             "humidity" => Effect::Humidity {
                 per_10_pct: strength,
             },
-            "entry-tension" => Effect::EntryTension { mu0: strength },
-            "side-leakage" => Effect::SideLeakage { width_m: strength },
-            "permeability" => Effect::Permeability { k_m2: strength },
-            "contact-gt" => Effect::ContactGt { sigma_um: strength },
-            "inertia" => Effect::Inertia {
+            other => Effect::of(other.parse().ok()?, strength),
+        })
+    }
+
+    /// Every effect's name: the null, each catalogue extension, and the humidity drift.
+    pub fn names() -> Vec<&'static str> {
+        let mut v = vec!["none"];
+        v.extend(Extension::ALL.map(Extension::id));
+        v.push("humidity");
+        v
+    }
+
+    /// A catalogue extension hidden at `strength` (in the unit of the module doc).
+    pub fn of(e: Extension, strength: f64) -> Effect {
+        match e {
+            Extension::FrictionLoad => Effect::FrictionLoad { n: strength },
+            Extension::AirTemperature => Effect::AirTemperature { span_c: strength },
+            Extension::EntryTension => Effect::EntryTension { mu0: strength },
+            Extension::SideLeakage => Effect::SideLeakage { width_m: strength },
+            Extension::Permeability => Effect::Permeability { k_m2: strength },
+            Extension::ContactGt => Effect::ContactGt { sigma_um: strength },
+            Extension::Inertia => Effect::Inertia {
                 areal_mass: strength,
             },
-            _ => return None,
+        }
+    }
+
+    /// The catalogue extension this effect switches on (None: the null and the humidity
+    /// drift, which is outside the catalogue).
+    pub fn extension(&self) -> Option<Extension> {
+        Some(match self {
+            Effect::None | Effect::Humidity { .. } => return None,
+            Effect::FrictionLoad { .. } => Extension::FrictionLoad,
+            Effect::AirTemperature { .. } => Extension::AirTemperature,
+            Effect::EntryTension { .. } => Extension::EntryTension,
+            Effect::SideLeakage { .. } => Extension::SideLeakage,
+            Effect::Permeability { .. } => Extension::Permeability,
+            Effect::ContactGt { .. } => Extension::ContactGt,
+            Effect::Inertia { .. } => Extension::Inertia,
         })
     }
 }

@@ -26,7 +26,7 @@ use std::path::Path;
 
 use crate::paper;
 use crate::rng::Rng;
-use crate::stats::logs::engagement_height;
+use crate::stats::contact::engagement_height;
 use crate::stats::roughness::level;
 use writers::{ascii_heightmap, write_file, x3p_bytes};
 

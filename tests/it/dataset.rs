@@ -4,8 +4,9 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+use webtraction::measure::Measurements;
 use webtraction::paper;
-use webtraction::pipeline::ingest::{measure, Measurements};
+use webtraction::pipeline::ingest::measure;
 use webtraction::stats::roughness::FeatureOptions;
 
 pub fn dataset_dir() -> PathBuf {

@@ -8,9 +8,13 @@ use webtraction::fit::study::{engagement_row, run, Study, StudyConfig};
 use webtraction::paper;
 
 /// The committed pipeline file (μ0 = 0.33 for web 1, its μ0 range 0.30–0.45).
-pub fn config() -> StudyConfig {
+pub fn pipeline() -> webtraction::config::pipeline::Pipeline {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/paper-1999.toml");
-    webtraction::app::load_study_config(&path).unwrap()
+    webtraction::config::pipeline::load(&path).unwrap()
+}
+
+pub fn config() -> StudyConfig {
+    pipeline().study()
 }
 
 pub fn study() -> &'static Study {

@@ -6,8 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
-use webtraction::ingest::bytes::{read_bytes, Reader};
 use webtraction::ingest::MemoryBudget;
+use webtraction::measure::bytes::{read_bytes, Reader};
 
 fn files(dir: &Path) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = match std::fs::read_dir(dir) {

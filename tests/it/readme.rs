@@ -1,6 +1,6 @@
-//! The README against the repository: its layout section lists every source file, its
-//! set-up block has exactly the two commands a new user runs, and CI calls the same test
-//! command the README gives.
+//! The README and ARCHITECTURE.md against the repository: the architecture note's file
+//! list names every source file, the README's set-up block has exactly the two commands a
+//! new user runs, and CI calls the same test command the README gives.
 
 use std::path::{Path, PathBuf};
 
@@ -42,7 +42,8 @@ fn files_under(dir: &Path, ext: &str, out: &mut Vec<String>) {
 
 #[test]
 fn layout_lists_every_source_file() {
-    let layout = block_after(&readme(), "## Layout");
+    let architecture = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let layout = block_after(&architecture, "## Files");
     let listed: Vec<&str> = layout
         .iter()
         .filter_map(|l| l.split_whitespace().next())
@@ -62,7 +63,7 @@ fn layout_lists_every_source_file() {
         .iter()
         .filter(|f| !listed.contains(&f.as_str()))
         .collect();
-    assert!(missing.is_empty(), "README layout misses {missing:?}");
+    assert!(missing.is_empty(), "ARCHITECTURE.md misses {missing:?}");
     // And nothing listed that does not exist.
     let stale: Vec<&&str> = listed
         .iter()
@@ -70,7 +71,7 @@ fn layout_lists_every_source_file() {
         .collect();
     assert!(
         stale.is_empty(),
-        "README layout lists missing paths {stale:?}"
+        "ARCHITECTURE.md lists missing paths {stale:?}"
     );
 }
 

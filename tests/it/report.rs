@@ -20,18 +20,21 @@ fn root() -> PathBuf {
 pub fn paper_diagnosis() -> &'static Diagnosis {
     static D: OnceLock<Diagnosis> = OnceLock::new();
     D.get_or_init(|| {
-        webtraction::diagnose::run(crate::dataset::measurements(), &crate::fit::config()).unwrap()
+        let pipeline = crate::fit::pipeline();
+        webtraction::diagnose::run(
+            crate::dataset::measurements(),
+            &pipeline.study(),
+            &pipeline.config.diagnose,
+        )
+        .unwrap()
     })
 }
 
 pub fn results() -> RunResults {
     let mut tables = crate::tables::paper_tables().to_vec();
     tables.extend(
-        webtraction::pipeline::tables::diagnosis_tables(
-            paper_diagnosis(),
-            &crate::tables::provenance(),
-        )
-        .unwrap(),
+        webtraction::tables::diagnosis_tables(paper_diagnosis(), &crate::tables::provenance())
+            .unwrap(),
     );
     let mut r = RunResults::new("paper-1999", tables);
     r.facts.push(("dataset".into(), "data/paper-1999".into()));

@@ -9,9 +9,10 @@ use std::path::Path;
 use webtraction::ingest::heightmap::parse_ascii;
 use webtraction::ingest::logs::{parse_compression, parse_friction, parse_traction};
 use webtraction::ingest::{read_x3p_from, MemoryBudget};
+use webtraction::measure::reduce::{compression_curve, reduce_friction, reduce_traction};
 use webtraction::paper;
 use webtraction::rng::Rng;
-use webtraction::stats::logs::{compression_curve, fit_beta, reduce_friction, reduce_traction};
+use webtraction::stats::contact::fit_beta;
 use webtraction::stats::roughness::{roughness, FeatureOptions};
 use webtraction::synth::{self, writers};
 

@@ -6,10 +6,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use webtraction::fit::web_profiles::{web_profiles, WebProfiles};
 use webtraction::output::parquet::{read_table, ColumnData, Table};
 use webtraction::output::provenance::Provenance;
-use webtraction::pipeline::profiles::{web_profiles, WebProfiles};
-use webtraction::pipeline::tables;
+use webtraction::tables;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -4,8 +4,8 @@
 //! order with continuation, so results do not depend on the number of threads.
 
 use crate::fit::study::{web_problem, Study, StudyConfig};
+use crate::measure::Measurements;
 use crate::physics::{ContactLaw, Parabolic, Simulator, SolveError, SpeedPoint, TensionRule};
-use crate::pipeline::ingest::Measurements;
 use crate::units::longest_first;
 
 /// One grid node of one solution.

@@ -5,15 +5,14 @@
 
 use std::path::Path;
 
-use super::budget::{map_working_set, MemoryBudget};
-use super::error::IngestError;
-use super::heightmap::{over_budget, parse_ascii, read_x3p_from, HeightMap};
-use super::logs::{
+use super::reduce::{compression_curve, reduce_friction, reduce_traction};
+use crate::ingest::budget::{map_working_set, MemoryBudget};
+use crate::ingest::error::IngestError;
+use crate::ingest::heightmap::{over_budget, parse_ascii, read_x3p_from, HeightMap};
+use crate::ingest::logs::{
     log_text, parse_compression, parse_friction, parse_rollers, parse_traction, parse_webs,
 };
-use crate::stats::logs::{
-    compression_curve, fit_beta, fit_curvature, reduce_friction, reduce_traction,
-};
+use crate::stats::contact::{fit_beta, fit_curvature};
 use crate::stats::roughness::{roughness_owned, FeatureOptions};
 
 /// Which reader to run.
@@ -86,7 +85,7 @@ pub fn read_bytes(
             let mut held = budget.reserve(bytes.len() as u64).map_err(|o| {
                 over_budget(label, format!("ASCII map of {} bytes", bytes.len()), o)
             })?;
-            let text = super::text::decode_utf8(label, bytes.to_vec())?;
+            let text = crate::ingest::text::decode_utf8(label, bytes.to_vec())?;
             let m = parse_ascii(label, &text, |nx, ny| {
                 held.grow(map_working_set(nx as u64, ny as u64, 0))
                     .map_err(|o| over_budget(label, format!("height map {nx} x {ny}"), o))

@@ -10,16 +10,16 @@ use crate::diagnose::{CandidateRow, Diagnosis, DiagnosisRow};
 use crate::fit::study::{
     EngagementRow, LossSpeed, Prediction, Study, StudyConfig, SurfacePoint, WebFit,
 };
+use crate::fit::web_profiles::{ProfileNode, ProfileSpeed, WebProfiles};
+use crate::measure::{
+    ComplianceRow, FrictionStrip, LocationMean, Measurements, Reject, RoughnessSample,
+    SurfaceSummary, TractionRow,
+};
 use crate::output::parquet::{OutputError, Table};
 use crate::output::provenance::Provenance;
 use crate::output::schema::{
     bool, f64, i64, markdown, opt_f64, opt_i64, opt_str, str, Inputs, TableDef, TableDoc,
 };
-use crate::pipeline::ingest::{
-    ComplianceRow, FrictionStrip, LocationMean, Measurements, Reject, RoughnessSample,
-    SurfaceSummary, TractionRow,
-};
-use crate::pipeline::profiles::{ProfileNode, ProfileSpeed, WebProfiles};
 use crate::stats::summary::{summarize, Summary};
 
 const ROUGHNESS: Inputs = Inputs::Prefixes(&["roughness/"]);
@@ -490,7 +490,7 @@ pub fn residuals() -> TableDef<ResidualRow> {
 pub fn diagnosis_tables(d: &Diagnosis, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
     let mut t = diagnosis().build(&d.rows, prov)?;
     t.meta("diagnosis.decision_rule", DECISION_RULE)
-        .meta("diagnosis.not_fitted", &d.unavailable.join(","));
+        .meta("diagnosis.not_fitted", "");
     Ok(vec![
         t,
         diagnosis_candidates().build(&d.candidates, prov)?,
@@ -671,8 +671,7 @@ pub fn check_all() -> Result<(), String> {
     profiles().check()
 }
 
-const INTRO: &str =
-    "Generated from the table declarations in `src/pipeline/tables.rs` (the same ones the
+const INTRO: &str = "Generated from the table declarations in `src/tables.rs` (the same ones the
 writer uses); do not edit by hand. Regenerate with
 `UPDATE_DOCS=1 cargo test --release --test it docs_tables_md_is_current`.
 
