@@ -14,6 +14,18 @@
 //!   tension lies within [`EXIT_TENSION_TOLERANCE`] of its set point (the float roller
 //!   holds it).
 //!
+//! Header plausibility (each an error naming the file, the header line and the key; the
+//! ranges are the constants below): `date` is an ISO 8601 calendar date, optionally with
+//! a time and a zone ([`check_iso_date`], years [`DATE_YEARS`]); `wrap_angle_deg` lies in
+//! [`WRAP_ANGLE_DEG`] (a value below it that is at most 2π is named as radians);
+//! `barometric_pressure_Pa` lies in [`BAROMETRIC_PA`] (kPa and hPa are named as such);
+//! `ambient_temperature_C` in [`AMBIENT_TEMPERATURE_C`], `relative_humidity_pct` in
+//! [0, 100]; `web_width_m` and `strip_width_m` in (0, [`MAX_WEB_WIDTH_M`]] and (0,
+//! [`MAX_STRIP_WIDTH_M`]]; `slip_threshold` in (0, [`MAX_SLIP_THRESHOLD`]] (a fraction, not
+//! a percentage); a stack's `plies` at most [`MAX_PLIES`], its specimen sizes and height at
+//! most [`MAX_SPECIMEN_MM`] mm, `machine_compliance_um_per_N` in [0,
+//! [`MAX_MACHINE_COMPLIANCE_UM_PER_N`]].
+//!
 //! Catalog ids are unique: [`read_webs`] and [`read_rollers`] reject a catalog with a
 //! duplicated id; [`read_webs_catalog`] and [`read_rollers_catalog`] keep the other rows
 //! and drop both rows of a duplicated id (neither is trusted), reporting each.
@@ -34,6 +46,145 @@ pub const TESTER_TENSION_N_PER_M: (f64, f64) = (1.0, 2000.0);
 
 /// Largest relative difference between the median logged exit tension and its set point.
 pub const EXIT_TENSION_TOLERANCE: f64 = 0.10;
+
+/// Wrap angles a tester sets (degrees): below 10° a traction test measures next to no
+/// tension ratio, and such a value is most often radians or a dropped digit.
+pub const WRAP_ANGLE_DEG: (f64, f64) = (10.0, 360.0);
+
+/// Barometric pressure of a lab (Pa): from about 5000 m of altitude to the highest
+/// sea-level pressures on record, with a margin.
+pub const BAROMETRIC_PA: (f64, f64) = (50_000.0, 110_000.0);
+
+/// Ambient temperature of a test (°C).
+pub const AMBIENT_TEMPERATURE_C: (f64, f64) = (-50.0, 100.0);
+
+/// Widest web a tester takes (m).
+pub const MAX_WEB_WIDTH_M: f64 = 5.0;
+
+/// Widest strip of a low-speed friction test (m).
+pub const MAX_STRIP_WIDTH_M: f64 = 1.0;
+
+/// Largest slip threshold (a fraction: 0.1 is 10 % slip).
+pub const MAX_SLIP_THRESHOLD: f64 = 0.1;
+
+/// Most plies in a compression stack.
+pub const MAX_PLIES: f64 = 1000.0;
+
+/// Largest specimen length, width and stack height of a compression test (mm).
+pub const MAX_SPECIMEN_MM: f64 = 1000.0;
+
+/// Largest machine compliance of a compression tester (µm/N).
+pub const MAX_MACHINE_COMPLIANCE_UM_PER_N: f64 = 100.0;
+
+/// Years a measurement date may carry.
+pub const DATE_YEARS: (u32, u32) = (1900, 2100);
+
+/// Check that `s` is an ISO 8601 date: `YYYY-MM-DD`, optionally followed by `T` and
+/// `hh:mm`, `hh:mm:ss` or `hh:mm:ss.fff`, optionally followed by `Z` or a zone offset
+/// `±hh:mm` (or `±hhmm`, `±hh`). The calendar is checked (no 31 April, 29 February only in
+/// leap years). The error says what is wrong.
+pub fn check_iso_date(s: &str) -> Result<(), String> {
+    let bad = |why: &str| {
+        Err(format!(
+            "{} is not an ISO 8601 date (YYYY-MM-DD, optionally THH:MM[:SS[.fff]] and Z or +HH:MM): {why}",
+            quote(s)
+        ))
+    };
+    let b = s.as_bytes();
+    let digits = |r: std::ops::Range<usize>| -> Option<u32> {
+        let part = b.get(r)?;
+        if part.iter().all(u8::is_ascii_digit) {
+            std::str::from_utf8(part).ok()?.parse().ok()
+        } else {
+            None
+        }
+    };
+    let (Some(year), Some(month), Some(day)) = (digits(0..4), digits(5..7), digits(8..10)) else {
+        return bad("the date part must be YYYY-MM-DD");
+    };
+    if b[4] != b'-' || b[7] != b'-' {
+        return bad("the date part must be YYYY-MM-DD");
+    }
+    if !(DATE_YEARS.0..=DATE_YEARS.1).contains(&year) {
+        return bad(&format!(
+            "year {year} outside {}-{}",
+            DATE_YEARS.0, DATE_YEARS.1
+        ));
+    }
+    let leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+    let days = match month {
+        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
+        4 | 6 | 9 | 11 => 30,
+        2 if leap => 29,
+        2 => 28,
+        _ => return bad(&format!("month {month} does not exist")),
+    };
+    if day == 0 || day > days {
+        return bad(&format!("day {day} does not exist in {year}-{month:02}"));
+    }
+    let rest = &s[10..];
+    if rest.is_empty() {
+        return Ok(());
+    }
+    let Some(time) = rest.strip_prefix('T') else {
+        return bad("a time must follow the date after a `T`");
+    };
+    let t = time.as_bytes();
+    let two = |k: usize| -> Option<u32> {
+        let part = t.get(k..k + 2)?;
+        part.iter()
+            .all(u8::is_ascii_digit)
+            .then(|| u32::from(part[0] - b'0') * 10 + u32::from(part[1] - b'0'))
+    };
+    let (Some(hh), Some(mm)) = (two(0), two(3)) else {
+        return bad("the time must be hh:mm, hh:mm:ss or hh:mm:ss.fff");
+    };
+    if t.get(2) != Some(&b':') || hh > 23 || mm > 59 {
+        return bad("the time must be hh:mm, hh:mm:ss or hh:mm:ss.fff within a day");
+    }
+    let mut k = 5;
+    if t.get(k) == Some(&b':') {
+        match two(k + 1) {
+            Some(ss) if ss <= 60 => k += 3,
+            _ => return bad("seconds must be two digits from 00 to 60"),
+        }
+        if t.get(k) == Some(&b'.') || t.get(k) == Some(&b',') {
+            let n = t[k + 1..].iter().take_while(|c| c.is_ascii_digit()).count();
+            if n == 0 {
+                return bad("a decimal point must be followed by digits");
+            }
+            k += 1 + n;
+        }
+    }
+    let zone = &time[k..];
+    let ok_zone = match zone.as_bytes() {
+        [] | [b'Z'] => true,
+        [b'+' | b'-', ..] => {
+            let z = &zone[1..];
+            let hm: Vec<&str> = if z.len() == 5 && z.as_bytes()[2] == b':' {
+                vec![&z[..2], &z[3..]]
+            } else if z.len() == 4 {
+                vec![&z[..2], &z[2..]]
+            } else if z.len() == 2 {
+                vec![z]
+            } else {
+                Vec::new()
+            };
+            !hm.is_empty()
+                && hm.iter().all(|p| p.bytes().all(|c| c.is_ascii_digit()))
+                && hm[0].parse::<u32>().is_ok_and(|h| h <= 14)
+                && hm
+                    .get(1)
+                    .is_none_or(|m| m.parse::<u32>().is_ok_and(|m| m <= 59))
+        }
+        _ => false,
+    };
+    if ok_zone {
+        Ok(())
+    } else {
+        bad(&format!("{} is not Z or a zone offset +hh:mm", quote(zone)))
+    }
+}
 
 /// Common identification of a test file.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,12 +289,19 @@ pub struct RollerEntry {
 }
 
 fn provenance(f: &TextFile, with_ambient: bool) -> Result<Provenance, IngestError> {
-    let date = f.require("date")?.0.to_string();
+    let (date, line) = f.require("date")?;
+    check_iso_date(date).map_err(|why| {
+        f.err(ErrorKind::Implausible(why))
+            .at_line(line)
+            .field("date")
+    })?;
+    let date = date.to_string();
     let (t, rh) = if with_ambient {
+        let (lo, hi) = AMBIENT_TEMPERATURE_C;
         let t = f.require_in(
             "ambient_temperature_C",
-            |v| (-50.0..=100.0).contains(&v),
-            "°C in [-50, 100]",
+            |v| (lo..=hi).contains(&v),
+            &format!("°C in [{lo}, {hi}]"),
         )?;
         let rh = f.require_in(
             "relative_humidity_pct",
@@ -165,12 +323,44 @@ fn provenance(f: &TextFile, with_ambient: bool) -> Result<Provenance, IngestErro
 }
 
 fn wrap_angle(f: &TextFile) -> Result<f64, IngestError> {
-    Ok(f.require_in(
-        "wrap_angle_deg",
-        |v| v > 0.0 && v <= 360.0,
-        "must lie in (0, 360]",
-    )?
-    .to_radians())
+    let (lo, hi) = WRAP_ANGLE_DEG;
+    let (v, line) = f.require_f64("wrap_angle_deg")?;
+    if (lo..=hi).contains(&v) {
+        return Ok(v.to_radians());
+    }
+    let hint = if v > 0.0 && v <= std::f64::consts::TAU {
+        format!(" (in radians? {v} rad is {:.1} degrees)", v.to_degrees())
+    } else {
+        String::new()
+    };
+    Err(f
+        .err(ErrorKind::OutOfRange(format!(
+            "{v} (must lie in [{lo}, {hi}] degrees{hint})"
+        )))
+        .at_line(line)
+        .field("wrap_angle_deg"))
+}
+
+/// The barometric pressure (Pa) of a traction log, default 101 325 Pa, in its range.
+fn barometric_pressure(f: &TextFile) -> Result<f64, IngestError> {
+    let v = f.f64_or("barometric_pressure_Pa", 101_325.0)?;
+    let (lo, hi) = BAROMETRIC_PA;
+    if (lo..=hi).contains(&v) {
+        return Ok(v);
+    }
+    let hint = if (lo / 1e3..=hi / 1e3).contains(&v) {
+        ": kPa under a Pa header?"
+    } else if (lo / 1e2..=hi / 1e2).contains(&v) {
+        ": hPa (mbar) under a Pa header?"
+    } else {
+        ""
+    };
+    Err(f
+        .err(ErrorKind::Implausible(format!(
+            "barometric pressure {v} Pa outside [{lo}, {hi}] Pa{hint}"
+        )))
+        .at_line(header_line(f, "barometric_pressure_Pa"))
+        .field("barometric_pressure_Pa"))
 }
 
 fn parse_csv(path: &Path, text: &str) -> Result<TextFile, IngestError> {
@@ -303,19 +493,25 @@ pub fn parse_traction(path: &Path, text: &str) -> Result<TractionLog, IngestErro
     let test_id = f.require("test_id")?.0.to_string();
     let prov = provenance(&f, true)?;
     let wrap = wrap_angle(&f)?;
-    let width = f.require_in("web_width_m", |v| v > 0.0, "must be > 0")?;
+    let width = f.require_in(
+        "web_width_m",
+        |v| v > 0.0 && v <= MAX_WEB_WIDTH_M,
+        &format!("must lie in (0, {MAX_WEB_WIDTH_M}] m"),
+    )?;
     let speed = f.require_in("speed_setpoint_m_per_s", |v| v > 0.0, "must be > 0")?;
     let te = f.require_in(
         "exit_tension_setpoint_N_per_m",
         |v| v > 0.0,
         "tension must be > 0",
     )?;
-    let baro = f.f64_or("barometric_pressure_Pa", 101_325.0)?;
+    let baro = barometric_pressure(&f)?;
     let thr = f.f64_or("slip_threshold", 3e-4)?;
-    if !(thr > 0.0 && thr < 1.0) {
+    if !(thr > 0.0 && thr <= MAX_SLIP_THRESHOLD) {
         let line = f.get("slip_threshold").map_or(1, |(_, l)| l);
         return Err(f
-            .err(ErrorKind::OutOfRange(format!("{thr} (must lie in (0, 1))")))
+            .err(ErrorKind::OutOfRange(format!(
+                "{thr} (must lie in (0, {MAX_SLIP_THRESHOLD}]: a fraction, 0.0003 is 0.03 % slip)"
+            )))
             .at_line(line)
             .field("slip_threshold"));
     }
@@ -424,7 +620,11 @@ pub fn parse_friction(path: &Path, text: &str) -> Result<FrictionLog, IngestErro
     let strip_id = f.require("strip_id")?.0.to_string();
     let prov = provenance(&f, true)?;
     let wrap = wrap_angle(&f)?;
-    let width = f.require_in("strip_width_m", |v| v > 0.0, "must be > 0")?;
+    let width = f.require_in(
+        "strip_width_m",
+        |v| v > 0.0 && v <= MAX_STRIP_WIDTH_M,
+        &format!("must lie in (0, {MAX_STRIP_WIDTH_M}] m"),
+    )?;
     let low = f.require_in("low_side_tension_N", |v| v > 0.0, "tension must be > 0")?;
     let speed = f.require_in("slip_speed_m_per_s", |v| v > 0.0, "must be > 0")?;
     let cols = f.numeric_columns(&["time_s", "high_side_tension_N"])?;
@@ -482,10 +682,33 @@ pub fn parse_compression(path: &Path, text: &str) -> Result<CompressionLog, Inge
         |v| v >= 1.0 && v.fract() == 0.0,
         "a whole number >= 1",
     )?;
-    let len = f.require_in("specimen_length_mm", |v| v > 0.0, "must be > 0")?;
-    let wid = f.require_in("specimen_width_mm", |v| v > 0.0, "must be > 0")?;
-    let height = f.require_in("stack_height_mm", |v| v > 0.0, "must be > 0")?;
+    if plies > MAX_PLIES {
+        return Err(f
+            .err(ErrorKind::OutOfRange(format!(
+                "{plies} (at most {MAX_PLIES} plies)"
+            )))
+            .at_line(header_line(&f, "plies"))
+            .field("plies"));
+    }
+    let size = |key: &str| {
+        f.require_in(
+            key,
+            |v| v > 0.0 && v <= MAX_SPECIMEN_MM,
+            &format!("must lie in (0, {MAX_SPECIMEN_MM}] mm"),
+        )
+    };
+    let len = size("specimen_length_mm")?;
+    let wid = size("specimen_width_mm")?;
+    let height = size("stack_height_mm")?;
     let compliance = f.f64_or("machine_compliance_um_per_N", 0.0)?;
+    if !(0.0..=MAX_MACHINE_COMPLIANCE_UM_PER_N).contains(&compliance) {
+        return Err(f
+            .err(ErrorKind::OutOfRange(format!(
+                "{compliance} (must lie in [0, {MAX_MACHINE_COMPLIANCE_UM_PER_N}] um/N)"
+            )))
+            .at_line(header_line(&f, "machine_compliance_um_per_N"))
+            .field("machine_compliance_um_per_N"));
+    }
     let cols = f.numeric_columns(&["displacement_um", "load_N"])?;
     f.require_increasing(&cols[0], "displacement_um")?;
     f.require_rows(&cols[1], "load_N", |v| v >= 0.0, "load must be >= 0")?;
