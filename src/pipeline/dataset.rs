@@ -2,6 +2,12 @@
 //! following symbolic links, so a link (to a file or a folder, a loop included), a FIFO,
 //! a socket or a device is reported as what it is and never opened; a folder that
 //! cannot be listed is reported and the walk goes on.
+//!
+//! Names are kept losslessly ([`name_of`]): a file or folder name that is valid UTF-8
+//! without control characters or backslashes is used as it is; in any other name each
+//! byte that is not UTF-8 is written `\xNN`, a control character `\u{NN}` and a backslash
+//! `\\`, so that two different names never become one entry of the manifest or of a
+//! table, and a name holding a newline cannot start a console line of its own.
 
 use std::path::{Path, PathBuf};
 
@@ -111,23 +117,44 @@ fn walk(dir: &Path, out: &mut Vec<(PathBuf, Option<FileRole>)>) {
     }
 }
 
+/// A file or folder name as text, losslessly (see the module doc).
+pub fn name_of(s: &std::ffi::OsStr) -> String {
+    use std::os::unix::ffi::OsStrExt;
+    let mut out = String::new();
+    for chunk in s.as_bytes().utf8_chunks() {
+        for c in chunk.valid().chars() {
+            match c {
+                '\\' => out.push_str("\\\\"),
+                c if c.is_control() => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+                c => out.push(c),
+            }
+        }
+        for b in chunk.invalid() {
+            out.push_str(&format!("\\x{b:02x}"));
+        }
+    }
+    out
+}
+
 /// Role of `path` inside the dataset rooted at `root`.
 pub fn role_of(root: &Path, path: &Path) -> FileRole {
     let rel = match path.strip_prefix(root) {
         Ok(r) => r,
         Err(_) => return FileRole::Unexpected,
     };
-    let parts: Vec<String> = rel
-        .iter()
-        .map(|s| s.to_string_lossy().into_owned())
-        .collect();
+    let parts: Vec<String> = rel.iter().map(name_of).collect();
     let p: Vec<&str> = parts.iter().map(String::as_str).collect();
+    role_of_names(&p)
+}
+
+/// Role of a file from its names below the dataset root (as [`name_of`] writes them).
+pub fn role_of_names(p: &[&str]) -> FileRole {
     let stem = |f: &str| {
         f.rsplit_once('.')
             .map(|(a, _)| a.to_string())
             .unwrap_or_default()
     };
-    match p.as_slice() {
+    match p {
         ["catalog", "webs.csv"] => FileRole::WebCatalog,
         ["catalog", "rollers.csv"] => FileRole::RollerCatalog,
         ["roughness", s, l, f] if f.ends_with(".x3p") || f.ends_with(".asc") => {
@@ -150,12 +177,29 @@ pub fn role_of(root: &Path, path: &Path) -> FileRole {
     }
 }
 
-/// Path relative to the dataset root, with forward slashes (for tables and metadata).
+/// The folder of one web (or surface) in the layout, as a dataset-relative name with a
+/// trailing slash (`friction/web3/`): what a problem with the web as a whole names in
+/// the `file` column of `rejects`.
+pub fn web_folder(kind: &str, id: &str) -> String {
+    format!("{kind}/{id}/")
+}
+
+/// The id a [`web_folder`] name stands for.
+pub fn id_of_web_folder(rel: &str) -> Option<&str> {
+    let (kind, id) = rel.strip_suffix('/')?.split_once('/')?;
+    (matches!(kind, "roughness" | "compression" | "friction" | "traction")
+        && !id.is_empty()
+        && !id.contains('/'))
+    .then_some(id)
+}
+
+/// Path relative to the dataset root, with forward slashes, each name as [`name_of`]
+/// writes it (for tables, metadata and the manifest).
 pub fn relative(root: &Path, path: &Path) -> String {
     path.strip_prefix(root)
         .unwrap_or(path)
         .iter()
-        .map(|s| s.to_string_lossy().into_owned())
+        .map(name_of)
         .collect::<Vec<_>>()
         .join("/")
 }

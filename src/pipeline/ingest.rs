@@ -4,9 +4,13 @@
 //!
 //! Cross-file rules: every log's `web_id` (and `roller_id`) must be in the catalog —
 //! the reject says whether the id is absent, listed twice, or the catalog itself is
-//! missing or rejected; a `test_id` used by two traction logs rejects both (neither is
-//! kept: nothing tells which is right). Height maps are admitted against a shared
-//! [`MemoryBudget`] held from reading to the end of their reduction.
+//! missing or rejected; the key of a traction test is (`web_id`, `test_id`): a `test_id`
+//! used by two traction logs of one web rejects both (neither is kept: nothing tells which
+//! is right), the same `test_id` in two webs is two tests. A height map's surface (its
+//! folder under `roughness/`) must be a web or a roller of the catalogs, and the
+//! `surface_id`, `location` and `sample` its header names must be its folders' and file
+//! name's. Height maps are admitted against a shared [`MemoryBudget`] held from reading to
+//! the end of their reduction.
 
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -112,6 +116,20 @@ fn lookup<'a, T>(
 }
 
 impl Catalogs {
+    /// Whether `id` is a web or a roller of the catalogs (None: a catalog is missing or
+    /// rejected, which is reported on its own). An id listed twice counts as listed.
+    fn surface_listed(&self, id: &str) -> Option<bool> {
+        let (CatalogState::Read(w), CatalogState::Read(r)) = (&self.webs, &self.rollers) else {
+            return None;
+        };
+        Some(
+            w.entries.iter().any(|e| e.web_id == id)
+                || r.entries.iter().any(|e| e.roller_id == id)
+                || w.duplicate(id).is_some()
+                || r.duplicate(id).is_some(),
+        )
+    }
+
     fn web(&self, path: &Path, id: &str, line: Option<usize>) -> Result<&WebEntry, IngestError> {
         lookup(
             &self.webs,
@@ -217,6 +235,16 @@ fn parse_one(
             location,
             sample,
         } => {
+            if catalogs.surface_listed(surface_id) == Some(false) {
+                return Err(IngestError::new(
+                    path,
+                    ErrorKind::NotInCatalog(format!(
+                        "surface_id {} (its folder roughness/{surface_id}/) is neither a web_id of catalog/webs.csv nor a roller_id of catalog/rollers.csv: the map is not used",
+                        quote(surface_id)
+                    )),
+                )
+                .field("surface_id"));
+            }
             // The reservation is held until the reduction is done.
             let (map, _reservation): (HeightMap, _) =
                 if path.extension().is_some_and(|e| e == "x3p") {
@@ -224,9 +252,22 @@ fn parse_one(
                 } else {
                     read_ascii_with(path, budget)?
                 };
-            if let Some(s) = &map.surface_id {
-                if s != surface_id {
-                    return Err(mismatch(path, "surface_id", s, surface_id));
+            for (field, found, expected, what) in [
+                ("surface_id", &map.surface_id, surface_id, "its folder"),
+                ("location", &map.location, location, "its folder"),
+                ("sample", &map.sample, sample, "its file name"),
+            ] {
+                if let Some(s) = found {
+                    if s != expected {
+                        return Err(IngestError::new(
+                            path,
+                            ErrorKind::Invalid(format!(
+                                "{} does not match {what} {expected:?}: the map is not used",
+                                quote(s)
+                            )),
+                        )
+                        .field(field));
+                    }
                 }
             }
             let (nx, ny, dx, dy) = (map.nx, map.ny, map.dx, map.dy);
@@ -433,15 +474,16 @@ pub fn measure_files(
             }
         }
     }
-    // A test_id in two files: both rejected, neither kept.
-    let mut by_test: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    // A (web_id, test_id) in two files: both rejected, neither kept.
+    let key = |t: &TractionRow| (t.web_id.clone(), t.test_id.clone());
+    let mut by_test: BTreeMap<(String, String), Vec<String>> = BTreeMap::new();
     for t in &traction {
-        by_test.entry(&t.test_id).or_default().push(&t.file);
+        by_test.entry(key(t)).or_default().push(t.file.clone());
     }
     for t in &traction {
-        let others: Vec<&str> = by_test[t.test_id.as_str()]
+        let others: Vec<&str> = by_test[&key(t)]
             .iter()
-            .copied()
+            .map(String::as_str)
             .filter(|f| *f != t.file)
             .collect();
         if !others.is_empty() {
@@ -451,23 +493,18 @@ pub fn measure_files(
                 entry: None,
                 field: Some("test_id".into()),
                 reason: bounded(format!(
-                    "test_id {} is also used by {}: neither file is used",
+                    "test_id {} is also used by {} (the same web {}): neither file is used",
                     quote(&t.test_id),
-                    others.join(", ")
+                    others.join(", "),
+                    quote(&t.web_id)
                 )),
                 severity: Severity::Error,
             });
         }
     }
-    let unique: Vec<bool> = traction
-        .iter()
-        .map(|t| by_test[t.test_id.as_str()].len() == 1)
-        .collect();
-    drop(by_test);
     m.traction = traction
         .into_iter()
-        .zip(unique)
-        .filter_map(|(t, u)| u.then_some(t))
+        .filter(|t| by_test[&key(t)].len() == 1)
         .collect();
     summarize_roughness(&mut m);
     fit_compliance(&mut m, compression);

@@ -1,7 +1,10 @@
 //! `webtraction inspect FILE...`: what one file is and what it reduces to, for a person
 //! checking a file. The reduction is the file's row of its table (`roughness_samples`,
 //! `traction_points`, `friction_low_speed`), built by the same declaration, so keys and
-//! units are the table's columns; [`readable`] prints it as aligned text.
+//! units are the table's columns; [`readable`] prints it as aligned text. A traction log
+//! inside a dataset also lists the other logs of its web folder with its `test_id`
+//! (`same_test_in_web`: the key of a test is (`web_id`, `test_id`), and a run rejects
+//! every log of such a pair); the same id in another web is another test.
 
 use std::path::{Path, PathBuf};
 
@@ -16,7 +19,7 @@ use crate::measure::reduce::compression_curve;
 use crate::measure::{friction_strip, traction_row, RoughnessSample};
 use crate::output::provenance::Provenance;
 use crate::output::schema::TableDef;
-use crate::pipeline::dataset::{role_of, FileRole};
+use crate::pipeline::dataset::{name_of, role_of, FileRole};
 use crate::stats::contact::fit_curvature;
 use crate::stats::roughness::{roughness, FeatureOptions};
 use crate::tables;
@@ -57,6 +60,37 @@ fn dataset_role(path: &Path) -> Option<FileRole> {
         dir = d.parent();
     }
     None
+}
+
+/// The other `.csv` files of the folder of `path` whose `test_id` header is `test_id`.
+fn same_test_id(path: &Path, test_id: &str) -> Vec<String> {
+    let Some(dir) = path.parent() else {
+        return Vec::new();
+    };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let me = path.file_name();
+    let mut v: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .map(|e| e.path())
+        .filter(|p| p.file_name() != me && p.extension().is_some_and(|x| x == "csv"))
+        .filter(|p| {
+            read_text(p)
+                .ok()
+                .and_then(|t| {
+                    TextFile::parse(p, &t, Some(','))
+                        .ok()
+                        .map(|f| f.get("test_id").map(|(v, _)| v.to_string()))
+                })
+                .flatten()
+                .is_some_and(|id| id == test_id)
+        })
+        .filter_map(|p| p.file_name().map(name_of))
+        .collect();
+    v.sort();
+    v
 }
 
 /// The `catalog/` folder nearest above the file, if there is one.
@@ -192,6 +226,12 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                 def.cols.retain(|c| c.name != "roller_radius_m");
             }
             o.extend(row_of(def, row, path)?);
+            if matches!(dataset_role(path), Some(FileRole::Traction { .. })) {
+                o.insert(
+                    "same_test_in_web".into(),
+                    json!(same_test_id(path, &log.test_id)),
+                );
+            }
             o.insert(
                 "torque_check".into(),
                 json!(if radius.is_finite() {

@@ -397,6 +397,191 @@ fn duplicated_roller_in_the_catalog() {
     r.counts(0, MAPS, 0, 0);
 }
 
+/// Replace the value of header key `key` of a log.
+fn set_header(path: &Path, key: &str, value: &str) {
+    let prefix = format!("# {key} = ");
+    edit_lines(path, |_, l| {
+        Some(if l.starts_with(&prefix) {
+            format!("{prefix}{value}")
+        } else {
+            l.to_string()
+        })
+    });
+}
+
+#[test]
+fn implausible_header_values_are_named_by_file_line_and_field() {
+    // Traction logs: date on line 5, wrap angle 6, web width 7, pressure 12, slip
+    // threshold 13; one defect per log. Two strips of web 1 and two stacks of web 5.
+    let logs = [
+        "traction/web1/web1-v0.25.csv",
+        "traction/web1/web1-v0.51.csv",
+        "traction/web1/web1-v2.54.csv",
+        "traction/web2/web2-v0.25.csv",
+        "traction/web2/web2-v1.02.csv",
+        "traction/web3/web3-v0.23.csv",
+        "traction/web3/web3-v0.51.csv",
+    ];
+    let (tmp, ds) = defective(|ds| {
+        for l in logs {
+            assert!(ds.join(l).is_file(), "{l}");
+        }
+        set_header(&ds.join(logs[0]), "wrap_angle_deg", "0.9");
+        set_header(&ds.join(logs[1]), "barometric_pressure_Pa", "0");
+        set_header(&ds.join(logs[2]), "barometric_pressure_Pa", "101.3");
+        set_header(&ds.join(logs[3]), "date", "03/01/1999");
+        set_header(&ds.join(logs[4]), "date", "1999-02-29T10:00:00");
+        set_header(&ds.join(logs[5]), "slip_threshold", "3");
+        set_header(&ds.join(logs[6]), "web_width_m", "750");
+        set_header(
+            &ds.join("friction/web1/strip1.csv"),
+            "wrap_angle_deg",
+            "1.5708",
+        );
+        set_header(&ds.join("friction/web1/strip2.csv"), "date", "10 Feb 1999");
+        set_header(
+            &ds.join("compression/web5/stack1.csv"),
+            "machine_compliance_um_per_N",
+            "-0.02",
+        );
+        set_header(
+            &ds.join("compression/web5/stack2.csv"),
+            "date",
+            "1999-13-01",
+        );
+    });
+    let r = ingest(&tmp, &ds, &[]);
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    r.expect(
+        logs[0],
+        6,
+        Some("wrap_angle_deg"),
+        "in radians? 0.9 rad is 51.6 degrees",
+    );
+    r.expect(
+        logs[1],
+        12,
+        Some("barometric_pressure_Pa"),
+        "barometric pressure 0 Pa outside [50000, 110000] Pa",
+    );
+    r.expect(
+        logs[2],
+        12,
+        Some("barometric_pressure_Pa"),
+        "kPa under a Pa header?",
+    );
+    r.expect(logs[3], 5, Some("date"), "is not an ISO 8601 date");
+    r.expect(logs[4], 5, Some("date"), "day 29 does not exist in 1999-02");
+    r.expect(logs[5], 13, Some("slip_threshold"), "a fraction");
+    r.expect(logs[6], 7, Some("web_width_m"), "(0, 5] m");
+    r.expect(
+        "friction/web1/strip1.csv",
+        6,
+        Some("wrap_angle_deg"),
+        "in radians? 1.5708 rad is 90.0 degrees",
+    );
+    r.expect(
+        "friction/web1/strip2.csv",
+        5,
+        Some("date"),
+        "not an ISO 8601 date",
+    );
+    r.expect(
+        "compression/web5/stack1.csv",
+        9,
+        Some("machine_compliance_um_per_N"),
+        "[0, 100] um/N",
+    );
+    r.expect(
+        "compression/web5/stack2.csv",
+        4,
+        Some("date"),
+        "month 13 does not exist",
+    );
+    assert_eq!(r.errors(), 11, "{:?}", r.rejects);
+    r.counts(TRACTION - logs.len(), MAPS, FRICTION - 2, COMPLIANCE - 2);
+}
+
+#[test]
+fn iso_dates_with_times_and_zones_are_accepted() {
+    let (tmp, ds) = defective(|ds| {
+        for (log, date) in [
+            ("traction/web1/web1-v0.25.csv", "2026-12-17"),
+            ("traction/web1/web1-v0.51.csv", "2026-12-17T08:30"),
+            ("traction/web1/web1-v2.54.csv", "2024-02-29T08:30:15.25Z"),
+            ("traction/web2/web2-v0.25.csv", "2026-12-17T23:59:59+01:00"),
+            ("traction/web2/web2-v1.02.csv", "2026-06-30T12:00:00-0530"),
+        ] {
+            set_header(&ds.join(log), "date", date);
+        }
+    });
+    let r = ingest(&tmp, &ds, &[]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    r.counts(TRACTION, MAPS, FRICTION, COMPLIANCE);
+}
+
+#[test]
+fn a_roughness_folder_for_a_surface_not_in_the_catalogs_is_rejected() {
+    // web9 is in neither catalog: its maps would measure a surface no web or roller
+    // has (meant for web5, say, which keeps its own maps).
+    let (tmp, ds) = defective(|ds| {
+        copy_dir(
+            &ds.join("roughness/web5/loc1"),
+            &ds.join("roughness/web9/loc1"),
+        );
+    });
+    let maps: Vec<String> = std::fs::read_dir(ds.join("roughness/web9/loc1"))
+        .unwrap()
+        .map(|e| {
+            format!(
+                "roughness/web9/loc1/{}",
+                e.unwrap().file_name().to_string_lossy()
+            )
+        })
+        .collect();
+    assert!(!maps.is_empty());
+    let r = ingest(&tmp, &ds, &[]);
+    assert_eq!(r.code, Some(1));
+    for m in &maps {
+        r.expect(
+            m,
+            0,
+            Some("surface_id"),
+            "surface_id \"web9\" (its folder roughness/web9/) is neither a web_id of catalog/webs.csv nor a roller_id of catalog/rollers.csv",
+        );
+    }
+    r.counts(TRACTION, MAPS, FRICTION, COMPLIANCE);
+}
+
+#[test]
+fn a_map_header_that_disagrees_with_its_folder_or_file_name_is_rejected() {
+    let (moved, located) = (
+        "roughness/roller1/loc1/s9.asc",
+        "roughness/roller1/loc2/s1.asc",
+    );
+    let (tmp, ds) = defective(|ds| {
+        // A sample renamed without its header, and a header naming another location.
+        std::fs::rename(ds.join("roughness/roller1/loc1/s2.asc"), ds.join(moved)).unwrap();
+        set_header(&ds.join(located), "location", "loc1");
+    });
+    let r = ingest(&tmp, &ds, &[]);
+    assert_eq!(r.code, Some(1));
+    r.expect(
+        moved,
+        0,
+        Some("sample"),
+        "\"s2\" does not match its file name \"s9\"",
+    );
+    r.expect(
+        located,
+        0,
+        Some("location"),
+        "\"loc1\" does not match its folder \"loc2\"",
+    );
+    assert_eq!(r.errors(), 2, "{:?}", r.rejects);
+    r.counts(TRACTION, MAPS - 2, FRICTION, COMPLIANCE);
+}
+
 #[test]
 fn the_same_test_id_in_two_files_rejects_both() {
     let copy = "traction/web1/web1-v0.25-again.csv";
@@ -408,6 +593,52 @@ fn the_same_test_id_in_two_files_rejects_both() {
     r.expect(T, 4, Some("test_id"), copy);
     r.expect(copy, 4, Some("test_id"), "neither file is used");
     r.counts(TRACTION - 1, MAPS, FRICTION, COMPLIANCE);
+}
+
+#[test]
+fn test_ids_are_per_web() {
+    // A lab numbering its tests per web: t0, t1, ... in every web folder. Two logs of
+    // web 1 share t0 (both rejected); web 2's t0 and t1 are other tests.
+    let w2 = [
+        "traction/web2/web2-v0.25.csv",
+        "traction/web2/web2-v0.51.csv",
+    ];
+    let w1 = [
+        "traction/web1/web1-v0.51.csv",
+        "traction/web1/web1-v2.54.csv",
+    ];
+    let (tmp, ds) = defective(|ds| {
+        for (k, l) in w2.iter().enumerate() {
+            set_header(&ds.join(l), "test_id", &format!("t{k}"));
+        }
+        set_header(&ds.join(T), "test_id", "t1");
+        for l in w1 {
+            set_header(&ds.join(l), "test_id", "t0");
+        }
+    });
+    let r = ingest(&tmp, &ds, &[]);
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    r.expect(
+        w1[0],
+        4,
+        Some("test_id"),
+        &format!("also used by {} (the same web \"web1\")", w1[1]),
+    );
+    r.expect(w1[1], 4, Some("test_id"), w1[0]);
+    assert_eq!(r.errors(), 2, "{:?}", r.rejects);
+    r.counts(TRACTION - 2, MAPS, FRICTION, COMPLIANCE);
+    // inspect names the other log of its web with its test id, and none of another web.
+    let v = crate::common::json_lines(
+        bin()
+            .args(["inspect", "--json"])
+            .arg(ds.join(w1[0]))
+            .arg(ds.join(w2[0])),
+    );
+    assert_eq!(
+        v[0]["same_test_in_web"],
+        serde_json::json!(["web1-v2.54.csv"])
+    );
+    assert_eq!(v[1]["same_test_in_web"], serde_json::json!([]));
 }
 
 const MAP: &str = "roughness/web1/loc1/s1.x3p";
