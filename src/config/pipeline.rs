@@ -4,8 +4,15 @@
 //! Checks, in order, each naming the file and the line: TOML syntax (the parser's
 //! multi-line message with the offending line), unknown keys (with the table they sit in
 //! and the keys that table knows), wrong types (serde, on the user's file alone, so the
-//! line is kept). A table that is empty in the defaults (`[fit.mu0_override]`) is a map
-//! keyed by ids: any key is allowed there.
+//! line is kept), then every value against its allowed range ([`super::settings`]). A
+//! table that is empty in the defaults (`[fit.mu0_override]`) is a map keyed by ids: any
+//! key parses there, and [`Pipeline::check_web_ids`] holds the keys to the dataset's web
+//! catalog once the dataset is known.
+//!
+//! Without a pipeline file a command uses the defaults alone ([`defaults`]); `run` and
+//! `validate` without a file and without `--dataset` run the paper's pipeline
+//! ([`paper`]): `pipelines/paper-1999.toml` of the source tree the binary was built from,
+//! or the copy embedded in the binary when that tree is gone.
 
 use std::path::{Path, PathBuf};
 
@@ -20,8 +27,15 @@ use crate::fit::study::{FitConfig, PredictConfig, StudyConfig};
 /// The embedded defaults.
 pub const DEFAULTS_TOML: &str = include_str!("../../pipelines/defaults.toml");
 
-/// The pipeline `webtraction run` uses without arguments, relative to the current directory.
-pub const DEFAULT_PIPELINE: &str = "pipelines/paper-1999.toml";
+/// The paper's pipeline, relative to the source tree: what `run` and `validate` use
+/// without a pipeline file and without `--dataset`.
+pub const PAPER_PIPELINE: &str = "pipelines/paper-1999.toml";
+
+/// The paper's pipeline as embedded, for a binary whose source tree is gone.
+pub const PAPER_TOML: &str = include_str!("../../pipelines/paper-1999.toml");
+
+/// The source tree the binary was built from.
+pub const SOURCE_DIR: &str = env!("CARGO_MANIFEST_DIR");
 
 #[derive(Debug, Error)]
 pub enum PipelineError {
@@ -48,6 +62,25 @@ pub enum PipelineError {
         table: String,
         key: String,
         expected: &'static str,
+    },
+    /// A value outside its allowed range; `at` is the file and, when the file sets it,
+    /// the line (`lab.toml:7`).
+    #[error("{at}: `{key}` in [{table}] = {value} is outside its allowed range: {allowed}")]
+    Range {
+        at: String,
+        table: String,
+        key: String,
+        value: String,
+        allowed: &'static str,
+    },
+    /// A per-web key naming no web of the dataset's catalog.
+    #[error("{at}: `{key}` in [{table}] is not a web of {catalog} (its webs: {known}): a setting for a web the dataset does not have is never used")]
+    UnknownWeb {
+        at: String,
+        table: String,
+        key: String,
+        catalog: String,
+        known: String,
     },
 }
 
@@ -80,6 +113,13 @@ pub struct Pipeline {
     /// The merged settings that change results (everything but `[pipeline]`), as
     /// canonical TOML; its hash decides whether a rerun must recompute everything.
     pub effective: String,
+    /// The user's file as read (empty: the defaults alone), for the lines of messages.
+    pub text: String,
+    /// The folder that relative `[pipeline]` paths are relative to (None: the current
+    /// directory).
+    pub base: Option<PathBuf>,
+    /// The file is the copy embedded in the binary, not one on disk.
+    pub embedded: bool,
 }
 
 impl Pipeline {
@@ -102,6 +142,67 @@ impl Pipeline {
     pub fn effective_sha256(&self) -> String {
         hex(&Sha256::digest(self.effective.as_bytes()))
     }
+
+    /// How messages and provenance name the file.
+    pub fn label(&self) -> String {
+        match &self.path {
+            Some(p) if self.embedded => format!("{} (embedded)", p.display()),
+            Some(p) => p.display().to_string(),
+            None => "pipelines/defaults.toml (embedded)".into(),
+        }
+    }
+
+    /// A `[pipeline]` path resolved against [`Pipeline::base`].
+    pub fn resolve(&self, p: &str) -> PathBuf {
+        match &self.base {
+            Some(b) if Path::new(p).is_relative() => b.join(p),
+            _ => PathBuf::from(p),
+        }
+    }
+
+    /// Every key of `[fit.mu0_override]` and `[fit.mu0_sensitivity_override]` must be a
+    /// web of `webs` (the dataset's catalog, named `catalog` in the message).
+    pub fn check_web_ids(&self, webs: &[String], catalog: &str) -> Result<(), PipelineError> {
+        super::settings::check_web_ids(&self.config.fit, webs).map_err(|(table, key)| {
+            let tpath: Vec<&str> = table.split('.').chain([key.as_str()]).collect();
+            PipelineError::UnknownWeb {
+                at: self.at(&tpath),
+                table: table.to_string(),
+                key,
+                catalog: catalog.to_string(),
+                known: webs.join(", "),
+            }
+        })
+    }
+
+    /// `file:line` of the key at `keys` in the user's file (`file` when it is not set
+    /// there).
+    fn at(&self, keys: &[&str]) -> String {
+        let label = self.label();
+        match key_line(&self.text, keys) {
+            Some(l) => format!("{label}:{l}"),
+            None => label,
+        }
+    }
+}
+
+/// Line of the key at `keys` (table path, then key) in TOML `text`.
+fn key_line(text: &str, keys: &[&str]) -> Option<usize> {
+    let doc = DeTable::parse(text).ok()?;
+    let mut table: &DeTable = doc.get_ref();
+    for (k, want) in keys.iter().enumerate() {
+        let (key, value) = table
+            .iter()
+            .find(|(key, _)| key.get_ref().as_ref() == *want)?;
+        if k + 1 == keys.len() {
+            return Some(line_of(text, key.span().start));
+        }
+        match value.get_ref() {
+            DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
 }
 
 pub fn hex(bytes: &[u8]) -> String {
@@ -126,7 +227,33 @@ pub fn defaults() -> Pipeline {
         config,
         file_sha256: None,
         effective: effective_text(&merged),
+        text: String::new(),
+        base: None,
+        embedded: false,
     }
+}
+
+/// The paper's pipeline: `pipelines/paper-1999.toml` of the source tree (its relative
+/// paths relative to that tree, and named as relative when the current directory is the
+/// tree), else the embedded copy (relative paths relative to the current directory).
+pub fn paper() -> Result<Pipeline, PipelineError> {
+    let tree = Path::new(SOURCE_DIR);
+    let file = tree.join(PAPER_PIPELINE);
+    if file.is_file() {
+        let here = std::env::current_dir()
+            .ok()
+            .and_then(|d| d.canonicalize().ok());
+        if here.is_some() && here == tree.canonicalize().ok() {
+            return load(Path::new(PAPER_PIPELINE));
+        }
+        let mut p = load(&file)?;
+        p.base = Some(tree.to_path_buf());
+        return Ok(p);
+    }
+    let mut p = parse(Path::new(PAPER_PIPELINE), PAPER_TOML)?;
+    p.file_sha256 = Some(hex(&Sha256::digest(PAPER_TOML.as_bytes())));
+    p.embedded = true;
+    Ok(p)
 }
 
 /// Read `path`, check it against the defaults and merge.
@@ -166,12 +293,27 @@ pub fn parse(path: &Path, text: &str) -> Result<Pipeline, PipelineError> {
         .clone()
         .try_into()
         .map_err(|e: toml::de::Error| perr(e.to_string()))?;
-    Ok(Pipeline {
+    let p = Pipeline {
         path: Some(path.to_path_buf()),
         config,
         file_sha256: None,
         effective: effective_text(&merged),
-    })
+        text: text.to_string(),
+        base: None,
+        embedded: false,
+    };
+    let c = &p.config;
+    super::settings::check(&c.fit, &c.predict, &c.diagnose).map_err(|v| {
+        let keys: Vec<&str> = v.table.split('.').chain([v.key.as_str()]).collect();
+        PipelineError::Range {
+            at: p.at(&keys),
+            table: v.table.clone(),
+            key: v.key.clone(),
+            value: v.value.clone(),
+            allowed: v.allowed,
+        }
+    })?;
+    Ok(p)
 }
 
 fn effective_text(merged: &toml::Table) -> String {
@@ -345,5 +487,153 @@ mod tests {
             p.config.fit.mu0_sensitivity_override["roll_b7"],
             vec![0.2, 0.3]
         );
+    }
+
+    #[test]
+    fn every_default_key_states_the_range_its_check_uses() {
+        let lines: Vec<&str> = DEFAULTS_TOML.lines().collect();
+        let mut keys = Vec::new();
+        for (t, v) in defaults_table() {
+            for k in v.as_table().unwrap().keys() {
+                keys.push((t.clone(), k.clone()));
+            }
+        }
+        assert_eq!(keys.len(), super::super::settings::RULES.len(), "{keys:?}");
+        for (t, k) in &keys {
+            let r = super::super::settings::rule_of(t, k)
+                .unwrap_or_else(|| panic!("[{t}] {k} has no range"));
+            // The key's line in its table (or the header of a per-web table), and the
+            // comment lines right above it.
+            let mut section = String::new();
+            let mut at = None;
+            for (i, l) in lines.iter().enumerate() {
+                let l = l.trim();
+                if let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
+                    section = h.to_string();
+                    if section == format!("{t}.{k}") {
+                        at = Some(i);
+                    }
+                } else if section == *t
+                    && !l.starts_with('#')
+                    && l.split('=').next().map(str::trim) == Some(k.as_str())
+                {
+                    at = Some(i);
+                }
+            }
+            let i = at.unwrap_or_else(|| panic!("[{t}] {k} not found"));
+            let mut j = i;
+            while j > 0 && lines[j - 1].trim_start().starts_with('#') {
+                j -= 1;
+            }
+            let want = format!("# allowed: {}", r.allowed);
+            assert!(
+                lines[j..i].iter().any(|l| l.trim() == want),
+                "[{t}] {k}: the comment above it should read {want:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_value_outside_its_range_names_file_line_key_and_range() {
+        for (text, line, key, range) in [
+            (
+                "[fit]\nrefine = true\ngrid_points = 0\n",
+                3,
+                "`grid_points` in [fit] = 0",
+                "from 2 to 50",
+            ),
+            (
+                "[fit]\nalpha_um = [0.0, 10.0]\n",
+                2,
+                "`alpha_um` in [fit] = [0.0, 10.0]",
+                "0 < low",
+            ),
+            (
+                "[fit]\nmeasurement_ci95 = 0.0\n",
+                2,
+                "`measurement_ci95`",
+                "(0, 0.5]",
+            ),
+            (
+                "[fit.mu0_override]\nweb1 = -0.3\n",
+                2,
+                "`web1` in [fit.mu0_override] = -0.3",
+                "(0, 2)",
+            ),
+            (
+                "[fit.mu0_override]\nweb1 = nan\n",
+                2,
+                "`web1` in [fit.mu0_override] = NaN",
+                "(0, 2)",
+            ),
+            (
+                "[predict]\npoints = 1000000\n",
+                2,
+                "`points` in [predict] = 1000000",
+                "0 to 1000",
+            ),
+            (
+                "[predict]\nspeeds_m_per_s = [0.0, 10.0]\n",
+                2,
+                "`speeds_m_per_s`",
+                "0 < low",
+            ),
+            (
+                "[diagnose]\nlevel = 2.0\n",
+                2,
+                "`level` in [diagnose] = 2",
+                "(0, 0.5]",
+            ),
+            (
+                "diagnose.grid_points = 1\n",
+                1,
+                "`grid_points` in [diagnose] = 1",
+                "from 2 to 50",
+            ),
+        ] {
+            let e = parse(Path::new("lab.toml"), text).unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("lab.toml:{line}: ")),
+                "{text:?}: {e}"
+            );
+            assert!(e.contains(key) && e.contains(range), "{text:?}: {e}");
+        }
+        // An unknown diagnosis candidate is refused by the parser, with its line.
+        let e = parse(
+            Path::new("lab.toml"),
+            "[diagnose]\ncandidates = [\"inertia\", \"magnetism\"]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 2") && e.contains("magnetism"), "{e}");
+    }
+
+    #[test]
+    fn overrides_for_webs_the_catalog_lacks_are_named() {
+        let p = parse(
+            Path::new("lab.toml"),
+            "[fit.mu0_override]\nweb1 = 0.33\n[fit.mu0_sensitivity_override]\nwbe2 = [0.2]\n",
+        )
+        .unwrap();
+        let webs = vec!["web1".to_string(), "web2".to_string()];
+        let e = p
+            .check_web_ids(&webs, "ds/catalog/webs.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("lab.toml:4: `wbe2` in [fit.mu0_sensitivity_override] is not a web of ds/catalog/webs.csv (its webs: web1, web2)"),
+            "{e}"
+        );
+        assert!(p
+            .check_web_ids(&["web1".into(), "wbe2".into()], "c")
+            .is_ok());
+    }
+
+    #[test]
+    fn the_embedded_paper_pipeline_is_the_file() {
+        let disk = std::fs::read_to_string(Path::new(SOURCE_DIR).join(PAPER_PIPELINE)).unwrap();
+        assert_eq!(disk, PAPER_TOML);
+        let p = parse(Path::new(PAPER_PIPELINE), PAPER_TOML).unwrap();
+        assert_eq!(p.config.pipeline.dataset, "data/paper-1999");
     }
 }

@@ -1,0 +1,380 @@
+//! The allowed range of every pipeline setting. `pipelines/defaults.toml` states each one
+//! in its comments (`allowed: ...`, the text of [`RULES`]; a test holds the two together);
+//! [`check`] tests the merged settings against them before any work, and
+//! [`check_web_ids`] the ids of the per-web tables (`[fit.mu0_override]`,
+//! `[fit.mu0_sensitivity_override]`) against the web catalog once the dataset is known.
+
+use crate::diagnose::DiagnoseConfig;
+use crate::fit::study::{FitConfig, PredictConfig};
+use crate::physics::Extension;
+
+/// One setting: its table, its key and its allowed range as the defaults file states it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rule {
+    pub table: &'static str,
+    pub key: &'static str,
+    pub allowed: &'static str,
+}
+
+const fn rule(table: &'static str, key: &'static str, allowed: &'static str) -> Rule {
+    Rule {
+        table,
+        key,
+        allowed,
+    }
+}
+
+/// Largest μ0 a setting may give (a friction coefficient of a web on a roller).
+pub const MU0_MAX: f64 = 2.0;
+/// Most μ0 values of a sensitivity list.
+pub const MU0_LIST_MAX: usize = 20;
+
+/// Every key of `pipelines/defaults.toml` with its allowed range.
+pub const RULES: &[Rule] = &[
+    rule(
+        "pipeline",
+        "dataset",
+        "a folder path, or empty when the command line names the dataset",
+    ),
+    rule(
+        "pipeline",
+        "out",
+        "a folder path outside the dataset, or empty for out/<pipeline file name>",
+    ),
+    rule(
+        "fit",
+        "alpha_um",
+        "[low, high] with 0 < low < high <= 100 (um)",
+    ),
+    rule(
+        "fit",
+        "beta_Pa",
+        "[low, high] with 0 < low < high <= 1e9 (Pa)",
+    ),
+    rule("fit", "grid_points", "a whole number from 2 to 50"),
+    rule(
+        "fit",
+        "mu0_sensitivity",
+        "a list of at most 20 values, each in (0, 2)",
+    ),
+    rule("fit", "measurement_ci95", "(0, 0.5]"),
+    rule("fit", "refine", "true or false"),
+    rule("fit", "grid_spacing_um", "[1, 1000] (um)"),
+    rule("fit", "grid_tolerance", "[0, 0.1] (0: a uniform grid)"),
+    rule(
+        "fit",
+        "mu0_override",
+        "web ids of catalog/webs.csv, each mu0 in (0, 2)",
+    ),
+    rule(
+        "fit",
+        "mu0_sensitivity_override",
+        "web ids of catalog/webs.csv, each a list of at most 20 values in (0, 2)",
+    ),
+    rule(
+        "predict",
+        "speeds_m_per_s",
+        "[low, high] with 0 < low < high <= 100 (m/s)",
+    ),
+    rule(
+        "predict",
+        "points",
+        "a whole number from 0 to 1000 (fewer than 2: no predictions)",
+    ),
+    rule("diagnose", "level", "(0, 0.5]"),
+    rule("diagnose", "delta_aicc", "[-100, 0]"),
+    rule(
+        "diagnose",
+        "exponent",
+        "[low, high] with 0 < low < 1 < high <= 3 (n = 1 is the paper's model)",
+    ),
+    rule(
+        "diagnose",
+        "permeability_m2",
+        "[low, high] with 0 < low < high <= 1e-10 (m^2)",
+    ),
+    rule(
+        "diagnose",
+        "gt_sigma_um",
+        "[low, high] with 0 < low < high <= 50 (um)",
+    ),
+    rule(
+        "diagnose",
+        "gt_scale_pa",
+        "[low, high] with 0 < low < high <= 1e15 (Pa)",
+    ),
+    rule(
+        "diagnose",
+        "candidates",
+        "ids of the catalogue, each at most once: entry-tension, friction-load, side-leakage, permeability, air-temperature, contact-gt, inertia",
+    ),
+    rule("diagnose", "full_iterations", "a whole number from 1 to 1000"),
+    rule("diagnose", "cv_iterations", "a whole number from 1 to 1000"),
+    // Checked by the parser: any other value is a type error with its line.
+    rule("diagnose", "cv", "\"one-step\" or \"refit\""),
+    rule("diagnose", "grid_points", "a whole number from 2 to 50"),
+];
+
+/// The rule of `table`.`key`.
+pub fn rule_of(table: &str, key: &str) -> Option<&'static Rule> {
+    RULES.iter().find(|r| r.table == table && r.key == key)
+}
+
+/// A setting outside its range: where it sits (`table`, `key`; for a per-web table the
+/// key is the web id) and the value as read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    pub table: String,
+    pub key: String,
+    pub value: String,
+    pub allowed: &'static str,
+}
+
+fn violation(table: &str, key: &str, value: String, rule_key: &str) -> Violation {
+    let r = rule_of(table.split('.').next().unwrap_or(table), rule_key)
+        .expect("every checked key has a rule");
+    Violation {
+        table: table.to_string(),
+        key: key.to_string(),
+        value,
+        allowed: r.allowed,
+    }
+}
+
+/// `lo < v[0] < v[1] <= hi`, all finite.
+fn pair_in(v: [f64; 2], lo: f64, hi: f64) -> bool {
+    v.iter().all(|x| x.is_finite()) && lo < v[0] && v[0] < v[1] && v[1] <= hi
+}
+
+fn mu0_ok(v: f64) -> bool {
+    v > 0.0 && v < MU0_MAX
+}
+
+fn mu0_list_ok(v: &[f64]) -> bool {
+    v.len() <= MU0_LIST_MAX && v.iter().all(|&x| mu0_ok(x))
+}
+
+fn check_fit(f: &FitConfig) -> Result<(), Violation> {
+    let t = "fit";
+    let num = |k: &str, ok: bool, v: String| {
+        if ok {
+            Ok(())
+        } else {
+            Err(violation(t, k, v, k))
+        }
+    };
+    num(
+        "alpha_um",
+        pair_in(f.alpha_um, 0.0, 100.0),
+        format!("{:?}", f.alpha_um),
+    )?;
+    num(
+        "beta_Pa",
+        pair_in(f.beta_pa, 0.0, 1e9),
+        format!("{:?}", f.beta_pa),
+    )?;
+    num(
+        "grid_points",
+        (2..=50).contains(&f.grid_points),
+        f.grid_points.to_string(),
+    )?;
+    num(
+        "mu0_sensitivity",
+        mu0_list_ok(&f.mu0_sensitivity),
+        format!("{:?}", f.mu0_sensitivity),
+    )?;
+    num(
+        "measurement_ci95",
+        f.measurement_ci95 > 0.0 && f.measurement_ci95 <= 0.5,
+        f.measurement_ci95.to_string(),
+    )?;
+    num(
+        "grid_spacing_um",
+        (1.0..=1000.0).contains(&f.grid_spacing_um),
+        f.grid_spacing_um.to_string(),
+    )?;
+    num(
+        "grid_tolerance",
+        (0.0..=0.1).contains(&f.grid_tolerance),
+        f.grid_tolerance.to_string(),
+    )?;
+    for (web, &v) in &f.mu0_override {
+        if !mu0_ok(v) {
+            return Err(violation(
+                "fit.mu0_override",
+                web,
+                v.to_string(),
+                "mu0_override",
+            ));
+        }
+    }
+    for (web, v) in &f.mu0_sensitivity_override {
+        if !mu0_list_ok(v) {
+            return Err(violation(
+                "fit.mu0_sensitivity_override",
+                web,
+                format!("{v:?}"),
+                "mu0_sensitivity_override",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_predict(p: &PredictConfig) -> Result<(), Violation> {
+    let t = "predict";
+    if !pair_in(p.speeds_m_per_s, 0.0, 100.0) {
+        return Err(violation(
+            t,
+            "speeds_m_per_s",
+            format!("{:?}", p.speeds_m_per_s),
+            "speeds_m_per_s",
+        ));
+    }
+    if p.points > 1000 {
+        return Err(violation(t, "points", p.points.to_string(), "points"));
+    }
+    Ok(())
+}
+
+fn check_diagnose(d: &DiagnoseConfig) -> Result<(), Violation> {
+    let t = "diagnose";
+    let num = |k: &str, ok: bool, v: String| {
+        if ok {
+            Ok(())
+        } else {
+            Err(violation(t, k, v, k))
+        }
+    };
+    num(
+        "level",
+        d.level > 0.0 && d.level <= 0.5,
+        d.level.to_string(),
+    )?;
+    num(
+        "delta_aicc",
+        (-100.0..=0.0).contains(&d.delta_aicc),
+        d.delta_aicc.to_string(),
+    )?;
+    num(
+        "exponent",
+        pair_in(d.exponent, 0.0, 3.0) && d.exponent[0] < 1.0 && d.exponent[1] > 1.0,
+        format!("{:?}", d.exponent),
+    )?;
+    num(
+        "permeability_m2",
+        pair_in(d.permeability_m2, 0.0, 1e-10),
+        format!("{:?}", d.permeability_m2),
+    )?;
+    num(
+        "gt_sigma_um",
+        pair_in(d.gt_sigma_um, 0.0, 50.0),
+        format!("{:?}", d.gt_sigma_um),
+    )?;
+    num(
+        "gt_scale_pa",
+        pair_in(d.gt_scale_pa, 0.0, 1e15),
+        format!("{:?}", d.gt_scale_pa),
+    )?;
+    let ids: Vec<&str> = d.candidates.iter().map(|e| e.id()).collect();
+    let twice = ids.iter().enumerate().any(|(k, id)| ids[..k].contains(id));
+    num("candidates", !twice, format!("{ids:?}"))?;
+    num(
+        "full_iterations",
+        (1..=1000).contains(&d.full_iterations),
+        d.full_iterations.to_string(),
+    )?;
+    num(
+        "cv_iterations",
+        (1..=1000).contains(&d.cv_iterations),
+        d.cv_iterations.to_string(),
+    )?;
+    num(
+        "grid_points",
+        (2..=50).contains(&d.grid_points),
+        d.grid_points.to_string(),
+    )?;
+    Ok(())
+}
+
+/// The first setting outside its range, if any.
+pub fn check(
+    fit: &FitConfig,
+    predict: &PredictConfig,
+    diagnose: &DiagnoseConfig,
+) -> Result<(), Violation> {
+    check_fit(fit)?;
+    check_predict(predict)?;
+    check_diagnose(diagnose)
+}
+
+/// A per-web key that names no web of the catalog: (table, id).
+pub fn check_web_ids(fit: &FitConfig, webs: &[String]) -> Result<(), (&'static str, String)> {
+    for id in fit.mu0_override.keys() {
+        if !webs.contains(id) {
+            return Err(("fit.mu0_override", id.clone()));
+        }
+    }
+    for id in fit.mu0_sensitivity_override.keys() {
+        if !webs.contains(id) {
+            return Err(("fit.mu0_sensitivity_override", id.clone()));
+        }
+    }
+    Ok(())
+}
+
+/// The catalogue ids the `candidates` rule lists, in its order.
+pub fn candidate_ids() -> Vec<&'static str> {
+    Extension::ALL.iter().map(|e| e.id()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_candidates_rule_lists_the_catalogue() {
+        let r = rule_of("diagnose", "candidates").unwrap();
+        let listed = r.allowed.split(": ").nth(1).unwrap();
+        assert_eq!(listed, candidate_ids().join(", "));
+    }
+
+    #[test]
+    fn the_defaults_are_inside_every_range() {
+        check(
+            &FitConfig::default(),
+            &PredictConfig::default(),
+            &DiagnoseConfig::default(),
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn each_range_refuses_its_edge() {
+        let f = FitConfig {
+            alpha_um: [0.0, 10.0],
+            ..Default::default()
+        };
+        assert_eq!(check_fit(&f).unwrap_err().key, "alpha_um");
+        let mut f = FitConfig::default();
+        f.mu0_override.insert("web1".into(), f64::NAN);
+        let v = check_fit(&f).unwrap_err();
+        assert_eq!(
+            (v.table.as_str(), v.key.as_str()),
+            ("fit.mu0_override", "web1")
+        );
+        let d = DiagnoseConfig {
+            exponent: [1.0, 2.0],
+            ..Default::default()
+        };
+        assert_eq!(check_diagnose(&d).unwrap_err().key, "exponent");
+        let mut d = DiagnoseConfig::default();
+        d.candidates.push(d.candidates[0]);
+        assert_eq!(check_diagnose(&d).unwrap_err().key, "candidates");
+        let p = PredictConfig {
+            points: 1001,
+            ..Default::default()
+        };
+        assert_eq!(check_predict(&p).unwrap_err().key, "points");
+    }
+}
