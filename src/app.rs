@@ -35,13 +35,23 @@ pub fn run(cli: Cli) -> Result<(), Error> {
     }
 }
 
-/// Run `f` on a rayon pool of `jobs` threads (all cores when None).
+/// Run `f` on a rayon pool of `jobs` threads (all cores when None; more than the cores
+/// are capped at the cores, with a note: extra threads only contend for them).
 pub fn with_jobs<T: Send>(jobs: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T, Error> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(j) = jobs {
         if j == 0 {
             return Err(Error::Usage("--jobs must be >= 1".into()));
         }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let j = if j > cores {
+            eprintln!(
+                "webtraction: --jobs {j} is more than the {cores} cores of this machine: using {cores}"
+            );
+            cores
+        } else {
+            j
+        };
         b = b.num_threads(j);
     }
     let pool = b
@@ -55,19 +65,39 @@ pub fn load_study_config(path: &Path) -> Result<crate::fit::study::StudyConfig, 
     Ok(pipeline::load(path)?.study())
 }
 
-/// The pipeline file, with a hint when the default one is missing.
-fn load_pipeline(path: &Path) -> Result<Pipeline, Error> {
-    pipeline::load(path).map_err(|e| match e {
-        pipeline::PipelineError::Io { ref source, .. }
-            if source.kind() == std::io::ErrorKind::NotFound
-                && path == Path::new(pipeline::DEFAULT_PIPELINE) =>
-        {
-            Error::Usage(format!(
-                "{e} (the default pipeline is looked up relative to the current directory: run from the repository folder or name a pipeline file)"
-            ))
-        }
-        e => e.into(),
+/// The pipeline of `run` and `validate`: the file named, else the defaults when a
+/// dataset is named, else the paper's pipeline (`config::pipeline::paper`).
+fn resolve_pipeline(file: &Option<PathBuf>, dataset: &Option<PathBuf>) -> Result<Pipeline, Error> {
+    Ok(match (file, dataset) {
+        (Some(p), _) => pipeline::load(p)?,
+        (None, Some(_)) => pipeline::defaults(),
+        (None, None) => pipeline::paper()?,
     })
+}
+
+/// The pipeline of `fit` and `diagnose`: `--config`, else the defaults.
+fn config_or_defaults(config: &Option<PathBuf>) -> Result<Pipeline, Error> {
+    Ok(match config {
+        Some(p) => pipeline::load(p)?,
+        None => pipeline::defaults(),
+    })
+}
+
+/// A text field of a console line with its control characters escaped, so that no value
+/// read from a file (a name, an archive entry) can end the line or start another.
+fn console_safe(s: &str) -> String {
+    if !s.chars().any(char::is_control) {
+        return s.to_string();
+    }
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                format!("\\u{{{:x}}}", c as u32)
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// One line per reject, with the fields of the `rejects` table.
@@ -102,9 +132,10 @@ fn print_rejects(tables: &[crate::output::Table]) {
             loc.push_str(&format!(": {f}"));
         }
         eprintln!(
-            "webtraction: {}: {loc}: {}",
+            "webtraction: {}: {}: {}",
             get(&sev, i).unwrap_or_default(),
-            get(&reason, i).unwrap_or_default()
+            console_safe(&loc),
+            console_safe(&get(&reason, i).unwrap_or_default())
         );
     }
 }
@@ -251,13 +282,37 @@ fn run_stages(
             }
             eprintln!("  wall time   {:.1} s", outcome.wall_s);
         }
+        let mut names = outcome.table_names.clone();
+        names.sort();
+        let files: Vec<&str> = [
+            crate::output::generation::REPORT,
+            crate::output::generation::VALIDATION,
+            crate::output::generation::MANIFEST,
+        ]
+        .into_iter()
+        .filter(|f| current.join(f).is_file())
+        .collect();
         eprintln!(
-            "  tables      {}/ (also linked as {}/<table>.parquet; manifest.json)",
+            "  tables      {} in {}/: {} (each also linked as {}/<table>.parquet); {}",
+            names.len(),
             current.display(),
-            out.display()
+            names.join(", "),
+            out.display(),
+            files.join(", ")
         );
     }
     status(&outcome.problems)
+}
+
+/// The default output folder of a command without a pipeline file: out/<dataset
+/// folder name>.
+fn out_for_dataset(dataset: &Path) -> PathBuf {
+    let name = dataset
+        .canonicalize()
+        .ok()
+        .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "dataset".to_string());
+    Path::new("out").join(name)
 }
 
 fn dataset_and_out(
@@ -266,29 +321,27 @@ fn dataset_and_out(
     out: &Option<PathBuf>,
 ) -> Result<(PathBuf, PathBuf), Error> {
     let section = &pipeline.config.pipeline;
-    let file = pipeline
-        .path
-        .as_ref()
-        .map_or("the pipeline file".to_string(), |p| p.display().to_string());
     let dataset = match dataset {
         Some(d) => d.clone(),
-        None if !section.dataset.is_empty() => PathBuf::from(&section.dataset),
+        None if !section.dataset.is_empty() => pipeline.resolve(&section.dataset),
         None => {
             return Err(Error::Usage(format!(
-                "no dataset: set [pipeline] dataset in {file} or give --dataset DIR"
+                "no dataset: set [pipeline] dataset in {} or give --dataset DIR",
+                pipeline.label()
             )))
         }
     };
     let out = match out {
         Some(o) => o.clone(),
-        None if !section.out.is_empty() => PathBuf::from(&section.out),
+        None if !section.out.is_empty() => pipeline.resolve(&section.out),
+        None if pipeline.path.is_none() => out_for_dataset(&dataset),
         None => Path::new("out").join(pipeline.name()),
     };
     Ok((dataset, out))
 }
 
 fn run_cmd(args: &RunArgs) -> Result<(), Error> {
-    let pipeline = load_pipeline(&args.pipeline)?;
+    let pipeline = resolve_pipeline(&args.pipeline, &args.dataset)?;
     let (dataset, out) = dataset_and_out(&pipeline, &args.dataset, &args.out)?;
     run_stages(
         &pipeline,
@@ -301,10 +354,7 @@ fn run_cmd(args: &RunArgs) -> Result<(), Error> {
 }
 
 fn fit(args: &FitArgs) -> Result<(), Error> {
-    let pipeline = match &args.config {
-        Some(p) => pipeline::load(p)?,
-        None => pipeline::defaults(),
-    };
+    let pipeline = config_or_defaults(&args.config)?;
     let json = args.json.then_some("contact_fits");
     run_stages(
         &pipeline,
@@ -317,20 +367,12 @@ fn fit(args: &FitArgs) -> Result<(), Error> {
 }
 
 fn diagnose(args: &DiagnoseArgs) -> Result<(), Error> {
-    let pipeline = match &args.config {
-        Some(p) => pipeline::load(p)?,
-        None => pipeline::defaults(),
-    };
+    let pipeline = config_or_defaults(&args.config)?;
     let json = args.json.then_some("diagnosis");
-    let out = args.out.clone().unwrap_or_else(|| {
-        let name = args
-            .dataset
-            .canonicalize()
-            .ok()
-            .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
-            .unwrap_or_else(|| "dataset".to_string());
-        Path::new("out").join(name)
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| out_for_dataset(&args.dataset));
     run_stages(
         &pipeline,
         args.dataset.clone(),
@@ -353,11 +395,12 @@ fn ingest(args: &IngestArgs) -> Result<(), Error> {
 }
 
 fn validate(args: &ValidateArgs) -> Result<(), Error> {
-    let pipeline = load_pipeline(&args.pipeline)?;
+    let pipeline = resolve_pipeline(&args.pipeline, &args.dataset)?;
     let (dataset, _) = dataset_and_out(&pipeline, &args.dataset, &None)?;
     let progress = Progress::new(true);
-    let (files, m) = with_jobs(args.jobs, || -> Result<_, RunError> {
+    let (files, mut m) = with_jobs(args.jobs, || -> Result<_, RunError> {
         let files = run::scan_dataset(&dataset)?;
+        run::check_settings(&pipeline, &dataset)?;
         let n = files.len();
         let bar = progress.stage("measure", None, "");
         let opts = crate::stats::roughness::FeatureOptions::default();
@@ -367,6 +410,9 @@ fn validate(args: &ValidateArgs) -> Result<(), Error> {
         bar.finish(&format!("{n} files read"));
         Ok((n, m))
     })??;
+    // What the fits would leave out (webs without mu0, logs on a second roller).
+    let (_, left_out) = crate::pipeline::fit::fit_view(&m, &pipeline.config.fit);
+    m.rejects.extend(left_out);
     let prov = Provenance::without_pipeline().inputs(&m.inputs);
     let tables = crate::pipeline::ingest::tables(&m, &prov)?;
     print_rejects(&tables);

@@ -1,18 +1,26 @@
 //! Command-line surface (clap derive only). Values are converted into the engine's own
 //! types in `app.rs`; clap types never reach the library. Every subcommand and option
-//! has a help text; every subcommand's `--help` ends with examples.
+//! has a help text; every subcommand's `-h` and `--help` end with examples (and the
+//! stage commands' with the exit codes).
 
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-const EXIT_CODES: &str = "\
+/// The exit codes, after a command's examples (a macro so that `concat!` can join them).
+macro_rules! exit_codes {
+    () => {
+        "
+
 Exit codes:
   0  everything was computed and written
   1  finished, but some inputs were rejected or some solves failed (each one reported)
-  2  usage or configuration error: bad arguments, bad pipeline or case file, dataset
-     path wrong, empty dataset
-  3  output not writable (not a folder, no permission, disk full, locked by another run)";
+  2  usage or configuration error: bad arguments, bad pipeline or case file, a setting
+     outside its range, dataset path wrong, empty dataset, an output folder inside the
+     dataset or holding a wider command's tables
+  3  output not writable (not a folder, no permission, disk full, locked by another run)"
+    };
+}
 
 #[derive(Debug, Parser)]
 #[command(
@@ -22,14 +30,13 @@ Exit codes:
     long_about = "Web traction over rollers: reads a lab's measurement files (roughness maps, \
 stack compression, low-speed friction, traction-tester logs), fits the contact parameters \
 of the Rice, Cole & Müftü (1999) model per web and predicts traction against speed.",
-    after_help = "Examples:
+    after_help = concat!("Examples:
   webtraction run                                  # pipelines/paper-1999.toml, the nightly job
   webtraction run pipelines/lab.toml --jobs 2
   webtraction validate --dataset data/paper-1999   # what would be rejected, no fits
   webtraction simulate --case pipelines/cases/fig2.toml --speeds 0.7,0.8
 
-Run `webtraction <command> --help` for each command's options.",
-    after_long_help = EXIT_CODES
+Run `webtraction <command> --help` for each command's options.", exit_codes!())
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -61,7 +68,8 @@ pub enum Command {
 /// Options shared by every command that runs stages and publishes tables.
 #[derive(Debug, Clone, clap::Args)]
 pub struct StageOpts {
-    /// Worker threads (default: all cores). Results are identical for any number.
+    /// Worker threads (default: all cores; more than the cores are capped, with a note).
+    /// Results are identical for any number.
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Recompute everything, even what the previous run's results still cover.
@@ -79,8 +87,13 @@ pub struct StageOpts {
 
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Paths are relative to the current directory. Without PIPELINE the run uses
-pipelines/paper-1999.toml, whose dataset is data/paper-1999 and output out/paper-1999.
+    after_help = concat!("Paths are relative to the current directory. With --dataset and no PIPELINE the
+defaults apply (pipelines/defaults.toml, embedded) and the output is
+out/<dataset folder name>. With neither, the run is the paper's: pipelines/paper-1999.toml
+of the source tree the program was built from (dataset data/paper-1999, output
+out/paper-1999, both in that tree), or its embedded copy when that tree is gone (paths
+relative to the current directory). An output folder inside the dataset is refused, and
+so is one holding the tables of a wider command (`ingest` into a `run` folder).
 
 The tables are published together as one set: out/<pipeline>/current/<table>.parquet
 (and a link out/<pipeline>/<table>.parquet to each); a run killed or stopped by a full
@@ -90,23 +103,21 @@ a new traction log refits only its web.
 Examples:
   webtraction run
   webtraction run pipelines/paper-1999.toml --jobs 2 --full
-  webtraction run pipelines/lab.toml --dataset /srv/lab/data --out /srv/lab/results --quiet",
-    after_long_help = EXIT_CODES
+  webtraction run pipelines/lab.toml --dataset /srv/lab/data --out /srv/lab/results --quiet", exit_codes!())
 )]
 pub struct RunArgs {
-    /// Pipeline file (TOML): [pipeline] dataset and out, [fit], [predict]; it sets only
-    /// what differs from the defaults (pipelines/defaults.toml).
-    #[arg(
-        value_name = "PIPELINE.toml",
-        default_value = "pipelines/paper-1999.toml"
-    )]
-    pub pipeline: PathBuf,
+    /// Pipeline file (TOML): [pipeline] dataset and out, [fit], [predict], [diagnose]; it
+    /// sets only what differs from the defaults (pipelines/defaults.toml). Default: the
+    /// defaults alone with --dataset, the paper's pipeline without.
+    #[arg(value_name = "PIPELINE.toml")]
+    pub pipeline: Option<PathBuf>,
     /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/);
     /// overrides the pipeline file's [pipeline] dataset.
     #[arg(long, value_name = "DIR")]
     pub dataset: Option<PathBuf>,
-    /// Output folder; overrides the pipeline file's [pipeline] out (default
-    /// out/<pipeline file name>). Created if missing.
+    /// Output folder, outside the dataset; overrides the pipeline file's [pipeline] out
+    /// (default out/<pipeline file name>, or out/<dataset folder name> without a pipeline
+    /// file). Created if missing.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     #[command(flatten)]
@@ -115,26 +126,26 @@ pub struct RunArgs {
 
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Reads and reduces every file as a run would (roughness, compression, friction,
-traction logs) and prints each rejected file and warning with file, line and field; fits
-nothing and writes nothing. Exit code 1 when a file would be rejected.
+    after_help = concat!("Reads and reduces every file as a run would (roughness, compression, friction,
+traction logs) and prints each rejected file and warning with file, line and field, and
+each web that could not be fitted; checks every setting against its range; fits nothing
+and writes nothing. Exit code 1 when a file would be rejected. PIPELINE defaults as for
+`webtraction run`: the defaults with --dataset, the paper's pipeline without.
 
 Examples:
   webtraction validate --dataset data/paper-1999
-  webtraction validate pipelines/lab.toml",
-    after_long_help = EXIT_CODES
+  webtraction validate pipelines/lab.toml
+  webtraction validate", exit_codes!())
 )]
 pub struct ValidateArgs {
-    /// Pipeline file naming the dataset ([pipeline] dataset).
-    #[arg(
-        value_name = "PIPELINE.toml",
-        default_value = "pipelines/paper-1999.toml"
-    )]
-    pub pipeline: PathBuf,
+    /// Pipeline file naming the dataset ([pipeline] dataset) and the settings to check
+    /// (default: the defaults with --dataset, the paper's pipeline without).
+    #[arg(value_name = "PIPELINE.toml")]
+    pub pipeline: Option<PathBuf>,
     /// Dataset folder; overrides the pipeline file's.
     #[arg(long, value_name = "DIR")]
     pub dataset: Option<PathBuf>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores; more than the cores are capped, with a note).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Bytes that the height maps being read at once may use (default: half of the
@@ -145,13 +156,15 @@ pub struct ValidateArgs {
 
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Writes roughness_samples, roughness_locations, roughness_summary, compliance,
+    after_help = concat!("Writes roughness_samples, roughness_locations, roughness_summary, compliance,
 friction_low_speed, friction_webs, traction_points and rejects as one set in
-DIR/current/ (see `webtraction run --help`).
+DIR/current/ (see `webtraction run --help`), with report.html and manifest.json. DIR
+must lie outside the dataset, and must not hold the set of a wider command (`fit`,
+`diagnose`, `run`): ingest refuses it (exit 2) rather than remove those tables.
 
-Example:
-  webtraction ingest --dataset data/paper-1999 --out out/measured",
-    after_long_help = EXIT_CODES
+Examples:
+  webtraction ingest --dataset data/paper-1999 --out out/measured
+  webtraction ingest --dataset /srv/lab/dataset --out /srv/lab/measured --jobs 2 --quiet", exit_codes!())
 )]
 pub struct IngestArgs {
     /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
@@ -166,14 +179,13 @@ pub struct IngestArgs {
 
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "The measurement tables plus engagement_heights, contact_fits, mu0_sensitivity,
+    after_help = concat!("The measurement tables plus engagement_heights, contact_fits, mu0_sensitivity,
 fit_error_surface, traction_predictions and traction_loss_speeds, published as one set in
 DIR/current/. `webtraction run` does the same from a pipeline file.
 
 Examples:
   webtraction fit --dataset data/paper-1999 --config pipelines/paper-1999.toml --out out/fit
-  webtraction fit --dataset data/paper-1999 --out out/fit --json | head -1",
-    after_long_help = EXIT_CODES
+  webtraction fit --dataset data/paper-1999 --out out/fit --json | head -1", exit_codes!())
 )]
 pub struct FitArgs {
     /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
@@ -195,7 +207,7 @@ pub struct FitArgs {
 
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Runs the measurement stage, the baseline fit and the diagnosis: the tables of
+    after_help = concat!("Runs the measurement stage, the baseline fit and the diagnosis: the tables of
 `webtraction fit` plus diagnosis (the named cause per web and for the dataset, with its
 parameter, held-out RMSE of the baseline and of the extended model, gain, delta AICc and
 one line of evidence), diagnosis_candidates (every catalogue entry fitted) and residuals
@@ -204,8 +216,7 @@ in DIR/current/. Without --json the diagnosis is printed as a readable table.
 
 Examples:
   webtraction diagnose --dataset data/paper-1999 --config pipelines/paper-1999.toml --out out/diag
-  webtraction diagnose --dataset data/paper-1999 --out out/diag --json",
-    after_long_help = EXIT_CODES
+  webtraction diagnose --dataset data/paper-1999 --out out/diag --json", exit_codes!())
 )]
 pub struct DiagnoseArgs {
     /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
@@ -368,11 +379,10 @@ pub enum SynthCommand {
 
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:
+    after_help = concat!("Examples:
   webtraction simulate --case pipelines/cases/fig2.toml
   webtraction simulate --case pipelines/cases/fig2.toml --speeds 0.7,0.75,0.8 --json
-  webtraction simulate --case pipelines/cases/fig2.toml --out fig2.parquet",
-    after_long_help = EXIT_CODES
+  webtraction simulate --case pipelines/cases/fig2.toml --out fig2.parquet", exit_codes!())
 )]
 pub struct SimulateArgs {
     /// Case file (TOML): [roller], [web], [operation], [contact], optional [numerics].
@@ -412,11 +422,11 @@ mod tests {
             }
             let subs: Vec<&clap::Command> = c.get_subcommands().collect();
             if subs.is_empty() {
-                let after = c
-                    .get_after_help()
-                    .map(|s| s.to_string())
-                    .unwrap_or_default();
-                assert!(after.contains("Example"), "{path} has no example");
+                // What `-h` and `--help` print, each.
+                let short = c.clone().render_help().to_string();
+                let long = c.clone().render_long_help().to_string();
+                assert!(short.contains("Example"), "{path} -h has no example");
+                assert!(long.contains("Example"), "{path} --help has no example");
             }
             for s in subs {
                 assert!(

@@ -4,7 +4,7 @@
 //! |------|---------|
 //! | 0 | everything requested was computed and written |
 //! | 1 | finished, but some inputs were rejected or some solves did not converge; the rest was processed and written, and each failure was reported |
-//! | 2 | usage or configuration error: bad arguments, unreadable or invalid pipeline or case file, dataset path wrong (not a dataset, one level off), empty dataset |
+//! | 2 | usage or configuration error: bad arguments, unreadable or invalid pipeline or case file, a setting outside its range or for a web the dataset lacks, dataset path wrong (not a dataset, one level off), empty dataset, an output folder inside the dataset or holding a wider command's tables |
 //! | 3 | output not writable: not a folder (`--out README.md`), no permission, disk full, or another run holds the folder |
 
 use thiserror::Error;
@@ -47,7 +47,7 @@ impl Error {
         match self {
             Error::Partial { .. } | Error::Finished(_) => 1,
             Error::Case(_) | Error::Pipeline(_) | Error::Usage(_) => 2,
-            Error::Run(RunError::Dataset(_)) => 2,
+            Error::Run(RunError::Dataset(_) | RunError::Settings(_) | RunError::Refused(_)) => 2,
             Error::Output(_) | Error::Publish(_) | Error::Run(_) => 3,
         }
     }

@@ -45,6 +45,16 @@ impl Provenance {
         }
     }
 
+    /// Provenance of a run configured by the pipeline file named `label` whose bytes hash
+    /// to `sha256` (as [`Provenance::with_pipeline`] computes it).
+    pub fn with_pipeline_hash(label: &str, sha256: &str) -> Self {
+        Self {
+            pipeline_file: label.to_string(),
+            pipeline_sha256: sha256.to_string(),
+            ..Self::default()
+        }
+    }
+
     /// Provenance of a command that reads no pipeline file.
     pub fn without_pipeline() -> Self {
         Self {

@@ -1,8 +1,25 @@
 //! `webtraction fit`: the measurement stage, then the contact-parameter study, and the
 //! study's tables (declared in `crate::tables`).
+//!
+//! What the fits may use ([`fit_view`]), so that nothing good is silently dropped and
+//! every fit and diagnosis table agrees on the set of webs:
+//! - a web whose traction logs are on two or more rollers is fitted on the roller with
+//!   the most logs (ties: the first in natural order): the model has one roller per web.
+//!   Each log on another roller is a warning in `rejects`; it stays in `traction_points`;
+//! - a web with traction points but no μ0 (no low-speed friction strip read, no
+//!   `[fit.mu0_override]` for it) cannot be fitted: an error in `rejects` on its folder
+//!   `friction/<web>/` (field `mu0`) says so and how to fix it. Its measurements stay in
+//!   the measurement tables; no fit or diagnosis table has it;
+//! - a web the study still could not fit ([`drop_unfitted`]: the model refused its
+//!   inputs) is an error the same way, and its rows leave every study table.
 
-use crate::fit::study::{Study, StudyConfig};
-use crate::measure::Measurements;
+use std::collections::{BTreeMap, BTreeSet};
+
+use super::dataset::web_folder;
+use crate::fit::study::{FitConfig, Study, StudyConfig};
+use crate::ingest::error::quote;
+use crate::measure::{bounded, Measurements, Reject, Severity};
+use crate::output::merge::natural_cmp;
 use crate::output::parquet::{OutputError, Table};
 use crate::output::provenance::Provenance;
 
@@ -22,3 +39,133 @@ pub fn tables(
 }
 
 pub use crate::tables::config_json;
+
+/// The measurements the fits and the diagnosis see (see the module doc), and the rows
+/// of `rejects` that say what was left out and why.
+pub fn fit_view(m: &Measurements, fit: &FitConfig) -> (Measurements, Vec<Reject>) {
+    let mut rejects = Vec::new();
+    let mut view = m.clone();
+    // One roller per web.
+    let mut per_web: BTreeMap<&str, BTreeMap<&str, usize>> = BTreeMap::new();
+    for t in &m.traction {
+        *per_web
+            .entry(&t.web_id)
+            .or_default()
+            .entry(&t.roller_id)
+            .or_default() += 1;
+    }
+    let mut fitted_roller: BTreeMap<String, String> = BTreeMap::new();
+    for (web, rollers) in &per_web {
+        if rollers.len() < 2 {
+            continue;
+        }
+        let mut order: Vec<(&str, usize)> = rollers.iter().map(|(r, n)| (*r, *n)).collect();
+        order.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| natural_cmp(a.0, b.0)));
+        let counts = order
+            .iter()
+            .map(|(r, n)| format!("{r}: {n}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let keep = order[0].0;
+        for t in m
+            .traction
+            .iter()
+            .filter(|t| t.web_id == *web && t.roller_id != keep)
+        {
+            rejects.push(Reject {
+                file: t.file.clone(),
+                line: None,
+                entry: None,
+                field: Some("roller_id".into()),
+                reason: bounded(format!(
+                    "web {} has traction logs on {} rollers ({counts}); the model has one roller per web, so its fit uses {} only: this log on {} is in traction_points but not fitted",
+                    quote(web),
+                    order.len(),
+                    quote(keep),
+                    quote(&t.roller_id)
+                )),
+                severity: Severity::Warning,
+            });
+        }
+        fitted_roller.insert(web.to_string(), keep.to_string());
+    }
+    view.traction.retain(|t| {
+        fitted_roller
+            .get(&t.web_id)
+            .is_none_or(|r| *r == t.roller_id)
+    });
+    // μ0 for every web with points.
+    let webs: BTreeSet<String> = view.traction.iter().map(|t| t.web_id.clone()).collect();
+    let mut no_mu0 = BTreeSet::new();
+    for web in &webs {
+        let mu0 = match fit.mu0_override.get(web) {
+            Some(v) => Some(*v),
+            None => m.mu_low_speed(web).map(|s| s.mean),
+        };
+        if mu0.is_some_and(f64::is_finite) {
+            continue;
+        }
+        let folder = web_folder("friction", web);
+        let rejected = m
+            .rejects
+            .iter()
+            .filter(|r| {
+                r.severity == Severity::Error && r.file.starts_with(&folder) && r.file != folder
+            })
+            .count();
+        let strips = if rejected > 0 {
+            format!(
+                "its {rejected} friction strip file(s) under {folder} were rejected (see above)"
+            )
+        } else {
+            format!("{folder} holds no friction strip")
+        };
+        let points = view.traction.iter().filter(|t| &t.web_id == web).count();
+        rejects.push(Reject {
+            file: folder,
+            line: None,
+            entry: None,
+            field: Some("mu0".into()),
+            reason: bounded(format!(
+                "web {} cannot be fitted: it has no mu0 ({strips}, and [fit.mu0_override] does not set it); its {points} traction points are in traction_points but in no fit or diagnosis table. Add low-speed friction strips, or set `{web} = <mu0>` in [fit.mu0_override] of the pipeline file",
+                quote(web)
+            )),
+            severity: Severity::Error,
+        });
+        no_mu0.insert(web.clone());
+    }
+    view.traction.retain(|t| !no_mu0.contains(&t.web_id));
+    (view, rejects)
+}
+
+/// Webs of `view` with traction points that the study gave no fit (the model refused
+/// their inputs): an error row each, and their rows removed from every study table.
+pub fn drop_unfitted(view: &Measurements, study: &mut Study) -> Vec<Reject> {
+    let fitted: BTreeSet<String> = study.fits.iter().map(|f| f.web_id.clone()).collect();
+    let mut webs: Vec<&str> = view
+        .traction
+        .iter()
+        .map(|t| t.web_id.as_str())
+        .filter(|w| !fitted.contains(*w))
+        .collect();
+    webs.sort_by(|a, b| natural_cmp(a, b));
+    webs.dedup();
+    let keep = |w: &str| fitted.contains(w);
+    study.sensitivity.retain(|f| keep(&f.web_id));
+    study.surface.retain(|s| keep(&s.web_id));
+    study.predictions.retain(|p| keep(&p.web_id));
+    study.loss_speeds.retain(|l| keep(&l.web_id));
+    webs.into_iter()
+        .map(|w| Reject {
+            file: web_folder("traction", w),
+            line: None,
+            entry: None,
+            field: None,
+            reason: bounded(format!(
+                "web {} cannot be fitted: the model refuses its catalog entry, roller or test conditions (no fit was attempted); its traction points are in traction_points but in no fit or diagnosis table",
+                quote(w)
+            )),
+            severity: Severity::Error,
+        })
+        .collect()
+}

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
-use super::dataset::{relative, role_of, scan, FileRole};
+use super::dataset::{id_of_web_folder, relative, role_of_names, scan, FileRole};
 use super::ingest::measure_files;
 use super::manifest::{self, Manifest};
 use super::progress::Progress;
@@ -94,6 +94,13 @@ pub enum RunError {
     /// A table could not be built (a declaration and its rows disagree: a bug).
     #[error(transparent)]
     Table(#[from] OutputError),
+    /// A setting that the dataset contradicts (an override for a web it lacks; exit 2).
+    #[error(transparent)]
+    Settings(#[from] crate::config::pipeline::PipelineError),
+    /// The output folder is the wrong one for this run (inside the dataset, or holding a
+    /// wider command's tables); nothing was done (exit 2).
+    #[error("{0}")]
+    Refused(String),
 }
 
 pub struct RunRequest<'a> {
@@ -130,6 +137,8 @@ pub struct RunOutcome {
     pub wall_s: f64,
     /// What is wrong in the published set.
     pub problems: manifest::Problems,
+    /// The tables of the published set, in the order they were written.
+    pub table_names: Vec<String>,
 }
 
 /// Count what is wrong in a set of tables.
@@ -227,6 +236,90 @@ pub fn check_dataset(root: &Path) -> Result<(), RunError> {
     )))
 }
 
+/// The per-web settings against the dataset's web catalog, when it can be read (a
+/// missing or rejected catalog is reported by the measure stage, and nothing is fitted).
+pub fn check_settings(pipeline: &Pipeline, dataset: &Path) -> Result<(), RunError> {
+    let path = dataset.join("catalog").join("webs.csv");
+    if !path.symlink_metadata().is_ok_and(|m| m.is_file()) {
+        return Ok(());
+    }
+    let Ok(c) = crate::ingest::logs::read_webs_catalog(&path) else {
+        return Ok(());
+    };
+    let mut ids: Vec<String> = c
+        .entries
+        .iter()
+        .map(|w| w.web_id.clone())
+        .chain(c.duplicates.iter().map(|(id, _)| id.clone()))
+        .collect();
+    ids.sort_by(|a, b| natural_cmp(a, b));
+    ids.dedup();
+    pipeline.check_web_ids(&ids, &path.display().to_string())?;
+    Ok(())
+}
+
+/// `p` made absolute with its existing part resolved (links, `..`), the rest appended.
+fn resolved(p: &Path) -> PathBuf {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut existing = abs.as_path();
+    let mut rest = Vec::new();
+    loop {
+        if let Ok(c) = existing.canonicalize() {
+            return rest.iter().rev().fold(c, |acc: PathBuf, n| acc.join(n));
+        }
+        match (existing.parent(), existing.file_name()) {
+            (Some(up), Some(name)) => {
+                rest.push(name.to_os_string());
+                existing = up;
+            }
+            _ => return abs,
+        }
+    }
+}
+
+/// Refuse an output folder inside the dataset (or the dataset itself): its generations,
+/// lock and links would be read as inputs by the next run.
+pub fn check_out_outside(dataset: &Path, out: &Path) -> Result<(), RunError> {
+    let (ds, o) = (resolved(dataset), resolved(out));
+    if o.starts_with(&ds) {
+        return Err(RunError::Refused(format!(
+            "{}: the output folder is inside the dataset {}: its tables, generations and lock would be read as inputs by the next run; choose an output folder outside the dataset",
+            out.display(),
+            dataset.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Refuse to publish into a folder whose current set holds the tables of stages this
+/// run does not compute (`ingest` into a `run` folder): publishing would drop them.
+fn check_not_narrower(out: &OutDir, stages: &[String]) -> Result<(), RunError> {
+    let Some(dir) = out.current() else {
+        return Ok(());
+    };
+    let Some(m) = Manifest::read(&dir.join(MANIFEST)) else {
+        return Ok(());
+    };
+    let missing: Vec<&str> = m
+        .stages
+        .iter()
+        .filter(|s| !stages.contains(s))
+        .map(String::as_str)
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(RunError::Refused(format!(
+        "{}: holds generation {} of a run with the stages {} ({} tables); this command computes {} only, and publishing here would remove the tables of {}: nothing was done. Give another --out, or run a command with those stages (`webtraction run` has them all)",
+        out.root().display(),
+        m.generation,
+        m.stages.join(", "),
+        m.tables.len(),
+        stages.join(", "),
+        missing.join(", ")
+    )))
+}
+
 /// Every file of the dataset, checked not to be empty.
 pub fn scan_dataset(root: &Path) -> Result<Vec<(PathBuf, FileRole)>, RunError> {
     check_dataset(root)?;
@@ -266,9 +359,14 @@ pub fn unit_of_role(role: &FileRole) -> String {
     }
 }
 
-/// The unit of a dataset-relative path (as in the `file` column of `rejects`).
+/// The unit of a dataset-relative path (as in the `file` column of `rejects`): a file's,
+/// or the web a web folder (`friction/web3/`) names.
 pub fn unit_of_path(rel: &str) -> String {
-    unit_of_role(&role_of(Path::new(""), Path::new(rel)))
+    if let Some(id) = id_of_web_folder(rel) {
+        return id.to_string();
+    }
+    let names: Vec<&str> = rel.split('/').collect();
+    unit_of_role(&role_of_names(&names))
 }
 
 use super::ingest::sha256_file;
@@ -356,16 +454,19 @@ fn compute(
         m.traction.len()
     ));
     let cfg = req.pipeline.study();
-    let prov = match &req.pipeline.path {
-        Some(p) => Provenance::with_pipeline(p, &std::fs::read(p).unwrap_or_default()),
-        None => Provenance::without_pipeline(),
+    let prov = match (&req.pipeline.path, &req.pipeline.file_sha256) {
+        (Some(_), Some(sha)) => Provenance::with_pipeline_hash(&req.pipeline.label(), sha),
+        _ => Provenance::without_pipeline(),
     }
     .inputs(&m.inputs)
     .config(crate::tables::config_json(&cfg));
-    let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
     let (mut solves, mut failed_solves) = (0, 0);
+    let mut fit_tables = Vec::new();
     if req.stages.contains(&StageId::Fit) {
-        let mut webs: Vec<String> = m
+        // What the fits may use; what they leave out is in `rejects`.
+        let (view, left_out) = crate::pipeline::fit::fit_view(&m, &cfg.fit);
+        m.rejects.extend(left_out);
+        let mut webs: Vec<String> = view
             .webs
             .iter()
             .map(|w| w.web_id.clone())
@@ -377,14 +478,16 @@ fn compute(
         // Longest first: a web's fit costs about its traction points.
         let parts: Vec<Study> = longest_first(
             &webs,
-            |w| m.traction.iter().filter(|t| &t.web_id == w).count() as f64,
+            |w| view.traction.iter().filter(|t| &t.web_id == w).count() as f64,
             |w| {
-                let s = crate::fit::study::run(&web_view(&m, w, rollers), &cfg);
+                let s = crate::fit::study::run(&web_view(&view, w, rollers), &cfg);
                 bar.inc();
                 s
             },
         );
-        let study = concat_studies(parts);
+        let mut study = concat_studies(parts);
+        m.rejects
+            .extend(crate::pipeline::fit::drop_unfitted(&view, &mut study));
         bar.finish(&format!(
             "{} webs fitted, {} solves ({} failed)",
             study.fits.len(),
@@ -393,14 +496,16 @@ fn compute(
         ));
         solves = study.solves;
         failed_solves = study.failed_solves;
-        tables.extend(crate::pipeline::fit::tables(&m, &study, &cfg, &prov)?);
+        fit_tables.extend(crate::pipeline::fit::tables(&view, &study, &cfg, &prov)?);
         // Clearance and pressure profiles of each web at its fitted parameters (the
         // report's Fig. 2 panel).
         let bar = progress.stage("profiles", None, "");
-        let profiles = crate::fit::web_profiles::web_profiles(&m, &study, &cfg);
-        tables.extend(crate::tables::profile_tables(&profiles, &prov)?);
+        let profiles = crate::fit::web_profiles::web_profiles(&view, &study, &cfg);
+        fit_tables.extend(crate::tables::profile_tables(&profiles, &prov)?);
         bar.finish("profiles solved");
     }
+    let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
+    tables.extend(fit_tables);
     let mut dataset_tables = Vec::new();
     if req.stages.contains(&StageId::Diagnose) {
         // The diagnosis depends on every web: measure the whole dataset when only some
@@ -414,9 +519,10 @@ fn compute(
             all.inputs = hashes.clone();
             Some(all)
         };
-        let m_all = all.as_ref().unwrap_or(&m);
+        // The same webs and points as the fits.
+        let (m_all, _) = crate::pipeline::fit::fit_view(all.as_ref().unwrap_or(&m), &cfg.fit);
         let bar = progress.stage("diagnose", None, "");
-        let d = crate::diagnose::run(m_all, &cfg, &req.pipeline.config.diagnose)
+        let d = crate::diagnose::run(&m_all, &cfg, &req.pipeline.config.diagnose)
             .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
         bar.finish(&format!(
             "{} webs, {} points, {} solves ({} failed)",
@@ -485,9 +591,13 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
     check_dataset(&req.dataset)?;
+    check_settings(req.pipeline, &req.dataset)?;
+    check_out_outside(&req.dataset, &req.out)?;
+    let stage_names: Vec<String> = req.stages.iter().map(|s| s.name().to_string()).collect();
     // The output folder before any work: a file there, no write permission or another
-    // run holding it ends the run here.
+    // run holding it ends the run here, and so does a wider command's set.
     let out = OutDir::open(&req.out)?;
+    check_not_narrower(&out, &stage_names)?;
     let cleaned = out.clean_stale(None)?;
     let mut gen = out.begin()?;
     let files = scan_dataset(&req.dataset)?;
@@ -538,7 +648,6 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         units_of_file.insert(rel, u);
     }
     unit_files.entry(String::new()).or_default();
-    let stage_names: Vec<String> = req.stages.iter().map(|s| s.name().to_string()).collect();
     let settings = req.pipeline.effective_sha256();
     let mut head: BTreeMap<String, String> = BTreeMap::new();
     head.insert("program.version".into(), env!("CARGO_PKG_VERSION").into());
@@ -610,6 +719,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
                         cleaned,
                         wall_s: t0.elapsed().as_secs_f64(),
                         problems: m.run.problems,
+                        table_names: m.tables.keys().cloned().collect(),
                     });
                 }
                 why => (why, changed),
@@ -760,7 +870,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
             executable_sha256: exe,
         },
         pipeline: manifest::PipelineInfo {
-            file: req.pipeline.path.as_ref().map(|p| p.display().to_string()),
+            file: req.pipeline.path.as_ref().map(|_| req.pipeline.label()),
             file_sha256: req.pipeline.file_sha256.clone(),
             settings_sha256: settings,
         },
@@ -794,6 +904,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
             .join(crate::output::generation::CURRENT)
             .display()
     ));
+    let table_names = computed.tables.iter().map(|t| t.name.clone()).collect();
     Ok(RunOutcome {
         nothing_to_do: false,
         generation: number,
@@ -809,6 +920,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         cleaned,
         wall_s: t0.elapsed().as_secs_f64(),
         problems: manifest.run.problems,
+        table_names,
     })
 }
 
