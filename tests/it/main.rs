@@ -10,6 +10,7 @@ mod extensions;
 mod fit;
 mod fuzz_corpus;
 mod ingest;
+mod lab;
 mod layers;
 mod physics;
 mod readme;

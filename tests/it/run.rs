@@ -10,12 +10,12 @@ use std::process::{Command, Output, Stdio};
 
 use crate::common::{bin, copy_dir, parquet_reader, TempDir};
 
-fn repo() -> PathBuf {
+pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 /// Catalogs, the roller's maps and every file of webs 5 and 8.
-fn small_dataset(dir: &Path) -> PathBuf {
+pub fn small_dataset(dir: &Path) -> PathBuf {
     let src = repo().join("data/paper-1999");
     let ds = dir.join("ds");
     copy_dir(&src.join("catalog"), &ds.join("catalog"));
@@ -32,7 +32,7 @@ fn small_dataset(dir: &Path) -> PathBuf {
 }
 
 /// A small grid keeps each run to seconds; the protocol itself is tested in fit.rs.
-fn quick_pipeline(dir: &Path, ds: &Path) -> PathBuf {
+pub fn quick_pipeline(dir: &Path, ds: &Path) -> PathBuf {
     let p = dir.join("quick.toml");
     std::fs::write(
         &p,
@@ -61,7 +61,7 @@ fn run(pipeline: &Path, out: &Path, extra: &[&str]) -> Output {
         .unwrap()
 }
 
-fn ok(o: &Output) -> String {
+pub fn ok(o: &Output) -> String {
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(0), "{err}");
     err
@@ -86,14 +86,14 @@ fn add_traction_log(ds: &Path, speed: f64) {
 }
 
 /// Every table of a published set: name -> (schema, file metadata, record batches).
-type Set = Vec<(
+pub type Set = Vec<(
     String,
     String,
     Vec<(String, String)>,
     Vec<arrow_array::RecordBatch>,
 )>;
 
-fn read_set(dir: &Path) -> Set {
+pub fn read_set(dir: &Path) -> Set {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -122,7 +122,7 @@ fn read_set(dir: &Path) -> Set {
         .collect()
 }
 
-fn assert_same_sets(a: &Set, b: &Set, what: &str) {
+pub fn assert_same_sets(a: &Set, b: &Set, what: &str) {
     let names = |s: &Set| s.iter().map(|t| t.0.clone()).collect::<Vec<_>>();
     assert_eq!(names(a), names(b), "{what}: table names");
     for (x, y) in a.iter().zip(b) {
@@ -166,7 +166,7 @@ fn arrow_select_concat(batches: &[arrow_array::RecordBatch]) -> Vec<String> {
     out
 }
 
-fn manifest(out: &Path) -> serde_json::Value {
+pub fn manifest(out: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(out.join("current/manifest.json")).unwrap();
     serde_json::from_str(&text).unwrap()
 }
