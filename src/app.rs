@@ -176,17 +176,28 @@ fn print_failed_solves(tables: &[crate::output::Table]) {
     }
 }
 
-/// Exit status 1 when the published set has rejected files or failed solves.
+/// Exit status 1 when the published set has rejected files, webs that could not be
+/// fitted or failed solves.
 fn status(p: &crate::pipeline::manifest::Problems) -> Result<(), Error> {
-    if p.rejected_files == 0 && p.failed_solves == 0 {
+    if p.rejected_files == 0 && p.unfitted_webs == 0 && p.failed_solves == 0 {
         return Ok(());
     }
+    let plural = |n: usize| if n == 1 { "" } else { "s" };
+    let webs = if p.unfitted_webs > 0 {
+        format!(
+            ", {} web{} not fitted",
+            p.unfitted_webs,
+            plural(p.unfitted_webs)
+        )
+    } else {
+        String::new()
+    };
     Err(Error::Finished(format!(
-        "finished with {} rejected file{} and {} failed solve{} (each reported above; see the rejects, contact_fits and traction_predictions tables)",
+        "finished with {} rejected file{}{webs} and {} failed solve{} (each reported above; see the rejects, contact_fits and traction_predictions tables)",
         p.rejected_files,
-        if p.rejected_files == 1 { "" } else { "s" },
+        plural(p.rejected_files),
         p.failed_solves,
-        if p.failed_solves == 1 { "" } else { "s" }
+        plural(p.failed_solves)
     )))
 }
 
@@ -264,11 +275,19 @@ fn run_stages(
             eprintln!("webtraction: summary");
             eprintln!("  generation  {} — {what}", outcome.generation);
             eprintln!(
-                "  inputs      {} files read, {} rejected, {} warning{}",
+                "  inputs      {} files read, {} rejected, {} warning{}{}",
                 outcome.inputs,
                 p.rejected_files,
                 p.warnings,
-                if p.warnings == 1 { "" } else { "s" }
+                if p.warnings == 1 { "" } else { "s" },
+                if p.unfitted_webs > 0 {
+                    format!(
+                        "; {} web(s) not fitted (see the errors above)",
+                        p.unfitted_webs
+                    )
+                } else {
+                    String::new()
+                }
             );
             if let Some(ColumnData::Str(v)) = run::column(&outcome.tables, "contact_fits", "web_id")
             {
@@ -421,7 +440,7 @@ fn validate(args: &ValidateArgs) -> Result<(), Error> {
     webs.sort_unstable();
     webs.dedup();
     eprintln!(
-        "webtraction: {}: {files} files: {} height maps, {} compression stacks, {} friction strips, {} traction points over {} webs; {} rejected, {} warnings. Nothing was fitted or written.",
+        "webtraction: {}: {files} files: {} height maps, {} compression stacks, {} friction strips, {} traction points over {} webs; {} rejected, {} warnings, {} web(s) that could not be fitted. Nothing was fitted or written.",
         dataset.display(),
         m.samples.len(),
         m.compliance.iter().filter(|c| c.stack_id != "pooled").count(),
@@ -429,7 +448,8 @@ fn validate(args: &ValidateArgs) -> Result<(), Error> {
         m.traction.len(),
         webs.len(),
         p.rejected_files,
-        p.warnings
+        p.warnings,
+        p.unfitted_webs
     );
     status(&p)
 }

@@ -71,10 +71,14 @@ pub struct RunInfo {
 /// Counts of what went wrong in a published set.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Problems {
-    /// Files rejected as a whole (`rejects` rows of severity "error", distinct files).
+    /// Files rejected as a whole (`rejects` rows of severity "error", distinct files; a
+    /// web's folder counts in `unfitted_webs` instead).
     pub rejected_files: usize,
     /// `rejects` rows of severity "warning".
     pub warnings: usize,
+    /// Webs that could not be fitted (`rejects` errors on a web's folder, `friction/web3/`).
+    #[serde(default)]
+    pub unfitted_webs: usize,
     /// Failed solves in the fits (`contact_fits.failed_solves`) and unconverged
     /// prediction points (`traction_predictions.converged` false).
     pub failed_solves: usize,

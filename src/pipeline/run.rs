@@ -148,17 +148,23 @@ pub fn problems(tables: &[Table]) -> manifest::Problems {
         column(tables, "rejects", "severity"),
         column(tables, "rejects", "file"),
     ) {
-        let mut files = BTreeSet::new();
+        let (mut files, mut webs) = (BTreeSet::new(), BTreeSet::new());
         for (s, f) in sev.iter().zip(file) {
             match s.as_deref() {
-                Some("error") => {
-                    files.insert(f.clone());
-                }
+                Some("error") => match f.as_deref().and_then(id_of_web_folder) {
+                    Some(web) => {
+                        webs.insert(web.to_string());
+                    }
+                    None => {
+                        files.insert(f.clone());
+                    }
+                },
                 Some("warning") => p.warnings += 1,
                 _ => {}
             }
         }
         p.rejected_files = files.len();
+        p.unfitted_webs = webs.len();
     }
     if let Some(ColumnData::I64(v)) = column(tables, "contact_fits", "failed_solves") {
         p.failed_solves += v.iter().flatten().sum::<i64>().max(0) as usize;

@@ -264,6 +264,20 @@ fn a_web_without_mu0_is_named_with_its_fix_and_in_no_fit_table() {
             && line.contains("set `web8 = <mu0>` in [fit.mu0_override]"),
         "{line}"
     );
+    assert!(
+        err.contains("0 rejected, 0 warnings; 1 web(s) not fitted")
+            && err.contains("finished with 0 rejected files, 1 web not fitted"),
+        "{err}"
+    );
+    // validate says the same before any fit.
+    let v = bin().arg("validate").arg(&p).output().unwrap();
+    let verr = stderr(&v);
+    assert_eq!(v.status.code(), Some(1), "{verr}");
+    assert!(
+        verr.contains("webtraction: error: friction/web8/: mu0: web \"web8\" cannot be fitted")
+            && verr.contains("1 web(s) that could not be fitted"),
+        "{verr}"
+    );
     let cur = out.join("current");
     let web5 = set(vec!["web5".into()]);
     for (table, col) in [
