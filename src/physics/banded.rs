@@ -299,6 +299,7 @@ impl BandMatrix {
             } else {
                 match (self.kl, self.ku) {
                     (4, 4) => factor_unpivoted_window::<4, 5>(n, &mut self.data, scale, inv),
+                    (6, 6) => factor_unpivoted_window::<6, 7>(n, &mut self.data, scale, inv),
                     (2, 2) => factor_unpivoted_window::<2, 3>(n, &mut self.data, scale, inv),
                     _ => factor_unpivoted_general(n, self.kl, self.ku, &mut self.data, scale)
                         .then_some(0),
@@ -337,6 +338,7 @@ impl BandMatrix {
     fn compute_row_scale(&mut self) {
         match (self.kl, self.ku) {
             (4, 4) => return self.compute_row_scale_band::<4, 4>(),
+            (6, 6) => return self.compute_row_scale_band::<6, 6>(),
             (2, 2) => return self.compute_row_scale_band::<2, 2>(),
             _ => {}
         }
@@ -427,6 +429,7 @@ impl BandMatrix {
         // solver's (4, 4) band; other shapes take the general path.
         let r = match (self.kl, self.ku) {
             (4, 4) => factor_band::<4, 4>(self.n, &mut self.data, &mut self.pivots),
+            (6, 6) => factor_band::<6, 6>(self.n, &mut self.data, &mut self.pivots),
             (2, 2) => factor_band::<2, 2>(self.n, &mut self.data, &mut self.pivots),
             _ => factor_general(self.n, self.kl, self.ku, &mut self.data, &mut self.pivots)
                 .map(|_| self.kl + self.ku),
@@ -455,6 +458,7 @@ impl BandMatrix {
         if self.kind == FactorKind::Unpivoted {
             match (self.kl, self.ku) {
                 (4, 4) => return solve_unpivoted::<4, 4>(self.n, &self.data, &self.inv_diag, b),
+                (6, 6) => return solve_unpivoted::<6, 6>(self.n, &self.data, &self.inv_diag, b),
                 (2, 2) => return solve_unpivoted::<2, 2>(self.n, &self.data, &self.inv_diag, b),
                 _ => {}
             }
@@ -464,6 +468,10 @@ impl BandMatrix {
                 solve_band::<4, 4, 4>(self.n, &self.data, &self.pivots, &self.inv_diag, b)
             }
             (4, 4) => solve_band::<4, 4, 8>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
+            (6, 6) if self.u_width <= 6 => {
+                solve_band::<6, 6, 6>(self.n, &self.data, &self.pivots, &self.inv_diag, b)
+            }
+            (6, 6) => solve_band::<6, 6, 12>(self.n, &self.data, &self.pivots, &self.inv_diag, b),
             (2, 2) if self.u_width <= 2 => {
                 solve_band::<2, 2, 2>(self.n, &self.data, &self.pivots, &self.inv_diag, b)
             }
@@ -1166,7 +1174,14 @@ mod tests {
 
     #[test]
     fn solves_random_banded_system_needing_pivots() {
-        for (n, kl, ku) in [(60, 4, 4), (61, 2, 2), (40, 3, 1), (5, 4, 4)] {
+        for (n, kl, ku) in [
+            (60, 4, 4),
+            (61, 2, 2),
+            (40, 3, 1),
+            (5, 4, 4),
+            (75, 6, 6),
+            (9, 6, 6),
+        ] {
             check_random(n, kl, ku);
         }
     }
@@ -1214,7 +1229,7 @@ mod tests {
     fn row_oriented_unpivoted_solve_is_the_column_solve_to_the_last_bit() {
         // Diagonally dominant: factored without interchanges. Every size from below the
         // band width up, both compiled band shapes; the residual checked at every size.
-        for (kl, n_max) in [(4usize, 30usize), (2, 14)] {
+        for (kl, n_max) in [(4usize, 30usize), (2, 14), (6, 40)] {
             for n in 1..=n_max {
                 let mut s = 5u64 + n as u64;
                 let a = dominant(n, kl, 9.0, &mut s);
@@ -1226,6 +1241,7 @@ mod tests {
                 f.solve_in_place(&mut rows);
                 match kl {
                     4 => solve_band::<4, 4, 4>(n, &f.data, &f.pivots, &f.inv_diag, &mut cols),
+                    6 => solve_band::<6, 6, 6>(n, &f.data, &f.pivots, &f.inv_diag, &mut cols),
                     _ => solve_band::<2, 2, 2>(n, &f.data, &f.pivots, &f.inv_diag, &mut cols),
                 }
                 // (solve_band hands matrices up to 3·kl + 1 rows to the general loop,
@@ -1244,7 +1260,7 @@ mod tests {
 
     #[test]
     fn windowed_unpivoted_factors_are_the_column_factors_to_the_last_bit() {
-        for (k, n_max) in [(4usize, 30usize), (2, 14)] {
+        for (k, n_max) in [(4usize, 30usize), (2, 14), (6, 40)] {
             for n in 1..=n_max {
                 let mut a = dominant(n, k, 9.0, &mut (17u64 + n as u64));
                 a.compute_row_scale();
@@ -1254,6 +1270,10 @@ mod tests {
                     4 => (
                         factor_unpivoted_window::<4, 5>(n, &mut window, &a.row_scale, &mut inv),
                         factor_unpivoted::<4, 4>(n, &mut column, &a.row_scale),
+                    ),
+                    6 => (
+                        factor_unpivoted_window::<6, 7>(n, &mut window, &a.row_scale, &mut inv),
+                        factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale),
                     ),
                     _ => (
                         factor_unpivoted_window::<2, 3>(n, &mut window, &a.row_scale, &mut inv),
