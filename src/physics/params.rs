@@ -4,6 +4,8 @@
 
 use thiserror::Error;
 
+pub use super::groove::Grooves;
+
 /// An input outside its physical domain.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("invalid parameter `{name}` = {value}: {reason}")]
@@ -44,6 +46,8 @@ pub struct Roller {
     pub radius: f64,
     /// Wrap angle θ (rad), in (0, 2π].
     pub wrap_angle: f64,
+    /// Circumferential grooves (a vented roller), or None: nonvented.
+    pub grooves: Option<Grooves>,
 }
 
 impl Roller {
@@ -59,7 +63,14 @@ impl Roller {
         Ok(Self {
             radius: radius_m,
             wrap_angle: wrap_angle_rad,
+            grooves: None,
         })
+    }
+
+    /// The same roller with circumferential grooves.
+    pub fn with_grooves(mut self, grooves: Grooves) -> Self {
+        self.grooves = Some(grooves);
+        self
     }
 
     /// Wrap length Rθ (m).

@@ -8,6 +8,11 @@
 //! Every solve returns a typed result: a [`SpeedPoint`] whose numbers are all finite, or a
 //! [`SolveError`] naming the stage, speed, tension, iterations and residual.
 //!
+//! A grooved roller (`groove.rs`) is a value of the case too: with ideal venting its
+//! land sink and land fraction are coefficients of `system.rs`; with the groove pressure
+//! solved the state carries p_g at every node ([`Model::layout`]) and the coupled solve
+//! uses `groove::GroovedSystem`.
+//!
 //! Extensions that change the equations are coefficient values of `system.rs`; the two
 //! that change what is solved live here: `entry-tension` (the tension field around the
 //! wrap is iterated to a fixed point with the contact pressure, [`Simulator::solve_test_point`])
@@ -18,12 +23,11 @@ use thiserror::Error;
 
 use super::banded::FactorCounts;
 use super::grid::Grid;
+use super::groove::{GrooveCoefficients, GrooveModel, GroovePressure, GrooveSag, GroovedSystem};
 use super::newton::{self, NewtonOptions, NewtonReport, NewtonStatus, NewtonWorkspace};
 pub use super::params::Case;
 use super::params::ContactLaw;
-use super::system::{
-    face_flux, p_index, w_index, Coefficients, QuiescentSystem, Stage, System, W_SCALE,
-};
+use super::system::{face_flux, Coefficients, Layout, QuiescentSystem, Stage, System, W_SCALE};
 
 /// Most step halvings allowed when continuation in speed fails.
 pub const MAX_CONTINUATION_DEPTH: usize = 24;
@@ -99,6 +103,9 @@ pub enum SolveError {
     NonFinite { speed: f64, quantity: &'static str },
     #[error("invalid operating point: {0}")]
     InvalidInput(String),
+    /// A grooved roller outside the flat-web model: the web sags into the grooves.
+    #[error(transparent)]
+    GrooveSag(#[from] GrooveSag),
 }
 
 /// Tension along the domain (N/m): on the n − 1 faces (membrane term) and at the n
@@ -193,6 +200,12 @@ pub struct Model {
     pub case: Case,
     pub grid: Grid,
     coef: Coefficients,
+    /// The grooved-roller model (None: nonvented), and its coefficients when the groove
+    /// pressure is solved.
+    groove: Option<GrooveModel>,
+    groove_coef: Option<GrooveCoefficients>,
+    /// Where each node's unknowns sit: (w, p), or (w, p, p_g) with solved grooves.
+    layout: Layout,
     pub newton: NewtonOptions,
 }
 
@@ -222,10 +235,17 @@ impl Model {
         let mut validated = case.clone();
         validated.extensions = extensions;
         let coef = Coefficients::new(&grid, &validated);
+        let groove = GrooveModel::of(&validated);
+        let groove_coef = groove
+            .filter(|g| g.branch == GroovePressure::Solved)
+            .map(|g| GrooveCoefficients::new(&grid, &validated, &g));
         Ok(Self {
             case,
             grid,
             coef,
+            layout: groove.map_or(Layout::PLAIN, |g| g.layout()),
+            groove,
+            groove_coef,
             newton: NewtonOptions::default(),
         })
     }
@@ -242,6 +262,43 @@ impl Model {
         &self.coef
     }
 
+    /// The grooved-roller model of the case (None: nonvented).
+    pub fn groove(&self) -> Option<&GrooveModel> {
+        self.groove.as_ref()
+    }
+
+    /// The coefficients of the solved groove pressure (None: nonvented or ideal venting).
+    pub fn groove_coefficients(&self) -> Option<&GrooveCoefficients> {
+        self.groove_coef.as_ref()
+    }
+
+    /// Where each node's unknowns sit in a state vector.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
+    /// Number of unknowns and (sub, super) bandwidths of the coupled system.
+    fn coupled_shape(&self) -> (usize, usize, usize) {
+        let (kl, ku) = match self.groove_coef {
+            Some(_) => GroovedSystem::BANDWIDTHS,
+            None => System::BANDWIDTHS,
+        };
+        (self.layout.len(self.grid.n), kl, ku)
+    }
+
+    /// Reject a tension (N/m) at which the web would sag into the grooves.
+    pub fn check_groove_sag(&self, tension: f64) -> Result<(), SolveError> {
+        match &self.groove {
+            Some(g) => Ok(g.check_sag(&self.case, tension)?),
+            None => Ok(()),
+        }
+    }
+
+    /// Land fraction φ (1: nonvented): the share of the load the lands' contact carries.
+    fn land_fraction(&self) -> f64 {
+        self.coef.land_fraction
+    }
+
     fn system<'a>(&'a self, speed: f64, q: &'a Quiescent) -> System<'a> {
         System {
             grid: &self.grid,
@@ -253,11 +310,11 @@ impl Model {
         }
     }
 
-    /// Scaled unknown vector of the quiescent state (p = Patm, w = w_q).
+    /// Scaled unknown vector of the quiescent state (p = p_g = Patm, w = w_q).
     pub fn quiescent_state(&self, q: &Quiescent) -> Vec<f64> {
-        let mut x = vec![1.0; 2 * self.grid.n];
+        let mut x = vec![1.0; self.layout.len(self.grid.n)];
         for (i, w) in q.displacement.iter().enumerate() {
-            x[w_index(i)] = w / W_SCALE;
+            x[self.layout.w(i)] = w / W_SCALE;
         }
         x
     }
@@ -297,6 +354,10 @@ impl Model {
     ) -> Result<Quiescent, SolveError> {
         let g = &self.grid;
         let n = g.n;
+        if self.groove.is_some() {
+            self.check_groove_sag(field.node.iter().copied().fold(tension, f64::max))?;
+        }
+        let phi = self.land_fraction();
         let mut x = vec![0.0; n];
         match guess {
             Some(w) => {
@@ -305,13 +366,13 @@ impl Model {
                 }
             }
             None => {
-                // Sitting on the asperities where they carry T/R, ramping to 0 at the ends.
+                // Sitting on the asperities where they carry T/R (on the lands, T/(R φ)),
+                // ramping to 0 at the ends.
                 let l = g.length();
                 for i in 1..n - 1 {
-                    let h_eq = self
-                        .case
-                        .contact
-                        .clearance_at((field.node[i] - centrifugal) / self.case.roller.radius);
+                    let h_eq = self.case.contact.clearance_at(
+                        (field.node[i] - centrifugal) / self.case.roller.radius / phi,
+                    );
                     let xi = g.x(i);
                     let shape = if xi < g.x_entry {
                         xi / g.x_entry
@@ -366,7 +427,13 @@ impl Model {
         ws: &mut NewtonWorkspace,
     ) -> NewtonReport {
         let sys = self.system(speed, q);
-        newton::solve(&sys, x, &self.newton, ws)
+        match &self.groove_coef {
+            Some(groove) => {
+                let sys = GroovedSystem { base: sys, groove };
+                newton::solve(&sys, x, &self.newton, ws)
+            }
+            None => newton::solve(&sys, x, &self.newton, ws),
+        }
     }
 
     /// Continuation in speed from a converged state (`from_speed`, `x`) to `to_speed`,
@@ -439,8 +506,8 @@ impl Model {
             x: g.x.clone(),
             contact_pressure: self.contact_pressure_at(&clearance),
             clearance,
-            air_pressure: (0..g.n).map(|i| x[p_index(i)] * patm).collect(),
-            displacement: (0..g.n).map(|i| x[w_index(i)] * W_SCALE).collect(),
+            air_pressure: (0..g.n).map(|i| x[self.layout.p(i)] * patm).collect(),
+            displacement: (0..g.n).map(|i| x[self.layout.w(i)] * W_SCALE).collect(),
             tension: q.field.node.clone(),
         };
         Ok((prof, tr))
@@ -450,7 +517,7 @@ impl Model {
     fn clearance(&self, x: &[f64]) -> Vec<f64> {
         let g = &self.grid;
         (0..g.n)
-            .map(|i| x[w_index(i)] * W_SCALE + g.delta[i])
+            .map(|i| x[self.layout.w(i)] * W_SCALE + g.delta[i])
             .collect()
     }
 
@@ -461,7 +528,8 @@ impl Model {
             .collect()
     }
 
-    /// Contact pressure Pc (Pa) at every node of a coupled state.
+    /// Contact pressure Pc (Pa) at every node of a coupled state (on the lands of a grooved
+    /// roller: the pitch average is φ Pc).
     pub fn contact_pressure(&self, x: &[f64]) -> Vec<f64> {
         self.contact_pressure_at(&self.clearance(x))
     }
@@ -491,11 +559,12 @@ impl Model {
         let cells: Vec<f64> = (0..n - 1)
             .map(|f| law.cell_integral_of_arguments(u[f], u[f + 1], g.face[f]))
             .collect();
-        let contact_force: f64 = cells.iter().sum();
+        // On a grooved roller only the lands touch: the pitch average is φ ∫ Pc dx.
+        let contact_force: f64 = cells.iter().sum::<f64>() * self.land_fraction();
         // Pc is a finite function of a finite clearance unless it overflows, and then
         // so does Fc.
         let finite = clearance.iter().all(|h| h.is_finite())
-            && (0..n).all(|i| (x[p_index(i)] * patm).is_finite())
+            && (0..n).all(|i| (x[self.layout.p(i)] * patm).is_finite())
             && contact_force.is_finite();
         if !finite {
             return Err(SolveError::NonFinite {
@@ -538,15 +607,16 @@ impl Model {
         let kn = self.coef.kn();
         let sig = self.coef.sigma_per_spacing(speed);
         let floor = self.case.numerics.air_gap_floor / W_SCALE;
-        let gap = |i: usize| super::system::air_gap(x[w_index(i)] + g.delta[i] / W_SCALE, floor).0;
+        let lay = self.layout;
+        let gap = |i: usize| super::system::air_gap(x[lay.w(i)] + g.delta[i] / W_SCALE, floor).0;
         (0..g.n - 1)
             .map(|f| {
                 let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3)
                     / g.face[f]
                     / (12.0 * air.viscosity);
                 face_flux(
-                    x[p_index(f)],
-                    x[p_index(f + 1)],
+                    x[lay.p(f)],
+                    x[lay.p(f + 1)],
                     gap(f),
                     gap(f + 1),
                     kn,
@@ -556,10 +626,11 @@ impl Model {
             .collect()
     }
 
-    /// Air leaving the film through the sinks (side leakage and Darcy through-flow), per
-    /// node, divided by 12 μa like [`Model::face_fluxes`] (Pa·m²/s): entry flux − exit
-    /// flux = the sum of these.
+    /// Air leaving the film through the sinks (side leakage, Darcy through-flow, and on a
+    /// grooved roller the lands' lateral flow to the grooves), per node, divided by 12 μa
+    /// like [`Model::face_fluxes`] (Pa·m²/s): entry flux − exit flux = the sum of these.
     pub fn sink_fluxes(&self, x: &[f64]) -> Vec<f64> {
+        let lay = self.layout;
         let g = &self.grid;
         let air = &self.case.air;
         let kn = self.coef.kn();
@@ -572,10 +643,14 @@ impl Model {
                 if i == 0 || i + 1 == g.n {
                     return 0.0;
                 }
-                let h = super::system::air_gap(x[w_index(i)] + g.delta[i] / W_SCALE, floor).0;
-                let p = x[p_index(i)];
+                let h = super::system::air_gap(x[lay.w(i)] + g.delta[i] / W_SCALE, floor).0;
+                let p = x[lay.p(i)];
                 let a = p * h * h * h + 6.0 * kn * h * h;
-                (self.coef.leak[i] * a * (p - 1.0) + self.coef.perm[i] * (p * p - 1.0)) * scale
+                let ambient = self.coef.leak[i] * a * (p - 1.0) + self.coef.perm[i] * (p * p - 1.0);
+                match &self.groove_coef {
+                    Some(gc) => (ambient + gc.vent[i] * a * (p - x[lay.g(i)])) * scale,
+                    None => ambient * scale,
+                }
             })
             .collect()
     }
@@ -623,7 +698,8 @@ pub struct Simulator {
 pub struct Continuation {
     pub speed: f64,
     pub tension: f64,
-    /// Scaled unknowns (w/1 µm, p/Patm interleaved).
+    /// Scaled unknowns (w/1 µm, p/Patm interleaved, and p_g/Patm with solved grooves:
+    /// [`Model::layout`]).
     pub x: Vec<f64>,
     pub mu: f64,
     /// The quiescent displacement (m) the state was solved about. A warm start under a
@@ -660,11 +736,14 @@ impl Simulator {
             _ => {}
         }
         let model = Model::new(case, t_min)?;
+        let (TensionRule::Fixed(t) | TensionRule::ExitHeld(t)) = rule;
+        model.check_groove_sag(t.max(t_min))?;
         let n = model.grid.n;
+        let (m, kl, ku) = model.coupled_shape();
         Ok(Self {
             model,
             rule,
-            ws: NewtonWorkspace::new(2 * n, 4, 4),
+            ws: NewtonWorkspace::new(m, kl, ku),
             ws_quiescent: NewtonWorkspace::new_symmetric(n, 2),
             t_min,
             quiescent: None,
@@ -862,7 +941,7 @@ impl Simulator {
                 *xi += w * ci;
             }
         }
-        x.iter().skip(1).step_by(2).all(|&p| p > 0.0).then_some(x)
+        self.model.layout.admissible(&x).then_some(x)
     }
 
     /// Last resort for crushed contact: where asperities are pressed past their mean
@@ -948,7 +1027,7 @@ impl Simulator {
                 let (v_from, mut x) = (last.speed, last.x.clone());
                 if let Some(wq_old) = &last.quiescent {
                     for (i, (new, old)) in q.displacement.iter().zip(wq_old).enumerate() {
-                        x[w_index(i)] += (new - old) / W_SCALE;
+                        x[self.model.layout.w(i)] += (new - old) / W_SCALE;
                     }
                 }
                 match self
@@ -1255,20 +1334,22 @@ impl Simulator {
     }
 
     /// T from the exit end: the face tension is Te minus the friction μ(T)·Pc·vol of the
-    /// nodes downstream of the face; a node's tension is the mean of its faces.
+    /// nodes downstream of the face (φ·Pc on a grooved roller); a node's tension is the
+    /// mean of its faces.
     fn field_from_contact(&self, te: f64, pc: &[f64]) -> TensionField {
         let g = &self.model.grid;
         let case = &self.model.case;
+        let phi = self.model.land_fraction();
         let n = g.n;
         let mut face = vec![te; n - 1];
         let mut t = te;
         for f in (0..n - 1).rev() {
             let i = f + 1;
-            t -= case.friction_at(t) * pc[i] * g.volume[i];
+            t -= case.friction_at(t) * pc[i] * phi * g.volume[i];
             face[f] = t;
         }
         let mut node = vec![te; n];
-        node[0] = face[0] - case.friction_at(face[0]) * pc[0] * g.volume[0];
+        node[0] = face[0] - case.friction_at(face[0]) * pc[0] * phi * g.volume[0];
         for i in 1..n - 1 {
             node[i] = 0.5 * (face[i - 1] + face[i]);
         }

@@ -17,7 +17,10 @@
 //! upwinding for large z, so pressures stay monotone at any bearing number. The row of
 //! node i is G_{i+½} − G_{i−½} + S_i = 0, S_i the sinks integrated over the control volume:
 //! side leakage 12 A (p − Patm)/W² and Darcy through-flow 6 (k/c)(p² − Patm²) (both zero
-//! in the baseline). p = Patm at both ends.
+//! in the baseline), and on a grooved roller with ideal venting the land sink
+//! 12 A (p − Patm)/ℓ² (`groove.rs`). p = Patm at both ends. On a grooved roller the
+//! contact and air loads of the web rows are weighted by the land fraction φ (1 on a
+//! nonvented roller); the solved groove pressure is `groove::GroovedSystem`.
 //!
 //! **Web** (eq. 6 as fixed in the model notes), integrated over each control volume, with
 //! u = w − w_q:
@@ -46,6 +49,7 @@
 
 use super::banded::BandMatrix;
 use super::grid::Grid;
+use super::groove::GrooveModel;
 use super::newton::BandedSystem;
 use super::params::{Air, Case, ContactLaw};
 
@@ -62,6 +66,47 @@ pub const fn w_index(i: usize) -> usize {
 #[inline]
 pub const fn p_index(i: usize) -> usize {
     2 * i + 1
+}
+
+/// Where the unknowns of node i sit in the unknown vector: `stride` per node, w then p
+/// ([`Layout::PLAIN`], the [`w_index`] and [`p_index`] of the baseline), then the groove
+/// pressure p_g/Patm when it is solved ([`Layout::GROOVED`], `groove.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    pub stride: usize,
+}
+
+impl Layout {
+    pub const PLAIN: Layout = Layout { stride: 2 };
+    pub const GROOVED: Layout = Layout { stride: 3 };
+
+    #[inline]
+    pub const fn w(self, i: usize) -> usize {
+        self.stride * i
+    }
+
+    #[inline]
+    pub const fn p(self, i: usize) -> usize {
+        self.stride * i + 1
+    }
+
+    /// Position of p_g,i/Patm ([`Layout::GROOVED`] only).
+    #[inline]
+    pub const fn g(self, i: usize) -> usize {
+        self.stride * i + 2
+    }
+
+    /// Number of unknowns on n nodes.
+    #[inline]
+    pub const fn len(self, n: usize) -> usize {
+        self.stride * n
+    }
+
+    /// Every absolute pressure of `x` (p, and p_g when solved) positive.
+    pub fn admissible(self, x: &[f64]) -> bool {
+        x.chunks_exact(self.stride)
+            .all(|c| c[1..].iter().all(|&p| p > 0.0))
+    }
 }
 
 /// Which sweep is being solved.
@@ -168,8 +213,12 @@ pub struct Coefficients {
     pub vol_weight: Vec<f64>,
     /// h₀/(Patm Δ_ref Δ_f) per face: membrane coefficient per unit tension.
     pub membrane_unit: Vec<f64>,
-    /// Side-leakage coefficient per node, 12 vol Δ_ref/W² (zero when off).
+    /// Sink to ambient per node: side leakage 12 vol Δ_ref/W² (zero when off), plus the
+    /// land-to-groove sink 12 vol Δ_ref/ℓ² of a grooved roller with ideal venting.
     pub leak: Vec<f64>,
+    /// Land fraction φ of a grooved roller (1: nonvented): the contact and the land's air
+    /// pressure carry φ of the load.
+    pub land_fraction: f64,
     /// Darcy coefficient per node, 6 k vol Δ_ref/(c h₀³) (zero when off).
     pub perm: Vec<f64>,
     /// Reference spacing Δ_ref (m): the finest spacing.
@@ -203,13 +252,22 @@ impl Coefficients {
             .map(|i| bending_row(grid, i).map(|c| c * bend_scale))
             .collect();
         let alpha = contact.engagement_height();
-        let leak = match (ext.side_leakage, web.width) {
-            (true, w) => grid
+        let grooves = GrooveModel::of(case);
+        let leak = match (
+            ext.side_leakage,
+            web.width,
+            grooves.and_then(|g| g.ideal_sink()),
+        ) {
+            (true, w, None) => grid
                 .volume
                 .iter()
                 .map(|v| 12.0 * v * dref / (w * w))
                 .collect(),
-            _ => vec![0.0; n],
+            (_, _, None) => vec![0.0; n],
+            (side, w, Some(vent)) => {
+                let per_area = vent + if side { 12.0 / (w * w) } else { 0.0 };
+                grid.volume.iter().map(|v| per_area * v * dref).collect()
+            }
         };
         let perm = match ext.permeability {
             Some(kp) if kp > 0.0 => grid
@@ -238,6 +296,7 @@ impl Coefficients {
             vol_weight,
             membrane_unit,
             leak,
+            land_fraction: grooves.map_or(1.0, |g| g.land_fraction),
             perm,
             dx_ref: dref,
         }
@@ -338,7 +397,7 @@ impl BandedSystem for System<'_> {
     }
 
     fn bandwidths(&self) -> (usize, usize) {
-        (4, 4)
+        Self::BANDWIDTHS
     }
 
     fn admissible(&self, x: &[f64]) -> bool {
@@ -358,6 +417,9 @@ impl BandedSystem for System<'_> {
 }
 
 impl System<'_> {
+    /// (Sub, super) bandwidths of the Jacobian.
+    pub const BANDWIDTHS: (usize, usize) = (4, 4);
+
     /// The assembly, with the Jacobian when `JAC` (then `jac` is Some). Without it only
     /// the flux of each face and the gap and pressure of each node are kept, so the
     /// inlined derivatives are dead code (12.7 µs against 34.0 on the graded grid); the
@@ -395,6 +457,7 @@ impl System<'_> {
         let (vol, shell_k, rs) = (&c.vol_weight[..n], &c.shell[..n], &c.reynolds_scale[..n]);
         let (leak, perm, bend) = (&c.leak[..n], &c.perm[..n], &c.bend_stencil[..n]);
         let contact_law = c.contact;
+        let phi = c.land_fraction;
         // Three passes: the node quantities, then the face fluxes, each a loop of
         // independent iterations (so that the long dependency chains of a face flux, a
         // division and the Bernoulli polynomial, overlap from one face to the next), then
@@ -469,7 +532,8 @@ impl System<'_> {
                 + bs[4] * u_p2
                 + cr * (next.u - cur.u)
                 - cl * (cur.u - prev.u)
-                + v * (shell * cur.u + (pc_ref[i] - cur.pc) * inv_patm - (cur.p - 1.0));
+                + v * (shell * cur.u + phi * ((pc_ref[i] - cur.pc) * inv_patm)
+                    - phi * (cur.p - 1.0));
             r[w_index(i)] = res;
             // --- Reynolds row (flux balance of the control volume).
             let s = rs[i];
@@ -486,8 +550,8 @@ impl System<'_> {
                     0.0,
                     bs[1] + cl,
                     0.0,
-                    bs[2] - cl - cr + v * (shell - cur.dpc * W_SCALE * inv_patm),
-                    -v,
+                    bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm),
+                    -v * phi,
                     bs[3] + cr,
                     0.0,
                     bs[4],
@@ -596,6 +660,7 @@ impl BandedSystem for QuiescentSystem<'_> {
             &self.tension_node[..n],
         );
         let contact = c.contact;
+        let phi = c.land_fraction;
         let inv_patm = 1.0 / patm;
         let inv_r = 1.0 / c.radius;
         for i in 1..n - 1 {
@@ -614,12 +679,12 @@ impl BandedSystem for QuiescentSystem<'_> {
             r[i] =
                 bs[0] * xm2 + bs[1] * xl + bs[2] * xi + bs[3] * xr + bs[4] * xp2 + cr * (xr - xi)
                     - cl * (xi - xl)
-                    + v * ((tn[i] - self.centrifugal) * inv_r * frac[i] - pc) * inv_patm;
+                    + v * ((tn[i] - self.centrifugal) * inv_r * frac[i] - phi * pc) * inv_patm;
             if let Some(j) = jac.as_deref_mut() {
                 let e = [
                     bs[0],
                     if i == 1 { 0.0 } else { bs[1] + cl },
-                    bs[2] - cl - cr - v * dpc * W_SCALE * inv_patm,
+                    bs[2] - cl - cr - v * (phi * dpc) * W_SCALE * inv_patm,
                     if i + 2 == n { 0.0 } else { bs[3] + cr },
                     bs[4],
                 ];
@@ -709,7 +774,7 @@ mod tests {
 }
 
 #[cfg(test)]
-mod jacobian_tests {
+pub(crate) mod jacobian_tests {
     use super::*;
     use crate::physics::params::Grading;
     use crate::physics::params::{
@@ -795,7 +860,7 @@ mod jacobian_tests {
                     }
                 })
                 .collect();
-            check_jacobian(&sys, &x, "coupled");
+            check_jacobian(&sys, &x, [w_index(0), w_index(n - 1)], "coupled");
             // The row scales the assembly sets are those the factorisation would compute
             // from the stored matrix.
             let mut jac = BandMatrix::zeros(2 * n, 4, 4);
@@ -815,7 +880,7 @@ mod jacobian_tests {
                 .collect();
             w[0] = 0.0;
             w[n - 1] = 0.0;
-            check_jacobian(&q, &w, "quiescent");
+            check_jacobian(&q, &w, [0, n - 1], "quiescent");
             // The quiescent Jacobian is symmetric.
             let mut r = vec![0.0; n];
             let mut jac = BandMatrix::zeros(n, 2, 2);
@@ -833,8 +898,14 @@ mod jacobian_tests {
 
     /// Every entry of the analytic Jacobian against central differences, relative to
     /// its row's largest entry (FD roundoff scales with it); nothing outside the band.
-    /// Columns of the fixed end displacements are skipped (they stay 0 by their rows).
-    fn check_jacobian<S: BandedSystem>(sys: &S, x: &[f64], label: &str) {
+    /// Columns of the fixed end displacements (`fixed`) are skipped (they stay 0 by their
+    /// rows).
+    pub(crate) fn check_jacobian<S: BandedSystem>(
+        sys: &S,
+        x: &[f64],
+        fixed: [usize; 2],
+        label: &str,
+    ) {
         let m = sys.dim();
         let (kl, ku) = sys.bandwidths();
         let mut r = vec![0.0; m];
@@ -853,11 +924,6 @@ mod jacobian_tests {
         let row_scale: Vec<f64> = (0..m)
             .map(|i| (0..m).map(|j| jac.get(i, j).abs()).fold(0.0, f64::max))
             .collect();
-        let fixed: Vec<usize> = if m == x.len() && kl == 2 {
-            vec![0, m - 1]
-        } else {
-            vec![0, m - 2]
-        };
         let mut worst = 0.0f64;
         let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
         for col in 0..m {
