@@ -1,12 +1,14 @@
 //! The physical extensions of the diagnosis stage (issue 8), each against physics: the
 //! limit where it vanishes, a closed form or a conservation law, and the direction of
-//! its effect stated in the model notes.
+//! its effect stated in the model notes; and the grooved (vented) roller, against the
+//! same kind of limits.
 
+use webtraction::physics::groove::{GrooveModel, VENTING_TOLERANCE};
 use webtraction::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
 use webtraction::physics::system::{p_index, w_index};
 use webtraction::physics::{
-    Air, Case, Extensions, FrictionLoad, GreenwoodTripp, Parabolic, Simulator, SpeedPoint,
-    TensionRule, TestPoint,
+    Air, Case, Extensions, FrictionLoad, GreenwoodTripp, GroovePressure, Grooves, Numerics,
+    Parabolic, Simulator, SolveError, SpeedPoint, TensionRule, TestPoint, Venting,
 };
 
 use crate::common::*;
@@ -398,4 +400,304 @@ fn inertia_vanishes_without_mass_and_is_the_centrifugal_capstan_without_air() {
     );
     assert!((p.mu / mu0 - 1.0).abs() < 2e-3, "web friction {}", p.mu);
     assert!((p.mu_tester / expected - 1.0).abs() < 2e-3);
+}
+
+// --- Grooved (vented) rollers ---------------------------------------------------------
+
+/// `case` on a roller with grooves of pitch P, width g and depth d (m).
+fn grooved(mut case: Case, pitch: f64, width: f64, depth: f64, venting: Venting) -> Case {
+    let grooves = Grooves::try_new(pitch, width, depth).unwrap();
+    case.roller = case.roller.with_grooves(grooves.with_venting(venting));
+    case
+}
+
+/// Web 5 (183 µm PET) with its Table 4 contact parameters.
+fn web5() -> Case {
+    table1_case(4, 4e-6, 22.5e3)
+}
+
+fn branch(case: &Case) -> GroovePressure {
+    GrooveModel::of(case).unwrap().branch
+}
+
+/// max |p_g − Patm| / max (p − Patm) over the domain at the simulator's last state.
+fn groove_to_land_pressure(sim: &Simulator) -> f64 {
+    let m = &sim.model;
+    let x = &sim.state().unwrap().x;
+    let patm = m.case.air.ambient_pressure;
+    let pg = m.groove_pressure(x).unwrap();
+    let lay = m.layout();
+    let groove = pg.iter().map(|p| (p - patm).abs()).fold(0.0, f64::max);
+    let land = (0..m.grid.n)
+        .map(|i| (x[lay.p(i)] - 1.0) * patm)
+        .fold(0.0, f64::max);
+    groove / land
+}
+
+#[test]
+fn vanishing_grooves_reproduce_the_nonvented_roller() {
+    // g → 0 at a fixed pitch: the land fraction goes to 1 and the groove, whose capacity
+    // goes to 0, fills to the land pressure, so the sink vanishes. The criterion must
+    // solve the groove pressure there (ideal venting would leave the sink 12 A p/P²).
+    let speeds = [0.1, 0.3, 0.5, 0.8, 1.2, 3.0];
+    let smooth = predict(web5(), &speeds);
+    let mut last = (f64::INFINITY, f64::INFINITY);
+    for fraction in [1e-2, 1e-4, 1e-6, 1e-9] {
+        let case = grooved(web5(), 2e-3, fraction * 2e-3, 0.1e-3, Venting::Auto);
+        assert_eq!(branch(&case), GroovePressure::Solved);
+        let pts = predict(case, &speeds);
+        let (mut dmu, mut dh) = (0.0f64, 0.0f64);
+        for (a, b) in smooth.iter().zip(&pts) {
+            dmu = dmu.max((a.mu_tester - b.mu_tester).abs() / 0.18);
+            dh = dh.max((a.min_clearance - b.min_clearance).abs());
+        }
+        eprintln!(
+            "grooves g/P = {fraction:e}: largest change of mu/mu0 {dmu:.2e}, of h_min {:.2e} um",
+            dh * 1e6
+        );
+        last = (dmu, dh);
+    }
+    // The difference falls in proportion to g/P, down to the solver's own tolerance
+    // (1e-6 in scaled units: 1e-12 m on w, 0.1 Pa on p).
+    assert!(last.0 < 1e-8 && last.1 < 1e-12, "{last:?}");
+}
+
+#[test]
+fn land_film_follows_the_squeeze_film_estimate_with_the_land_width() {
+    // A smooth web, ideal venting: the land film leaks sideways to ambient over half a
+    // land, as a web of width ℓ does by side leakage. The squeeze-film estimate with
+    // W → ℓ and the lands carrying T/(R φ): h = h₀ (1 + S)^(−1/2),
+    // S = 2 (T/φ) θ h₀²/(μa V ℓ²).
+    let base = smooth_fig2();
+    let v = 2.0;
+    let (h0, ..) = film(&base, v);
+    let (mu_a, theta) = (1.81e-5, std::f64::consts::FRAC_PI_2);
+    let mut previous = 0.0;
+    for land in [50e-3, 25e-3, 10e-3] {
+        let g = 0.1e-3;
+        let case = grooved(base.clone(), land + g, g, 0.5e-3, Venting::Ideal);
+        let phi = land / (land + g);
+        let (h, ..) = film(&case, v);
+        let s = 2.0 * TE / phi * theta * h0 * h0 / (mu_a * v * land * land);
+        let estimate = 1.0 - (1.0 + s).powf(-0.5);
+        let model = 1.0 - h / h0;
+        eprintln!(
+            "lands {:.0} mm at {v} m/s: mid-wrap gap {:.3} um (nonvented {:.3}), reduction {model:.3}, squeeze-film estimate {estimate:.3}",
+            land * 1e3,
+            h * 1e6,
+            h0 * 1e6
+        );
+        assert!(model > 0.5 * estimate && model < 2.0 * estimate);
+        assert!(model > previous, "narrower lands vent more");
+        previous = model;
+    }
+}
+
+#[test]
+fn narrow_ideally_vented_lands_keep_mu_at_mu0_while_they_touch() {
+    // As ℓ → 0 (at a fixed land fraction φ = 1/4, grooves three lands wide) the land sink
+    // 12 A (p − Patm)/ℓ² holds the land film at ambient: no air carries the web, the
+    // lands' asperities carry T/(R φ) (12.6 kPa, below β: the lands touch without being
+    // crushed) and μ = μ0 at any speed, while the nonvented roller has lost its traction.
+    let speeds = [0.5, 2.0, 5.0, 10.0];
+    let smooth = predict(web5(), &[5.0]).remove(0);
+    assert!(smooth.mu_tester < 0.01 * 0.18);
+    let mut previous = f64::INFINITY;
+    for land in [1e-3, 0.3e-3, 0.1e-3] {
+        let case = grooved(web5(), 4.0 * land, 3.0 * land, 0.5e-3, Venting::Ideal);
+        let mu0 = case.mu0;
+        let pts = predict(case, &speeds);
+        let ratios: Vec<f64> = pts.iter().map(|p| p.mu_tester / mu0).collect();
+        let worst = ratios.iter().map(|r| (r - 1.0).abs()).fold(0.0, f64::max);
+        let touching = pts.iter().map(|p| p.contact_fraction).fold(1.0, f64::min);
+        eprintln!(
+            "lands {:.1} mm (phi 1/4), ideal venting: mu/mu0 {ratios:.5?} at {speeds:?} m/s, least wrap fraction in contact {touching:.3}",
+            land * 1e3
+        );
+        assert!(worst < previous, "narrower lands hold μ closer to μ0");
+        previous = worst;
+        assert!(touching > 0.99, "the lands touch");
+    }
+    // μm(0) itself is μ0 to 1.5e-4 (the membrane slope at the supports).
+    assert!(previous < 1e-3, "{previous}");
+}
+
+#[test]
+fn grooved_roller_is_grid_and_domain_independent() {
+    // As the baseline's test: 50 → 25 µm finest spacing, free spans +50 %; for an ideally
+    // vented and a solved groove (whose pressure is held at ambient at the domain ends).
+    let speeds = [0.5, 1.5, 3.0, 6.0];
+    for (depth, expect) in [
+        (0.5e-3, GroovePressure::Ideal),
+        (0.1e-3, GroovePressure::Solved),
+    ] {
+        let mu_at = |dx: f64, span: f64| -> Vec<f64> {
+            let mut case = grooved(web5(), 4e-3, 1e-3, depth, Venting::Auto);
+            case.numerics = Numerics::try_new(dx, span, 0.05e-6).unwrap();
+            assert_eq!(branch(&case), expect);
+            let mut sim = Simulator::new(case, TensionRule::ExitHeld(175.0)).unwrap();
+            speeds.iter().map(|&v| sim.solve(v).unwrap().mu).collect()
+        };
+        let base = mu_at(50e-6, 1.0);
+        let fine = mu_at(25e-6, 1.0);
+        let long = mu_at(50e-6, 1.5);
+        for k in 0..speeds.len() {
+            let (dg, ds) = ((fine[k] - base[k]).abs(), (long[k] - base[k]).abs());
+            eprintln!(
+                "grooves d {:.1} mm ({expect:?}), V = {}: mu {:.5}, grid change {dg:.2e}, span change {ds:.2e}",
+                depth * 1e3,
+                speeds[k],
+                base[k]
+            );
+            assert!(dg < 0.005, "50 -> 25 um changes mu by {dg}");
+            assert!(ds < 0.002, "spans +50 % change mu by {ds}");
+        }
+    }
+}
+
+#[test]
+fn traction_falls_monotonically_as_the_lands_widen() {
+    // Fixed grooves (1 mm wide, 0.5 mm deep), lands from 0.25 to 16 mm: wider lands hold
+    // more air, so μ falls at every speed, towards the nonvented roller; in each branch.
+    let speeds = [1.0, 3.0, 6.0];
+    let smooth = predict(web5(), &speeds);
+    for venting in [Venting::Solved, Venting::Ideal] {
+        let mut previous: Option<Vec<f64>> = None;
+        for land in [0.25e-3, 0.5e-3, 1e-3, 2e-3, 4e-3, 8e-3, 16e-3] {
+            let case = grooved(web5(), land + 1e-3, 1e-3, 0.5e-3, venting);
+            let mu: Vec<f64> = predict(case, &speeds).iter().map(|p| p.mu_tester).collect();
+            eprintln!("{venting:?}, lands {:5.2} mm: mu {mu:.4?}", land * 1e3);
+            if let Some(prev) = &previous {
+                for k in 0..speeds.len() {
+                    assert!(
+                        mu[k] <= prev[k] + 1e-6,
+                        "V = {}: {} after {}",
+                        speeds[k],
+                        mu[k],
+                        prev[k]
+                    );
+                }
+            }
+            for k in 0..speeds.len() {
+                assert!(mu[k] >= smooth[k].mu_tester - 1e-6);
+            }
+            previous = Some(mu);
+        }
+    }
+}
+
+#[test]
+fn a_web_that_would_sag_into_the_grooves_is_rejected() {
+    // The Figure-2 web (10 µm) across 1 mm grooves: its bending length at 175 N/m is
+    // 50 µm, and under T/R it sags by T g⁴/(384 D R) ≈ 18 µm into each groove, far more
+    // than the 0.1 α the flat-web model allows.
+    let case = grooved(fig2_case(50e-6), 4e-3, 1e-3, 0.5e-3, Venting::Auto);
+    match Simulator::new(case, TensionRule::Fixed(TE)) {
+        Err(SolveError::GrooveSag(s)) => {
+            eprintln!("rejected: {s}");
+            assert!(s.sag > 10.0 * s.limit);
+            assert!(s.groove_width > 10.0 * s.bending_length);
+            assert!(s.to_string().contains("sags"));
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("a web sagging into the grooves was accepted"),
+    }
+    // The same grooves under the 183 µm web 5 (bending length 4.3 mm): accepted.
+    let case = grooved(web5(), 4e-3, 1e-3, 0.5e-3, Venting::Auto);
+    assert!(Simulator::new(case, TensionRule::ExitHeld(TE)).is_ok());
+    // The sag's two limits: a clamped beam for narrow grooves, the wrapped shell sinking
+    // until its hoop stress carries T/R for wide ones.
+    let web = web5().web;
+    let (r, t) = (0.0508, TE);
+    let narrow = Grooves::try_new(2e-3, 0.5e-3, 0.5e-3).unwrap();
+    let beam = t / r * 0.5e-3f64.powi(4) / (384.0 * web.bending_stiffness());
+    assert!((narrow.sag(&web, r, t) / beam - 1.0).abs() < 0.01);
+    let wide = Grooves::try_new(0.2, 0.1, 0.5e-3).unwrap();
+    let hoop = t * r * (1.0 - 0.09) / (web.youngs_modulus * web.thickness);
+    assert!((wide.sag(&web, r, t) / hoop - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn ideal_venting_is_chosen_where_the_groove_pressure_is_negligible() {
+    // The groove pressure, solved, over grooves 1 mm wide at a 4 mm pitch from 50 µm to
+    // 1 mm deep: it falls towards ambient as the groove deepens; where the criterion
+    // picks ideal venting it is below 2·VENTING_TOLERANCE of the land overpressure and
+    // ideal venting gives the same μ to 5·10⁻³ μ0; on the shallowest groove ideal venting
+    // would be wrong. The estimate follows the solved ratio within a factor of 3 where it
+    // is small.
+    let mut previous = f64::INFINITY;
+    for depth in [0.05e-3, 0.1e-3, 0.2e-3, 0.5e-3, 1e-3] {
+        let auto = grooved(web5(), 4e-3, 1e-3, depth, Venting::Auto);
+        let model = GrooveModel::of(&auto).unwrap();
+        let mut solved = Simulator::new(
+            grooved(web5(), 4e-3, 1e-3, depth, Venting::Solved),
+            TensionRule::ExitHeld(TE),
+        )
+        .unwrap();
+        let mut ideal = Simulator::new(
+            grooved(web5(), 4e-3, 1e-3, depth, Venting::Ideal),
+            TensionRule::ExitHeld(TE),
+        )
+        .unwrap();
+        let (mut ratio, mut dmu) = (0.0f64, 0.0f64);
+        for v in [1.0, 3.0, 6.0] {
+            let s = solved.solve(v).unwrap();
+            let i = ideal.solve(v).unwrap();
+            ratio = ratio.max(groove_to_land_pressure(&solved));
+            dmu = dmu.max((s.mu - i.mu).abs() / 0.18);
+        }
+        eprintln!(
+            "groove depth {:.2} mm: estimate {:.2e} ({:?}), solved |p_g - Patm|/(p - Patm) {ratio:.2e}, ideal venting moves mu by {dmu:.2e} mu0",
+            depth * 1e3,
+            model.venting_ratio,
+            model.branch
+        );
+        assert!(ratio < previous, "p_g tends to Patm as the groove deepens");
+        previous = ratio;
+        if model.venting_ratio < 1e-2 {
+            assert!(ratio / model.venting_ratio > 1.0 / 3.0 && ratio / model.venting_ratio < 3.0);
+        }
+        match model.branch {
+            GroovePressure::Ideal => {
+                assert!(
+                    ratio < 2.0 * VENTING_TOLERANCE && dmu < 5e-3,
+                    "{ratio} {dmu}"
+                );
+            }
+            GroovePressure::Solved if depth < 0.06e-3 => assert!(dmu > 0.05, "{dmu}"),
+            GroovePressure::Solved => {}
+        }
+    }
+    assert!(previous < 2e-3);
+}
+
+#[test]
+fn solved_grooves_conserve_the_air_of_lands_and_grooves() {
+    // What leaves the land film sideways arrives in the groove: per pitch, ℓ (land entry
+    // flux − exit flux) = ℓ Σ sinks = groove exit flux − groove entry flux, to roundoff.
+    let case = grooved(web5(), 4e-3, 1e-3, 0.1e-3, Venting::Auto);
+    assert_eq!(branch(&case), GroovePressure::Solved);
+    let land = 3e-3;
+    let mut sim = Simulator::new(case, TensionRule::Fixed(147.0)).unwrap();
+    sim.model.newton.step_tolerance = 1e-12;
+    let v = 3.0;
+    sim.solve(v).unwrap();
+    let m = &sim.model;
+    let x = &sim.state().unwrap().x;
+    let n = m.grid.n;
+    let film = m.face_fluxes(v, x);
+    let sinks: f64 = m.sink_fluxes(x).iter().sum();
+    let groove = m.groove_fluxes(v, x).unwrap();
+    let land_net = land * (film[0] - film[n - 2]);
+    let groove_gain = groove[n - 2] - groove[0];
+    eprintln!(
+        "solved grooves at {v} m/s: land flux in {:.4e}, land in - out {land_net:.4e}, sideways {:.4e}, groove gain {groove_gain:.4e}, groove flux in {:.4e} (Pa m^3/s per pitch)",
+        land * film[0],
+        land * sinks,
+        groove[0]
+    );
+    let scale = (land * film[0]).abs() + groove[0].abs();
+    assert!(land * sinks > 1e-3 * scale, "the lands do vent");
+    assert!((land_net - land * sinks).abs() < 1e-8 * scale);
+    assert!((groove_gain - land * sinks).abs() < 1e-8 * scale);
 }
