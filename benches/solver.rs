@@ -9,16 +9,23 @@
 //! 2. one Newton iteration taken apart at a converged state: assembly, factorisation
 //!    (structure-aware and partially pivoted), the two solves, against the serial-chain
 //!    bound of a banded factorisation;
-//! 3. time per continuation point against the number of grid points N.
+//! 3. time per continuation point against the number of grid points N;
+//! 4. grooved rollers: the same sweep on a roller with ideally vented grooves (4 mm pitch,
+//!    1 mm wide, 0.5 mm deep) and with grooves whose pressure is solved (0.1 mm deep),
+//!    each point's cost against the nonvented roller's, one Newton iteration of the
+//!    solved system taken apart, and a predicting sweep to 6 m/s (tester rule, exit
+//!    tension 175 N/m): convergence and iterations.
 //!
-//! Run: `cargo bench --bench solver` (one thread; the solver itself is serial).
+//! Run: `cargo bench --bench solver` (one thread; the solver itself is serial);
+//! `cargo bench --bench solver -- grooved` runs section 4 alone.
 
 use std::time::Instant;
 
 use webtraction::physics::banded::BandMatrix;
+use webtraction::physics::groove::{GrooveModel, GroovedSystem};
 use webtraction::physics::newton::BandedSystem;
 use webtraction::physics::{
-    Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
+    Air, Case, Grooves, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
 };
 
 fn web5(numerics: Numerics) -> Case {
@@ -65,10 +72,15 @@ struct SweepStats {
 /// Time a sweep; `cold` resets continuation before every speed. The fastest of the
 /// repeats' medians (other processes only ever slow a run down).
 fn run(numerics: Numerics, cold: bool, pivoting: bool, repeats: usize) -> SweepStats {
+    run_case(&web5(numerics), cold, pivoting, repeats)
+}
+
+/// [`run`] for any case.
+fn run_case(case: &Case, cold: bool, pivoting: bool, repeats: usize) -> SweepStats {
     let mut best = f64::INFINITY;
     let mut stats = None;
     for _ in 0..repeats {
-        let mut sim = Simulator::new(web5(numerics), TensionRule::Fixed(147.0)).expect("case");
+        let mut sim = Simulator::new(case.clone(), TensionRule::Fixed(147.0)).expect("case");
         sim.force_pivoting(pivoting);
         sim.quiescent(147.0).expect("quiescent converges");
         let (mut times, mut iters, mut failures) = (Vec::new(), Vec::new(), 0);
@@ -119,12 +131,18 @@ fn time_us(reps: usize, mut f: impl FnMut()) -> f64 {
 
 /// One Newton iteration taken apart at the converged 0.5 m/s state.
 fn iteration_parts(numerics: Numerics, label: &str) {
-    let mut sim = Simulator::new(web5(numerics), TensionRule::Fixed(147.0)).expect("case");
+    iteration_parts_of(&web5(numerics), label)
+}
+
+/// [`iteration_parts`] for any case (the grooved system when its groove pressure is
+/// solved).
+fn iteration_parts_of(case: &Case, label: &str) {
+    let mut sim = Simulator::new(case.clone(), TensionRule::Fixed(147.0)).expect("case");
     sim.solve(0.5).expect("converges");
     let x = sim.state().expect("state").x.clone();
     let q = sim.quiescent(147.0).expect("quiescent").clone();
     let model = &sim.model;
-    let sys = webtraction::physics::system::System {
+    let base = webtraction::physics::system::System {
         grid: &model.grid,
         coef: model.coefficients(),
         speed: 0.5,
@@ -132,9 +150,14 @@ fn iteration_parts(numerics: Numerics, label: &str) {
         w_ref: &q.displacement,
         pc_ref: &q.contact_pressure,
     };
+    let sys: Box<dyn BandedSystem + '_> = match model.groove_coefficients() {
+        Some(groove) => Box::new(GroovedSystem { base, groove }),
+        None => Box::new(base),
+    };
     let m = sys.dim();
+    let (kl, ku) = sys.bandwidths();
     let mut r = vec![0.0; m];
-    let mut jac = BandMatrix::zeros(m, 4, 4);
+    let mut jac = BandMatrix::zeros(m, kl, ku);
     let reps = (200_000 / m).max(20);
     let assemble = time_us(reps, || sys.assemble(&x, &mut r, Some(&mut jac)));
     let residual = time_us(reps, || sys.assemble(&x, &mut r, None));
@@ -168,7 +191,7 @@ fn iteration_parts(numerics: Numerics, label: &str) {
         pivoted.solve_in_place(&mut b);
     });
     // Serial-chain bound measured on this machine with a tight kernel: 45 µs factor and
-    // 31 µs solve for the 5256 rows of the uniform 50 µm grid.
+    // 31 µs solve for the 5256 rows of the uniform 50 µm grid (band 4 + 4).
     let (bf, bs) = (45.0 * m as f64 / 5256.0, 31.0 * m as f64 / 5256.0);
     println!(
         "  {label:34} rows {m:5}: assemble {assemble:6.1} us (residual only {residual:5.1}), \
@@ -183,7 +206,84 @@ fn iteration_parts(numerics: Numerics, label: &str) {
     );
 }
 
+/// Web 5 on the bench's roller with grooves of pitch, width and depth (mm).
+fn grooved(pitch_mm: f64, width_mm: f64, depth_mm: f64) -> Case {
+    let mut case = web5(Numerics::default());
+    let grooves =
+        Grooves::try_new(pitch_mm * 1e-3, width_mm * 1e-3, depth_mm * 1e-3).expect("valid grooves");
+    case.roller = case.roller.with_grooves(grooves);
+    case
+}
+
+/// Section 4: grooved rollers against the nonvented one.
+fn grooved_rollers() {
+    println!("grooved rollers (web 5, T = 147 N/m, the 40 speeds, continuation, graded grid):");
+    let smooth = web5(Numerics::default());
+    let cases = [
+        ("nonvented", smooth.clone()),
+        ("grooves 4/1/0.5 mm (ideal venting)", grooved(4.0, 1.0, 0.5)),
+        ("grooves 4/1/0.1 mm (p_g solved)", grooved(4.0, 1.0, 0.1)),
+    ];
+    // Rounds interleaved over the three cases, so that other load on the machine slows
+    // them alike; the fastest round's median per case.
+    let mut best: Vec<Option<SweepStats>> = cases.iter().map(|_| None).collect();
+    for _ in 0..9 {
+        for (k, (_, case)) in cases.iter().enumerate() {
+            let s = run_case(case, false, false, 1);
+            if best[k].as_ref().is_none_or(|b| s.median_ms < b.median_ms) {
+                best[k] = Some(s);
+            }
+        }
+    }
+    let best: Vec<SweepStats> = best.into_iter().map(|s| s.expect("nine rounds")).collect();
+    let base = &best[0];
+    for ((label, case), s) in cases.iter().zip(&best) {
+        let branch = GrooveModel::of(case).map(|g| (g.branch, g.venting_ratio));
+        println!(
+            "  {label:36} N = {:5}  {:.3} ms/point  {:.2} Newton iterations/point  failures {}  \
+             cost/nonvented {:.2} (per iteration {:.2}){}",
+            s.n,
+            s.median_ms,
+            s.mean_iterations,
+            s.failures,
+            s.median_ms / base.median_ms,
+            (s.median_ms / s.mean_iterations) / (base.median_ms / base.mean_iterations),
+            branch.map_or(String::new(), |(b, e)| format!(
+                "  [{b:?}, venting ratio {e:.2e}]"
+            ))
+        );
+    }
+    println!("  one Newton iteration at 0.5 m/s:");
+    iteration_parts_of(&smooth, "nonvented");
+    iteration_parts_of(&grooved(4.0, 1.0, 0.1), "grooves, p_g solved");
+    println!("  predicting sweep 0.05-6 m/s (30 speeds, tester rule, Te = 175 N/m):");
+    for (label, case) in &cases {
+        let speeds: Vec<f64> = (0..30)
+            .map(|i| 0.05 * (6.0f64 / 0.05).powf(i as f64 / 29.0))
+            .collect();
+        let mut sim = Simulator::new(case.clone(), TensionRule::ExitHeld(175.0)).expect("case");
+        let t = Instant::now();
+        let results = sim.sweep(&speeds);
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        let ok: Vec<_> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
+        let iterations: Vec<usize> = ok.iter().map(|p| p.newton_iterations).collect();
+        let solves: usize = ok.iter().map(|p| p.coupled_solves).sum();
+        let last = ok.last().map_or(f64::NAN, |p| p.mu / case.mu0);
+        println!(
+            "    {label:36} converged {}/{}  Newton iterations/point mean {:.1} max {}  coupled solves {solves}  {:.1} ms  mu/mu0 at 6 m/s {last:.3}",
+            ok.len(),
+            speeds.len(),
+            iterations.iter().sum::<usize>() as f64 / iterations.len().max(1) as f64,
+            iterations.iter().max().unwrap_or(&0),
+            ms
+        );
+    }
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "grooved") {
+        return grooved_rollers();
+    }
     println!("webtraction solver benchmark: web 5, T = 147 N/m, 40 speeds 0.05-10 m/s");
     let graded = Numerics::default();
     let uniform50 = Numerics::with_tolerance(50e-6, 1.0, 0.05e-6, 0.0).expect("numerics");
@@ -228,4 +328,5 @@ fn main() {
             s.median_ms * 1e3 / (s.n as f64 / 1000.0)
         );
     }
+    grooved_rollers();
 }

@@ -189,7 +189,7 @@ impl BandMatrix {
 
     /// [`BandMatrix::set_band_row`], also setting the row's scale max |v| (as the
     /// factorisation would compute it from the stored row).
-    #[inline]
+    #[inline(always)]
     pub fn set_band_row_scaled<const KL: usize, const KU: usize>(&mut self, row: usize, v: &[f64]) {
         debug_assert!(self.kl == KL && self.ku == KU && row >= KL && row + KU < self.n);
         let step = self.ld - 1;
@@ -299,7 +299,9 @@ impl BandMatrix {
             } else {
                 match (self.kl, self.ku) {
                     (4, 4) => factor_unpivoted_window::<4, 5>(n, &mut self.data, scale, inv),
-                    (6, 6) => factor_unpivoted_window::<6, 7>(n, &mut self.data, scale, inv),
+                    (6, 6) => {
+                        factor_unpivoted_envelope::<6, 6>(n, &mut self.data, scale).then_some(0)
+                    }
                     (2, 2) => factor_unpivoted_window::<2, 3>(n, &mut self.data, scale, inv),
                     _ => factor_unpivoted_general(n, self.kl, self.ku, &mut self.data, scale)
                         .then_some(0),
@@ -489,8 +491,8 @@ fn pivot_ok(p: f64, row_scale: f64) -> bool {
 
 /// LU without row interchanges, bandwidths known at compile time, column by column.
 /// Returns false (the matrix partly overwritten) when a pivot fails [`pivot_ok`]. The
-/// solver factors by [`factor_unpivoted_window`]; this column form is the reference it is
-/// tested against.
+/// solver factors by [`factor_unpivoted_window`] and [`factor_unpivoted_envelope`]; this
+/// column form is the reference they are tested against.
 #[cfg(test)]
 fn factor_unpivoted<const KL: usize, const KU: usize>(
     n: usize,
@@ -523,6 +525,59 @@ fn factor_unpivoted<const KL: usize, const KU: usize>(
                 let a = *data.get_unchecked(base);
                 for r in 0..KL {
                     *data.get_unchecked_mut(base + 1 + r) -= l[r] * a;
+                }
+            }
+        }
+    }
+    factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
+}
+
+/// [`factor_unpivoted`] for a band whose rows and columns mostly end short of it (the
+/// (6, 6) band of the coupled system with the groove pressure solved: its rows reach
+/// 4–6 columns left, its columns 3–6 rows up). Elimination without interchanges creates
+/// no fill left of a row's first nonzero or above a column's first nonzero, so column j
+/// is applied to the rows down to its last nonzero multiplier only, and pivot-row entries
+/// that are zero are skipped: the same operations on the entries that can be nonzero, so
+/// the same factors to the last bit (unit test), with 60 instead of 108 multiply-adds per
+/// node of that band. Column by column: a 7 × 7 window does not fit the registers (2091
+/// rows: 139 µs windowed, 89 µs column by column over the whole band).
+fn factor_unpivoted_envelope<const KL: usize, const KU: usize>(
+    n: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+) -> bool {
+    let ld = 2 * KL + KU + 1;
+    let kv = KL + KU;
+    if n <= KL + KU + 1 {
+        return factor_unpivoted_general(n, KL, KU, data, row_scale);
+    }
+    let body = n - KU.max(KL); // columns whose full column and row fit
+    assert!(data.len() >= n * ld && row_scale.len() >= n);
+    for j in 0..body {
+        let col = j * ld + kv;
+        let piv = data[col];
+        if !pivot_ok(piv, row_scale[j]) {
+            return false;
+        }
+        let inv = 1.0 / piv;
+        let mut l = [0.0f64; KL];
+        let mut rows = 0;
+        for r in 0..KL {
+            data[col + 1 + r] *= inv;
+            l[r] = data[col + 1 + r];
+            if l[r] != 0.0 {
+                rows = r + 1;
+            }
+        }
+        for c in 1..KU + 1 {
+            let base = (j + c) * ld + kv - c; // A(j, j + c)
+                                              // SAFETY: j + c < n and kv − c + KL < ld, so base + KL < n·ld (asserted above).
+            unsafe {
+                let a = *data.get_unchecked(base);
+                if a != 0.0 {
+                    for (r, l) in l.iter().enumerate().take(rows) {
+                        *data.get_unchecked_mut(base + 1 + r) -= l * a;
+                    }
                 }
             }
         }
@@ -1260,7 +1315,7 @@ mod tests {
 
     #[test]
     fn windowed_unpivoted_factors_are_the_column_factors_to_the_last_bit() {
-        for (k, n_max) in [(4usize, 30usize), (2, 14), (6, 40)] {
+        for (k, n_max) in [(4usize, 30usize), (2, 14)] {
             for n in 1..=n_max {
                 let mut a = dominant(n, k, 9.0, &mut (17u64 + n as u64));
                 a.compute_row_scale();
@@ -1270,10 +1325,6 @@ mod tests {
                     4 => (
                         factor_unpivoted_window::<4, 5>(n, &mut window, &a.row_scale, &mut inv),
                         factor_unpivoted::<4, 4>(n, &mut column, &a.row_scale),
-                    ),
-                    6 => (
-                        factor_unpivoted_window::<6, 7>(n, &mut window, &a.row_scale, &mut inv),
-                        factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale),
                     ),
                     _ => (
                         factor_unpivoted_window::<2, 3>(n, &mut window, &a.row_scale, &mut inv),
@@ -1291,6 +1342,40 @@ mod tests {
                         "k = {k}, j = {j}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn envelope_factors_are_the_column_factors_to_the_last_bit() {
+        // A (6, 6) band with the envelope of the grooved coupled system (per node of three
+        // rows: the first reaches 6 columns left and 6 right, the others 4 and 5 left and
+        // 3 right; columns end 6, 3, 3 rows up) and a full one, every size.
+        for full in [false, true] {
+            for n in 1..=60 {
+                let mut s = 29u64 + n as u64;
+                let mut a = BandMatrix::zeros(n, 6, 6);
+                let lower = [6usize, 4, 5];
+                let upper = [6usize, 3, 3];
+                for i in 0..n {
+                    for j in i.saturating_sub(6)..=(i + 6).min(n - 1) {
+                        let inside = full
+                            || (j <= i && i - j <= lower[i % 3])
+                            || (j > i && j - i <= upper[j % 3]);
+                        if inside {
+                            a.add(i, j, if i == j { 12.0 } else { lcg(&mut s) });
+                        }
+                    }
+                }
+                a.compute_row_scale();
+                let (mut envelope, mut column) = (a.data.clone(), a.data.clone());
+                assert!(factor_unpivoted_envelope::<6, 6>(
+                    n,
+                    &mut envelope,
+                    &a.row_scale
+                ));
+                assert!(factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale));
+                assert_eq!(envelope, column, "full {full}, n = {n}");
             }
         }
     }

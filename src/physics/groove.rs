@@ -96,29 +96,34 @@ const ODD_INVERSE_FIFTH_POWERS: f64 = 31.0 / 32.0 * 1.036_927_755_143_37;
 /// sides s ≤ b, Φ(a) = 1 − (192 a/π⁵) Σ_(n odd) tanh(nπ/(2a))/n⁵ (the exact series
 /// solution, e.g. White, *Viscous Fluid Flow*, eq. 3-48). Φ → 1 − 0.630 a for flat ducts,
 /// Φ(1) = 0.4217.
-#[inline]
+#[inline(always)]
 pub fn duct_shape_factor(aspect: f64) -> (f64, f64) {
     let a = aspect.clamp(1e-300, 1.0);
+    shape_factor_at(a, PI / a)
+}
+
+/// [`duct_shape_factor`] at aspect ratio `a` given q = π/a.
+#[inline(always)]
+fn shape_factor_at(a: f64, q: f64) -> (f64, f64) {
     // Σ tanh(x_n)/n⁵ = Σ 1/n⁵ − R, R = Σ (1 − tanh x_n)/n⁵ with 1 − tanh x_n =
-    // 2tⁿ/(1 + tⁿ), t = e^{−π/a} ≤ e^{−π}: one exponential, and n ≤ 11 reaches roundoff
-    // (t¹³/13⁵ < 10⁻²³). dtⁿ/da = n tⁿ π/a².
-    let t = (-PI / a).exp();
-    let (mut r, mut dr) = (0.0, 0.0);
+    // 2tⁿ/(1 + tⁿ), t = e^{−π/a} ≤ e^{−π}: one exponential; n ≤ 7 reaches roundoff
+    // (t⁹/9⁵ < 10⁻¹⁷), and for n ≥ 3 the factor 1/(1 + tⁿ) differs from 1 by
+    // tⁿ ≤ 8·10⁻⁵, so it is dropped there (R changes by < 2t⁶/3⁵ < 10⁻¹⁰).
+    // dt/da = t π/a² = t q²/π.
+    const C3: f64 = 2.0 / 243.0;
+    const C5: f64 = 2.0 / 3125.0;
+    const C7: f64 = 2.0 / 16807.0;
+    let t = (-q).exp();
     let t2 = t * t;
-    let mut tn = t;
-    for n in [1.0f64, 3.0, 5.0, 7.0, 9.0, 11.0] {
-        let n5 = n * n * n * n * n;
-        let inv = 1.0 / (1.0 + tn);
-        r += 2.0 * tn * inv / n5;
-        dr += 2.0 * n * tn * inv * inv / n5;
-        tn *= t2;
-    }
-    dr *= PI / (a * a);
+    let (t3, t4) = (t2 * t, t2 * t2);
+    let (t5, t6) = (t4 * t, t4 * t2);
+    let inv = 1.0 / (1.0 + t);
+    let r = 2.0 * t * inv + C3 * t3 + C5 * t5 + C7 * t6 * t;
+    let dr_dt = 2.0 * inv * inv + 3.0 * C3 * t2 + 5.0 * C5 * t4 + 7.0 * C7 * t6;
+    let dr = dr_dt * t * q * q * (1.0 / PI);
     let c = 192.0 / PI.powi(5);
-    (
-        1.0 - c * a * (ODD_INVERSE_FIFTH_POWERS - r),
-        -c * (ODD_INVERSE_FIFTH_POWERS - r) + c * a * dr,
-    )
+    let sum = ODD_INVERSE_FIFTH_POWERS - r;
+    (1.0 - c * a * sum, -c * sum + c * a * dr)
 }
 
 /// Poiseuille conductance C (m⁴) of a rectangular duct of sides `s1`, `s2`: Q = −C/(12 μ)
@@ -131,16 +136,18 @@ pub fn duct_conductance(s1: f64, s2: f64) -> f64 {
 /// Poiseuille coefficient per unit width K = C(g, H)/g of a groove of width g (`width`)
 /// whose channel has height H (`height`), and dK/dH (any one length unit): H³ Φ(H/g) for
 /// H ≤ g, g² H Φ(g/H) beyond (C is symmetric in its sides, so K is smooth at H = g).
-#[inline]
+#[inline(always)]
 pub fn groove_coefficient(height: f64, width: f64) -> (f64, f64) {
+    // One division per call: 1/g is loop-invariant where this is inlined.
+    let (inv_h, inv_g) = (1.0 / height, 1.0 / width);
     if height <= width {
-        let a = height / width;
-        let (phi, dphi) = duct_shape_factor(a);
+        let a = height * inv_g;
+        let (phi, dphi) = shape_factor_at(a, PI * width * inv_h);
         let h2 = height * height;
         (h2 * height * phi, 3.0 * h2 * phi + h2 * a * dphi)
     } else {
-        let a = width / height;
-        let (phi, dphi) = duct_shape_factor(a);
+        let a = width * inv_h;
+        let (phi, dphi) = shape_factor_at(a, PI * height * inv_g);
         let g2 = width * width;
         (g2 * height * phi, g2 * (phi - a * dphi))
     }
