@@ -9,6 +9,13 @@
 //! `read_parquet_metadata()` all show them. Files are written to `.<name>.tmp-<pid>` in
 //! the target folder and renamed, so a reader never sees a half-written table.
 //!
+//! Besides the flat kinds (float64, int64, bool, string) a column may hold a list per row:
+//! a list of strings (Arrow `List<Utf8>`) or a list of records with a fixed set of typed
+//! fields ([`Records`], Arrow `List<Struct<...>>`). Each record field carries its own
+//! `unit`, `description` and `null_when` in its Arrow field metadata, and the file's
+//! `units` map has an entry `column.field` for it (DuckDB and polars see only the file
+//! metadata). A row without a list is a null; an empty list is not.
+//!
 //! Tables are declared in `output::schema`; the loose [`Column`] constructors remain for
 //! code that builds a table by hand.
 
@@ -18,10 +25,12 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
+use arrow_array::builder::{NullBufferBuilder, OffsetBufferBuilder};
 use arrow_array::{
-    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray,
+    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+    StructArray,
 };
-use arrow_schema::{DataType, Field, Schema};
+use arrow_schema::{DataType, Field, Fields, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
@@ -60,6 +69,180 @@ pub enum OutputError {
         column: String,
         expected: &'static str,
     },
+    /// A record of a list-of-records column does not match the column's fields (count,
+    /// type, a null in a field declared non-null, a non-finite number).
+    #[error("table `{table}`: column `{column}` row {row}: {message}")]
+    Record {
+        table: String,
+        column: String,
+        row: usize,
+        message: String,
+    },
+}
+
+/// The type of a field of a record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScalarType {
+    F64,
+    I64,
+    Bool,
+    Str,
+}
+
+impl ScalarType {
+    /// The name the documentation and [`ColumnData::type_name`] use.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScalarType::F64 => "float64",
+            ScalarType::I64 => "int64",
+            ScalarType::Bool => "bool",
+            ScalarType::Str => "string",
+        }
+    }
+
+    fn arrow(self) -> DataType {
+        match self {
+            ScalarType::F64 => DataType::Float64,
+            ScalarType::I64 => DataType::Int64,
+            ScalarType::Bool => DataType::Boolean,
+            ScalarType::Str => DataType::Utf8,
+        }
+    }
+
+    fn of_arrow(dt: &DataType) -> Option<Self> {
+        match dt {
+            DataType::Float64 => Some(ScalarType::F64),
+            DataType::Int64 => Some(ScalarType::I64),
+            DataType::Boolean => Some(ScalarType::Bool),
+            DataType::Utf8 => Some(ScalarType::Str),
+            _ => None,
+        }
+    }
+}
+
+/// One value of a record field. `Null` only in a field that may be null (never NaN).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Scalar {
+    F64(f64),
+    I64(i64),
+    Bool(bool),
+    Str(String),
+    Null,
+}
+
+impl Scalar {
+    /// The value as JSON (null for a null).
+    pub fn json(&self) -> serde_json::Value {
+        use serde_json::Value;
+        match self {
+            Scalar::F64(x) => serde_json::json!(x),
+            Scalar::I64(x) => serde_json::json!(x),
+            Scalar::Bool(x) => Value::Bool(*x),
+            Scalar::Str(x) => Value::String(x.clone()),
+            Scalar::Null => Value::Null,
+        }
+    }
+
+    fn type_name(&self) -> &'static str {
+        match self {
+            Scalar::F64(_) => "float64",
+            Scalar::I64(_) => "int64",
+            Scalar::Bool(_) => "bool",
+            Scalar::Str(_) => "string",
+            Scalar::Null => "null",
+        }
+    }
+}
+
+impl From<f64> for Scalar {
+    fn from(x: f64) -> Self {
+        Scalar::F64(x)
+    }
+}
+impl From<i64> for Scalar {
+    fn from(x: i64) -> Self {
+        Scalar::I64(x)
+    }
+}
+impl From<bool> for Scalar {
+    fn from(x: bool) -> Self {
+        Scalar::Bool(x)
+    }
+}
+impl From<String> for Scalar {
+    fn from(x: String) -> Self {
+        Scalar::Str(x)
+    }
+}
+impl From<&str> for Scalar {
+    fn from(x: &str) -> Self {
+        Scalar::Str(x.to_string())
+    }
+}
+impl<T: Into<Scalar>> From<Option<T>> for Scalar {
+    fn from(x: Option<T>) -> Self {
+        x.map_or(Scalar::Null, Into::into)
+    }
+}
+
+/// A field of the records of a list-of-records column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordField {
+    pub name: String,
+    pub ty: ScalarType,
+    /// Unit symbol, as for a column ("" for labels and flags).
+    pub unit: String,
+    pub description: String,
+    /// Why the field may be null; None: it never is.
+    pub null_when: Option<String>,
+}
+
+/// A list-of-records column: the fields every record has, and per row its records (each
+/// one value per field, in the fields' order), None for a row without a list.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Records {
+    pub fields: Vec<RecordField>,
+    pub rows: Vec<Option<Vec<Vec<Scalar>>>>,
+}
+
+impl Records {
+    /// Every record matches the fields: one value per field, of the field's type, a null
+    /// only where the field may be null, numbers finite. Err: (row, what is wrong).
+    pub fn check(&self) -> Result<(), (usize, String)> {
+        for (k, row) in self.rows.iter().enumerate() {
+            for (j, rec) in row.iter().flatten().enumerate() {
+                if rec.len() != self.fields.len() {
+                    return Err((
+                        k,
+                        format!(
+                            "record {j} has {} values for {} fields",
+                            rec.len(),
+                            self.fields.len()
+                        ),
+                    ));
+                }
+                for (f, v) in self.fields.iter().zip(rec) {
+                    let ok = match (f.ty, v) {
+                        (_, Scalar::Null) => f.null_when.is_some(),
+                        (ScalarType::F64, Scalar::F64(x)) => x.is_finite(),
+                        (ScalarType::I64, Scalar::I64(_))
+                        | (ScalarType::Bool, Scalar::Bool(_))
+                        | (ScalarType::Str, Scalar::Str(_)) => true,
+                        _ => false,
+                    };
+                    if !ok {
+                        let what = match v {
+                            Scalar::Null => "null in a field declared non-null".to_string(),
+                            Scalar::F64(x) if f.ty == ScalarType::F64 => x.to_string(),
+                            _ => format!("a {} value, the field is {}", v.type_name(), f.ty.name()),
+                        };
+                        return Err((k, format!("record {j} field `{}`: {what}", f.name)));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Column data. `None` values are nulls (never NaN).
@@ -69,6 +252,10 @@ pub enum ColumnData {
     I64(Vec<Option<i64>>),
     Bool(Vec<Option<bool>>),
     Str(Vec<Option<String>>),
+    /// A list of strings per row (Arrow `List<Utf8>`).
+    StrList(Vec<Option<Vec<String>>>),
+    /// A list of records per row (Arrow `List<Struct<...>>`).
+    Records(Records),
 }
 
 impl ColumnData {
@@ -78,6 +265,8 @@ impl ColumnData {
             ColumnData::I64(v) => v.len(),
             ColumnData::Bool(v) => v.len(),
             ColumnData::Str(v) => v.len(),
+            ColumnData::StrList(v) => v.len(),
+            ColumnData::Records(r) => r.rows.len(),
         }
     }
 
@@ -91,15 +280,20 @@ impl ColumnData {
             ColumnData::I64(_) => "int64",
             ColumnData::Bool(_) => "bool",
             ColumnData::Str(_) => "string",
+            ColumnData::StrList(_) => LIST_OF_STRINGS,
+            ColumnData::Records(_) => LIST_OF_RECORDS,
         }
     }
 
+    /// Rows that are null (for a list: rows without a list, not empty lists).
     pub fn null_count(&self) -> usize {
         match self {
             ColumnData::F64(v) => v.iter().filter(|x| x.is_none()).count(),
             ColumnData::I64(v) => v.iter().filter(|x| x.is_none()).count(),
             ColumnData::Bool(v) => v.iter().filter(|x| x.is_none()).count(),
             ColumnData::Str(v) => v.iter().filter(|x| x.is_none()).count(),
+            ColumnData::StrList(v) => v.iter().filter(|x| x.is_none()).count(),
+            ColumnData::Records(r) => r.rows.iter().filter(|x| x.is_none()).count(),
         }
     }
 
@@ -113,10 +307,16 @@ impl ColumnData {
             ColumnData::I64(v) => ColumnData::I64(p(v, order)),
             ColumnData::Bool(v) => ColumnData::Bool(p(v, order)),
             ColumnData::Str(v) => ColumnData::Str(p(v, order)),
+            ColumnData::StrList(v) => ColumnData::StrList(p(v, order)),
+            ColumnData::Records(r) => ColumnData::Records(Records {
+                fields: r.fields.clone(),
+                rows: p(&r.rows, order),
+            }),
         }
     }
 
-    /// Row `k` as JSON (null for a null).
+    /// Row `k` as JSON (null for a null; a list as an array, a record as an object keyed
+    /// by field name in field order).
     pub fn json(&self, k: usize) -> serde_json::Value {
         use serde_json::Value;
         match self {
@@ -124,9 +324,32 @@ impl ColumnData {
             ColumnData::I64(v) => v[k].map_or(Value::Null, |x| serde_json::json!(x)),
             ColumnData::Bool(v) => v[k].map_or(Value::Null, Value::Bool),
             ColumnData::Str(v) => v[k].clone().map_or(Value::Null, Value::String),
+            ColumnData::StrList(v) => v[k].as_ref().map_or(Value::Null, |l| {
+                Value::Array(l.iter().cloned().map(Value::String).collect())
+            }),
+            ColumnData::Records(r) => r.rows[k].as_ref().map_or(Value::Null, |l| {
+                Value::Array(
+                    l.iter()
+                        .map(|rec| {
+                            Value::Object(
+                                r.fields
+                                    .iter()
+                                    .zip(rec)
+                                    .map(|(f, v)| (f.name.clone(), v.json()))
+                                    .collect(),
+                            )
+                        })
+                        .collect(),
+                )
+            }),
         }
     }
 }
+
+/// [`ColumnData::type_name`] of a list of strings.
+pub const LIST_OF_STRINGS: &str = "list<string>";
+/// [`ColumnData::type_name`] of a list of records (the fields are listed apart).
+pub const LIST_OF_RECORDS: &str = "list<struct>";
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Column {
@@ -170,6 +393,13 @@ impl Column {
     }
     pub fn str(name: &str, description: &str, v: Vec<Option<String>>) -> Self {
         Self::new(name, "", description, ColumnData::Str(v))
+    }
+    pub fn str_list(name: &str, description: &str, v: Vec<Option<Vec<String>>>) -> Self {
+        Self::new(name, "", description, ColumnData::StrList(v))
+    }
+    /// A list-of-records column (its units are the fields').
+    pub fn records(name: &str, description: &str, r: Records) -> Self {
+        Self::new(name, "", description, ColumnData::Records(r))
     }
     fn new(name: &str, unit: &str, description: &str, data: ColumnData) -> Self {
         Self {
@@ -264,13 +494,34 @@ impl Table {
             _ => Err(self.missing(name, "string")),
         }
     }
+    /// A list-of-strings column by name.
+    pub fn str_lists(&self, name: &str) -> Result<&[Option<Vec<String>>], OutputError> {
+        match self.column(name).map(|c| &c.data) {
+            Some(ColumnData::StrList(v)) => Ok(v),
+            _ => Err(self.missing(name, LIST_OF_STRINGS)),
+        }
+    }
+    /// A list-of-records column by name.
+    pub fn records(&self, name: &str) -> Result<&Records, OutputError> {
+        match self.column(name).map(|c| &c.data) {
+            Some(ColumnData::Records(r)) => Ok(r),
+            _ => Err(self.missing(name, LIST_OF_RECORDS)),
+        }
+    }
 
-    /// Column name → unit, as stored in the `units` metadata entry.
+    /// Column name → unit, as stored in the `units` metadata entry; a field of a list of
+    /// records is `column.field`.
     pub fn units(&self) -> BTreeMap<String, String> {
-        self.columns
-            .iter()
-            .map(|c| (c.name.clone(), c.unit.clone()))
-            .collect()
+        let mut units = BTreeMap::new();
+        for c in &self.columns {
+            units.insert(c.name.clone(), c.unit.clone());
+            if let ColumnData::Records(r) = &c.data {
+                for f in &r.fields {
+                    units.insert(format!("{}.{}", c.name, f.name), f.unit.clone());
+                }
+            }
+        }
+        units
     }
 
     /// The file metadata as written: the table's entries plus the `units` map.
@@ -322,13 +573,18 @@ impl Table {
                         v.iter().map(|s| s.as_deref()).collect::<Vec<_>>(),
                     )),
                 ),
+                ColumnData::StrList(v) => str_list_array(v),
+                ColumnData::Records(r) => {
+                    r.check().map_err(|(row, message)| OutputError::Record {
+                        table: self.name.clone(),
+                        column: c.name.clone(),
+                        row,
+                        message,
+                    })?;
+                    records_array(r)
+                }
             };
-            let mut md = HashMap::new();
-            md.insert("unit".to_string(), c.unit.clone());
-            md.insert("description".to_string(), c.description.clone());
-            if let Some(r) = &c.null_when {
-                md.insert("null_when".to_string(), r.clone());
-            }
+            let md = field_metadata(&c.unit, &c.description, c.null_when.as_deref());
             // A column without a null reason is declared non-nullable in the schema.
             let nullable = c.null_when.is_some();
             if !nullable && c.data.null_count() > 0 {
@@ -369,6 +625,226 @@ impl Table {
         writer.write(&batch).map_err(perr)?;
         writer.close().map_err(perr)?;
         Ok(())
+    }
+}
+
+/// The Arrow field metadata of a column or a record field.
+fn field_metadata(
+    unit: &str,
+    description: &str,
+    null_when: Option<&str>,
+) -> HashMap<String, String> {
+    let mut md = HashMap::new();
+    md.insert("unit".to_string(), unit.to_string());
+    md.insert("description".to_string(), description.to_string());
+    if let Some(r) = null_when {
+        md.insert("null_when".to_string(), r.to_string());
+    }
+    md
+}
+
+/// The list item field: a list's values are never null (a row without a list is).
+fn item_field(dt: DataType) -> Arc<Field> {
+    Arc::new(Field::new("item", dt, false))
+}
+
+/// Offsets and validity of one list per row.
+fn list_layout<T>(rows: &[Option<Vec<T>>]) -> (OffsetBufferBuilder<i32>, NullBufferBuilder) {
+    let mut offsets = OffsetBufferBuilder::new(rows.len());
+    let mut nulls = NullBufferBuilder::new(rows.len());
+    for r in rows {
+        offsets.push_length(r.as_ref().map_or(0, Vec::len));
+        nulls.append(r.is_some());
+    }
+    (offsets, nulls)
+}
+
+fn str_list_array(rows: &[Option<Vec<String>>]) -> (DataType, ArrayRef) {
+    let values: StringArray = rows
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|s| Some(s.as_str()))
+        .collect();
+    let (offsets, mut nulls) = list_layout(rows);
+    let item = item_field(DataType::Utf8);
+    let list = ListArray::new(
+        item.clone(),
+        offsets.finish(),
+        Arc::new(values),
+        nulls.finish(),
+    );
+    (DataType::List(item), Arc::new(list))
+}
+
+/// The Arrow struct fields of the records, each with its unit in its metadata.
+fn record_fields(fields: &[RecordField]) -> Fields {
+    fields
+        .iter()
+        .map(|f| {
+            Field::new(&f.name, f.ty.arrow(), f.null_when.is_some()).with_metadata(field_metadata(
+                &f.unit,
+                &f.description,
+                f.null_when.as_deref(),
+            ))
+        })
+        .collect()
+}
+
+/// A checked list-of-records column as Arrow `List<Struct<...>>`.
+fn records_array(r: &Records) -> (DataType, ArrayRef) {
+    let all: Vec<&Vec<Scalar>> = r.rows.iter().flatten().flatten().collect();
+    let children: Vec<ArrayRef> = r
+        .fields
+        .iter()
+        .enumerate()
+        .map(|(j, f)| -> ArrayRef {
+            match f.ty {
+                ScalarType::F64 => Arc::new(
+                    all.iter()
+                        .map(|x| match &x[j] {
+                            Scalar::F64(v) => Some(*v),
+                            _ => None,
+                        })
+                        .collect::<Float64Array>(),
+                ),
+                ScalarType::I64 => Arc::new(
+                    all.iter()
+                        .map(|x| match &x[j] {
+                            Scalar::I64(v) => Some(*v),
+                            _ => None,
+                        })
+                        .collect::<Int64Array>(),
+                ),
+                ScalarType::Bool => Arc::new(
+                    all.iter()
+                        .map(|x| match &x[j] {
+                            Scalar::Bool(v) => Some(*v),
+                            _ => None,
+                        })
+                        .collect::<BooleanArray>(),
+                ),
+                ScalarType::Str => Arc::new(
+                    all.iter()
+                        .map(|x| match &x[j] {
+                            Scalar::Str(v) => Some(v.as_str()),
+                            _ => None,
+                        })
+                        .collect::<StringArray>(),
+                ),
+            }
+        })
+        .collect();
+    let fields = record_fields(&r.fields);
+    let values = StructArray::new(fields.clone(), children, None);
+    let (offsets, mut nulls) = list_layout(&r.rows);
+    let item = item_field(DataType::Struct(fields));
+    let list = ListArray::new(
+        item.clone(),
+        offsets.finish(),
+        Arc::new(values),
+        nulls.finish(),
+    );
+    (DataType::List(item), Arc::new(list))
+}
+
+/// An empty [`ColumnData`] for an Arrow column type, None for a type no table has.
+fn empty_data(dt: &DataType) -> Option<ColumnData> {
+    Some(match dt {
+        DataType::Float64 => ColumnData::F64(vec![]),
+        DataType::Int64 => ColumnData::I64(vec![]),
+        DataType::Boolean => ColumnData::Bool(vec![]),
+        DataType::Utf8 => ColumnData::Str(vec![]),
+        DataType::List(item) => match item.data_type() {
+            DataType::Utf8 => ColumnData::StrList(vec![]),
+            DataType::Struct(fields) if !fields.is_empty() => ColumnData::Records(Records {
+                fields: fields
+                    .iter()
+                    .map(|f| {
+                        let md = f.metadata();
+                        Some(RecordField {
+                            name: f.name().clone(),
+                            ty: ScalarType::of_arrow(f.data_type())?,
+                            unit: md.get("unit").cloned().unwrap_or_default(),
+                            description: md.get("description").cloned().unwrap_or_default(),
+                            null_when: md.get("null_when").cloned(),
+                        })
+                    })
+                    .collect::<Option<_>>()?,
+                rows: vec![],
+            }),
+            _ => return None,
+        },
+        _ => return None,
+    })
+}
+
+/// Append the rows of Arrow array `a` (of the type [`empty_data`] made `data` for) to
+/// `data`.
+fn extend_data(data: &mut ColumnData, a: &dyn Array) {
+    fn downcast<T: 'static>(a: &dyn Array) -> &T {
+        a.as_any().downcast_ref::<T>().expect("schema type")
+    }
+    fn opt<T>(a: &dyn Array, k: usize, v: impl Fn(usize) -> T) -> Option<T> {
+        a.is_valid(k).then(|| v(k))
+    }
+    match data {
+        ColumnData::F64(v) => {
+            let a = downcast::<Float64Array>(a);
+            v.extend((0..a.len()).map(|k| opt(a, k, |k| a.value(k))));
+        }
+        ColumnData::I64(v) => {
+            let a = downcast::<Int64Array>(a);
+            v.extend((0..a.len()).map(|k| opt(a, k, |k| a.value(k))));
+        }
+        ColumnData::Bool(v) => {
+            let a = downcast::<BooleanArray>(a);
+            v.extend((0..a.len()).map(|k| opt(a, k, |k| a.value(k))));
+        }
+        ColumnData::Str(v) => {
+            let a = downcast::<StringArray>(a);
+            v.extend((0..a.len()).map(|k| opt(a, k, |k| a.value(k).to_string())));
+        }
+        ColumnData::StrList(v) => {
+            let a = downcast::<ListArray>(a);
+            let values = downcast::<StringArray>(a.values().as_ref());
+            v.extend((0..a.len()).map(|k| {
+                opt(a, k, |k| {
+                    let o = a.value_offsets();
+                    (o[k] as usize..o[k + 1] as usize)
+                        .map(|i| values.value(i).to_string())
+                        .collect()
+                })
+            }));
+        }
+        ColumnData::Records(r) => {
+            let a = downcast::<ListArray>(a);
+            let values = downcast::<StructArray>(a.values().as_ref());
+            let cell = |j: usize, i: usize| -> Scalar {
+                let c = values.column(j).as_ref();
+                if !c.is_valid(i) {
+                    return Scalar::Null;
+                }
+                match r.fields[j].ty {
+                    ScalarType::F64 => Scalar::F64(downcast::<Float64Array>(c).value(i)),
+                    ScalarType::I64 => Scalar::I64(downcast::<Int64Array>(c).value(i)),
+                    ScalarType::Bool => Scalar::Bool(downcast::<BooleanArray>(c).value(i)),
+                    ScalarType::Str => Scalar::Str(downcast::<StringArray>(c).value(i).to_string()),
+                }
+            };
+            let n = r.fields.len();
+            let rows: Vec<_> = (0..a.len())
+                .map(|k| {
+                    opt(a, k, |k| {
+                        let o = a.value_offsets();
+                        (o[k] as usize..o[k + 1] as usize)
+                            .map(|i| (0..n).map(|j| cell(j, i)).collect())
+                            .collect()
+                    })
+                })
+                .collect();
+            r.rows.extend(rows);
+        }
     }
 }
 
@@ -417,13 +893,8 @@ pub fn read_from<R: parquet::file::reader::ChunkReader + 'static>(
         .iter()
         .map(|f| {
             let md = f.metadata();
-            let data = match f.data_type() {
-                DataType::Float64 => Ok(ColumnData::F64(vec![])),
-                DataType::Int64 => Ok(ColumnData::I64(vec![])),
-                DataType::Boolean => Ok(ColumnData::Bool(vec![])),
-                DataType::Utf8 => Ok(ColumnData::Str(vec![])),
-                other => Err(perr(format!("column `{}`: type {other}", f.name()))),
-            }?;
+            let data = empty_data(f.data_type())
+                .ok_or_else(|| perr(format!("column `{}`: type {}", f.name(), f.data_type())))?;
             Ok(Column {
                 name: f.name().clone(),
                 unit: md.get("unit").cloned().unwrap_or_default(),
@@ -437,25 +908,7 @@ pub fn read_from<R: parquet::file::reader::ChunkReader + 'static>(
     for batch in reader {
         let batch = batch.map_err(|e| perr(e.to_string()))?;
         for (c, a) in columns.iter_mut().zip(batch.columns()) {
-            let any = a.as_any();
-            match &mut c.data {
-                ColumnData::F64(v) => {
-                    let a = any.downcast_ref::<Float64Array>().expect("schema type");
-                    v.extend((0..a.len()).map(|k| a.is_valid(k).then(|| a.value(k))));
-                }
-                ColumnData::I64(v) => {
-                    let a = any.downcast_ref::<Int64Array>().expect("schema type");
-                    v.extend((0..a.len()).map(|k| a.is_valid(k).then(|| a.value(k))));
-                }
-                ColumnData::Bool(v) => {
-                    let a = any.downcast_ref::<BooleanArray>().expect("schema type");
-                    v.extend((0..a.len()).map(|k| a.is_valid(k).then(|| a.value(k))));
-                }
-                ColumnData::Str(v) => {
-                    let a = any.downcast_ref::<StringArray>().expect("schema type");
-                    v.extend((0..a.len()).map(|k| a.is_valid(k).then(|| a.value(k).to_string())));
-                }
-            }
+            extend_data(&mut c.data, a.as_ref());
         }
     }
     Ok(Table {
@@ -586,6 +1039,158 @@ mod tests {
         assert!(rows[1]["h_m"].is_null() && rows[1]["tag"].is_null());
         let keys: Vec<&String> = rows[0].as_object().unwrap().keys().collect();
         assert_eq!(keys, ["h_m", "n", "tag"], "column order");
+    }
+
+    fn field(name: &str, ty: ScalarType, unit: &str, null_when: Option<&str>) -> RecordField {
+        RecordField {
+            name: name.into(),
+            ty,
+            unit: unit.into(),
+            description: format!("the {name}"),
+            null_when: null_when.map(str::to_string),
+        }
+    }
+
+    /// Rows: two records with non-ASCII text and a null field, an empty list, no list.
+    fn nested() -> Table {
+        let fields = vec![
+            field("name", ScalarType::Str, "", None),
+            field("value", ScalarType::F64, "Pa", None),
+            field("ci95_low", ScalarType::F64, "Pa", Some("no covariance")),
+            field("iterations", ScalarType::I64, "1", None),
+            field("determined", ScalarType::Bool, "", None),
+        ];
+        let rec = |n: &str, v: f64, lo: Option<f64>, it: i64, d: bool| -> Vec<Scalar> {
+            vec![n.into(), v.into(), lo.into(), it.into(), d.into()]
+        };
+        let mut t = Table::new("nested");
+        t.push(Column::str(
+            "id",
+            "row",
+            vec![Some("a".into()), Some("b".into()), Some("c".into())],
+        ))
+        .push(Column::str_list(
+            "confounded_with",
+            "other causes",
+            vec![
+                Some(vec!["β-Müftü".into(), "µ₀ “quoted”".into()]),
+                Some(vec![]),
+                None,
+            ],
+        ))
+        .push(Column::records(
+            "parameters",
+            "fitted parameters",
+            Records {
+                fields,
+                rows: vec![
+                    Some(vec![
+                        rec("σ", 2.5e5, None, 7, true),
+                        rec("k_m²", 1e-12, Some(-3.0), -1, false),
+                    ]),
+                    Some(vec![]),
+                    None,
+                ],
+            },
+        ));
+        t
+    }
+
+    fn nested_bytes() -> ::bytes::Bytes {
+        let mut buf = Vec::new();
+        nested().write_to(&mut buf, "mem").unwrap();
+        ::bytes::Bytes::from(buf)
+    }
+
+    #[test]
+    fn lists_round_trip_in_memory_with_nulls_empty_lists_and_non_ascii_text() {
+        let back = read_from(nested_bytes(), "mem").unwrap();
+        let t = nested();
+        assert_eq!(back.columns, t.columns);
+        let l = back.str_lists("confounded_with").unwrap();
+        assert_eq!(l[0].as_ref().unwrap()[0], "β-Müftü");
+        assert_eq!((l[1].as_deref(), l[2].as_deref()), (Some(&[][..]), None));
+        let r = back.records("parameters").unwrap();
+        assert_eq!(r.rows[0].as_ref().unwrap()[1][2], Scalar::F64(-3.0));
+        assert_eq!(r.rows[0].as_ref().unwrap()[0][2], Scalar::Null);
+        assert_eq!(r.fields[1].unit, "Pa");
+        assert_eq!(r.fields[2].null_when.as_deref(), Some("no covariance"));
+        assert_eq!(back.column("parameters").unwrap().data.null_count(), 1);
+    }
+
+    #[test]
+    fn record_fields_carry_their_units_in_the_arrow_field_metadata() {
+        let reader = ParquetRecordBatchReaderBuilder::try_new(nested_bytes()).unwrap();
+        let schema = reader.schema().clone();
+        let DataType::List(item) = schema.field_with_name("parameters").unwrap().data_type() else {
+            panic!("parameters is not a list")
+        };
+        let DataType::Struct(fields) = item.data_type() else {
+            panic!("parameters' items are not records")
+        };
+        let units: Vec<(&str, &str)> = fields
+            .iter()
+            .map(|f| (f.name().as_str(), f.metadata()["unit"].as_str()))
+            .collect();
+        assert_eq!(
+            units,
+            [
+                ("name", ""),
+                ("value", "Pa"),
+                ("ci95_low", "Pa"),
+                ("iterations", "1"),
+                ("determined", "")
+            ]
+        );
+        assert!(fields[2].is_nullable() && !fields[1].is_nullable());
+        let DataType::List(item) = schema
+            .field_with_name("confounded_with")
+            .unwrap()
+            .data_type()
+        else {
+            panic!("confounded_with is not a list")
+        };
+        assert_eq!(item.data_type(), &DataType::Utf8);
+        // The file's units map names the fields too (what DuckDB and polars can see).
+        let units = &schema.metadata()["units"];
+        assert!(units.contains(r#""parameters.value":"Pa""#), "{units}");
+    }
+
+    #[test]
+    fn lists_are_json_arrays_of_strings_and_of_objects() {
+        let rows = nested().json_rows();
+        assert_eq!(rows[0]["confounded_with"][1], "µ₀ “quoted”");
+        assert_eq!(rows[0]["parameters"][0]["value"], 2.5e5);
+        assert!(rows[0]["parameters"][0]["ci95_low"].is_null());
+        assert_eq!(rows[1]["parameters"], serde_json::json!([]));
+        assert!(rows[2]["parameters"].is_null() && rows[2]["confounded_with"].is_null());
+    }
+
+    #[test]
+    fn a_record_that_does_not_match_its_fields_is_refused() {
+        let bad = |k: usize, v: Scalar| {
+            let mut t = nested();
+            let ColumnData::Records(r) = &mut t.columns[2].data else {
+                unreachable!()
+            };
+            r.rows[0].as_mut().unwrap()[1][k] = v;
+            t.write_to(Vec::new(), "mem").unwrap_err().to_string()
+        };
+        assert!(bad(1, Scalar::Null).contains("`value`: null in a field declared non-null"));
+        assert!(bad(1, Scalar::F64(f64::NAN)).contains("`value`: NaN"));
+        assert!(
+            bad(3, Scalar::F64(1.0)).contains("`iterations`: a float64 value, the field is int64")
+        );
+        let mut t = nested();
+        let ColumnData::Records(r) = &mut t.columns[2].data else {
+            unreachable!()
+        };
+        r.rows[0].as_mut().unwrap()[0].pop();
+        let e = t.write_to(Vec::new(), "mem").unwrap_err().to_string();
+        assert!(
+            e.contains("column `parameters` row 0: record 0 has 4 values for 5 fields"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -6,11 +6,96 @@
 //! (`TableDef::doc`, rendered into `docs/tables.md` by [`markdown`]) and names the JSON
 //! keys of `--json` outputs. A non-finite value in a column declared non-null is an
 //! error, not a silent null.
+//!
+//! A column may also hold a list per row: strings ([`str_list`]) or records of declared
+//! fields ([`record_list`], each field a [`FieldDef`] with its own type, unit,
+//! description and null reason). List columns cannot be part of a table's key.
 
 use std::cmp::Ordering;
 
-use super::parquet::{Column, ColumnData, OutputError, Table};
+use super::parquet::{
+    Column, ColumnData, OutputError, RecordField, Records, Scalar, ScalarType, Table,
+    LIST_OF_RECORDS, LIST_OF_STRINGS,
+};
 use super::provenance::Provenance;
+
+/// A record of a list-of-records column: one value per declared field, in the fields'
+/// order (`Scalar::Null` only in a field declared with a null reason; a non-finite
+/// number there is a null too).
+pub type Record = Vec<Scalar>;
+
+/// One field of the records of a list-of-records column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldDef {
+    pub name: &'static str,
+    pub ty: ScalarType,
+    /// Unit symbol, as for a column ("" for labels and flags).
+    pub unit: &'static str,
+    pub description: &'static str,
+    /// When the field is null; None: never.
+    pub null_when: Option<&'static str>,
+}
+
+impl FieldDef {
+    const fn new(
+        name: &'static str,
+        ty: ScalarType,
+        unit: &'static str,
+        description: &'static str,
+        null_when: Option<&'static str>,
+    ) -> Self {
+        Self {
+            name,
+            ty,
+            unit,
+            description,
+            null_when,
+        }
+    }
+    /// A non-null float field.
+    pub const fn f64(name: &'static str, unit: &'static str, d: &'static str) -> Self {
+        Self::new(name, ScalarType::F64, unit, d, None)
+    }
+    /// A float field that is null when `null_when` says.
+    pub const fn opt_f64(
+        name: &'static str,
+        unit: &'static str,
+        d: &'static str,
+        null_when: &'static str,
+    ) -> Self {
+        Self::new(name, ScalarType::F64, unit, d, Some(null_when))
+    }
+    pub const fn i64(name: &'static str, unit: &'static str, d: &'static str) -> Self {
+        Self::new(name, ScalarType::I64, unit, d, None)
+    }
+    pub const fn opt_i64(
+        name: &'static str,
+        unit: &'static str,
+        d: &'static str,
+        null_when: &'static str,
+    ) -> Self {
+        Self::new(name, ScalarType::I64, unit, d, Some(null_when))
+    }
+    pub const fn bool(name: &'static str, d: &'static str) -> Self {
+        Self::new(name, ScalarType::Bool, "", d, None)
+    }
+    pub const fn str(name: &'static str, d: &'static str) -> Self {
+        Self::new(name, ScalarType::Str, "", d, None)
+    }
+    pub const fn opt_str(name: &'static str, d: &'static str, null_when: &'static str) -> Self {
+        Self::new(name, ScalarType::Str, "", d, Some(null_when))
+    }
+
+    fn field(&self) -> RecordField {
+        RecordField {
+            name: self.name.into(),
+            ty: self.ty,
+            unit: self.unit.into(),
+            description: self.description.into(),
+            null_when: self.null_when.map(str::to_string),
+        }
+    }
+}
 
 /// How to read a column's value from a row of type `R`.
 pub enum Get<R> {
@@ -21,6 +106,11 @@ pub enum Get<R> {
     Bool(fn(&R) -> bool),
     Str(fn(&R) -> String),
     OptStr(fn(&R) -> Option<String>),
+    StrList(fn(&R) -> Vec<String>),
+    OptStrList(fn(&R) -> Option<Vec<String>>),
+    /// The records of the row, one value per field of the column's `fields`.
+    Records(fn(&R) -> Vec<Record>),
+    OptRecords(fn(&R) -> Option<Vec<Record>>),
 }
 
 impl<R> Get<R> {
@@ -30,10 +120,25 @@ impl<R> Get<R> {
             Get::I64(_) | Get::OptI64(_) => "int64",
             Get::Bool(_) => "bool",
             Get::Str(_) | Get::OptStr(_) => "string",
+            Get::StrList(_) | Get::OptStrList(_) => LIST_OF_STRINGS,
+            Get::Records(_) | Get::OptRecords(_) => LIST_OF_RECORDS,
         }
     }
     fn optional(&self) -> bool {
-        matches!(self, Get::OptF64(_) | Get::OptI64(_) | Get::OptStr(_))
+        matches!(
+            self,
+            Get::OptF64(_)
+                | Get::OptI64(_)
+                | Get::OptStr(_)
+                | Get::OptStrList(_)
+                | Get::OptRecords(_)
+        )
+    }
+    fn is_list(&self) -> bool {
+        matches!(
+            self,
+            Get::StrList(_) | Get::OptStrList(_) | Get::Records(_) | Get::OptRecords(_)
+        )
     }
 }
 
@@ -46,6 +151,8 @@ pub struct Col<R> {
     /// When the column is null, for an optional getter; None for a non-null column.
     pub null_when: Option<&'static str>,
     pub get: Get<R>,
+    /// The fields of a list-of-records column; empty for every other kind.
+    pub fields: &'static [FieldDef],
 }
 
 /// A non-null float column.
@@ -90,6 +197,45 @@ pub fn opt_str<R>(
 ) -> Col<R> {
     col(name, "", d, Some(null_when), Get::OptStr(g))
 }
+/// A non-null list of strings per row (an empty list is not a null).
+pub fn str_list<R>(name: &'static str, d: &'static str, g: fn(&R) -> Vec<String>) -> Col<R> {
+    col(name, "", d, None, Get::StrList(g))
+}
+/// A list of strings per row, null (no list) when `null_when` says.
+pub fn opt_str_list<R>(
+    name: &'static str,
+    d: &'static str,
+    null_when: &'static str,
+    g: fn(&R) -> Option<Vec<String>>,
+) -> Col<R> {
+    col(name, "", d, Some(null_when), Get::OptStrList(g))
+}
+/// A non-null list of records per row, each record one value per field of `fields`
+/// (the units are the fields').
+pub fn record_list<R>(
+    name: &'static str,
+    d: &'static str,
+    fields: &'static [FieldDef],
+    g: fn(&R) -> Vec<Record>,
+) -> Col<R> {
+    Col {
+        fields,
+        ..col(name, "", d, None, Get::Records(g))
+    }
+}
+/// A list of records per row, null (no list) when `null_when` says.
+pub fn opt_record_list<R>(
+    name: &'static str,
+    d: &'static str,
+    null_when: &'static str,
+    fields: &'static [FieldDef],
+    g: fn(&R) -> Option<Vec<Record>>,
+) -> Col<R> {
+    Col {
+        fields,
+        ..col(name, "", d, Some(null_when), Get::OptRecords(g))
+    }
+}
 
 fn col<R>(
     name: &'static str,
@@ -104,7 +250,21 @@ fn col<R>(
         description,
         null_when,
         get,
+        fields: &[],
     }
+}
+
+/// The records of one row, with a non-finite number in a field that may be null made a
+/// null (as for an optional float column).
+fn clean_records(fields: &[FieldDef], mut recs: Vec<Record>) -> Vec<Record> {
+    for rec in &mut recs {
+        for (f, v) in fields.iter().zip(rec.iter_mut()) {
+            if f.null_when.is_some() && matches!(v, Scalar::F64(x) if !x.is_finite()) {
+                *v = Scalar::Null;
+            }
+        }
+    }
+    recs
 }
 
 /// Which provenance entries a table carries besides the common ones.
@@ -159,6 +319,31 @@ impl<R> TableDef<R> {
                 Get::Bool(g) => ColumnData::Bool(rows.iter().map(|r| Some(g(r))).collect()),
                 Get::Str(g) => ColumnData::Str(rows.iter().map(|r| Some(g(r))).collect()),
                 Get::OptStr(g) => ColumnData::Str(rows.iter().map(g).collect()),
+                Get::StrList(g) => ColumnData::StrList(rows.iter().map(|r| Some(g(r))).collect()),
+                Get::OptStrList(g) => ColumnData::StrList(rows.iter().map(g).collect()),
+                Get::Records(_) | Get::OptRecords(_) => {
+                    let of = |r: &R| match c.get {
+                        Get::Records(g) => Some(g(r)),
+                        Get::OptRecords(g) => g(r),
+                        _ => unreachable!("a records getter"),
+                    };
+                    let records = Records {
+                        fields: c.fields.iter().map(FieldDef::field).collect(),
+                        rows: rows
+                            .iter()
+                            .map(|r| of(r).map(|l| clean_records(c.fields, l)))
+                            .collect(),
+                    };
+                    records
+                        .check()
+                        .map_err(|(row, message)| OutputError::Record {
+                            table: self.name.into(),
+                            column: c.name.into(),
+                            row,
+                            message,
+                        })?;
+                    ColumnData::Records(records)
+                }
             };
             columns.push(Column {
                 name: c.name.into(),
@@ -200,18 +385,36 @@ impl<R> TableDef<R> {
                     unit: c.unit,
                     description: c.description,
                     null_when: c.null_when,
+                    fields: c
+                        .fields
+                        .iter()
+                        .map(|f| ColumnDoc {
+                            name: f.name,
+                            type_name: f.ty.name(),
+                            unit: f.unit,
+                            description: f.description,
+                            null_when: f.null_when,
+                            fields: vec![],
+                        })
+                        .collect(),
                 })
                 .collect(),
         }
     }
 
-    /// Declarations must be consistent: unique names, key columns exist, an optional
-    /// getter has a reason and a plain one has none. Checked by the tests for every table.
+    /// Declarations must be consistent: unique names, key columns exist and are not
+    /// lists, an optional getter has a reason and a plain one has none; a list of records
+    /// has fields (unique names without a `.`, each described) and only it has fields.
+    /// Checked by the tests for every table.
     pub fn check(&self) -> Result<(), String> {
         let mut names: Vec<&str> = self.cols.iter().map(|c| c.name).collect();
         for k in self.key {
-            if !names.contains(k) {
-                return Err(format!("{}: key column `{k}` is not declared", self.name));
+            match self.cols.iter().find(|c| c.name == *k) {
+                None => return Err(format!("{}: key column `{k}` is not declared", self.name)),
+                Some(c) if c.get.is_list() => {
+                    return Err(format!("{}: key column `{k}` is a list", self.name))
+                }
+                Some(_) => {}
             }
         }
         for c in &self.cols {
@@ -223,6 +426,41 @@ impl<R> TableDef<R> {
             }
             if c.description.is_empty() {
                 return Err(format!("{}.{}: no description", self.name, c.name));
+            }
+            let records = matches!(c.get, Get::Records(_) | Get::OptRecords(_));
+            if records == c.fields.is_empty() {
+                return Err(format!(
+                    "{}.{}: {}",
+                    self.name,
+                    c.name,
+                    if records {
+                        "a list of records without fields"
+                    } else {
+                        "fields on a column that is not a list of records"
+                    }
+                ));
+            }
+            let mut fields: Vec<&str> = c.fields.iter().map(|f| f.name).collect();
+            for f in c.fields {
+                if f.name.is_empty() || f.name.contains('.') {
+                    return Err(format!(
+                        "{}.{}: field name `{}` is empty or has a `.`",
+                        self.name, c.name, f.name
+                    ));
+                }
+                if f.description.is_empty() {
+                    return Err(format!(
+                        "{}.{}.{}: no description",
+                        self.name, c.name, f.name
+                    ));
+                }
+            }
+            fields.sort_unstable();
+            if let Some(w) = fields.windows(2).find(|w| w[0] == w[1]) {
+                return Err(format!(
+                    "{}.{}: field `{}` declared twice",
+                    self.name, c.name, w[0]
+                ));
             }
         }
         names.sort_unstable();
@@ -248,6 +486,8 @@ fn sort_order(columns: &[Column], key: &[&str], rows: usize) -> Vec<usize> {
                 ColumnData::I64(v) => cmp_opt(&v[a], &v[b], Ord::cmp),
                 ColumnData::Bool(v) => cmp_opt(&v[a], &v[b], Ord::cmp),
                 ColumnData::Str(v) => cmp_opt(&v[a], &v[b], |x, y| natural_cmp(x, y)),
+                // Never a key (TableDef::check).
+                ColumnData::StrList(_) | ColumnData::Records(_) => Ordering::Equal,
             };
             if o != Ordering::Equal {
                 return o;
@@ -302,7 +542,7 @@ fn trim_zeros(d: &[u8]) -> &[u8] {
     &d[k.min(d.len().saturating_sub(1))..]
 }
 
-/// A column's documentation.
+/// A column's documentation (or a record field's).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColumnDoc {
     pub name: &'static str,
@@ -310,6 +550,8 @@ pub struct ColumnDoc {
     pub unit: &'static str,
     pub description: &'static str,
     pub null_when: Option<&'static str>,
+    /// The fields of a list of records; empty for every other column.
+    pub fields: Vec<ColumnDoc>,
 }
 
 /// A table's documentation (its declaration without the getters).
@@ -327,7 +569,8 @@ fn cell(s: &str) -> String {
 }
 
 /// `docs/tables.md` from the declarations: every table, every column with type, unit,
-/// when it is null and what it means, and the metadata every file carries.
+/// when it is null and what it means (a list of records followed by one line per field,
+/// `column.field`), and the metadata every file carries.
 pub fn markdown(tables: &[TableDoc], intro: &str, metadata: &[(&str, &str)]) -> String {
     let mut s = String::new();
     s.push_str("# Tables\n\n");
@@ -368,19 +611,25 @@ pub fn markdown(tables: &[TableDoc], intro: &str, metadata: &[(&str, &str)]) -> 
         };
         s.push_str(&format!("`inputs.sha256` covers: {inputs}.\n\n"));
         s.push_str("| column | type | unit | null when | description |\n|---|---|---|---|---|\n");
-        for c in &t.columns {
+        let line = |name: &str, c: &ColumnDoc| {
             let unit = match c.unit {
                 "" => "—".to_string(),
                 u => format!("`{u}`"),
             };
-            s.push_str(&format!(
+            format!(
                 "| `{}` | {} | {} | {} | {} |\n",
-                c.name,
+                name,
                 c.type_name,
                 unit,
                 cell(c.null_when.unwrap_or("never")),
                 cell(c.description)
-            ));
+            )
+        };
+        for c in &t.columns {
+            s.push_str(&line(c.name, c));
+            for f in &c.fields {
+                s.push_str(&line(&format!("{}.{}", c.name, f.name), f));
+            }
         }
     }
     s
@@ -466,6 +715,137 @@ mod tests {
         let mut d = def();
         d.key = &["nope"];
         assert!(d.check().unwrap_err().contains("`nope`"));
+    }
+
+    struct Cause {
+        id: String,
+        params: Vec<(String, f64, Option<f64>)>,
+        others: Option<Vec<String>>,
+    }
+
+    const PARAMS: &[FieldDef] = &[
+        FieldDef::str("name", "parameter name"),
+        FieldDef::f64("value_Pa", "Pa", "fitted value"),
+        FieldDef::opt_f64(
+            "ci95_low_Pa",
+            "Pa",
+            "interval, low end",
+            "singular covariance",
+        ),
+    ];
+
+    fn causes() -> TableDef<Cause> {
+        TableDef {
+            name: "causes",
+            about: "one cause",
+            key: &["id"],
+            inputs: Inputs::Prefixes(&[""]),
+            cols: vec![
+                str("id", "cause id", |r: &Cause| r.id.clone()),
+                record_list("parameters", "fitted parameters", PARAMS, |r: &Cause| {
+                    r.params
+                        .iter()
+                        .map(|p| vec![p.0.clone().into(), p.1.into(), p.2.into()])
+                        .collect()
+                }),
+                opt_str_list(
+                    "others",
+                    "causes not separable",
+                    "not compared",
+                    |r: &Cause| r.others.clone(),
+                ),
+            ],
+        }
+    }
+
+    fn cause(id: &str, params: &[(&str, f64, Option<f64>)], others: Option<&[&str]>) -> Cause {
+        Cause {
+            id: id.into(),
+            params: params.iter().map(|p| (p.0.into(), p.1, p.2)).collect(),
+            others: others.map(|o| o.iter().map(|s| s.to_string()).collect()),
+        }
+    }
+
+    #[test]
+    fn list_columns_follow_the_key_order_and_nan_in_an_optional_field_is_a_null() {
+        let rows = [
+            cause("c2", &[("k", 2.0, Some(f64::NAN))], None),
+            cause("c1", &[], Some(&["c2", "c10"])),
+        ];
+        causes().check().unwrap();
+        let t = causes().build(&rows, &Provenance::default()).unwrap();
+        assert_eq!(
+            t.str_lists("others").unwrap(),
+            &[Some(vec!["c2".to_string(), "c10".to_string()]), None]
+        );
+        let r = t.records("parameters").unwrap();
+        assert_eq!(r.rows[0], Some(vec![]));
+        assert_eq!(
+            r.rows[1],
+            Some(vec![vec![
+                Scalar::Str("k".into()),
+                Scalar::F64(2.0),
+                Scalar::Null
+            ]])
+        );
+        assert_eq!(
+            (r.fields[1].unit.as_str(), r.fields[2].null_when.is_some()),
+            ("Pa", true)
+        );
+        assert_eq!(t.units()["parameters.value_Pa"], "Pa");
+    }
+
+    #[test]
+    fn non_finite_value_in_a_non_null_field_is_an_error() {
+        let e = causes()
+            .build(
+                &[cause("c", &[("k", f64::NAN, None)], None)],
+                &Provenance::default(),
+            )
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("column `parameters` row 0: record 0 field `value_Pa`: NaN"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn check_covers_list_columns() {
+        let mut d = causes();
+        d.key = &["others"];
+        assert!(d
+            .check()
+            .unwrap_err()
+            .contains("key column `others` is a list"));
+        const TWICE: &[FieldDef] = &[FieldDef::bool("x", "a"), FieldDef::i64("x", "1", "b")];
+        const DOTTED: &[FieldDef] = &[FieldDef::bool("x.y", "a")];
+        const MUTE: &[FieldDef] = &[FieldDef::bool("x", "")];
+        let with = |fields: &'static [FieldDef]| {
+            let mut d = causes();
+            d.cols[1].fields = fields;
+            d.check().unwrap_err()
+        };
+        assert!(with(TWICE).contains("field `x` declared twice"));
+        assert!(with(DOTTED).contains("`x.y` is empty or has a `.`"));
+        assert!(with(MUTE).contains("causes.parameters.x: no description"));
+        assert!(with(&[]).contains("a list of records without fields"));
+        let mut d = causes();
+        d.cols[2].fields = PARAMS;
+        assert!(d
+            .check()
+            .unwrap_err()
+            .contains("fields on a column that is not"));
+    }
+
+    #[test]
+    fn markdown_lists_the_fields_of_a_list_of_records_with_their_units() {
+        let md = markdown(&[causes().doc()], "Intro.", &[]);
+        assert!(md.contains("| `parameters` | list<struct> | — | never | fitted parameters |"));
+        assert!(md.contains(
+            "| `parameters.ci95_low_Pa` | float64 | `Pa` | singular covariance | interval, low end |"
+        ));
+        assert!(md.contains("| `others` | list<string> | — | not compared |"));
     }
 
     #[test]

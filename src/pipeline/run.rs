@@ -746,7 +746,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
                 t.name.clone(),
                 manifest::TableInfo {
                     file: format!("{}.parquet", t.name),
-                    rows: t.columns.first().map_or(0, |c| column_len(&c.data)),
+                    rows: t.columns.first().map_or(0, |c| c.data.len()),
                     unit_column: unit_column(t).unwrap_or("").to_string(),
                 },
             )
@@ -812,15 +812,6 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
     })
 }
 
-fn column_len(d: &ColumnData) -> usize {
-    match d {
-        ColumnData::F64(v) => v.len(),
-        ColumnData::I64(v) => v.len(),
-        ColumnData::Bool(v) => v.len(),
-        ColumnData::Str(v) => v.len(),
-    }
-}
-
 /// A column of a table by name.
 pub fn column<'a>(tables: &'a [Table], table: &str, col: &str) -> Option<&'a ColumnData> {
     tables
@@ -834,20 +825,12 @@ pub fn column<'a>(tables: &'a [Table], table: &str, col: &str) -> Option<&'a Col
 
 /// Rows of a table as JSON objects keyed by column name (the table's names and units).
 pub fn rows_json(t: &Table) -> Vec<serde_json::Value> {
-    let n = t.columns.first().map_or(0, |c| column_len(&c.data));
+    let n = t.columns.first().map_or(0, |c| c.data.len());
     (0..n)
         .map(|i| {
             let mut o = serde_json::Map::new();
             for c in &t.columns {
-                let v = match &c.data {
-                    ColumnData::F64(v) => v[i].map_or(serde_json::Value::Null, |x| x.into()),
-                    ColumnData::I64(v) => v[i].map_or(serde_json::Value::Null, |x| x.into()),
-                    ColumnData::Bool(v) => v[i].map_or(serde_json::Value::Null, |x| x.into()),
-                    ColumnData::Str(v) => v[i]
-                        .clone()
-                        .map_or(serde_json::Value::Null, serde_json::Value::String),
-                };
-                o.insert(c.name.clone(), v);
+                o.insert(c.name.clone(), c.data.json(i));
             }
             serde_json::Value::Object(o)
         })
