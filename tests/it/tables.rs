@@ -9,6 +9,9 @@ use std::sync::OnceLock;
 use webtraction::fit::web_profiles::{web_profiles, WebProfiles};
 use webtraction::output::parquet::{read_table, ColumnData, Table};
 use webtraction::output::provenance::Provenance;
+use webtraction::output::schema::{
+    opt_str_list, record_list, str, str_list, FieldDef, Inputs, TableDef,
+};
 use webtraction::tables;
 
 fn root() -> PathBuf {
@@ -282,26 +285,59 @@ fn python() -> PathBuf {
     }
 }
 
-#[test]
-fn pyarrow_duckdb_and_polars_read_every_table() {
-    let py = python();
-    let dir = crate::common::TempDir::new();
-    let tables_dir = dir.path().join("tables");
-    webtraction::pipeline::ingest::write_tables(paper_tables(), &tables_dir).unwrap();
-    // What the Python side must find, from the Rust side: every table's columns, units,
-    // row count, key and a few values (first and last row of every table, plus the
-    // paper's published numbers the run reproduces, checked there against tolerances).
+/// What the Python side must find, from the Rust side: every table's columns (name, unit,
+/// type, nullability; for a list column every value in row order, and for a list of
+/// records its fields), row count, key and first and last rows.
+fn expected_json(tables: &[Table]) -> serde_json::Value {
     let mut expected = serde_json::Map::new();
-    for t in paper_tables() {
+    for t in tables {
         let rows = t.json_rows();
+        let columns: Vec<serde_json::Value> = t
+            .columns
+            .iter()
+            .map(|c| {
+                let mut e = serde_json::json!({
+                    "name": c.name, "unit": c.unit, "type": c.data.type_name(),
+                    "nullable": c.null_when.is_some(),
+                });
+                let lists = || (0..t.rows()).filter_map(|k| c.data.json(k).as_array().cloned());
+                match &c.data {
+                    ColumnData::StrList(_) => {
+                        e["values"] = lists().flatten().collect();
+                    }
+                    ColumnData::Records(r) => {
+                        e["fields"] = r
+                            .fields
+                            .iter()
+                            .map(|f| {
+                                serde_json::json!({
+                                    "name": f.name, "unit": f.unit, "type": f.ty.name(),
+                                    "nullable": f.null_when.is_some(),
+                                })
+                            })
+                            .collect();
+                        let records: Vec<serde_json::Value> = lists().flatten().collect();
+                        e["values"] = r
+                            .fields
+                            .iter()
+                            .map(|f| {
+                                let v: Vec<serde_json::Value> =
+                                    records.iter().map(|x| x[&f.name].clone()).collect();
+                                (f.name.clone(), serde_json::Value::Array(v))
+                            })
+                            .collect::<serde_json::Map<_, _>>()
+                            .into();
+                    }
+                    _ => {}
+                }
+                e
+            })
+            .collect();
         expected.insert(
             t.name.clone(),
             serde_json::json!({
                 "rows": t.rows(),
-                "columns": t.columns.iter().map(|c| serde_json::json!({
-                    "name": c.name, "unit": c.unit, "type": c.data.type_name(),
-                    "nullable": c.null_when.is_some(),
-                })).collect::<Vec<_>>(),
+                "columns": columns,
                 "key": serde_json::from_str::<serde_json::Value>(t.get_meta("webtraction.key").unwrap()).unwrap(),
                 "first": rows.first(),
                 "last": rows.last(),
@@ -309,13 +345,24 @@ fn pyarrow_duckdb_and_polars_read_every_table() {
             }),
         );
     }
+    serde_json::Value::Object(expected)
+}
+
+/// Write `tables` and run tests/python/check_tables.py on them (with `args` after the
+/// folder and the expectations); its standard output.
+fn python_check(tables: &[Table], args: &[&str]) -> String {
+    let py = python();
+    let dir = crate::common::TempDir::new();
+    let tables_dir = dir.path().join("tables");
+    webtraction::pipeline::ingest::write_tables(tables, &tables_dir).unwrap();
     let exp = dir.path().join("expected.json");
-    std::fs::write(&exp, serde_json::Value::Object(expected).to_string()).unwrap();
+    std::fs::write(&exp, expected_json(tables).to_string()).unwrap();
     let script = root().join("tests/python/check_tables.py");
     let out = std::process::Command::new(&py)
         .arg(&script)
         .arg(&tables_dir)
         .arg(&exp)
+        .args(args)
         .output()
         .unwrap_or_else(|e| panic!("{}: {e} (WEBTRACTION_PYTHON)", py.display()));
     let (so, se) = (
@@ -324,10 +371,134 @@ fn pyarrow_duckdb_and_polars_read_every_table() {
     );
     eprintln!("{so}{se}");
     assert!(out.status.success(), "check_tables.py failed:\n{so}\n{se}");
+    so.into_owned()
+}
+
+#[test]
+fn pyarrow_duckdb_and_polars_read_every_table() {
+    // The paper's published numbers the run reproduces are checked there too, against
+    // tolerances.
+    let so = python_check(paper_tables(), &[]);
     // The script reports what it checked; it must have opened every table with all three.
     let n = paper_tables().len();
     assert!(
         so.contains(&format!("{n} tables checked with pyarrow, duckdb, polars")),
+        "{so}"
+    );
+    assert!(
+        so.contains("4 groups of the paper's published numbers checked"),
+        "{so}"
+    );
+}
+
+/// A fitted parameter: name, value, unit, 95 % interval, determined.
+type Parameter = (&'static str, f64, &'static str, Option<(f64, f64)>, bool);
+
+/// A row of the list-column test table: a candidate cause with its fitted parameters
+/// and the causes it cannot be told apart from.
+struct Candidate {
+    scope: &'static str,
+    candidate: &'static str,
+    parameters: Vec<Parameter>,
+    confounded_with: Vec<&'static str>,
+    notes: Option<Vec<&'static str>>,
+}
+
+const NO_COVARIANCE: &str = "the covariance is singular";
+
+const PARAMETER_FIELDS: &[FieldDef] = &[
+    FieldDef::str("name", "parameter name"),
+    FieldDef::f64("value", "unit", "fitted value, in the record's unit"),
+    FieldDef::str("unit", "unit of value, ci95_low and ci95_high"),
+    FieldDef::opt_f64("ci95_low", "unit", "95 % interval, low end", NO_COVARIANCE),
+    FieldDef::opt_f64(
+        "ci95_high",
+        "unit",
+        "95 % interval, high end",
+        NO_COVARIANCE,
+    ),
+    FieldDef::bool("determined", "the data determine the parameter"),
+    FieldDef::i64("index", "1", "position of the parameter in the fit"),
+];
+
+#[rustfmt::skip]
+fn candidates_def() -> TableDef<Candidate> {
+    TableDef { name: "list_columns", about: "One candidate at one scope, with list columns.", key: &["scope", "candidate"], inputs: Inputs::Prefixes(&[""]), cols: vec![
+        str("scope", "`dataset` or a web id", |r| r.scope.to_string()),
+        str("candidate", "catalogue identifier", |r| r.candidate.to_string()),
+        record_list("parameters", "fitted parameters beyond the contact law", PARAMETER_FIELDS, |r| r.parameters.iter().enumerate().map(|(k, p)| vec![p.0.into(), p.1.into(), p.2.into(), p.3.map(|c| c.0).into(), p.3.map(|c| c.1).into(), p.4.into(), (k as i64).into()]).collect()),
+        str_list("confounded_with", "candidates the design cannot separate from this one", |r| r.confounded_with.iter().map(|s| s.to_string()).collect()),
+        opt_str_list("notes", "design notes", "the candidate was not fitted", |r| r.notes.as_ref().map(|v| v.iter().map(|s| s.to_string()).collect())),
+    ]}
+}
+
+/// Records with nulls, empty lists, a row without a list and non-ASCII text; the first
+/// and last rows (which the clients compare whole) both hold lists.
+fn candidates() -> Vec<Candidate> {
+    vec![
+        Candidate {
+            scope: "web10",
+            candidate: "contact-gt",
+            parameters: vec![("σ", 1.2e-6, "m", Some((0.8e-6, 1.6e-6)), true)],
+            confounded_with: vec!["permeability"],
+            notes: Some(vec!["β ≈ const", "naïve “quotes”"]),
+        },
+        Candidate {
+            scope: "dataset",
+            candidate: "friction-load",
+            parameters: vec![
+                ("n", 0.85, "1", None, false),
+                ("μ₀", 0.31, "1", Some((0.29, 0.33)), true),
+            ],
+            confounded_with: vec![],
+            notes: Some(vec![]),
+        },
+        Candidate {
+            scope: "web2",
+            candidate: "permeability",
+            parameters: vec![],
+            confounded_with: vec!["contact-gt", "Müftü-γ"],
+            notes: None,
+        },
+        Candidate {
+            scope: "web2",
+            candidate: "contact-gt",
+            parameters: vec![
+                ("σ", 3.0e-7, "m", Some((1.0e-7, 5.0e-7)), true),
+                ("k", 2.0e-13, "m^2", None, false),
+            ],
+            confounded_with: vec!["permeability"],
+            notes: Some(vec!["web 2: ✓"]),
+        },
+    ]
+}
+
+#[test]
+fn list_columns_round_trip_and_pyarrow_duckdb_and_polars_unnest_them() {
+    let def = candidates_def();
+    def.check().unwrap();
+    let t = def.build(&candidates(), &provenance()).unwrap();
+    // Sorted by the key: the dataset first, then the webs in natural order.
+    assert_eq!(
+        t.strs("scope").unwrap(),
+        ["dataset", "web2", "web2", "web10"].map(|s| Some(s.to_string()))
+    );
+    let dir = crate::common::TempDir::new();
+    let path = dir.path().join("list_columns.parquet");
+    webtraction::output::write_atomic(&t, &path).unwrap();
+    assert_eq!(
+        read_table(&path).unwrap(),
+        t,
+        "list_columns does not round-trip"
+    );
+    let so = python_check(std::slice::from_ref(&t), &["--without-paper-numbers"]);
+    assert!(
+        so.contains("1 tables checked with pyarrow, duckdb, polars"),
+        "{so}"
+    );
+    // parameters, confounded_with and notes; parameters' seven fields each read by name.
+    assert!(
+        so.contains("3 list columns unnested (duckdb), exploded (polars), flattened (pyarrow); 7 record fields read by name"),
         "{so}"
     );
 }

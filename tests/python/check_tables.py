@@ -1,19 +1,23 @@
 """Open every webtraction table with pyarrow, DuckDB and polars, as an analyst would.
 
-Usage: check_tables.py TABLES_DIR EXPECTED_JSON
+Usage: check_tables.py TABLES_DIR EXPECTED_JSON [--without-paper-numbers]
 
 EXPECTED_JSON is written by the Rust test (tests/it/tables.rs): per table its row
-count, columns (name, unit, type, nullable), sort key and first and last rows. This
-script checks, with each client independently:
-  - pyarrow: column names, types, nullability, the `unit` field metadata, the file
+count, columns (name, unit, type, nullable; for a list column every value in row
+order, and for a list of records its fields with name, unit, type, nullable), sort key
+and first and last rows. This script checks, with each client independently:
+  - pyarrow: column names, types, nullability, the `unit` field metadata (for a list of
+    records, every field's `unit` in the metadata of the struct's child field), the file
     metadata in `schema.metadata` (units map, provenance, rules), row count, first and
-    last rows, zstd compression;
+    last rows, zstd compression, and every list column flattened;
   - DuckDB: `parquet_kv_metadata()` shows the `units` map and provenance,
-    `parquet_metadata()` says ZSTD, row count, first and last rows in file order;
+    `parquet_metadata()` says ZSTD, row count, first and last rows in file order, and
+    every list column `UNNEST`ed (a record's fields read by name);
   - polars: `read_parquet_metadata()` shows the `units` map, shape, columns, first and
-    last rows;
-and the paper's published numbers that the run reproduces, queried with SQL and polars.
-Exits non-zero with a message naming table, column and client on the first mismatch.
+    last rows, and every list column `explode`d (a record's fields read by name);
+and, unless --without-paper-numbers, the paper's published numbers that the run
+reproduces, queried with SQL and polars. Exits non-zero with a message naming table,
+column and client on the first mismatch.
 """
 
 import json
@@ -24,9 +28,12 @@ from pathlib import Path
 import duckdb
 import polars as pl
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 ARROW_TYPES = {"float64": pa.float64(), "int64": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
+LIST_OF_STRINGS = "list<string>"
+LIST_OF_RECORDS = "list<struct>"
 PROVENANCE = ["webtraction.version", "pipeline.file", "pipeline.sha256", "inputs.sha256", "rule.Rpm", "rule.Rz"]
 
 
@@ -36,6 +43,10 @@ def fail(msg):
 
 
 def same(a, b):
+    if isinstance(a, list) or isinstance(b, list):
+        return isinstance(a, list) and isinstance(b, list) and len(a) == len(b) and all(map(same, a, b))
+    if isinstance(a, dict) or isinstance(b, dict):
+        return isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     if isinstance(a, float) or isinstance(b, float):
         if a is None or b is None:
             return a is None and b is None
@@ -48,6 +59,113 @@ def check_row(client, table, which, got, want):
         g = got.get(col, "<missing>")
         if not same(g, w):
             fail(f"{client}: {table}.{col} {which} row: got {g!r}, expected {w!r}")
+
+
+def expected_units(exp):
+    """The file's `units` map: every column, and `column.field` for a record's fields."""
+    units = {}
+    for c in exp["columns"]:
+        units[c["name"]] = c["unit"]
+        for f in c.get("fields", []):
+            units[f"{c['name']}.{f['name']}"] = f["unit"]
+    return units
+
+
+def field_metadata(f):
+    return {k.decode(): v.decode() for k, v in (f.metadata or {}).items()}
+
+
+def check_arrow_type(name, c, f):
+    """A column's Arrow type against its expected kind; for records, each child field's
+    name, type, nullability and `unit` metadata (what pyarrow users read units from)."""
+    where = f"pyarrow: {name}.{c['name']}"
+    if c["type"] in ARROW_TYPES:
+        if f.type != ARROW_TYPES[c["type"]]:
+            fail(f"{where}: type {f.type}, expected {c['type']}")
+        return
+    if not pa.types.is_list(f.type):
+        fail(f"{where}: type {f.type}, expected {c['type']}")
+    item = f.type.value_field
+    if c["type"] == LIST_OF_STRINGS:
+        if item.type != pa.string():
+            fail(f"{where}: list of {item.type}, expected strings")
+        return
+    if c["type"] != LIST_OF_RECORDS or not pa.types.is_struct(item.type):
+        fail(f"{where}: type {f.type}, expected {c['type']}")
+    st = item.type
+    names = [st.field(i).name for i in range(st.num_fields)]
+    if names != [x["name"] for x in c["fields"]]:
+        fail(f"{where}: record fields {names}, expected {[x['name'] for x in c['fields']]}")
+    for x in c["fields"]:
+        child = st.field(x["name"])
+        if child.type != ARROW_TYPES[x["type"]]:
+            fail(f"{where}.{x['name']}: type {child.type}, expected {x['type']}")
+        if child.nullable != x["nullable"]:
+            fail(f"{where}.{x['name']}: nullable {child.nullable}, expected {x['nullable']}")
+        md = field_metadata(child)
+        if md.get("unit") != x["unit"]:
+            fail(f"{where}.{x['name']}: child field unit {md.get('unit')!r}, expected {x['unit']!r}")
+        if not md.get("description"):
+            fail(f"{where}.{x['name']}: no description in the child field metadata")
+        if x["nullable"] and not md.get("null_when"):
+            fail(f"{where}.{x['name']}: nullable without a null_when reason")
+
+
+def list_columns(exp):
+    return [c for c in exp["columns"] if c["type"] in (LIST_OF_STRINGS, LIST_OF_RECORDS)]
+
+
+def check_values(client, name, c, field, got):
+    want = c["values"] if field is None else c["values"][field]
+    col = c["name"] if field is None else f"{c['name']}.{field}"
+    if not same(got, want):
+        fail(f"{client}: {name}.{col}: list values {got!r}, expected {want!r}")
+
+
+def check_lists_pyarrow(t, name, exp):
+    """Every list column flattened in row order."""
+    for c in list_columns(exp):
+        flat = pc.list_flatten(t.column(c["name"]))
+        if c["type"] == LIST_OF_STRINGS:
+            check_values("pyarrow", name, c, None, flat.to_pylist())
+        else:
+            for x in c["fields"]:
+                check_values("pyarrow", name, c, x["name"], pc.struct_field(flat, x["name"]).to_pylist())
+
+
+def check_lists_duckdb(con, p, name, exp):
+    """Every list column UNNESTed, in file row order then list order; records' fields by name."""
+    fields = 0
+    for c in list_columns(exp):
+        col = '"' + c["name"].replace('"', '""') + '"'
+        unnested = (
+            f"SELECT file_row_number AS r, generate_subscripts({col}, 1) AS i, UNNEST({col}) AS x "
+            "FROM read_parquet(?, file_row_number = true)"
+        )
+        if c["type"] == LIST_OF_STRINGS:
+            got = [r[0] for r in con.execute(f"SELECT x FROM ({unnested}) ORDER BY r, i", [p]).fetchall()]
+            check_values("duckdb", name, c, None, got)
+        else:
+            for x in c["fields"]:
+                f = '"' + x["name"].replace('"', '""') + '"'
+                got = [r[0] for r in con.execute(f"SELECT x.{f} FROM ({unnested}) ORDER BY r, i", [p]).fetchall()]
+                check_values("duckdb", name, c, x["name"], got)
+                fields += 1
+    return fields
+
+
+def check_lists_polars(df, name, exp):
+    """Every list column exploded (rows without a list or with an empty one dropped
+    first: explode makes a null of each); records' fields by name."""
+    for c in list_columns(exp):
+        n = c["name"]
+        e = df.select(n).filter(pl.col(n).list.len() > 0).explode(n)
+        if c["type"] == LIST_OF_STRINGS:
+            check_values("polars", name, c, None, e[n].to_list())
+        else:
+            for x in c["fields"]:
+                got = e.select(pl.col(n).struct.field(x["name"])).to_series().to_list()
+                check_values("polars", name, c, x["name"], got)
 
 
 def check_pyarrow(path, name, exp):
@@ -64,11 +182,10 @@ def check_pyarrow(path, name, exp):
     units = json.loads(md.get("units", "null") or "null")
     for c in exp["columns"]:
         f = t.schema.field(c["name"])
-        if f.type != ARROW_TYPES[c["type"]]:
-            fail(f"pyarrow: {name}.{c['name']}: type {f.type}, expected {c['type']}")
+        check_arrow_type(name, c, f)
         if f.nullable != c["nullable"]:
             fail(f"pyarrow: {name}.{c['name']}: nullable {f.nullable}, expected {c['nullable']}")
-        fmd = {k.decode(): v.decode() for k, v in (f.metadata or {}).items()}
+        fmd = field_metadata(f)
         if fmd.get("unit") != c["unit"]:
             fail(f"pyarrow: {name}.{c['name']}: field unit {fmd.get('unit')!r}, expected {c['unit']!r}")
         if not fmd.get("description"):
@@ -79,6 +196,8 @@ def check_pyarrow(path, name, exp):
             fail(f"pyarrow: {name}.{c['name']}: schema.metadata units map says {None if units is None else units.get(c['name'])!r}")
         if not c["nullable"] and t.column(c["name"]).null_count:
             fail(f"pyarrow: {name}.{c['name']}: declared non-null but has nulls")
+    if units != expected_units(exp):
+        fail(f"pyarrow: {name}: schema.metadata units map {units}, expected {expected_units(exp)}")
     for k in PROVENANCE:
         if not md.get(k):
             fail(f"pyarrow: {name}: schema.metadata lacks {k}")
@@ -87,6 +206,7 @@ def check_pyarrow(path, name, exp):
     rows = t.to_pylist()
     check_row("pyarrow", name, "first", rows[0], exp["first"])
     check_row("pyarrow", name, "last", rows[-1], exp["last"])
+    check_lists_pyarrow(t, name, exp)
     meta = pq.read_metadata(path)
     for rg in range(meta.num_row_groups):
         for ci in range(meta.num_columns):
@@ -102,7 +222,7 @@ def check_duckdb(con, path, name, exp):
         for k, v in con.execute("SELECT key, value FROM parquet_kv_metadata(?)", [p]).fetchall()
     }
     units = json.loads(kv.get("units", "null") or "null")
-    want_units = {c["name"]: c["unit"] for c in exp["columns"]}
+    want_units = expected_units(exp)
     if units != want_units:
         fail(f"duckdb: {name}: parquet_kv_metadata units {units}, expected {want_units}")
     for k in PROVENANCE:
@@ -114,28 +234,30 @@ def check_duckdb(con, path, name, exp):
     rel = con.execute("SELECT * FROM read_parquet(?)", [p])
     cols = [d[0] for d in rel.description]
     data = rel.fetchall()
-    if cols != list(want_units):
+    names = [c["name"] for c in exp["columns"]]
+    if cols != names:
         fail(f"duckdb: {name}: columns {cols}")
     if len(data) != exp["rows"]:
         fail(f"duckdb: {name}: {len(data)} rows, expected {exp['rows']}")
     check_row("duckdb", name, "first", dict(zip(cols, data[0])), exp["first"])
     check_row("duckdb", name, "last", dict(zip(cols, data[-1])), exp["last"])
+    return check_lists_duckdb(con, p, name, exp)
 
 
 def check_polars(path, name, exp):
     md = pl.read_parquet_metadata(path)
     units = json.loads(md.get("units", "null") or "null")
-    want_units = {c["name"]: c["unit"] for c in exp["columns"]}
-    if units != want_units:
+    if units != expected_units(exp):
         fail(f"polars: {name}: read_parquet_metadata units {units}")
     for k in PROVENANCE:
         if not md.get(k):
             fail(f"polars: {name}: read_parquet_metadata lacks {k}")
     df = pl.read_parquet(path)
-    if df.height != exp["rows"] or df.columns != list(want_units):
+    if df.height != exp["rows"] or df.columns != [c["name"] for c in exp["columns"]]:
         fail(f"polars: {name}: shape {df.shape}, columns {df.columns}")
     check_row("polars", name, "first", df.row(0, named=True), exp["first"])
     check_row("polars", name, "last", df.row(-1, named=True), exp["last"])
+    check_lists_polars(df, name, exp)
 
 
 def check_paper_numbers(con, d):
@@ -179,23 +301,30 @@ def check_paper_numbers(con, d):
 
 
 def main():
-    if len(sys.argv) != 3:
-        fail("usage: check_tables.py TABLES_DIR EXPECTED_JSON")
-    d = Path(sys.argv[1])
-    expected = json.loads(Path(sys.argv[2]).read_text())
+    args = sys.argv[1:]
+    paper = "--without-paper-numbers" not in args
+    args = [a for a in args if a != "--without-paper-numbers"]
+    if len(args) != 2:
+        fail("usage: check_tables.py TABLES_DIR EXPECTED_JSON [--without-paper-numbers]")
+    d = Path(args[0])
+    expected = json.loads(Path(args[1]).read_text())
     files = sorted(p.stem for p in d.glob("*.parquet"))
     if files != sorted(expected):
         fail(f"tables in {d}: {files}, expected {sorted(expected)}")
     con = duckdb.connect()
+    lists = fields = 0
     for name, exp in expected.items():
         path = d / f"{name}.parquet"
         check_pyarrow(path, name, exp)
-        check_duckdb(con, path, name, exp)
+        fields += check_duckdb(con, path, name, exp)
         check_polars(path, name, exp)
-    n = check_paper_numbers(con, d)
+        lists += len(list_columns(exp))
+    n = check_paper_numbers(con, d) if paper else 0
     print(
         f"{len(expected)} tables checked with pyarrow, duckdb, polars "
         f"(pyarrow {pa.__version__}, duckdb {duckdb.__version__}, polars {pl.__version__}); "
+        f"{lists} list columns unnested (duckdb), exploded (polars), flattened (pyarrow); "
+        f"{fields} record fields read by name; "
         f"{n} groups of the paper's published numbers checked"
     )
 
