@@ -1,13 +1,14 @@
-//! Power study of the diagnosis (issue 8): the false-positive rate over null seeds, the
-//! detection rate of each hidden effect at its test strength, and the smallest strength at
-//! which each effect is still found 9 times in 10, in units of the point standard
-//! deviation (RMS over the design points of the effect's change in μd, over σ = 0.0051).
-//! Prints a markdown table.
+//! Power study of the diagnosis: the rate at which the rule names a cause on null data
+//! (its level) and the rate at which it names each hidden effect, beside the power of the
+//! most powerful test of that very effect against the baseline (Neyman–Pearson: the truth
+//! known, one-sided at the same level). That limit is computed per seed from the
+//! noise-free dataset: its baseline χ² (α, β refitted, in units of each point's standard
+//! error) is the noncentrality λ, and the limit's power is Φ(√λ − z₀.₉₅). The rule pays
+//! for not knowing the alternative (seven candidates, Westfall–Young) and for telling it
+//! from its rivals, so its rate is below that limit; the ratio says how far.
 //!
-//! Run: `cargo run --release --example power -- [--seeds 20] [--scan-seeds 10]
-//! [--effects none,friction-load,humidity,air-temperature,entry-tension,side-leakage,
-//! permeability,contact-gt,inertia] [--no-scan] [--up]` (`--up`: only the scan towards
-//! stronger effects, for those a full run found less than 9 in 10 at the test strength).
+//! Run: `cargo run --release --example power -- [--seeds 6] [--null-seeds 40]
+//! [--effects none,friction-load,...]`. Prints a markdown table (docs/power.md).
 
 use rayon::prelude::*;
 use webtraction::diagnose::{self, DiagnoseConfig};
@@ -15,134 +16,100 @@ use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
 
-/// (effect, test strength, webs, points per web, weaker strengths to scan (strongest
-/// first), stronger strengths to scan when the test strength is found less than 9 in 10
-/// (weakest first)).
-type Row = (&'static str, f64, usize, usize, [f64; 4], [f64; 3]);
-const EFFECTS: [Row; 9] = [
-    ("none", 0.0, 3, 8, [0.0; 4], [0.0; 3]),
-    (
-        "friction-load",
-        0.7,
-        3,
-        9,
-        [0.8, 0.85, 0.9, 0.95],
-        [0.6, 0.5, 0.4],
-    ),
-    (
-        "humidity",
-        0.04,
-        3,
-        8,
-        [0.03, 0.02, 0.015, 0.01],
-        [0.06, 0.08, 0.1],
-    ),
-    (
-        "air-temperature",
-        60.0,
-        4,
-        12,
-        [45.0, 30.0, 20.0, 10.0],
-        [80.0, 100.0, 120.0],
-    ),
-    (
-        "entry-tension",
-        0.45,
-        3,
-        8,
-        [0.4, 0.35, 0.3, 0.25],
-        [0.5, 0.55, 0.6],
-    ),
-    (
-        "side-leakage",
-        0.025,
-        3,
-        8,
-        [0.035, 0.05, 0.07, 0.1],
-        [0.02, 0.015, 0.01],
-    ),
-    (
-        "permeability",
-        1e-17,
-        3,
-        9,
-        [5e-18, 3e-18, 2e-18, 1e-18],
-        [1.5e-17, 2e-17, 3e-17],
-    ),
-    (
-        "contact-gt",
-        2.5,
-        3,
-        10,
-        [2.0, 1.5, 1.0, 0.75],
-        [3.0, 3.5, 4.0],
-    ),
-    ("inertia", 4.0, 4, 12, [3.0, 2.0, 1.5, 1.0], [4.5, 5.0, 6.0]),
+/// (effect, strength, webs, points per web). The designs differ from the integration
+/// tests' seeds (these use 7001…, the tests 11…91) and, for side leakage, put the only
+/// affected web among four.
+type Row = (&'static str, f64, usize, usize);
+const EFFECTS: [Row; 10] = [
+    ("none", 0.0, 3, 8),
+    ("friction-load", 0.85, 3, 9),
+    ("humidity", 0.04, 3, 8),
+    ("air-temperature", 60.0, 4, 12),
+    ("entry-tension", 0.45, 3, 8),
+    ("side-leakage", 0.025, 3, 8),
+    ("side-leakage", 0.02, 4, 12),
+    ("permeability", 1e-17, 3, 9),
+    ("contact-gt", 2.5, 3, 10),
+    ("inertia", 4.0, 4, 12),
 ];
 
 /// Found: the cause (and parameter) the test of that effect requires.
 fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
     let r = &d.rows[0];
+    let estimate = r.parameters.first().map(|p| p.value);
     match effect {
         "none" => r.cause == "none",
         "friction-load" => {
-            r.cause == "friction-load" && r.estimate.is_some_and(|n| (n - strength).abs() <= 0.1)
+            r.cause == "friction-load" && estimate.is_some_and(|n| (n - strength).abs() <= 0.1)
         }
         "humidity" => {
             r.cause == "unexplained" && r.covariate.as_deref() == Some("relative_humidity")
-        }
-        // Named for the dataset, and k within a factor of 2 at every web.
-        "permeability" => {
-            r.cause == "permeability"
-                && d.rows[1..].iter().all(|w| {
-                    w.cause == "permeability"
-                        && w.estimate
-                            .is_some_and(|k| k / strength < 2.0 && strength / k < 2.0)
-                })
         }
         other => r.cause == other,
     }
 }
 
-fn trial(
-    effect: &str,
-    strength: f64,
-    webs: usize,
-    points: usize,
-    seed: u64,
-) -> (bool, DesignSummary, String) {
-    let dir = std::env::temp_dir().join(format!(
-        "webtraction-power-{}-{effect}-{strength}-{seed}",
-        std::process::id()
-    ));
-    let design = Design {
-        webs,
-        points: vec![points],
-        seed,
-        effect: Effect::parse(effect, strength).expect("known effect"),
-    };
-    let s = build_designed_dataset(&dir, &design).expect("dataset");
-    let m = measure(&dir, &Default::default()).expect("measure");
-    let d =
-        diagnose::run(&m, &StudyConfig::default(), &DiagnoseConfig::default()).expect("diagnosis");
-    let _ = std::fs::remove_dir_all(&dir);
-    (found(effect, strength, &d), s, d.rows[0].cause.clone())
+struct Trial {
+    found: bool,
+    /// Any catalogue cause named at the dataset scope (the level's event).
+    named: bool,
+    cause: String,
+    summary: DesignSummary,
+    lambda: f64,
 }
 
-/// One strength of a scan: (seeds found, mean effect RMS / σ) over seeds 5001….
-fn scan_step(effect: &str, st: f64, webs: usize, points: usize, seeds: u64) -> (usize, f64) {
-    let trials: Vec<_> = (1..=seeds)
-        .into_par_iter()
-        .map(|seed| trial(effect, st, webs, points, 5000 + seed))
-        .collect();
-    let h = trials.iter().filter(|t| t.0).count();
-    let r = trials
-        .iter()
-        .map(|t| t.1.effect_rms_over_sigma)
-        .sum::<f64>()
-        / seeds as f64;
-    eprintln!("  {effect} at {st}: {h}/{seeds} (RMS/sigma {r:.2})");
-    (h, r)
+fn design(effect: &str, strength: f64, webs: usize, points: usize, seed: u64) -> Design {
+    let e = Effect::parse(effect, strength).expect("known effect");
+    Design::new(webs, vec![points], seed, e)
+}
+
+fn diagnose_design(
+    d: &Design,
+    tag: &str,
+    cfg: &DiagnoseConfig,
+) -> (diagnose::Diagnosis, DesignSummary) {
+    let dir = std::env::temp_dir().join(format!("webtraction-power-{}-{tag}", std::process::id()));
+    let s = build_designed_dataset(&dir, d).expect("dataset");
+    let m = measure(&dir, &Default::default()).expect("measure");
+    let out = diagnose::run(&m, &StudyConfig::default(), cfg).expect("diagnosis");
+    let _ = std::fs::remove_dir_all(&dir);
+    (out, s)
+}
+
+fn trial(effect: &str, strength: f64, webs: usize, points: usize, seed: u64) -> Trial {
+    let tag = format!("{effect}-{strength}-{webs}-{seed}");
+    let mut truth = design(effect, strength, webs, points, seed);
+    truth.noise = 0.0;
+    // The limit needs only the baseline's misfit of the truth: no candidates.
+    let baseline_only = DiagnoseConfig {
+        candidates: Vec::new(),
+        ..DiagnoseConfig::default()
+    };
+    let lambda = if effect == "none" {
+        0.0
+    } else {
+        diagnose_design(&truth, &format!("{tag}-truth"), &baseline_only)
+            .0
+            .baseline_chi2
+    };
+    let (d, summary) = diagnose_design(
+        &design(effect, strength, webs, points, seed),
+        &tag,
+        &DiagnoseConfig::default(),
+    );
+    let r = &d.rows[0];
+    Trial {
+        found: found(effect, strength, &d),
+        named: !matches!(r.cause.as_str(), "none" | "unexplained"),
+        cause: r.cause.clone(),
+        summary,
+        lambda,
+    }
+}
+
+fn phi(x: f64) -> f64 {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    Normal::standard().cdf(x)
 }
 
 fn main() {
@@ -153,84 +120,58 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let seeds: u64 = arg("--seeds").and_then(|v| v.parse().ok()).unwrap_or(20);
-    let scan_seeds: u64 = arg("--scan-seeds")
+    let seeds: u64 = arg("--seeds").and_then(|v| v.parse().ok()).unwrap_or(6);
+    let null_seeds: u64 = arg("--null-seeds")
         .and_then(|v| v.parse().ok())
-        .unwrap_or(10);
-    let scan = !args.iter().any(|a| a == "--no-scan");
-    // `--up`: only the stronger strengths (for effects whose test strength a full run
-    // found less than 9 in 10); no rates.
-    let up_only = args.iter().any(|a| a == "--up");
-    let seeds = if up_only { 0 } else { seeds };
+        .unwrap_or(40);
     let wanted: Vec<String> = arg("--effects")
         .map(|v| v.split(',').map(str::to_string).collect())
         .unwrap_or_else(|| EFFECTS.iter().map(|e| e.0.to_string()).collect());
+    let z = 1.644_853_626_951_472_2; // z₀.₉₅
     let t0 = std::time::Instant::now();
-    println!("| effect | test strength | effect RMS / σ (mean) | seeds | found | rate | causes named | smallest strength found ≥ 9/10 (RMS / σ) |");
-    println!("|---|---|---|---|---|---|---|---|");
-    for (effect, strength, webs, points, ladder, up) in EFFECTS {
+    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | causes named (dataset row) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for (effect, strength, webs, points) in EFFECTS {
         if !wanted.iter().any(|w| w == effect) {
             continue;
         }
+        let n = if effect == "none" { null_seeds } else { seeds };
         let te = std::time::Instant::now();
-        let mut hits = 0;
-        let mut rms = 0.0;
-        let mut causes: std::collections::BTreeMap<String, usize> = Default::default();
-        // Seeds in parallel (each diagnosis is deterministic for any number of threads).
-        let trials: Vec<_> = (1..=seeds)
+        let trials: Vec<Trial> = (1..=n)
             .into_par_iter()
-            .map(|seed| trial(effect, strength, webs, points, 1000 + seed))
+            .map(|seed| trial(effect, strength, webs, points, 7000 + seed))
             .collect();
-        for (ok, s, cause) in trials {
-            hits += ok as usize;
-            rms += s.effect_rms_over_sigma;
-            *causes.entry(cause).or_default() += 1;
+        let hits = trials.iter().filter(|t| t.found).count();
+        let mean = |f: &dyn Fn(&Trial) -> f64| trials.iter().map(f).sum::<f64>() / n as f64;
+        let rms = mean(&|t| t.summary.effect_rms_over_sigma);
+        let lambda = mean(&|t| t.lambda);
+        let limit = mean(&|t| phi(t.lambda.sqrt() - z));
+        let mut causes: std::collections::BTreeMap<&str, usize> = Default::default();
+        for t in &trials {
+            *causes.entry(t.cause.as_str()).or_default() += 1;
         }
+        let named: Vec<String> = causes.iter().map(|(c, k)| format!("{c} {k}")).collect();
+        let rate = hits as f64 / n as f64;
+        let (limit_s, ratio_s) = if effect == "none" {
+            let fp = trials.iter().filter(|t| t.named).count();
+            (
+                format!("level 0.05; named a cause {fp}/{n}"),
+                "–".to_string(),
+            )
+        } else {
+            (
+                format!("{limit:.2}"),
+                format!("{:.2}", rate / limit.max(1e-9)),
+            )
+        };
         eprintln!(
-            "  {effect} at {strength}: {hits}/{seeds} ({:.0} s)",
+            "  {effect} {strength}: {hits}/{n} ({:.0} s)",
             te.elapsed().as_secs_f64()
         );
-        // The smallest strength found 9 in 10: the test strength when its own rate reaches
-        // 90 %, then down the ladder while it holds.
-        let reached = !up_only && hits as f64 >= 0.9 * seeds as f64;
-        let mut smallest = if reached {
-            format!("{strength} ({:.1})", rms / seeds as f64)
-        } else {
-            format!("above {}", up[up.len() - 1])
-        };
-        // Below 9 in 10 at the test strength: stronger, until 9 in 10 is reached.
-        if scan && effect != "none" {
-            // Towards stronger effects until 9 in 10 holds, or weaker while it does.
-            let steps: &[f64] = if reached { &ladder } else { &up };
-            for &st in steps {
-                let (h, r) = scan_step(effect, st, webs, points, scan_seeds);
-                let holds = h as f64 >= 0.9 * scan_seeds as f64;
-                if holds {
-                    smallest = format!("{st} ({r:.1})");
-                }
-                if holds != reached {
-                    break;
-                }
-            }
-        }
-        let named: Vec<String> = causes.iter().map(|(c, n)| format!("{c} {n}")).collect();
-        let per = |x: f64| {
-            if seeds == 0 {
-                "–".to_string()
-            } else {
-                format!("{:.2}", x / seeds as f64)
-            }
-        };
         println!(
-            "| {effect} | {strength} | {} | {seeds} | {hits} | {} % | {} | {} |",
-            per(rms),
-            per(100.0 * hits as f64),
-            named.join(", "),
-            if effect == "none" {
-                "–".to_string()
-            } else {
-                smallest
-            }
+            "| {effect} | {strength} | {webs} × {points} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {} |",
+            100.0 * rate,
+            named.join(", ")
         );
     }
     eprintln!("power study: {:.0} s", t0.elapsed().as_secs_f64());

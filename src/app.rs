@@ -523,12 +523,7 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                     "--webs must lie in 1..=5 and --points in 3..=30".into(),
                 ));
             }
-            let design = crate::synth::design::Design {
-                webs: *webs,
-                points: vec![*points],
-                seed: *seed,
-                effect: e,
-            };
+            let design = crate::synth::design::Design::new(*webs, vec![*points], *seed, e);
             let s = crate::synth::design::build_designed_dataset(out, &design)
                 .map_err(|e| io(out, e))?;
             println!(

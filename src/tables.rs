@@ -6,7 +6,7 @@
 //! Adding a column is one line in its table's declaration.
 
 use crate::diagnose::residuals::ResidualRow;
-use crate::diagnose::{CandidateRow, Diagnosis, DiagnosisRow};
+use crate::diagnose::{CandidateRow, Diagnosis, DiagnosisRow, ParamValue};
 use crate::fit::study::{
     EngagementRow, LossSpeed, Prediction, Study, StudyConfig, SurfacePoint, WebFit,
 };
@@ -18,7 +18,8 @@ use crate::measure::{
 use crate::output::parquet::{OutputError, Table};
 use crate::output::provenance::Provenance;
 use crate::output::schema::{
-    bool, f64, i64, markdown, opt_f64, opt_i64, opt_str, str, Inputs, TableDef, TableDoc,
+    bool, f64, i64, markdown, opt_f64, opt_i64, opt_str, record_list, str, str_list, FieldDef,
+    Inputs, Record, TableDef, TableDoc,
 };
 use crate::stats::summary::{summarize, Summary};
 
@@ -410,51 +411,122 @@ pub fn web_profile_speeds() -> TableDef<ProfileSpeed> {
 // Diagnosis tables (dataset-wide)
 
 const DIAGNOSIS_INPUTS: Inputs = Inputs::Prefixes(&["traction/", "catalog/", "friction/"]);
-const NO_PARAMETER: &str = "the cause has no parameter of its own at this scope (none, unexplained, a parameter-free entry, or per-web parameters at the dataset scope)";
-const NO_CI: &str = "no parameter, or its covariance is singular";
+const NO_PARAMETER: &str = "the cause has no parameter of its own at this scope (none, unexplained, ambiguous, a parameter-free entry, or per-web parameters at the dataset scope)";
+const OPEN: &str = "the profile interval does not close before that end of the allowed range";
 const NO_HELD_OUT: &str = "no point of the scope has a held-out prediction (every refit failed)";
 const NO_CANDIDATE: &str = "no candidate was fitted at this scope";
 const NO_AICC: &str = "too few points for AICc (N ≤ k + 1) or a zero residual sum";
 const NO_FIT: &str = "the baseline fit failed at this point";
 const NOT_LOGGED: &str = "not in the traction log header";
-const NO_TEST: &str = "fewer than one nonzero paired difference (no Wilcoxon test)";
+const NOT_TESTED: &str =
+    "not testable on this design (lambda_max below the first-step threshold), or a rival";
+const NO_SEPARATION: &str =
+    "no cause named at this scope, this is the named cause, or the candidate is not testable";
+const NOT_DETECTABLE: &str = "no strength within the allowed range reaches 90 % power (or a rival)";
 
 /// The decision rule, as stated in the `diagnosis` table's metadata.
-pub const DECISION_RULE: &str = "named when the Holm-adjusted one-sided Wilcoxon signed-rank p < level on the held-out squared errors (leave one point out, every parameter refitted on the other points; shared parameters estimated leaving the web out), delta AICc < threshold and gain > 0; the named candidate with the largest gain wins, and other named candidates whose held-out errors the winner's do not beat at level are listed in the evidence as not separable by the design; otherwise unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, covariate correlations), else none";
+const OPEN_INTERVAL: &str = "the profile does not rise 3.84 s^2 above its minimum on this side within the allowed range (the interval is open)";
+
+/// A fitted parameter of `diagnosis_candidates.parameters`.
+const PARAMETER_FIELDS: &[FieldDef] = &[
+    FieldDef::str("name", "parameter name"),
+    FieldDef::f64(
+        "value",
+        "[unit]",
+        "fitted value, in the record's unit field",
+    ),
+    FieldDef::str("unit", "unit of value, ci95_low and ci95_high"),
+    FieldDef::opt_f64(
+        "ci95_low",
+        "[unit]",
+        "95 % profile interval, low end",
+        OPEN_INTERVAL,
+    ),
+    FieldDef::opt_f64(
+        "ci95_high",
+        "[unit]",
+        "95 % profile interval, high end",
+        OPEN_INTERVAL,
+    ),
+    FieldDef::bool(
+        "determined",
+        "the data determine the parameter: inside its allowed range with a closed interval",
+    ),
+];
+
+fn records(ps: &[ParamValue]) -> Vec<Record> {
+    ps.iter()
+        .map(|p| {
+            vec![
+                p.name.clone().into(),
+                p.value.into(),
+                p.unit.clone().into(),
+                p.ci95_low.into(),
+                p.ci95_high.into(),
+                p.determined.into(),
+            ]
+        })
+        .collect()
+}
+
+fn param_records(r: &DiagnosisRow) -> Vec<Record> {
+    records(&r.parameters)
+}
+
+pub const DECISION_RULE: &str = "per scope: a candidate is testable when lambda_max >= z(1 - level/m)^2 (m candidates tried); its statistic is the likelihood-ratio delta chi2 against the baseline with alpha, beta refitted to first order, at the baseline's fit and at the candidate's own full fit (switches: projection on (I - P_J) delta; a parameter: the best value of its ladder and of its fit; a per-web parameter: sum and maximum over webs), over the noise scale s^2 = max(1, min chi2/dof over the baseline and the candidates); p-values from a joint null simulation, adjusted by Westfall-Young min-P step-down over the testable candidates; named when p_adjusted < level, the held-out RMSE falls and the extended model fits within the stated noise (fit_p >= level); the named candidate with the largest delta chi2/s^2 - 2 k wins; it is ambiguous, with confounded_with, when a testable candidate or the rival free-mu0 is not told apart from it (separation p >= level: the observed advantage is within what the rival produces by chance); with none named: unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, logged covariates), else none";
+
+fn first_param(r: &DiagnosisRow) -> Option<&crate::diagnose::ParamValue> {
+    r.parameters.first()
+}
 
 #[rustfmt::skip]
 pub fn diagnosis() -> TableDef<DiagnosisRow> {
-    TableDef { name: "diagnosis", about: "One scope of the diagnosis: the dataset (first row), then each web in web-id order; the named cause, its parameter and the gain out of sample (rows in that order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
+    TableDef { name: "diagnosis", about: "One scope of the diagnosis: the dataset (first row), then each web in web-id order; the named cause, what it cannot be told from, its parameter and the gain out of sample (rows in that order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
         str("scope", "`dataset` (first row) or a web id", |r| r.scope.clone()),
-        str("cause", "catalogue identifier named by the decision rule (table metadata `diagnosis.decision_rule`), `none` or `unexplained`", |r| r.cause.clone()),
-        opt_str("parameter", "the named cause's parameter: n (friction-load, dataset), k (permeability, per web), sigma (contact-gt, per web)", NO_PARAMETER, |r| r.parameter.clone()),
-        opt_str("parameter_unit", "unit of estimate, ci95_low and ci95_high", NO_PARAMETER, |r| r.unit.clone()),
-        opt_f64("estimate", "parameter_unit", "fitted value of the parameter", NO_PARAMETER, |r| r.estimate),
-        opt_f64("ci95_low", "parameter_unit", "1.96 σ from the Levenberg–Marquardt covariance (in fit coordinates, scaled by the Birge ratio where > 1), low end", NO_CI, |r| r.ci95_low),
-        opt_f64("ci95_high", "parameter_unit", "the same interval, high end", NO_CI, |r| r.ci95_high),
+        str("cause", "catalogue identifier named by the decision rule (table metadata `diagnosis.decision_rule`), `ambiguous`, `none` or `unexplained`", |r| r.cause.clone()),
+        str_list("confounded_with", "ambiguous: the explanations this design cannot tell apart, the best first (empty otherwise)", |r| r.confounded_with.clone()),
+        opt_str("parameter", "the named cause's parameter: n (friction-load), k (permeability, per web), sigma (contact-gt, per web)", NO_PARAMETER, |r| first_param(r).map(|p| p.name.clone())),
+        opt_str("parameter_unit", "unit of estimate, ci95_low and ci95_high", NO_PARAMETER, |r| first_param(r).map(|p| p.unit.clone())),
+        opt_f64("estimate", "parameter_unit", "fitted value of the parameter", NO_PARAMETER, |r| first_param(r).map(|p| p.value)),
+        opt_f64("ci95_low", "parameter_unit", "95 % profile interval inside the allowed range, low end", OPEN, |r| first_param(r).and_then(|p| p.ci95_low)),
+        opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN, |r| first_param(r).and_then(|p| p.ci95_high)),
+        bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its profile interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined)),
+        record_list("parameters", "every fitted parameter of the named cause at this scope beyond the contact law (the first is the one in parameter, estimate, ...; contact-gt at a web: sigma and K)", PARAMETER_FIELDS, param_records),
+        opt_f64("statistic", "1", "delta chi2 / s^2 of the named cause (otherwise the best testable candidate)", NOT_TESTED, |r| r.statistic),
+        opt_f64("p_adjusted", "1", "its Westfall-Young adjusted p-value", NOT_TESTED, |r| r.p_adjusted),
         opt_f64("baseline_cv_rmse", "1", "RMSE of μd over the scope's held-out points, baseline (leave one point out)", NO_HELD_OUT, |r| r.baseline_cv_rmse),
-        opt_f64("extended_cv_rmse", "1", "the same for the named cause (none/unexplained: the candidate with the largest gain)", NO_CANDIDATE, |r| r.extended_cv_rmse),
+        opt_f64("extended_cv_rmse", "1", "the same for the named cause (otherwise the best testable candidate)", NO_CANDIDATE, |r| r.extended_cv_rmse),
         opt_f64("gain_pct", "%", "100 (1 − extended_cv_rmse/baseline_cv_rmse)", NO_CANDIDATE, |r| r.gain_pct),
-        opt_f64("delta_aicc", "1", "AICc of the extended model − AICc of the baseline (weighted in-sample residuals, variance estimated)", NO_AICC, |r| r.delta_aicc),
-        opt_str("covariate", "covariate the baseline residuals follow (unexplained only)", "the cause is not `unexplained`, or the structure follows no covariate", |r| r.covariate.clone()),
-        str("evidence", "one readable line: the test results behind the cause, design notes and causes the design cannot separate", |r| r.evidence.clone()),
+        opt_str("covariate", "logged covariate the baseline residuals follow (unexplained only)", "the cause is not `unexplained`, or the structure follows no covariate", |r| r.covariate.clone()),
+        str("evidence", "one readable line: the test behind the cause, its gain, what it is told apart from or confounded with, what the design could have detected", |r| r.evidence.clone()),
     ]}
 }
 
 #[rustfmt::skip]
 pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
-    TableDef { name: "diagnosis_candidates", about: "One candidate at one scope (the dataset, then each web): held-out error, test and ΔAICc of the decision rule (rows in the diagnosis's order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
+    TableDef { name: "diagnosis_candidates", about: "One candidate at one scope (the dataset, then each web): testability, the test statistic and adjusted p-value of the decision rule, the held-out error, the separation from the named cause, the parameters and the smallest strength this design detects (rows in the diagnosis's order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
         str("scope", "`dataset` or a web id", |r| r.scope.clone()),
-        str("candidate", "catalogue identifier", |r| r.candidate.to_string()),
-        i64("held_out_points", "1", "held-out points compared (both models predicted them)", |r| r.points as i64),
-        f64("baseline_cv_rmse", "1", "held-out RMSE of μd, baseline, over these points", |r| r.baseline_cv_rmse),
-        f64("cv_rmse", "1", "held-out RMSE of μd, this candidate", |r| r.cv_rmse),
-        f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", |r| r.gain_pct),
-        opt_f64("p_value", "1", "one-sided Wilcoxon signed-rank p on (e²_base − e²_cand)/se² over the held-out points", NO_TEST, |r| r.p_value),
-        opt_f64("p_holm", "1", "p_value adjusted by Holm over the candidates at this scope", NO_TEST, |r| r.p_holm),
-        opt_f64("delta_aicc", "1", "AICc candidate − AICc baseline", NO_AICC, |r| r.delta_aicc),
-        bool("named", "passes the decision rule", |r| r.named),
-        str("parameters", "fitted parameters at this scope beyond the contact law: name=value [unit]; … (empty: none)", |r| r.parameters.iter().map(|p| format!("{}={} [{}]", p.0, p.2, p.1)).collect::<Vec<_>>().join("; ")),
+        str("candidate", "catalogue identifier, or free-mu0 (the rival: μ0 free per web)", |r| r.candidate.to_string()),
+        str("role", "`cause` (the rule may name it) or `rival` (only its confusion with a cause is reported)", |r| r.role.to_string()),
+        bool("testable", "the design detects it at the strongest allowed value with power ≥ 1/2 at the family-wise first step", |r| r.testable),
+        opt_f64("lambda_max", "1", "largest noncentrality Σ‖(I − P_J)δ‖²/σ² over the allowed range at this scope", "a rival (its free coefficient has no bound)", |r| r.lambda_max),
+        f64("statistic", "1", "delta chi2 / s^2 against the baseline (per-web parameters: the sum over the scope's webs)", |r| r.statistic),
+        opt_f64("statistic_max", "1", "per-web parameters at the dataset scope: the largest web's delta chi2 / s^2", "not a per-web parameter, or a one-web scope", |r| r.statistic_max),
+        opt_f64("p_value", "1", "calibrated marginal p-value from the joint null simulation", NOT_TESTED, |r| r.p_value),
+        opt_f64("p_adjusted", "1", "Westfall-Young min-P step-down over the scope's testable candidates", NOT_TESTED, |r| r.p_adjusted),
+        i64("held_out_points", "1", "held-out points compared (both models predicted them)", |r| r.held_out_points as i64),
+        opt_f64("baseline_cv_rmse", "1", "held-out RMSE of μd, baseline, over these points", NO_HELD_OUT, |r| r.baseline_cv_rmse),
+        opt_f64("cv_rmse", "1", "held-out RMSE of μd, this candidate", NO_HELD_OUT, |r| r.cv_rmse),
+        opt_f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", NO_HELD_OUT, |r| r.gain_pct),
+        opt_f64("delta_aicc", "1", "AICc candidate − AICc baseline (in-sample, for reference; not part of the rule)", NO_AICC, |r| r.delta_aicc),
+        opt_f64("fit_p", "1", "goodness of fit of the extended model at the scope: P(chi2 >= observed) on its residual degrees of freedom, residuals in units of each point's standard error", "the candidate was not fitted (not testable at any scope)", |r| r.fit_p),
+        bool("named", "testable, p_adjusted < level, the held-out RMSE falls and fit_p >= level", |r| r.named),
+        opt_f64("separation_p", "1", "p of the named cause's advantage over this candidate under this candidate (≥ level: confounded)", NO_SEPARATION, |r| r.separation_p),
+        str_list("confounded_with", "the named cause's row: the rivals it cannot be told from, the best first", |r| r.confounded_with.clone()),
+        record_list("parameters", "fitted parameters at this scope beyond the contact law (empty: none, or not fitted)", PARAMETER_FIELDS, |r| records(&r.parameters)),
+        opt_f64("detectable_strength", "detectable_unit", "smallest strength detected with 90 % power at this scope (of detectable_strength_of)", NOT_DETECTABLE, |r| r.detectable_strength),
+        str("detectable_strength_of", "what detectable_strength measures: the fraction of the modelled effect (switches), |n − 1|, k, sigma", |r| r.detectable_strength_of.to_string()),
+        str("detectable_unit", "unit of detectable_strength", |r| r.detectable_unit.to_string()),
     ]}
 }
 
@@ -470,7 +542,7 @@ pub fn residuals() -> TableDef<ResidualRow> {
         f64("se", "1", "standard error of mu_d: sqrt(σ_tester² + s_ramps²/n_ramps), σ_tester = measurement_ci95/1.96", |r| r.se),
         opt_f64("z", "1", "residual/se", NO_FIT, |r| r.residual.map(|x| x / r.se)),
         opt_f64("mu_held_out", "1", "baseline with this point left out of the fit", "the refit without this point failed", |r| r.mu_held_out),
-        f64("mid_wrap_tension_N_per_m", "N/m", "Ta of eq. 10 from the measured μd", |r| r.mid_wrap_tension),
+        opt_f64("model_mid_wrap_tension_N_per_m", "N/m", "Ta of eq. 10 of the baseline at its fit (its own μ, the exit tension held)", NO_FIT, |r| r.model_mid_wrap_tension),
         f64("exit_tension_setpoint_N_per_m", "N/m", "exit tension Te held by the tester", |r| r.exit_tension),
         opt_f64("ambient_temperature_C", "degC", "ambient temperature of the test", NOT_LOGGED, |r| r.temperature_c),
         opt_f64("relative_humidity_pct", "%", "relative humidity of the test", NOT_LOGGED, |r| r.rh_pct),
@@ -489,8 +561,7 @@ pub fn residuals() -> TableDef<ResidualRow> {
 /// cannot fit in the `diagnosis` table's metadata.
 pub fn diagnosis_tables(d: &Diagnosis, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
     let mut t = diagnosis().build(&d.rows, prov)?;
-    t.meta("diagnosis.decision_rule", DECISION_RULE)
-        .meta("diagnosis.not_fitted", "");
+    t.meta("diagnosis.decision_rule", DECISION_RULE);
     Ok(vec![
         t,
         diagnosis_candidates().build(&d.candidates, prov)?,

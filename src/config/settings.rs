@@ -82,7 +82,6 @@ pub const RULES: &[Rule] = &[
         "a whole number from 0 to 1000 (fewer than 2: no predictions)",
     ),
     rule("diagnose", "level", "(0, 0.5]"),
-    rule("diagnose", "delta_aicc", "[-100, 0]"),
     rule(
         "diagnose",
         "exponent",
@@ -250,11 +249,6 @@ fn check_diagnose(d: &DiagnoseConfig) -> Result<(), Violation> {
         "level",
         d.level > 0.0 && d.level <= 0.5,
         d.level.to_string(),
-    )?;
-    num(
-        "delta_aicc",
-        (-100.0..=0.0).contains(&d.delta_aicc),
-        d.delta_aicc.to_string(),
     )?;
     num(
         "exponent",

@@ -1,15 +1,18 @@
 //! What the diagnosis works on: per web, its dynamic test points with their standard
-//! errors and every covariate, the baseline problem (the fit's `WebProblem`) and the
+//! errors and every covariate, the baseline case (web, roller, air, numerics, μ0) and the
 //! measured composite roughness that starts the `contact-gt` fit.
 //!
 //! Covariates are read from `TractionRow` and the web catalog in one place
-//! (`point_from_row`): the logged web width, barometric pressure and operator of each
-//! test point.
+//! (`point_from_row`): the logged or design quantities of each test point (speed and exit
+//! tension set points, web width, temperature, humidity, barometric pressure, date,
+//! operator). Nothing derived from a point's measured μd is a covariate or an input of
+//! its prediction (the midwrap tension of eq. 10 is the model's own, from the exit
+//! tension held).
 
 use crate::fit::study::{web_problem, FitConfig};
-use crate::fit::{TractionDatum, WebProblem};
 use crate::ingest::logs::WebEntry;
 use crate::measure::{Measurements, TractionRow};
+use crate::physics::Case;
 
 /// One dynamic test point and its covariates.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,8 +26,6 @@ pub struct Point {
     pub mu_d: f64,
     /// Standard error of μd: √(σ_tester² + s_ramps²/n_ramps).
     pub se: f64,
-    /// Midwrap tension from the measured μd (eq. 10), N/m.
-    pub mid_wrap_tension: f64,
     /// Exit-tension set point (N/m).
     pub exit_tension: f64,
     pub temperature_c: Option<f64>,
@@ -36,7 +37,7 @@ pub struct Point {
     pub web_width_m: f64,
 }
 
-/// One web: catalog entry, μ0, its points (sorted by speed) and solver problems.
+/// One web: catalog entry, μ0, its points (sorted by speed) and the baseline case.
 #[derive(Debug, Clone)]
 pub struct WebData {
     pub web_id: String,
@@ -46,9 +47,9 @@ pub struct WebData {
     /// the friction-load law.
     pub mu0_reference_tension: Option<f64>,
     pub points: Vec<Point>,
-    /// The baseline problem (standard air), points in the order of `points`; its case
-    /// carries the web's μ0.
-    pub problem: WebProblem,
+    /// The baseline case (standard air, the web's μ0; the contact law is set per
+    /// evaluation).
+    pub case: Case,
     /// Composite rms roughness sqrt(Sq_web² + Sq_roller²) (m) where both surfaces were
     /// measured.
     pub composite_sq: Option<f64>,
@@ -69,7 +70,6 @@ fn point_from_row(t: &TractionRow, sigma: f64) -> Option<Point> {
         speed: t.speed_setpoint,
         mu_d: s.mean,
         se: (sigma * sigma + ramp_se2).sqrt(),
-        mid_wrap_tension: 0.5 * t.exit_tension_setpoint * (1.0 + (-s.mean * t.wrap_angle).exp()),
         exit_tension: t.exit_tension_setpoint,
         temperature_c: t.temperature_c,
         rh_pct: t.rh_pct,
@@ -89,7 +89,7 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
         let Some(w) = m.webs.iter().find(|w| &w.web_id == web_id) else {
             continue;
         };
-        let Some(mut problem) = web_problem(m, web_id, cfg) else {
+        let Some(problem) = web_problem(m, web_id, cfg) else {
             continue;
         };
         let mut points: Vec<Point> = m
@@ -99,14 +99,6 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
             .filter_map(|t| point_from_row(t, sigma))
             .collect();
         points.sort_by(|a, b| a.speed.total_cmp(&b.speed));
-        problem.points = points
-            .iter()
-            .map(|p| TractionDatum {
-                speed: p.speed,
-                mu_d: p.mu_d,
-                tension: p.mid_wrap_tension,
-            })
-            .collect();
         if points.is_empty() || !mu0.is_finite() {
             continue;
         }
@@ -118,7 +110,8 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
             .collect();
         let mu0_reference_tension =
             (!strips.is_empty()).then(|| strips.iter().sum::<f64>() / strips.len() as f64);
-        problem.case.mu0 = *mu0;
+        let mut case = problem.case;
+        case.mu0 = *mu0;
         let composite_sq = m.surface(web_id).and_then(|ws| {
             let r = m.surfaces.iter().find(|s| s.is_roller)?;
             Some((ws.sq.mean.powi(2) + r.sq.mean.powi(2)).sqrt())
@@ -129,7 +122,7 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
             mu0: *mu0,
             mu0_reference_tension,
             points,
-            problem,
+            case,
             composite_sq,
         });
     }

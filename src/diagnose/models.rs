@@ -1,42 +1,63 @@
-//! The candidate models of the diagnosis: the baseline and the catalogue of physical
-//! extensions, each a [`Candidate`] that predicts μd at a web's test points from its
-//! parameters.
+//! The candidate models of the diagnosis: the baseline, the catalogue of physical
+//! extensions and the rival `free-mu0`, each a [`Candidate`] that predicts what the tester
+//! reports at a web's test points from its parameters.
+//!
+//! **Exogenous inputs.** Every prediction is the model's own: the tester's rule with the
+//! exit tension Te of the point held, Ta = (Te + Ti)/2 and μ iterated to a fixed point
+//! (`Simulator::solve_test_point` without a measured μ; `entry-tension` solves its
+//! tension field from Te). A point's measured μd never enters its prediction, only the
+//! logged or design quantities of the point (speed, exit tension, width, temperature,
+//! pressure) and the web's catalog entry and μ0.
 //!
 //! A candidate states its per-web parameters (fit coordinates, bounds, finite-difference
-//! steps), the parameters it shares across webs, which solver problems it needs
-//! ([`Physics`]) and how its prediction follows from the solves. Solves are cached in a
-//! [`WebEngine`] (per (α, β) for the baseline problem, per parameter vector otherwise),
-//! so candidates that only post-process the solver's ratio (friction-load) cost no
-//! further solves, and finite-difference columns of other webs' parameters in a joint fit
-//! are free.
+//! steps), the parameters it shares across webs, and how it is *probed* at the baseline's
+//! fit ([`Probe`]): for the decision rule ([`super::evidence`]) each candidate's change
+//! of the prediction at the baseline's fitted α, β is evaluated along a ladder of values
+//! of its own parameter (none for a switch). Solves are cached in a [`WebEngine`] per
+//! parameter vector, so a probe that the fit visits again costs nothing.
 //!
-//! The catalogue (model notes, "Extensions"): `friction-load` (μ = μ0 (Ta/Tref)^(n−1)
-//! with Tref the tension of the low-speed test that measured μ0; in the fitting mode
-//! Fc/Fb does not depend on μ0, so the law is exact on top of the baseline's cached
-//! solves) and the entries that change the solved problem, each a value of the
-//! solver's [`Case`] solved per test point through `Simulator::set_case` +
-//! `solve_test_point` (what the tester reports, each point warm-started from its own
-//! previous state): `entry-tension`, `side-leakage` (the width of each point),
-//! `permeability` (k per web, fitted as ln k), `air-temperature` (Sutherland air from
-//! each point's logged temperature and pressure), `contact-gt` (Greenwood–Tripp K and σ
-//! per web in place of α, β) and `inertia`.
+//! The catalogue (model notes, "Extensions"): `entry-tension`, `side-leakage` (each
+//! point's logged width) and `inertia` are switches; `friction-load` (μ = μ0 (T/Tref)^(n−1),
+//! Tref the tension of the low-speed test, n shared by the webs), `permeability` (k per web,
+//! fitted as ln k), `air-temperature` (Sutherland air from each point's logged temperature
+//! and pressure: a switch), `contact-gt` (Greenwood–Tripp σ and K per web in place of
+//! α, β). The rival `free-mu0` (μ0 free per web: the low-speed test does not carry over
+//! to the tester) is not a cause the rule names; a cause it explains as well is reported
+//! as confounded with it.
 
 use std::collections::HashMap;
 
 use super::data::{Point, WebData};
-use crate::fit::Evaluator;
+use super::evidence::Shape;
+use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
 use crate::physics::{
-    Air, Case, Continuation, Extension, GreenwoodTripp, Parabolic, Simulator, TensionRule,
-    TestPoint,
+    Air, Case, Continuation, Extension, FrictionLoad as FrictionLaw, GreenwoodTripp, Parabolic,
+    Simulator, TensionRule, TestPoint,
 };
 
-/// Which solver problems a candidate evaluates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Physics {
-    /// The baseline problem (standard air), Fc/Fb cached per (α, β).
-    Standard,
-    /// A case per test point, solved as the tester reports it ([`WebEngine::tester`]).
-    Tester,
+/// What a candidate is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Hypothesis {
+    Baseline,
+    /// A catalogue extension: a cause the rule can name.
+    Cause(Extension),
+    /// μ0 free per web (a rival explanation, never named).
+    FreeMu0,
+}
+
+impl Hypothesis {
+    pub fn id(self) -> &'static str {
+        match self {
+            Hypothesis::Baseline => "baseline",
+            Hypothesis::Cause(e) => e.id(),
+            Hypothesis::FreeMu0 => "free-mu0",
+        }
+    }
+
+    /// A cause the rule tests and can name.
+    pub fn is_cause(self) -> bool {
+        matches!(self, Hypothesis::Cause(_))
+    }
 }
 
 /// One fitted parameter, in fit coordinates.
@@ -53,6 +74,14 @@ pub struct ParamSpec {
     pub x_tol: f64,
     /// Fit coordinate → physical value.
     pub to_physical: fn(f64) -> f64,
+}
+
+impl ParamSpec {
+    /// Within 0.1 % of the allowed range from either bound.
+    pub fn at_bound(&self, v: f64) -> bool {
+        let w = 1e-3 * (self.hi - self.lo);
+        (v - self.lo).abs() < w || (self.hi - v).abs() < w
+    }
 }
 
 /// Contact parameters in fit coordinates: α in µm and ln β.
@@ -79,119 +108,95 @@ pub fn contact_params(alpha_um: [f64; 2], beta_pa: [f64; 2]) -> Vec<ParamSpec> {
     ]
 }
 
-/// Solves of one web: Fc/Fb of the baseline problem cached per (α, β), or the tester's
-/// reading under a candidate's cases cached per parameter vector.
+/// How a candidate is probed at the baseline's fit: the shape of its family and the
+/// ladder of values of its own parameter (physical units), in order of strength.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    pub shape: Shape,
+    /// Physical values of the candidate's parameter (empty: a switch or linear family).
+    pub values: Vec<f64>,
+    /// Name and unit of the strength that detectability is stated in.
+    pub strength: &'static str,
+    pub strength_unit: &'static str,
+}
+
+/// Solves of one web under a candidate's cases, the tester's reading cached per parameter
+/// vector; one simulator per web, its case replaced per point (`set_case` keeps warm
+/// starts on the same grid), each point seeded from its own last converged state.
 pub struct WebEngine<'a> {
     pub web: &'a WebData,
-    evaluator: Option<Evaluator<'a>>,
-    cache: HashMap<(u64, u64), Option<Vec<f64>>>,
-    tester: TesterState,
+    sim: Option<Simulator>,
+    warm: Vec<Option<Continuation>>,
+    cache: HashMap<Vec<u64>, Option<Vec<f64>>>,
     pub solves: usize,
     pub failed_solves: usize,
 }
 
-/// The simulator of the `Tester` physics: one per web, its case replaced per point
-/// (`set_case` keeps warm starts on the same grid), each point seeded from its own last
-/// converged state.
-#[derive(Default)]
-struct TesterState {
-    sim: Option<Simulator>,
-    warm: Vec<Option<Continuation>>,
-    cache: HashMap<Vec<u64>, Option<Vec<f64>>>,
-}
-
 impl<'a> WebEngine<'a> {
-    pub fn new(web: &'a WebData, physics: Physics) -> Self {
+    pub fn new(web: &'a WebData) -> Self {
         Self {
             web,
-            evaluator: (physics == Physics::Standard).then(|| Evaluator::new(&web.problem)),
+            sim: None,
+            warm: vec![None; web.points.len()],
             cache: HashMap::new(),
-            tester: TesterState {
-                warm: vec![None; web.points.len()],
-                ..Default::default()
-            },
             solves: 0,
             failed_solves: 0,
         }
     }
 
-    /// Fc/Fb at every point of the web for (α, β) in SI units.
-    pub fn ratios(&mut self, alpha: f64, beta: f64) -> Option<Vec<f64>> {
-        let key = (alpha.to_bits(), beta.to_bits());
-        if let Some(r) = self.cache.get(&key) {
-            return r.clone();
-        }
-        let web = self.web;
-        let ev = self
-            .evaluator
-            .get_or_insert_with(|| Evaluator::new(&web.problem));
-        let e = ev.eval(alpha, beta);
-        self.solves += e.ratios.len();
-        self.failed_solves += e.failures;
-        let r: Option<Vec<f64>> = e.ratios.into_iter().collect();
-        self.cache.insert(key, r.clone());
-        r
-    }
-
     /// What the tester reports at every point, each point solved under `case_at(point)`
-    /// with the measured μd setting Ta (the paper's fitting protocol; `entry-tension`
-    /// solves its tension field from the exit tension instead). `key` identifies the
-    /// parameters (the cache). None when a case is invalid or a point failed.
+    /// with the exit tension held (`key` identifies the parameters: the cache). None when
+    /// a case is invalid or a point failed.
     pub fn tester(
         &mut self,
         key: &[f64],
         case_at: &dyn Fn(&Point) -> Option<Case>,
     ) -> Option<Vec<f64>> {
         let key: Vec<u64> = key.iter().map(|v| v.to_bits()).collect();
-        if let Some(r) = self.tester.cache.get(&key) {
+        if let Some(r) = self.cache.get(&key) {
             return r.clone();
         }
         let r = self.tester_solve(case_at);
-        self.tester.cache.insert(key, r.clone());
+        self.cache.insert(key, r.clone());
         r
     }
 
     fn tester_solve(&mut self, case_at: &dyn Fn(&Point) -> Option<Case>) -> Option<Vec<f64>> {
         let web = self.web;
-        let theta = web.problem.case.roller.wrap_angle;
         let mut out = Vec::with_capacity(web.points.len());
         for (i, p) in web.points.iter().enumerate() {
             let case = case_at(p)?;
-            let st = &mut self.tester;
-            if st.sim.is_none() {
-                // Free spans sized for the lowest tension on the wrap (the entry tension
-                // of the most frictional point).
-                let mu = web
-                    .mu0
-                    .max(web.points.iter().map(|q| q.mu_d).fold(0.0, f64::max));
+            if self.sim.is_none() {
+                // Free spans sized for the lowest tension on the wrap: the entry tension at
+                // twice μ0 (the fixed point's own cap), from design quantities only.
+                let theta = case.roller.wrap_angle;
                 let t_min = web
                     .points
                     .iter()
-                    .map(|q| q.exit_tension * (-mu * theta).exp())
+                    .map(|q| q.exit_tension * (-2.0 * web.mu0 * theta).exp())
                     .fold(f64::INFINITY, f64::min);
-                st.sim =
+                self.sim =
                     Simulator::with_min_tension(case.clone(), TensionRule::ExitHeld(t_min), t_min)
                         .ok();
-                // Only the tester's reading is used.
-                if let Some(s) = st.sim.as_mut() {
+                if let Some(s) = self.sim.as_mut() {
                     s.keep_profiles(false);
                 }
             }
-            let sim = st.sim.as_mut()?;
+            let sim = self.sim.as_mut()?;
             if sim.model.case != case && sim.set_case(case).is_err() {
                 return None;
             }
-            if let Some(w) = &st.warm[i] {
+            if let Some(w) = &self.warm[i] {
                 sim.seed(w.clone());
             }
             self.solves += 1;
             match sim.solve_test_point(&TestPoint {
                 speed: p.speed,
                 exit_tension: p.exit_tension,
-                measured_mu: Some(p.mu_d),
+                measured_mu: None,
             }) {
                 Ok(pt) if pt.mu_tester.is_finite() => {
-                    st.warm[i] = sim.state().cloned();
+                    self.warm[i] = sim.state().cloned();
                     out.push(pt.mu_tester);
                 }
                 _ => {
@@ -207,9 +212,11 @@ impl<'a> WebEngine<'a> {
 
 /// A model the diagnosis can fit and compare.
 pub trait Candidate: Sync {
-    /// Identifier: `baseline` or a catalogue entry.
-    fn id(&self) -> &'static str;
-    fn physics(&self) -> Physics;
+    fn hypothesis(&self) -> Hypothesis;
+    /// Identifier: `baseline`, a catalogue entry or `free-mu0`.
+    fn id(&self) -> &'static str {
+        self.hypothesis().id()
+    }
     /// Per-web parameters (the contact law's first).
     fn web_params(&self) -> Vec<ParamSpec>;
     /// Parameters shared by every web of the dataset (none unless a candidate says so).
@@ -239,14 +246,32 @@ pub trait Candidate: Sync {
     }
     /// Model μd at every point of the web.
     fn predict(&self, eng: &mut WebEngine, web: &[f64], shared: &[f64]) -> Option<Vec<f64>>;
-    /// Why this dataset's design cannot tell the candidate from the baseline or from
-    /// another cause (None when it can).
-    fn design_note(&self, data: &[WebData]) -> Option<String>;
+    /// How the rule probes the candidate.
+    fn probe(&self) -> Probe;
+    /// (web, shared) parameters of the candidate at the baseline's fitted (α, ln β) with
+    /// its own parameter at ladder value `value` (None: a switch, or the unit coefficient
+    /// of a linear family).
+    fn at_baseline(&self, w: &WebData, base: &[f64], value: Option<f64>) -> (Vec<f64>, Vec<f64>);
 }
 
 fn contact(web: &[f64]) -> (f64, f64) {
     (web[0] * 1e-6, web[1].exp())
 }
+
+/// The web's case under parabolic contact (α, β) from fit coordinates.
+fn parabolic_case(w: &WebData, web: &[f64]) -> Option<Case> {
+    let (alpha, beta) = contact(web);
+    let mut c = w.case.clone();
+    c.contact = Parabolic::try_new(alpha, beta).ok()?.into();
+    Some(c)
+}
+
+const SWITCH: Probe = Probe {
+    shape: Shape::Switch,
+    values: Vec::new(),
+    strength: "fraction of the modelled effect",
+    strength_unit: "1",
+};
 
 /// The paper's model.
 pub struct Baseline {
@@ -255,26 +280,25 @@ pub struct Baseline {
 }
 
 impl Candidate for Baseline {
-    fn id(&self) -> &'static str {
-        "baseline"
-    }
-    fn physics(&self) -> Physics {
-        Physics::Standard
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::Baseline
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
-        let (a, b) = contact(web);
-        let mu0 = eng.web.mu0;
-        Some(eng.ratios(a, b)?.iter().map(|r| mu0 * r).collect())
+        let c = parabolic_case(eng.web, web)?;
+        eng.tester(web, &|_| Some(c.clone()))
     }
-    fn design_note(&self, _: &[WebData]) -> Option<String> {
-        None
+    fn probe(&self) -> Probe {
+        SWITCH
+    }
+    fn at_baseline(&self, _: &WebData, base: &[f64], _: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        (base.to_vec(), Vec::new())
     }
 }
 
-/// `friction-load`: μ0 depends on the normal load, μ = μ0 (Ta/Tref)^(n−1), n shared.
+/// `friction-load`: μ0 depends on the normal load, μ = μ0 (T/Tref)^(n−1), n shared.
 pub struct FrictionLoad {
     pub alpha_um: [f64; 2],
     pub beta_pa: [f64; 2],
@@ -282,12 +306,14 @@ pub struct FrictionLoad {
     pub exponent: [f64; 2],
 }
 
+/// Ladder of the friction-load exponent: denser near the baseline's n = 1.
+const EXPONENT_LADDER: [f64; 12] = [
+    0.2, 0.4, 0.6, 0.75, 0.85, 0.93, 1.07, 1.15, 1.3, 1.5, 1.75, 2.0,
+];
+
 impl Candidate for FrictionLoad {
-    fn id(&self) -> &'static str {
-        "friction-load"
-    }
-    fn physics(&self) -> Physics {
-        Physics::Standard
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::Cause(Extension::FrictionLoad)
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
@@ -307,50 +333,28 @@ impl Candidate for FrictionLoad {
         vec![1.0]
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], shared: &[f64]) -> Option<Vec<f64>> {
-        let (a, b) = contact(web);
         let w = eng.web;
         let tref = w.mu0_reference_tension?;
-        let n = shared[0];
-        let r = eng.ratios(a, b)?;
-        Some(
-            r.iter()
-                .zip(&w.points)
-                .map(|(r, p)| w.mu0 * (p.mid_wrap_tension / tref).powf(n - 1.0) * r)
+        let mut c = parabolic_case(w, web)?;
+        c.extensions.friction_load = Some(FrictionLaw::try_new(shared[0], tref).ok()?);
+        let key = [web[0], web[1], shared[0]];
+        eng.tester(&key, &|_| Some(c.clone()))
+    }
+    fn probe(&self) -> Probe {
+        Probe {
+            shape: Shape::Shared { through_zero: true },
+            values: EXPONENT_LADDER
+                .iter()
+                .copied()
+                .filter(|n| (self.exponent[0]..=self.exponent[1]).contains(n))
                 .collect(),
-        )
+            strength: "|n - 1|",
+            strength_unit: "1",
+        }
     }
-    fn design_note(&self, data: &[WebData]) -> Option<String> {
-        let mut set_points: Vec<f64> = data
-            .iter()
-            .flat_map(|w| w.points.iter().map(|p| p.exit_tension))
-            .collect();
-        set_points.sort_by(|a, b| a.total_cmp(b));
-        set_points.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * b.abs().max(1.0));
-        (set_points.len() < 2).then(|| {
-            "one exit-tension set point: friction-load cannot be told from a free mu0 \
-             (Ta varies only through mu_d)"
-                .to_string()
-        })
+    fn at_baseline(&self, _: &WebData, base: &[f64], value: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        (base.to_vec(), vec![value.unwrap_or(1.0)])
     }
-}
-
-/// The web's case under parabolic contact (α, β) from fit coordinates.
-fn parabolic_case(w: &WebData, web: &[f64]) -> Option<Case> {
-    let (alpha, beta) = contact(web);
-    let mut c = w.problem.case.clone();
-    c.contact = Parabolic::try_new(alpha, beta).ok()?.into();
-    Some(c)
-}
-
-/// Span (max − min) of a per-point covariate over the dataset; None when no point has it.
-fn span(data: &[WebData], f: impl Fn(&Point) -> Option<f64>) -> Option<f64> {
-    let v: Vec<f64> = data
-        .iter()
-        .flat_map(|w| w.points.iter().filter_map(&f))
-        .collect();
-    (!v.is_empty()).then(|| {
-        v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
-    })
 }
 
 /// `air-temperature`: Sutherland viscosity and mean free path per point from the logged
@@ -361,18 +365,14 @@ pub struct AirTemperature {
 }
 
 impl Candidate for AirTemperature {
-    fn id(&self) -> &'static str {
-        "air-temperature"
-    }
-    fn physics(&self) -> Physics {
-        Physics::Tester
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::Cause(Extension::AirTemperature)
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
-        let w = eng.web;
-        let base = parabolic_case(w, web)?;
+        let base = parabolic_case(eng.web, web)?;
         eng.tester(web, &|p| {
             let mut c = base.clone();
             if let Some(t) = p.temperature_c {
@@ -381,42 +381,38 @@ impl Candidate for AirTemperature {
             Some(c)
         })
     }
-    fn design_note(&self, data: &[WebData]) -> Option<String> {
-        let s = span(data, |p| p.temperature_c).unwrap_or(0.0);
-        (s < 5.0).then(|| {
-            format!("ambient temperature spans {s:.1} C: air-temperature only shifts alpha")
-        })
+    fn probe(&self) -> Probe {
+        SWITCH
+    }
+    fn at_baseline(&self, _: &WebData, base: &[f64], _: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        (base.to_vec(), Vec::new())
     }
 }
 
 /// A catalogue entry without a parameter of its own: the parabolic case with one
 /// extension switched on (`entry-tension`, `side-leakage`, `inertia`).
 pub struct Switched {
-    pub id: Extension,
+    pub extension: Extension,
     pub alpha_um: [f64; 2],
     pub beta_pa: [f64; 2],
 }
 
 impl Candidate for Switched {
-    fn id(&self) -> &'static str {
-        self.id.id()
-    }
-    fn physics(&self) -> Physics {
-        Physics::Tester
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::Cause(self.extension)
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         contact_params(self.alpha_um, self.beta_pa)
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
-        let w = eng.web;
-        let mut base = parabolic_case(w, web)?;
-        match self.id {
+        let mut base = parabolic_case(eng.web, web)?;
+        match self.extension {
             Extension::EntryTension => base.extensions.entry_tension = true,
             Extension::SideLeakage => base.extensions.side_leakage = true,
             Extension::Inertia => base.extensions.inertia = true,
             other => unreachable!("not a switched extension: {other}"),
         }
-        let leak = self.id == Extension::SideLeakage;
+        let leak = self.extension == Extension::SideLeakage;
         eng.tester(web, &|p| {
             let mut c = base.clone();
             if leak {
@@ -425,50 +421,11 @@ impl Candidate for Switched {
             Some(c)
         })
     }
-    fn design_note(&self, data: &[WebData]) -> Option<String> {
-        match self.id {
-            Extension::SideLeakage => {
-                // Squeeze-film estimate (model notes): S = 2 T θ h0² / (μa V W²); below
-                // 2 % the width does not change the film measurably.
-                let worst = data
-                    .iter()
-                    .flat_map(|w| {
-                        let theta = w.problem.case.roller.wrap_angle;
-                        let h0 = w.problem.case.contact.engagement_height();
-                        w.points.iter().map(move |p| {
-                            2.0 * p.mid_wrap_tension * theta * h0 * h0
-                                / (Air::STANDARD.viscosity
-                                    * p.speed.max(1e-3)
-                                    * p.web_width_m.powi(2))
-                        })
-                    })
-                    .fold(0.0, f64::max);
-                (worst < 0.02).then(|| {
-                    format!(
-                        "webs wide enough that side leakage is negligible (squeeze number <= {worst:.3}): \
-                         side-leakage cannot be told from the baseline"
-                    )
-                })
-            }
-            Extension::Inertia => {
-                let worst = data
-                    .iter()
-                    .flat_map(|w| {
-                        let m = w.problem.case.web.areal_mass();
-                        w.points
-                            .iter()
-                            .map(move |p| m * p.speed * p.speed / p.exit_tension)
-                    })
-                    .fold(0.0, f64::max);
-                (worst < 0.01).then(|| {
-                    format!(
-                        "rho V^2 reaches {:.2} % of the exit tension: inertia cannot be told from the baseline",
-                        100.0 * worst
-                    )
-                })
-            }
-            _ => None,
-        }
+    fn probe(&self) -> Probe {
+        SWITCH
+    }
+    fn at_baseline(&self, _: &WebData, base: &[f64], _: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        (base.to_vec(), Vec::new())
     }
 }
 
@@ -483,11 +440,8 @@ pub struct Permeability {
 }
 
 impl Candidate for Permeability {
-    fn id(&self) -> &'static str {
-        "permeability"
-    }
-    fn physics(&self) -> Physics {
-        Physics::Tester
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::Cause(Extension::Permeability)
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         let mut v = contact_params(self.alpha_um, self.beta_pa);
@@ -523,13 +477,26 @@ impl Candidate for Permeability {
         v
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
-        let w = eng.web;
-        let mut c = parabolic_case(w, web)?;
+        let mut c = parabolic_case(eng.web, web)?;
         c.extensions.permeability = Some(web[2].exp());
         eng.tester(web, &|_| Some(c.clone()))
     }
-    fn design_note(&self, _: &[WebData]) -> Option<String> {
-        None
+    fn probe(&self) -> Probe {
+        // Half decades over the allowed range.
+        let (lo, hi) = (self.k_m2[0].log10(), self.k_m2[1].log10());
+        let steps = ((hi - lo) * 2.0).round().max(1.0) as usize;
+        Probe {
+            shape: Shape::PerWeb { through_zero: true },
+            values: (0..=steps)
+                .map(|j| 10f64.powf(lo + (hi - lo) * j as f64 / steps as f64))
+                .collect(),
+            strength: "k",
+            strength_unit: "m^2",
+        }
+    }
+    fn at_baseline(&self, _: &WebData, base: &[f64], value: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        let k = value.unwrap_or(self.k_m2[0]);
+        (vec![base[0], base[1], k.ln()], Vec::new())
     }
 }
 
@@ -537,7 +504,8 @@ impl Candidate for Permeability {
 /// σ and K per web (fit coordinates σ in µm and ln K). The fit starts from the measured
 /// composite Sq where both surfaces were measured, else from the Greenwood–Tripp law
 /// that carries the same loads at the same clearances as the baseline's parabolic law at
-/// the wrap load T/R and at 5 % of it.
+/// the wrap load T/R and at 5 % of it. The probe follows σ with K matched so that the
+/// law carries the wrap load at the parabolic law's clearance.
 pub struct ContactGt {
     /// Allowed range of σ (µm).
     pub sigma_um: [f64; 2],
@@ -547,7 +515,6 @@ pub struct ContactGt {
 
 /// Greenwood–Tripp (K, σ) carrying loads `p1`, `p2` (Pa) at clearances `h1`, `h2` (m).
 fn gt_through(p1: f64, h1: f64, p2: f64, h2: f64) -> Option<(f64, f64)> {
-    use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
     let u = |p: f64| (p / GT_F52_COEFFICIENT).powf(1.0 / GT_F52_EXPONENT);
     let (u1, u2) = (u(p1), u(p2));
     // h = σ (4 − c u) with c = K^(−1/B).
@@ -556,12 +523,26 @@ fn gt_through(p1: f64, h1: f64, p2: f64, h2: f64) -> Option<(f64, f64)> {
     (c > 0.0 && sigma > 0.0).then(|| (c.powf(-GT_F52_EXPONENT), sigma))
 }
 
-impl Candidate for ContactGt {
-    fn id(&self) -> &'static str {
-        "contact-gt"
+/// K (Pa) of the Greenwood–Tripp law of roughness σ that carries `load` (Pa) at clearance
+/// `h` (m); the clearance is kept at least σ/4 below the law's cut-off 4σ.
+pub fn gt_scale_through(load: f64, h: f64, sigma: f64) -> f64 {
+    let t = (GT_CUTOFF - h / sigma).max(0.25);
+    load / (GT_F52_COEFFICIENT * t.powf(GT_F52_EXPONENT))
+}
+
+/// Ladder of σ (µm) of the contact-gt probe.
+const SIGMA_LADDER_UM: [f64; 10] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0];
+
+impl ContactGt {
+    /// The web's wrap load T/R (Pa) at its highest exit-tension set point.
+    fn wrap_load(w: &WebData) -> f64 {
+        w.points.iter().map(|p| p.exit_tension).fold(0.0, f64::max) / w.case.roller.radius
     }
-    fn physics(&self) -> Physics {
-        Physics::Tester
+}
+
+impl Candidate for ContactGt {
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::Cause(Extension::ContactGt)
     }
     fn web_params(&self) -> Vec<ParamSpec> {
         vec![
@@ -591,58 +572,101 @@ impl Candidate for ContactGt {
     fn web_start(&self, w: &WebData, baseline: &[f64]) -> Vec<f64> {
         let (alpha, beta) = contact(baseline);
         let law = Parabolic { alpha, beta };
-        let load = w
-            .points
-            .iter()
-            .map(|p| p.mid_wrap_tension)
-            .fold(0.0, f64::max)
-            / w.problem.case.roller.radius;
-        let (p1, p2) = (load, 0.05 * load);
+        let p1 = Self::wrap_load(w);
+        let p2 = 0.05 * p1;
         let through = gt_through(p1, law.clearance_at(p1), p2, law.clearance_at(p2));
         let (k, sigma) = match (w.composite_sq, through) {
-            (Some(sq), _) => {
-                use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
-                // K such that the law carries the wrap load at the parabolic clearance.
-                let h = law.clearance_at(p1);
-                let t = (GT_CUTOFF - h / sq).max(0.5);
-                (p1 / (GT_F52_COEFFICIENT * t.powf(GT_F52_EXPONENT)), sq)
-            }
+            (Some(sq), _) => (gt_scale_through(p1, law.clearance_at(p1), sq), sq),
             (None, Some(ks)) => ks,
-            (None, None) => (1e5, alpha / GT_CUTOFF_START),
+            (None, None) => (1e5, alpha / GT_CUTOFF),
         };
         let sigma_um = (sigma * 1e6).clamp(self.sigma_um[0], self.sigma_um[1]);
         let ln_k = k.ln().clamp(self.scale_pa[0].ln(), self.scale_pa[1].ln());
         vec![sigma_um, ln_k]
     }
     fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
-        let w = eng.web;
-        let mut c = w.problem.case.clone();
+        let mut c = eng.web.case.clone();
         c.contact = GreenwoodTripp::try_new(web[1].exp(), web[0] * 1e-6)
             .ok()?
             .into();
         eng.tester(web, &|_| Some(c.clone()))
     }
-    fn design_note(&self, data: &[WebData]) -> Option<String> {
-        // The tail of the Greenwood–Tripp law shows over a wide speed range.
-        let narrow = data.iter().all(|w| {
-            let v: Vec<f64> = w
-                .points
+    fn probe(&self) -> Probe {
+        Probe {
+            shape: Shape::PerWeb {
+                through_zero: false,
+            },
+            values: SIGMA_LADDER_UM
                 .iter()
-                .map(|p| p.speed)
-                .filter(|v| *v > 0.0)
-                .collect();
-            v.len() < 2
-                || v.iter().cloned().fold(f64::MIN, f64::max)
-                    < 4.0 * v.iter().cloned().fold(f64::MAX, f64::min)
-        });
-        narrow.then(|| {
-            "every web's speeds span less than 4x: the shape of mu_d(V) cannot separate \
-             contact-gt from the parabolic law"
-                .to_string()
-        })
+                .map(|s| s * 1e-6)
+                .filter(|s| (self.sigma_um[0] * 1e-6..=self.sigma_um[1] * 1e-6).contains(s))
+                .collect(),
+            strength: "sigma",
+            strength_unit: "m",
+        }
+    }
+    fn at_baseline(&self, w: &WebData, base: &[f64], value: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        let (alpha, beta) = contact(base);
+        let law = Parabolic { alpha, beta };
+        let sigma = value.unwrap_or(alpha / GT_CUTOFF);
+        let load = Self::wrap_load(w);
+        let k = gt_scale_through(load, law.clearance_at(load), sigma)
+            .clamp(self.scale_pa[0], self.scale_pa[1]);
+        (vec![sigma * 1e6, k.ln()], Vec::new())
     }
 }
 
-/// Without a measured roughness or a usable two-load match, σ starts at α/4 (the
-/// Greenwood–Tripp pressure vanishes at 4σ, the parabolic one at α).
-const GT_CUTOFF_START: f64 = 4.0;
+/// The rival `free-mu0`: μ0 free per web, as a factor s on the low-speed test's μ0.
+pub struct FreeMu0 {
+    pub alpha_um: [f64; 2],
+    pub beta_pa: [f64; 2],
+}
+
+/// Step of the μ0 factor along which the free-mu0 direction is taken.
+const MU0_STEP: f64 = 0.05;
+
+impl Candidate for FreeMu0 {
+    fn hypothesis(&self) -> Hypothesis {
+        Hypothesis::FreeMu0
+    }
+    fn web_params(&self) -> Vec<ParamSpec> {
+        let mut v = contact_params(self.alpha_um, self.beta_pa);
+        v.push(ParamSpec {
+            name: "mu0_factor",
+            unit: "1",
+            lo: 0.25,
+            hi: 4.0,
+            fd_step: 1e-4,
+            x_tol: 1e-5,
+            to_physical: |v| v,
+        });
+        v
+    }
+    fn web_start(&self, _: &WebData, baseline: &[f64]) -> Vec<f64> {
+        vec![baseline[0], baseline[1], 1.0]
+    }
+    fn predict(&self, eng: &mut WebEngine, web: &[f64], _: &[f64]) -> Option<Vec<f64>> {
+        let mut c = parabolic_case(eng.web, web)?;
+        c.mu0 *= web[2];
+        eng.tester(web, &|_| Some(c.clone()))
+    }
+    fn probe(&self) -> Probe {
+        Probe {
+            shape: Shape::Linear,
+            values: Vec::new(),
+            strength: "mu0 factor - 1",
+            strength_unit: "1",
+        }
+    }
+    fn at_baseline(&self, _: &WebData, base: &[f64], _: Option<f64>) -> (Vec<f64>, Vec<f64>) {
+        (vec![base[0], base[1], 1.0 + MU0_STEP], Vec::new())
+    }
+}
+
+/// The linear family's direction per unit coefficient: the probe's step.
+pub fn linear_step(h: Hypothesis) -> f64 {
+    match h {
+        Hypothesis::FreeMu0 => MU0_STEP,
+        _ => 1.0,
+    }
+}

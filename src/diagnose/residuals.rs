@@ -30,7 +30,9 @@ pub struct ResidualRow {
     pub residual: Option<f64>,
     /// Baseline μm with this point held out (leave-one-point-out).
     pub mu_held_out: Option<f64>,
-    pub mid_wrap_tension: f64,
+    /// The baseline's own midwrap tension at the fit (eq. 10 with its μ and the exit
+    /// tension held), N/m.
+    pub model_mid_wrap_tension: Option<f64>,
     pub exit_tension: f64,
     pub temperature_c: Option<f64>,
     pub rh_pct: Option<f64>,
@@ -83,10 +85,10 @@ pub struct Structure {
 /// Significance level of the structure family.
 pub const STRUCTURE_LEVEL: f64 = 0.05;
 
-/// Covariates tried, with the residual-table column they come from.
-pub const COVARIATES: [(&str, &str); 10] = [
+/// Covariates tried, with the residual-table column they come from: logged or design
+/// quantities only (not the midwrap tension, which is the response's own function).
+pub const COVARIATES: [(&str, &str); 9] = [
     ("speed", "ln_speed"),
-    ("mid_wrap_tension", "mid_wrap_tension"),
     ("exit_tension", "exit_tension"),
     ("temperature", "temperature_c"),
     ("relative_humidity", "rh_pct"),
@@ -116,7 +118,9 @@ pub fn rows(
                 mu_baseline: mu_b,
                 residual: mu_b.map(|m| p.mu_d - m),
                 mu_held_out: held_out[w][i],
-                mid_wrap_tension: p.mid_wrap_tension,
+                model_mid_wrap_tension: mu_b.map(|m| {
+                    0.5 * p.exit_tension * (1.0 + (-m * web.case.roller.wrap_angle).exp())
+                }),
                 exit_tension: p.exit_tension,
                 temperature_c: p.temperature_c,
                 rh_pct: p.rh_pct,
@@ -144,7 +148,6 @@ pub fn frame(rows: &[ResidualRow]) -> PolarsResult<LazyFrame> {
         "mu_d" => rows.iter().map(|r| r.mu_d).collect::<Vec<_>>(),
         "se" => rows.iter().map(|r| r.se).collect::<Vec<_>>(),
         "residual" => rows.iter().map(|r| r.residual).collect::<Vec<_>>(),
-        "mid_wrap_tension" => rows.iter().map(|r| r.mid_wrap_tension).collect::<Vec<_>>(),
         "exit_tension" => rows.iter().map(|r| r.exit_tension).collect::<Vec<_>>(),
         "temperature_c" => rows.iter().map(|r| r.temperature_c).collect::<Vec<_>>(),
         "rh_pct" => rows.iter().map(|r| r.rh_pct).collect::<Vec<_>>(),

@@ -6,8 +6,12 @@
 //!   finite-difference column of one web's parameter costs only that web's solves).
 //! - Out of sample: leave-one-test-point-out per web (every parameter refitted on the
 //!   other points, from the full fit). Where a parameter is shared, it is first estimated
-//!   leaving the whole web out (a joint fit over the other webs), then held fixed in that
-//!   web's leave-one-point-out refits: no point ever informs its own prediction.
+//!   leaving the whole web out, then held fixed in that web's leave-one-point-out refits:
+//!   no point ever informs its own prediction. The estimate without a web is the
+//!   Gauss–Newton step from the joint fit with that web's rows removed (the joint fit's
+//!   Jacobian held fixed, as the chord update below): linear algebra on the joint
+//!   Jacobian, no solves, so the leave-one-web-out stage costs the same per web at any
+//!   number of webs.
 //!
 //! The leave-one-point-out refit is by default Gauss–Newton from the web's fit on all its
 //! points with that fit's Jacobian J held fixed ([`CvMethod::OneStep`], a chord
@@ -25,7 +29,7 @@
 
 use nalgebra::DMatrix;
 
-use super::models::{Candidate, ParamSpec, WebEngine};
+use super::models::{Candidate, Hypothesis, ParamSpec, WebEngine};
 use crate::fit::lm::{minimise, LmOptions, LmResult, Termination};
 use crate::units::longest_first_mut;
 
@@ -63,7 +67,7 @@ impl Default for FitLimits {
 /// A candidate fitted to every web, with its held-out predictions.
 #[derive(Debug, Clone)]
 pub struct CandidateFit {
-    pub id: &'static str,
+    pub id: Hypothesis,
     pub web_params: Vec<ParamSpec>,
     pub shared_params: Vec<ParamSpec>,
     /// Per web: fitted parameters (fit coordinates); None where the fit failed.
@@ -75,6 +79,10 @@ pub struct CandidateFit {
     pub web_cov: Vec<Option<DMatrix<f64>>>,
     /// Per web and point: fitted μd.
     pub fitted: Vec<Vec<Option<f64>>>,
+    /// Per web: residuals (model − data)/se at the full fit and their Jacobian in the
+    /// web's own parameters.
+    pub residuals: Vec<Option<Vec<f64>>>,
+    pub jacobians: Vec<Option<DMatrix<f64>>>,
     /// Per web and point: μd predicted with the point held out.
     pub held_out: Vec<Vec<Option<f64>>>,
     /// Per web: the shared parameters estimated without that web.
@@ -217,7 +225,7 @@ pub fn run_candidate(
     let (np, ns) = (ws.len(), ss.len());
     let mut evaluations = 0;
     let mut fit = CandidateFit {
-        id: c.id(),
+        id: c.hypothesis(),
         web_params: ws.clone(),
         shared_params: ss.clone(),
         theta: vec![None; nw],
@@ -228,6 +236,8 @@ pub fn run_candidate(
             .iter()
             .map(|e| vec![None; e.web.points.len()])
             .collect(),
+        residuals: vec![None; nw],
+        jacobians: vec![None; nw],
         held_out: engines
             .iter()
             .map(|e| vec![None; e.web.points.len()])
@@ -253,6 +263,8 @@ pub fn run_candidate(
             if r.termination != Termination::FailedStart {
                 fit.web_cov[w] = r.covariance();
                 fit.theta[w] = Some(r.theta.clone());
+                fit.residuals[w] = Some(r.residuals.clone());
+                fit.jacobians[w] = r.jacobian.clone();
                 full[w] = Some(r);
             }
         }
@@ -273,10 +285,21 @@ pub fn run_candidate(
             let cov = r.covariance();
             fit.shared = r.theta[..ns].to_vec();
             fit.shared_cov = cov.as_ref().map(|m| m.view((0, 0), (ns, ns)).into_owned());
-            for w in 0..nw {
+            let mut row = 0;
+            for (w, eng) in engines.iter().enumerate() {
                 let o = ns + w * np;
+                let n = eng.web.points.len();
                 fit.theta[w] = Some(r.theta[o..o + np].to_vec());
                 fit.web_cov[w] = cov.as_ref().map(|m| m.view((o, o), (np, np)).into_owned());
+                fit.residuals[w] = r.residuals.get(row..row + n).map(<[f64]>::to_vec);
+                fit.jacobians[w] = r
+                    .jacobian
+                    .as_ref()
+                    .map(|j| j.view((row, o), (n, np)).into_owned());
+                row += n;
+            }
+            if nw > 1 {
+                fit.shared_without = shared_without_each_web(&r, engines, ns, np, &ss);
             }
         }
     }
@@ -284,28 +307,6 @@ pub fn run_candidate(
         if let Some(th) = &fit.theta[w] {
             if let Some(mu) = c.predict(eng, th, &fit.shared) {
                 fit.fitted[w] = mu.into_iter().map(Some).collect();
-            }
-        }
-    }
-    // Shared parameters without each web.
-    if ns > 0 && nw > 1 {
-        let starts_now: Vec<Vec<f64>> = (0..nw)
-            .map(|w| fit.theta[w].clone().unwrap_or_else(|| starts[w].clone()))
-            .collect();
-        for out in 0..nw {
-            let include: Vec<bool> = (0..nw).map(|w| w != out).collect();
-            let r = fit_joint(
-                c,
-                engines,
-                &starts_now,
-                &fit.shared,
-                &include,
-                limits.cv_iterations,
-                limits.f_tol,
-            );
-            evaluations += r.evaluations;
-            if r.termination != Termination::FailedStart {
-                fit.shared_without[out] = Some(r.theta[..ns].to_vec());
             }
         }
     }
@@ -345,6 +346,57 @@ pub fn run_candidate(
     }
     fit.evaluations = evaluations;
     fit
+}
+
+/// The shared parameters estimated without each web in turn: from the joint fit θ̂ with
+/// Jacobian J and residuals r over [shared, web 1, web 2, …], the Gauss–Newton step with
+/// web w's rows removed. With each web's own parameters eliminated (their columns J_v
+/// projected out, P_v = J_v J_v⁺), the shared step is s = −[Σ_{v≠w} A_v]⁻¹ Σ_{v≠w} g_v,
+/// A_v = J_s,vᵀ (I − P_v) J_s,v, g_v = J_s,vᵀ (I − P_v) r_v: the per-web terms are formed
+/// once, so all webs cost linear time. Clamped to the shared parameters' box; exact for a
+/// model linear in θ.
+fn shared_without_each_web(
+    r: &LmResult,
+    engines: &[WebEngine],
+    ns: usize,
+    np: usize,
+    specs: &[ParamSpec],
+) -> Vec<Option<Vec<f64>>> {
+    let nw = engines.len();
+    let Some(j) = r.jacobian.as_ref() else {
+        return vec![None; nw];
+    };
+    let mut terms: Vec<(DMatrix<f64>, nalgebra::DVector<f64>)> = Vec::with_capacity(nw);
+    let mut row = 0;
+    for (w, e) in engines.iter().enumerate() {
+        let n = e.web.points.len();
+        let js = j.view((row, 0), (n, ns)).into_owned();
+        let jw = j.view((row, ns + w * np), (n, np)).into_owned();
+        let rw = nalgebra::DVector::from_column_slice(&r.residuals[row..row + n]);
+        let q = super::evidence::orthonormal_columns(&jw);
+        let js_perp = &js - &q * (q.transpose() * &js);
+        let r_perp = &rw - &q * (q.transpose() * &rw);
+        terms.push((js.transpose() * &js_perp, js.transpose() * r_perp));
+        row += n;
+    }
+    let total_a = terms
+        .iter()
+        .fold(DMatrix::zeros(ns, ns), |acc, t| acc + &t.0);
+    let total_g = terms
+        .iter()
+        .fold(nalgebra::DVector::zeros(ns), |acc, t| acc + &t.1);
+    (0..nw)
+        .map(|out| {
+            let a = &total_a - &terms[out].0;
+            let g = &total_g - &terms[out].1;
+            let delta = a.cholesky()?.solve(&g);
+            Some(
+                (0..ns)
+                    .map(|k| (r.theta[k] - delta[k]).clamp(specs[k].lo, specs[k].hi))
+                    .collect(),
+            )
+        })
+        .collect()
 }
 
 /// Chord steps of a held-out fold at most (each one evaluation).

@@ -631,14 +631,17 @@ fn diagnosis_markdown(t: &Table) -> String {
     let mut s = String::from(
         "What the paper's model gets wrong on these data, which catalogued physical cause \
          explains it, and the gain out of sample (the `diagnosis` table; decision rule in its \
-         metadata `diagnosis.decision_rule` and in `src/diagnose/mod.rs`). Held-out RMSE: leave \
+         metadata `diagnosis.decision_rule` and in `src/diagnose/mod.rs`). A cause is named \
+         on the size of the improvement (Δχ² over the noise scale, calibrated by simulation, \
+         Westfall–Young adjusted over the testable candidates); `ambiguous` lists the \
+         candidates this design cannot tell apart. Held-out RMSE: leave \
          one test point out per web, every parameter refitted on the other points (by Gauss–Newton \
          steps from the web's full fit, an LM refit where a step does not lower their χ²; \
          `[diagnose] cv`). How often the rule finds each \
          hidden effect, and how often it names a cause on null data, is measured in \
          [docs/power.md](power.md).\n\n\
-         | scope | cause | parameter | estimate | 95 % CI | baseline CV RMSE | extended CV RMSE | gain % | ΔAICc | covariate |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+         | scope | cause | confounded with | parameter | estimate | 95 % CI | Δχ²/s² | p (adjusted) | baseline CV RMSE | extended CV RMSE | gain % | covariate |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for k in 0..t.rows() {
         let ci = match (
@@ -653,16 +656,18 @@ fn diagnosis_markdown(t: &Table) -> String {
             u => format!("{} [{u}]", text("parameter", k)),
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             text("scope", k),
             text("cause", k),
+            text("confounded_with", k),
             param,
             num("estimate", k, &|x| sig(x)),
             ci,
+            num("statistic", k, &|x| format!("{x:.1}")),
+            num("p_adjusted", k, &|x| sig(x)),
             num("baseline_cv_rmse", k, &|x| format!("{x:.4}")),
             num("extended_cv_rmse", k, &|x| format!("{x:.4}")),
             num("gain_pct", k, &|x| format!("{x:.1}")),
-            num("delta_aicc", k, &|x| format!("{x:.1}")),
             text("covariate", k),
         ));
     }

@@ -124,6 +124,23 @@ pub struct Design {
     pub points: Vec<usize>,
     pub seed: u64,
     pub effect: Effect,
+    /// Standard deviation of the noise added to each point's true μd (the tester's
+    /// [`MU_SIGMA`]; 0 writes the noise-free truth, whose baseline misfit is the
+    /// noncentrality of the most powerful test).
+    pub noise: f64,
+}
+
+impl Design {
+    /// A design with the tester's noise.
+    pub fn new(webs: usize, points: Vec<usize>, seed: u64, effect: Effect) -> Self {
+        Self {
+            webs,
+            points,
+            seed,
+            effect,
+            noise: MU_SIGMA,
+        }
+    }
 }
 
 /// One web's true parameters.
@@ -426,7 +443,9 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             };
             sum_sq += (truth - plain).powi(2);
             count += 1;
-            let mu = (truth + MU_SIGMA * prng.normal()).max(0.0);
+            // The draw is taken whatever the noise, so a noise-free design has the same
+            // ramps and covariates as the noisy one of its seed.
+            let mu = (truth + d.noise * prng.normal()).max(0.0);
             let ramps: Vec<Option<f64>> = [-0.002, 0.0, 0.002]
                 .iter()
                 .map(|x| Some((mu + x).max(0.0)))

@@ -76,17 +76,22 @@ fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
     rows
 }
 
-const COLUMNS: [&str; 12] = [
+const COLUMNS: [&str; 17] = [
     "scope",
     "cause",
+    "confounded_with",
     "parameter",
+    "parameter_unit",
     "estimate",
     "ci95_low",
     "ci95_high",
+    "determined",
+    "parameters",
+    "statistic",
+    "p_adjusted",
     "baseline_cv_rmse",
     "extended_cv_rmse",
     "gain_pct",
-    "delta_aicc",
     "covariate",
     "evidence",
 ];
@@ -99,8 +104,8 @@ fn null_dataset_gives_none() {
     let s = synth(&data, 11, "none", 0.0, 3, 8);
     assert!(s["effect_rms_over_sigma"].as_f64().unwrap() < 1e-6);
     let rows = diagnose_with(&data, &["--out", out.to_str().unwrap()]);
-    // The tables: the diagnosis columns in order (with the estimate's unit beside it),
-    // a unit on every field, one residual row per test point.
+    // The tables: the diagnosis columns in order, a unit on every field, one residual row
+    // per test point; the JSON rows carry the same keys.
     let r = parquet_reader(&out.join("diagnosis.parquet"));
     let names: Vec<String> = r
         .schema()
@@ -108,13 +113,7 @@ fn null_dataset_gives_none() {
         .iter()
         .map(|f| f.name().clone())
         .collect();
-    let expected: Vec<&str> = COLUMNS[..3]
-        .iter()
-        .chain(&["parameter_unit"])
-        .chain(&COLUMNS[3..])
-        .copied()
-        .collect();
-    assert_eq!(names, expected);
+    assert_eq!(names, COLUMNS);
     for t in ["diagnosis", "diagnosis_candidates", "residuals"] {
         let r = parquet_reader(&out.join(format!("{t}.parquet")));
         for f in r.schema().fields() {
@@ -148,7 +147,8 @@ fn friction_load_is_named_with_its_exponent() {
     );
     assert!(lo < n && n < hi);
     assert!(rows[0]["gain_pct"].as_f64().unwrap() > 0.0);
-    assert!(rows[0]["delta_aicc"].as_f64().unwrap() < -2.0);
+    assert!(rows[0]["p_adjusted"].as_f64().unwrap() < 0.05);
+    assert_eq!(rows[0]["confounded_with"], serde_json::json!([]));
 }
 
 #[test]
@@ -174,7 +174,8 @@ fn assert_named(rows: &[Value], cause: &str) {
     assert_eq!(rows[0]["scope"], "dataset");
     assert_eq!(rows[0]["cause"], cause, "{}", rows[0]["evidence"]);
     assert!(rows[0]["gain_pct"].as_f64().unwrap() > 0.0);
-    assert!(rows[0]["delta_aicc"].as_f64().unwrap() < -2.0);
+    assert!(rows[0]["p_adjusted"].as_f64().unwrap() < 0.05);
+    assert_eq!(rows[0]["confounded_with"], serde_json::json!([]));
 }
 
 #[test]

@@ -1,0 +1,742 @@
+//! The decision at each scope (the rule of the module doc of [`super`]) and the rows of the
+//! `diagnosis` and `diagnosis_candidates` tables, with the evidence in words.
+
+use super::evidence::{self, Evidence, ScopeEvidence, Shape};
+use super::models::Hypothesis;
+use super::residuals::Structure;
+use super::select::CandidateFit;
+use super::{scopes, Fits, Fitted};
+use crate::stats::hypothesis::{chi_square_test, holm};
+
+/// A fitted parameter with its profile interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamValue {
+    pub name: String,
+    pub unit: String,
+    pub value: f64,
+    /// 95 % profile interval within the allowed range; None where it does not close
+    /// before the range ends (open on that side).
+    pub ci95_low: Option<f64>,
+    pub ci95_high: Option<f64>,
+    /// Off a bound of the allowed range and the interval closed on both sides.
+    pub determined: bool,
+}
+
+/// One row of the `diagnosis` table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiagnosisRow {
+    /// `dataset` or a web id.
+    pub scope: String,
+    /// A catalogue identifier, `ambiguous`, `none` or `unexplained`.
+    pub cause: String,
+    /// `ambiguous`: the explanations the design cannot tell apart (the best first).
+    pub confounded_with: Vec<String>,
+    /// The named cause's own parameters at this scope.
+    pub parameters: Vec<ParamValue>,
+    /// Δχ²/s² of the named (or best) candidate and its adjusted p-value.
+    pub statistic: Option<f64>,
+    pub p_adjusted: Option<f64>,
+    /// Held-out RMSE of μd, baseline and the named cause (the best candidate otherwise).
+    pub baseline_cv_rmse: Option<f64>,
+    pub extended_cv_rmse: Option<f64>,
+    pub gain_pct: Option<f64>,
+    pub covariate: Option<String>,
+    pub evidence: String,
+}
+
+/// Every candidate at every scope.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CandidateRow {
+    pub scope: String,
+    pub candidate: &'static str,
+    /// `cause` (a catalogue entry the rule may name) or `rival` (`free-mu0`).
+    pub role: &'static str,
+    pub testable: bool,
+    /// Largest noncentrality over the allowed range at this scope (None: a rival, whose
+    /// free coefficient has no bound).
+    pub lambda_max: Option<f64>,
+    pub statistic: f64,
+    pub statistic_max: Option<f64>,
+    pub p_value: Option<f64>,
+    pub p_adjusted: Option<f64>,
+    pub held_out_points: usize,
+    pub baseline_cv_rmse: Option<f64>,
+    pub cv_rmse: Option<f64>,
+    pub gain_pct: Option<f64>,
+    pub delta_aicc: Option<f64>,
+    /// Goodness of fit of the extended model at the scope: P(χ² ≥ observed) on its
+    /// residual degrees of freedom (None: not fitted).
+    pub fit_p: Option<f64>,
+    pub named: bool,
+    /// p of the scope's named cause beating this candidate by chance alone (the
+    /// separation test; None: no named cause, or this is it).
+    pub separation_p: Option<f64>,
+    pub confounded_with: Vec<String>,
+    pub parameters: Vec<ParamValue>,
+    /// Smallest strength the design detects with 90 % power, in `detectable_unit` of
+    /// `detectable_strength_of`; None where no strength in the allowed range reaches it.
+    pub detectable_strength: Option<f64>,
+    pub detectable_strength_of: &'static str,
+    pub detectable_unit: &'static str,
+}
+
+/// Held-out comparison of a candidate with the baseline at a scope.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Gain {
+    points: usize,
+    baseline: f64,
+    candidate: f64,
+    pct: f64,
+    delta_aicc: Option<f64>,
+}
+
+fn rmse(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (s / n.max(1) as f64).sqrt()
+}
+
+fn aicc(sse: f64, n: usize, k: usize) -> Option<f64> {
+    let (nf, kf) = (n as f64, k as f64);
+    (n > k + 1 && sse > 0.0)
+        .then(|| nf * (sse / nf).ln() + 2.0 * kf + 2.0 * kf * (kf + 1.0) / (nf - kf - 1.0))
+}
+
+/// Held-out RMSE of the baseline and of `c` over the scope's points both predicted, and
+/// ΔAICc of their in-sample fits.
+fn gain(base: &CandidateFit, c: &CandidateFit, fits: &Fits, webs: &[usize]) -> Option<Gain> {
+    let mut pts: Vec<[f64; 5]> = Vec::new();
+    for &w in webs {
+        for (i, p) in fits.data[w].points.iter().enumerate() {
+            if let (Some(hb), Some(hc), Some(fb), Some(fc)) = (
+                base.held_out[w][i],
+                c.held_out[w][i],
+                base.fitted[w][i],
+                c.fitted[w][i],
+            ) {
+                pts.push([p.mu_d - hb, p.mu_d - hc, p.mu_d - fb, p.mu_d - fc, p.se]);
+            }
+        }
+    }
+    if pts.is_empty() {
+        return None;
+    }
+    let b = rmse(pts.iter().map(|p| p[0]));
+    let k = rmse(pts.iter().map(|p| p[1]));
+    let sse_b: f64 = pts.iter().map(|p| (p[2] / p[4]).powi(2)).sum();
+    let sse_c: f64 = pts.iter().map(|p| (p[3] / p[4]).powi(2)).sum();
+    let kb = webs.len() * base.web_params.len() + 1;
+    let kc = webs.len() * c.web_params.len() + c.shared_params.len() + 1;
+    Some(Gain {
+        points: pts.len(),
+        baseline: b,
+        candidate: k,
+        pct: 100.0 * (1.0 - k / b),
+        delta_aicc: match (aicc(sse_c, pts.len(), kc), aicc(sse_b, pts.len(), kb)) {
+            (Some(a), Some(b)) => Some(a - b),
+            _ => None,
+        },
+    })
+}
+
+/// Held-out RMSE of the baseline alone at a scope.
+fn baseline_cv(fits: &Fits, webs: &[usize]) -> Option<f64> {
+    let e: Vec<f64> = webs
+        .iter()
+        .flat_map(|&w| {
+            fits.data[w]
+                .points
+                .iter()
+                .enumerate()
+                .filter_map(move |(i, p)| fits.base.held_out[w][i].map(|h| p.mu_d - h))
+        })
+        .collect();
+    (!e.is_empty()).then(|| rmse(e.into_iter()))
+}
+
+/// The candidate's own parameters at a scope: the full fit's estimates with Wald 95 %
+/// intervals from the fit's covariance scaled by s² (in fit coordinates, so ln K and ln k
+/// get intervals symmetric in the log), an end beyond the allowed range left open.
+fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamValue> {
+    let Some(fit) = &c.fit else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut push = |spec: &super::models::ParamSpec, v: f64, var: Option<f64>| {
+        let half = var
+            .filter(|x| x.is_finite() && *x >= 0.0)
+            .map(|x| 1.959_963_984_540_054 * ev.scale * x.sqrt());
+        let lo = half.map(|h| v - h).filter(|l| *l >= spec.lo);
+        let hi = half.map(|h| v + h).filter(|h| *h <= spec.hi);
+        out.push(ParamValue {
+            name: spec.name.to_string(),
+            unit: spec.unit.to_string(),
+            value: (spec.to_physical)(v),
+            ci95_low: lo.map(spec.to_physical),
+            ci95_high: hi.map(spec.to_physical),
+            determined: !spec.at_bound(v) && lo.is_some() && hi.is_some(),
+        });
+    };
+    for (j, spec) in fit.shared_params.iter().enumerate() {
+        let var = fit.shared_cov.as_ref().map(|m| m[(j, j)]);
+        push(spec, fit.shared[j], var);
+    }
+    if let [w] = webs {
+        if let Some(th) = &fit.theta[*w] {
+            for (j, spec) in fit.web_params.iter().enumerate().skip(fit.reported_from) {
+                let var = fit.web_cov[*w].as_ref().map(|m| m[(j, j)]);
+                push(spec, th[j], var);
+            }
+        }
+    }
+    out
+}
+
+/// The smallest strength the design detects with 90 % power at the first step of the
+/// family-wise test, along the candidate's probe (None: not reached in the range).
+fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Option<f64> {
+    let target = evidence::lambda_for_power(0.9, ev.first_step_z);
+    let f = &c.family;
+    match f.shape {
+        Shape::Linear => None,
+        Shape::Switch => {
+            let l = f.lambda(webs, 0);
+            (l > 0.0).then(|| (target / l).sqrt())
+        }
+        Shape::Shared { .. } => {
+            // |n − 1| on each side of the baseline's n = 1, λ growing from 0 there.
+            let side = |above: bool| {
+                let mut pts: Vec<(f64, f64)> = c
+                    .probe
+                    .values
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| (**v > 1.0) == above)
+                    .map(|(j, v)| ((v - 1.0).abs(), f.lambda(webs, j)))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                first_crossing(
+                    &[(0.0, 0.0)].into_iter().chain(pts).collect::<Vec<_>>(),
+                    target,
+                    false,
+                )
+            };
+            match (side(false), side(true)) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            }
+        }
+        Shape::PerWeb { .. } => {
+            let pts: Vec<(f64, f64)> = c
+                .probe
+                .values
+                .iter()
+                .enumerate()
+                .map(|(j, v)| (*v, f.lambda(webs, j)))
+                .collect();
+            first_crossing(&pts, target, true)
+        }
+    }
+}
+
+/// The first strength (in order) at which λ reaches `target`, interpolated linearly in
+/// √λ between ladder points (in ln strength where `log`).
+fn first_crossing(pts: &[(f64, f64)], target: f64, log: bool) -> Option<f64> {
+    let k = pts.iter().position(|p| p.1 >= target)?;
+    if k == 0 {
+        return Some(pts[0].0);
+    }
+    let (a, b) = (pts[k - 1], pts[k]);
+    let (ra, rb, rt) = (a.1.sqrt(), b.1.sqrt(), target.sqrt());
+    let f = if rb > ra { (rt - ra) / (rb - ra) } else { 1.0 };
+    Some(if log {
+        (a.0.ln() + f * (b.0.ln() - a.0.ln())).exp()
+    } else {
+        a.0 + f * (b.0 - a.0)
+    })
+}
+
+/// A number for the evidence text: 4 significant digits, e-notation outside [10⁻³, 10⁵).
+pub fn fmt_v(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+fn fmt_p(p: f64) -> String {
+    if p < 1e-3 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.3}")
+    }
+}
+
+fn fmt_param(p: &ParamValue) -> String {
+    let ci = |x: Option<f64>, open: &str| x.map_or(open.to_string(), fmt_v);
+    let note = if p.determined {
+        ""
+    } else {
+        " (not determined: on a bound of its allowed range or its interval open)"
+    };
+    format!(
+        "{} = {} [{}, {}]{note}",
+        p.name,
+        fmt_v(p.value),
+        ci(p.ci95_low, "open"),
+        ci(p.ci95_high, "open")
+    )
+}
+
+/// One scope's decision.
+struct Decision {
+    winner: Option<usize>,
+    confounded: Vec<usize>,
+    separations: Vec<Option<evidence::Separation>>,
+    inherited: bool,
+}
+
+/// Steps 3–4 of the rule at one scope: the named candidates, the winner, and the rivals
+/// it cannot be told from.
+fn decide_scope(
+    fits: &Fits,
+    ev: &ScopeEvidence,
+    gains: &[Option<Gain>],
+    fit_p: &[Option<f64>],
+    webs: &[usize],
+    level: f64,
+    seed: u64,
+) -> Decision {
+    let named: Vec<usize> = (0..fits.candidates.len())
+        .filter(|&c| is_named(&ev.candidates[c], gains[c], fit_p[c], level))
+        .collect();
+    let penalised = |c: usize| {
+        ev.candidates[c].statistic - 2.0 * fits.candidates[c].family.extra_parameters(webs) as f64
+    };
+    let winner = named
+        .iter()
+        .copied()
+        .max_by(|&a, &b| penalised(a).total_cmp(&penalised(b)));
+    let mut separations = vec![None; fits.candidates.len()];
+    let mut confounded = Vec::new();
+    if let Some(w) = winner {
+        for (k, c) in fits.candidates.iter().enumerate() {
+            let rival = c.hypothesis == Hypothesis::FreeMu0 || ev.candidates[k].testable;
+            if k == w || !rival || !c.family.evaluated(webs) {
+                continue;
+            }
+            let s = evidence::separation(
+                &fits.frames,
+                &fits.candidates[w].family,
+                &c.family,
+                webs,
+                ev.scale,
+                seed + k as u64,
+            );
+            if s.p_value >= level {
+                confounded.push(k);
+            }
+            separations[k] = Some(s);
+        }
+        confounded.sort_by(|&a, &b| penalised(b).total_cmp(&penalised(a)));
+    }
+    Decision {
+        winner,
+        confounded,
+        separations,
+        inherited: false,
+    }
+}
+
+/// Rule 3: significant after the family-wise correction, lower held-out RMSE, and the
+/// extended model fits the scope within the stated noise (its χ² not beyond level; a
+/// cause that removes part of a misfit and leaves the rest is not the cause).
+fn is_named(e: &Evidence, g: Option<Gain>, fit_p: Option<f64>, level: f64) -> bool {
+    e.testable
+        && e.p_adjusted.is_some_and(|p| p < level)
+        && g.is_some_and(|g| g.pct > 0.0)
+        && fit_p.is_some_and(|p| p >= level)
+}
+
+/// [`CandidateRow::fit_p`] of every candidate at a scope.
+fn fit_ps(fits: &Fits, webs: &[usize]) -> Vec<Option<f64>> {
+    fits.candidates
+        .iter()
+        .map(|c| {
+            let f = c.fit.as_ref()?;
+            let (chi2, _) = super::fit_chi2(f, &c.family, webs)?;
+            let n: usize = webs.iter().map(|&w| fits.data[w].points.len()).sum();
+            let k = webs.len() * f.web_params.len() + f.shared_params.len();
+            let dof = n.checked_sub(k).filter(|d| *d >= 1)?;
+            let z = [chi2.sqrt()];
+            chi_square_test(&z, dof as f64).map(|t| t.p_value)
+        })
+        .collect()
+}
+
+/// Every scope's decision and rows.
+pub fn decide(
+    fits: &Fits,
+    evidence: &[ScopeEvidence],
+    structure: &Structure,
+    level: f64,
+) -> (Vec<DiagnosisRow>, Vec<CandidateRow>) {
+    let mut diag = Vec::new();
+    let mut cands = Vec::new();
+    let mut dataset_cause: Option<usize> = None;
+    for (k, ((scope, webs), ev)) in scopes(&fits.data).into_iter().zip(evidence).enumerate() {
+        let gains: Vec<Option<Gain>> = fits
+            .candidates
+            .iter()
+            .map(|c| {
+                c.fit
+                    .as_ref()
+                    .and_then(|f| gain(&fits.base, f, fits, &webs))
+            })
+            .collect();
+        let fit_p = fit_ps(fits, &webs);
+        let mut d = decide_scope(
+            fits,
+            ev,
+            &gains,
+            &fit_p,
+            &webs,
+            level,
+            0xa1b2_0000 + 64 * k as u64,
+        );
+        if k == 0 {
+            dataset_cause = d.winner.filter(|_| d.confounded.is_empty());
+        } else if let Some(c) = dataset_cause {
+            // A web inherits the dataset's cause where it gains there too and the web's
+            // own evidence names nothing else: nothing named, or the dataset's cause among
+            // the explanations this web alone cannot tell apart (the dataset did).
+            let among = d.winner == Some(c) || d.confounded.contains(&c);
+            let open = d.winner.is_none() || (!d.confounded.is_empty() && among);
+            if open && gains[c].is_some_and(|g| g.pct > 0.0) && ev.candidates[c].statistic > 0.0 {
+                if d.winner != Some(c) {
+                    d.separations = vec![None; d.separations.len()];
+                }
+                d.winner = Some(c);
+                d.confounded.clear();
+                d.inherited = true;
+            }
+        }
+        let params: Vec<Vec<ParamValue>> = fits
+            .candidates
+            .iter()
+            .map(|c| own_parameters(c, &webs, ev))
+            .collect();
+        diag.push(diagnosis_row(
+            fits, &scope, &webs, ev, &d, &gains, &params, structure, level,
+        ));
+        for (c, f) in fits.candidates.iter().enumerate() {
+            let e = &ev.candidates[c];
+            cands.push(CandidateRow {
+                scope: scope.clone(),
+                candidate: f.hypothesis.id(),
+                role: if f.hypothesis == Hypothesis::FreeMu0 {
+                    "rival"
+                } else {
+                    "cause"
+                },
+                testable: e.testable,
+                lambda_max: e.lambda_max.is_finite().then_some(e.lambda_max),
+                statistic: e.statistic,
+                statistic_max: e.statistic_max,
+                p_value: e.p_value,
+                p_adjusted: e.p_adjusted,
+                held_out_points: gains[c].map_or(0, |g| g.points),
+                baseline_cv_rmse: gains[c].map(|g| g.baseline),
+                cv_rmse: gains[c].map(|g| g.candidate),
+                gain_pct: gains[c].map(|g| g.pct),
+                delta_aicc: gains[c].and_then(|g| g.delta_aicc),
+                fit_p: fit_p[c],
+                named: is_named(e, gains[c], fit_p[c], level),
+                separation_p: d.separations[c].map(|s| s.p_value),
+                confounded_with: if d.winner == Some(c) {
+                    d.confounded
+                        .iter()
+                        .map(|&r| fits.candidates[r].hypothesis.id().to_string())
+                        .collect()
+                } else {
+                    Vec::new()
+                },
+                parameters: params[c].clone(),
+                detectable_strength: detectable(f, &webs, ev),
+                detectable_strength_of: f.probe.strength,
+                detectable_unit: f.probe.strength_unit,
+            });
+        }
+    }
+    (diag, cands)
+}
+
+/// The testable candidates' detectability and the untestable ones, in words.
+fn detectability_text(fits: &Fits, webs: &[usize], ev: &ScopeEvidence) -> String {
+    let mut found = Vec::new();
+    let mut blind = Vec::new();
+    for (c, f) in fits.candidates.iter().enumerate() {
+        if f.hypothesis == Hypothesis::FreeMu0 {
+            continue;
+        }
+        let e = &ev.candidates[c];
+        if !e.testable {
+            blind.push(format!("{} (λ ≤ {:.2})", f.hypothesis.id(), e.lambda_max));
+            continue;
+        }
+        match detectable(f, webs, ev) {
+            Some(s) if f.family.shape == Shape::Switch => found.push(format!(
+                "{} at {:.2}× its modelled effect",
+                f.hypothesis.id(),
+                s
+            )),
+            Some(s) => found.push(format!(
+                "{} at {} ≥ {} {}",
+                f.hypothesis.id(),
+                f.probe.strength,
+                fmt_v(s),
+                f.probe.strength_unit
+            )),
+            None => found.push(format!(
+                "{}: not within its allowed range",
+                f.hypothesis.id()
+            )),
+        }
+    }
+    let mut t = String::new();
+    if !found.is_empty() {
+        t.push_str(&format!(
+            "this design detects (90 % power) {}",
+            found.join(", ")
+        ));
+    }
+    if !blind.is_empty() {
+        if !t.is_empty() {
+            t.push_str("; ");
+        }
+        t.push_str(&format!(
+            "it cannot see {} (power < ½ at the strongest allowed value)",
+            blind.join(", ")
+        ));
+    }
+    t
+}
+
+/// The named cause's test, gain and parameters in words.
+fn cause_text(
+    fits: &Fits,
+    c: usize,
+    ev: &ScopeEvidence,
+    g: Option<Gain>,
+    params: &[ParamValue],
+) -> String {
+    let e = &ev.candidates[c];
+    let m = ev.candidates.iter().filter(|x| x.testable).count();
+    let mut t = format!(
+        "{}: Δχ²/s² = {:.1} (s = {:.2}), Westfall–Young p = {} over {m} testable candidates",
+        fits.candidates[c].hypothesis.id(),
+        e.statistic,
+        ev.scale,
+        e.p_adjusted.map_or("n/a".into(), fmt_p),
+    );
+    if let Some(g) = g {
+        t.push_str(&format!(
+            "; held-out RMSE {:.4} -> {:.4} ({:+.0} %) over {} points",
+            g.baseline, g.candidate, -g.pct, g.points
+        ));
+    }
+    for p in params {
+        t.push_str(&format!("; {}", fmt_param(p)));
+    }
+    t
+}
+
+#[allow(clippy::too_many_arguments)]
+fn diagnosis_row(
+    fits: &Fits,
+    scope: &str,
+    webs: &[usize],
+    ev: &ScopeEvidence,
+    d: &Decision,
+    gains: &[Option<Gain>],
+    params: &[Vec<ParamValue>],
+    structure: &Structure,
+    level: f64,
+) -> DiagnosisRow {
+    let id = |c: usize| fits.candidates[c].hypothesis.id().to_string();
+    if let Some(w) = d.winner {
+        let g = gains[w];
+        let mut evidence = cause_text(fits, w, ev, g, &params[w]);
+        let separated: Vec<String> = d
+            .separations
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| s.filter(|s| s.p_value < level).map(|s| (k, s)))
+            .map(|(k, s)| format!("{} (p = {})", id(k), fmt_p(s.p_value)))
+            .collect();
+        if !separated.is_empty() {
+            evidence.push_str(&format!("; told apart from {}", separated.join(", ")));
+        }
+        if d.inherited {
+            evidence =
+                format!("named at dataset scope (at this web alone not significant, or not told apart from its rivals); {evidence}");
+        }
+        let (cause, confounded_with, parameters) = if d.confounded.is_empty() {
+            (id(w), Vec::new(), params[w].clone())
+        } else {
+            let rivals: Vec<String> = d
+                .confounded
+                .iter()
+                .map(|&k| {
+                    let s = d.separations[k].expect("a confounded rival was tested");
+                    format!(
+                        "{} (separation p = {}, cosine of the effects {:.2})",
+                        id(k),
+                        fmt_p(s.p_value),
+                        s.cosine
+                    )
+                })
+                .collect();
+            evidence = format!(
+                "ambiguous: {} and {} explain the data equally well on this design; {evidence}; \
+                 `webtraction design` proposes test points that separate them",
+                id(w),
+                rivals.join(", ")
+            );
+            let mut all = vec![id(w)];
+            all.extend(d.confounded.iter().map(|&k| id(k)));
+            ("ambiguous".to_string(), all, Vec::new())
+        };
+        return DiagnosisRow {
+            scope: scope.to_string(),
+            cause,
+            confounded_with,
+            parameters,
+            statistic: Some(ev.candidates[w].statistic),
+            p_adjusted: ev.candidates[w].p_adjusted,
+            baseline_cv_rmse: g.map(|g| g.baseline),
+            extended_cv_rmse: g.map(|g| g.candidate),
+            gain_pct: g.map(|g| g.pct),
+            covariate: None,
+            evidence,
+        };
+    }
+    // Nothing named: residual structure beyond the noise, and what could have been seen.
+    let best = (0..fits.candidates.len())
+        .filter(|&c| ev.candidates[c].testable)
+        .min_by(|&a, &b| {
+            ev.candidates[a]
+                .p_adjusted
+                .unwrap_or(1.0)
+                .total_cmp(&ev.candidates[b].p_adjusted.unwrap_or(1.0))
+        });
+    let (real, covariate, struct_txt) = structure_at(structure, scope, webs, level);
+    let best_txt = best.map_or_else(
+        || "no candidate is testable on this design".to_string(),
+        |b| {
+            let left = fit_ps(fits, webs)[b]
+                .filter(|p| *p < level)
+                .map_or(String::new(), |p| {
+                    format!(
+                        "; it leaves a misfit beyond the stated noise (fit p = {})",
+                        fmt_p(p)
+                    )
+                });
+            format!(
+                "best candidate {}{left}",
+                cause_text(fits, b, ev, gains[b], &[])
+            )
+        },
+    );
+    let detect = detectability_text(fits, webs, ev);
+    let evidence = if real {
+        format!("{struct_txt}; no catalogue entry explains it ({best_txt}); {detect}")
+    } else {
+        format!("residuals consistent with the tester's noise ({struct_txt}); no candidate beats the baseline ({best_txt}); nothing is there above what {detect}")
+    };
+    DiagnosisRow {
+        scope: scope.to_string(),
+        cause: if real { "unexplained" } else { "none" }.to_string(),
+        confounded_with: Vec::new(),
+        parameters: Vec::new(),
+        statistic: best.map(|b| ev.candidates[b].statistic),
+        p_adjusted: best.and_then(|b| ev.candidates[b].p_adjusted),
+        baseline_cv_rmse: baseline_cv(fits, webs),
+        extended_cv_rmse: best.and_then(|b| gains[b].map(|g| g.candidate)),
+        gain_pct: best.and_then(|b| gains[b].map(|g| g.pct)),
+        covariate: if real { covariate } else { None },
+        evidence,
+    }
+}
+
+/// Whether the baseline's residual structure at a scope is real, the covariate it
+/// follows, and the tests in words.
+fn structure_at(
+    structure: &Structure,
+    scope: &str,
+    webs: &[usize],
+    level: f64,
+) -> (bool, Option<String>, String) {
+    let web = (webs.len() == 1)
+        .then(|| structure.per_web.iter().find(|w| w.web_id == scope))
+        .flatten();
+    match web {
+        None => {
+            let chi = structure.chi2.map_or_else(String::new, |c| {
+                format!(
+                    "chi2 = {:.1} on {:.0} dof (p_holm = {})",
+                    c.statistic,
+                    structure.chi2_dof,
+                    fmt_p(structure.chi2_p_holm.unwrap_or(1.0))
+                )
+            });
+            let cov = structure.covariate.map(str::to_string);
+            let txt = match &cov {
+                Some(c) => structure
+                    .covariates
+                    .iter()
+                    .find(|t| t.covariate == c)
+                    .map(|t| {
+                        format!(
+                            "residuals follow {c} (r = {:+.2}, p_holm = {}); {chi}",
+                            t.r,
+                            fmt_p(t.p_holm)
+                        )
+                    })
+                    .unwrap_or_else(|| {
+                        format!(
+                            "residual signs cluster along {c} (runs p_holm = {}); {chi}",
+                            fmt_p(structure.runs_p_holm.unwrap_or(1.0))
+                        )
+                    }),
+                None if structure.real => {
+                    format!("scatter beyond the tester's noise along no logged covariate; {chi}")
+                }
+                None => chi,
+            };
+            (structure.real, cov, txt)
+        }
+        Some(w) => {
+            // A web's own structure: χ² and runs of its residuals (Holm over two).
+            let chi = chi_square_test(&[w.chi2.sqrt()], w.points as f64 - 2.0);
+            let fam = holm(&[chi.map(|c| c.p_value), w.runs.map(|r| r.p_value)]);
+            let real = fam.iter().flatten().any(|p| *p < level);
+            let cov = real
+                .then(|| {
+                    structure
+                        .covariate
+                        .map(str::to_string)
+                        .or_else(|| fam[1].filter(|p| *p < level).map(|_| "speed".to_string()))
+                })
+                .flatten();
+            let txt = match &cov {
+                Some(c) => format!(
+                    "residuals follow {c}; chi2 = {:.1} over {} points",
+                    w.chi2, w.points
+                ),
+                None => format!("chi2 = {:.1} over {} points", w.chi2, w.points),
+            };
+            (real, cov, txt)
+        }
+    }
+}
