@@ -20,12 +20,16 @@
 //!      mean is over those found and the count is reported.
 //!
 //! The paper's R_pm is S5p and its R_z is S10z (both "measured from the mean plane").
-//! Cost: one sort (O(N log N)) and near-linear union–find per map. Memory: the map is
-//! levelled in place ([`roughness_owned`]); pits are segmented on the same array with
-//! the sign flipped; the segmentation holds five u32 arrays per point (order, basin,
-//! union–find parent, key saddle, motif across the saddle) and one byte of border flag,
-//! so the whole reduction needs about 28 bytes per point with the heights (28.5 measured
-//! on a 4096 x 4096 map, 68.5 before: `cargo bench --bench roughness`).
+//! Cost: linear in the points — two raster passes and a path-compressed walk for the
+//! basins, one raster pass for the events of the flood (the pixels where basins meet),
+//! a sort of those events only (about a tenth of the points) and union–find over the
+//! peaks. Memory: the map is levelled in place ([`roughness_owned`]); pits are
+//! segmented on the same array with the sign flipped; the segmentation holds one u32
+//! label per point, the events written over the labels already read (at most
+//! [`EVENT_BYTES_PER_PIXEL`] more per point beside them) and [`PEAK_BYTES`] per peak, so
+//! the whole reduction needs about 13 bytes per point with the heights and never more
+//! than 20 (a peak has no peak among its eight neighbours: at most a quarter of the
+//! points are peaks). `cargo bench --bench roughness` measures it.
 
 /// Options of the feature parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,56 +154,84 @@ pub fn roughness_owned(
     if !level_in_place(nx, ny, dx, dy, &mut lz) {
         return None;
     }
-    let valid = || lz.iter().copied().filter(|v| v.is_finite());
-    let count = valid().count();
+    Some(roughness_levelled(nx, ny, &lz, opts))
+}
+
+/// The height parameters of a levelled map (valid points only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeightParameters {
+    pub valid_points: usize,
+    pub sa: f64,
+    pub sq: f64,
+    pub ssk: f64,
+    pub sku: f64,
+    pub sp: f64,
+    pub sv: f64,
+    pub sz: f64,
+}
+
+/// Sa, Sq, Ssk, Sku, Sp, Sv and Sz of a levelled map, in one pass: each sum runs over
+/// the valid points in order, as a sum of its own would.
+pub fn height_parameters(lz: &[f64]) -> HeightParameters {
+    let (mut count, mut s1, mut s2, mut s3, mut s4) = (0usize, -0.0, -0.0, -0.0, -0.0);
+    let (mut max, mut min) = (f64::NEG_INFINITY, f64::INFINITY);
+    for &v in lz.iter().filter(|v| v.is_finite()) {
+        count += 1;
+        s1 += v.abs();
+        s2 += v * v;
+        s3 += v.powi(3);
+        s4 += v.powi(4);
+        max = max.max(v);
+        min = min.min(v);
+    }
     let n = count as f64;
-    let sa = valid().map(|v| v.abs()).sum::<f64>() / n;
-    let m2 = valid().map(|v| v * v).sum::<f64>() / n;
+    let m2 = s2 / n;
     let sq = m2.sqrt();
     let (ssk, sku) = if sq > 0.0 {
-        (
-            valid().map(|v| v.powi(3)).sum::<f64>() / n / sq.powi(3),
-            valid().map(|v| v.powi(4)).sum::<f64>() / n / (m2 * m2),
-        )
+        (s3 / n / sq.powi(3), s4 / n / (m2 * m2))
     } else {
         (0.0, 0.0)
     };
-    let sp = valid().fold(f64::NEG_INFINITY, f64::max);
-    let sv = -valid().fold(f64::INFINITY, f64::min);
-    let sz = sp + sv;
-    let threshold = opts.wolf_fraction * sz;
-    let peaks = significant_features(nx, ny, &lz, 1.0, threshold, opts.exclude_border);
-    let pits = significant_features(nx, ny, &lz, -1.0, threshold, opts.exclude_border);
-    let top5 = |v: &[f64]| -> Option<f64> {
-        let k = v.len().min(5);
-        (k > 0).then(|| v[..k].iter().sum::<f64>() / k as f64)
-    };
-    let (s5p, s5v) = (top5(&peaks), top5(&pits));
-    Some(Roughness {
+    let (sp, sv) = (max, -min);
+    HeightParameters {
         valid_points: count,
-        invalid_points: lz.len() - count,
-        sa,
+        sa: s1 / n,
         sq,
         ssk,
         sku,
         sp,
         sv,
-        sz,
+        sz: sp + sv,
+    }
+}
+
+/// All parameters of a map already levelled ([`level_in_place`]).
+pub fn roughness_levelled(nx: usize, ny: usize, lz: &[f64], opts: &FeatureOptions) -> Roughness {
+    let h = height_parameters(lz);
+    let threshold = opts.wolf_fraction * h.sz;
+    let peaks = significant_peaks(nx, ny, lz, threshold, opts.exclude_border);
+    let pits = significant_pits(nx, ny, lz, threshold, opts.exclude_border);
+    let top5 = |v: &[f64]| -> Option<f64> {
+        let k = v.len().min(5);
+        (k > 0).then(|| v[..k].iter().sum::<f64>() / k as f64)
+    };
+    let (s5p, s5v) = (top5(&peaks), top5(&pits));
+    Roughness {
+        valid_points: h.valid_points,
+        invalid_points: lz.len() - h.valid_points,
+        sa: h.sa,
+        sq: h.sq,
+        ssk: h.ssk,
+        sku: h.sku,
+        sp: h.sp,
+        sv: h.sv,
+        sz: h.sz,
         s5p,
         s5v,
         s10z: s5p.zip(s5v).map(|(a, b)| a + b),
         peaks_found: peaks.len(),
         pits_found: pits.len(),
-    })
-}
-
-fn find(parent: &mut [u32], mut a: u32) -> u32 {
-    while parent[a as usize] != a {
-        let p = parent[a as usize];
-        parent[a as usize] = parent[p as usize];
-        a = parent[a as usize];
     }
-    a
 }
 
 /// Heights of the significant peaks (Wolf pruning at `threshold`), highest first,
@@ -214,12 +246,501 @@ pub fn significant_peaks(
     significant_features(nx, ny, z, 1.0, threshold, exclude_border)
 }
 
+/// Depths of the significant pits (the peaks of −z), deepest first.
+pub fn significant_pits(
+    nx: usize,
+    ny: usize,
+    z: &[f64],
+    threshold: f64,
+    exclude_border: bool,
+) -> Vec<f64> {
+    significant_features(nx, ny, z, -1.0, threshold, exclude_border)
+}
+
+/// Bytes per point of the event records held beside the labels before the
+/// segmentation works in bands of height instead (see [`significant_features`]).
+pub const EVENT_BYTES_PER_PIXEL: usize = 2;
+
+/// Bytes per peak of the segmentation: its pixel, union–find parent and link.
+pub const PEAK_BYTES: usize = 12;
+
+/// An order key after every valid one: a pixel off the map or invalid.
+const HOLE: u64 = u64::MAX;
+/// No pixel, basin or link; the label of an invalid pixel.
+const NONE: u32 = u32::MAX;
+/// Label bits: a steepest-ascent pointer (a pixel index) or a peak's number.
+const ID: u32 = (1 << 28) - 1;
+/// Label bit of a pixel whose higher neighbours form two groups or more.
+const SADDLE: u32 = 1 << 30;
+/// Label bit of a resolved basin: the ID bits are its peak's number.
+const BASIN: u32 = 1 << 31;
+/// Label of a local maximum before it is numbered.
+const PEAK: u32 = BASIN | ID;
+/// Link of a peak whose prominence passes the threshold.
+const SIGNIFICANT: u32 = u32::MAX - 1;
+/// Smallest event buffer of the bands (records).
+const RECORDS_MIN: usize = 1 << 12;
+
+/// Order key of a height: ascending keys are descending heights (`total_cmp`
+/// reversed). With the pixel index, (key, index) is the total order of the descending
+/// flood: smaller is higher, equal heights fall to the lower index.
+fn order_key(h: f64) -> u64 {
+    let b = h.to_bits();
+    !(if b >> 63 == 1 { !b } else { b | (1 << 63) })
+}
+
+/// The height of an order key (the exact inverse of [`order_key`]).
+fn key_height(k: u64) -> f64 {
+    let m = !k;
+    f64::from_bits(if m >> 63 == 1 { m & !(1 << 63) } else { !m })
+}
+
+/// Offsets (dx, dy) of the eight neighbours in their fixed order, which is also their
+/// raster order: the row above left to right, left, right, the row below.
+const AROUND: [(isize, isize); 8] = [
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+    (-1, 0),
+    (1, 0),
+    (-1, 1),
+    (0, 1),
+    (1, 1),
+];
+
+/// Connected groups among the higher neighbours of a pixel, by their mask (bit m for
+/// `AROUND[m]`); neighbours that touch (8-neighbourhood) are connected. When the
+/// higher neighbours form one group they were joined before the flood reaches the
+/// pixel, which then joins nothing.
+const UPPER_GROUPS: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let mut seen = 0u32;
+        let mut m = 0;
+        while m < 8 {
+            if mask >> m & 1 == 1 && seen >> m & 1 == 0 {
+                t[mask] += 1;
+                let mut stack = 1u32 << m;
+                seen |= 1 << m;
+                while stack != 0 {
+                    let a = stack.trailing_zeros() as usize;
+                    stack &= stack - 1;
+                    let mut b = 0;
+                    while b < 8 {
+                        let touch = (AROUND[a].0 - AROUND[b].0).abs() <= 1
+                            && (AROUND[a].1 - AROUND[b].1).abs() <= 1;
+                        if touch && mask >> b & 1 == 1 && seen >> b & 1 == 0 {
+                            seen |= 1 << b;
+                            stack |= 1 << b;
+                        }
+                        b += 1;
+                    }
+                }
+            }
+            m += 1;
+        }
+        mask += 1;
+    }
+    t
+};
+
+/// One sign of one map, as the segmentation sees it.
+struct Surface<'a> {
+    nx: usize,
+    ny: usize,
+    z: &'a [f64],
+    sign: f64,
+}
+
+impl Surface<'_> {
+    fn key(&self, i: usize) -> u64 {
+        let v = self.z[i];
+        if v.is_finite() {
+            order_key(self.sign * v)
+        } else {
+            HOLE
+        }
+    }
+
+    /// Keys of row `r` into `out` (nx + 2 pad entries: `pad` of `HOLE` either side),
+    /// all `HOLE` off the map.
+    fn key_row(&self, r: isize, pad: usize, out: &mut [u64]) {
+        out.fill(HOLE);
+        if r >= 0 && (r as usize) < self.ny {
+            let row = &self.z[r as usize * self.nx..][..self.nx];
+            for (o, &v) in out[pad..pad + self.nx].iter_mut().zip(row) {
+                *o = if v.is_finite() {
+                    order_key(self.sign * v)
+                } else {
+                    HOLE
+                };
+            }
+        }
+    }
+}
+
+/// Five rows of order keys around the row of a scan (iy − 2 to iy + 2), each padded by
+/// two `HOLE` either side: the 5 × 5 window of every pixel of the row.
+struct KeyRing {
+    rows: [Vec<u64>; 5],
+    /// The row held in each slot.
+    held: [isize; 5],
+}
+
+impl KeyRing {
+    fn new(nx: usize) -> Self {
+        Self {
+            rows: std::array::from_fn(|_| vec![HOLE; nx + 4]),
+            held: [isize::MIN; 5],
+        }
+    }
+
+    /// Make rows iy − 2 to iy + 2 present; returns them in order.
+    fn around(&mut self, s: &Surface, iy: usize) -> [&[u64]; 5] {
+        for r in iy as isize - 2..=iy as isize + 2 {
+            let slot = r.rem_euclid(5) as usize;
+            if self.held[slot] != r {
+                s.key_row(r, 2, &mut self.rows[slot]);
+                self.held[slot] = r;
+            }
+        }
+        std::array::from_fn(
+            |k| &self.rows[(iy as isize - 2 + k as isize).rem_euclid(5) as usize][..],
+        )
+    }
+}
+
+/// Whether the neighbour at position m of `AROUND`, of key `kj`, precedes its centre
+/// of key `ki` in the flood: neighbours before it in raster order (m < 4) also when
+/// equal.
+fn precedes(kj: u64, ki: u64, m: usize) -> bool {
+    kj < ki || (kj == ki && m < 4)
+}
+
+/// The basins above the pixel at (cx, cy) of a 5 × 5 window (keys `w`, centre (2, 2);
+/// `basin(dx, dy)` the basin of the window pixel at that offset from the centre), in
+/// neighbour order of first occurrence; returns how many.
+fn basins_above(
+    w: &[[u64; 5]; 5],
+    basin: &impl Fn(isize, isize) -> u32,
+    cx: isize,
+    cy: isize,
+    out: &mut [u32; 8],
+) -> usize {
+    let ki = w[cy as usize][cx as usize];
+    let mut k = 0;
+    for (m, &(dx, dy)) in AROUND.iter().enumerate() {
+        let (x, y) = (cx + dx, cy + dy);
+        if precedes(w[y as usize][x as usize], ki, m) {
+            let b = basin(x - 2, y - 2);
+            if !out[..k].contains(&b) {
+                out[k] = b;
+                k += 1;
+            }
+        }
+    }
+    k
+}
+
+/// The event at the centre of a 5 × 5 window (see [`basins_above`]), if it is one: its
+/// basins above (two or more) into `met`; returns how many, 0 when they are fewer or
+/// were already one region before the flood reaches it (the flood reaching each
+/// higher neighbour joined all the basins above that neighbour): such a pixel joins
+/// nothing.
+fn event(w: &[[u64; 5]; 5], basin: impl Fn(isize, isize) -> u32, met: &mut [u32; 8]) -> usize {
+    let k = basins_above(w, &basin, 2, 2, met);
+    if k < 2 {
+        return 0;
+    }
+    let met = &met[..k];
+    let mut group: [u8; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
+    let root = |group: &[u8; 8], mut g: u8| {
+        while group[g as usize] != g {
+            g = group[g as usize];
+        }
+        g
+    };
+    let mut groups = k;
+    let mut list = [NONE; 8];
+    for (m, &(dx, dy)) in AROUND.iter().enumerate() {
+        if !precedes(w[(2 + dy) as usize][(2 + dx) as usize], w[2][2], m) {
+            continue;
+        }
+        let kj = basins_above(w, &basin, 2 + dx, 2 + dy, &mut list);
+        let mut first = None;
+        for b in &list[..kj] {
+            let Some(pos) = met.iter().position(|m| m == b) else {
+                continue;
+            };
+            let g = root(&group, pos as u8);
+            match first {
+                None => first = Some(g),
+                Some(f) if f != g => {
+                    group[g as usize] = f;
+                    groups -= 1;
+                }
+                Some(_) => {}
+            }
+        }
+        if groups == 1 {
+            return 0;
+        }
+    }
+    k
+}
+
+/// The 5 × 5 window of keys around column `ix` of the rows from [`KeyRing::around`].
+fn window(rows: &[&[u64]; 5], ix: usize) -> [[u64; 5]; 5] {
+    rows.map(|r| r[ix..ix + 5].try_into().expect("five keys"))
+}
+
+/// Steepest ascent in raster order: every pixel points to its highest neighbour when
+/// that is higher than itself; a pixel with none is a peak; a pixel whose higher
+/// neighbours form two groups or more ([`UPPER_GROUPS`]) is marked `SADDLE`.
+/// Following the pointers (with path compression) then labels every valid pixel
+/// `BASIN | peak number` (invalid ones `NONE`), the marks kept. Returns the labels and
+/// the pixel of each peak.
+fn basins(s: &Surface) -> (Vec<u32>, Vec<u32>) {
+    let (nx, ny) = (s.nx, s.ny);
+    let n = nx * ny;
+    let mut label = vec![NONE; n];
+    let mut peaks = 0usize;
+    let (mut up, mut mid, mut down) = (vec![HOLE; nx + 2], vec![HOLE; nx + 2], vec![HOLE; nx + 2]);
+    let offset: [isize; 8] = AROUND.map(|(dx, dy)| dy * nx as isize + dx);
+    s.key_row(0, 1, &mut mid);
+    for iy in 0..ny {
+        s.key_row(iy as isize + 1, 1, &mut down);
+        let row = &mut label[iy * nx..][..nx];
+        for (ix, l) in row.iter_mut().enumerate() {
+            let ki = mid[ix + 1];
+            if ki == HOLE {
+                continue;
+            }
+            let around = [
+                up[ix],
+                up[ix + 1],
+                up[ix + 2],
+                mid[ix],
+                mid[ix + 2],
+                down[ix],
+                down[ix + 1],
+                down[ix + 2],
+            ];
+            // Neighbours before the pixel in raster order precede it also when equal.
+            let mask = (around[0] <= ki) as u8
+                | ((around[1] <= ki) as u8) << 1
+                | ((around[2] <= ki) as u8) << 2
+                | ((around[3] <= ki) as u8) << 3
+                | ((around[4] < ki) as u8) << 4
+                | ((around[5] < ki) as u8) << 5
+                | ((around[6] < ki) as u8) << 6
+                | ((around[7] < ki) as u8) << 7;
+            if mask == 0 {
+                *l = PEAK;
+                peaks += 1;
+                continue;
+            }
+            // The highest neighbour: a strict minimum in raster order keeps the first of
+            // equal keys, the lowest index, as the flood order does.
+            let (mut best, mut at) = (around[0], 0);
+            for (m, &k) in around.iter().enumerate().skip(1) {
+                if k < best {
+                    best = k;
+                    at = m;
+                }
+            }
+            let saddle = if UPPER_GROUPS[mask as usize] >= 2 {
+                SADDLE
+            } else {
+                0
+            };
+            *l = ((iy * nx + ix) as isize + offset[at]) as u32 | saddle;
+        }
+        std::mem::swap(&mut up, &mut mid);
+        std::mem::swap(&mut mid, &mut down);
+    }
+    let mut pixel: Vec<u32> = Vec::with_capacity(peaks);
+    for i in 0..n {
+        let l = label[i];
+        if l == NONE || (l & BASIN != 0 && l != PEAK) {
+            continue;
+        }
+        let mut c = i;
+        while label[c] & BASIN == 0 {
+            c = (label[c] & ID) as usize;
+        }
+        if label[c] == PEAK {
+            label[c] = BASIN | pixel.len() as u32;
+            pixel.push(c as u32);
+        }
+        let root = label[c] & !SADDLE;
+        let mut c = i;
+        while label[c] & BASIN == 0 {
+            let next = (label[c] & ID) as usize;
+            label[c] = root | (label[c] & SADDLE);
+            c = next;
+        }
+    }
+    (label, pixel)
+}
+
+fn find(parent: &mut [u32], mut a: u32) -> u32 {
+    while parent[a as usize] != a {
+        let p = parent[a as usize];
+        parent[a as usize] = parent[p as usize];
+        a = parent[a as usize];
+    }
+    a
+}
+
+/// An event of the flood: a pixel where two or more basins above it meet and that may
+/// join their regions. One record holds three of its basins (first occurrence in
+/// neighbour order, unused slots `NONE`); a pixel with more has two or three records:
+/// [key >> 32, key as u32, index << 2 | record number, basin, basin, basin]. Sorting
+/// the records sorts the events in flood order with their records in sequence.
+type Record = [u32; 6];
+
+fn records(key: u64, at: usize, met: &[u32], mut put: impl FnMut(Record)) {
+    for (seq, part) in met.chunks(3).enumerate() {
+        let b = |k: usize| part.get(k).copied().unwrap_or(NONE);
+        put([
+            (key >> 32) as u32,
+            key as u32,
+            (at as u32) << 2 | seq as u32,
+            b(0),
+            b(1),
+            b(2),
+        ]);
+    }
+}
+
+/// (key, pixel index) of a record.
+fn record_place(r: &Record) -> (u64, usize) {
+    ((r[0] as u64) << 32 | r[1] as u64, (r[2] >> 2) as usize)
+}
+
+/// Two sorted record slices, merged.
+fn merged<'r>(a: &'r [Record], b: &'r [Record]) -> impl Iterator<Item = &'r Record> {
+    let (mut i, mut j) = (0, 0);
+    std::iter::from_fn(move || {
+        let from_a = match (a.get(i), b.get(j)) {
+            (Some(x), Some(y)) => x <= y,
+            (Some(_), None) => true,
+            (None, Some(_)) => false,
+            (None, None) => return None,
+        };
+        if from_a {
+            i += 1;
+            Some(&a[i - 1])
+        } else {
+            j += 1;
+            Some(&b[j - 1])
+        }
+    })
+}
+
+/// The union–find over peaks and what the flood records for each peak.
+struct Regions<'a> {
+    s: &'a Surface<'a>,
+    pixel: Vec<u32>,
+    parent: Vec<u32>,
+    link: Vec<u32>,
+    threshold: f64,
+}
+
+impl Regions<'_> {
+    fn place(&self, p: u32) -> (u64, usize) {
+        let i = self.pixel[p as usize] as usize;
+        (self.s.key(i), i)
+    }
+
+    /// The flood reaches the event pixel of key `key` whose higher neighbours lie in the
+    /// basins `list`: their regions join, the region of the highest peak survives.
+    fn join(&mut self, key: u64, list: &[u32]) {
+        let mut roots = [NONE; 8];
+        let mut across = [NONE; 8];
+        let mut nr = 0;
+        for &b in list {
+            let r = find(&mut self.parent, b);
+            if !roots[..nr].contains(&r) {
+                roots[nr] = r;
+                across[nr] = b;
+                nr += 1;
+            }
+        }
+        if nr < 2 {
+            return;
+        }
+        let mut best = 0;
+        for m in 1..nr {
+            if self.place(roots[m]) < self.place(roots[best]) {
+                best = m;
+            }
+        }
+        let saddle = key_height(key);
+        for m in (0..nr).filter(|&m| m != best) {
+            let p = roots[m] as usize;
+            self.parent[p] = roots[best];
+            let prominence = self.s.sign * self.s.z[self.pixel[p] as usize] - saddle;
+            self.link[p] = if prominence >= self.threshold {
+                SIGNIFICANT
+            } else {
+                across[best]
+            };
+        }
+    }
+
+    /// Apply sorted event records (the records of one event consecutive).
+    fn apply<'r>(&mut self, sorted: impl Iterator<Item = &'r Record>) {
+        let mut list = [NONE; 8];
+        let mut k = 0;
+        let mut current: Option<(u64, usize)> = None;
+        for r in sorted {
+            let place = record_place(r);
+            if current != Some(place) {
+                if let Some((key, _)) = current {
+                    self.join(key, &list[..k]);
+                }
+                current = Some(place);
+                k = 0;
+            }
+            for &b in r[3..].iter().filter(|&&b| b != NONE) {
+                list[k] = b;
+                k += 1;
+            }
+        }
+        if let Some((key, _)) = current {
+            self.join(key, &list[..k]);
+        }
+    }
+}
+
 /// The significant peaks of `sign` · z (sign −1: the pits, as depths), highest first.
 ///
-/// Arrays per point: the order of descent, the basin (written over the steepest-ascent
-/// pointer), the union–find parent (whose roots are always their region's highest
-/// point, so no separate region peak is kept), and for local maxima their key saddle and
-/// the basin across it; the owner of each motif reuses the parent array.
+/// 1. Basins of steepest ascent ([`basins`]): every pixel labelled with its peak.
+/// 2. The descending flood: when it reaches a pixel, the regions of its higher
+///    neighbours join. A pixel's region is its basin's, so only pixels whose higher
+///    neighbours lie in two basins or more can join anything, and the union–find runs
+///    over peaks. Of those, a pixel whose higher neighbours touch one another (one
+///    group) or had already joined their basins joins nothing; the others are the
+///    events. At an event the region with the highest peak survives; the peak of every
+///    other region gets its key saddle (this pixel) and, when its prominence is below
+///    the threshold, a link to the survivor's basin next to the pixel (the first
+///    neighbour in that region).
+///
+///    The events are found in one raster pass over the marked pixels and their records
+///    written over the labels of the rows already passed (those labels are no longer
+///    read), with at most [`EVENT_BYTES_PER_PIXEL`] per point beside them; then sorted
+///    and applied. A map with more events (none measured: about 0.11 per point on
+///    rough surfaces, room for 0.83) is done in bands of height instead: the labels
+///    are computed again, and each band's events are collected by one pass over the
+///    marked pixels into a buffer of that size, sorted and applied, band after band.
+/// 3. Every peak is owned by the first significant peak along its links (the motif it
+///    is merged into); a motif touching the border is excluded when `exclude_border`.
+///
+/// Memory: the heights, one u32 label per point, [`PEAK_BYTES`] per peak and the
+/// events beside the labels.
 fn significant_features(
     nx: usize,
     ny: usize,
@@ -228,178 +749,201 @@ fn significant_features(
     threshold: f64,
     exclude_border: bool,
 ) -> Vec<f64> {
+    let extra = nx * ny * EVENT_BYTES_PER_PIXEL / std::mem::size_of::<Record>();
+    segment(nx, ny, z, sign, threshold, exclude_border, extra)
+}
+
+/// [`significant_features`] with at most `extra` event records beside the labels.
+fn segment(
+    nx: usize,
+    ny: usize,
+    z: &[f64],
+    sign: f64,
+    threshold: f64,
+    exclude_border: bool,
+    extra: usize,
+) -> Vec<f64> {
     let n = nx * ny;
-    const NONE: u32 = u32::MAX;
-    let h = |i: usize| sign * z[i];
-    // Total order: higher first, ties broken by index (plateaus stay consistent).
-    let higher = |a: usize, b: usize| h(a) > h(b) || (h(a) == h(b) && a < b);
-    // Sort (key, index) pairs whose key orders like `total_cmp` reversed: the sort then
-    // reads no heights (no random access), and the ties fall to the index as above.
-    let descending = |x: f64| {
-        let b = x.to_bits();
-        !(if b >> 63 == 1 { !b } else { b | (1 << 63) })
+    assert!(n <= 1 << 28, "map of {n} points");
+    let s = Surface { nx, ny, z, sign };
+    let (label, pixel) = basins(&s);
+    let peaks = pixel.len();
+    // The basin of every valid border pixel, before the labels are overwritten.
+    let border: Vec<u32> = if exclude_border {
+        (0..nx)
+            .flat_map(|ix| [ix, (ny - 1) * nx + ix])
+            .chain((0..ny).flat_map(|iy| [iy * nx, iy * nx + nx - 1]))
+            .filter(|&i| label[i] != NONE)
+            .map(|i| label[i] & ID)
+            .collect()
+    } else {
+        Vec::new()
     };
-    let mut keyed: Vec<(u64, u32)> = (0..n as u32)
-        .filter(|&i| z[i as usize].is_finite())
-        .map(|i| (descending(h(i as usize)), i))
-        .collect();
-    keyed.sort_unstable();
-    let order: Vec<u32> = keyed.iter().map(|&(_, i)| i).collect();
-    drop(keyed);
-    let neighbours = |i: usize, out: &mut [usize; 8]| -> usize {
-        let (ix, iy) = ((i % nx) as isize, (i / nx) as isize);
-        let mut k = 0;
-        for dy in -1..=1isize {
-            for dx in -1..=1isize {
-                if dx == 0 && dy == 0 {
-                    continue;
-                }
-                let (x, y) = (ix + dx, iy + dy);
-                if x >= 0 && y >= 0 && (x as usize) < nx && (y as usize) < ny {
-                    let j = y as usize * nx + x as usize;
-                    if z[j].is_finite() {
-                        out[k] = j;
-                        k += 1;
-                    }
-                }
-            }
-        }
-        k
+    let mut regions = Regions {
+        s: &s,
+        pixel,
+        parent: (0..peaks as u32).collect(),
+        link: vec![NONE; peaks],
+        threshold,
     };
-    // 1. Basins of steepest (highest-neighbour) ascent: basin[i] = its local maximum.
-    //    First the pointer up, then (from the top, where the pixel above is resolved)
-    //    the basin over it.
-    let mut basin = vec![NONE; n];
-    let mut nb = [0usize; 8];
-    for &i in &order {
-        let i = i as usize;
-        let k = neighbours(i, &mut nb);
-        let mut best = i;
-        for &j in &nb[..k] {
-            if higher(j, best) {
-                best = j;
-            }
+    match events_in_place(&s, label, extra) {
+        Ok((mut arena, used, mut spill)) => {
+            let inside = &mut arena.as_chunks_mut::<6>().0[..used];
+            inside.sort_unstable();
+            spill.sort_unstable();
+            regions.apply(merged(inside, &spill));
         }
-        basin[i] = best as u32;
+        Err(()) => banded(&s, &mut regions, extra),
     }
-    for &i in &order {
-        let i = i as usize;
-        let u = basin[i] as usize;
-        if u != i {
-            basin[i] = basin[u];
-        }
-    }
-    // 2. Descending flood with union–find. A region's root is its highest point: a new
-    //    region starts at its peak, and a merge hangs the lower regions under the root
-    //    of the highest one.
-    let mut parent: Vec<u32> = vec![NONE; n];
-    // For every local maximum merged into a higher region: its key saddle and the
-    // basin across it.
-    let mut saddle = vec![NONE; n];
-    let mut owner_basin = vec![NONE; n];
-    for &i in &order {
-        let i = i as usize;
-        let k = neighbours(i, &mut nb);
-        let mut roots: [u32; 8] = [NONE; 8];
-        let mut across: [u32; 8] = [NONE; 8];
-        let mut nr = 0;
-        for &j in &nb[..k] {
-            if parent[j] == NONE {
-                continue;
-            }
-            let r = find(&mut parent, j as u32);
-            if !roots[..nr].contains(&r) {
-                roots[nr] = r;
-                across[nr] = basin[j];
-                nr += 1;
-            }
-        }
-        if nr == 0 {
-            parent[i] = i as u32;
-            continue;
-        }
-        // The region with the highest peak survives.
-        let mut best = 0;
-        for m in 1..nr {
-            if higher(roots[m] as usize, roots[best] as usize) {
-                best = m;
-            }
-        }
-        let survivor = roots[best];
-        for m in 0..nr {
-            if m == best {
-                continue;
-            }
-            let pk = roots[m] as usize;
-            saddle[pk] = i as u32;
-            // The motif across the key saddle: the survivor's basin next to this pixel.
-            owner_basin[pk] = across[best];
-            parent[pk] = survivor;
-        }
-        parent[i] = survivor;
-    }
-    let prominence = |p: usize| match saddle[p] {
-        NONE => f64::INFINITY,
-        s => h(p) - h(s as usize),
-    };
-    // 3. Resolve every local maximum to the significant peak owning its motif.
-    let significant = |p: usize| prominence(p) >= threshold;
+    // 3. Owners: the first significant peak along the links (a peak never merged has
+    //    an infinite prominence).
+    let Regions {
+        pixel,
+        parent,
+        link,
+        ..
+    } = regions;
+    let top_significant = f64::INFINITY >= threshold;
     let mut owner = parent;
-    owner.fill(NONE);
-    // Insignificant peaks point across their key saddle; saddle heights rise along the
-    // chain, so it ends at a significant peak.
-    let maxima: Vec<u32> = order
-        .iter()
-        .copied()
-        .filter(|&i| basin[i as usize] == i)
-        .collect();
-    drop(order);
-    // Resolve in order of decreasing key-saddle height (= decreasing z − prominence).
-    let mut by_saddle: Vec<(f64, u32)> = maxima
-        .iter()
-        .map(|&m| (h(m as usize) - prominence(m as usize).min(1e300), m))
-        .collect();
-    by_saddle.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let maxima: Vec<u32> = by_saddle.into_iter().map(|(_, m)| m).collect();
-    for &m in &maxima {
-        if significant(m as usize) {
-            owner[m as usize] = m;
-        }
+    for (p, o) in owner.iter_mut().enumerate() {
+        let significant = link[p] == SIGNIFICANT || (link[p] == NONE && top_significant);
+        *o = if significant { p as u32 } else { NONE };
     }
     let mut chain = Vec::new();
-    for &m in &maxima {
+    for p in 0..peaks {
         chain.clear();
-        let mut c = m as usize;
-        while owner[c] == NONE {
+        let mut c = p;
+        while owner[c] == NONE && link[c] != NONE {
             chain.push(c);
-            c = owner_basin[c] as usize;
+            c = link[c] as usize;
         }
         let o = owner[c];
         for &x in &chain {
             owner[x] = o;
         }
     }
-    // 4. Border test on merged motifs.
-    let mut touches = vec![false; if exclude_border { n } else { 0 }];
-    if exclude_border {
-        for i in 0..n {
-            if !z[i].is_finite() {
+    let mut touches = vec![false; if exclude_border { peaks } else { 0 }];
+    for &b in &border {
+        let o = owner[b as usize];
+        if o != NONE {
+            touches[o as usize] = true;
+        }
+    }
+    let mut heights: Vec<f64> = (0..peaks)
+        .filter(|&p| owner[p] == p as u32 && !(exclude_border && touches[p]))
+        .map(|p| sign * z[pixel[p] as usize])
+        .collect();
+    heights.sort_by(|a, b| b.total_cmp(a));
+    heights
+}
+
+/// The events of the whole map in one raster pass over the marked pixels, their
+/// records written over the labels of rows already passed (the first `used` records of
+/// the returned array) and the rest, at most `extra`, beside them. Err when there are
+/// more.
+#[allow(clippy::type_complexity)]
+fn events_in_place(
+    s: &Surface,
+    mut label: Vec<u32>,
+    extra: usize,
+) -> Result<(Vec<u32>, usize, Vec<Record>), ()> {
+    let nx = s.nx;
+    let mut ring = KeyRing::new(nx);
+    let mut used = 0usize;
+    let mut spill: Vec<Record> = Vec::new();
+    let mut met = [NONE; 8];
+    for iy in 0..s.ny {
+        // An event reads the labels of two rows either side: rows before iy − 2 are
+        // free, the records go there.
+        let free = iy.saturating_sub(2) * nx;
+        let (done, ahead) = label.split_at_mut(free);
+        let (arena, _) = done.as_chunks_mut::<6>();
+        let rows = ring.around(s, iy);
+        for ix in 0..nx {
+            let i = iy * nx + ix;
+            let l = ahead[i - free];
+            if l == NONE || l & SADDLE == 0 {
                 continue;
             }
-            let (ix, iy) = (i % nx, i / nx);
-            if ix == 0 || iy == 0 || ix == nx - 1 || iy == ny - 1 {
-                touches[owner[basin[i] as usize] as usize] = true;
+            let w = window(&rows, ix);
+            let basin = |dx: isize, dy: isize| {
+                ahead[(i as isize + dy * nx as isize + dx) as usize - free] & ID
+            };
+            let k = event(&w, basin, &mut met);
+            if k == 0 {
+                continue;
+            }
+            let mut overflow = false;
+            records(w[2][2], i, &met[..k], |rec| {
+                if used < arena.len() {
+                    arena[used] = rec;
+                    used += 1;
+                } else if spill.len() < extra {
+                    spill.push(rec);
+                } else {
+                    overflow = true;
+                }
+            });
+            if overflow {
+                return Err(());
             }
         }
     }
-    let mut peaks: Vec<f64> = maxima
-        .iter()
-        .map(|&m| m as usize)
-        .filter(|&m| significant(m) && !(exclude_border && touches[m]))
-        .map(h)
-        .collect();
-    peaks.sort_by(|a, b| b.total_cmp(a));
-    peaks
+    Ok((label, used, spill))
+}
+
+/// The flood in bands of height, for maps with more events than fit beside the
+/// labels: each band's events are collected into a buffer of `capacity` records by one
+/// pass over the marked pixels, sorted and applied. A band ends where its buffer
+/// fills.
+fn banded(s: &Surface, regions: &mut Regions, capacity: usize) {
+    let nx = s.nx;
+    let (label, _) = basins(s);
+    let capacity = capacity.max(RECORDS_MIN);
+    let mut buffer: Vec<Record> = Vec::with_capacity(capacity);
+    let mut ring = KeyRing::new(nx);
+    let mut met = [NONE; 8];
+    let mut lo: (u64, usize) = (0, 0);
+    let end: (u64, usize) = (HOLE, 0);
+    while lo < end {
+        let mut hi = end;
+        buffer.clear();
+        for iy in 0..s.ny {
+            let rows = ring.around(s, iy);
+            for ix in 0..nx {
+                let i = iy * nx + ix;
+                let ki = rows[2][ix + 2];
+                if label[i] == NONE || label[i] & SADDLE == 0 || (ki, i) < lo || (ki, i) >= hi {
+                    continue;
+                }
+                let w = window(&rows, ix);
+                let basin = |dx: isize, dy: isize| {
+                    label[(i as isize + dy * nx as isize + dx) as usize] & ID
+                };
+                let k = event(&w, basin, &mut met);
+                if k == 0 {
+                    continue;
+                }
+                if buffer.len() + 3 > capacity {
+                    // The band ends at the event that starts the upper half.
+                    buffer.sort_unstable();
+                    let mut cut = buffer.len() / 2;
+                    while cut > 0 && record_place(&buffer[cut - 1]) == record_place(&buffer[cut]) {
+                        cut -= 1;
+                    }
+                    hi = record_place(&buffer[cut]);
+                    buffer.truncate(cut);
+                    if (ki, i) >= hi {
+                        continue;
+                    }
+                }
+                records(ki, i, &met[..k], |rec| buffer.push(rec));
+            }
+        }
+        buffer.sort_unstable();
+        regions.apply(buffer.iter());
+        lo = hi;
+    }
 }
 
 #[cfg(test)]
@@ -474,6 +1018,34 @@ mod tests {
         // border rows of the 50-bump and 50-pit lattices do not.
         assert!(r.peaks_found >= 18 && r.peaks_found < 50, "{r:?}");
         assert!(r.pits_found >= 18 && r.pits_found < 50, "{r:?}");
+    }
+
+    #[test]
+    fn segmentation_in_height_bands_finds_the_known_bumps_and_pits() {
+        let bumps = [5.0, 4.0, 3.5, 3.0, 2.5, 2.0, 1.8];
+        let pits = [-6.0, -4.5, -4.0, -3.0, -2.6, -1.5];
+        let (nx, ny, z, centres) = lattice(&bumps, &pits);
+        let lz = level(nx, ny, 1.0, 1.0, &z).unwrap();
+        let threshold = FeatureOptions::default().wolf_fraction * height_parameters(&lz).sz;
+        // The rough background has more events than one band holds, and none fit
+        // beside the labels of the first rows: the flood goes in several bands.
+        let s = Surface {
+            nx,
+            ny,
+            z: &lz,
+            sign: 1.0,
+        };
+        let all = events_in_place(&s, basins(&s).0, nx * ny).expect("room for all");
+        assert!(all.1 + all.2.len() > RECORDS_MIN, "{} records", all.1);
+        assert!(events_in_place(&s, basins(&s).0, 0).is_err());
+        let peaks = segment(nx, ny, &lz, 1.0, threshold, true, 0);
+        let depths = segment(nx, ny, &lz, -1.0, threshold, true, 0);
+        let s5p: f64 = (0..5).map(|k| lz[centres[k]]).sum::<f64>() / 5.0;
+        let s5v: f64 = -(0..5).map(|k| lz[centres[bumps.len() + k]]).sum::<f64>() / 5.0;
+        assert!((peaks[..5].iter().sum::<f64>() / 5.0 - s5p).abs() < 1e-12);
+        assert!((depths[..5].iter().sum::<f64>() / 5.0 - s5v).abs() < 1e-12);
+        assert!((18..50).contains(&peaks.len()), "{}", peaks.len());
+        assert!((18..50).contains(&depths.len()), "{}", depths.len());
     }
 
     #[test]
