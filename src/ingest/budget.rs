@@ -13,11 +13,13 @@
 use std::sync::{Condvar, Mutex};
 
 /// Bytes per point of a height map while it is read and reduced: the f64 heights
-/// (levelled in place, 8 B) and the watershed segmentation (five u32 arrays, 20 B), with
-/// room for the border flags and the list of local maxima. The measured peak of reading
-/// and reducing a 4096 × 4096 int16 X3P map is 28.5 bytes per point (it was 68.5 before
-/// the segmentation was slimmed; `cargo bench --bench roughness`).
-pub const MAP_BYTES_PER_PIXEL: u64 = 32;
+/// (levelled in place, 8 B), the segmentation's label (4 B) and flood events beside it
+/// (at most 2 B), and 21 B per peak (pixel, union–find parent, link, border flag,
+/// height) with at most one peak in four points (no two peaks are neighbours): at most
+/// 19.25 B. The measured peak of reading and reducing an 8192 × 8192 int16 X3P map is
+/// 12.3 bytes per point (28.5 before the segmentation went linear;
+/// `cargo bench --bench roughness`).
+pub const MAP_BYTES_PER_PIXEL: u64 = 20;
 
 /// Default share of the machine's memory that ingest may hold in height maps.
 pub const DEFAULT_FRACTION: f64 = 0.5;
@@ -198,9 +200,10 @@ mod tests {
         assert_eq!(b.in_use(), 2 * one);
         drop((r1, r2));
         assert_eq!(b.in_use(), 0);
-        // The 16384 x 16384 file is not admitted beside another one.
+        // A 16384 x 16384 map (5.9 GB bound, 3.3 GB measured) fits beside another one;
+        // a third waits.
         let big = map_working_set(16384, 16384, 2);
-        assert!(2 * big > b.limit());
+        assert!(2 * big <= b.limit() && 3 * big > b.limit());
     }
 
     #[test]
