@@ -1,12 +1,14 @@
-//! Roughness-stage benchmark (issue 3): 100 height maps of 512 × 512 through levelling,
-//! height parameters and the watershed feature parameters, on 1 and 2 threads; then the
-//! cost per pixel against map size (the segmentation is one sort plus union–find).
+//! Roughness-stage benchmark: 100 height maps of 512 × 512 through levelling, height
+//! parameters and the watershed feature parameters, on 1 and 2 threads; then the cost
+//! per pixel against map size (the segmentation is linear in the points).
 //!
-//! Peak memory: for maps of 1024², 2048² and 4096² points (and of
-//! `ROUGHNESS_BENCH_LARGEST` points a side, when set), the whole ingest path of one map —
-//! an X3P file read with the ingest reader, then levelling, height and feature parameters
-//! — with the peak resident set (`VmHWM` of /proc/self/status, reset through
-//! /proc/self/clear_refs before each map) above the resident set before it, per megapixel.
+//! The ingest path by map size: for maps of 1024², 2048², 4096², 8192² and 16384²
+//! points (up to `ROUGHNESS_BENCH_LARGEST` points a side, when set), generated here and
+//! written to a temporary X3P file, the whole path of one map — the X3P read with the
+//! ingest reader, levelling, height parameters, the peaks, the pits — with the time of
+//! each phase and the peak resident set (`VmHWM` of /proc/self/status, reset through
+//! /proc/self/clear_refs before each map) above the resident set before it, per
+//! megapixel.
 //!
 //! Run: `cargo bench --bench roughness`.
 
@@ -15,19 +17,26 @@ use std::time::Instant;
 use rayon::prelude::*;
 use webtraction::ingest::read_x3p;
 use webtraction::rng::Rng;
-use webtraction::stats::roughness::{roughness, roughness_owned, FeatureOptions};
+use webtraction::stats::roughness::{
+    height_parameters, level_in_place, roughness, significant_peaks, significant_pits,
+    FeatureOptions,
+};
 
 /// A rough surface: white noise smoothed by a 5-point box filter twice, plus 200 bumps.
 fn surface(n: usize, seed: u64) -> Vec<f64> {
     let mut r = Rng::new(seed);
     let mut z: Vec<f64> = (0..n * n).map(|_| r.normal() * 1e-7).collect();
+    // Each pass reads the heights before it (the rows above and the current row are
+    // kept as they were; the row below is not yet written).
     for _ in 0..2 {
-        let src = z.clone();
+        let mut above = z[..n].to_vec();
         for y in 1..n - 1 {
+            let row = z[y * n..(y + 1) * n].to_vec();
             for x in 1..n - 1 {
                 let k = y * n + x;
-                z[k] = (src[k] + src[k - 1] + src[k + 1] + src[k - n] + src[k + n]) / 5.0;
+                z[k] = (row[x] + row[x - 1] + row[x + 1] + above[x] + z[k + n]) / 5.0;
             }
+            above = row;
         }
     }
     for _ in 0..200 {
@@ -73,17 +82,19 @@ fn status_bytes(key: &str) -> Option<u64> {
 }
 
 /// Peak resident bytes above the start of `f` (None where /proc is not Linux's).
-fn peak_above(f: impl FnOnce() -> usize) -> Option<(u64, usize)> {
-    std::fs::write("/proc/self/clear_refs", "5").ok()?;
-    let before = status_bytes("VmRSS:")?;
+fn peak_above<T>(f: impl FnOnce() -> T) -> (Option<u64>, T) {
+    let before = std::fs::write("/proc/self/clear_refs", "5")
+        .ok()
+        .and_then(|()| status_bytes("VmRSS:"));
     let r = f();
-    let peak = status_bytes("VmHWM:")?;
-    Some((peak.saturating_sub(before), r))
+    let peak = before.and_then(|b| Some(status_bytes("VmHWM:")?.saturating_sub(b)));
+    (peak, r)
 }
 
-/// Peak memory of reading and reducing one n × n X3P map (int16 heights, as the
-/// instruments and the embedded dataset write them).
-fn memory(n: usize, dir: &std::path::Path) {
+/// Phases and peak memory of reading and reducing one n × n X3P map (int16 heights, as
+/// the instruments and the embedded dataset write them), as ingest does it: the map is
+/// read, then reduced in place.
+fn ingest_path(n: usize, dir: &std::path::Path) {
     let z = surface(n, 7);
     let bytes = webtraction::synth::writers::x3p_bytes(n, n, 1e-6, 1e-6, &z, "2026-01-01");
     drop(z);
@@ -91,23 +102,47 @@ fn memory(n: usize, dir: &std::path::Path) {
     std::fs::write(&path, &bytes).expect("temp file");
     drop(bytes);
     let opts = FeatureOptions::default();
-    let t = Instant::now();
-    let r = peak_above(|| {
-        // As ingest does it: the map is read, then reduced in place.
+    let (peak, (t, found)) = peak_above(|| {
+        let mut t = [0.0; 5];
+        let mut clock = Instant::now();
+        let mut lap = |k: usize| {
+            t[k] = clock.elapsed().as_secs_f64();
+            clock = Instant::now();
+        };
         let m = read_x3p(&path).expect("own X3P");
-        roughness_owned(m.nx, m.ny, m.dx, m.dy, m.z, &opts).map_or(0, |r| r.peaks_found)
+        lap(0);
+        let mut z = m.z;
+        assert!(level_in_place(m.nx, m.ny, m.dx, m.dy, &mut z));
+        lap(1);
+        let threshold = opts.wolf_fraction * height_parameters(&z).sz;
+        lap(2);
+        let peaks = significant_peaks(m.nx, m.ny, &z, threshold, opts.exclude_border);
+        lap(3);
+        let pits = significant_pits(m.nx, m.ny, &z, threshold, opts.exclude_border);
+        lap(4);
+        (t, peaks.len() + pits.len())
     });
-    let secs = t.elapsed().as_secs_f64();
     let _ = std::fs::remove_file(&path);
     let mp = (n * n) as f64 / 1e6;
-    match r {
-        Some((peak, found)) => println!(
-            "  {n:5} x {n:<5} peak {:8.1} MB  {:6.1} MB per megapixel ({:4.1} bytes/pixel)  {secs:6.1} s  {found} peaks",
+    let total: f64 = t.iter().sum();
+    println!(
+        "  {n:5} x {n:<5} {total:6.2} s {:5.0} ns/pixel | read {:6.2} level {:5.2} heights {:5.2} peaks {:6.2} pits {:6.2} s | {found} features",
+        total * 1e9 / (n * n) as f64,
+        t[0],
+        t[1],
+        t[2],
+        t[3],
+        t[4]
+    );
+    match peak {
+        Some(peak) => println!(
+            "  {:13} peak {:8.1} MB  {:6.1} MB per megapixel ({:4.1} bytes/pixel)",
+            "",
             peak as f64 / 1e6,
             peak as f64 / 1e6 / mp,
             peak as f64 / (n * n) as f64
         ),
-        None => println!("  {n:5} x {n:<5} peak memory: /proc/self/status not available"),
+        None => println!("  {:13} peak memory: /proc/self/status not available", ""),
     }
 }
 
@@ -138,19 +173,18 @@ fn main() {
         );
     }
     println!(
-        "peak memory of read + roughness per map (1 thread; above the resident set before it):"
+        "the ingest path of one map by size (1 thread; peak above the resident set before it):"
     );
     let dir = std::env::temp_dir().join(format!("webtraction-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let mut sizes = vec![1024usize, 2048, 4096];
-    if let Some(n) = std::env::var("ROUGHNESS_BENCH_LARGEST")
+    let largest = std::env::var("ROUGHNESS_BENCH_LARGEST")
         .ok()
         .and_then(|v| v.parse().ok())
-    {
-        sizes.push(n);
-    }
-    for n in sizes {
-        memory(n, &dir);
+        .unwrap_or(16384usize);
+    for n in [1024usize, 2048, 4096, 8192, 16384] {
+        if n <= largest {
+            ingest_path(n, &dir);
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
