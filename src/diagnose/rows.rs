@@ -351,6 +351,24 @@ fn decide_scope(
 /// Rule 3: significant after the family-wise correction, lower held-out RMSE, and the
 /// extended model fits the scope within the stated noise (its χ² not beyond level; a
 /// cause that removes part of a misfit and leaves the rest is not the cause).
+/// The design point where the fitted effects of candidates `a` and `b` at the scope differ
+/// most: (web id, speed in m/s, |difference| in units of the point's standard error).
+fn separating_point(fits: &Fits, webs: &[usize], a: usize, b: usize) -> Option<(String, f64, f64)> {
+    let r: Vec<_> = fits.frames.iter().map(|f| f.r.clone()).collect();
+    let fa = evidence::fitted_effect(&fits.candidates[a].family, webs, &r);
+    let fb = evidence::fitted_effect(&fits.candidates[b].family, webs, &r);
+    let mut best: Option<(String, f64, f64)> = None;
+    for &w in webs {
+        for (i, p) in fits.data[w].points.iter().enumerate() {
+            let gap = (fa[w].get(i)? - fb[w].get(i)?).abs();
+            if best.as_ref().is_none_or(|x| gap > x.2) {
+                best = Some((fits.data[w].web_id.clone(), p.speed, gap));
+            }
+        }
+    }
+    best.filter(|x| x.2 > 0.0)
+}
+
 fn is_named(e: &Evidence, g: Option<Gain>, fit_p: Option<f64>, level: f64) -> bool {
     e.testable
         && e.p_adjusted.is_some_and(|p| p < level)
@@ -597,9 +615,20 @@ fn diagnosis_row(
                     )
                 })
                 .collect();
+            let next = d
+                .confounded
+                .first()
+                .and_then(|&k| separating_point(fits, webs, w, k))
+                .map_or(String::new(), |(web, speed, gap)| {
+                    format!(
+                        "; of this design's points they differ most at {web}, {} m/s ({} σ apart): \
+                         repeats there, or points beyond it in speed and tension, separate them",
+                        fmt_v(speed),
+                        fmt_v(gap)
+                    )
+                });
             evidence = format!(
-                "ambiguous: {} and {} explain the data equally well on this design; {evidence}; \
-                 `webtraction design` proposes test points that separate them",
+                "ambiguous: {} and {} explain the data equally well on this design; {evidence}{next}",
                 id(w),
                 rivals.join(", ")
             );

@@ -957,17 +957,37 @@ fn diagnosis_section(r: &RunResults) -> Section {
     let mut s = String::new();
     match r.table("diagnosis") {
         Some(t) => {
-            let head: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
+            // The decision per scope; every parameter and the candidates are in the tables.
+            const SHOWN: [&str; 9] = [
+                "scope",
+                "cause",
+                "confounded_with",
+                "parameter",
+                "estimate",
+                "ci95_low",
+                "ci95_high",
+                "p_adjusted",
+                "gain_pct",
+            ];
+            let cols: Vec<&crate::output::parquet::Column> = SHOWN
+                .iter()
+                .filter_map(|n| t.columns.iter().find(|c| c.name == *n))
+                .collect();
+            let head: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
             let rows: Vec<Vec<String>> = (0..t.rows())
                 .map(|k| {
-                    t.columns
-                        .iter()
+                    cols.iter()
                         .map(|c| match c.data.json(k) {
                             serde_json::Value::Null => "—".into(),
                             serde_json::Value::String(x) => x,
                             serde_json::Value::Number(n) => n.as_f64().map_or(n.to_string(), |x| {
                                 if x.fract() == 0.0 && x.abs() < 1e9 { format!("{x}") } else { format!("{x:.4}") }
                             }),
+                            serde_json::Value::Array(v) => v
+                                .iter()
+                                .map(|e| e.as_str().map_or(e.to_string(), str::to_string))
+                                .collect::<Vec<_>>()
+                                .join(", "),
                             v => v.to_string(),
                         })
                         .collect()
@@ -975,6 +995,11 @@ fn diagnosis_section(r: &RunResults) -> Section {
                 .collect();
             s.push_str("<p>Causes tested against the baseline (<code>diagnosis</code>); the dataset row first.</p>");
             s.push_str(&html_table(&head, &rows));
+            if let Some(e) = t.columns.iter().find(|c| c.name == "evidence") {
+                if let serde_json::Value::String(x) = e.data.json(0) {
+                    let _ = write!(s, "<p>Dataset: {}</p>", esc(&x));
+                }
+            }
         }
         None => s.push_str("<p class=\"note\">This run has no diagnosis stage (no <code>diagnosis</code> table): which physical effect explains the misfit is not assessed here.</p>"),
     }

@@ -839,12 +839,12 @@ fn a_map_beyond_the_memory_budget_is_rejected_naming_size_and_budget() {
     });
     let r = ingest(&tmp, &ds, &["--memory-budget", "50000000"]);
     assert_eq!(r.code, Some(1));
-    // Its working set: 2048 x 2048 x (32 + 2) bytes and the parsed main.xml.
+    // Its working set: 2048 x 2048 x (20 + 2) bytes and the parsed main.xml.
     let row = r.expect(
         big,
         0,
         Some("MatrixDimension"),
-        "height map 2048 x 2048 needs 142.6 MB",
+        "height map 2048 x 2048 needs 92.3 MB",
     );
     assert!(
         row.reason.ends_with(

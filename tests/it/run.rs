@@ -135,35 +135,48 @@ pub fn assert_same_sets(a: &Set, b: &Set, what: &str) {
     }
 }
 
-/// Row-major rendering of a table's values (exact: floats by their bits).
+/// Row-major rendering of a table's values (exact: floats by their bits; lists and
+/// records element by element).
 fn arrow_select_concat(batches: &[arrow_array::RecordBatch]) -> Vec<String> {
-    use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
     let mut out = Vec::new();
     for b in batches {
         for r in 0..b.num_rows() {
             let mut row = String::new();
             for c in b.columns() {
-                let a = c.as_any();
-                let cell = if c.is_null(r) {
-                    "null".to_string()
-                } else if let Some(v) = a.downcast_ref::<Float64Array>() {
-                    format!("{:016x}", v.value(r).to_bits())
-                } else if let Some(v) = a.downcast_ref::<Int64Array>() {
-                    v.value(r).to_string()
-                } else if let Some(v) = a.downcast_ref::<BooleanArray>() {
-                    v.value(r).to_string()
-                } else if let Some(v) = a.downcast_ref::<StringArray>() {
-                    format!("{:?}", v.value(r))
-                } else {
-                    panic!("unexpected column type {:?}", c.data_type())
-                };
-                row.push_str(&cell);
+                row.push_str(&cell(c.as_ref(), r));
                 row.push('|');
             }
             out.push(row);
         }
     }
     out
+}
+
+fn cell(c: &dyn arrow_array::Array, r: usize) -> String {
+    use arrow_array::{
+        Array, BooleanArray, Float64Array, Int64Array, ListArray, StringArray, StructArray,
+    };
+    let a = c.as_any();
+    if c.is_null(r) {
+        "null".to_string()
+    } else if let Some(v) = a.downcast_ref::<Float64Array>() {
+        format!("{:016x}", v.value(r).to_bits())
+    } else if let Some(v) = a.downcast_ref::<Int64Array>() {
+        v.value(r).to_string()
+    } else if let Some(v) = a.downcast_ref::<BooleanArray>() {
+        v.value(r).to_string()
+    } else if let Some(v) = a.downcast_ref::<StringArray>() {
+        format!("{:?}", v.value(r))
+    } else if let Some(v) = a.downcast_ref::<ListArray>() {
+        let items = v.value(r);
+        let parts: Vec<String> = (0..items.len()).map(|k| cell(items.as_ref(), k)).collect();
+        format!("[{}]", parts.join(","))
+    } else if let Some(v) = a.downcast_ref::<StructArray>() {
+        let parts: Vec<String> = v.columns().iter().map(|f| cell(f.as_ref(), r)).collect();
+        format!("{{{}}}", parts.join(","))
+    } else {
+        panic!("unexpected column type {:?}", c.data_type())
+    }
 }
 
 pub fn manifest(out: &Path) -> serde_json::Value {
