@@ -190,40 +190,33 @@ impl Family {
     /// of the family has it). The null simulation then calibrates the statistic with this
     /// member in it.
     pub fn with_fitted(mut self, frames: &[Frame], fitted: &[Option<Vec<f64>>]) -> Self {
-        let has: Vec<bool> = (0..self.webs.len())
-            .map(|w| self.webs[w].is_some())
-            .collect();
-        let present = |w: usize| has[w] && fitted[w].is_some();
-        match self.shape {
-            Shape::Linear => {}
-            Shape::Switch => {
-                for w in 0..self.webs.len() {
-                    if present(w) {
-                        let u = frames[w].residualise(fitted[w].as_ref().expect("present"));
-                        self.webs[w] = Some(vec![u]);
-                    }
-                }
-            }
+        let both =
+            |webs: &[Option<Vec<DVector<f64>>>], w: usize| webs[w].is_some() && fitted[w].is_some();
+        let extend = match self.shape {
+            Shape::Linear => return self,
+            Shape::Switch | Shape::PerWeb { .. } => true,
+            // A shared value only where every web of the family has its fitted effect.
             Shape::Shared { .. } => {
-                let all = (0..self.webs.len()).all(|w| !has[w] || present(w));
-                if all && (0..self.webs.len()).any(present) {
-                    for w in 0..self.webs.len() {
-                        if present(w) {
-                            let u = frames[w].residualise(fitted[w].as_ref().expect("present"));
-                            self.webs[w].as_mut().expect("present").push(u);
-                        }
-                    }
-                    self.ladder += 1;
+                let n = self.webs.len();
+                (0..n).all(|w| self.webs[w].is_none() || both(&self.webs, w))
+                    && (0..n).any(|w| both(&self.webs, w))
+            }
+        };
+        if !extend {
+            return self;
+        }
+        for (w, (vs, d)) in self.webs.iter_mut().zip(fitted).enumerate() {
+            if let (Some(vs), Some(d)) = (vs.as_mut(), d) {
+                let u = frames[w].residualise(d);
+                if self.shape == Shape::Switch {
+                    *vs = vec![u];
+                } else {
+                    vs.push(u);
                 }
             }
-            Shape::PerWeb { .. } => {
-                for w in 0..self.webs.len() {
-                    if present(w) {
-                        let u = frames[w].residualise(fitted[w].as_ref().expect("present"));
-                        self.webs[w].as_mut().expect("present").push(u);
-                    }
-                }
-            }
+        }
+        if matches!(self.shape, Shape::Shared { .. }) {
+            self.ladder += 1;
         }
         self
     }

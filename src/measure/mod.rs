@@ -1,7 +1,7 @@
 //! The measured data of a dataset, reduced: every type that the fits and the diagnosis
 //! read, and the pure reductions that build them from the parsed logs.
 //!
-//! Layer: below [`crate::fit`] and [`crate::diagnose`], above [`crate::ingest`] (the
+//! Layer: below `fit` and `diagnose`, above `ingest` (the
 //! parsers: bytes to typed logs) and [`crate::stats`] (numbers only). Nothing here opens a
 //! file or starts a thread; `pipeline::ingest` walks the dataset folder, reads each file
 //! within the memory budget and hands the parsed logs to the functions here.
