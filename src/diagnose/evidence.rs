@@ -499,20 +499,6 @@ fn draw_statistic(
     }
 }
 
-/// Δχ² of every ladder value of a shared family, or of a per-web family at a one-web
-/// scope, on the observed residuals (the profile of the candidate's own parameter with
-/// α, β refitted to first order).
-pub fn ladder_profile(f: &Family, scope: &[usize], r: &[DVector<f64>]) -> Vec<f64> {
-    (0..f.ladder)
-        .map(|j| {
-            scope
-                .iter()
-                .filter_map(|&w| f.webs[w].as_ref().map(|v| llr(&v[j], &r[w])))
-                .sum()
-        })
-        .collect()
-}
-
 /// One candidate's evidence at a scope.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evidence {
