@@ -29,8 +29,13 @@ pub use super::params::Case;
 use super::params::ContactLaw;
 use super::system::{face_flux, Coefficients, Layout, QuiescentSystem, Stage, System, W_SCALE};
 
-/// Most step halvings allowed when continuation in speed fails.
-pub const MAX_CONTINUATION_DEPTH: usize = 24;
+/// Most pending step halvings allowed when continuation in speed fails. Every converged
+/// continuation of the paper's run (study and diagnosis, 67 000 test points) needed at most
+/// 2; a solve that fails is ill-conditioned at its point (Newton's correction 10⁻³ with a
+/// residual of 10⁻¹⁰, the contact-gt fits at the edge of σ's range) and was spending ~1000
+/// Newton iterations halving to depth 24 before saying so. At 10 a step is at least
+/// (V/V₀)^(1/512) of the way, and a failure costs a quarter of what it did.
+pub const MAX_CONTINUATION_DEPTH: usize = 10;
 /// Air-gap floor (m) the floor homotopy starts from.
 pub const HOMOTOPY_FLOOR: f64 = 0.8e-6;
 /// Fixed-point iterations allowed for the tension rule.
