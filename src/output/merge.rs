@@ -22,12 +22,11 @@ use std::path::Path;
 use polars::chunked_array::builder::get_list_builder;
 use polars::prelude::{
     polars_bail, BooleanChunked, Column as PlColumn, DataFrame, DataType, IntoSeries, NamedFrom,
-    NewChunkedArray, ParquetReader, PolarsResult, SerReader, Series, SortMultipleOptions,
-    StructChunked,
+    NewChunkedArray, PolarsResult, Series, SortMultipleOptions, StructChunked,
 };
 use thiserror::Error;
 
-use super::parquet::{ColumnData, RecordField, Records, Scalar, ScalarType, Table};
+use super::parquet::{read_table, ColumnData, RecordField, Records, Scalar, ScalarType, Table};
 
 #[derive(Debug, Error)]
 pub enum MergeError {
@@ -243,44 +242,6 @@ fn records_of(s: &Series, fields: &[RecordField]) -> PolarsResult<Vec<Vec<Scalar
         .collect())
 }
 
-/// The [`ColumnData`] kind of a polars type (records without units or descriptions),
-/// None for a type no table has.
-fn kind_of(dt: &DataType) -> Option<ColumnData> {
-    let scalar = |dt: &DataType| match dt {
-        DataType::Float64 => Some(ScalarType::F64),
-        DataType::Int64 => Some(ScalarType::I64),
-        DataType::Boolean => Some(ScalarType::Bool),
-        DataType::String => Some(ScalarType::Str),
-        _ => None,
-    };
-    Some(match dt {
-        DataType::Float64 => ColumnData::F64(vec![]),
-        DataType::Int64 => ColumnData::I64(vec![]),
-        DataType::Boolean => ColumnData::Bool(vec![]),
-        DataType::String => ColumnData::Str(vec![]),
-        DataType::List(inner) => match inner.as_ref() {
-            DataType::String => ColumnData::StrList(vec![]),
-            DataType::Struct(fields) => ColumnData::Records(Records {
-                fields: fields
-                    .iter()
-                    .map(|f| {
-                        Some(RecordField {
-                            name: f.name.to_string(),
-                            ty: scalar(&f.dtype)?,
-                            unit: String::new(),
-                            description: String::new(),
-                            null_when: None,
-                        })
-                    })
-                    .collect::<Option<_>>()?,
-                rows: vec![],
-            }),
-            _ => return None,
-        },
-        _ => return None,
-    })
-}
-
 fn strings(df: &DataFrame, name: &str) -> polars::prelude::PolarsResult<Vec<Option<String>>> {
     Ok(df
         .column(name)?
@@ -309,11 +270,14 @@ pub fn merge(
     };
     let mut df = to_frame(new)?;
     if let Some(p) = prev {
-        let f = std::fs::File::open(p).map_err(|e| MergeError::Polars {
+        // Read by output::parquet (the writer's own reader), then framed like the new
+        // rows: polars' Parquet reader would bring its cloud and streaming engines into
+        // the build for one call.
+        let old = read_table(p).map_err(|e| MergeError::Polars {
             path: label.clone(),
             message: e.to_string(),
         })?;
-        let old = ParquetReader::new(f).finish().map_err(perr)?;
+        let old = to_frame(&old)?;
         let same = old.schema().len() == df.schema().len()
             && old
                 .schema()
@@ -362,23 +326,14 @@ pub fn merge(
 /// Rows of a Parquet table as JSON objects keyed by column name (for `--json` when a
 /// run had nothing new to compute).
 pub fn read_rows_json(path: &Path) -> Result<Vec<serde_json::Value>, MergeError> {
-    let label = path.display().to_string();
-    let perr = |message: String| MergeError::Polars {
-        path: label.clone(),
-        message,
-    };
-    let f = std::fs::File::open(path).map_err(|e| perr(e.to_string()))?;
-    let df = ParquetReader::new(f)
-        .finish()
-        .map_err(|e| perr(e.to_string()))?;
-    let mut rows = vec![serde_json::Map::new(); df.height()];
-    for c in df.columns() {
-        let name = c.name().to_string();
-        let kind = kind_of(c.dtype())
-            .ok_or_else(|| perr(format!("column `{name}`: unexpected type {}", c.dtype())))?;
-        let data = from_polars(c, &kind).map_err(|e| perr(e.to_string()))?;
+    let t = read_table(path).map_err(|e| MergeError::Polars {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut rows = vec![serde_json::Map::new(); t.columns.first().map_or(0, |c| c.data.len())];
+    for c in &t.columns {
         for (k, r) in rows.iter_mut().enumerate() {
-            r.insert(name.clone(), data.json(k));
+            r.insert(c.name.clone(), c.data.json(k));
         }
     }
     Ok(rows.into_iter().map(serde_json::Value::Object).collect())

@@ -32,7 +32,9 @@
 //!   0.3–1.2 of the foil-bearing speed at 300 N/m, up to about 9 m/s].
 //!
 //! The extensions' truth is the tester's reading under the extended case
-//! (`Simulator::solve_test_point`, exit tension held).
+//! (`Simulator::solve_test_point`, exit tension held). The truth is solved with finer
+//! numerics than any fit uses ([`generating_numerics`]: half the grid spacing, a quarter
+//! of the grading tolerance, longer spans, a 100× tighter Newton tolerance).
 //!
 //! The summary gives the effect's size in units of the point noise: the RMS over the
 //! design points of the change in μd that the effect causes, divided by σ.
@@ -42,9 +44,10 @@ use std::path::Path;
 use super::writers::write_file;
 use super::{friction_log, traction_log_with, TractionHeader};
 use crate::paper;
+use crate::physics::params::{DEFAULT_GRID_SPACING, DEFAULT_GRID_TOLERANCE};
 use crate::physics::{
     reference::foil_bearing_speed, Air, Case, Extension, GreenwoodTripp, Numerics, Parabolic,
-    PhysicsOptions, Roller, Simulator, TensionRule, TestPoint, Web,
+    PhysicsOptions, Roller, Simulator, SolveError, TensionRule, TestPoint, Web,
 };
 use crate::rng::Rng;
 
@@ -183,6 +186,27 @@ fn design_tensions(e: &Effect) -> &'static [f64] {
 const STRIP_LOW_SIDE: f64 = paper::STRIP_LOW_SIDE_N_PER_M;
 const REFERENCE_RH: f64 = 40.0;
 
+/// The numerics the designed data are generated with: finer than the fits' (half the
+/// finest spacing, a quarter of the grading's accuracy target, spans half as long again,
+/// Newton's step tolerance 100× tighter), so that a recovered effect is the physics
+/// read back, not the fit's discretisation inverting itself.
+fn generating_numerics() -> std::io::Result<Numerics> {
+    Numerics::with_tolerance(
+        0.5 * DEFAULT_GRID_SPACING,
+        1.5,
+        Numerics::default().air_gap_floor,
+        0.25 * DEFAULT_GRID_TOLERANCE,
+    )
+    .map_err(|e| std::io::Error::other(e.to_string()))
+}
+
+/// A simulator of the generating numerics (see [`generating_numerics`]).
+fn generator(case: Case, rule: TensionRule, min_tension: f64) -> Result<Simulator, SolveError> {
+    let mut sim = Simulator::with_min_tension(case, rule, min_tension)?;
+    sim.model.newton.step_tolerance *= 0.01;
+    Ok(sim)
+}
+
 /// μ under the tester's rule at one point: Ta = Te (1 + e^{−μθ})/2 and
 /// μ = μ0(Ta) Fc/Fb(Ta) iterated to a fixed point.
 fn tester_mu(sim: &mut Simulator, speed: f64, te: f64, mu0: &dyn Fn(f64) -> f64) -> Option<f64> {
@@ -279,6 +303,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         let roller = Roller::try_new(paper::ROLLER_RADIUS_M, theta)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
+        let numerics = generating_numerics()?;
         let case = |air: Air| Case {
             roller,
             web,
@@ -289,7 +314,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             .into(),
             mu0: t.mu0,
             air,
-            numerics: Numerics::default(),
+            numerics,
             options: PhysicsOptions::default(),
             extensions: Default::default(),
         };
@@ -355,7 +380,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
                 .map(|&w| {
                     let mut c = c.clone();
                     c.web.width = w;
-                    Simulator::with_min_tension(c, TensionRule::ExitHeld(te_min), 0.5 * te_min)
+                    generator(c, TensionRule::ExitHeld(te_min), 0.5 * te_min)
                         .map_err(|e| std::io::Error::other(e.to_string()))
                 })
                 .collect::<Result<_, _>>()?,
@@ -380,7 +405,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             let m = ((prng.uniform() * (j + 1) as f64) as usize).min(j);
             order.swap(j, m);
         }
-        let mut base_sim = Simulator::with_min_tension(
+        let mut base_sim = generator(
             case(Air::STANDARD),
             TensionRule::ExitHeld(te_min),
             0.5 * te_min,
@@ -407,12 +432,8 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
                     let air = Air::from_conditions(header.temperature_c, header.pressure_pa)
                         .map_err(|e| std::io::Error::other(e.to_string()))?;
                     effect_sim = Some(
-                        Simulator::with_min_tension(
-                            case(air),
-                            TensionRule::ExitHeld(te_min),
-                            0.5 * te_min,
-                        )
-                        .map_err(|e| std::io::Error::other(e.to_string()))?,
+                        generator(case(air), TensionRule::ExitHeld(te_min), 0.5 * te_min)
+                            .map_err(|e| std::io::Error::other(e.to_string()))?,
                     );
                 }
                 Effect::Humidity { per_10_pct } => {

@@ -133,9 +133,41 @@ fn null_dataset_gives_none() {
     assert!(rows[0]["covariate"].is_null());
 }
 
+/// How many of `seeds` name the effect: the first seed's rows are returned for the
+/// detailed checks, the others are counted with `found`. The data are generated with
+/// finer numerics than the fit (`synth::design`), so a recovery is the physics read back.
+fn found_in_seeds(
+    seeds: &[u64],
+    effect: &str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+    found: fn(&[Value]) -> bool,
+) -> (Vec<Value>, usize) {
+    let runs: Vec<Vec<Value>> = seeds
+        .iter()
+        .map(|&s| hidden(s, effect, strength, webs, points))
+        .collect();
+    let n = runs.iter().filter(|r| found(r)).count();
+    eprintln!("{effect}: found in {n} of {} seeds", seeds.len());
+    (runs.into_iter().next().unwrap(), n)
+}
+
+fn names(rows: &[Value], cause: &str) -> bool {
+    rows[0]["cause"] == cause
+}
+
+/// Three seeds; the power study finds friction-load at n = 0.85 in every seed (NP power
+/// 1.00), and n = 0.7 is the stronger effect: at least 2 of 3 with n within ±0.1.
 #[test]
 fn friction_load_is_named_with_its_exponent() {
-    let rows = hidden(21, "friction-load", 0.7, 3, 9);
+    let (rows, n_found) = found_in_seeds(&[21, 22, 23], "friction-load", 0.7, 3, 9, |r| {
+        names(r, "friction-load")
+            && r[0]["estimate"]
+                .as_f64()
+                .is_some_and(|n| (n - 0.7).abs() <= 0.1)
+    });
+    assert!(n_found >= 2, "friction-load found in {n_found} of 3 seeds");
     assert_eq!(rows[0]["scope"], "dataset");
     assert_eq!(rows[0]["cause"], "friction-load", "{}", rows[0]["evidence"]);
     assert_eq!(rows[0]["parameter"], "n");
@@ -180,14 +212,22 @@ fn assert_named(rows: &[Value], cause: &str) {
 
 #[test]
 fn entry_tension_is_named_on_high_friction_webs_at_low_speed() {
-    let rows = hidden(51, "entry-tension", 0.45, 3, 8);
+    // The power study: 3 of 3 at NP power 1.00; at least 2 of 3 here.
+    let (rows, n_found) = found_in_seeds(&[51, 52, 53], "entry-tension", 0.45, 3, 8, |r| {
+        names(r, "entry-tension")
+    });
+    assert!(n_found >= 2, "entry-tension found in {n_found} of 3 seeds");
     assert_named(&rows, "entry-tension");
     assert!(rows[0]["parameter"].is_null(), "no parameter of its own");
 }
 
 #[test]
 fn side_leakage_is_named_on_narrow_slits() {
-    let rows = hidden(61, "side-leakage", 0.025, 3, 8);
+    // The power study: 3 of 3 at NP power 1.00; at least 2 of 3 here.
+    let (rows, n_found) = found_in_seeds(&[61, 62, 63], "side-leakage", 0.025, 3, 8, |r| {
+        names(r, "side-leakage")
+    });
+    assert!(n_found >= 2, "side-leakage found in {n_found} of 3 seeds");
     assert_named(&rows, "side-leakage");
 }
 
@@ -218,9 +258,8 @@ fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
     assert_named(&rows, "contact-gt");
 }
 
-/// 4 kg/m² (3.2 σ RMS before the refit) over a tension sweep: at 1.5 kg/m² (1.5 σ) and at
-/// 4 kg/m² on 3 webs × 9 points the held-out gain (43 %) is not significant by the
-/// signed-rank test (p_holm 0.18), so the test uses 4 webs × 12 points.
+/// 4 kg/m² (3.2 σ RMS before the refit) over a tension sweep, on 4 webs × 12 points (the
+/// power study's design: found in 3 of 3 seeds, λ ≈ 41).
 #[test]
 fn inertia_is_named_on_a_heavy_web_at_high_speed() {
     let rows = hidden(91, "inertia", 4.0, 4, 12);
@@ -279,4 +318,122 @@ fn one_step_held_out_predictions_match_refits() {
         );
     }
     assert!((rmse[0] / rmse[1] - 1.0).abs() < 0.03, "{rmse:?}");
+}
+
+/// Per test id of one web: (measured μd, held-out prediction) from a residuals table.
+fn held_out_by_test(out: &std::path::Path, web: &str) -> Vec<(String, f64, f64)> {
+    let t = read_table(&out.join("residuals.parquet")).unwrap();
+    let col = |name: &str| t.column(name).map(|c| &c.data);
+    let (
+        Some(ColumnData::Str(webs)),
+        Some(ColumnData::Str(ids)),
+        Some(ColumnData::F64(mu)),
+        Some(ColumnData::F64(held)),
+    ) = (
+        col("web_id"),
+        col("test_id"),
+        col("mu_d"),
+        col("mu_held_out"),
+    )
+    else {
+        panic!("residuals: web_id, test_id, mu_d and mu_held_out columns");
+    };
+    (0..ids.len())
+        .filter(|&i| webs[i].as_deref() == Some(web))
+        .map(|i| {
+            (
+                ids[i].clone().unwrap(),
+                mu[i].expect("measured"),
+                held[i].expect("every point held out"),
+            )
+        })
+        .collect()
+}
+
+/// Inputs are exogenous: a held-out prediction never uses its own point's measurement.
+/// One test point's measured μd is raised by 0.05 (≈ 10 σ of the tester: its log's entry
+/// tension scaled by e^(−0.05 θ), the logged torque moved with it so the torque check
+/// still holds) and the dataset diagnosed again. That point's held-out prediction stays
+/// put, within the fits' convergence tolerance; the same web's other held-out predictions,
+/// which do see the changed point, move (so the comparison can fail).
+#[test]
+fn a_held_out_prediction_ignores_its_own_measurement() {
+    let dir = TempDir::new();
+    let data = dir.path().join("data");
+    synth(&data, 11, "none", 0.0, 3, 8);
+    let cfg = dir.path().join("fl.toml");
+    std::fs::write(&cfg, "[diagnose]\ncandidates = [\"friction-load\"]\n").unwrap();
+    let run = |out: &std::path::Path| {
+        diagnose_with(
+            &data,
+            &[
+                "--out",
+                out.to_str().unwrap(),
+                "--config",
+                cfg.to_str().unwrap(),
+            ],
+        );
+        held_out_by_test(out, "web1")
+    };
+    let before = run(&dir.path().join("before"));
+    // The changed point: the web's fourth of eight speeds.
+    let target = before[3].0.clone();
+    let log = data.join("traction/web1").join(format!("{target}.csv"));
+    let radius: f64 = std::fs::read_to_string(data.join("catalog/rollers.csv"))
+        .unwrap()
+        .lines()
+        .nth(1)
+        .and_then(|l| l.split(',').nth(2))
+        .and_then(|v| v.parse().ok())
+        .expect("catalog/rollers.csv: radius_m of the first roller");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let theta = text
+        .lines()
+        .find_map(|l| l.strip_prefix("# wrap_angle_deg = "))
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .expect("wrap_angle_deg")
+        .to_radians();
+    let factor = (-0.05 * theta).exp();
+    let changed: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            match (f.len(), f.get(5).and_then(|v| v.parse::<f64>().ok())) {
+                (7, Some(entry)) => {
+                    let torque: f64 = f[4].parse().unwrap();
+                    let new_entry = entry * factor;
+                    let new_torque = torque + (entry - new_entry) * radius;
+                    format!(
+                        "{},{},{},{},{new_torque:.6},{new_entry:.6},{}",
+                        f[0], f[1], f[2], f[3], f[6]
+                    )
+                }
+                _ => l.to_string(),
+            }
+        })
+        .collect();
+    std::fs::write(&log, changed.join("\n") + "\n").unwrap();
+    let after = run(&dir.path().join("after"));
+    assert_eq!(before.len(), after.len());
+    let mut others_moved: f64 = 0.0;
+    for ((id, mu0, held0), (id1, mu1, held1)) in before.iter().zip(&after) {
+        assert_eq!(id, id1);
+        if *id == target {
+            assert!(
+                (mu1 - mu0 - 0.05).abs() < 2e-3,
+                "{id}: measured μd {mu0} → {mu1}, not +0.05"
+            );
+            assert!(
+                (held1 - held0).abs() < 2e-4,
+                "{id}: its held-out prediction moved {held0} → {held1} with its own measurement"
+            );
+        } else {
+            assert!((mu1 - mu0).abs() < 1e-12, "{id}: unchanged log, μd moved");
+            others_moved = others_moved.max((held1 - held0).abs());
+        }
+    }
+    assert!(
+        others_moved > 2e-3,
+        "no other held-out prediction of the web moved ({others_moved}): the change did not reach the fits"
+    );
 }
