@@ -15,7 +15,6 @@
 //! (The dataset-wide tables, the diagnosis's, are recomputed whole by every run and never
 //! merged.)
 
-use std::cmp::Ordering;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -28,6 +27,7 @@ use polars::prelude::{
 use thiserror::Error;
 
 use super::parquet::{ColumnData, RecordField, Records, Scalar, ScalarType, Table};
+use super::schema::natural_cmp;
 
 #[derive(Debug, Error)]
 pub enum MergeError {
@@ -44,36 +44,6 @@ pub fn unit_column(t: &Table) -> Option<&'static str> {
     ["web_id", "surface_id", "file"]
         .into_iter()
         .find(|k| t.columns.iter().any(|c| c.name == *k))
-}
-
-/// Natural order of ids: digit runs compare as numbers ("web2" < "web10").
-pub fn natural_cmp(a: &str, b: &str) -> Ordering {
-    fn runs(s: &str) -> Vec<(bool, &str)> {
-        let mut out = Vec::new();
-        let mut start = 0;
-        let b = s.as_bytes();
-        for i in 1..=b.len() {
-            if i == b.len() || b[i].is_ascii_digit() != b[start].is_ascii_digit() {
-                out.push((b[start].is_ascii_digit(), &s[start..i]));
-                start = i;
-            }
-        }
-        out
-    }
-    let (ra, rb) = (runs(a), runs(b));
-    for (x, y) in ra.iter().zip(&rb) {
-        let o = match (x.0, y.0) {
-            (true, true) => {
-                let (tx, ty) = (x.1.trim_start_matches('0'), y.1.trim_start_matches('0'));
-                tx.len().cmp(&ty.len()).then(tx.cmp(ty))
-            }
-            _ => x.1.cmp(y.1),
-        };
-        if o != Ordering::Equal {
-            return o;
-        }
-    }
-    ra.len().cmp(&rb.len()).then(a.cmp(b))
 }
 
 fn to_frame(t: &Table) -> Result<DataFrame, MergeError> {
@@ -129,42 +99,10 @@ fn records_series(name: polars::prelude::PlSmallStr, r: &Records) -> PolarsResul
         .map(|(j, f)| {
             let n = f.name.as_str().into();
             match f.ty {
-                ScalarType::F64 => Series::new(
-                    n,
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::F64(v) => Some(*v),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
-                ScalarType::I64 => Series::new(
-                    n,
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::I64(v) => Some(*v),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
-                ScalarType::Bool => Series::new(
-                    n,
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::Bool(v) => Some(*v),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
-                ScalarType::Str => Series::new(
-                    n,
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::Str(v) => Some(v.as_str()),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
+                ScalarType::F64 => Series::new(n, r.field_values(j, Scalar::as_f64)),
+                ScalarType::I64 => Series::new(n, r.field_values(j, Scalar::as_i64)),
+                ScalarType::Bool => Series::new(n, r.field_values(j, Scalar::as_bool)),
+                ScalarType::Str => Series::new(n, r.field_values(j, Scalar::as_str)),
             }
         })
         .collect();
@@ -469,13 +407,6 @@ fn demo_lists(ids: &[&str], n: &[i64]) -> Table {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn natural_order_of_ids() {
-        let mut v = vec!["web10", "web2", "roller1", "web1", "", "web02b"];
-        v.sort_by(|a, b| natural_cmp(a, b));
-        assert_eq!(v, ["", "roller1", "web1", "web2", "web02b", "web10"]);
-    }
 
     #[test]
     fn merge_replaces_recomputed_units_and_keeps_the_rest_in_place() {

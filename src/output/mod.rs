@@ -9,4 +9,4 @@ pub mod parquet;
 pub mod provenance;
 pub mod schema;
 
-pub use self::parquet::{read_table, write_atomic, write_text_atomic, Column, Table};
+pub use self::parquet::{read_table, write_atomic, Column, Table};

@@ -131,6 +131,38 @@ pub enum Scalar {
 }
 
 impl Scalar {
+    /// The value if it is a float64.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Scalar::F64(v) => Some(*v),
+            _ => None,
+        }
+    }
+
+    /// The value if it is an int64.
+    pub fn as_i64(&self) -> Option<i64> {
+        match self {
+            Scalar::I64(v) => Some(*v),
+            _ => None,
+        }
+    }
+
+    /// The value if it is a bool.
+    pub fn as_bool(&self) -> Option<bool> {
+        match self {
+            Scalar::Bool(v) => Some(*v),
+            _ => None,
+        }
+    }
+
+    /// The value if it is a string.
+    pub fn as_str(&self) -> Option<&str> {
+        match self {
+            Scalar::Str(v) => Some(v.as_str()),
+            _ => None,
+        }
+    }
+
     /// The value as JSON (null for a null).
     pub fn json(&self) -> serde_json::Value {
         use serde_json::Value;
@@ -206,6 +238,20 @@ pub struct Records {
 }
 
 impl Records {
+    /// Field `j` of every record of every row, in order (what `get` makes of each value).
+    pub fn field_values<'a, T>(
+        &'a self,
+        j: usize,
+        get: fn(&'a Scalar) -> Option<T>,
+    ) -> Vec<Option<T>> {
+        self.rows
+            .iter()
+            .flatten()
+            .flatten()
+            .map(|rec| get(&rec[j]))
+            .collect()
+    }
+
     /// Every record matches the fields: one value per field, of the field's type, a null
     /// only where the field may be null, numbers finite. Err: (row, what is wrong).
     pub fn check(&self) -> Result<(), (usize, String)> {
@@ -666,14 +712,18 @@ fn str_list_array(rows: &[Option<Vec<String>>]) -> (DataType, ArrayRef) {
         .flatten()
         .map(|s| Some(s.as_str()))
         .collect();
+    list_array(rows, DataType::Utf8, Arc::new(values))
+}
+
+/// One list per row over `values` (the rows' items, flattened in order) of type `item`.
+fn list_array<T>(
+    rows: &[Option<Vec<T>>],
+    item: DataType,
+    values: ArrayRef,
+) -> (DataType, ArrayRef) {
     let (offsets, mut nulls) = list_layout(rows);
-    let item = item_field(DataType::Utf8);
-    let list = ListArray::new(
-        item.clone(),
-        offsets.finish(),
-        Arc::new(values),
-        nulls.finish(),
-    );
+    let item = item_field(item);
+    let list = ListArray::new(item.clone(), offsets.finish(), values, nulls.finish());
     (DataType::List(item), Arc::new(list))
 }
 
@@ -693,59 +743,24 @@ fn record_fields(fields: &[RecordField]) -> Fields {
 
 /// A checked list-of-records column as Arrow `List<Struct<...>>`.
 fn records_array(r: &Records) -> (DataType, ArrayRef) {
-    let all: Vec<&Vec<Scalar>> = r.rows.iter().flatten().flatten().collect();
     let children: Vec<ArrayRef> = r
         .fields
         .iter()
         .enumerate()
         .map(|(j, f)| -> ArrayRef {
             match f.ty {
-                ScalarType::F64 => Arc::new(
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::F64(v) => Some(*v),
-                            _ => None,
-                        })
-                        .collect::<Float64Array>(),
-                ),
-                ScalarType::I64 => Arc::new(
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::I64(v) => Some(*v),
-                            _ => None,
-                        })
-                        .collect::<Int64Array>(),
-                ),
-                ScalarType::Bool => Arc::new(
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::Bool(v) => Some(*v),
-                            _ => None,
-                        })
-                        .collect::<BooleanArray>(),
-                ),
-                ScalarType::Str => Arc::new(
-                    all.iter()
-                        .map(|x| match &x[j] {
-                            Scalar::Str(v) => Some(v.as_str()),
-                            _ => None,
-                        })
-                        .collect::<StringArray>(),
-                ),
+                ScalarType::F64 => Arc::new(Float64Array::from(r.field_values(j, Scalar::as_f64))),
+                ScalarType::I64 => Arc::new(Int64Array::from(r.field_values(j, Scalar::as_i64))),
+                ScalarType::Bool => {
+                    Arc::new(BooleanArray::from(r.field_values(j, Scalar::as_bool)))
+                }
+                ScalarType::Str => Arc::new(StringArray::from(r.field_values(j, Scalar::as_str))),
             }
         })
         .collect();
     let fields = record_fields(&r.fields);
     let values = StructArray::new(fields.clone(), children, None);
-    let (offsets, mut nulls) = list_layout(&r.rows);
-    let item = item_field(DataType::Struct(fields));
-    let list = ListArray::new(
-        item.clone(),
-        offsets.finish(),
-        Arc::new(values),
-        nulls.finish(),
-    );
-    (DataType::List(item), Arc::new(list))
+    list_array(&r.rows, DataType::Struct(fields), Arc::new(values))
 }
 
 /// An empty [`ColumnData`] for an Arrow column type, None for a type no table has.
@@ -788,6 +803,18 @@ fn extend_data(data: &mut ColumnData, a: &dyn Array) {
     fn opt<T>(a: &dyn Array, k: usize, v: impl Fn(usize) -> T) -> Option<T> {
         a.is_valid(k).then(|| v(k))
     }
+    /// Each row's list (None for a null row), item `i` of the values made by `item`.
+    fn lists<'a, T: 'a>(
+        a: &'a ListArray,
+        item: impl Fn(usize) -> T + 'a,
+    ) -> impl Iterator<Item = Option<Vec<T>>> + 'a {
+        let o = a.value_offsets();
+        (0..a.len()).map(move |k| {
+            opt(a, k, |k| {
+                (o[k] as usize..o[k + 1] as usize).map(&item).collect()
+            })
+        })
+    }
     match data {
         ColumnData::F64(v) => {
             let a = downcast::<Float64Array>(a);
@@ -808,14 +835,7 @@ fn extend_data(data: &mut ColumnData, a: &dyn Array) {
         ColumnData::StrList(v) => {
             let a = downcast::<ListArray>(a);
             let values = downcast::<StringArray>(a.values().as_ref());
-            v.extend((0..a.len()).map(|k| {
-                opt(a, k, |k| {
-                    let o = a.value_offsets();
-                    (o[k] as usize..o[k + 1] as usize)
-                        .map(|i| values.value(i).to_string())
-                        .collect()
-                })
-            }));
+            v.extend(lists(a, |i| values.value(i).to_string()));
         }
         ColumnData::Records(r) => {
             let a = downcast::<ListArray>(a);
@@ -833,16 +853,7 @@ fn extend_data(data: &mut ColumnData, a: &dyn Array) {
                 }
             };
             let n = r.fields.len();
-            let rows: Vec<_> = (0..a.len())
-                .map(|k| {
-                    opt(a, k, |k| {
-                        let o = a.value_offsets();
-                        (o[k] as usize..o[k + 1] as usize)
-                            .map(|i| (0..n).map(|j| cell(j, i)).collect())
-                            .collect()
-                    })
-                })
-                .collect();
+            let rows: Vec<_> = lists(a, |i| (0..n).map(|j| cell(j, i)).collect()).collect();
             r.rows.extend(rows);
         }
     }
@@ -942,33 +953,6 @@ pub fn write_atomic(table: &Table, path: &Path) -> Result<(), OutputError> {
     let result = (|| {
         let f = File::create(&tmp).map_err(io)?;
         table.write_to(&f, &label)?;
-        f.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-/// Write a text file (a report) atomically, as [`write_atomic`] does for tables.
-pub fn write_text_atomic(text: &str, path: &Path) -> Result<(), OutputError> {
-    let label = path.display().to_string();
-    let io = |source| OutputError::Io {
-        path: label.clone(),
-        source,
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io)?;
-    }
-    let file_name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "report".into());
-    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = File::create(&tmp).map_err(io)?;
-        f.write_all(text.as_bytes()).map_err(io)?;
         f.sync_all().map_err(io)?;
         std::fs::rename(&tmp, path).map_err(io)
     })();

@@ -853,6 +853,9 @@ mod tests {
         let mut v = vec!["b2", "a10", "a9", "a09x", "a", "web10", "web1"];
         v.sort_by(|a, b| natural_cmp(a, b));
         assert_eq!(v, ["a", "a9", "a09x", "a10", "b2", "web1", "web10"]);
+        let mut ids = vec!["web10", "web2", "roller1", "web1", "", "web02b"];
+        ids.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(ids, ["", "roller1", "web1", "web2", "web02b", "web10"]);
     }
 
     #[test]

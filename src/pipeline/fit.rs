@@ -19,9 +19,9 @@ use super::dataset::web_folder;
 use crate::fit::study::{FitConfig, Study, StudyConfig};
 use crate::ingest::error::quote;
 use crate::measure::{bounded, Measurements, Reject, Severity};
-use crate::output::merge::natural_cmp;
 use crate::output::parquet::{OutputError, Table};
 use crate::output::provenance::Provenance;
+use crate::output::schema::natural_cmp;
 
 /// The study's tables. The provenance should carry `config_json(cfg)`; it is added when
 /// the caller left it empty.

@@ -34,9 +34,10 @@ use crate::config::pipeline::{hex, Pipeline};
 use crate::fit::study::Study;
 use crate::measure::Measurements;
 use crate::output::generation::{test_hold, OutDir, PublishError, MANIFEST, REPORT, VALIDATION};
-use crate::output::merge::{merge, natural_cmp, unit_column, MergeError};
+use crate::output::merge::{merge, unit_column, MergeError};
 use crate::output::parquet::{ColumnData, OutputError, Table};
 use crate::output::provenance::Provenance;
+use crate::output::schema::natural_cmp;
 use crate::units::longest_first;
 
 /// The stages a run can include.

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::common::{bin, json_lines, parquet_reader};
+use crate::common::{bin, json_lines, ok, parquet_reader};
 
 fn fig2() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("pipelines/cases/fig2.toml")
@@ -47,11 +47,7 @@ fn simulate_writes_profiles_with_units() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    ok(&st);
     let reader = parquet_reader(&out);
     let schema = reader.schema().clone();
     for (name, unit) in [
@@ -97,11 +93,7 @@ fn synthesised_single_files_reduce_to_their_targets() {
     let dir = crate::common::TempDir::new();
     let run = |args: &[&str]| {
         let st = bin().args(args).output().unwrap();
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
+        ok(&st);
     };
     let p = |n: &str| dir.path().join(n).display().to_string();
     run(&[

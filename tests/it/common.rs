@@ -61,19 +61,33 @@ pub fn log_speeds(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// μ at `speeds` (exit tension held at 175 N/m) of the case `case_with` makes for a
+/// grid: [the base grid (50 µm, span 1), a grid twice as fine, a domain half again as
+/// long]. What a grid- and domain-independence check compares.
+pub fn grid_and_span_mu(case_with: impl Fn(Numerics) -> Case, speeds: &[f64]) -> [Vec<f64>; 3] {
+    [(50e-6, 1.0), (25e-6, 1.0), (50e-6, 1.5)].map(|(dx, span)| {
+        let case = case_with(Numerics::try_new(dx, span, 0.05e-6).unwrap());
+        let mut sim = Simulator::new(case, TensionRule::ExitHeld(175.0)).unwrap();
+        speeds.iter().map(|&v| sim.solve(v).unwrap().mu).collect()
+    })
+}
+
 /// The binary under test.
 pub fn bin() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_webtraction"))
 }
 
+/// Require that a finished command exited with 0; its stderr (the message on failure).
+pub fn ok(o: &std::process::Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    err
+}
+
 /// Run `cmd`, require success, and parse its stdout as JSON lines.
 pub fn json_lines(cmd: &mut std::process::Command) -> Vec<serde_json::Value> {
     let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     parse_json_lines(&out.stdout)
 }
 

@@ -7,8 +7,8 @@ use webtraction::physics::groove::{GrooveModel, VENTING_TOLERANCE};
 use webtraction::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
 use webtraction::physics::system::{p_index, w_index};
 use webtraction::physics::{
-    Air, Case, Extensions, FrictionLoad, GreenwoodTripp, GroovePressure, Grooves, Numerics,
-    Parabolic, Simulator, SolveError, SpeedPoint, TensionRule, TestPoint, Venting,
+    Air, Case, Extensions, FrictionLoad, GreenwoodTripp, GroovePressure, Grooves, Parabolic,
+    Simulator, SolveError, SpeedPoint, TensionRule, TestPoint, Venting,
 };
 
 use crate::common::*;
@@ -531,16 +531,17 @@ fn grooved_roller_is_grid_and_domain_independent() {
         (0.5e-3, GroovePressure::Ideal),
         (0.1e-3, GroovePressure::Solved),
     ] {
-        let mu_at = |dx: f64, span: f64| -> Vec<f64> {
-            let mut case = grooved(web5(), 4e-3, 1e-3, depth, Venting::Auto);
-            case.numerics = Numerics::try_new(dx, span, 0.05e-6).unwrap();
-            assert_eq!(branch(&case), expect);
-            let mut sim = Simulator::new(case, TensionRule::ExitHeld(175.0)).unwrap();
-            speeds.iter().map(|&v| sim.solve(v).unwrap().mu).collect()
-        };
-        let base = mu_at(50e-6, 1.0);
-        let fine = mu_at(25e-6, 1.0);
-        let long = mu_at(50e-6, 1.5);
+        let [base, fine, long] = grid_and_span_mu(
+            |numerics| {
+                let case = Case {
+                    numerics,
+                    ..grooved(web5(), 4e-3, 1e-3, depth, Venting::Auto)
+                };
+                assert_eq!(branch(&case), expect);
+                case
+            },
+            &speeds,
+        );
         for k in 0..speeds.len() {
             let (dg, ds) = ((fine[k] - base[k]).abs(), (long[k] - base[k]).abs());
             eprintln!(

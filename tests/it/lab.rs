@@ -9,8 +9,8 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use crate::common::{bin, copy_dir, parquet_reader, read_rejects, TempDir};
-use crate::run::{assert_same_sets, manifest, ok, quick_pipeline, read_set, repo, small_dataset};
+use crate::common::{bin, copy_dir, ok, parquet_reader, read_rejects, TempDir};
+use crate::run::{assert_same_sets, manifest, quick_pipeline, read_set, repo, small_dataset};
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -66,6 +66,18 @@ fn ingest(ds: &Path, out: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .unwrap()
+}
+
+/// `fit` of dataset `ds` with pipeline file `p` into `out`, on two threads.
+fn fit(ds: &Path, p: &Path, out: &Path) -> std::process::Command {
+    let mut c = bin();
+    c.args(["fit", "--jobs", "2", "--dataset"])
+        .arg(ds)
+        .arg("--config")
+        .arg(p)
+        .arg("--out")
+        .arg(out);
+    c
 }
 
 /// (file, severity, field) of every reject of a published set.
@@ -327,16 +339,7 @@ fn a_web_with_logs_on_two_rollers_is_fitted_on_the_one_with_most_logs() {
     set_header(&ds.join(moved), "test_id", "web5-v0.28-roller2");
     let p = quick_pipeline(dir.path(), &ds);
     let out = dir.path().join("out");
-    let o = bin()
-        .args(["fit", "--jobs", "2", "--dataset"])
-        .arg(&ds)
-        .arg("--config")
-        .arg(&p)
-        .arg("--out")
-        .arg(&out)
-        .args(["--json"])
-        .output()
-        .unwrap();
+    let o = fit(&ds, &p, &out).arg("--json").output().unwrap();
     let err = ok(&o);
     assert!(
         err.contains(&format!("webtraction: warning: {moved}: roller_id: web \"web5\" has traction logs on 2 rollers (roller1: 3, roller2: 1)")),
@@ -377,15 +380,7 @@ fn output_folders_that_mix_with_inputs_or_drop_tables_are_refused() {
     assert!(!ds.join("out").exists() && !ds.join("results").exists());
     // `ingest` into a `fit` folder: refused, the fit's set stays published.
     let out = dir.path().join("out");
-    ok(&bin()
-        .args(["fit", "--jobs", "2", "--dataset"])
-        .arg(&ds)
-        .arg("--config")
-        .arg(&p)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap());
+    ok(&fit(&ds, &p, &out).output().unwrap());
     let before = read_set(&out.join("current"));
     let o = ingest(&ds, &out, &[]);
     let err = stderr(&o);

@@ -7,7 +7,7 @@ use webtraction::physics::reference::foil_bearing_clearance;
 use webtraction::physics::solver::lift_off_speed;
 use webtraction::physics::system::{p_index, w_index};
 use webtraction::physics::{
-    Numerics, Parabolic, PhysicsOptions, Roller, Simulator, SolveError, TensionRule, Web,
+    Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, SolveError, TensionRule, Web,
 };
 
 use crate::common::*;
@@ -211,15 +211,13 @@ fn zero_speed_is_the_quiescent_state_and_mu_equals_mu0() {
 fn grid_and_domain_independence() {
     // Web 5 over the speeds where traction is lost.
     let speeds = [0.1, 0.3, 0.5, 0.8, 1.2];
-    let mu_at = |dx: f64, span: f64| -> Vec<f64> {
-        let mut case = table1_case(4, 4e-6, 22.5e3);
-        case.numerics = Numerics::try_new(dx, span, 0.05e-6).unwrap();
-        let mut sim = Simulator::new(case, TensionRule::ExitHeld(175.0)).unwrap();
-        speeds.iter().map(|&v| sim.solve(v).unwrap().mu).collect()
-    };
-    let base = mu_at(50e-6, 1.0);
-    let fine = mu_at(25e-6, 1.0);
-    let long = mu_at(50e-6, 1.5);
+    let [base, fine, long] = grid_and_span_mu(
+        |numerics| Case {
+            numerics,
+            ..table1_case(4, 4e-6, 22.5e3)
+        },
+        &speeds,
+    );
     for k in 0..speeds.len() {
         let (dg, ds) = ((fine[k] - base[k]).abs(), (long[k] - base[k]).abs());
         eprintln!(

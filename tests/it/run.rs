@@ -8,7 +8,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use crate::common::{bin, copy_dir, parquet_reader, TempDir};
+use crate::common::{bin, copy_dir, ok, parquet_reader, TempDir};
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -61,12 +61,6 @@ fn run(pipeline: &Path, out: &Path, extra: &[&str]) -> Output {
         .unwrap()
 }
 
-pub fn ok(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(0), "{err}");
-    err
-}
-
 /// A new traction log for web 5 at `speed` (a test point the dataset did not have).
 fn add_traction_log(ds: &Path, speed: f64) {
     let out = ds.join(format!("traction/web5/web5-v{speed:.2}.csv"));
@@ -78,11 +72,7 @@ fn add_traction_log(ds: &Path, speed: f64) {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    ok(&st);
 }
 
 /// Every table of a published set: name -> (schema, file metadata, record batches).
