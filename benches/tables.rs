@@ -48,7 +48,7 @@ fn main() {
         let html = render(&r);
         report += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let text = validation::markdown(&r, None).expect("validation");
+        let text = validation::markdown(&r).expect("validation");
         md += t.elapsed().as_secs_f64();
         std::fs::write(out.join("report.html"), html).expect("write");
         std::fs::write(out.join("validation.md"), text).expect("write");

@@ -487,16 +487,19 @@ fn inspect(args: &InspectArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// The error of a file `synth` could not write.
+fn write_error(p: &std::path::Path, e: std::io::Error) -> Error {
+    Error::Output(crate::output::parquet::OutputError::Io {
+        path: p.display().to_string(),
+        source: e,
+    })
+}
+
 fn synth(cmd: &SynthCommand) -> Result<(), Error> {
-    let io = |p: &std::path::Path, e: std::io::Error| {
-        Error::Output(crate::output::parquet::OutputError::Io {
-            path: p.display().to_string(),
-            source: e,
-        })
-    };
     match cmd {
         SynthCommand::Paper1999 { out, seed } => {
-            let s = crate::synth::build_paper_dataset(out, *seed).map_err(|e| io(out, e))?;
+            let s =
+                crate::synth::build_paper_dataset(out, *seed).map_err(|e| write_error(out, e))?;
             eprintln!(
                 "webtraction: wrote {} files ({} bytes) to {}",
                 s.files,
@@ -511,36 +514,7 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
             strength,
             webs,
             points,
-        } => {
-            let Some(e) = crate::synth::design::Effect::parse(effect, *strength) else {
-                return Err(Error::Usage(format!(
-                    "--effect {effect:?}: expected one of {}",
-                    crate::synth::design::Effect::names().join(", ")
-                )));
-            };
-            if !(1..=5).contains(webs) || !(3..=30).contains(points) {
-                return Err(Error::Usage(
-                    "--webs must lie in 1..=5 and --points in 3..=30".into(),
-                ));
-            }
-            let design = crate::synth::design::Design::new(*webs, vec![*points], *seed, e);
-            let s = crate::synth::design::build_designed_dataset(out, &design)
-                .map_err(|e| io(out, e))?;
-            println!(
-                "{}",
-                json!({
-                    "files": s.files,
-                    "effect": effect,
-                    "strength": strength,
-                    "effect_rms_over_sigma": s.effect_rms_over_sigma,
-                    "failed_points": s.failed_points,
-                    "webs": s.webs.iter().map(|w| json!({
-                        "web_id": w.web_id, "alpha_m": w.alpha, "beta_Pa": w.beta,
-                        "mu0": w.mu0, "thickness_m": w.thickness,
-                    })).collect::<Vec<_>>(),
-                })
-            );
-        }
+        } => synth_dataset(out, *seed, effect, *strength, *webs, *points)?,
         SynthCommand::Compression {
             alpha_um,
             beta_pa,
@@ -563,7 +537,8 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                 alpha_um * 1e-6,
                 *beta_pa,
             );
-            crate::synth::writers::write_file(out, text.as_bytes()).map_err(|e| io(out, e))?;
+            crate::synth::writers::write_file(out, text.as_bytes())
+                .map_err(|e| write_error(out, e))?;
         }
         SynthCommand::Friction {
             mu_kinetic,
@@ -576,7 +551,8 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
             }
             let mut rng = crate::rng::Rng::new(*seed);
             let text = crate::synth::friction_log(&mut rng, web_id, "strip1", *mu_kinetic);
-            crate::synth::writers::write_file(out, text.as_bytes()).map_err(|e| io(out, e))?;
+            crate::synth::writers::write_file(out, text.as_bytes())
+                .map_err(|e| write_error(out, e))?;
         }
         SynthCommand::Traction {
             mu_d,
@@ -595,7 +571,8 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
             let ramps = [Some(*mu_d); 3];
             let text =
                 crate::synth::traction_log(&mut rng, web_id, &test_id, *speed_m_per_s, &ramps);
-            crate::synth::writers::write_file(out, text.as_bytes()).map_err(|e| io(out, e))?;
+            crate::synth::writers::write_file(out, text.as_bytes())
+                .map_err(|e| write_error(out, e))?;
         }
         SynthCommand::Heightmap {
             s5p_um,
@@ -616,9 +593,49 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                 &m.z,
                 "2026-01-01T00:00:00",
             );
-            crate::synth::writers::write_file(out, &bytes).map_err(|e| io(out, e))?;
+            crate::synth::writers::write_file(out, &bytes).map_err(|e| write_error(out, e))?;
         }
     }
+    Ok(())
+}
+
+/// `synth dataset`: a designed dataset with a hidden effect; its summary as JSON.
+fn synth_dataset(
+    out: &std::path::Path,
+    seed: u64,
+    effect: &str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+) -> Result<(), Error> {
+    let Some(e) = crate::synth::design::Effect::parse(effect, strength) else {
+        return Err(Error::Usage(format!(
+            "--effect {effect:?}: expected one of {}",
+            crate::synth::design::Effect::names().join(", ")
+        )));
+    };
+    if !(1..=5).contains(&webs) || !(3..=30).contains(&points) {
+        return Err(Error::Usage(
+            "--webs must lie in 1..=5 and --points in 3..=30".into(),
+        ));
+    }
+    let design = crate::synth::design::Design::new(webs, vec![points], seed, e);
+    let s = crate::synth::design::build_designed_dataset(out, &design)
+        .map_err(|e| write_error(out, e))?;
+    println!(
+        "{}",
+        json!({
+            "files": s.files,
+            "effect": effect,
+            "strength": strength,
+            "effect_rms_over_sigma": s.effect_rms_over_sigma,
+            "failed_points": s.failed_points,
+            "webs": s.webs.iter().map(|w| json!({
+                "web_id": w.web_id, "alpha_m": w.alpha, "beta_Pa": w.beta,
+                "mu0": w.mu0, "thickness_m": w.thickness,
+            })).collect::<Vec<_>>(),
+        })
+    );
     Ok(())
 }
 

@@ -185,6 +185,57 @@ fn str_col(df: &DataFrame, name: &str) -> PolarsResult<Vec<String>> {
         .collect())
 }
 
+/// The correlation of z with each covariate that varies (sums by polars expressions),
+/// its Holm-adjusted p left at 1 until the family is complete.
+fn covariate_tests(lf: &LazyFrame) -> PolarsResult<Vec<CovariateTest>> {
+    let mut covs: Vec<CovariateTest> = Vec::new();
+    for (name, column) in COVARIATES {
+        let c = lf
+            .clone()
+            .filter(col(column).is_not_null())
+            .select([
+                len().alias("n"),
+                ((col(column) - col(column).mean()) * (col("z") - col("z").mean()))
+                    .sum()
+                    .alias("sxy"),
+                ((col(column) - col(column).mean()) * (col(column) - col(column).mean()))
+                    .sum()
+                    .alias("sxx"),
+                ((col("z") - col("z").mean()) * (col("z") - col("z").mean()))
+                    .sum()
+                    .alias("syy"),
+                col(column).max().alias("hi"),
+                col(column).min().alias("lo"),
+            ])
+            .collect()?;
+        let get = |k: &str| {
+            f64_col(&c, k)
+                .ok()
+                .and_then(|v| v.first().copied().flatten())
+        };
+        let m = c.column("n")?.u32()?.get(0).unwrap_or(0) as usize;
+        let (Some(sxy), Some(sxx), Some(syy), Some(hi), Some(lo)) =
+            (get("sxy"), get("sxx"), get("syy"), get("hi"), get("lo"))
+        else {
+            continue;
+        };
+        let scale = hi.abs().max(lo.abs());
+        // A covariate that does not vary (relative spread below 10⁻⁶) is not tried.
+        if m < 3 || sxx <= (1e-6 * scale).powi(2) * m as f64 || syy <= 0.0 {
+            continue;
+        }
+        let r = (sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0);
+        covs.push(CovariateTest {
+            covariate: name,
+            points: m,
+            r,
+            p: correlation_p(r, m),
+            p_holm: 1.0,
+        });
+    }
+    Ok(covs)
+}
+
 /// Decide whether the residual structure is real, from the residual rows and the number
 /// of fitted parameters.
 pub fn structure(rows: &[ResidualRow], fitted_params: usize) -> PolarsResult<Structure> {
@@ -239,61 +290,15 @@ pub fn structure(rows: &[ResidualRow], fitted_params: usize) -> PolarsResult<Str
     let chi2 = chi_square_test(&all_z, chi2_dof);
     let seqs: Vec<Vec<f64>> = sequences.into_iter().map(|s| s.1).collect();
     let runs = runs_test(&seqs);
-    // Correlations with each covariate that varies: sums by polars expressions.
-    let mut covs: Vec<(&'static str, usize, f64, f64)> = Vec::new();
-    for (name, column) in COVARIATES {
-        let c = lf
-            .clone()
-            .filter(col(column).is_not_null())
-            .select([
-                len().alias("n"),
-                ((col(column) - col(column).mean()) * (col("z") - col("z").mean()))
-                    .sum()
-                    .alias("sxy"),
-                ((col(column) - col(column).mean()) * (col(column) - col(column).mean()))
-                    .sum()
-                    .alias("sxx"),
-                ((col("z") - col("z").mean()) * (col("z") - col("z").mean()))
-                    .sum()
-                    .alias("syy"),
-                col(column).max().alias("hi"),
-                col(column).min().alias("lo"),
-            ])
-            .collect()?;
-        let get = |k: &str| {
-            f64_col(&c, k)
-                .ok()
-                .and_then(|v| v.first().copied().flatten())
-        };
-        let m = c.column("n")?.u32()?.get(0).unwrap_or(0) as usize;
-        let (Some(sxy), Some(sxx), Some(syy), Some(hi), Some(lo)) =
-            (get("sxy"), get("sxx"), get("syy"), get("hi"), get("lo"))
-        else {
-            continue;
-        };
-        let scale = hi.abs().max(lo.abs());
-        // A covariate that does not vary (relative spread below 10⁻⁶) is not tried.
-        if m < 3 || sxx <= (1e-6 * scale).powi(2) * m as f64 || syy <= 0.0 {
-            continue;
-        }
-        let r = (sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0);
-        covs.push((name, m, r, correlation_p(r, m)));
-    }
+    let covs = covariate_tests(&lf)?;
     // One family: χ², runs, every covariate tried.
     let mut family: Vec<Option<f64>> = vec![chi2.map(|t| t.p_value), runs.map(|t| t.p_value)];
-    family.extend(covs.iter().map(|c| Some(c.3)));
+    family.extend(covs.iter().map(|c| Some(c.p)));
     let adj = holm(&family);
-    let covariates: Vec<CovariateTest> = covs
-        .iter()
-        .zip(&adj[2..])
-        .map(|(c, a)| CovariateTest {
-            covariate: c.0,
-            points: c.1,
-            r: c.2,
-            p: c.3,
-            p_holm: a.unwrap_or(1.0),
-        })
-        .collect();
+    let mut covariates = covs;
+    for (c, a) in covariates.iter_mut().zip(&adj[2..]) {
+        c.p_holm = a.unwrap_or(1.0);
+    }
     let real = adj.iter().flatten().any(|p| *p < STRUCTURE_LEVEL);
     let covariate = covariates
         .iter()

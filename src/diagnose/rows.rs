@@ -348,27 +348,40 @@ fn decide_scope(
     }
 }
 
-/// Rule 3: significant after the family-wise correction, lower held-out RMSE, and the
-/// extended model fits the scope within the stated noise (its χ² not beyond level; a
-/// cause that removes part of a misfit and leaves the rest is not the cause).
+/// A design point where the fitted effects of two candidates differ.
+struct SeparatingPoint {
+    web_id: String,
+    /// m/s.
+    speed: f64,
+    /// |difference| in units of the point's standard error.
+    gap: f64,
+}
+
 /// The design point where the fitted effects of candidates `a` and `b` at the scope differ
-/// most: (web id, speed in m/s, |difference| in units of the point's standard error).
-fn separating_point(fits: &Fits, webs: &[usize], a: usize, b: usize) -> Option<(String, f64, f64)> {
+/// most.
+fn separating_point(fits: &Fits, webs: &[usize], a: usize, b: usize) -> Option<SeparatingPoint> {
     let r: Vec<_> = fits.frames.iter().map(|f| f.r.clone()).collect();
     let fa = evidence::fitted_effect(&fits.candidates[a].family, webs, &r);
     let fb = evidence::fitted_effect(&fits.candidates[b].family, webs, &r);
-    let mut best: Option<(String, f64, f64)> = None;
+    let mut best: Option<SeparatingPoint> = None;
     for &w in webs {
         for (i, p) in fits.data[w].points.iter().enumerate() {
             let gap = (fa[w].get(i)? - fb[w].get(i)?).abs();
-            if best.as_ref().is_none_or(|x| gap > x.2) {
-                best = Some((fits.data[w].web_id.clone(), p.speed, gap));
+            if best.as_ref().is_none_or(|x| gap > x.gap) {
+                best = Some(SeparatingPoint {
+                    web_id: fits.data[w].web_id.clone(),
+                    speed: p.speed,
+                    gap,
+                });
             }
         }
     }
-    best.filter(|x| x.2 > 0.0)
+    best.filter(|x| x.gap > 0.0)
 }
 
+/// Rule 3: significant after the family-wise correction, lower held-out RMSE, and the
+/// extended model fits the scope within the stated noise (its χ² not beyond level; a
+/// cause that removes part of a misfit and leaves the rest is not the cause).
 fn is_named(e: &Evidence, g: Option<Gain>, fit_p: Option<f64>, level: f64) -> bool {
     e.testable
         && e.p_adjusted.is_some_and(|p| p < level)
@@ -444,9 +457,15 @@ pub fn decide(
             .iter()
             .map(|c| own_parameters(c, &webs, ev))
             .collect();
-        diag.push(diagnosis_row(
-            fits, &scope, &webs, ev, &d, &gains, &params, structure, level,
-        ));
+        let at = AtScope {
+            scope: &scope,
+            webs: &webs,
+            ev,
+            d: &d,
+            gains: &gains,
+            params: &params,
+        };
+        diag.push(diagnosis_row(fits, &at, structure, level));
         for (c, f) in fits.candidates.iter().enumerate() {
             let e = &ev.candidates[c];
             cands.push(CandidateRow {
@@ -569,87 +588,123 @@ fn cause_text(
     t
 }
 
-#[allow(clippy::too_many_arguments)]
-fn diagnosis_row(
-    fits: &Fits,
-    scope: &str,
-    webs: &[usize],
-    ev: &ScopeEvidence,
-    d: &Decision,
-    gains: &[Option<Gain>],
-    params: &[Vec<ParamValue>],
-    structure: &Structure,
-    level: f64,
-) -> DiagnosisRow {
-    let id = |c: usize| fits.candidates[c].hypothesis.id().to_string();
-    if let Some(w) = d.winner {
-        let g = gains[w];
-        let mut evidence = cause_text(fits, w, ev, g, &params[w]);
-        let separated: Vec<String> = d
-            .separations
-            .iter()
-            .enumerate()
-            .filter_map(|(k, s)| s.filter(|s| s.p_value < level).map(|s| (k, s)))
-            .map(|(k, s)| format!("{} (p = {})", id(k), fmt_p(s.p_value)))
-            .collect();
-        if !separated.is_empty() {
-            evidence.push_str(&format!("; told apart from {}", separated.join(", ")));
-        }
-        if d.inherited {
-            evidence =
-                format!("named at dataset scope (at this web alone not significant, or not told apart from its rivals); {evidence}");
-        }
-        let (cause, confounded_with, parameters) = if d.confounded.is_empty() {
-            (id(w), Vec::new(), params[w].clone())
-        } else {
-            let rivals: Vec<String> = d
-                .confounded
-                .iter()
-                .map(|&k| {
-                    let s = d.separations[k].expect("a confounded rival was tested");
-                    format!(
-                        "{} (separation p = {}, cosine of the effects {:.2})",
-                        id(k),
-                        fmt_p(s.p_value),
-                        s.cosine
-                    )
-                })
-                .collect();
-            let next = d
-                .confounded
-                .first()
-                .and_then(|&k| separating_point(fits, webs, w, k))
-                .map_or(String::new(), |(web, speed, gap)| {
-                    format!(
-                        "; of this design's points they differ most at {web}, {} m/s ({} σ apart): \
-                         repeats there, or points beyond it in speed and tension, separate them",
-                        fmt_v(speed),
-                        fmt_v(gap)
-                    )
-                });
-            evidence = format!(
-                "ambiguous: {} and {} explain the data equally well on this design; {evidence}{next}",
-                id(w),
-                rivals.join(", ")
-            );
-            let mut all = vec![id(w)];
-            all.extend(d.confounded.iter().map(|&k| id(k)));
-            ("ambiguous".to_string(), all, Vec::new())
-        };
-        return DiagnosisRow {
-            scope: scope.to_string(),
-            cause,
-            confounded_with,
-            parameters,
-            statistic: Some(ev.candidates[w].statistic),
-            p_adjusted: ev.candidates[w].p_adjusted,
-            baseline_cv_rmse: g.map(|g| g.baseline),
-            extended_cv_rmse: g.map(|g| g.candidate),
-            gain_pct: g.map(|g| g.pct),
-            covariate: None,
-            evidence,
-        };
+/// What the rows of one scope are made from: its webs, the evidence and decision there,
+/// and per candidate its held-out gain and own fitted parameters.
+struct AtScope<'a> {
+    scope: &'a str,
+    webs: &'a [usize],
+    ev: &'a ScopeEvidence,
+    d: &'a Decision,
+    gains: &'a [Option<Gain>],
+    params: &'a [Vec<ParamValue>],
+}
+
+/// The diagnosis row of a scope: the cause named (or the explanations it cannot tell
+/// apart), else what is left unexplained.
+fn diagnosis_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> DiagnosisRow {
+    match at.d.winner {
+        Some(w) => named_row(fits, at, w, level),
+        None => unnamed_row(fits, at, structure, level),
     }
+}
+
+/// The row of a scope where candidate `w` wins (alone, or among rivals it cannot be told
+/// apart from).
+fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
+    let AtScope {
+        scope,
+        webs,
+        ev,
+        d,
+        gains,
+        params,
+    } = *at;
+    let id = |c: usize| fits.candidates[c].hypothesis.id().to_string();
+    let g = gains[w];
+    let mut evidence = cause_text(fits, w, ev, g, &params[w]);
+    let separated: Vec<String> = d
+        .separations
+        .iter()
+        .enumerate()
+        .filter_map(|(k, s)| s.filter(|s| s.p_value < level).map(|s| (k, s)))
+        .map(|(k, s)| format!("{} (p = {})", id(k), fmt_p(s.p_value)))
+        .collect();
+    if !separated.is_empty() {
+        evidence.push_str(&format!("; told apart from {}", separated.join(", ")));
+    }
+    if d.inherited {
+        evidence =
+            format!("named at dataset scope (at this web alone not significant, or not told apart from its rivals); {evidence}");
+    }
+    let (cause, confounded_with, parameters) = if d.confounded.is_empty() {
+        (id(w), Vec::new(), params[w].clone())
+    } else {
+        let rivals: Vec<String> = d
+            .confounded
+            .iter()
+            .map(|&k| {
+                let s = d.separations[k].expect("a confounded rival was tested");
+                format!(
+                    "{} (separation p = {}, cosine of the effects {:.2})",
+                    id(k),
+                    fmt_p(s.p_value),
+                    s.cosine
+                )
+            })
+            .collect();
+        let next = d
+            .confounded
+            .first()
+            .and_then(|&k| separating_point(fits, webs, w, k))
+            .map_or(
+                String::new(),
+                |SeparatingPoint {
+                     web_id: web,
+                     speed,
+                     gap,
+                 }| {
+                    format!(
+                    "; of this design's points they differ most at {web}, {} m/s ({} σ apart): \
+                     repeats there, or points beyond it in speed and tension, separate them",
+                    fmt_v(speed),
+                    fmt_v(gap)
+                )
+                },
+            );
+        evidence = format!(
+            "ambiguous: {} and {} explain the data equally well on this design; {evidence}{next}",
+            id(w),
+            rivals.join(", ")
+        );
+        let mut all = vec![id(w)];
+        all.extend(d.confounded.iter().map(|&k| id(k)));
+        ("ambiguous".to_string(), all, Vec::new())
+    };
+    DiagnosisRow {
+        scope: scope.to_string(),
+        cause,
+        confounded_with,
+        parameters,
+        statistic: Some(ev.candidates[w].statistic),
+        p_adjusted: ev.candidates[w].p_adjusted,
+        baseline_cv_rmse: g.map(|g| g.baseline),
+        extended_cv_rmse: g.map(|g| g.candidate),
+        gain_pct: g.map(|g| g.pct),
+        covariate: None,
+        evidence,
+    }
+}
+
+/// The row of a scope where no candidate is named: the residual structure beyond the
+/// noise, the best candidate, and what the design could have seen.
+fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> DiagnosisRow {
+    let AtScope {
+        scope,
+        webs,
+        ev,
+        gains,
+        ..
+    } = *at;
     // Nothing named: residual structure beyond the noise, and what could have been seen.
     let best = (0..fits.candidates.len())
         .filter(|&c| ev.candidates[c].testable)

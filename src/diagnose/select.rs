@@ -220,14 +220,34 @@ pub fn run_candidate(
     starts: &[Vec<f64>],
     limits: FitLimits,
 ) -> CandidateFit {
+    let mut fit = unfitted(c, engines);
+    // Full fit.
+    let mut full: Vec<Option<LmResult>> = vec![None; engines.len()];
+    let mut evaluations = if fit.shared_params.is_empty() {
+        fit_each_web(c, engines, starts, limits, &mut fit, &mut full)
+    } else {
+        fit_all_webs(c, engines, starts, limits, &mut fit)
+    };
+    for (w, eng) in engines.iter_mut().enumerate() {
+        if let Some(th) = &fit.theta[w] {
+            if let Some(mu) = c.predict(eng, th, &fit.shared) {
+                fit.fitted[w] = mu.into_iter().map(Some).collect();
+            }
+        }
+    }
+    evaluations += leave_points_out(c, engines, starts, limits, &mut fit, full);
+    fit.evaluations = evaluations;
+    fit
+}
+
+/// Candidate `c` before any fit: its parameters named, every estimate and prediction
+/// missing.
+fn unfitted(c: &dyn Candidate, engines: &[WebEngine]) -> CandidateFit {
     let nw = engines.len();
-    let (ws, ss) = (c.web_params(), c.shared_params());
-    let (np, ns) = (ws.len(), ss.len());
-    let mut evaluations = 0;
-    let mut fit = CandidateFit {
+    CandidateFit {
         id: c.hypothesis(),
-        web_params: ws.clone(),
-        shared_params: ss.clone(),
+        web_params: c.web_params(),
+        shared_params: c.shared_params(),
         theta: vec![None; nw],
         shared: c.shared_start(),
         shared_cov: None,
@@ -248,104 +268,133 @@ pub fn run_candidate(
         folds_one_step: 0,
         folds_refit: 0,
         reported_from: c.reported_web_params(),
-    };
-    // Full fit.
-    let mut full: Vec<Option<LmResult>> = vec![None; nw];
-    if ns == 0 {
-        let results: Vec<LmResult> = longest_first_mut(engines, points, |w, eng| {
-            let all: Vec<usize> = (0..eng.web.points.len()).collect();
-            let st = &starts[w];
-            fit_web(c, eng, st, &[], &all, limits.full_iterations, limits.f_tol)
-        });
-        for (w, r) in results.into_iter().enumerate() {
-            evaluations += r.evaluations;
-            fit.terminations.push(r.termination);
-            if r.termination != Termination::FailedStart {
-                fit.web_cov[w] = r.covariance();
-                fit.theta[w] = Some(r.theta.clone());
-                fit.residuals[w] = Some(r.residuals.clone());
-                fit.jacobians[w] = r.jacobian.clone();
-                full[w] = Some(r);
-            }
-        }
-    } else {
-        let include = vec![true; nw];
-        let r = fit_joint(
-            c,
-            engines,
-            starts,
-            &c.shared_start(),
-            &include,
-            limits.full_iterations,
-            limits.f_tol,
-        );
+    }
+}
+
+/// The full fit of a candidate without shared parameters: each web on its own, its LM
+/// result kept in `full` for the held-out step. The evaluations it took.
+fn fit_each_web(
+    c: &dyn Candidate,
+    engines: &mut [WebEngine],
+    starts: &[Vec<f64>],
+    limits: FitLimits,
+    fit: &mut CandidateFit,
+    full: &mut [Option<LmResult>],
+) -> usize {
+    let mut evaluations = 0;
+    let results: Vec<LmResult> = longest_first_mut(engines, points, |w, eng| {
+        let all: Vec<usize> = (0..eng.web.points.len()).collect();
+        let st = &starts[w];
+        fit_web(c, eng, st, &[], &all, limits.full_iterations, limits.f_tol)
+    });
+    for (w, r) in results.into_iter().enumerate() {
         evaluations += r.evaluations;
         fit.terminations.push(r.termination);
         if r.termination != Termination::FailedStart {
-            let cov = r.covariance();
-            fit.shared = r.theta[..ns].to_vec();
-            fit.shared_cov = cov.as_ref().map(|m| m.view((0, 0), (ns, ns)).into_owned());
-            let mut row = 0;
-            for (w, eng) in engines.iter().enumerate() {
-                let o = ns + w * np;
-                let n = eng.web.points.len();
-                fit.theta[w] = Some(r.theta[o..o + np].to_vec());
-                fit.web_cov[w] = cov.as_ref().map(|m| m.view((o, o), (np, np)).into_owned());
-                fit.residuals[w] = r.residuals.get(row..row + n).map(<[f64]>::to_vec);
-                fit.jacobians[w] = r
-                    .jacobian
-                    .as_ref()
-                    .map(|j| j.view((row, o), (n, np)).into_owned());
-                row += n;
-            }
-            if nw > 1 {
-                fit.shared_without = shared_without_each_web(&r, engines, ns, np, &ss);
-            }
+            fit.web_cov[w] = r.covariance();
+            fit.theta[w] = Some(r.theta.clone());
+            fit.residuals[w] = Some(r.residuals.clone());
+            fit.jacobians[w] = r.jacobian.clone();
+            full[w] = Some(r);
         }
     }
-    for (w, eng) in engines.iter_mut().enumerate() {
-        if let Some(th) = &fit.theta[w] {
-            if let Some(mu) = c.predict(eng, th, &fit.shared) {
-                fit.fitted[w] = mu.into_iter().map(Some).collect();
-            }
+    evaluations
+}
+
+/// The joint full fit of a candidate with shared parameters over every web, and the
+/// shared parameters without each web in turn. The evaluations it took.
+fn fit_all_webs(
+    c: &dyn Candidate,
+    engines: &mut [WebEngine],
+    starts: &[Vec<f64>],
+    limits: FitLimits,
+    fit: &mut CandidateFit,
+) -> usize {
+    let nw = engines.len();
+    let (np, ns) = (fit.web_params.len(), fit.shared_params.len());
+    let include = vec![true; nw];
+    let r = fit_joint(
+        c,
+        engines,
+        starts,
+        &c.shared_start(),
+        &include,
+        limits.full_iterations,
+        limits.f_tol,
+    );
+    fit.terminations.push(r.termination);
+    if r.termination != Termination::FailedStart {
+        let cov = r.covariance();
+        fit.shared = r.theta[..ns].to_vec();
+        fit.shared_cov = cov.as_ref().map(|m| m.view((0, 0), (ns, ns)).into_owned());
+        let mut row = 0;
+        for (w, eng) in engines.iter().enumerate() {
+            let o = ns + w * np;
+            let n = eng.web.points.len();
+            fit.theta[w] = Some(r.theta[o..o + np].to_vec());
+            fit.web_cov[w] = cov.as_ref().map(|m| m.view((o, o), (np, np)).into_owned());
+            fit.residuals[w] = r.residuals.get(row..row + n).map(<[f64]>::to_vec);
+            fit.jacobians[w] = r
+                .jacobian
+                .as_ref()
+                .map(|j| j.view((row, o), (n, np)).into_owned());
+            row += n;
+        }
+        if nw > 1 {
+            fit.shared_without = shared_without_each_web(&r, engines, ns, np, &fit.shared_params);
         }
     }
-    // Leave one point out per web. With no shared parameter the one-step update starts
-    // from the full fit; otherwise the web is first refitted on all its points with the
-    // shared parameters estimated without it.
-    // (shared parameters for the web's folds, its start, its full fit).
-    type Job = (Option<Vec<f64>>, Vec<f64>, Option<LmResult>);
-    let jobs: Vec<Job> = (0..nw)
-        .map(|w| {
-            let shared = if ns == 0 {
+    r.evaluations
+}
+
+/// A web's leave-one-point-out work: the shared parameters for its folds (None: no
+/// estimate without the web), its start, its full fit (without shared parameters).
+struct Folds {
+    shared: Option<Vec<f64>>,
+    start: Vec<f64>,
+    full: Option<LmResult>,
+}
+
+/// Leave one point out per web into `fit.held_out`. With no shared parameter the
+/// one-step update starts from the full fit; otherwise the web is first refitted on all
+/// its points with the shared parameters estimated without it. The evaluations it took.
+fn leave_points_out(
+    c: &dyn Candidate,
+    engines: &mut [WebEngine],
+    starts: &[Vec<f64>],
+    limits: FitLimits,
+    fit: &mut CandidateFit,
+    mut full: Vec<Option<LmResult>>,
+) -> usize {
+    let ns = fit.shared_params.len();
+    let jobs: Vec<Folds> = (0..engines.len())
+        .map(|w| Folds {
+            shared: if ns == 0 {
                 Some(Vec::new())
             } else {
                 fit.shared_without[w].clone()
-            };
-            (
-                shared,
-                fit.theta[w].clone().unwrap_or_else(|| starts[w].clone()),
-                if ns == 0 { full[w].take() } else { None },
-            )
+            },
+            start: fit.theta[w].clone().unwrap_or_else(|| starts[w].clone()),
+            full: if ns == 0 { full[w].take() } else { None },
         })
         .collect();
-    let mut units: Vec<(&mut WebEngine, Job)> = engines.iter_mut().zip(jobs).collect();
+    let mut units: Vec<(&mut WebEngine, Folds)> = engines.iter_mut().zip(jobs).collect();
     let cv: Vec<HeldOut> = longest_first_mut(
         &mut units,
         |(eng, _)| points(eng),
-        |_, (eng, (shared, start, full))| match shared {
+        |_, (eng, folds)| match &folds.shared {
             None => HeldOut::none(eng.web.points.len()),
-            Some(shared) => held_out(c, eng, start, shared, full.take(), limits),
+            Some(shared) => held_out(c, eng, &folds.start, shared, folds.full.take(), limits),
         },
     );
+    let mut evaluations = 0;
     for (w, h) in cv.into_iter().enumerate() {
         fit.held_out[w] = h.mu;
         evaluations += h.evaluations;
         fit.folds_one_step += h.one_step;
         fit.folds_refit += h.refit;
     }
-    fit.evaluations = evaluations;
-    fit
+    evaluations
 }
 
 /// The shared parameters estimated without each web in turn: from the joint fit θ̂ with

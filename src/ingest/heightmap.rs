@@ -140,12 +140,117 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
 ) -> Result<(HeightMap, Reservation<'b>), IngestError> {
     let mut zip = zip::ZipArchive::new(source)
         .map_err(|e| IngestError::new(path, ErrorKind::Archive(e.to_string())))?;
-    // main.xml at the root or in one top folder; macOS resource forks are ignored.
+    let main = main_entry(&zip, path)?;
+    let root = main.trim_end_matches("main.xml").to_string();
+    let (xml, mut reservation) = read_main_xml(&mut zip, path, &main, &root, budget)?;
+    let xml = xml.strip_prefix('\u{feff}').unwrap_or(&xml);
+    let doc = roxmltree::Document::parse(xml).map_err(|e| {
+        let pos = e.pos();
+        xerr(path, &main, ErrorKind::Xml(e.to_string())).at_line(pos.row as usize)
+    })?;
+    let m = Main {
+        path,
+        entry: &main,
+        doc: &doc,
+    };
+    let top = doc.root_element();
+    let record1 = child(top, "Record1").ok_or_else(|| m.missing("Record1", top))?;
+    let feature = feature_type(&m, record1)?;
+    let axes = child(record1, "Axes").ok_or_else(|| m.missing("Axes", record1))?;
+    let (cx, cy, cz) = (
+        axis(&m, axes, "CX")?,
+        axis(&m, axes, "CY")?,
+        axis(&m, axes, "CZ")?,
+    );
+    if cx.absolute {
+        return Err(m
+            .err(ErrorKind::Unsupported(
+                "absolute x axis (irregular sampling)".into(),
+            ))
+            .field("CX/AxisType"));
+    }
+    let mut warnings = Vec::new();
+    if child(axes, "Rotation").is_some_and(|rot| !is_identity(rot)) {
+        warnings.push("non-identity Rotation ignored".into());
+    }
+    let record3 = child(top, "Record3").ok_or_else(|| m.missing("Record3", top))?;
+    let (sx, sy) = matrix_dimension(&m, record3)?;
+    let raw_size = match child(record3, "DataLink") {
+        Some(_) => cz.data_type.unwrap_or(DataType::F64).size() as u64,
+        None => 0,
+    };
+    reservation
+        .grow(map_working_set(sx, sy, raw_size))
+        .map_err(|o| {
+            over_budget(path, format!("height map {sx} x {sy}"), o)
+                .entry(&main)
+                .field("MatrixDimension")
+        })?;
+    let (mut z, dy) = if let Some(link) = child(record3, "DataLink") {
+        let z = linked_points(&m, &mut zip, &root, link, &cy, &cz, sx * sy)?;
+        (z, cy.increment)
+    } else if let Some(list) = child(record3, "DataList") {
+        listed_points(&m, list, &cy, &cz, sx, sy)?
+    } else {
+        return Err(m.missing("DataLink or DataList", record3));
+    };
+    for v in z.iter_mut() {
+        if !v.is_finite() {
+            *v = f64::NAN;
+        }
+    }
+    Ok((
+        HeightMap {
+            nx: sx as usize,
+            ny: sy as usize,
+            dx: cx.increment,
+            dy,
+            z,
+            surface_id: None,
+            location: None,
+            sample: None,
+            metadata: x3p_metadata(top, feature),
+            warnings,
+        },
+        reservation,
+    ))
+}
+
+/// main.xml of the archive being read: where its errors point, and its document.
+struct Main<'a> {
+    path: &'a Path,
+    /// The archive entry (main.xml at the root or in one top folder).
+    entry: &'a str,
+    doc: &'a roxmltree::Document<'a>,
+}
+
+impl Main<'_> {
+    fn err(&self, kind: ErrorKind) -> IngestError {
+        xerr(self.path, self.entry, kind)
+    }
+
+    fn line_of(&self, n: roxmltree::Node) -> usize {
+        self.doc.text_pos_at(n.range().start).row as usize
+    }
+
+    fn missing(&self, what: &str, near: roxmltree::Node) -> IngestError {
+        self.err(ErrorKind::Xml(format!("missing <{what}>")))
+            .at_line(self.line_of(near))
+            .field(what)
+    }
+}
+
+/// The name of main.xml: at the root or in one top folder; macOS resource forks are
+/// ignored.
+fn main_entry<R: Read + Seek>(
+    zip: &zip::ZipArchive<R>,
+    path: &Path,
+) -> Result<String, IngestError> {
     let names: Vec<String> = zip
         .file_names()
         .filter_map(|r| r.ok().map(|c| c.into_owned()))
         .collect();
-    let main = names
+    names
         .iter()
         .filter(|n| !n.starts_with("__MACOSX/"))
         .filter(|n| *n == "main.xml" || (n.ends_with("/main.xml") && n.matches('/').count() == 1))
@@ -156,27 +261,36 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
                 path,
                 ErrorKind::Archive("no main.xml in the archive".into()),
             )
-        })?;
-    let root = main.trim_end_matches("main.xml").to_string();
-    let main_size = zip.by_name(&main).map_or(0, |f| f.size());
+        })
+}
+
+/// main.xml as text, checked against md5checksum.hex when the archive has one, with the
+/// reservation of its parse.
+fn read_main_xml<'b, R: Read + Seek>(
+    zip: &mut zip::ZipArchive<R>,
+    path: &Path,
+    main: &str,
+    root: &str,
+    budget: &'b MemoryBudget,
+) -> Result<(String, Reservation<'b>), IngestError> {
+    let main_size = zip.by_name(main).map_or(0, |f| f.size());
     if main_size > MAX_XML_BYTES {
         return Err(xerr(
             path,
-            &main,
+            main,
             ErrorKind::FileTooLarge {
                 bytes: main_size,
                 limit: MAX_XML_BYTES,
             },
         ));
     }
-    let mut reservation = budget
+    let reservation = budget
         .reserve(main_size.saturating_mul(XML_BYTES_FACTOR + 1))
         .map_err(|o| over_budget(path, format!("main.xml of {main_size} bytes"), o))?;
-    let xml_bytes = read_entry(&mut zip, path, &main, MAX_XML_BYTES)?;
-    let mut warnings = Vec::new();
+    let xml_bytes = read_entry(zip, path, main, MAX_XML_BYTES)?;
     // md5checksum.hex covers main.xml.
     let sum_name = format!("{root}md5checksum.hex");
-    if let Ok(sum) = read_entry(&mut zip, path, &sum_name, 4096) {
+    if let Ok(sum) = read_entry(zip, path, &sum_name, 4096) {
         let expected = String::from_utf8_lossy(&sum)
             .split_whitespace()
             .next()
@@ -189,270 +303,243 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
     }
     let xml = String::from_utf8(xml_bytes).map_err(|e| {
         let (line, column) = line_column(&e.as_bytes()[..e.utf8_error().valid_up_to()]);
-        xerr(path, &main, ErrorKind::Encoding { column }).at_line(line)
+        xerr(path, main, ErrorKind::Encoding { column }).at_line(line)
     })?;
-    let xml = xml.strip_prefix('\u{feff}').unwrap_or(&xml);
-    let doc = roxmltree::Document::parse(xml).map_err(|e| {
-        let pos = e.pos();
-        xerr(path, &main, ErrorKind::Xml(e.to_string())).at_line(pos.row as usize)
-    })?;
-    let line_of = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row as usize;
-    let top = doc.root_element();
-    let missing = |what: &str, near: roxmltree::Node| {
-        xerr(path, &main, ErrorKind::Xml(format!("missing <{what}>")))
-            .at_line(line_of(near))
-            .field(what)
-    };
-    let record1 = child(top, "Record1").ok_or_else(|| missing("Record1", top))?;
+    Ok((xml, reservation))
+}
+
+/// Record1's FeatureType: a surface or a profile (SUR when absent).
+fn feature_type<'a>(m: &Main, record1: roxmltree::Node<'a, 'a>) -> Result<&'a str, IngestError> {
     let feature = text_of(child(record1, "FeatureType")).unwrap_or("SUR");
     match feature {
-        "SUR" | "PRF" => {}
-        "PCL" => {
-            return Err(xerr(
-                path,
-                &main,
-                ErrorKind::Unsupported("point cloud (FeatureType PCL)".into()),
-            )
-            .field("FeatureType"))
-        }
-        other => {
-            return Err(xerr(
-                path,
-                &main,
-                ErrorKind::Unsupported(format!("FeatureType {other}")),
-            )
-            .field("FeatureType"))
-        }
+        "SUR" | "PRF" => Ok(feature),
+        "PCL" => Err(m
+            .err(ErrorKind::Unsupported(
+                "point cloud (FeatureType PCL)".into(),
+            ))
+            .field("FeatureType")),
+        other => Err(m
+            .err(ErrorKind::Unsupported(format!("FeatureType {other}")))
+            .field("FeatureType")),
     }
-    let axes = child(record1, "Axes").ok_or_else(|| missing("Axes", record1))?;
-    let axis = |name: &str| -> Result<Axis, IngestError> {
-        let a = child(axes, name).ok_or_else(|| missing(name, axes))?;
-        let num = |tag: &str, default: f64| -> Result<f64, IngestError> {
-            match text_of(child(a, tag)) {
-                None => Ok(default),
-                Some(s) => parse_f64(s).ok_or_else(|| {
-                    xerr(path, &main, ErrorKind::BadNumber(s.into()))
-                        .at_line(line_of(a))
-                        .field(&format!("{name}/{tag}"))
-                }),
-            }
-        };
-        let data_type = match text_of(child(a, "DataType")) {
-            None => None,
-            Some("I") => Some(DataType::I16),
-            Some("L") => Some(DataType::I32),
-            Some("F") => Some(DataType::F32),
-            Some("D") => Some(DataType::F64),
-            Some(other) => {
-                return Err(xerr(
-                    path,
-                    &main,
-                    ErrorKind::Unsupported(format!("data type {other:?}")),
-                )
-                .at_line(line_of(a))
-                .field(&format!("{name}/DataType")))
-            }
-        };
-        let increment = num("Increment", 1.0)?;
-        // A pixel size must be positive; z may have any non-zero scale.
-        let bad_increment = if name == "CZ" {
-            increment == 0.0
-        } else {
-            increment <= 0.0
-        };
-        if bad_increment {
-            let what = if name == "CZ" {
-                "must not be 0"
-            } else {
-                "pixel increment must be > 0"
-            };
-            return Err(xerr(
-                path,
-                &main,
-                ErrorKind::OutOfRange(format!("{increment} ({what})")),
-            )
-            .at_line(line_of(child(a, "Increment").unwrap_or(a)))
-            .field(&format!("{name}/Increment")));
+}
+
+/// Axis `name` (CX, CY or CZ) of Record1's Axes.
+fn axis(m: &Main, axes: roxmltree::Node, name: &str) -> Result<Axis, IngestError> {
+    let a = child(axes, name).ok_or_else(|| m.missing(name, axes))?;
+    let num = |tag: &str, default: f64| -> Result<f64, IngestError> {
+        match text_of(child(a, tag)) {
+            None => Ok(default),
+            Some(s) => parse_f64(s).ok_or_else(|| {
+                m.err(ErrorKind::BadNumber(s.into()))
+                    .at_line(m.line_of(a))
+                    .field(&format!("{name}/{tag}"))
+            }),
         }
-        Ok(Axis {
-            absolute: text_of(child(a, "AxisType")) == Some("A"),
-            data_type,
-            increment,
-            offset: num("Offset", 0.0)?,
-        })
     };
-    let (cx, cy, cz) = (axis("CX")?, axis("CY")?, axis("CZ")?);
-    if cx.absolute {
-        return Err(xerr(
-            path,
-            &main,
-            ErrorKind::Unsupported("absolute x axis (irregular sampling)".into()),
-        )
-        .field("CX/AxisType"));
-    }
-    if let Some(rot) = child(axes, "Rotation") {
-        let v = |t: &str| text_of(child(rot, t)).and_then(parse_f64);
-        let identity = [
-            ("r11", 1.0),
-            ("r22", 1.0),
-            ("r33", 1.0),
-            ("r12", 0.0),
-            ("r21", 0.0),
-        ]
-        .iter()
-        .all(|(t, e)| v(t).is_none_or(|x| (x - e).abs() < 1e-9));
-        if !identity {
-            warnings.push("non-identity Rotation ignored".into());
+    let data_type = match text_of(child(a, "DataType")) {
+        None => None,
+        Some("I") => Some(DataType::I16),
+        Some("L") => Some(DataType::I32),
+        Some("F") => Some(DataType::F32),
+        Some("D") => Some(DataType::F64),
+        Some(other) => {
+            return Err(m
+                .err(ErrorKind::Unsupported(format!("data type {other:?}")))
+                .at_line(m.line_of(a))
+                .field(&format!("{name}/DataType")))
         }
+    };
+    let increment = num("Increment", 1.0)?;
+    // A pixel size must be positive; z may have any non-zero scale.
+    let bad_increment = if name == "CZ" {
+        increment == 0.0
+    } else {
+        increment <= 0.0
+    };
+    if bad_increment {
+        let what = if name == "CZ" {
+            "must not be 0"
+        } else {
+            "pixel increment must be > 0"
+        };
+        return Err(m
+            .err(ErrorKind::OutOfRange(format!("{increment} ({what})")))
+            .at_line(m.line_of(child(a, "Increment").unwrap_or(a)))
+            .field(&format!("{name}/Increment")));
     }
-    let record3 = child(top, "Record3").ok_or_else(|| missing("Record3", top))?;
+    Ok(Axis {
+        absolute: text_of(child(a, "AxisType")) == Some("A"),
+        data_type,
+        increment,
+        offset: num("Offset", 0.0)?,
+    })
+}
+
+/// Whether a Rotation is the identity (a missing entry counts as the identity's).
+fn is_identity(rot: roxmltree::Node) -> bool {
+    let v = |t: &str| text_of(child(rot, t)).and_then(parse_f64);
+    [
+        ("r11", 1.0),
+        ("r22", 1.0),
+        ("r33", 1.0),
+        ("r12", 0.0),
+        ("r21", 0.0),
+    ]
+    .iter()
+    .all(|(t, e)| v(t).is_none_or(|x| (x - e).abs() < 1e-9))
+}
+
+/// Record3's MatrixDimension (SizeX, SizeY): one layer of at most [`MAX_POINTS`].
+fn matrix_dimension(m: &Main, record3: roxmltree::Node) -> Result<(u64, u64), IngestError> {
     let dim =
-        child(record3, "MatrixDimension").ok_or_else(|| missing("MatrixDimension", record3))?;
+        child(record3, "MatrixDimension").ok_or_else(|| m.missing("MatrixDimension", record3))?;
     let size = |t: &str| -> Result<u64, IngestError> {
-        let s = text_of(child(dim, t)).ok_or_else(|| missing(t, dim))?;
+        let s = text_of(child(dim, t)).ok_or_else(|| m.missing(t, dim))?;
         s.parse::<u64>().map_err(|_| {
-            xerr(path, &main, ErrorKind::BadNumber(s.into()))
-                .at_line(line_of(dim))
+            m.err(ErrorKind::BadNumber(s.into()))
+                .at_line(m.line_of(dim))
                 .field(t)
         })
     };
     let (sx, sy, sz) = (size("SizeX")?, size("SizeY")?, size("SizeZ")?);
     if sz != 1 {
-        return Err(xerr(
-            path,
-            &main,
-            ErrorKind::Unsupported(format!("multi-layer matrix (SizeZ = {sz})")),
-        )
-        .field("SizeZ"));
+        return Err(m
+            .err(ErrorKind::Unsupported(format!(
+                "multi-layer matrix (SizeZ = {sz})"
+            )))
+            .field("SizeZ"));
     }
-    let points = sx
-        .checked_mul(sy)
+    sx.checked_mul(sy)
         .filter(|&p| p > 0 && p <= MAX_POINTS)
         .ok_or_else(|| {
-            xerr(
-                path,
-                &main,
-                ErrorKind::OutOfRange(format!("matrix {sx} x {sy} (at most {MAX_POINTS} points)")),
-            )
+            m.err(ErrorKind::OutOfRange(format!(
+                "matrix {sx} x {sy} (at most {MAX_POINTS} points)"
+            )))
             .field("MatrixDimension")
         })?;
-    let n = points as usize;
-    let z_scale = |raw: f64| cz.offset + cz.increment * raw;
-    let raw_size = match child(record3, "DataLink") {
-        Some(_) => cz.data_type.unwrap_or(DataType::F64).size() as u64,
-        None => 0,
-    };
-    reservation
-        .grow(map_working_set(sx, sy, raw_size))
-        .map_err(|o| {
-            over_budget(path, format!("height map {sx} x {sy}"), o)
-                .entry(&main)
-                .field("MatrixDimension")
-        })?;
-    let mut z: Vec<f64> = Vec::new();
-    let mut dy = cy.increment;
-    if let Some(link) = child(record3, "DataLink") {
-        if cy.absolute {
-            return Err(xerr(
-                path,
-                &main,
-                ErrorKind::Unsupported("absolute y axis with binary point data".into()),
-            )
+    Ok((sx, sy))
+}
+
+/// The heights of binary point data (DataLink), NaN where valid.bin marks a point
+/// invalid; every entry checked against its MD5 when main.xml gives one.
+fn linked_points<R: Read + Seek>(
+    m: &Main,
+    zip: &mut zip::ZipArchive<R>,
+    root: &str,
+    link: roxmltree::Node,
+    cy: &Axis,
+    cz: &Axis,
+    points: u64,
+) -> Result<Vec<f64>, IngestError> {
+    if cy.absolute {
+        return Err(m
+            .err(ErrorKind::Unsupported(
+                "absolute y axis with binary point data".into(),
+            ))
             .field("CY/AxisType"));
-        }
-        let data_name =
-            text_of(child(link, "PointDataLink")).ok_or_else(|| missing("PointDataLink", link))?;
-        let entry = format!("{root}{data_name}");
-        let dt = cz.data_type.unwrap_or(DataType::F64);
-        let expected = points * dt.size() as u64;
-        let bytes = read_entry_exact(&mut zip, path, &entry, expected)?;
-        let check = |bytes: &[u8], tag: &str, entry: &str| -> Result<(), IngestError> {
-            if let Some(sum) = child(link, tag) {
-                let declared = text_of(Some(sum)).unwrap_or("").to_ascii_lowercase();
-                let got = hex(&Md5::digest(bytes));
-                if got != declared {
-                    return Err(xerr(path, entry, ErrorKind::checksum(declared, got))
-                        .at_line(line_of(sum))
-                        .field(tag));
-                }
+    }
+    let data_name =
+        text_of(child(link, "PointDataLink")).ok_or_else(|| m.missing("PointDataLink", link))?;
+    let entry = format!("{root}{data_name}");
+    let dt = cz.data_type.unwrap_or(DataType::F64);
+    let expected = points * dt.size() as u64;
+    let bytes = read_entry_exact(zip, m.path, &entry, expected)?;
+    let check = |bytes: &[u8], tag: &str, entry: &str| -> Result<(), IngestError> {
+        if let Some(sum) = child(link, tag) {
+            let declared = text_of(Some(sum)).unwrap_or("").to_ascii_lowercase();
+            let got = hex(&Md5::digest(bytes));
+            if got != declared {
+                return Err(xerr(m.path, entry, ErrorKind::checksum(declared, got))
+                    .at_line(m.line_of(sum))
+                    .field(tag));
             }
-            Ok(())
+        }
+        Ok(())
+    };
+    check(&bytes, "MD5ChecksumPointData", &entry)?;
+    let mut z = decode(&bytes, dt, points as usize, |raw| {
+        cz.offset + cz.increment * raw
+    });
+    drop(bytes);
+    if let Some(valid_name) = text_of(child(link, "ValidPointsLink")) {
+        let ventry = format!("{root}{valid_name}");
+        let vbytes = read_entry_exact(zip, m.path, &ventry, points.div_ceil(8))?;
+        check(&vbytes, "MD5ChecksumValidPoints", &ventry)?;
+        for (i, zi) in z.iter_mut().enumerate() {
+            if vbytes[i / 8] >> (i % 8) & 1 == 0 {
+                *zi = f64::NAN;
+            }
+        }
+    }
+    Ok(z)
+}
+
+/// The heights of a DataList (an empty Datum is an invalid point) and the row spacing:
+/// CY's increment, or that of its absolute values when they form a uniform grid.
+fn listed_points(
+    m: &Main,
+    list: roxmltree::Node,
+    cy: &Axis,
+    cz: &Axis,
+    sx: u64,
+    sy: u64,
+) -> Result<(Vec<f64>, f64), IngestError> {
+    let n = (sx * sy) as usize;
+    let mut z = Vec::new();
+    let mut ys: Vec<Option<f64>> = Vec::new();
+    for d in list
+        .children()
+        .filter(|c| c.is_element() && c.tag_name().name() == "Datum")
+    {
+        let t = d.text().map(str::trim).unwrap_or("");
+        if t.is_empty() {
+            z.push(f64::NAN);
+            ys.push(None);
+            continue;
+        }
+        let parts: Vec<&str> = t.split(';').map(str::trim).collect();
+        let bad = |s: &str| {
+            m.err(ErrorKind::BadNumber(s.into()))
+                .at_line(m.line_of(d))
+                .field("Datum")
         };
-        check(&bytes, "MD5ChecksumPointData", &entry)?;
-        z = decode(&bytes, dt, n, z_scale);
-        drop(bytes);
-        if let Some(valid_name) = text_of(child(link, "ValidPointsLink")) {
-            let ventry = format!("{root}{valid_name}");
-            let vbytes = read_entry_exact(&mut zip, path, &ventry, points.div_ceil(8))?;
-            check(&vbytes, "MD5ChecksumValidPoints", &ventry)?;
-            for (i, zi) in z.iter_mut().enumerate() {
-                if vbytes[i / 8] >> (i % 8) & 1 == 0 {
-                    *zi = f64::NAN;
-                }
-            }
-        }
-    } else if let Some(list) = child(record3, "DataList") {
-        let mut ys: Vec<Option<f64>> = Vec::new();
-        for d in list
-            .children()
-            .filter(|c| c.is_element() && c.tag_name().name() == "Datum")
-        {
-            let t = d.text().map(str::trim).unwrap_or("");
-            if t.is_empty() {
-                z.push(f64::NAN);
-                ys.push(None);
-                continue;
-            }
-            let parts: Vec<&str> = t.split(';').map(str::trim).collect();
-            let bad = |s: &str| {
-                xerr(path, &main, ErrorKind::BadNumber(s.into()))
-                    .at_line(line_of(d))
-                    .field("Datum")
-            };
-            let zraw = parse_f64(parts[parts.len() - 1]).ok_or_else(|| bad(t))?;
-            z.push(z_scale(zraw));
-            if cy.absolute {
-                if parts.len() != 2 {
-                    return Err(bad(t));
-                }
-                let yraw = parse_f64(parts[0]).ok_or_else(|| bad(t))?;
-                ys.push(Some(cy.offset + cy.increment * yraw));
-            } else if parts.len() != 1 {
+        let zraw = parse_f64(parts[parts.len() - 1]).ok_or_else(|| bad(t))?;
+        z.push(cz.offset + cz.increment * zraw);
+        if cy.absolute {
+            if parts.len() != 2 {
                 return Err(bad(t));
             }
+            let yraw = parse_f64(parts[0]).ok_or_else(|| bad(t))?;
+            ys.push(Some(cy.offset + cy.increment * yraw));
+        } else if parts.len() != 1 {
+            return Err(bad(t));
         }
-        if z.len() != n {
-            return Err(xerr(
-                path,
-                &main,
-                ErrorKind::Invalid(format!(
-                    "DataList holds {} points, MatrixDimension {n}",
-                    z.len()
-                )),
-            )
-            .at_line(line_of(list))
+    }
+    if z.len() != n {
+        return Err(m
+            .err(ErrorKind::Invalid(format!(
+                "DataList holds {} points, MatrixDimension {n}",
+                z.len()
+            )))
+            .at_line(m.line_of(list))
             .field("DataList"));
-        }
-        if cy.absolute {
-            dy = uniform_row_spacing(&ys, sx as usize, sy as usize).ok_or_else(|| {
-                xerr(
-                    path,
-                    &main,
-                    ErrorKind::Unsupported(
-                        "absolute y axis whose values are not a uniform grid".into(),
-                    ),
-                )
-                .field("CY")
-            })?;
-        }
+    }
+    let dy = if cy.absolute {
+        uniform_row_spacing(&ys, sx as usize, sy as usize).ok_or_else(|| {
+            m.err(ErrorKind::Unsupported(
+                "absolute y axis whose values are not a uniform grid".into(),
+            ))
+            .field("CY")
+        })?
     } else {
-        return Err(missing("DataLink or DataList", record3));
-    }
-    for v in z.iter_mut() {
-        if !v.is_finite() {
-            *v = f64::NAN;
-        }
-    }
+        cy.increment
+    };
+    Ok((z, dy))
+}
+
+/// The map's metadata: the format, the feature type, Record2's date and instrument.
+fn x3p_metadata(top: roxmltree::Node, feature: &str) -> Vec<(String, String)> {
     let mut metadata = vec![
         ("format".to_string(), "x3p".to_string()),
         ("feature_type".to_string(), feature.to_string()),
@@ -469,21 +556,7 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
             }
         }
     }
-    Ok((
-        HeightMap {
-            nx: sx as usize,
-            ny: sy as usize,
-            dx: cx.increment,
-            dy,
-            z,
-            surface_id: None,
-            location: None,
-            sample: None,
-            metadata,
-            warnings,
-        },
-        reservation,
-    ))
+    metadata
 }
 
 /// Spacing of absolute y values that are constant along rows and uniform across rows.

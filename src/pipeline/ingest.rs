@@ -368,26 +368,45 @@ pub fn measure(root: &Path, opts: &FeatureOptions) -> std::io::Result<Measuremen
     measure_files(root, scan(root)?, opts, &MemoryBudget::machine_default())
 }
 
-/// Read and reduce the given files of the dataset at `root` (from [`scan`], possibly a
-/// subset: an incremental run reads only what changed, the catalogs and the rollers);
-/// height maps share `budget` across the workers.
-pub fn measure_files(
-    root: &Path,
-    files: Vec<(PathBuf, FileRole)>,
-    opts: &FeatureOptions,
-    budget: &MemoryBudget,
-) -> std::io::Result<Measurements> {
-    let mut m = Measurements::default();
-    let hashes: Vec<(String, Option<String>)> = files
-        .par_iter()
-        .filter(|(_, role)| !matches!(role, FileRole::NotRegular(_) | FileRole::Unreadable(_)))
-        .map(|(p, _)| (relative(root, p), sha256_file(p)))
-        .collect();
-    for (k, h) in hashes {
-        if let Some(h) = h {
-            m.inputs.insert(k, h);
+/// The rows of traction points whose (web_id, test_id) no other file uses; a pair in
+/// two files rejects both, neither is kept.
+fn unique_test_ids(traction: Vec<TractionRow>, rejects: &mut Vec<Reject>) -> Vec<TractionRow> {
+    let key = |t: &TractionRow| (t.web_id.clone(), t.test_id.clone());
+    let mut by_test: BTreeMap<(String, String), Vec<String>> = BTreeMap::new();
+    for t in &traction {
+        by_test.entry(key(t)).or_default().push(t.file.clone());
+    }
+    for t in &traction {
+        let others: Vec<&str> = by_test[&key(t)]
+            .iter()
+            .map(String::as_str)
+            .filter(|f| *f != t.file)
+            .collect();
+        if !others.is_empty() {
+            rejects.push(Reject {
+                file: t.file.clone(),
+                line: Some(t.test_id_line),
+                entry: None,
+                field: Some("test_id".into()),
+                reason: bounded(format!(
+                    "test_id {} is also used by {} (the same web {}): neither file is used",
+                    quote(&t.test_id),
+                    others.join(", "),
+                    quote(&t.web_id)
+                )),
+                severity: Severity::Error,
+            });
         }
     }
+    traction
+        .into_iter()
+        .filter(|t| by_test[&key(t)].len() == 1)
+        .collect()
+}
+
+/// The catalogs among `files` (their entries and rejects into `m`), and the rejects of
+/// the files no reader opens: outside the layout, not regular, unreadable.
+fn read_catalogs(root: &Path, files: &[(PathBuf, FileRole)], m: &mut Measurements) -> Catalogs {
     let mut catalogs = Catalogs {
         webs: CatalogState::Missing,
         rollers: CatalogState::Missing,
@@ -400,7 +419,7 @@ pub fn measure_files(
         reason,
         severity: Severity::Error,
     };
-    for (p, role) in &files {
+    for (p, role) in files {
         match role {
             FileRole::WebCatalog => {
                 catalogs.webs = read_catalog(root, p, read_webs_catalog, &mut m.rejects);
@@ -425,6 +444,30 @@ pub fn measure_files(
             _ => {}
         }
     }
+    catalogs
+}
+
+/// Read and reduce the given files of the dataset at `root` (from [`scan`], possibly a
+/// subset: an incremental run reads only what changed, the catalogs and the rollers);
+/// height maps share `budget` across the workers.
+pub fn measure_files(
+    root: &Path,
+    files: Vec<(PathBuf, FileRole)>,
+    opts: &FeatureOptions,
+    budget: &MemoryBudget,
+) -> std::io::Result<Measurements> {
+    let mut m = Measurements::default();
+    let hashes: Vec<(String, Option<String>)> = files
+        .par_iter()
+        .filter(|(_, role)| !matches!(role, FileRole::NotRegular(_) | FileRole::Unreadable(_)))
+        .map(|(p, _)| (relative(root, p), sha256_file(p)))
+        .collect();
+    for (k, h) in hashes {
+        if let Some(h) = h {
+            m.inputs.insert(k, h);
+        }
+    }
+    let catalogs = read_catalogs(root, &files, &mut m);
     let work: Vec<&(PathBuf, FileRole)> = files
         .iter()
         .filter(|(_, r)| {
@@ -474,38 +517,7 @@ pub fn measure_files(
             }
         }
     }
-    // A (web_id, test_id) in two files: both rejected, neither kept.
-    let key = |t: &TractionRow| (t.web_id.clone(), t.test_id.clone());
-    let mut by_test: BTreeMap<(String, String), Vec<String>> = BTreeMap::new();
-    for t in &traction {
-        by_test.entry(key(t)).or_default().push(t.file.clone());
-    }
-    for t in &traction {
-        let others: Vec<&str> = by_test[&key(t)]
-            .iter()
-            .map(String::as_str)
-            .filter(|f| *f != t.file)
-            .collect();
-        if !others.is_empty() {
-            m.rejects.push(Reject {
-                file: t.file.clone(),
-                line: Some(t.test_id_line),
-                entry: None,
-                field: Some("test_id".into()),
-                reason: bounded(format!(
-                    "test_id {} is also used by {} (the same web {}): neither file is used",
-                    quote(&t.test_id),
-                    others.join(", "),
-                    quote(&t.web_id)
-                )),
-                severity: Severity::Error,
-            });
-        }
-    }
-    m.traction = traction
-        .into_iter()
-        .filter(|t| by_test[&key(t)].len() == 1)
-        .collect();
+    m.traction = unique_test_ids(traction, &mut m.rejects);
     summarize_roughness(&mut m);
     fit_compliance(&mut m, compression);
     Ok(m)

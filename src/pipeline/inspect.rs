@@ -13,7 +13,7 @@ use serde_json::{json, Map, Value};
 use crate::ingest::text::{read_text, TextFile};
 use crate::ingest::{
     read_ascii, read_compression, read_friction, read_rollers, read_traction, read_webs, read_x3p,
-    ErrorKind, IngestError, RollerEntry, WebEntry,
+    ErrorKind, HeightMap, IngestError, RollerEntry, WebEntry,
 };
 use crate::measure::reduce::compression_curve;
 use crate::measure::{friction_strip, traction_row, RoughnessSample};
@@ -141,46 +141,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
         _ => None,
     };
     if let Some(m) = map {
-        o.insert("kind".into(), json!("heightmap"));
-        let r = roughness(m.nx, m.ny, m.dx, m.dy, &m.z, &FeatureOptions::default());
-        let stem = path
-            .file_stem()
-            .map_or(String::new(), |s| s.to_string_lossy().into_owned());
-        let (surface_id, location, sample) = match dataset_role(path) {
-            Some(FileRole::HeightMap {
-                surface_id,
-                location,
-                sample,
-            }) => (surface_id, location, sample),
-            _ => (
-                m.surface_id.clone().unwrap_or_default(),
-                m.location.clone().unwrap_or_default(),
-                m.sample.clone().unwrap_or(stem),
-            ),
-        };
-        match r {
-            Some(r) => {
-                let row = RoughnessSample {
-                    file: path.display().to_string(),
-                    surface_id,
-                    location,
-                    sample,
-                    nx: m.nx,
-                    ny: m.ny,
-                    dx: m.dx,
-                    dy: m.dy,
-                    r,
-                };
-                o.extend(row_of(tables::roughness_samples(), row, path)?);
-            }
-            None => {
-                o.insert("nx".into(), json!(m.nx));
-                o.insert("ny".into(), json!(m.ny));
-                o.insert("valid_points".into(), json!(m.valid_count()));
-            }
-        }
-        o.insert("metadata".into(), meta(m.metadata));
-        o.insert("warnings".into(), json!(m.warnings));
+        heightmap_entries(path, m, &mut o)?;
         return Ok(Value::Object(o));
     }
     if ext != "csv" {
@@ -193,63 +154,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
     let f = TextFile::parse(path, &text, Some(','))?;
     let format = f.get("format").map(|(v, _)| v.to_string());
     match format.as_deref() {
-        Some("traction-log/1") => {
-            let log = read_traction(path)?;
-            let (web, roller) = catalog_entries(path, &log.web_id, &log.roller_id);
-            let radius = roller.as_ref().map_or(f64::NAN, |r| r.radius_m);
-            let roller = roller.unwrap_or_else(|| RollerEntry {
-                roller_id: log.roller_id.clone(),
-                description: String::new(),
-                radius_m: f64::NAN,
-                length_m: f64::NAN,
-            });
-            let row = traction_row(&log, &web, &roller, path.display().to_string());
-            let p = row.point.clone();
-            o.insert("kind".into(), json!("traction-log/1"));
-            // Without a catalog above the file its columns are left out, not invented.
-            let mut def = tables::traction_points();
-            let catalog = |name: &str| {
-                matches!(
-                    name,
-                    "web_thickness_m"
-                        | "web_density_kg_per_m3"
-                        | "web_youngs_modulus_Pa"
-                        | "web_poisson_ratio"
-                        | "web_catalog_width_m"
-                        | "web_permeability_m2"
-                )
-            };
-            if web.thickness_m.is_nan() {
-                def.cols.retain(|c| !catalog(c.name));
-            }
-            if radius.is_nan() {
-                def.cols.retain(|c| c.name != "roller_radius_m");
-            }
-            o.extend(row_of(def, row, path)?);
-            if matches!(dataset_role(path), Some(FileRole::Traction { .. })) {
-                o.insert(
-                    "same_test_in_web".into(),
-                    json!(same_test_id(path, &log.test_id)),
-                );
-            }
-            o.insert(
-                "torque_check".into(),
-                json!(if radius.is_finite() {
-                    "done"
-                } else {
-                    "skipped: roller not in a catalog above the file"
-                }),
-            );
-            o.insert("ramps".into(), json!(p.limits.iter().map(|l| json!({"ramp": l.ramp, "mu_d": l.mu_d, "time_s": l.time_s, "line": l.line})).collect::<Vec<_>>()));
-            o.insert(
-                "problems".into(),
-                json!(p
-                    .problems
-                    .iter()
-                    .map(|q| json!({"ramp": q.ramp, "line": q.line, "reason": q.reason}))
-                    .collect::<Vec<_>>()),
-            );
-        }
+        Some("traction-log/1") => traction_entries(path, &mut o)?,
         Some("friction-log/1") => {
             let log = read_friction(path)?;
             o.insert("kind".into(), json!("friction-log/1"));
@@ -261,29 +166,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                 }
             }
         }
-        Some("compression-log/1") => {
-            let log = read_compression(path)?;
-            let (p, d) = compression_curve(&log);
-            o.insert("kind".into(), json!("compression-log/1"));
-            o.insert("web_id".into(), json!(log.web_id));
-            o.insert("stack_id".into(), json!(log.stack_id));
-            o.insert("plies".into(), json!(log.plies));
-            o.insert(
-                "max_pressure_Pa".into(),
-                json!(p.iter().cloned().fold(0.0, f64::max)),
-            );
-            o.insert(
-                "max_compression_per_ply_m".into(),
-                json!(d.iter().cloned().fold(0.0, f64::max)),
-            );
-            if let Some(c) = fit_curvature(&p, &d) {
-                o.insert(
-                    "beta_over_alpha2_Pa_per_m2".into(),
-                    json!(c.beta_over_alpha2_pa_per_m2),
-                );
-                o.insert("power_law_exponent".into(), json!(c.power_law_exponent));
-            }
-        }
+        Some("compression-log/1") => compression_entries(path, &mut o)?,
         Some(other) => {
             let line = f.get("format").map_or(1, |(_, l)| l);
             return Err(
@@ -320,6 +203,148 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
     }
     o.insert("metadata".into(), meta(f.metadata()));
     Ok(Value::Object(o))
+}
+
+/// What a height map is and reduces to: its roughness row, metadata and warnings.
+fn heightmap_entries(
+    path: &Path,
+    m: HeightMap,
+    o: &mut Map<String, Value>,
+) -> Result<(), IngestError> {
+    o.insert("kind".into(), json!("heightmap"));
+    let r = roughness(m.nx, m.ny, m.dx, m.dy, &m.z, &FeatureOptions::default());
+    let stem = path
+        .file_stem()
+        .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+    let (surface_id, location, sample) = match dataset_role(path) {
+        Some(FileRole::HeightMap {
+            surface_id,
+            location,
+            sample,
+        }) => (surface_id, location, sample),
+        _ => (
+            m.surface_id.clone().unwrap_or_default(),
+            m.location.clone().unwrap_or_default(),
+            m.sample.clone().unwrap_or(stem),
+        ),
+    };
+    match r {
+        Some(r) => {
+            let row = RoughnessSample {
+                file: path.display().to_string(),
+                surface_id,
+                location,
+                sample,
+                nx: m.nx,
+                ny: m.ny,
+                dx: m.dx,
+                dy: m.dy,
+                r,
+            };
+            o.extend(row_of(tables::roughness_samples(), row, path)?);
+        }
+        None => {
+            o.insert("nx".into(), json!(m.nx));
+            o.insert("ny".into(), json!(m.ny));
+            o.insert("valid_points".into(), json!(m.valid_count()));
+        }
+    }
+    o.insert("metadata".into(), meta(m.metadata));
+    o.insert("warnings".into(), json!(m.warnings));
+    Ok(())
+}
+
+/// What a traction log reduces to: its test point, the torque check, ramps and problems.
+fn traction_entries(path: &Path, o: &mut Map<String, Value>) -> Result<(), IngestError> {
+    let log = read_traction(path)?;
+    let (web, roller) = catalog_entries(path, &log.web_id, &log.roller_id);
+    let radius = roller.as_ref().map_or(f64::NAN, |r| r.radius_m);
+    let roller = roller.unwrap_or_else(|| RollerEntry {
+        roller_id: log.roller_id.clone(),
+        description: String::new(),
+        radius_m: f64::NAN,
+        length_m: f64::NAN,
+    });
+    let row = traction_row(&log, &web, &roller, path.display().to_string());
+    let p = row.point.clone();
+    o.insert("kind".into(), json!("traction-log/1"));
+    // Without a catalog above the file its columns are left out, not invented.
+    let mut def = tables::traction_points();
+    let catalog = |name: &str| {
+        matches!(
+            name,
+            "web_thickness_m"
+                | "web_density_kg_per_m3"
+                | "web_youngs_modulus_Pa"
+                | "web_poisson_ratio"
+                | "web_catalog_width_m"
+                | "web_permeability_m2"
+        )
+    };
+    if web.thickness_m.is_nan() {
+        def.cols.retain(|c| !catalog(c.name));
+    }
+    if radius.is_nan() {
+        def.cols.retain(|c| c.name != "roller_radius_m");
+    }
+    o.extend(row_of(def, row, path)?);
+    if matches!(dataset_role(path), Some(FileRole::Traction { .. })) {
+        o.insert(
+            "same_test_in_web".into(),
+            json!(same_test_id(path, &log.test_id)),
+        );
+    }
+    o.insert(
+        "torque_check".into(),
+        json!(if radius.is_finite() {
+            "done"
+        } else {
+            "skipped: roller not in a catalog above the file"
+        }),
+    );
+    o.insert(
+        "ramps".into(),
+        json!(p
+            .limits
+            .iter()
+            .map(|l| json!({"ramp": l.ramp, "mu_d": l.mu_d, "time_s": l.time_s, "line": l.line}))
+            .collect::<Vec<_>>()),
+    );
+    o.insert(
+        "problems".into(),
+        json!(p
+            .problems
+            .iter()
+            .map(|q| json!({"ramp": q.ramp, "line": q.line, "reason": q.reason}))
+            .collect::<Vec<_>>()),
+    );
+    Ok(())
+}
+
+/// What a compression log reduces to: its extremes and the fitted curvature.
+fn compression_entries(path: &Path, o: &mut Map<String, Value>) -> Result<(), IngestError> {
+    let log = read_compression(path)?;
+    let (p, d) = compression_curve(&log);
+    o.insert("kind".into(), json!("compression-log/1"));
+    o.insert("web_id".into(), json!(log.web_id));
+    o.insert("stack_id".into(), json!(log.stack_id));
+    o.insert("plies".into(), json!(log.plies));
+    o.insert(
+        "max_pressure_Pa".into(),
+        json!(p.iter().cloned().fold(0.0, f64::max)),
+    );
+    o.insert(
+        "max_compression_per_ply_m".into(),
+        json!(d.iter().cloned().fold(0.0, f64::max)),
+    );
+    if let Some(c) = fit_curvature(&p, &d) {
+        o.insert(
+            "beta_over_alpha2_Pa_per_m2".into(),
+            json!(c.beta_over_alpha2_pa_per_m2),
+        );
+        o.insert("power_law_exponent".into(), json!(c.power_law_exponent));
+    }
+    Ok(())
 }
 
 /// A person's view of an `inspect` object: one `key  value` line per entry, aligned,

@@ -29,11 +29,13 @@ use thiserror::Error;
 use super::dataset::{id_of_web_folder, relative, role_of_names, scan, FileRole};
 use super::ingest::measure_files;
 use super::manifest::{self, Manifest};
-use super::progress::Progress;
+use super::progress::{Progress, Stage};
 use crate::config::pipeline::{hex, Pipeline};
-use crate::fit::study::Study;
+use crate::fit::study::{Study, StudyConfig};
 use crate::measure::Measurements;
-use crate::output::generation::{test_hold, OutDir, PublishError, MANIFEST, REPORT, VALIDATION};
+use crate::output::generation::{
+    test_hold, Generation, OutDir, PublishError, MANIFEST, REPORT, VALIDATION,
+};
 use crate::output::merge::{merge, unit_column, MergeError};
 use crate::output::parquet::{ColumnData, OutputError, Table};
 use crate::output::provenance::Provenance;
@@ -426,40 +428,25 @@ struct Computed {
     failed_solves: usize,
 }
 
-/// Run the stages for the units in `recompute` and merge with `prev` (the previous
-/// generation's folder; None: a full run).
-#[allow(clippy::too_many_arguments)]
-fn compute(
-    req: &RunRequest,
-    files: &[(PathBuf, FileRole)],
-    hashes: &BTreeMap<String, String>,
-    rollers: &BTreeSet<String>,
-    recompute: &BTreeSet<String>,
-    prev: Option<&Path>,
-    progress: &Progress,
-) -> Result<Computed, RunError> {
-    let root = &req.dataset;
-    let subset: Vec<(PathBuf, FileRole)> = files
-        .iter()
-        .filter(|(_, r)| recompute.contains(&unit_of_role(r)))
-        .cloned()
-        .collect();
-    let bar = progress.stage("measure", None, "");
-    bar.message(format!("{} files", subset.len()));
-    let opts = crate::stats::roughness::FeatureOptions::default();
-    let budget = crate::ingest::MemoryBudget::from_option(req.memory_budget);
-    let mut m = measure_files(root, subset.clone(), &opts, &budget)
-        .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))?;
-    // Provenance names every input of the dataset, not only those read this time.
-    let read = std::mem::take(&mut m.inputs);
-    m.inputs = hashes.clone();
-    m.inputs.extend(read);
-    bar.finish(&format!(
-        "{} files read, {} height maps, {} traction points",
-        subset.len(),
-        m.samples.len(),
-        m.traction.len()
-    ));
+/// What one computation reads and which units it recomputes.
+struct Plan<'a> {
+    req: &'a RunRequest<'a>,
+    /// Every file of the dataset with its role.
+    files: &'a [(PathBuf, FileRole)],
+    /// Every input's SHA-256 by its path relative to the dataset.
+    hashes: &'a BTreeMap<String, String>,
+    /// The rollers of the roller catalog.
+    rollers: &'a BTreeSet<String>,
+    recompute: BTreeSet<String>,
+    /// The previous generation's folder to merge with; None: a full run.
+    prev: Option<&'a Path>,
+}
+
+/// Run the stages for the units the plan recomputes and merge with its previous
+/// generation.
+fn compute(plan: &Plan, progress: &Progress) -> Result<Computed, RunError> {
+    let req = plan.req;
+    let (mut m, partial) = measure_stage(plan, progress)?;
     let cfg = req.pipeline.study();
     let prov = match (&req.pipeline.path, &req.pipeline.file_sha256) {
         (Some(_), Some(sha)) => Provenance::with_pipeline_hash(&req.pipeline.label(), sha),
@@ -470,46 +457,10 @@ fn compute(
     let (mut solves, mut failed_solves) = (0, 0);
     let mut fit_tables = Vec::new();
     if req.stages.contains(&StageId::Fit) {
-        // What the fits may use; what they leave out is in `rejects`.
-        let (view, left_out) = crate::pipeline::fit::fit_view(&m, &cfg.fit);
-        m.rejects.extend(left_out);
-        let mut webs: Vec<String> = view
-            .webs
-            .iter()
-            .map(|w| w.web_id.clone())
-            .filter(|w| recompute.contains(w))
-            .collect();
-        webs.sort_by(|a, b| natural_cmp(a, b));
-        webs.dedup();
-        let bar = progress.stage("fit", Some(webs.len() as u64), "webs");
-        // Longest first: a web's fit costs about its traction points.
-        let parts: Vec<Study> = longest_first(
-            &webs,
-            |w| view.traction.iter().filter(|t| &t.web_id == w).count() as f64,
-            |w| {
-                let s = crate::fit::study::run(&web_view(&view, w, rollers), &cfg);
-                bar.inc();
-                s
-            },
-        );
-        let mut study = concat_studies(parts);
-        m.rejects
-            .extend(crate::pipeline::fit::drop_unfitted(&view, &mut study));
-        bar.finish(&format!(
-            "{} webs fitted, {} solves ({} failed)",
-            study.fits.len(),
-            study.solves,
-            study.failed_solves
-        ));
-        solves = study.solves;
-        failed_solves = study.failed_solves;
-        fit_tables.extend(crate::pipeline::fit::tables(&view, &study, &cfg, &prov)?);
-        // Clearance and pressure profiles of each web at its fitted parameters (the
-        // report's Fig. 2 panel).
-        let bar = progress.stage("profiles", None, "");
-        let profiles = crate::fit::web_profiles::web_profiles(&view, &study, &cfg);
-        fit_tables.extend(crate::tables::profile_tables(&profiles, &prov)?);
-        bar.finish("profiles solved");
+        let fitted = fit_stage(plan, &mut m, &cfg, &prov, progress)?;
+        solves = fitted.solves;
+        failed_solves = fitted.failed_solves;
+        fit_tables = fitted.tables;
     }
     let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
     tables.extend(fit_tables);
@@ -518,28 +469,143 @@ fn compute(
         // The diagnosis depends on every web: measure the whole dataset when only some
         // units were recomputed (measuring is cheap; the fits of unchanged webs are not
         // redone, the diagnosis makes its own).
-        let all = if subset.len() == files.len() {
-            None
-        } else {
-            let mut all = measure_files(root, files.to_vec(), &opts, &budget)
-                .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))?;
-            all.inputs = hashes.clone();
+        let all = if partial {
+            let mut all = measure(plan, plan.files.to_vec())?;
+            all.inputs = plan.hashes.clone();
             Some(all)
+        } else {
+            None
         };
-        // The same webs and points as the fits.
-        let (m_all, _) = crate::pipeline::fit::fit_view(all.as_ref().unwrap_or(&m), &cfg.fit);
-        let bar = progress.stage("diagnose", None, "");
-        let d = crate::diagnose::run(&m_all, &cfg, &req.pipeline.config.diagnose)
-            .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
-        bar.finish(&format!(
-            "{} webs, {} points, {} solves ({} failed)",
-            d.webs, d.points, d.solves, d.failed_solves
-        ));
-        solves += d.solves;
-        failed_solves += d.failed_solves;
-        dataset_tables.extend(crate::tables::diagnosis_tables(&d, &prov)?);
+        let diagnosed = diagnose_stage(plan, all.as_ref().unwrap_or(&m), &cfg, &prov, progress)?;
+        solves += diagnosed.solves;
+        failed_solves += diagnosed.failed_solves;
+        dataset_tables = diagnosed.tables;
     }
     test_hold("computed");
+    let mut merged = dataset_tables;
+    merged.extend(merge_tables(plan, &tables)?);
+    Ok(Computed {
+        tables: merged,
+        solves,
+        failed_solves,
+    })
+}
+
+/// Read and reduce `files` of the plan's dataset.
+fn measure(plan: &Plan, files: Vec<(PathBuf, FileRole)>) -> Result<Measurements, RunError> {
+    let root = &plan.req.dataset;
+    let opts = crate::stats::roughness::FeatureOptions::default();
+    let budget = crate::ingest::MemoryBudget::from_option(plan.req.memory_budget);
+    measure_files(root, files, &opts, &budget)
+        .map_err(|e| RunError::Dataset(format!("{}: {e}", root.display())))
+}
+
+/// The measurements of the recomputed units' files (with every input of the dataset in
+/// their provenance), and whether those are only some of the dataset's files.
+fn measure_stage(plan: &Plan, progress: &Progress) -> Result<(Measurements, bool), RunError> {
+    let subset: Vec<(PathBuf, FileRole)> = plan
+        .files
+        .iter()
+        .filter(|(_, r)| plan.recompute.contains(&unit_of_role(r)))
+        .cloned()
+        .collect();
+    let bar = progress.stage("measure", None, "");
+    bar.message(format!("{} files", subset.len()));
+    let n = subset.len();
+    let mut m = measure(plan, subset)?;
+    // Provenance names every input of the dataset, not only those read this time.
+    let read = std::mem::take(&mut m.inputs);
+    m.inputs = plan.hashes.clone();
+    m.inputs.extend(read);
+    bar.finish(&format!(
+        "{} files read, {} height maps, {} traction points",
+        n,
+        m.samples.len(),
+        m.traction.len()
+    ));
+    Ok((m, n != plan.files.len()))
+}
+
+/// The fits of the recomputed webs, their predictions and profiles; what the fits leave
+/// out goes to `m`'s rejects.
+fn fit_stage(
+    plan: &Plan,
+    m: &mut Measurements,
+    cfg: &StudyConfig,
+    prov: &Provenance,
+    progress: &Progress,
+) -> Result<Computed, RunError> {
+    // What the fits may use; what they leave out is in `rejects`.
+    let (view, left_out) = crate::pipeline::fit::fit_view(m, &cfg.fit);
+    m.rejects.extend(left_out);
+    let mut webs: Vec<String> = view
+        .webs
+        .iter()
+        .map(|w| w.web_id.clone())
+        .filter(|w| plan.recompute.contains(w))
+        .collect();
+    webs.sort_by(|a, b| natural_cmp(a, b));
+    webs.dedup();
+    let bar = progress.stage("fit", Some(webs.len() as u64), "webs");
+    // Longest first: a web's fit costs about its traction points.
+    let parts: Vec<Study> = longest_first(
+        &webs,
+        |w| view.traction.iter().filter(|t| &t.web_id == w).count() as f64,
+        |w| {
+            let s = crate::fit::study::run(&web_view(&view, w, plan.rollers), cfg);
+            bar.inc();
+            s
+        },
+    );
+    let mut study = concat_studies(parts);
+    m.rejects
+        .extend(crate::pipeline::fit::drop_unfitted(&view, &mut study));
+    bar.finish(&format!(
+        "{} webs fitted, {} solves ({} failed)",
+        study.fits.len(),
+        study.solves,
+        study.failed_solves
+    ));
+    let mut tables = crate::pipeline::fit::tables(&view, &study, cfg, prov)?;
+    // Clearance and pressure profiles of each web at its fitted parameters (the
+    // report's Fig. 2 panel).
+    let bar = progress.stage("profiles", None, "");
+    let profiles = crate::fit::web_profiles::web_profiles(&view, &study, cfg);
+    tables.extend(crate::tables::profile_tables(&profiles, prov)?);
+    bar.finish("profiles solved");
+    Ok(Computed {
+        tables,
+        solves: study.solves,
+        failed_solves: study.failed_solves,
+    })
+}
+
+/// The diagnosis of the whole dataset `all` (the same webs and points as the fits).
+fn diagnose_stage(
+    plan: &Plan,
+    all: &Measurements,
+    cfg: &StudyConfig,
+    prov: &Provenance,
+    progress: &Progress,
+) -> Result<Computed, RunError> {
+    let root = &plan.req.dataset;
+    let (m_all, _) = crate::pipeline::fit::fit_view(all, &cfg.fit);
+    let bar = progress.stage("diagnose", None, "");
+    let d = crate::diagnose::run(&m_all, cfg, &plan.req.pipeline.config.diagnose)
+        .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
+    bar.finish(&format!(
+        "{} webs, {} points, {} solves ({} failed)",
+        d.webs, d.points, d.solves, d.failed_solves
+    ));
+    Ok(Computed {
+        tables: crate::tables::diagnosis_tables(&d, prov)?,
+        solves: d.solves,
+        failed_solves: d.failed_solves,
+    })
+}
+
+/// The per-unit tables merged with the previous generation's, unit by unit.
+fn merge_tables(plan: &Plan, tables: &[Table]) -> Result<Vec<Table>, RunError> {
     let unit_of = |key: &'static str| -> Box<dyn Fn(&str) -> String> {
         if key == "file" {
             Box::new(unit_of_path)
@@ -548,19 +614,14 @@ fn compute(
         }
     };
     let mut merged = Vec::new();
-    merged.extend(dataset_tables);
-    for t in &tables {
+    for t in tables {
         let key = unit_column(t).ok_or_else(|| MergeError::NoUnit {
             table: t.name.clone(),
         })?;
-        let p = prev.map(|d| d.join(format!("{}.parquet", t.name)));
-        merged.push(merge(t, p.as_deref(), recompute, &*unit_of(key))?);
+        let p = plan.prev.map(|d| d.join(format!("{}.parquet", t.name)));
+        merged.push(merge(t, p.as_deref(), &plan.recompute, &*unit_of(key))?);
     }
-    Ok(Computed {
-        tables: merged,
-        solves,
-        failed_solves,
-    })
+    Ok(merged)
 }
 
 fn executable_sha256() -> String {
@@ -591,24 +652,12 @@ fn rows_per_unit(tables: &[Table]) -> BTreeMap<String, BTreeMap<String, usize>> 
     out
 }
 
-/// Run the stages and publish. See the module doc for what is recomputed.
-pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError> {
-    let t0 = Instant::now();
-    let started_unix_s = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    check_dataset(&req.dataset)?;
-    check_settings(req.pipeline, &req.dataset)?;
-    check_out_outside(&req.dataset, &req.out)?;
-    let stage_names: Vec<String> = req.stages.iter().map(|s| s.name().to_string()).collect();
-    // The output folder before any work: a file there, no write permission or another
-    // run holding it ends the run here, and so does a wider command's set.
-    let out = OutDir::open(&req.out)?;
-    check_not_narrower(&out, &stage_names)?;
-    let cleaned = out.clean_stale(None)?;
-    let mut gen = out.begin()?;
-    let files = scan_dataset(&req.dataset)?;
-    let root = &req.dataset;
+/// Every input's SHA-256 by its path relative to the dataset, and the executable's.
+fn hash_inputs(
+    root: &Path,
+    files: &[(PathBuf, FileRole)],
+    progress: &Progress,
+) -> (BTreeMap<String, String>, String) {
     let bar = progress.stage("hash", Some(files.len() as u64), "files");
     let (hashed, exe) = rayon::join(
         || {
@@ -629,186 +678,158 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         executable_sha256,
     );
     bar.finish(&format!("{} inputs", files.len()));
-    let hashes: BTreeMap<String, String> = hashed.into_iter().collect();
-    test_hold("hashed");
-    // Units and fingerprints.
-    let rollers: BTreeSet<String> = files
-        .iter()
-        .find(|(_, r)| *r == FileRole::RollerCatalog)
-        .and_then(|(p, _)| crate::ingest::read_rollers(p).ok())
-        .map(|v| v.into_iter().map(|r| r.roller_id).collect())
-        .unwrap_or_default();
-    let mut unit_files: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
-    let mut shared: BTreeMap<String, String> = BTreeMap::new();
-    let mut units_of_file: BTreeMap<String, String> = BTreeMap::new();
-    for (p, role) in &files {
-        let rel = relative(root, p);
-        let h = hashes.get(&rel).cloned().unwrap_or_default();
-        let u = unit_of_role(role);
-        if matches!(role, FileRole::WebCatalog | FileRole::RollerCatalog) || rollers.contains(&u) {
-            shared.insert(rel.clone(), h.clone());
+    (hashed.into_iter().collect(), exe)
+}
+
+/// The dataset's files by unit of recomputation.
+struct Units {
+    /// The rollers of the roller catalog (their maps feed every unit).
+    rollers: BTreeSet<String>,
+    /// Per unit ("" for the dataset's own files), its files and their hashes.
+    files: BTreeMap<String, BTreeMap<String, String>>,
+    /// The files every unit depends on (catalogs, the rollers' maps) and their hashes.
+    shared: BTreeMap<String, String>,
+    /// Each file's unit.
+    of_file: BTreeMap<String, String>,
+}
+
+impl Units {
+    fn new(root: &Path, files: &[(PathBuf, FileRole)], hashes: &BTreeMap<String, String>) -> Self {
+        let rollers: BTreeSet<String> = files
+            .iter()
+            .find(|(_, r)| *r == FileRole::RollerCatalog)
+            .and_then(|(p, _)| crate::ingest::read_rollers(p).ok())
+            .map(|v| v.into_iter().map(|r| r.roller_id).collect())
+            .unwrap_or_default();
+        let mut unit_files: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
+        let mut shared: BTreeMap<String, String> = BTreeMap::new();
+        let mut units_of_file: BTreeMap<String, String> = BTreeMap::new();
+        for (p, role) in files {
+            let rel = relative(root, p);
+            let h = hashes.get(&rel).cloned().unwrap_or_default();
+            let u = unit_of_role(role);
+            if matches!(role, FileRole::WebCatalog | FileRole::RollerCatalog)
+                || rollers.contains(&u)
+            {
+                shared.insert(rel.clone(), h.clone());
+            }
+            unit_files
+                .entry(u.clone())
+                .or_default()
+                .insert(rel.clone(), h);
+            units_of_file.insert(rel, u);
         }
-        unit_files
-            .entry(u.clone())
-            .or_default()
-            .insert(rel.clone(), h);
-        units_of_file.insert(rel, u);
+        unit_files.entry(String::new()).or_default();
+        Units {
+            rollers,
+            files: unit_files,
+            shared,
+            of_file: units_of_file,
+        }
     }
-    unit_files.entry(String::new()).or_default();
-    let settings = req.pipeline.effective_sha256();
-    let mut head: BTreeMap<String, String> = BTreeMap::new();
-    head.insert("program.version".into(), env!("CARGO_PKG_VERSION").into());
-    head.insert("program.executable_sha256".into(), exe.clone());
-    head.insert("pipeline.settings_sha256".into(), settings.clone());
-    head.insert("stages".into(), stage_names.join(","));
-    let shared_fp = fingerprint(head.iter().chain(shared.iter()));
-    let unit_fp: BTreeMap<String, String> = unit_files
-        .iter()
-        .map(|(u, f)| (u.clone(), fingerprint(f.iter())))
-        .collect();
-    // What to recompute.
-    let prev = out
-        .current()
-        .and_then(|d| Manifest::read(&d.join(MANIFEST)).map(|m| (d, m)));
-    let prev_complete = prev
-        .as_ref()
-        .filter(|(d, m)| m.tables.values().all(|t| d.join(&t.file).is_file()));
-    let all_units: BTreeSet<String> = unit_fp
-        .keys()
-        .cloned()
-        .chain(prev.iter().flat_map(|(_, m)| m.units.keys().cloned()))
-        .collect();
-    let (full_reason, changed): (Option<String>, BTreeSet<String>) = match prev_complete {
-        _ if req.full => (Some("--full".into()), BTreeSet::new()),
-        None => (
+}
+
+/// What a unit's earlier rows depend on: the shared fingerprint (program, settings,
+/// stages, shared files) and each unit's own.
+struct Fingerprints {
+    exe: String,
+    settings: String,
+    stages: Vec<String>,
+    shared: String,
+    units: BTreeMap<String, String>,
+}
+
+impl Fingerprints {
+    fn new(req: &RunRequest, exe: String, stages: Vec<String>, units: &Units) -> Self {
+        let settings = req.pipeline.effective_sha256();
+        let mut head: BTreeMap<String, String> = BTreeMap::new();
+        head.insert("program.version".into(), env!("CARGO_PKG_VERSION").into());
+        head.insert("program.executable_sha256".into(), exe.clone());
+        head.insert("pipeline.settings_sha256".into(), settings.clone());
+        head.insert("stages".into(), stages.join(","));
+        let shared = fingerprint(head.iter().chain(units.shared.iter()));
+        let per_unit = units
+            .files
+            .iter()
+            .map(|(u, f)| (u.clone(), fingerprint(f.iter())))
+            .collect();
+        Fingerprints {
+            exe,
+            settings,
+            stages,
+            shared,
+            units: per_unit,
+        }
+    }
+}
+
+/// Why everything is recomputed (None: only the changed units) and the units whose own
+/// files changed; None when nothing changed since `prev`.
+fn what_changed(
+    req: &RunRequest,
+    prev: Option<&(PathBuf, Manifest)>,
+    prev_complete: Option<&(PathBuf, Manifest)>,
+    fp: &Fingerprints,
+    all_units: &BTreeSet<String>,
+) -> Option<(Option<String>, BTreeSet<String>)> {
+    match prev_complete {
+        _ if req.full => Some((Some("--full".into()), BTreeSet::new())),
+        None => Some((
             Some(if prev.is_some() {
                 "the current tables are incomplete".into()
             } else {
                 "no earlier results in this folder".into()
             }),
             BTreeSet::new(),
-        ),
+        )),
         Some((_, m)) => {
-            let why = if m.program.executable_sha256 != exe
+            let why = if m.program.executable_sha256 != fp.exe
                 || m.program.version != env!("CARGO_PKG_VERSION")
             {
                 Some("the program changed".to_string())
-            } else if m.pipeline.settings_sha256 != settings {
+            } else if m.pipeline.settings_sha256 != fp.settings {
                 Some("the pipeline settings changed".into())
-            } else if m.stages != stage_names {
+            } else if m.stages != fp.stages {
                 Some("the stages changed".into())
-            } else if m.shared_fingerprint != shared_fp {
+            } else if m.shared_fingerprint != fp.shared {
                 Some("a catalog or the roller's maps changed".into())
             } else {
                 None
             };
             let changed: BTreeSet<String> = all_units
                 .iter()
-                .filter(|u| m.units.get(*u).map(|x| &x.fingerprint) != unit_fp.get(*u))
+                .filter(|u| m.units.get(*u).map(|x| &x.fingerprint) != fp.units.get(*u))
                 .cloned()
                 .collect();
             match why {
-                None if changed.is_empty() => {
-                    drop(gen);
-                    let (dir, m) = prev.expect("checked");
-                    return Ok(RunOutcome {
-                        nothing_to_do: true,
-                        generation: m.generation,
-                        dir,
-                        tables: Vec::new(),
-                        inputs: files.len(),
-                        full: false,
-                        reason: "nothing new".into(),
-                        recomputed: Vec::new(),
-                        reused: m.units.keys().filter(|u| !u.is_empty()).cloned().collect(),
-                        solves: 0,
-                        failed_solves: 0,
-                        cleaned,
-                        wall_s: t0.elapsed().as_secs_f64(),
-                        problems: m.run.problems,
-                        table_names: m.tables.keys().cloned().collect(),
-                    });
-                }
-                why => (why, changed),
+                None if changed.is_empty() => None,
+                why => Some((why, changed)),
             }
         }
-    };
-    let partial = |changed: &BTreeSet<String>| -> BTreeSet<String> {
-        let mut r = changed.clone();
-        r.extend(rollers.iter().cloned());
-        r.insert(String::new());
-        r
-    };
-    let (mut full, mut reason) = match &full_reason {
-        Some(r) => (true, r.clone()),
-        None => (
-            false,
-            format!(
-                "files changed in {}",
-                changed
-                    .iter()
-                    .map(|u| if u.is_empty() { "(dataset)" } else { u })
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        ),
-    };
-    let mut recompute = if full {
-        all_units.clone()
-    } else {
-        partial(&changed)
-    };
-    let prev_dir = prev_complete.map(|(d, _)| d.clone());
-    let computed = match compute(
-        req,
-        &files,
-        &hashes,
-        &rollers,
-        &recompute,
-        if full { None } else { prev_dir.as_deref() },
-        progress,
-    ) {
-        Ok(c) => c,
-        Err(RunError::Merge(e)) if !full => {
-            full = true;
-            reason = format!("earlier tables not reusable ({e})");
-            recompute = all_units.clone();
-            compute(req, &files, &hashes, &rollers, &recompute, None, progress)?
-        }
-        Err(e) => return Err(e),
-    };
-    // Write the generation.
-    let bar = progress.stage("write", Some(computed.tables.len() as u64 + 1), "files");
-    for (k, t) in computed.tables.iter().enumerate() {
-        gen.write_table(t)?;
-        bar.inc();
-        test_hold(&format!("table-{}", k + 1));
     }
-    // The report and the validation text, from the published (merged) tables, so an
-    // incremental run renders the same page as a full one.
-    let mut results = crate::report::RunResults::new(&req.pipeline.name(), computed.tables.clone());
-    results
-        .facts
-        .push(("dataset".into(), req.dataset.display().to_string()));
-    gen.write_file(REPORT, crate::report::render(&results).as_bytes())?;
-    if let Ok(md) = crate::report::validation::markdown(&results, None) {
-        gen.write_file(VALIDATION, md.as_bytes())?;
-    }
-    bar.inc();
-    let rows = rows_per_unit(&computed.tables);
-    let prev_units = prev
-        .as_ref()
-        .map(|(_, m)| m.units.clone())
-        .unwrap_or_default();
-    let mut units = BTreeMap::new();
+}
+
+/// The manifest's units (each with the generation that computed its rows) and the units
+/// recomputed and reused, in natural order.
+fn manifest_units(
+    fp: &Fingerprints,
+    units: &Units,
+    recompute: &BTreeSet<String>,
+    generation: u64,
+    prev: Option<&(PathBuf, Manifest)>,
+    tables: &[Table],
+) -> (BTreeMap<String, manifest::Unit>, Vec<String>, Vec<String>) {
+    let rows = rows_per_unit(tables);
+    let prev_units = prev.map(|(_, m)| m.units.clone()).unwrap_or_default();
+    let mut out = BTreeMap::new();
     let mut reused = Vec::new();
     let mut recomputed = Vec::new();
-    for (u, fp) in &unit_fp {
+    for (u, print) in &fp.units {
         let again = recompute.contains(u);
         let computed_in = if again {
-            gen.number
+            generation
         } else {
-            prev_units.get(u).map_or(gen.number, |x| x.computed_in)
+            prev_units.get(u).map_or(generation, |x| x.computed_in)
         };
         if !u.is_empty() {
             if again {
@@ -817,11 +838,11 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
                 reused.push(u.clone());
             }
         }
-        units.insert(
+        out.insert(
             u.clone(),
             manifest::Unit {
-                fingerprint: fp.clone(),
-                files: unit_files.get(u).map_or(0, |f| f.len()),
+                fingerprint: print.clone(),
+                files: units.files.get(u).map_or(0, |f| f.len()),
                 computed_in,
                 rows: rows.get(u).cloned().unwrap_or_default(),
             },
@@ -829,16 +850,25 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
     }
     recomputed.sort_by(|a, b| natural_cmp(a, b));
     reused.sort_by(|a, b| natural_cmp(a, b));
+    (out, recomputed, reused)
+}
+
+/// The manifest's inputs: each file's hash, its unit and the units it feeds.
+fn manifest_inputs(
+    hashes: &BTreeMap<String, String>,
+    fp: &Fingerprints,
+    units: &Units,
+) -> BTreeMap<String, manifest::Input> {
     let every: Vec<String> = {
-        let mut v: Vec<String> = unit_fp.keys().filter(|u| !u.is_empty()).cloned().collect();
+        let mut v: Vec<String> = fp.units.keys().filter(|u| !u.is_empty()).cloned().collect();
         v.sort_by(|a, b| natural_cmp(a, b));
         v
     };
-    let inputs = hashes
+    hashes
         .iter()
         .map(|(rel, h)| {
-            let u = units_of_file.get(rel).cloned().unwrap_or_default();
-            let feeds = if shared.contains_key(rel) {
+            let u = units.of_file.get(rel).cloned().unwrap_or_default();
+            let feeds = if units.shared.contains_key(rel) {
                 every.clone()
             } else if u.is_empty() {
                 Vec::new()
@@ -854,9 +884,12 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
                 },
             )
         })
-        .collect();
-    let tables = computed
-        .tables
+        .collect()
+}
+
+/// The manifest's tables: file, rows and unit column of each.
+fn manifest_tables(tables: &[Table]) -> BTreeMap<String, manifest::TableInfo> {
+    tables
         .iter()
         .map(|t| {
             (
@@ -868,48 +901,265 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
                 },
             )
         })
-        .collect();
-    let manifest = Manifest {
+        .collect()
+}
+
+/// Write the tables, the report and the validation text into the generation. The
+/// report and the text come from the published (merged) tables, so an incremental run
+/// renders the same page as a full one.
+fn write_results(
+    gen: &mut Generation,
+    req: &RunRequest,
+    tables: &[Table],
+    bar: &Stage,
+) -> Result<(), RunError> {
+    for (k, t) in tables.iter().enumerate() {
+        gen.write_table(t)?;
+        bar.inc();
+        test_hold(&format!("table-{}", k + 1));
+    }
+    let mut results = crate::report::RunResults::new(&req.pipeline.name(), tables.to_vec());
+    results
+        .facts
+        .push(("dataset".into(), req.dataset.display().to_string()));
+    gen.write_file(REPORT, crate::report::render(&results).as_bytes())?;
+    if let Ok(md) = crate::report::validation::markdown(&results) {
+        gen.write_file(VALIDATION, md.as_bytes())?;
+    }
+    bar.inc();
+    Ok(())
+}
+
+/// The outcome of a run that found nothing new since generation `m` (in `dir`).
+fn nothing_new(
+    dir: PathBuf,
+    m: Manifest,
+    inputs: usize,
+    cleaned: Vec<String>,
+    t0: Instant,
+) -> RunOutcome {
+    RunOutcome {
+        nothing_to_do: true,
+        generation: m.generation,
+        dir,
+        tables: Vec::new(),
+        inputs,
+        full: false,
+        reason: "nothing new".into(),
+        recomputed: Vec::new(),
+        reused: m.units.keys().filter(|u| !u.is_empty()).cloned().collect(),
+        solves: 0,
+        failed_solves: 0,
+        cleaned,
+        wall_s: t0.elapsed().as_secs_f64(),
+        problems: m.run.problems,
+        table_names: m.tables.keys().cloned().collect(),
+    }
+}
+
+/// The manifest of generation `generation`: the program, the pipeline, the stages and
+/// the shared fingerprint beside the inputs, units, tables and the run.
+fn run_manifest(
+    req: &RunRequest,
+    fp: &Fingerprints,
+    generation: u64,
+    inputs: BTreeMap<String, manifest::Input>,
+    units: BTreeMap<String, manifest::Unit>,
+    tables: BTreeMap<String, manifest::TableInfo>,
+    run: manifest::RunInfo,
+) -> Manifest {
+    Manifest {
         format: manifest::FORMAT,
-        generation: gen.number,
+        generation,
         program: manifest::Program {
             version: env!("CARGO_PKG_VERSION").into(),
-            executable_sha256: exe,
+            executable_sha256: fp.exe.clone(),
         },
         pipeline: manifest::PipelineInfo {
             file: req.pipeline.path.as_ref().map(|_| req.pipeline.label()),
             file_sha256: req.pipeline.file_sha256.clone(),
-            settings_sha256: settings,
+            settings_sha256: fp.settings.clone(),
         },
-        stages: stage_names,
+        stages: fp.stages.clone(),
         dataset: req.dataset.display().to_string(),
-        shared_fingerprint: shared_fp,
+        shared_fingerprint: fp.shared.clone(),
         inputs,
         units,
         tables,
-        run: manifest::RunInfo {
-            started_unix_s,
-            wall_s: t0.elapsed().as_secs_f64(),
-            jobs: req.jobs,
+        run,
+    }
+}
+
+/// Every unit of the dataset now or of the previous generation.
+fn every_unit(fp: &Fingerprints, prev: Option<&(PathBuf, Manifest)>) -> BTreeSet<String> {
+    fp.units
+        .keys()
+        .cloned()
+        .chain(prev.iter().flat_map(|(_, m)| m.units.keys().cloned()))
+        .collect()
+}
+
+/// Why only some units are recomputed: the units whose files changed.
+fn changed_reason(changed: &BTreeSet<String>) -> String {
+    format!(
+        "files changed in {}",
+        changed
+            .iter()
+            .map(|u| if u.is_empty() { "(dataset)" } else { u })
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+/// The changed units with the rollers' and the dataset's own, which every web reads.
+fn with_shared_units(changed: &BTreeSet<String>, rollers: &BTreeSet<String>) -> BTreeSet<String> {
+    let mut r = changed.clone();
+    r.extend(rollers.iter().cloned());
+    r.insert(String::new());
+    r
+}
+
+/// What a run computed, the units it recomputed, whether that was all of them and why.
+struct Outcome {
+    computed: Computed,
+    recompute: BTreeSet<String>,
+    full: bool,
+    reason: String,
+}
+
+/// Compute the plan; when the previous tables cannot be merged with, compute every unit
+/// of `all_units` instead.
+fn compute_or_all(
+    mut plan: Plan,
+    all_units: &BTreeSet<String>,
+    full: bool,
+    reason: String,
+    progress: &Progress,
+) -> Result<Outcome, RunError> {
+    match compute(&plan, progress) {
+        Ok(computed) => Ok(Outcome {
+            computed,
+            recompute: plan.recompute,
             full,
-            reason: reason.clone(),
-            recomputed: recomputed.clone(),
-            reused: reused.clone(),
-            problems: problems(&computed.tables),
+            reason,
+        }),
+        Err(RunError::Merge(e)) if !full => {
+            plan.recompute = all_units.clone();
+            plan.prev = None;
+            Ok(Outcome {
+                computed: compute(&plan, progress)?,
+                recompute: plan.recompute,
+                full: true,
+                reason: format!("earlier tables not reusable ({e})"),
+            })
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Run the stages and publish. See the module doc for what is recomputed.
+pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError> {
+    let t0 = Instant::now();
+    let started_unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    check_dataset(&req.dataset)?;
+    check_settings(req.pipeline, &req.dataset)?;
+    check_out_outside(&req.dataset, &req.out)?;
+    let stage_names: Vec<String> = req.stages.iter().map(|s| s.name().to_string()).collect();
+    // The output folder before any work: a file there, no write permission or another
+    // run holding it ends the run here, and so does a wider command's set.
+    let out = OutDir::open(&req.out)?;
+    check_not_narrower(&out, &stage_names)?;
+    let cleaned = out.clean_stale(None)?;
+    let mut gen = out.begin()?;
+    let files = scan_dataset(&req.dataset)?;
+    let (hashes, exe) = hash_inputs(&req.dataset, &files, progress);
+    test_hold("hashed");
+    let units = Units::new(&req.dataset, &files, &hashes);
+    let fp = Fingerprints::new(req, exe, stage_names, &units);
+    // What to recompute.
+    let prev = out
+        .current()
+        .and_then(|d| Manifest::read(&d.join(MANIFEST)).map(|m| (d, m)));
+    let prev_complete = prev
+        .as_ref()
+        .filter(|(d, m)| m.tables.values().all(|t| d.join(&t.file).is_file()));
+    let all_units = every_unit(&fp, prev.as_ref());
+    let Some((full_reason, changed)) =
+        what_changed(req, prev.as_ref(), prev_complete, &fp, &all_units)
+    else {
+        drop(gen);
+        let (dir, m) = prev.expect("nothing changed since a previous generation");
+        return Ok(nothing_new(dir, m, files.len(), cleaned, t0));
+    };
+    let (full, reason) = match full_reason {
+        Some(r) => (true, r),
+        None => (false, changed_reason(&changed)),
+    };
+    let plan = Plan {
+        req,
+        files: &files,
+        hashes: &hashes,
+        rollers: &units.rollers,
+        recompute: if full {
+            all_units.clone()
+        } else {
+            with_shared_units(&changed, &units.rollers)
+        },
+        prev: if full {
+            None
+        } else {
+            prev_complete.map(|(d, _)| d.as_path())
         },
     };
+    let Outcome {
+        computed,
+        recompute,
+        full,
+        reason,
+    } = compute_or_all(plan, &all_units, full, reason, progress)?;
+    // Write the generation.
+    let bar = progress.stage("write", Some(computed.tables.len() as u64 + 1), "files");
+    write_results(&mut gen, req, &computed.tables, &bar)?;
+    let (manifest_units, recomputed, reused) = manifest_units(
+        &fp,
+        &units,
+        &recompute,
+        gen.number,
+        prev.as_ref(),
+        &computed.tables,
+    );
+    let run_info = manifest::RunInfo {
+        started_unix_s,
+        wall_s: t0.elapsed().as_secs_f64(),
+        jobs: req.jobs,
+        full,
+        reason: reason.clone(),
+        recomputed: recomputed.clone(),
+        reused: reused.clone(),
+        problems: problems(&computed.tables),
+    };
+    let manifest = run_manifest(
+        req,
+        &fp,
+        gen.number,
+        manifest_inputs(&hashes, &fp, &units),
+        manifest_units,
+        manifest_tables(&computed.tables),
+        run_info,
+    );
     let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
     gen.write_file(MANIFEST, text.as_bytes())?;
     bar.inc();
     test_hold("manifest");
     let number = gen.number;
     let dir = out.publish(gen)?;
+    let current = out.root().join(crate::output::generation::CURRENT);
     bar.finish(&format!(
         "{} tables and the manifest in {}",
         computed.tables.len(),
-        out.root()
-            .join(crate::output::generation::CURRENT)
-            .display()
+        current.display()
     ));
     let table_names = computed.tables.iter().map(|t| t.name.clone()).collect();
     Ok(RunOutcome {

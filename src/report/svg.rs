@@ -443,33 +443,7 @@ impl Plot {
 
     fn item(&self, s: &mut String, it: &Item) {
         match it {
-            Item::Line(pts, st) => {
-                // Split at gaps (non-finite or off-scale points), simplify each run.
-                let mut run: Vec<(f64, f64)> = Vec::new();
-                let flush = |run: &mut Vec<(f64, f64)>, s: &mut String| {
-                    if run.len() >= 2 {
-                        let simple = simplify(run, 0.3);
-                        let mut d = String::new();
-                        for (k, (x, y)) in simple.iter().enumerate() {
-                            let _ = write!(d, "{}{x:.1} {y:.1}", if k == 0 { "M" } else { "L" });
-                        }
-                        let _ = write!(
-                            s,
-                            r#"<path d="{d}" {} stroke-linejoin="round"/>"#,
-                            st.attrs()
-                        );
-                    }
-                    run.clear();
-                };
-                for &(x, y) in pts {
-                    if self.ok(x, y) {
-                        run.push((self.px(x), self.py(y)));
-                    } else {
-                        flush(&mut run, s);
-                    }
-                }
-                flush(&mut run, s);
-            }
+            Item::Line(pts, st) => self.draw_line(s, pts, st),
             Item::Points(pts, m, color, size) => {
                 for &(x, y) in pts {
                     if self.ok(x, y) {
@@ -493,28 +467,7 @@ impl Plot {
                     }
                 }
             }
-            Item::Segments(segs, st) => {
-                let mut d = String::new();
-                for [(ax, ay), (bx, by)] in segs {
-                    if self.ok(*ax, *ay) && self.ok(*bx, *by) {
-                        let _ = write!(
-                            d,
-                            "M{:.1} {:.1}L{:.1} {:.1}",
-                            self.px(*ax),
-                            self.py(*ay),
-                            self.px(*bx),
-                            self.py(*by)
-                        );
-                    }
-                }
-                if !d.is_empty() {
-                    let _ = write!(
-                        s,
-                        r#"<path d="{d}" {} stroke-linecap="round"/>"#,
-                        st.attrs()
-                    );
-                }
-            }
+            Item::Segments(segs, st) => self.draw_segments(s, segs, st),
             Item::Text(x, y, t, color) => {
                 if self.ok(*x, *y) {
                     let _ = write!(
@@ -564,6 +517,59 @@ impl Plot {
                     );
                 }
             }
+        }
+    }
+
+    /// A polyline through `pts`, split at gaps (non-finite or off-scale points), each run
+    /// simplified.
+    fn draw_line(&self, s: &mut String, pts: &[(f64, f64)], st: &Style) {
+        let mut run: Vec<(f64, f64)> = Vec::new();
+        let flush = |run: &mut Vec<(f64, f64)>, s: &mut String| {
+            if run.len() >= 2 {
+                let simple = simplify(run, 0.3);
+                let mut d = String::new();
+                for (k, (x, y)) in simple.iter().enumerate() {
+                    let _ = write!(d, "{}{x:.1} {y:.1}", if k == 0 { "M" } else { "L" });
+                }
+                let _ = write!(
+                    s,
+                    r#"<path d="{d}" {} stroke-linejoin="round"/>"#,
+                    st.attrs()
+                );
+            }
+            run.clear();
+        };
+        for &(x, y) in pts {
+            if self.ok(x, y) {
+                run.push((self.px(x), self.py(y)));
+            } else {
+                flush(&mut run, s);
+            }
+        }
+        flush(&mut run, s);
+    }
+
+    /// Line segments as one path, those with an end off the plot left out.
+    fn draw_segments(&self, s: &mut String, segs: &[[(f64, f64); 2]], st: &Style) {
+        let mut d = String::new();
+        for [(ax, ay), (bx, by)] in segs {
+            if self.ok(*ax, *ay) && self.ok(*bx, *by) {
+                let _ = write!(
+                    d,
+                    "M{:.1} {:.1}L{:.1} {:.1}",
+                    self.px(*ax),
+                    self.py(*ay),
+                    self.px(*bx),
+                    self.py(*by)
+                );
+            }
+        }
+        if !d.is_empty() {
+            let _ = write!(
+                s,
+                r#"<path d="{d}" {} stroke-linecap="round"/>"#,
+                st.attrs()
+            );
         }
     }
 

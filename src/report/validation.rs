@@ -68,7 +68,14 @@ struct Protocol {
     overrides: Vec<(String, f64)>,
     sensitivity_overrides: Vec<(String, Vec<f64>)>,
     ci95: f64,
-    predict: (f64, f64, usize),
+    predict: Predictions,
+}
+
+/// The speeds of the predictions: from, to (m/s) and how many.
+struct Predictions {
+    from: f64,
+    to: f64,
+    points: usize,
 }
 
 fn protocol(r: &RunResults) -> Protocol {
@@ -109,7 +116,11 @@ fn protocol(r: &RunResults) -> Protocol {
             .map(|(k, v)| (k, nums(&v)))
             .collect(),
         ci95: f["measurement_ci95"].as_f64().unwrap_or(0.01),
-        predict: (sp.0, sp.1, p["points"].as_u64().unwrap_or(30) as usize),
+        predict: Predictions {
+            from: sp.0,
+            to: sp.1,
+            points: p["points"].as_u64().unwrap_or(30) as usize,
+        },
     }
 }
 
@@ -121,10 +132,10 @@ fn mu_list(v: &[f64]) -> String {
     }
 }
 
-/// `docs/validation.md` for the run `r`; `diagnosis` is the diagnosis stage's markdown
-/// section when the run has one.
-pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, OutputError> {
-    let fits = need(r, "contact_fits")?;
+/// `docs/validation.md` for the run `r`: the protocol, the paper's tables beside ours, the
+/// reading of them and the diagnosis, one function per section.
+pub fn markdown(r: &RunResults) -> Result<String, OutputError> {
+    let fits = Fits::read(need(r, "contact_fits")?)?;
     let eng = need(r, "engagement_heights")?;
     let sens = need(r, "mu0_sensitivity")?;
     let loss = need(r, "traction_loss_speeds")?;
@@ -133,6 +144,26 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
         / (pr.grid_points.max(2) - 1) as f64
         / (pr.grid_points.max(2) - 1) as f64;
     let mut s = String::new();
+    intro(&mut s, &pr, step_um);
+    let t4 = table4(&mut s, &fits, step_um);
+    let eng = Engagement::read(eng)?;
+    let t5 = table5(&mut s, &eng);
+    let w5 = web5_study(&mut s, sens)?;
+    let loss = Loss::read(loss)?;
+    let errs = fig10(&mut s, &loss);
+    s.push_str("\n## Reading the tables\n\n");
+    table4_reading(&mut s, &t4, step_um);
+    mu0_spread_reading(&mut s, &pr, &fits, step_um);
+    uncertainty_reading(&mut s, &pr, &fits);
+    web5_reading(&mut s, &w5);
+    table5_reading(&mut s, &t5);
+    fig10_reading(&mut s, &errs, &eng, &fits, &loss);
+    diagnosis_section(&mut s, r);
+    Ok(s)
+}
+
+/// The title, what generated the file, and the protocol of the run.
+fn intro(s: &mut String, pr: &Protocol, step_um: f64) {
     s.push_str("# Validation against the paper\n\n");
     s.push_str(
         "Rice, Cole & Müftü (1999) beside this implementation. Generated from the tables of the \
@@ -178,38 +209,71 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             format!(" ({})", sens_over.join("; "))
         },
         pr.ci95,
-        pr.predict.0,
-        pr.predict.1,
-        pr.predict.2,
+        pr.predict.from,
+        pr.predict.to,
+        pr.predict.points,
         n = pr.grid_points,
     );
+}
 
-    // ---- Table 4
-    let w = strs(fits, "web_id")?;
-    let (am, bm, ar) = (
-        col(fits, "alpha_fit_m")?,
-        col(fits, "beta_fit_Pa")?,
-        col(fits, "alpha_refined_m")?,
-    );
-    let (arl, arh, brl, brh) = (
-        col(fits, "alpha_range_low_m")?,
-        col(fits, "alpha_range_high_m")?,
-        col(fits, "beta_range_low_Pa")?,
-        col(fits, "beta_range_high_Pa")?,
-    );
-    let (acl, ach, bcl, bch) = (
-        col(fits, "alpha_ci95_low_m")?,
-        col(fits, "alpha_ci95_high_m")?,
-        col(fits, "beta_ci95_low_Pa")?,
-        col(fits, "beta_ci95_high_Pa")?,
-    );
-    let (asl, ash, bsl, bsh) = (
-        col(fits, "alpha_ci95_scaled_low_m")?,
-        col(fits, "alpha_ci95_scaled_high_m")?,
-        col(fits, "beta_ci95_scaled_low_Pa")?,
-        col(fits, "beta_ci95_scaled_high_Pa")?,
-    );
-    let birge = col(fits, "birge_ratio")?;
+/// The columns of `contact_fits` the sections read (m, Pa; None where the table has a null).
+struct Fits {
+    web: Vec<String>,
+    alpha: Vec<Option<f64>>,
+    beta: Vec<Option<f64>>,
+    alpha_refined: Vec<Option<f64>>,
+    alpha_range: (Vec<Option<f64>>, Vec<Option<f64>>),
+    beta_range: (Vec<Option<f64>>, Vec<Option<f64>>),
+    alpha_ci: (Vec<Option<f64>>, Vec<Option<f64>>),
+    beta_ci: (Vec<Option<f64>>, Vec<Option<f64>>),
+    alpha_ci_scaled: (Vec<Option<f64>>, Vec<Option<f64>>),
+    beta_ci_scaled: (Vec<Option<f64>>, Vec<Option<f64>>),
+    birge: Vec<Option<f64>>,
+}
+
+impl Fits {
+    fn read(t: &Table) -> Result<Self, OutputError> {
+        let pair = |lo: &str, hi: &str| Ok::<_, OutputError>((col(t, lo)?, col(t, hi)?));
+        Ok(Fits {
+            web: strs(t, "web_id")?,
+            alpha: col(t, "alpha_fit_m")?,
+            beta: col(t, "beta_fit_Pa")?,
+            alpha_refined: col(t, "alpha_refined_m")?,
+            alpha_range: pair("alpha_range_low_m", "alpha_range_high_m")?,
+            beta_range: pair("beta_range_low_Pa", "beta_range_high_Pa")?,
+            alpha_ci: pair("alpha_ci95_low_m", "alpha_ci95_high_m")?,
+            beta_ci: pair("beta_ci95_low_Pa", "beta_ci95_high_Pa")?,
+            alpha_ci_scaled: pair("alpha_ci95_scaled_low_m", "alpha_ci95_scaled_high_m")?,
+            beta_ci_scaled: pair("beta_ci95_scaled_low_Pa", "beta_ci95_scaled_high_Pa")?,
+            birge: col(t, "birge_ratio")?,
+        })
+    }
+}
+
+/// What Table 4 says in words: the paper webs whose α_m lies inside the paper's range,
+/// within a refined step of it, or further away, and β_m's ratio to the paper's.
+struct Table4Reading {
+    papers: usize,
+    inside: Vec<String>,
+    edge: Vec<String>,
+    beta_ratio: Vec<(f64, String)>,
+}
+
+/// Table 4 of the paper beside our fits.
+fn table4(s: &mut String, fits: &Fits, step_um: f64) -> Table4Reading {
+    let Fits {
+        web: w,
+        alpha: am,
+        beta: bm,
+        alpha_refined: ar,
+        alpha_range: (arl, arh),
+        beta_range: (brl, brh),
+        alpha_ci: (acl, ach),
+        beta_ci: (bcl, bch),
+        alpha_ci_scaled: (asl, ash),
+        beta_ci_scaled: (bsl, bsh),
+        birge,
+    } = fits;
     s.push_str("## Table 4\n\n| web | α_m paper (µm) | α_m ours | β_m paper (Pa) | β_m ours | α range paper | α range ours | β range paper (kPa) | β range ours (kPa) | α refined | α 95 % (profile) | β 95 % (profile, kPa) | Birge ratio | α 95 % scaled | β 95 % scaled (kPa) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut inside = Vec::new();
     let mut edge = Vec::new();
@@ -258,17 +322,55 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             beta_ratio.push(((b / pb).max(pb / b), web_no(&w[k])));
         }
     }
-    let n_paper = w.iter().filter(|x| paper_index(x).is_some()).count();
-    let outside = n_paper - inside.len() - edge.len();
-    // ---- Table 5
-    let ew = strs(eng, "web_id")?;
-    let (es, er, ea, ratio) = (
-        col(eng, "alpha_c_sum_m")?,
-        col(eng, "alpha_c_rms_m")?,
-        col(eng, "alpha_web_m")?,
-        col(eng, "Rz_over_Rpm_web")?,
-    );
-    let rule = strs(eng, "selected_rule")?;
+    Table4Reading {
+        papers: w.iter().filter(|x| paper_index(x).is_some()).count(),
+        inside,
+        edge,
+        beta_ratio,
+    }
+}
+
+/// The columns of `engagement_heights` the sections read.
+struct Engagement {
+    web: Vec<String>,
+    sum: Vec<Option<f64>>,
+    rms: Vec<Option<f64>>,
+    alpha_web: Vec<Option<f64>>,
+    rz_over_rpm: Vec<Option<f64>>,
+    rule: Vec<String>,
+}
+
+impl Engagement {
+    fn read(t: &Table) -> Result<Self, OutputError> {
+        Ok(Engagement {
+            web: strs(t, "web_id")?,
+            sum: col(t, "alpha_c_sum_m")?,
+            rms: col(t, "alpha_c_rms_m")?,
+            alpha_web: col(t, "alpha_web_m")?,
+            rz_over_rpm: col(t, "Rz_over_Rpm_web")?,
+            rule: strs(t, "selected_rule")?,
+        })
+    }
+}
+
+/// What Table 5 says in words: the largest deviation from the paper (µm) and for how many
+/// of the paper webs the rule agrees with the paper's.
+struct Table5Reading {
+    deviation_um: f64,
+    rule_agrees: usize,
+    webs: usize,
+}
+
+/// Table 5 of the paper beside the engagement heights from the measured roughness.
+fn table5(s: &mut String, eng: &Engagement) -> Table5Reading {
+    let Engagement {
+        web: ew,
+        sum: es,
+        rms: er,
+        alpha_web: ea,
+        rz_over_rpm: ratio,
+        rule,
+    } = eng;
     let mut t5 = String::from("## Table 5 (from the measured roughness of the run's dataset)\n\n| web | α_c sum paper | ours | α_c rms paper | ours | α_w paper | ours | Rz/Rpm | rule |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut dev5: f64 = 0.0;
     let mut rule_agrees = 0;
@@ -302,21 +404,42 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
     }
     s.push('\n');
     s.push_str(&t5);
-    // ---- Web 5 μ0 study
+    Table5Reading {
+        deviation_um: dev5,
+        rule_agrees,
+        webs: n5,
+    }
+}
+
+/// One point of web 5's μ0 study: the fit at that μ0 (m, Pa).
+struct Mu0Fit {
+    mu0: f64,
+    alpha: Option<f64>,
+    beta: Option<f64>,
+}
+
+/// The paper's μ0 study of web 5 (Fig. 4) beside ours; web 5's points in order of μ0.
+fn web5_study(s: &mut String, sens: &Table) -> Result<Vec<Mu0Fit>, OutputError> {
     let sw = strs(sens, "web_id")?;
     let (smu, sa, sb) = (
         col(sens, "mu0")?,
         col(sens, "alpha_fit_m")?,
         col(sens, "beta_fit_Pa")?,
     );
-    let mut w5: Vec<(f64, Option<f64>, Option<f64>)> = (0..sw.len())
+    let mut w5: Vec<Mu0Fit> = (0..sw.len())
         .filter(|&k| sw[k] == "web5")
-        .filter_map(|k| Some((smu[k]?, sa[k], sb[k])))
+        .filter_map(|k| {
+            Some(Mu0Fit {
+                mu0: smu[k]?,
+                alpha: sa[k],
+                beta: sb[k],
+            })
+        })
         .collect();
-    w5.sort_by(|a, b| a.0.total_cmp(&b.0));
+    w5.sort_by(|a, b| a.mu0.total_cmp(&b.mu0));
     if !w5.is_empty() {
         s.push_str("\n## Web 5, μ0 study (the paper's Fig. 4)\n\n| μ0 | α paper | α ours | β paper (kPa) | β ours (kPa) |\n|---|---|---|---|---|\n");
-        for (mu0, a, b) in &w5 {
+        for Mu0Fit { mu0, alpha, beta } in &w5 {
             let paper_b = WEB5_MU0_STUDY
                 .iter()
                 .find(|p| (p.0 - mu0).abs() < 1e-9)
@@ -325,55 +448,94 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
                 s,
                 "| {mu0:.2} | {} | {} | {paper_b} | {} |",
                 super::svg::fmt_num(WEB5_MU0_STUDY_ALPHA_UM),
-                f2(*a, 1e6),
-                b.map_or("—".into(), |x| format!("{:.1}", x / 1e3))
+                f2(*alpha, 1e6),
+                beta.map_or("—".into(), |x| format!("{:.1}", x / 1e3))
             );
         }
     }
-    // ---- Fig. 10
-    let lw = strs(loss, "web_id")?;
-    let lmu0 = col(loss, "mu0")?;
-    let cols: Vec<Vec<Option<f64>>> = [
-        "measured_speed_m_per_s",
-        "fitted_speed_m_per_s",
-        "sum_speed_m_per_s",
-        "rms_speed_m_per_s",
-        "max_speed_m_per_s",
-        "selected_speed_m_per_s",
-    ]
-    .iter()
-    .map(|c| col(loss, c))
-    .collect::<Result<_, _>>()?;
-    let lrule = strs(loss, "selected_rule")?;
+    Ok(w5)
+}
+
+/// The columns of `traction_loss_speeds` the sections read (m/s).
+struct Loss {
+    web: Vec<String>,
+    mu0: Vec<Option<f64>>,
+    measured: Vec<Option<f64>>,
+    fitted: Vec<Option<f64>>,
+    sum: Vec<Option<f64>>,
+    rms: Vec<Option<f64>>,
+    max: Vec<Option<f64>>,
+    selected: Vec<Option<f64>>,
+    rule: Vec<String>,
+}
+
+impl Loss {
+    fn read(t: &Table) -> Result<Self, OutputError> {
+        Ok(Loss {
+            web: strs(t, "web_id")?,
+            mu0: col(t, "mu0")?,
+            measured: col(t, "measured_speed_m_per_s")?,
+            fitted: col(t, "fitted_speed_m_per_s")?,
+            sum: col(t, "sum_speed_m_per_s")?,
+            rms: col(t, "rms_speed_m_per_s")?,
+            max: col(t, "max_speed_m_per_s")?,
+            selected: col(t, "selected_speed_m_per_s")?,
+            rule: strs(t, "selected_rule")?,
+        })
+    }
+}
+
+/// A web's predicted traction-loss speed against the measured one, with the selected rule.
+struct LossError {
+    web: String,
+    /// predicted / measured − 1.
+    error: f64,
+    rule: String,
+}
+
+/// The speeds at 50 % traction loss (Fig. 10); the relative error of each web that has one.
+fn fig10(s: &mut String, loss: &Loss) -> Vec<LossError> {
     s.push_str("\n## Speed at 50 % traction loss (Fig. 10)\n\n| web | μ0 | measured (m/s) | fitted | sum | rms | max | selected rule | selected error |\n|---|---|---|---|---|---|---|---|---|\n");
-    let mut errs: Vec<(String, f64, String)> = Vec::new();
-    for k in 0..lw.len() {
-        let v = |c: usize| cols[c][k].map_or("—".into(), |x| format!("{x:.3}"));
-        let err = cols[0][k].zip(cols[5][k]).map(|(m, p)| p / m - 1.0);
+    let speed = |v: &[Option<f64>], k: usize| v[k].map_or("—".into(), |x| format!("{x:.3}"));
+    let mut errs = Vec::new();
+    for k in 0..loss.web.len() {
+        let err = loss.measured[k]
+            .zip(loss.selected[k])
+            .map(|(m, p)| p / m - 1.0);
+        let rule = &loss.rule[k];
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            web_no(&lw[k]),
-            lmu0[k].map_or("—".into(), |x| format!("{x:.3}")),
-            v(0),
-            v(1),
-            v(2),
-            v(3),
-            v(4),
-            if lrule[k].is_empty() {
-                "none"
-            } else {
-                &lrule[k]
-            },
+            web_no(&loss.web[k]),
+            loss.mu0[k].map_or("—".into(), |x| format!("{x:.3}")),
+            speed(&loss.measured, k),
+            speed(&loss.fitted, k),
+            speed(&loss.sum, k),
+            speed(&loss.rms, k),
+            speed(&loss.max, k),
+            if rule.is_empty() { "none" } else { rule },
             err.map_or("—".into(), |e| format!("{:+.0} %", 100.0 * e)),
         );
-        if let Some(e) = err {
-            errs.push((lw[k].clone(), e, lrule[k].clone()));
+        if let Some(error) = err {
+            errs.push(LossError {
+                web: loss.web[k].clone(),
+                error,
+                rule: rule.clone(),
+            });
         }
     }
+    errs
+}
 
-    // ---- Prose, computed
-    s.push_str("\n## Reading the tables\n\n");
+/// Table 4 in words: where α_m lies against the paper's ranges, how far β_m is.
+fn table4_reading(s: &mut String, t4: &Table4Reading, step_um: f64) {
+    let Table4Reading {
+        papers: n_paper,
+        inside,
+        edge,
+        beta_ratio,
+    } = t4;
+    let outside = n_paper - inside.len() - edge.len();
     let _ = write!(
         s,
         "**Table 4.** α_m is the second-sweep optimum, as in the paper. Of {n_paper} webs, {} \
@@ -382,7 +544,7 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
         if inside.is_empty() {
             "none".into()
         } else {
-            format!("webs {}", list(&inside))
+            format!("webs {}", list(inside))
         },
         if edge.is_empty() {
             String::new()
@@ -391,7 +553,7 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
                 "; {} within one refined grid step ({:.2} µm) of it: {}",
                 edge.len(),
                 step_um,
-                list(&edge)
+                list(edge)
             )
         },
         if outside > 0 {
@@ -400,6 +562,7 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             String::new()
         },
     );
+    let mut beta_ratio: Vec<&(f64, String)> = beta_ratio.iter().collect();
     beta_ratio.sort_by(|a, b| b.0.total_cmp(&a.0));
     if let Some((r0, web)) = beta_ratio.first() {
         let _ = write!(
@@ -407,7 +570,19 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             "β_m differs from the paper's by up to a factor of {r0:.1} (web {web}). "
         );
     }
-    // μ0 study spreads.
+}
+
+/// The smallest and the largest of `v` (±∞ for an empty list).
+fn minmax(v: &[f64]) -> (f64, f64) {
+    (
+        v.iter().cloned().fold(f64::INFINITY, f64::min),
+        v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+    )
+}
+
+/// The μ0 study in words: how far β_m and α_m move over it, against the searched ranges.
+fn mu0_spread_reading(s: &mut String, pr: &Protocol, fits: &Fits, step_um: f64) {
+    let (w, (arl, arh), (brl, brh)) = (&fits.web, &fits.alpha_range, &fits.beta_range);
     let beta_span = pr.beta_pa.1 - pr.beta_pa.0;
     let mut bfr = Vec::new();
     let mut amove: Vec<f64> = Vec::new();
@@ -419,12 +594,6 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             amove.push((ah - al) * 1e6 / step_um);
         }
     }
-    let minmax = |v: &[f64]| {
-        (
-            v.iter().cloned().fold(f64::INFINITY, f64::min),
-            v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        )
-    };
     let alpha_span_m = (pr.alpha_um.1 - pr.alpha_um.0) * 1e-6;
     let afr: Vec<f64> = (0..w.len())
         .filter_map(|k| Some((arh[k]? - arl[k]?) / alpha_span_m))
@@ -452,8 +621,12 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             }
         );
     }
-    // Uncertainty.
-    let (alpha_span, bsp) = (pr.alpha_um.1 - pr.alpha_um.0, beta_span);
+}
+
+/// The intervals in words: the Birge ratio and the scaled intervals against the ranges.
+fn uncertainty_reading(s: &mut String, pr: &Protocol, fits: &Fits) {
+    let (w, (asl, ash), (bsl, bsh)) = (&fits.web, &fits.alpha_ci_scaled, &fits.beta_ci_scaled);
+    let (alpha_span, bsp) = (pr.alpha_um.1 - pr.alpha_um.0, pr.beta_pa.1 - pr.beta_pa.0);
     let mut afrac = Vec::new();
     let mut bfrac = Vec::new();
     let mut beta_open = 0;
@@ -470,7 +643,7 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
         bfrac.push((b.1 - b.0) / bsp);
         beta_open += usize::from(bsl[k].is_none() || bsh[k].is_none());
     }
-    let bir: Vec<f64> = birge.iter().flatten().cloned().collect();
+    let bir: Vec<f64> = fits.birge.iter().flatten().cloned().collect();
     if !bir.is_empty() {
         let ((b0, b1), (a0, a1), (f0, f1)) = (minmax(&bir), minmax(&afrac), minmax(&bfrac));
         let _ = writeln!(
@@ -489,29 +662,43 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
             w.len(),
         );
     }
-    if w5.len() == WEB5_MU0_STUDY.len() {
-        let alphas: Vec<f64> = w5.iter().filter_map(|x| x.1).map(|a| a * 1e6).collect();
-        let (alo, ahi) = minmax(&alphas);
-        let betas: Vec<String> = w5
-            .iter()
-            .map(|x| x.2.map_or("—".into(), |b| format!("{:.1}", b / 1e3)))
-            .collect();
-        let falling = w5.windows(2).all(|p| match (p[0].2, p[1].2) {
-            (Some(a), Some(b)) => b < a,
-            _ => false,
-        });
-        let _ = writeln!(
-            s,
-            "**Web 5 μ0 study.** Over μ0 {}, α_m stays within {:.2}–{:.2} µm (paper: 4 µm) while β \
-             {} {} kPa (paper: 45, 15, 10, 5).\n",
-            mu_list(&w5.iter().map(|x| x.0).collect::<Vec<_>>()),
-            alo,
-            ahi,
-            if falling { "falls" } else { "goes" },
-            betas.join(" → "),
-        );
+}
+
+/// Web 5's μ0 study in words, when it has the paper's four points.
+fn web5_reading(s: &mut String, w5: &[Mu0Fit]) {
+    if w5.len() != WEB5_MU0_STUDY.len() {
+        return;
     }
-    if n5 > 0 {
+    let alphas: Vec<f64> = w5.iter().filter_map(|x| x.alpha).map(|a| a * 1e6).collect();
+    let (alo, ahi) = minmax(&alphas);
+    let betas: Vec<String> = w5
+        .iter()
+        .map(|x| x.beta.map_or("—".into(), |b| format!("{:.1}", b / 1e3)))
+        .collect();
+    let falling = w5.windows(2).all(|p| match (p[0].beta, p[1].beta) {
+        (Some(a), Some(b)) => b < a,
+        _ => false,
+    });
+    let _ = writeln!(
+        s,
+        "**Web 5 μ0 study.** Over μ0 {}, α_m stays within {:.2}–{:.2} µm (paper: 4 µm) while β \
+         {} {} kPa (paper: 45, 15, 10, 5).\n",
+        mu_list(&w5.iter().map(|x| x.mu0).collect::<Vec<_>>()),
+        alo,
+        ahi,
+        if falling { "falls" } else { "goes" },
+        betas.join(" → "),
+    );
+}
+
+/// Table 5 in words.
+fn table5_reading(s: &mut String, t5: &Table5Reading) {
+    let Table5Reading {
+        deviation_um: dev5,
+        rule_agrees,
+        webs: n5,
+    } = t5;
+    if *n5 > 0 {
         let _ = writeln!(
             s,
             "**Table 5.** From the measured roughness, every engagement height is within {dev5:.2} µm \
@@ -519,77 +706,100 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
              underlines (rms for webs 1, 5, 8, sum for the others) for {rule_agrees} of {n5} webs.\n"
         );
     }
-    if !errs.is_empty() {
-        let within: Vec<&(String, f64, String)> =
-            errs.iter().filter(|e| e.1.abs() <= 0.25).collect();
-        let mut misses: Vec<String> = errs
+}
+
+/// Fig. 10 in words: the webs within ±25 %, each miss beside α_m, and web 8.
+fn fig10_reading(s: &mut String, errs: &[LossError], eng: &Engagement, fits: &Fits, loss: &Loss) {
+    if errs.is_empty() {
+        return;
+    }
+    let within = errs.iter().filter(|e| e.error.abs() <= 0.25).count();
+    let mut misses: Vec<String> = errs
+        .iter()
+        .filter(|e| e.error.abs() > 0.25)
+        .map(|e| {
+            format!(
+                "web {} ({}, {:+.0} %)",
+                web_no(&e.web),
+                e.rule,
+                100.0 * e.error
+            )
+        })
+        .collect();
+    misses.sort();
+    let w8 = errs.iter().find(|e| e.web == "web8");
+    let _ = write!(
+        s,
+        "**Fig. 10.** Measured speeds interpolate μd = μ0/2 in log V between test points; \
+         predicted speeds bisect the model's μ(V) (exit tension held, α_c by each rule, β from \
+         stack compression where the web has a compression test, β_m otherwise, as the paper \
+         did). With the selected rule, {} of {} webs are within ±25 %; outside: {}.",
+        within,
+        errs.len(),
+        list(&misses)
+    );
+    // Each miss beside α_m and the fitted-parameter prediction.
+    for LossError {
+        web,
+        error: e,
+        rule,
+    } in errs.iter().filter(|e| e.error.abs() > 0.25)
+    {
+        let ac = eng
+            .web
             .iter()
-            .filter(|e| e.1.abs() > 0.25)
-            .map(|e| format!("web {} ({}, {:+.0} %)", web_no(&e.0), e.2, 100.0 * e.1))
-            .collect();
-        misses.sort();
-        let w8 = errs.iter().find(|e| e.0 == "web8");
-        let _ = write!(
-            s,
-            "**Fig. 10.** Measured speeds interpolate μd = μ0/2 in log V between test points; \
-             predicted speeds bisect the model's μ(V) (exit tension held, α_c by each rule, β from \
-             stack compression where the web has a compression test, β_m otherwise, as the paper \
-             did). With the selected rule, {} of {} webs are within ±25 %; outside: {}.",
-            within.len(),
-            errs.len(),
-            list(&misses)
-        );
-        // Each miss beside α_m and the fitted-parameter prediction.
-        let (ew2, fa) = (strs(eng, "web_id")?, strs(fits, "web_id")?);
-        for (web, e, rule) in errs.iter().filter(|e| e.1.abs() > 0.25) {
-            let ac = ew2
-                .iter()
-                .position(|x| x == web)
-                .and_then(|k| match rule.as_str() {
-                    "sum" => es[k],
-                    "rms" => er[k],
-                    _ => None,
-                });
-            let a_m = fa.iter().position(|x| x == web).and_then(|k| am[k]);
-            let lk = lw.iter().position(|x| x == web);
-            let fitted = lk
-                .and_then(|k| cols[0][k].zip(cols[1][k]))
-                .map(|(m, p)| p / m - 1.0);
-            if let (Some(ac), Some(a_m)) = (ac, a_m) {
-                let _ = write!(
-                    s,
-                    " Web {}: α_c by {rule} is {:.2} µm against α_m = {:.2} µm ({} than the fit), {:+.0} % with the rule{}.",
-                    web_no(web),
-                    ac * 1e6,
-                    a_m * 1e6,
-                    if ac > a_m { "larger" } else { "smaller" },
-                    100.0 * e,
-                    fitted.map_or(String::new(), |f| format!(", {:+.0} % with the fitted parameters", 100.0 * f)),
-                );
-            }
-        }
-        if let Some((_, e, _)) = w8 {
+            .position(|x| x == web)
+            .and_then(|k| match rule.as_str() {
+                "sum" => eng.sum[k],
+                "rms" => eng.rms[k],
+                _ => None,
+            });
+        let a_m = fits
+            .web
+            .iter()
+            .position(|x| x == web)
+            .and_then(|k| fits.alpha[k]);
+        let lk = loss.web.iter().position(|x| x == web);
+        let fitted = lk
+            .and_then(|k| loss.measured[k].zip(loss.fitted[k]))
+            .map(|(m, p)| p / m - 1.0);
+        if let (Some(ac), Some(a_m)) = (ac, a_m) {
             let _ = write!(
                 s,
-                " Web 8 is {} by a factor of {:.1}{}.",
-                if *e > 0.0 {
-                    "over-predicted"
-                } else {
-                    "under-predicted"
-                },
-                (1.0 + e).max(1.0 / (1.0 + e)),
-                if *e > 0.25 {
-                    ", as the paper reports"
-                } else {
-                    ""
-                }
+                " Web {}: α_c by {rule} is {:.2} µm against α_m = {:.2} µm ({} than the fit), {:+.0} % with the rule{}.",
+                web_no(web),
+                ac * 1e6,
+                a_m * 1e6,
+                if ac > a_m { "larger" } else { "smaller" },
+                100.0 * e,
+                fitted.map_or(String::new(), |f| format!(", {:+.0} % with the fitted parameters", 100.0 * f)),
             );
         }
-        s.push('\n');
     }
+    if let Some(LossError { error: e, .. }) = w8 {
+        let _ = write!(
+            s,
+            " Web 8 is {} by a factor of {:.1}{}.",
+            if *e > 0.0 {
+                "over-predicted"
+            } else {
+                "under-predicted"
+            },
+            (1.0 + e).max(1.0 / (1.0 + e)),
+            if *e > 0.25 {
+                ", as the paper reports"
+            } else {
+                ""
+            }
+        );
+    }
+    s.push('\n');
+}
+
+/// The diagnosis section from the run's `diagnosis` table, or why there is none.
+fn diagnosis_section(s: &mut String, r: &RunResults) {
     s.push_str("\n## Diagnosis\n\n");
-    let from_table = r.table("diagnosis").map(diagnosis_markdown);
-    match diagnosis.map(str::to_string).or(from_table) {
+    match r.table("diagnosis").map(diagnosis_markdown) {
         Some(d) => s.push_str(d.trim_end()),
         None => s.push_str(
             "This run has no diagnosis stage: the residuals beyond the tester's error (the Birge \
@@ -597,7 +807,6 @@ pub fn markdown(r: &RunResults, diagnosis: Option<&str>) -> Result<String, Outpu
         ),
     }
     s.push('\n');
-    Ok(s)
 }
 
 /// The diagnosis section from the run's `diagnosis` table: one row per scope (the dataset

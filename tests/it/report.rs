@@ -44,7 +44,7 @@ pub fn results() -> RunResults {
 #[test]
 fn docs_validation_md_is_current() {
     let path = root().join("docs/validation.md");
-    let want = validation::markdown(&results(), None).unwrap();
+    let want = validation::markdown(&results()).unwrap();
     if std::env::var_os("UPDATE_DOCS").is_some() {
         std::fs::write(&path, &want).unwrap();
     }
@@ -58,7 +58,7 @@ fn docs_validation_md_is_current() {
 
 #[test]
 fn validation_prose_carries_the_run_numbers() {
-    let md = validation::markdown(&results(), None).unwrap();
+    let md = validation::markdown(&results()).unwrap();
     // The counts in the prose come from the tables: recount them here from the study.
     let s = crate::fit::study();
     let within = s
