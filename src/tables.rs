@@ -157,6 +157,7 @@ pub fn friction_webs() -> TableDef<FrictionWeb> {
     ]}
 }
 
+const NONVENTED: &str = "a nonvented roller (no groove columns in catalog/rollers.csv)";
 const NO_LIMIT: &str = "no ramp gave a traction limit (see rejects)";
 
 #[rustfmt::skip]
@@ -189,6 +190,9 @@ pub fn traction_points() -> TableDef<TractionRow> {
         f64("web_catalog_width_m", "m", "web width in catalog/webs.csv", |r| r.web.width_m),
         opt_f64("web_permeability_m2", "m^2", "Darcy permeability of the web (catalog/webs.csv)", "not given in catalog/webs.csv (an impermeable film)", |r| r.web.permeability_m2),
         f64("roller_radius_m", "m", "roller radius (catalog/rollers.csv)", |r| r.roller.radius_m),
+        opt_f64("roller_groove_pitch_m", "m", "groove pitch P, groove plus land (catalog/rollers.csv)", NONVENTED, |r| r.roller.grooves.map(|g| g.pitch)),
+        opt_f64("roller_groove_width_m", "m", "groove width g (catalog/rollers.csv)", NONVENTED, |r| r.roller.grooves.map(|g| g.width)),
+        opt_f64("roller_groove_depth_m", "m", "groove depth d (catalog/rollers.csv)", NONVENTED, |r| r.roller.grooves.map(|g| g.depth)),
     ]}
 }
 

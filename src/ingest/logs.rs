@@ -34,6 +34,7 @@ use std::path::Path;
 
 use super::error::{quote, ErrorKind, IngestError};
 use super::text::{decode_utf8, parse_f64, read_text, TextFile};
+use crate::physics::Grooves;
 
 /// Largest relative difference between a median logged speed and its set point.
 pub const SPEED_TOLERANCE: f64 = 0.10;
@@ -286,7 +287,14 @@ pub struct RollerEntry {
     pub description: String,
     pub radius_m: f64,
     pub length_m: f64,
+    /// Circumferential grooves (`groove_pitch_m`, `groove_width_m`, `groove_depth_m`,
+    /// checked by the physics' own [`Grooves::try_new`]), or None: a nonvented roller.
+    pub grooves: Option<Grooves>,
 }
+
+/// The optional groove columns of `catalog/rollers.csv`, in the order
+/// [`Grooves::try_new`] takes them.
+pub const GROOVE_COLUMNS: [&str; 3] = ["groove_pitch_m", "groove_width_m", "groove_depth_m"];
 
 fn provenance(f: &TextFile, with_ambient: bool) -> Result<Provenance, IngestError> {
     let (date, line) = f.require("date")?;
@@ -910,10 +918,12 @@ pub fn read_rollers_catalog(path: &Path) -> Result<Catalog<RollerEntry>, IngestE
     parse_rollers(path, &read_text(path)?)
 }
 
-/// `catalog/rollers.csv` from its text.
+/// `catalog/rollers.csv` from its text. The groove columns are optional (a catalog
+/// without them lists nonvented rollers); on a row they are all given or all empty.
 pub fn parse_rollers(path: &Path, text: &str) -> Result<Catalog<RollerEntry>, IngestError> {
     let f = parse_csv(path, text)?;
     let names = ["roller_id", "description", "radius_m", "length_m"];
+    let groove_idx = GROOVE_COLUMNS.map(|c| f.columns.iter().position(|x| x == c));
     let rows = catalog_rows(&f, &names)?;
     let rows = rows
         .into_iter()
@@ -923,9 +933,132 @@ pub fn parse_rollers(path: &Path, text: &str) -> Result<Catalog<RollerEntry>, In
                 description: c[1].to_string(),
                 radius_m: num(&f, line, names[2], c[2], |v| v > 0.0, "must be > 0")?,
                 length_m: num(&f, line, names[3], c[3], |v| v > 0.0, "must be > 0")?,
+                grooves: roller_grooves(&f, line, &groove_idx)?,
             };
             Ok((line, r.roller_id.clone(), r))
         })
         .collect::<Result<Vec<_>, IngestError>>()?;
     Ok(dedup(&f, "roller_id", rows))
+}
+
+/// The grooves of the roller on `line`: None when every groove cell is empty (or its
+/// column absent), an error naming the first empty one when only some are given, and
+/// the physics' verdict on the three values otherwise.
+fn roller_grooves(
+    f: &TextFile,
+    line: usize,
+    idx: &[Option<usize>; 3],
+) -> Result<Option<Grooves>, IngestError> {
+    let cells = f.rows.iter().find(|r| r.0 == line).map(|r| &r.1);
+    let cell = |i: Option<usize>| {
+        i.and_then(|i| cells.and_then(|c| c.get(i)))
+            .map_or("", |s| s.trim())
+    };
+    let given: Vec<&str> = idx.iter().map(|&i| cell(i)).collect();
+    if given.iter().all(|s| s.is_empty()) {
+        return Ok(None);
+    }
+    if let Some(k) = given.iter().position(|s| s.is_empty()) {
+        let present: Vec<&str> = (0..3)
+            .filter(|&j| !given[j].is_empty())
+            .map(|j| GROOVE_COLUMNS[j])
+            .collect();
+        return Err(f
+            .err(ErrorKind::Invalid(format!(
+                "empty while {} is given: a grooved roller needs all of {} (a nonvented one none)",
+                present.join(" and "),
+                GROOVE_COLUMNS.join(", ")
+            )))
+            .at_line(line)
+            .field(GROOVE_COLUMNS[k]));
+    }
+    let mut v = [0.0; 3];
+    for k in 0..3 {
+        v[k] = num(f, line, GROOVE_COLUMNS[k], given[k], |_| true, "")?;
+    }
+    Grooves::try_new(v[0], v[1], v[2]).map(Some).map_err(|e| {
+        f.err(ErrorKind::OutOfRange(format!("{} ({})", e.value, e.reason)))
+            .at_line(line)
+            .field(e.name)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "roller_id,description,radius_m,length_m";
+
+    fn parse(text: &str) -> Result<Catalog<RollerEntry>, IngestError> {
+        parse_rollers(Path::new("catalog/rollers.csv"), text)
+    }
+
+    fn reject(text: &str) -> IngestError {
+        parse(text).expect_err("a reject")
+    }
+
+    #[test]
+    fn a_catalog_without_groove_columns_lists_nonvented_rollers() {
+        let c = parse(&format!("{HEAD}\nr1,smooth,0.05,1.5\n")).unwrap();
+        assert_eq!(c.entries[0].grooves, None);
+    }
+
+    #[test]
+    fn groove_columns_give_the_grooves_and_empty_cells_a_smooth_roller() {
+        let text = format!(
+            "{HEAD},groove_pitch_m,groove_width_m,groove_depth_m\nr1,smooth,0.05,1.5,,,\nr2,grooved,0.05,1.5,0.004,0.001,0.0003\n"
+        );
+        let c = parse(&text).unwrap();
+        assert_eq!(c.entries[0].grooves, None);
+        let g = c.entries[1].grooves.expect("grooved");
+        assert_eq!((g.pitch, g.width, g.depth), (0.004, 0.001, 0.0003));
+        assert!((g.land_width() - 0.003).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_row_with_some_groove_values_names_the_first_missing_one() {
+        let text = format!(
+            "{HEAD},groove_pitch_m,groove_width_m,groove_depth_m\nr1,a,0.05,1.5,0.004,,0.0003\n"
+        );
+        let e = reject(&text);
+        assert_eq!(e.line, Some(2));
+        assert_eq!(e.field.as_deref(), Some("groove_width_m"));
+        assert!(
+            e.to_string().contains("groove_pitch_m and groove_depth_m"),
+            "{e}"
+        );
+        // A catalog with only one of the columns: the others count as empty.
+        let e = reject(&format!("{HEAD},groove_depth_m\nr1,a,0.05,1.5,0.0003\n"));
+        assert_eq!(e.field.as_deref(), Some("groove_pitch_m"));
+    }
+
+    #[test]
+    fn bad_groove_geometry_is_a_reject_at_its_line_and_column() {
+        let cols = format!("{HEAD},groove_pitch_m,groove_width_m,groove_depth_m");
+        for (row, field, says) in [
+            (
+                "0.004,0.004,0.0003",
+                "groove_width_m",
+                "less than groove_pitch_m",
+            ),
+            (
+                "0.004,0.005,0.0003",
+                "groove_width_m",
+                "less than groove_pitch_m",
+            ),
+            ("0.004,0.001,0", "groove_depth_m", "> 0"),
+            ("0.004,0.001,-1e-4", "groove_depth_m", "> 0"),
+            ("-0.004,0.001,1e-4", "groove_pitch_m", "> 0"),
+        ] {
+            let e = reject(&format!("{cols}\nr0,ok,0.05,1.5,,,\nr1,a,0.05,1.5,{row}\n"));
+            assert_eq!(e.line, Some(3), "{row}");
+            assert_eq!(e.field.as_deref(), Some(field), "{row}: {e}");
+            assert!(e.to_string().contains(says), "{row}: {e}");
+        }
+        for bad in ["x", "inf"] {
+            let e = reject(&format!("{cols}\nr1,a,0.05,1.5,0.004,{bad},1e-4\n"));
+            assert_eq!(e.field.as_deref(), Some("groove_width_m"));
+            assert!(matches!(e.kind, ErrorKind::BadNumber(_)), "{e}");
+        }
+    }
 }

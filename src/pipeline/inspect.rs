@@ -202,6 +202,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                 description: String::new(),
                 radius_m: f64::NAN,
                 length_m: f64::NAN,
+                grooves: None,
             });
             let row = traction_row(&log, &web, &roller, path.display().to_string());
             let p = row.point.clone();
@@ -223,7 +224,7 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                 def.cols.retain(|c| !catalog(c.name));
             }
             if radius.is_nan() {
-                def.cols.retain(|c| c.name != "roller_radius_m");
+                def.cols.retain(|c| !c.name.starts_with("roller_"));
             }
             o.extend(row_of(def, row, path)?);
             if matches!(dataset_role(path), Some(FileRole::Traction { .. })) {
@@ -307,7 +308,13 @@ pub fn inspect(path: &Path) -> Result<Value, IngestError> {
                 "rollers".into(),
                 json!(r
                     .iter()
-                    .map(|x| json!({"roller_id": x.roller_id, "radius_m": x.radius_m}))
+                    .map(|x| json!({
+                        "roller_id": x.roller_id,
+                        "radius_m": x.radius_m,
+                        "groove_pitch_m": x.grooves.map(|g| g.pitch),
+                        "groove_width_m": x.grooves.map(|g| g.width),
+                        "groove_depth_m": x.grooves.map(|g| g.depth),
+                    }))
                     .collect::<Vec<_>>()),
             );
         }

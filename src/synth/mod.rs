@@ -24,6 +24,7 @@ pub mod writers;
 
 use std::path::Path;
 
+use crate::ingest::RollerEntry;
 use crate::paper;
 use crate::rng::Rng;
 use crate::stats::contact::engagement_height;
@@ -471,10 +472,62 @@ pub fn build_paper_dataset(dir: &Path, seed: u64) -> std::io::Result<DatasetSumm
 /// `catalog/rollers.csv` with the paper's roller (the paper dataset and the designed
 /// datasets share it).
 pub(crate) fn paper_rollers_csv() -> String {
-    format!(
-        "roller_id,description,radius_m,length_m\n{},nonvented anodized aluminum roller,{},{}\n",
-        paper::ROLLER_ID,
-        paper::ROLLER_RADIUS_M,
-        paper::ROLLER_LENGTH_M
-    )
+    rollers_csv(&[paper_roller_entry()])
+}
+
+/// The paper's roller as a catalog row (nonvented).
+pub fn paper_roller_entry() -> RollerEntry {
+    RollerEntry {
+        roller_id: paper::ROLLER_ID.to_string(),
+        description: "nonvented anodized aluminum roller".into(),
+        radius_m: paper::ROLLER_RADIUS_M,
+        length_m: paper::ROLLER_LENGTH_M,
+        grooves: None,
+    }
+}
+
+/// `catalog/rollers.csv` of `rollers`: the groove columns are written when one of them
+/// is grooved (left empty on the nonvented rows), and left out otherwise.
+pub fn rollers_csv(rollers: &[RollerEntry]) -> String {
+    let grooved = rollers.iter().any(|r| r.grooves.is_some());
+    let mut out = String::from("roller_id,description,radius_m,length_m");
+    if grooved {
+        out.push_str(",groove_pitch_m,groove_width_m,groove_depth_m");
+    }
+    out.push('\n');
+    for r in rollers {
+        out.push_str(&format!(
+            "{},{},{},{}",
+            r.roller_id, r.description, r.radius_m, r.length_m
+        ));
+        match (grooved, r.grooves) {
+            (true, Some(g)) => out.push_str(&format!(",{},{},{}", g.pitch, g.width, g.depth)),
+            (true, None) => out.push_str(",,,"),
+            (false, _) => {}
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::logs::parse_rollers;
+    use crate::physics::Grooves;
+
+    #[test]
+    fn the_rollers_catalog_reads_back_with_its_grooves() {
+        let path = Path::new("catalog/rollers.csv");
+        let smooth = paper_roller_entry();
+        let plain = parse_rollers(path, &rollers_csv(&[smooth.clone()])).unwrap();
+        assert_eq!(plain.entries, vec![smooth.clone()]);
+        assert!(!paper_rollers_csv().contains("groove"));
+        let mut grooved = smooth.clone();
+        grooved.roller_id = "roller2".into();
+        grooved.grooves = Some(Grooves::try_new(4e-3, 1e-3, 0.3e-3).unwrap());
+        let both = [smooth, grooved];
+        let back = parse_rollers(path, &rollers_csv(&both)).unwrap();
+        assert_eq!(back.entries, both.to_vec());
+    }
 }

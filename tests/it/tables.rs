@@ -180,7 +180,7 @@ fn no_column_is_null_in_every_row_of_the_paper_run() {
     // the paper's data the error is still within Δχ² = 3.84 of its minimum at the top of
     // the β range for every web (β is not determined by traction alone: issue 8.2), which
     // is what OPEN_END documents. The paper's eight webs are films: no permeability in
-    // catalog/webs.csv.
+    // catalog/webs.csv; its roller is nonvented: no groove geometry in catalog/rollers.csv.
     let mut empty = Vec::new();
     for t in paper_tables() {
         for c in &t.columns {
@@ -193,6 +193,9 @@ fn no_column_is_null_in_every_row_of_the_paper_run() {
         empty,
         [
             "traction_points.web_permeability_m2",
+            "traction_points.roller_groove_pitch_m",
+            "traction_points.roller_groove_width_m",
+            "traction_points.roller_groove_depth_m",
             "rejects.entry",
             "rejects.field",
             "contact_fits.beta_ci95_high_Pa",
