@@ -8,7 +8,7 @@
 use crate::diagnose::residuals::ResidualRow;
 use crate::diagnose::{CandidateRow, Diagnosis, DiagnosisRow, ParamValue};
 use crate::fit::study::{
-    EngagementRow, LossSpeed, Prediction, Study, StudyConfig, SurfacePoint, WebFit,
+    EngagementRow, LossSpeed, Prediction, Study, StudyConfig, SurfacePoint, TransferRow, WebFit,
 };
 use crate::fit::web_profiles::{ProfileNode, ProfileSpeed, WebProfiles};
 use crate::measure::{
@@ -319,8 +319,9 @@ const NOT_CONVERGED: &str = "the solve did not converge (converged = false)";
 
 #[rustfmt::skip]
 pub fn traction_predictions() -> TableDef<Prediction> {
-    TableDef { name: "traction_predictions", about: "One speed of one predicted μ(V) curve of a web (Fig. 11), the exit tension held.", key: &["web_id", "model", "speed_m_per_s"], inputs: ALL, cols: vec![
+    TableDef { name: "traction_predictions", about: "One speed of one predicted μ(V) curve of a web on one of its rollers (Fig. 11), the exit tension held: α, β fitted on the web's fit roller, the curve solved on this roller (its radius, its grooves).", key: &["web_id", "roller_id", "model", "speed_m_per_s"], inputs: ALL, cols: vec![
         str("web_id", "web id", |r| r.web_id.clone()),
+        str("roller_id", "roller of the curve: the web's fit roller (see traction_loss_speeds.fitted_roller) or another roller its logs name", |r| r.roller_id.clone()),
         str("model", "fitted: (alpha_fit_m, beta_fit_Pa); sum / rms / max: α_c by that rule of eq. 13", |r| r.model.to_string()),
         f64("alpha_model_m", "m", "α of this curve", |r| r.alpha),
         f64("beta_model_Pa", "Pa", "β of this curve", |r| r.beta),
@@ -346,10 +347,12 @@ const NO_CROSSING: &str =
 
 #[rustfmt::skip]
 pub fn traction_loss_speeds() -> TableDef<LossSpeed> {
-    TableDef { name: "traction_loss_speeds", about: "One web: the speed at 50 % traction loss (μ = μ0/2), measured and predicted (Fig. 10).", key: &["web_id"], inputs: ALL, cols: vec![
+    TableDef { name: "traction_loss_speeds", about: "One web on one of its rollers: the speed at 50 % traction loss (μ = μ0/2), measured on that roller and predicted there from the fit on the web's fit roller (Fig. 10).", key: &["web_id", "roller_id"], inputs: ALL, cols: vec![
         str("web_id", "web id", |r| r.web_id.clone()),
+        str("roller_id", "roller of the row (catalog/rollers.csv)", |r| r.roller_id.clone()),
+        bool("fitted_roller", "true: α, β were fitted on this roller's logs; false: its logs are predicted out of sample (a grooved roller, or another nonvented one)", |r| r.fitted_roller),
         f64("mu0", "1", "μ0 of the web's fit", |r| r.mu0),
-        opt_f64("measured_speed_m_per_s", "m/s", "where measured μd crosses μ0/2, interpolated in log V between test points", "the measured μd never falls below μ0/2 between two test points", |r| r.measured),
+        opt_f64("measured_speed_m_per_s", "m/s", "where measured μd on this roller crosses μ0/2, interpolated in log V between test points", "the measured μd never falls below μ0/2 between two test points", |r| r.measured),
         opt_f64("fitted_speed_m_per_s", "m/s", "predicted with (alpha_fit_m, beta_fit_Pa), bisected in log V with the solver to 0.1 %", NO_CROSSING, |r| predicted(r, "fitted")),
         opt_f64("sum_speed_m_per_s", "m/s", "predicted with α_c by the sum rule", NO_CROSSING, |r| predicted(r, "sum")),
         opt_f64("rms_speed_m_per_s", "m/s", "predicted with α_c by the rms rule", NO_CROSSING, |r| predicted(r, "rms")),
@@ -357,6 +360,30 @@ pub fn traction_loss_speeds() -> TableDef<LossSpeed> {
         opt_str("selected_rule", "the paper's rule for this web (see engagement_heights.selected_rule)", NO_RULE, |r| r.selected_rule.map(str::to_string)),
         opt_f64("selected_speed_m_per_s", "m/s", "predicted with α_c by the selected rule", "no rule applies, or no crossing (see the rule's column)", selected_speed),
         opt_f64("selected_relative_error", "1", "selected_speed / measured_speed − 1", "either speed is null", |r| r.measured.zip(selected_speed(r)).map(|(m, p)| p / m - 1.0)),
+    ]}
+}
+
+const NO_TRANSFER_SOLVE: &str = "the solve at this point failed";
+
+#[rustfmt::skip]
+pub fn roller_transfer() -> TableDef<TransferRow> {
+    TableDef { name: "roller_transfer", about: "One measured traction point of a web on a roller it was not fitted on (a grooved roller, or a second nonvented one) beside μm predicted there from the fit on its fit roller: an out-of-sample test of the roller model.", key: &["web_id", "roller_id", "speed_m_per_s", "test_id"], inputs: ALL, cols: vec![
+        str("web_id", "web id", |r| r.web_id.clone()),
+        str("roller_id", "roller of the point (catalog/rollers.csv)", |r| r.roller_id.clone()),
+        str("fitted_roller_id", "the nonvented roller α, β were fitted on", |r| r.fitted_roller_id.clone()),
+        bool("grooved", "the point's roller has grooves (catalog/rollers.csv)", |r| r.grooved),
+        str("test_id", "test id from the log", |r| r.test_id.clone()),
+        f64("speed_m_per_s", "m/s", "transport speed set point", |r| r.speed),
+        f64("mid_wrap_tension_N_per_m", "N/m", "Ta = Te (1 + e^(−μd θ))/2 of the point, the tension the prediction is solved at (as in the fit)", |r| r.tension),
+        f64("mu_d_mean", "1", "measured μd, mean over ramps", |r| r.mu_d),
+        opt_f64("mu_d_std", "1", "standard deviation of μd over ramps", "fewer than two ramps gave a traction limit", |r| r.mu_d_std),
+        f64("mu0", "1", "μ0 of the web's fit", |r| r.mu0),
+        f64("alpha_fit_m", "m", "α_m of the fit on the fit roller (contact_fits.alpha_fit_m), as the fitted curve of traction_predictions", |r| r.alpha),
+        f64("beta_fit_Pa", "Pa", "β_m of the fit on the fit roller (contact_fits.beta_fit_Pa)", |r| r.beta),
+        opt_f64("mu_predicted", "1", "μm = μ0 Fc/Fb on this roller at the point's speed and tension", NO_TRANSFER_SOLVE, |r| r.predicted),
+        opt_f64("residual", "1", "mu_d_mean − mu_predicted", NO_TRANSFER_SOLVE, TransferRow::residual),
+        f64("sigma", "1", "the tester's standard deviation of μd, fit.measurement_ci95 / 1.96", |r| r.sigma),
+        opt_f64("residual_over_sigma", "1", "residual / sigma: out of sample, within ±1.96 for 95 % of points where the model transfers", NO_TRANSFER_SOLVE, |r| r.residual().map(|e| e / r.sigma)),
     ]}
 }
 
@@ -669,6 +696,7 @@ pub fn study_tables(s: &Study, prov: &Provenance) -> Result<Vec<Table>, OutputEr
         fit_error_surface().build(&s.surface, prov)?,
         traction_predictions().build(&s.predictions, prov)?,
         traction_loss_speeds().build(&s.loss_speeds, prov)?,
+        roller_transfer().build(&s.transfer, prov)?,
     ])
 }
 
@@ -713,6 +741,7 @@ pub fn catalog() -> Vec<TableDoc> {
         fit_error_surface().doc(),
         traction_predictions().doc(),
         traction_loss_speeds().doc(),
+        roller_transfer().doc(),
         web_profiles().doc(),
         web_profile_speeds().doc(),
         diagnosis().doc(),
@@ -738,6 +767,7 @@ pub fn check_all() -> Result<(), String> {
     fit_error_surface().check()?;
     traction_predictions().check()?;
     traction_loss_speeds().check()?;
+    roller_transfer().check()?;
     web_profiles().check()?;
     web_profile_speeds().check()?;
     diagnosis().check()?;

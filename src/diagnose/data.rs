@@ -9,7 +9,7 @@
 //! its prediction (the midwrap tension of eq. 10 is the model's own, from the exit
 //! tension held).
 
-use crate::fit::study::{web_problem, FitConfig};
+use crate::fit::study::{fit_roller, web_problem, FitConfig};
 use crate::ingest::logs::WebEntry;
 use crate::measure::{Measurements, TractionRow};
 use crate::physics::Case;
@@ -92,10 +92,12 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
         let Some(problem) = web_problem(m, web_id, cfg) else {
             continue;
         };
+        // The points the fit uses: those on the web's fit roller.
+        let roller = fit_roller(m, web_id);
         let mut points: Vec<Point> = m
             .traction
             .iter()
-            .filter(|t| &t.web_id == web_id)
+            .filter(|t| &t.web_id == web_id && Some(t.roller_id.as_str()) == roller)
             .filter_map(|t| point_from_row(t, sigma))
             .collect();
         points.sort_by(|a, b| a.speed.total_cmp(&b.speed));

@@ -3,7 +3,7 @@
 //! 50 % traction-loss speed. Webs run in parallel; each web's speeds run in ascending
 //! order with continuation, so results do not depend on the number of threads.
 
-use crate::fit::study::{web_problem, Study, StudyConfig};
+use crate::fit::study::{fit_roller, web_problem, Study, StudyConfig};
 use crate::measure::Measurements;
 use crate::physics::{ContactLaw, Parabolic, Simulator, SolveError, SpeedPoint, TensionRule};
 use crate::units::longest_first;
@@ -81,7 +81,7 @@ fn profile_speeds(study: &Study, web_id: &str, tested: &[f64]) -> Vec<f64> {
     let v50 = study
         .loss_speeds
         .iter()
-        .find(|l| l.web_id == web_id)
+        .find(|l| l.web_id == web_id && l.fitted_roller)
         .and_then(|l| {
             l.predicted
                 .iter()
@@ -112,10 +112,11 @@ pub fn web_profiles(m: &Measurements, study: &Study, cfg: &StudyConfig) -> WebPr
             let best = f.second?;
             let p = web_problem(m, &f.web_id, &cfg.fit)?;
             let tested: Vec<f64> = p.points.iter().map(|d| d.speed).collect();
+            let roller = fit_roller(m, &f.web_id);
             let te = m
                 .traction
                 .iter()
-                .find(|t| t.web_id == f.web_id)
+                .find(|t| t.web_id == f.web_id && Some(t.roller_id.as_str()) == roller)
                 .map(|t| t.exit_tension_setpoint)?;
             let speeds = profile_speeds(study, &f.web_id, &tested);
             Some((f.web_id.clone(), p.case, best, f.mu0, te, speeds))

@@ -15,7 +15,6 @@
 //! (The dataset-wide tables, the diagnosis's, are recomputed whole by every run and never
 //! merged.)
 
-use std::cmp::Ordering;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -46,35 +45,7 @@ pub fn unit_column(t: &Table) -> Option<&'static str> {
         .find(|k| t.columns.iter().any(|c| c.name == *k))
 }
 
-/// Natural order of ids: digit runs compare as numbers ("web2" < "web10").
-pub fn natural_cmp(a: &str, b: &str) -> Ordering {
-    fn runs(s: &str) -> Vec<(bool, &str)> {
-        let mut out = Vec::new();
-        let mut start = 0;
-        let b = s.as_bytes();
-        for i in 1..=b.len() {
-            if i == b.len() || b[i].is_ascii_digit() != b[start].is_ascii_digit() {
-                out.push((b[start].is_ascii_digit(), &s[start..i]));
-                start = i;
-            }
-        }
-        out
-    }
-    let (ra, rb) = (runs(a), runs(b));
-    for (x, y) in ra.iter().zip(&rb) {
-        let o = match (x.0, y.0) {
-            (true, true) => {
-                let (tx, ty) = (x.1.trim_start_matches('0'), y.1.trim_start_matches('0'));
-                tx.len().cmp(&ty.len()).then(tx.cmp(ty))
-            }
-            _ => x.1.cmp(y.1),
-        };
-        if o != Ordering::Equal {
-            return o;
-        }
-    }
-    ra.len().cmp(&rb.len()).then(a.cmp(b))
-}
+pub use crate::measure::natural_cmp;
 
 fn to_frame(t: &Table) -> Result<DataFrame, MergeError> {
     let perr = |e: polars::prelude::PolarsError| MergeError::Polars {

@@ -3,9 +3,13 @@
 //!
 //! What the fits may use ([`fit_view`]), so that nothing good is silently dropped and
 //! every fit and diagnosis table agrees on the set of webs:
-//! - a web whose traction logs are on two or more rollers is fitted on the roller with
-//!   the most logs (ties: the first in natural order): the model has one roller per web.
-//!   Each log on another roller is a warning in `rejects`; it stays in `traction_points`;
+//! - a web is fitted on one nonvented roller ([`fit_roller`]: of those its logs name, the
+//!   one with the most logs; ties: the first in natural order). Its logs on another
+//!   nonvented roller are a warning each in `rejects`; they and its logs on grooved
+//!   rollers stay in the view, are never fitted, and are predicted from the fit
+//!   (`traction_predictions`, `traction_loss_speeds` and `roller_transfer` per roller). A
+//!   web whose logs are all on grooved rollers cannot be fitted: an error on its folder
+//!   `traction/<web>/` (field `roller_id`);
 //! - a web with traction points but no μ0 (no low-speed friction strip read, no
 //!   `[fit.mu0_override]` for it) cannot be fitted: an error in `rejects` on its folder
 //!   `friction/<web>/` (field `mu0`) says so and how to fix it. Its measurements stay in
@@ -16,7 +20,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::dataset::web_folder;
-use crate::fit::study::{FitConfig, Study, StudyConfig};
+use crate::fit::study::{fit_roller, FitConfig, Study, StudyConfig};
 use crate::ingest::error::quote;
 use crate::measure::{bounded, Measurements, Reject, Severity};
 use crate::output::merge::natural_cmp;
@@ -45,32 +49,50 @@ pub use crate::tables::config_json;
 pub fn fit_view(m: &Measurements, fit: &FitConfig) -> (Measurements, Vec<Reject>) {
     let mut rejects = Vec::new();
     let mut view = m.clone();
-    // One roller per web.
+    // One nonvented roller per web for the fit; the web's logs on its other rollers stay
+    // in the view, predicted from that fit (never fitted).
     let mut per_web: BTreeMap<&str, BTreeMap<&str, usize>> = BTreeMap::new();
-    for t in &m.traction {
+    for t in m.traction.iter().filter(|t| t.roller.grooves.is_none()) {
         *per_web
             .entry(&t.web_id)
             .or_default()
             .entry(&t.roller_id)
             .or_default() += 1;
     }
-    let mut fitted_roller: BTreeMap<String, String> = BTreeMap::new();
-    for (web, rollers) in &per_web {
-        if rollers.len() < 2 {
+    let webs: BTreeSet<&str> = m.traction.iter().map(|t| t.web_id.as_str()).collect();
+    let mut unfittable = BTreeSet::new();
+    for web in webs {
+        let Some(keep) = fit_roller(m, web) else {
+            let logs = m.traction.iter().filter(|t| t.web_id == web).count();
+            rejects.push(Reject {
+                file: web_folder("traction", web),
+                line: None,
+                entry: None,
+                field: Some("roller_id".into()),
+                reason: bounded(format!(
+                    "web {} cannot be fitted: its {logs} traction logs are all on grooved rollers, and alpha, beta are fitted on a nonvented roller (then predicted on the grooved ones); they are in traction_points but in no fit or diagnosis table. Add traction logs on a nonvented roller",
+                    quote(web)
+                )),
+                severity: Severity::Error,
+            });
+            unfittable.insert(web.to_string());
+            continue;
+        };
+        let smooth = &per_web[web];
+        if smooth.len() < 2 {
             continue;
         }
-        let mut order: Vec<(&str, usize)> = rollers.iter().map(|(r, n)| (*r, *n)).collect();
+        let mut order: Vec<(&str, usize)> = smooth.iter().map(|(r, n)| (*r, *n)).collect();
         order.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| natural_cmp(a.0, b.0)));
         let counts = order
             .iter()
             .map(|(r, n)| format!("{r}: {n}"))
             .collect::<Vec<_>>()
             .join(", ");
-        let keep = order[0].0;
         for t in m
             .traction
             .iter()
-            .filter(|t| t.web_id == *web && t.roller_id != keep)
+            .filter(|t| t.web_id == web && t.roller_id != keep && t.roller.grooves.is_none())
         {
             rejects.push(Reject {
                 file: t.file.clone(),
@@ -78,7 +100,7 @@ pub fn fit_view(m: &Measurements, fit: &FitConfig) -> (Measurements, Vec<Reject>
                 entry: None,
                 field: Some("roller_id".into()),
                 reason: bounded(format!(
-                    "web {} has traction logs on {} rollers ({counts}); the model has one roller per web, so its fit uses {} only: this log on {} is in traction_points but not fitted",
+                    "web {} has traction logs on {} nonvented rollers ({counts}); alpha, beta are fitted on one, {}: this log on {} is not fitted but compared with the prediction from that fit (roller_transfer)",
                     quote(web),
                     order.len(),
                     quote(keep),
@@ -87,13 +109,8 @@ pub fn fit_view(m: &Measurements, fit: &FitConfig) -> (Measurements, Vec<Reject>
                 severity: Severity::Warning,
             });
         }
-        fitted_roller.insert(web.to_string(), keep.to_string());
     }
-    view.traction.retain(|t| {
-        fitted_roller
-            .get(&t.web_id)
-            .is_none_or(|r| *r == t.roller_id)
-    });
+    view.traction.retain(|t| !unfittable.contains(&t.web_id));
     // μ0 for every web with points.
     let webs: BTreeSet<String> = view.traction.iter().map(|t| t.web_id.clone()).collect();
     let mut no_mu0 = BTreeSet::new();
@@ -155,6 +172,7 @@ pub fn drop_unfitted(view: &Measurements, study: &mut Study) -> Vec<Reject> {
     study.surface.retain(|s| keep(&s.web_id));
     study.predictions.retain(|p| keep(&p.web_id));
     study.loss_speeds.retain(|l| keep(&l.web_id));
+    study.transfer.retain(|t| keep(&t.web_id));
     webs.into_iter()
         .map(|w| Reject {
             file: web_folder("traction", w),

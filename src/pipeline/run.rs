@@ -412,6 +412,7 @@ fn concat_studies(parts: Vec<Study>) -> Study {
         s.surface.extend(p.surface);
         s.predictions.extend(p.predictions);
         s.loss_speeds.extend(p.loss_speeds);
+        s.transfer.extend(p.transfer);
         s.solves += p.solves;
         s.failed_solves += p.failed_solves;
     }

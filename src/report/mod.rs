@@ -535,6 +535,14 @@ fn loss_section(r: &RunResults) -> Section {
         f64s(t, "selected_speed_m_per_s")?,
     );
     let rule = strs(t, "selected_rule")?;
+    // A web's rows on rollers it was not fitted on are labelled with the roller.
+    let (roller, fitted) = (strs(t, "roller_id")?, t.bools("fitted_roller")?);
+    let w: Vec<String> = (0..w.len())
+        .map(|k| match fitted[k] {
+            Some(false) => format!("{} on {}", w[k], roller[k]),
+            _ => w[k].clone(),
+        })
+        .collect();
     let all: Vec<f64> = meas
         .iter()
         .chain(&fit)
@@ -639,6 +647,21 @@ fn mu_section(r: &RunResults) -> Section {
         f64s(pr, "mu")?,
     );
     let pmu0 = f64s(pr, "mu0")?;
+    let (tr, pr_roller) = (strs(tp, "roller_id")?, strs(pr, "roller_id")?);
+    // The roller each web was fitted on (traction_loss_speeds.fitted_roller).
+    let mut fitted_on: BTreeMap<String, String> = BTreeMap::new();
+    if let Some(l) = r.table("traction_loss_speeds") {
+        let (lw, lr, lf) = (
+            strs(l, "web_id")?,
+            strs(l, "roller_id")?,
+            l.bools("fitted_roller")?,
+        );
+        for k in 0..lw.len() {
+            if lf[k] == Some(true) {
+                fitted_on.insert(lw[k].clone(), lr[k].clone());
+            }
+        }
+    }
     let ci = measurement_ci95(r);
     let models = [
         ("fitted", Style::solid(PALETTE[0], 1.8)),
@@ -650,7 +673,10 @@ fn mu_section(r: &RunResults) -> Section {
         "<p>Measured μ<sub>d</sub> (<code>traction_points</code>) with 95 % error bars: the \
          ramp spread (Student t over ramps) and the tester's stated ±{} combined in \
          quadrature. Lines: predicted μ<sub>m</sub> (<code>traction_predictions</code>) with \
-         the fitted parameters and with α<sub>c</sub> by each rule. Dotted: μ0 and μ0/2.</p>",
+         the fitted parameters and with α<sub>c</sub> by each rule. Dotted: μ0 and μ0/2. One \
+         panel per web and roller: a web tested on several rollers is fitted on one nonvented \
+         roller, and its panels on the others show that fit's prediction out of sample \
+         (<code>roller_transfer</code>).</p>",
         fmt_num(ci)
     );
     let mut leg: Vec<(String, Style, Option<Marker>)> = models
@@ -664,12 +690,35 @@ fn mu_section(r: &RunResults) -> Section {
     ));
     s.push_str(&legend_html(&leg));
     s.push_str("<div class=\"grid\">");
-    let mut all_webs: Vec<String> = tw.iter().chain(&pw).cloned().collect();
-    all_webs.sort_by(|a, b| natural_cmp(a, b));
-    all_webs.dedup();
-    for w in &all_webs {
-        let pts: Vec<usize> = (0..tw.len()).filter(|&k| &tw[k] == w).collect();
-        let pred: Vec<usize> = (0..pw.len()).filter(|&k| &pw[k] == w).collect();
+    let mut panels: Vec<(String, String)> = tw
+        .iter()
+        .cloned()
+        .zip(tr.iter().cloned())
+        .chain(pw.iter().cloned().zip(pr_roller.iter().cloned()))
+        .collect();
+    panels.sort_by(|a, b| natural_cmp(&a.0, &b.0).then_with(|| natural_cmp(&a.1, &b.1)));
+    panels.dedup();
+    for (w, roller) in &panels {
+        let several = panels.iter().filter(|p| &p.0 == w).count() > 1;
+        let pts: Vec<usize> = (0..tw.len())
+            .filter(|&k| &tw[k] == w && &tr[k] == roller)
+            .collect();
+        let pred: Vec<usize> = (0..pw.len())
+            .filter(|&k| &pw[k] == w && &pr_roller[k] == roller)
+            .collect();
+        let (id, title) = if several {
+            let how = match fitted_on.get(w) {
+                Some(f) if f == roller => "fitted here".to_string(),
+                Some(f) => format!("predicted from {f}"),
+                None => "not fitted".to_string(),
+            };
+            (
+                format!("mu-{w}-{roller}"),
+                format!("{w} on {roller} ({how})"),
+            )
+        } else {
+            (format!("mu-{w}"), w.clone())
+        };
         let speeds = pts
             .iter()
             .filter_map(|&k| tv[k])
@@ -684,8 +733,8 @@ fn mu_section(r: &RunResults) -> Section {
             * 1.15
             + ci;
         let mut p = Plot::new(
-            &format!("mu-{w}"),
-            w,
+            &id,
+            &title,
             330.0,
             240.0,
             xa,
@@ -921,17 +970,20 @@ fn residual_points(r: &RunResults) -> Result<Option<Residuals>, OutputError> {
         f64s(pr, "speed_m_per_s")?,
         f64s(pr, "mu")?,
     );
-    let mut curves: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    let (tr, pr_roller) = (strs(tp, "roller_id")?, strs(pr, "roller_id")?);
+    let mut curves: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
     for k in 0..pw.len() {
         if pm[k] == "fitted" {
             if let (Some(v), Some(m)) = (pv[k], pmu[k]) {
-                curves.entry(pw[k].clone()).or_default().push((v, m));
+                let unit = (pw[k].clone(), pr_roller[k].clone());
+                curves.entry(unit).or_default().push((v, m));
             }
         }
     }
     let mut pts = Vec::new();
     for k in 0..tw.len() {
-        let (Some(v), Some(m), Some(c)) = (tv[k], tm[k], curves.get_mut(&tw[k])) else {
+        let unit = (tw[k].clone(), tr[k].clone());
+        let (Some(v), Some(m), Some(c)) = (tv[k], tm[k], curves.get_mut(&unit)) else {
             continue;
         };
         c.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -315,7 +315,7 @@ fn a_web_without_mu0_is_named_with_its_fix_and_in_no_fit_table() {
 }
 
 #[test]
-fn a_web_with_logs_on_two_rollers_is_fitted_on_the_one_with_most_logs() {
+fn a_web_with_logs_on_two_rollers_is_fitted_on_the_one_with_most_logs_and_predicted_on_the_other() {
     let dir = TempDir::new();
     let ds = small_dataset(dir.path());
     let rollers = ds.join("catalog/rollers.csv");
@@ -339,7 +339,7 @@ fn a_web_with_logs_on_two_rollers_is_fitted_on_the_one_with_most_logs() {
         .unwrap();
     let err = ok(&o);
     assert!(
-        err.contains(&format!("webtraction: warning: {moved}: roller_id: web \"web5\" has traction logs on 2 rollers (roller1: 3, roller2: 1)")),
+        err.contains(&format!("webtraction: warning: {moved}: roller_id: web \"web5\" has traction logs on 2 nonvented rollers (roller1: 3, roller2: 1); alpha, beta are fitted on one, \"roller1\"")),
         "{err}"
     );
     let rows = crate::common::parse_json_lines(&o.stdout);
@@ -351,6 +351,14 @@ fn a_web_with_logs_on_two_rollers_is_fitted_on_the_one_with_most_logs() {
         "file",
     ));
     assert!(files.contains(moved));
+    // The log on roller2 is predicted from roller1's fit, out of sample.
+    let transfer = strings(&out.join("current/roller_transfer.parquet"), "roller_id");
+    assert_eq!(transfer, ["roller2"]);
+    let curves = set(strings(
+        &out.join("current/traction_predictions.parquet"),
+        "roller_id",
+    ));
+    assert_eq!(curves, set(vec!["roller1".into(), "roller2".into()]));
 }
 
 #[test]
