@@ -539,11 +539,14 @@ struct Setup<'a> {
     fc: &'a FitConfig,
 }
 
-/// What the sweeps evaluated: every (web, α, β) solved, and per target the first
-/// sweep's optimum and the second sweep's axes about it.
+/// A target's first-sweep optimum and the second sweep's (α, β) axes about it.
+type SecondSweep = (Option<Optimum>, Option<(Vec<f64>, Vec<f64>)>);
+
+/// What the sweeps evaluated: every (web, α, β) solved, and per target its
+/// [`SecondSweep`].
 struct Sweeps {
     cache: BTreeMap<Key, Evaluation>,
-    second: Vec<(Option<Optimum>, Option<(Vec<f64>, Vec<f64>)>)>,
+    second: Vec<SecondSweep>,
 }
 
 /// Solves counted outside the sweeps' cache (refinement and profiles): total, failed.

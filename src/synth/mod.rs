@@ -520,7 +520,7 @@ mod tests {
     fn the_rollers_catalog_reads_back_with_its_grooves() {
         let path = Path::new("catalog/rollers.csv");
         let smooth = paper_roller_entry();
-        let plain = parse_rollers(path, &rollers_csv(&[smooth.clone()])).unwrap();
+        let plain = parse_rollers(path, &rollers_csv(std::slice::from_ref(&smooth))).unwrap();
         assert_eq!(plain.entries, vec![smooth.clone()]);
         assert!(!paper_rollers_csv().contains("groove"));
         let mut grooved = smooth.clone();
