@@ -115,7 +115,7 @@ impl Default for DiagnoseConfig {
             candidates: Extension::ALL.to_vec(),
             full_iterations: 40,
             cv_iterations: 12,
-            cv: CvMethod::OneStep,
+            cv: CvMethod::Refit,
             grid_points: 6,
         }
     }

@@ -13,8 +13,12 @@
 //!   Jacobian, no solves, so the leave-one-web-out stage costs the same per web at any
 //!   number of webs.
 //!
-//! The leave-one-point-out refit is by default Gauss–Newton from the web's fit on all its
-//! points with that fit's Jacobian J held fixed ([`CvMethod::OneStep`], a chord
+//! The leave-one-point-out refit is by default a Levenberg–Marquardt fit of the other
+//! points ([`CvMethod::Refit`]): started from the full fit, it converges to the fold's own
+//! optimum, so a point's held-out prediction does not move with its own measurement (to
+//! the optimiser's tolerance; `tests/it/diagnose.rs` raises one point's μd by 0.05). The
+//! cheaper alternative, [`CvMethod::OneStep`], is Gauss–Newton from the web's fit on all its
+//! points with that fit's Jacobian J held fixed (a chord
 //! iteration): θ ← θ − (J₋ᵢᵀJ₋ᵢ)⁻¹ J₋ᵢᵀ r₋ᵢ(θ) from θ̂ (parameters on a bound held
 //! there), at most three steps, each one evaluation of the model, kept while the χ² of the
 //! other points falls; the held-out prediction is the *model* at the last θ, not its
@@ -59,7 +63,7 @@ impl Default for FitLimits {
             full_iterations: 40,
             cv_iterations: 12,
             f_tol: 1e-7,
-            cv: CvMethod::OneStep,
+            cv: CvMethod::Refit,
         }
     }
 }

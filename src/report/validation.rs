@@ -844,8 +844,8 @@ fn diagnosis_markdown(t: &Table) -> String {
          on the size of the improvement (Δχ² over the noise scale, calibrated by simulation, \
          Westfall–Young adjusted over the testable candidates); `ambiguous` lists the \
          candidates this design cannot tell apart. Held-out RMSE: leave \
-         one test point out per web, every parameter refitted on the other points (by Gauss–Newton \
-         steps from the web's full fit, an LM refit where a step does not lower their χ²; \
+         one test point out per web, every parameter refitted on the other points (a \
+         Levenberg–Marquardt fit of each fold, so no point informs its own prediction; \
          `[diagnose] cv`). How often the rule finds each \
          hidden effect, and how often it names a cause on null data, is measured in \
          [docs/power.md](power.md).\n\n\

@@ -195,7 +195,8 @@ fn fit_writes_every_table_and_prints_the_fits() {
         .output()
         .unwrap();
     assert!(st.status.success());
-    // The published set: 16 tables, the report, the validation text and the manifest.
+    // The published set: 17 tables (roller_transfer among them), the report, the
+    // validation text and the manifest.
     let current = out.join("current");
     let mut names: Vec<_> = std::fs::read_dir(&current)
         .unwrap()
@@ -203,7 +204,7 @@ fn fit_writes_every_table_and_prints_the_fits() {
         .filter(|n| n != "manifest.json") // records the thread count
         .collect();
     names.sort();
-    assert_eq!(names.len(), 18, "{names:?}");
+    assert_eq!(names.len(), 19, "{names:?}");
     assert!(std::fs::read_to_string(out.join("report.html"))
         .unwrap()
         .contains("<section id=\"contours\">"));

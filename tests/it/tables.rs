@@ -138,7 +138,13 @@ fn a_column_name_shared_by_tables_has_one_unit_and_type() {
 #[test]
 fn rows_are_sorted_by_a_unique_key_and_nulls_are_declared() {
     for t in paper_tables() {
-        assert!(t.rows() > 0, "{} is empty on the paper dataset", t.name);
+        // roller_transfer holds the points on rollers a web was not fitted on: none on the
+        // paper's one-roller dataset (lab::a_web_with_logs_on_two_rollers… requires rows).
+        assert!(
+            t.rows() > 0 || t.name == "roller_transfer",
+            "{} is empty on the paper dataset",
+            t.name
+        );
         let key: Vec<String> =
             serde_json::from_str(t.get_meta("webtraction.key").unwrap()).unwrap();
         let keys: Vec<&ColumnData> = key.iter().map(|k| &t.column(k).unwrap().data).collect();

@@ -204,8 +204,11 @@ def check_pyarrow(path, name, exp):
     if md["pipeline.sha256"] != exp["pipeline_sha256"]:
         fail(f"pyarrow: {name}: pipeline.sha256 {md['pipeline.sha256']}")
     rows = t.to_pylist()
-    check_row("pyarrow", name, "first", rows[0], exp["first"])
-    check_row("pyarrow", name, "last", rows[-1], exp["last"])
+    if len(rows) != exp["rows"]:
+        fail(f"pyarrow: {name}: {len(rows)} rows, expected {exp['rows']}")
+    if rows:  # an empty table (roller_transfer on a one-roller dataset) has no first row
+        check_row("pyarrow", name, "first", rows[0], exp["first"])
+        check_row("pyarrow", name, "last", rows[-1], exp["last"])
     check_lists_pyarrow(t, name, exp)
     meta = pq.read_metadata(path)
     for rg in range(meta.num_row_groups):
@@ -239,8 +242,11 @@ def check_duckdb(con, path, name, exp):
         fail(f"duckdb: {name}: columns {cols}")
     if len(data) != exp["rows"]:
         fail(f"duckdb: {name}: {len(data)} rows, expected {exp['rows']}")
-    check_row("duckdb", name, "first", dict(zip(cols, data[0])), exp["first"])
-    check_row("duckdb", name, "last", dict(zip(cols, data[-1])), exp["last"])
+    if len(data) != exp["rows"]:
+        fail(f"duckdb: {name}: {len(data)} rows, expected {exp['rows']}")
+    if data:
+        check_row("duckdb", name, "first", dict(zip(cols, data[0])), exp["first"])
+        check_row("duckdb", name, "last", dict(zip(cols, data[-1])), exp["last"])
     return check_lists_duckdb(con, p, name, exp)
 
 
@@ -255,8 +261,11 @@ def check_polars(path, name, exp):
     df = pl.read_parquet(path)
     if df.height != exp["rows"] or df.columns != [c["name"] for c in exp["columns"]]:
         fail(f"polars: {name}: shape {df.shape}, columns {df.columns}")
-    check_row("polars", name, "first", df.row(0, named=True), exp["first"])
-    check_row("polars", name, "last", df.row(-1, named=True), exp["last"])
+    if df.height != exp["rows"]:
+        fail(f"polars: {name}: {df.height} rows, expected {exp['rows']}")
+    if df.height:
+        check_row("polars", name, "first", df.row(0, named=True), exp["first"])
+        check_row("polars", name, "last", df.row(-1, named=True), exp["last"])
     check_lists_polars(df, name, exp)
 
 
