@@ -232,7 +232,8 @@ def check_duckdb(con, path, name, exp):
         if not kv.get(k):
             fail(f"duckdb: {name}: parquet_kv_metadata lacks {k}")
     comps = {r[0] for r in con.execute("SELECT DISTINCT compression FROM parquet_metadata(?)", [p]).fetchall()}
-    if comps != {"ZSTD"}:
+    # An empty table has no row group, so no column chunk to be compressed.
+    if comps != ({"ZSTD"} if exp["rows"] else set()):
         fail(f"duckdb: {name}: compression {comps}")
     rel = con.execute("SELECT * FROM read_parquet(?)", [p])
     cols = [d[0] for d in rel.description]
