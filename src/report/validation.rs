@@ -456,7 +456,9 @@ fn web5_study(s: &mut String, sens: &Table) -> Result<Vec<Mu0Fit>, OutputError> 
     Ok(w5)
 }
 
-/// The columns of `traction_loss_speeds` the sections read (m/s).
+/// The columns of `traction_loss_speeds` the sections read (m/s), at the roller each web
+/// was fitted on (`fitted_roller`): the paper's comparison; other rollers are predictions
+/// out of sample, in `roller_transfer`.
 struct Loss {
     web: Vec<String>,
     mu0: Vec<Option<f64>>,
@@ -471,16 +473,26 @@ struct Loss {
 
 impl Loss {
     fn read(t: &Table) -> Result<Self, OutputError> {
+        fn on<T>(v: Vec<T>, fitted_roller: &[Option<bool>]) -> Vec<T> {
+            v.into_iter()
+                .zip(fitted_roller)
+                .filter(|(_, f)| **f == Some(true))
+                .map(|(x, _)| x)
+                .collect()
+        }
+        let fitted_roller = t.bools("fitted_roller")?;
+        let keep = |v| on(v, fitted_roller);
+        let keep_s = |v| on(v, fitted_roller);
         Ok(Loss {
-            web: strs(t, "web_id")?,
-            mu0: col(t, "mu0")?,
-            measured: col(t, "measured_speed_m_per_s")?,
-            fitted: col(t, "fitted_speed_m_per_s")?,
-            sum: col(t, "sum_speed_m_per_s")?,
-            rms: col(t, "rms_speed_m_per_s")?,
-            max: col(t, "max_speed_m_per_s")?,
-            selected: col(t, "selected_speed_m_per_s")?,
-            rule: strs(t, "selected_rule")?,
+            web: keep_s(strs(t, "web_id")?),
+            mu0: keep(col(t, "mu0")?),
+            measured: keep(col(t, "measured_speed_m_per_s")?),
+            fitted: keep(col(t, "fitted_speed_m_per_s")?),
+            sum: keep(col(t, "sum_speed_m_per_s")?),
+            rms: keep(col(t, "rms_speed_m_per_s")?),
+            max: keep(col(t, "max_speed_m_per_s")?),
+            selected: keep(col(t, "selected_speed_m_per_s")?),
+            rule: keep_s(strs(t, "selected_rule")?),
         })
     }
 }
