@@ -123,6 +123,18 @@ impl Reject {
             severity: Severity::Error,
         }
     }
+    /// An error about a whole file or folder (no line, no archive entry), at `field` when
+    /// one is at fault; the reason is bounded.
+    pub fn error(file: String, field: Option<&str>, reason: String) -> Self {
+        Self {
+            file,
+            line: None,
+            entry: None,
+            field: field.map(str::to_string),
+            reason: bounded(reason),
+            severity: Severity::Error,
+        }
+    }
     /// A rejected part of a file or a data-quality note.
     pub fn warning(file: &str, line: Option<usize>, reason: String) -> Self {
         Self {

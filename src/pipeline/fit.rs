@@ -64,17 +64,14 @@ pub fn fit_view(m: &Measurements, fit: &FitConfig) -> (Measurements, Vec<Reject>
     for web in webs {
         let Some(keep) = fit_roller(m, web) else {
             let logs = m.traction.iter().filter(|t| t.web_id == web).count();
-            rejects.push(Reject {
-                file: web_folder("traction", web),
-                line: None,
-                entry: None,
-                field: Some("roller_id".into()),
-                reason: bounded(format!(
+            rejects.push(Reject::error(
+                web_folder("traction", web),
+                Some("roller_id"),
+                format!(
                     "web {} cannot be fitted: its {logs} traction logs are all on grooved rollers, and alpha, beta are fitted on a nonvented roller (then predicted on the grooved ones); they are in traction_points but in no fit or diagnosis table. Add traction logs on a nonvented roller",
                     quote(web)
-                )),
-                severity: Severity::Error,
-            });
+                ),
+            ));
             unfittable.insert(web.to_string());
             continue;
         };
@@ -138,17 +135,14 @@ pub fn fit_view(m: &Measurements, fit: &FitConfig) -> (Measurements, Vec<Reject>
             format!("{folder} holds no friction strip")
         };
         let points = view.traction.iter().filter(|t| &t.web_id == web).count();
-        rejects.push(Reject {
-            file: folder,
-            line: None,
-            entry: None,
-            field: Some("mu0".into()),
-            reason: bounded(format!(
+        rejects.push(Reject::error(
+            folder,
+            Some("mu0"),
+            format!(
                 "web {} cannot be fitted: it has no mu0 ({strips}, and [fit.mu0_override] does not set it); its {points} traction points are in traction_points but in no fit or diagnosis table. Add low-speed friction strips, or set `{web} = <mu0>` in [fit.mu0_override] of the pipeline file",
                 quote(web)
-            )),
-            severity: Severity::Error,
-        });
+            ),
+        ));
         no_mu0.insert(web.clone());
     }
     view.traction.retain(|t| !no_mu0.contains(&t.web_id));
@@ -174,16 +168,15 @@ pub fn drop_unfitted(view: &Measurements, study: &mut Study) -> Vec<Reject> {
     study.loss_speeds.retain(|l| keep(&l.web_id));
     study.transfer.retain(|t| keep(&t.web_id));
     webs.into_iter()
-        .map(|w| Reject {
-            file: web_folder("traction", w),
-            line: None,
-            entry: None,
-            field: None,
-            reason: bounded(format!(
+        .map(|w| {
+            Reject::error(
+                web_folder("traction", w),
+                None,
+                format!(
                 "web {} cannot be fitted: the model refuses its catalog entry, roller or test conditions (no fit was attempted); its traction points are in traction_points but in no fit or diagnosis table",
                 quote(w)
-            )),
-            severity: Severity::Error,
+                ),
+            )
         })
         .collect()
 }

@@ -411,14 +411,7 @@ fn read_catalogs(root: &Path, files: &[(PathBuf, FileRole)], m: &mut Measurement
         webs: CatalogState::Missing,
         rollers: CatalogState::Missing,
     };
-    let whole = |p: &Path, reason: String| Reject {
-        file: relative(root, p),
-        line: None,
-        entry: None,
-        field: None,
-        reason,
-        severity: Severity::Error,
-    };
+    let whole = |p: &Path, reason: String| Reject::error(relative(root, p), None, reason);
     for (p, role) in files {
         match role {
             FileRole::WebCatalog => {
