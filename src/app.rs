@@ -9,8 +9,8 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 
 use crate::cli::{
-    Cli, Command, DiagnoseArgs, FitArgs, IngestArgs, InspectArgs, RunArgs, SimulateArgs, StageOpts,
-    SynthCommand, ValidateArgs,
+    Cli, Command, DesignArgs, DiagnoseArgs, FitArgs, IngestArgs, InspectArgs, RunArgs,
+    SimulateArgs, StageOpts, SynthCommand, ValidateArgs,
 };
 use crate::config::case::{check_speeds, load_case};
 use crate::config::pipeline::{self, Pipeline};
@@ -30,6 +30,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Ingest(args) => ingest(&args),
         Command::Fit(args) => fit(&args),
         Command::Diagnose(args) => diagnose(&args),
+        Command::Design(args) => design(&args),
         Command::Inspect(args) => inspect(&args),
         Command::Synth(cmd) => synth(&cmd),
     }
@@ -402,6 +403,80 @@ fn diagnose(args: &DiagnoseArgs) -> Result<(), Error> {
     )
 }
 
+/// A `LO,HI` range flag: two finite positive numbers in order.
+fn range_flag(v: &Option<Vec<f64>>, flag: &str, unit: &str) -> Result<Option<[f64; 2]>, Error> {
+    match v.as_deref() {
+        None => Ok(None),
+        Some([lo, hi]) if lo.is_finite() && hi.is_finite() && *lo > 0.0 && lo <= hi => {
+            Ok(Some([*lo, *hi]))
+        }
+        Some(_) => Err(Error::Usage(format!(
+            "--{flag}: expected LO,HI in {unit} with 0 < LO <= HI"
+        ))),
+    }
+}
+
+/// `design`: measure, diagnose and propose the next test points.
+fn design(args: &DesignArgs) -> Result<(), Error> {
+    use crate::diagnose::design;
+    if !(1..=50).contains(&args.points) {
+        return Err(Error::Usage("--points must lie in 1..=50".into()));
+    }
+    let pipeline = config_or_defaults(&args.config)?;
+    let mut dcfg = pipeline.config.diagnose.clone();
+    dcfg.next_tests = args.points;
+    if let Some(r) = range_flag(&args.tension, "tension", "N/m")? {
+        dcfg.tester_exit_tension_n_per_m = r.to_vec();
+    }
+    if let Some(r) = range_flag(&args.speed, "speed", "m/s")? {
+        dcfg.tester_speed_m_per_s = r.to_vec();
+    }
+    let dataset = args.dataset.clone();
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| out_for_dataset(&dataset).join("design.csv"));
+    let started = std::time::Instant::now();
+    let diagnosis = with_jobs(args.jobs, || -> Result<_, RunError> {
+        let files = run::scan_dataset(&dataset)?;
+        run::check_settings(&pipeline, &dataset)?;
+        let opts = crate::stats::roughness::FeatureOptions::default();
+        let budget = crate::ingest::MemoryBudget::from_option(None);
+        let m = crate::pipeline::ingest::measure_files(&dataset, files, &opts, &budget)
+            .map_err(|e| RunError::Dataset(format!("{}: {e}", dataset.display())))?;
+        let cfg = pipeline.study();
+        let (view, _) = crate::pipeline::fit::fit_view(&m, &cfg.fit);
+        crate::diagnose::run(&view, &cfg, &dcfg)
+            .map_err(|e| RunError::Dataset(format!("{}: design: {e}", dataset.display())))
+    })??;
+    let proposal = diagnosis.design.as_ref().expect("next_tests >= 1");
+    crate::synth::writers::write_file(&csv_path, design::csv(proposal).as_bytes())
+        .map_err(|e| write_error(&csv_path, e))?;
+    if args.json {
+        println!("{}", crate::pipeline::design::json(proposal, &csv_path));
+    } else {
+        print!(
+            "{}",
+            crate::pipeline::design::readable(proposal, &dataset, &csv_path)
+        );
+    }
+    eprintln!(
+        "webtraction: design: {} points proposed in {:.1} s ({} diagnosis solves, {} design solves, {} failed)",
+        proposal.points.len(),
+        started.elapsed().as_secs_f64(),
+        diagnosis.solves,
+        proposal.solves,
+        proposal.failed_solves
+    );
+    if proposal.points.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: no feasible test point could be solved under every hypothesis",
+            dataset.display()
+        )));
+    }
+    Ok(())
+}
+
 fn ingest(args: &IngestArgs) -> Result<(), Error> {
     run_stages(
         &pipeline::defaults(),
@@ -507,14 +582,7 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
                 out.display()
             );
         }
-        SynthCommand::Dataset {
-            out,
-            seed,
-            effect,
-            strength,
-            webs,
-            points,
-        } => synth_dataset(out, *seed, effect, *strength, *webs, *points)?,
+        SynthCommand::Dataset(args) => synth_dataset(args)?,
         SynthCommand::Compression {
             alpha_um,
             beta_pa,
@@ -600,14 +668,9 @@ fn synth(cmd: &SynthCommand) -> Result<(), Error> {
 }
 
 /// `synth dataset`: a designed dataset with a hidden effect; its summary as JSON.
-fn synth_dataset(
-    out: &std::path::Path,
-    seed: u64,
-    effect: &str,
-    strength: f64,
-    webs: usize,
-    points: usize,
-) -> Result<(), Error> {
+fn synth_dataset(args: &crate::cli::SynthDatasetArgs) -> Result<(), Error> {
+    let (out, effect, strength) = (&args.out, &args.effect, args.strength);
+    let (webs, points) = (args.webs, args.points);
     let Some(e) = crate::synth::design::Effect::parse(effect, strength) else {
         return Err(Error::Usage(format!(
             "--effect {effect:?}: expected one of {}",
@@ -619,7 +682,21 @@ fn synth_dataset(
             "--webs must lie in 1..=5 and --points in 3..=30".into(),
         ));
     }
-    let design = crate::synth::design::Design::new(webs, vec![points], seed, e);
+    let mut design = crate::synth::design::Design::new(webs, vec![points], args.seed, e);
+    if let Some(t) = &args.exit_tensions {
+        if t.is_empty()
+            || t.iter()
+                .any(|v| !(v.is_finite() && (10.0..=5000.0).contains(v)))
+        {
+            return Err(Error::Usage(
+                "--exit-tensions: each set point must lie in 10..=5000 N/m".into(),
+            ));
+        }
+        design.exit_tensions = Some(t.clone());
+    }
+    if let Some(f) = &args.add_points {
+        design.extra = crate::synth::design::read_planned_points(f).map_err(Error::Usage)?;
+    }
     let s = crate::synth::design::build_designed_dataset(out, &design)
         .map_err(|e| write_error(out, e))?;
     println!(

@@ -58,6 +58,9 @@ pub enum Command {
     /// Measure a dataset, fit the baseline, and diagnose what it gets wrong: residuals,
     /// the catalogue of extensions compared out of sample, the cause named.
     Diagnose(DiagnoseArgs),
+    /// Propose the next test points: those that best separate what the diagnosis could
+    /// not tell apart (T-optimal, within the tester's range), as a CSV for the tester.
+    Design(DesignArgs),
     /// Show what files are and what they reduce to.
     Inspect(InspectArgs),
     /// Write synthetic lab files from target summary values (deterministic from a seed).
@@ -237,6 +240,49 @@ pub struct DiagnoseArgs {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = concat!("Diagnoses the dataset (as `diagnose` does, without writing tables), takes the
+hypotheses it leaves standing (the named cause and what it is confounded with, or with no
+cause named the two candidates the data lean to most, always with the baseline), and
+chooses test points over a grid of exit-tension set points, speeds and the logged slit
+widths that maximise the smallest noncentrality lambda between any two of them (each
+pair's most powerful test; its power is printed beside it). Writes the points as a CSV
+(order, web_id, speed_m_per_s, exit_tension_n_per_m, web_width_m, separates,
+min_lambda_after) that `synth dataset --add-points` and a tester can read.
+
+Examples:
+  webtraction design --dataset data/paper-1999
+  webtraction design --dataset /srv/lab/ds --points 8 --tension 50,600 --speed 0.5,12 --csv next.csv --json", exit_codes!())
+)]
+pub struct DesignArgs {
+    /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
+    #[arg(long, value_name = "DIR")]
+    pub dataset: PathBuf,
+    /// Pipeline file with [fit] and [diagnose] tables (default: the embedded defaults).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Test points to propose (1..=50).
+    #[arg(long, default_value_t = 6)]
+    pub points: usize,
+    /// The tester's exit-tension range LO,HI in N/m (default: half the dataset's lowest
+    /// set point to twice its highest).
+    #[arg(long, value_name = "LO,HI", value_delimiter = ',', num_args = 2)]
+    pub tension: Option<Vec<f64>>,
+    /// The tester's speed range LO,HI in m/s (default: the speeds the dataset ran).
+    #[arg(long, value_name = "LO,HI", value_delimiter = ',', num_args = 2)]
+    pub speed: Option<Vec<f64>>,
+    /// Where to write the proposal's CSV (default: out/<dataset folder name>/design.csv).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Print the proposal as one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+}
+
+#[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   webtraction inspect data/paper-1999/roughness/web1/loc1/s1.x3p
   webtraction inspect --json data/paper-1999/traction/web5/*.csv")]
@@ -296,30 +342,7 @@ pub enum SynthCommand {
     #[command(
         after_help = "Example:\n  webtraction synth dataset --effect friction-load --strength 0.7 --out /tmp/hidden"
     )]
-    Dataset {
-        /// Output dataset folder.
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
-        /// Random seed (the same seed writes byte-identical files).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// The hidden effect: none, a catalogue extension or the humidity drift. Strengths:
-        /// friction-load n, air-temperature the span in C, humidity the relative change of
-        /// mu0 per 10 % RH, entry-tension mu0, side-leakage the narrowest slit width in m,
-        /// permeability k in m^2, contact-gt sigma in um, inertia the areal mass in kg/m^2.
-        #[arg(long, default_value = "none",
-              value_parser = clap::builder::PossibleValuesParser::new(crate::synth::design::Effect::names()))]
-        effect: String,
-        /// Strength of the hidden effect, in the unit named under --effect.
-        #[arg(long, default_value_t = 0.0)]
-        strength: f64,
-        /// Number of webs.
-        #[arg(long, default_value_t = 3)]
-        webs: usize,
-        /// Test points per web.
-        #[arg(long, default_value_t = 8)]
-        points: usize,
-    },
+    Dataset(SynthDatasetArgs),
     /// One low-speed friction log with kinetic coefficient μk (breakaway 0.015 above).
     #[command(after_help = "Example:\n  webtraction synth friction --mu-kinetic 0.21 --out f.csv")]
     Friction {
@@ -457,4 +480,40 @@ mod tests {
             _ => unreachable!(),
         }
     }
+}
+
+/// `synth dataset`.
+#[derive(Debug, clap::Args)]
+pub struct SynthDatasetArgs {
+    /// Output dataset folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Random seed (the same seed writes byte-identical files).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The hidden effect: none, a catalogue extension or the humidity drift. Strengths:
+    /// friction-load n, air-temperature the span in C, humidity the relative change of
+    /// mu0 per 10 % RH, entry-tension mu0, side-leakage the narrowest slit width in m,
+    /// permeability k in m^2, contact-gt sigma in um, inertia the areal mass in kg/m^2.
+    #[arg(long, default_value = "none",
+          value_parser = clap::builder::PossibleValuesParser::new(crate::synth::design::Effect::names()))]
+    pub effect: String,
+    /// Strength of the hidden effect, in the unit named under --effect.
+    #[arg(long, default_value_t = 0.0)]
+    pub strength: f64,
+    /// Number of webs.
+    #[arg(long, default_value_t = 3)]
+    pub webs: usize,
+    /// Test points per web.
+    #[arg(long, default_value_t = 8)]
+    pub points: usize,
+    /// Exit-tension set points (N/m) cycled over each web's points, comma-separated
+    /// (default: the effect's own design).
+    #[arg(long, value_name = "N_PER_M,...", value_delimiter = ',')]
+    pub exit_tensions: Option<Vec<f64>>,
+    /// Further test points to write with the same hidden truth: a CSV with columns
+    /// web_id, speed_m_per_s, exit_tension_n_per_m, web_width_m (the proposal
+    /// `webtraction design` writes).
+    #[arg(long, value_name = "FILE")]
+    pub add_points: Option<PathBuf>,
 }

@@ -5,6 +5,7 @@
 //!
 //! Adding a column is one line in its table's declaration.
 
+use crate::diagnose::design::ProposedPoint;
 use crate::diagnose::residuals::ResidualRow;
 use crate::diagnose::{CandidateRow, Diagnosis, DiagnosisRow, ParamValue};
 use crate::fit::study::{
@@ -588,15 +589,73 @@ pub fn residuals() -> TableDef<ResidualRow> {
     ]}
 }
 
+#[rustfmt::skip]
+pub fn next_tests() -> TableDef<ProposedPoint> {
+    TableDef { name: "next_tests", about: "The test points the diagnosis proposes to run next, in the order chosen: within the tester's range, those that most raise the smallest noncentrality λ between the hypotheses it leaves standing (T-optimal, greedy; a point may repeat). Each pair's λ now and with the proposal is in the metadata `next_tests.pairs` (JSON), the hypotheses and why in `next_tests.basis`, the feasible range in `next_tests.feasible`.", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
+        i64("order", "1", "1 for the point chosen first (the one that separates most)", |r| r.order as i64),
+        str("web_id", "web to test", |r| r.web_id.clone()),
+        f64("speed_m_per_s", "m/s", "speed set point", |r| r.speed_m_per_s),
+        f64("exit_tension_N_per_m", "N/m", "exit-tension set point", |r| r.exit_tension_n_per_m),
+        f64("web_width_m", "m", "slit width (one the dataset logged)", |r| r.web_width_m),
+        str("separates_truth", "of the pair hardest to separate before this point: the hypothesis taken as true", |r| r.target_truth.id().to_string()),
+        str("separates_rival", "of that pair: the rival refitted to it", |r| r.target_rival.id().to_string()),
+        f64("min_lambda_after", "1", "smallest noncentrality λ over the ordered pairs with this point and the earlier ones added (power of the most powerful test at the diagnosis level: Φ(√λ − z))", |r| r.min_lambda_after),
+    ]}
+}
+
 /// The diagnosis's tables, with the decision rule and the catalogue entries this build
 /// cannot fit in the `diagnosis` table's metadata.
 pub fn diagnosis_tables(d: &Diagnosis, prov: &Provenance) -> Result<Vec<Table>, OutputError> {
     let mut t = diagnosis().build(&d.rows, prov)?;
     t.meta("diagnosis.decision_rule", DECISION_RULE);
+    let no_design = Vec::new();
+    let points = d.design.as_ref().map_or(&no_design, |p| &p.points);
+    let mut next = next_tests().build(points, prov)?;
+    if let Some(p) = &d.design {
+        let pairs: Vec<serde_json::Value> = p
+            .pairs
+            .iter()
+            .map(|s| {
+                serde_json::json!({
+                    "truth": s.truth.id(), "rival": s.rival.id(),
+                    "lambda_now": s.lambda_now, "lambda_after": s.lambda_after,
+                    "power_now": p.power(s.lambda_now), "power_after": p.power(s.lambda_after),
+                })
+            })
+            .collect();
+        let f = &p.feasible;
+        next.meta(
+            "next_tests.pairs",
+            &serde_json::Value::from(pairs).to_string(),
+        );
+        next.meta(
+            "next_tests.basis",
+            &format!(
+                "{}: {}",
+                p.hypotheses
+                    .iter()
+                    .map(|h| h.id())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                p.basis
+            ),
+        );
+        next.meta(
+            "next_tests.feasible",
+            &serde_json::json!({
+                "exit_tension_N_per_m": f.exit_tension_n_per_m, "exit_tension_source": f.tension_source,
+                "speed_m_per_s": f.speed_m_per_s, "speed_source": f.speed_source,
+                "web_width_m": f.web_widths_m, "grid_points": p.grid_points,
+                "dropped_grid_points": p.dropped_grid_points, "level": p.level,
+            })
+            .to_string(),
+        );
+    }
     Ok(vec![
         t,
         diagnosis_candidates().build(&d.candidates, prov)?,
         residuals().build(&d.residuals, prov)?,
+        next,
     ])
 }
 
@@ -747,6 +806,7 @@ pub fn catalog() -> Vec<TableDoc> {
         diagnosis().doc(),
         diagnosis_candidates().doc(),
         residuals().doc(),
+        next_tests().doc(),
         profiles().doc(),
     ]
 }
@@ -773,6 +833,7 @@ pub fn check_all() -> Result<(), String> {
     diagnosis().check()?;
     diagnosis_candidates().check()?;
     residuals().check()?;
+    next_tests().check()?;
     profiles().check()
 }
 

@@ -112,6 +112,21 @@ pub const RULES: &[Rule] = &[
     // Checked by the parser: any other value is a type error with its line.
     rule("diagnose", "cv", "\"one-step\" or \"refit\""),
     rule("diagnose", "grid_points", "a whole number from 2 to 50"),
+    rule(
+        "diagnose",
+        "next_tests",
+        "a whole number from 0 to 50 (0: no proposal)",
+    ),
+    rule(
+        "diagnose",
+        "tester_exit_tension_n_per_m",
+        "[] (from the dataset) or [low, high] with 0 < low <= high <= 1e5 (N/m)",
+    ),
+    rule(
+        "diagnose",
+        "tester_speed_m_per_s",
+        "[] (the dataset's speeds) or [low, high] with 0 < low <= high <= 100 (m/s)",
+    ),
 ];
 
 /// The rule of `table`.`key`.
@@ -287,6 +302,22 @@ fn check_diagnose(d: &DiagnoseConfig) -> Result<(), Violation> {
         "grid_points",
         (2..=50).contains(&d.grid_points),
         d.grid_points.to_string(),
+    )?;
+    num("next_tests", d.next_tests <= 50, d.next_tests.to_string())?;
+    let range = |r: &[f64], hi: f64| match r {
+        [] => true,
+        [a, b] => a.is_finite() && b.is_finite() && *a > 0.0 && a <= b && *b <= hi,
+        _ => false,
+    };
+    num(
+        "tester_exit_tension_n_per_m",
+        range(&d.tester_exit_tension_n_per_m, 1e5),
+        format!("{:?}", d.tester_exit_tension_n_per_m),
+    )?;
+    num(
+        "tester_speed_m_per_s",
+        range(&d.tester_speed_m_per_s, 100.0),
+        format!("{:?}", d.tester_speed_m_per_s),
     )?;
     Ok(())
 }

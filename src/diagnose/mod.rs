@@ -44,6 +44,7 @@
 //! A web's own scope inherits the dataset's cause where the cause gains there too.
 
 pub mod data;
+pub mod design;
 pub mod evidence;
 pub mod models;
 pub mod residuals;
@@ -94,6 +95,13 @@ pub struct DiagnoseConfig {
     /// Points per axis of the baseline's two grid sweeps that start the LM fits (the
     /// `fit` command keeps the paper's 10 × 10).
     pub grid_points: usize,
+    /// Test points the diagnosis proposes to run next ([`design`]; 0: none).
+    pub next_tests: usize,
+    /// The tester's exit-tension range [low, high] (N/m) the next tests are chosen from
+    /// (empty: from the dataset, see [`design`]).
+    pub tester_exit_tension_n_per_m: Vec<f64>,
+    /// The tester's speed range [low, high] (m/s) (empty: the speeds the dataset ran).
+    pub tester_speed_m_per_s: Vec<f64>,
 }
 
 /// A list of extension ids (an unknown id is an error that lists the catalogue).
@@ -117,6 +125,9 @@ impl Default for DiagnoseConfig {
             cv_iterations: 12,
             cv: CvMethod::Refit,
             grid_points: 6,
+            next_tests: 6,
+            tester_exit_tension_n_per_m: Vec::new(),
+            tester_speed_m_per_s: Vec::new(),
         }
     }
 }
@@ -146,6 +157,8 @@ pub struct Diagnosis {
     /// Held-out folds by the one-step update and by an LM refit (over every fit).
     pub folds_one_step: usize,
     pub folds_refit: usize,
+    /// The test points proposed to run next (None: `next_tests` = 0).
+    pub design: Option<design::Proposal>,
 }
 
 /// The catalogue's candidates named in `cfg`, in catalogue order.
@@ -502,6 +515,36 @@ pub fn run(
     study_cfg: &StudyConfig,
     cfg: &DiagnoseConfig,
 ) -> Result<Diagnosis, DiagnoseError> {
+    let (fits, mut d) = analyse(m, study_cfg, cfg)?;
+    if cfg.next_tests > 0 {
+        let req = design::DesignRequest {
+            points: cfg.next_tests,
+            exit_tension_n_per_m: range(&cfg.tester_exit_tension_n_per_m),
+            speed_m_per_s: range(&cfg.tester_speed_m_per_s),
+            ..design::DesignRequest::default()
+        };
+        let p = design::propose(&fits, &d, study_cfg, cfg, &req);
+        d.solves += p.solves;
+        d.failed_solves += p.failed_solves;
+        d.design = Some(p);
+    }
+    Ok(d)
+}
+
+/// A `[low, high]` setting (empty: none).
+fn range(v: &[f64]) -> Option<[f64; 2]> {
+    match v {
+        [lo, hi] => Some([*lo, *hi]),
+        _ => None,
+    }
+}
+
+/// The diagnosis and the fits it was decided from.
+fn analyse(
+    m: &Measurements,
+    study_cfg: &StudyConfig,
+    cfg: &DiagnoseConfig,
+) -> Result<(Fits, Diagnosis), DiagnoseError> {
     let candidates = make_candidates(&study_cfg.fit, cfg);
     let rival = FreeMu0 {
         alpha_um: study_cfg.fit.alpha_um,
@@ -530,7 +573,7 @@ pub fn run(
     let (diag_rows, cand_rows) = rows::decide(&fits, &evidence, &structure, cfg.level);
     let all_fits =
         || std::iter::once(&fits.base).chain(fits.candidates.iter().filter_map(|c| c.fit.as_ref()));
-    Ok(Diagnosis {
+    let d = Diagnosis {
         rows: diag_rows,
         candidates: cand_rows,
         residuals: residual_rows,
@@ -543,5 +586,7 @@ pub fn run(
         evaluations: all_fits().map(|f| f.evaluations).sum(),
         folds_one_step: all_fits().map(|f| f.folds_one_step).sum(),
         folds_refit: all_fits().map(|f| f.folds_refit).sum(),
-    })
+        design: None,
+    };
+    Ok((fits, d))
 }

@@ -244,6 +244,24 @@ pub fn run_candidate(
     fit
 }
 
+/// Fit candidate `c` to every web from `starts`, without the held-out folds (the
+/// parameters, residuals and Jacobians only).
+pub fn fit_only(
+    c: &dyn Candidate,
+    engines: &mut [WebEngine],
+    starts: &[Vec<f64>],
+    limits: FitLimits,
+) -> CandidateFit {
+    let mut fit = unfitted(c, engines);
+    let mut full: Vec<Option<LmResult>> = vec![None; engines.len()];
+    fit.evaluations = if fit.shared_params.is_empty() {
+        fit_each_web(c, engines, starts, limits, &mut fit, &mut full)
+    } else {
+        fit_all_webs(c, engines, starts, limits, &mut fit)
+    };
+    fit
+}
+
 /// Candidate `c` before any fit: its parameters named, every estimate and prediction
 /// missing.
 fn unfitted(c: &dyn Candidate, engines: &[WebEngine]) -> CandidateFit {

@@ -5,6 +5,7 @@
 //! written, so outputs do not depend on the number of threads or their timing.
 
 pub mod dataset;
+pub mod design;
 pub mod diagnose;
 pub mod fit;
 pub mod ingest;

@@ -82,7 +82,12 @@ pub const ALL_STAGES: &[StageId] = &[StageId::Measure, StageId::Fit, StageId::Di
 
 /// Tables of dataset-wide stages: recomputed whole by every run that computes (their
 /// rows depend on every web), never merged with the previous generation's.
-pub const DATASET_TABLES: &[&str] = &["diagnosis", "diagnosis_candidates", "residuals"];
+pub const DATASET_TABLES: &[&str] = &[
+    "diagnosis",
+    "diagnosis_candidates",
+    "residuals",
+    "next_tests",
+];
 
 #[derive(Debug, Error)]
 pub enum RunError {

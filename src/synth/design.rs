@@ -131,6 +131,11 @@ pub struct Design {
     /// [`MU_SIGMA`]; 0 writes the noise-free truth, whose baseline misfit is the
     /// noncentrality of the most powerful test).
     pub noise: f64,
+    /// Exit-tension set points cycled over each web's points (N/m; None: the effect's
+    /// own design, see the module doc).
+    pub exit_tensions: Option<Vec<f64>>,
+    /// Further test points (a proposal of `webtraction design`), after the design's own.
+    pub extra: Vec<PlannedPoint>,
 }
 
 impl Design {
@@ -142,6 +147,8 @@ impl Design {
             seed,
             effect,
             noise: MU_SIGMA,
+            exit_tensions: None,
+            extra: Vec::new(),
         }
     }
 }
@@ -224,34 +231,50 @@ fn tester_mu(sim: &mut Simulator, speed: f64, te: f64, mu0: &dyn Fn(f64) -> f64)
     None
 }
 
-/// Write a designed dataset under `dir`.
-pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignSummary> {
-    let root = Rng::new(d.seed);
-    let mut files = 0;
-    let mut put = |rel: String, bytes: &[u8]| -> std::io::Result<()> {
-        write_file(&dir.join(rel), bytes)?;
-        files += 1;
-        Ok(())
-    };
-    let theta = paper::WRAP_ANGLE_DEG.to_radians();
-    // Width of each point's slit, cycled over the points (the catalog gives the widest).
-    let slits: Vec<f64> = match d.effect {
-        Effect::SideLeakage { width_m } => SLITS.iter().map(|k| k * width_m).collect(),
-        _ => vec![paper::WEB_WIDTH_M],
-    };
-    let width = slits.iter().cloned().fold(0.0, f64::max);
-    let tensions = design_tensions(&d.effect);
-    // (thickness list, density, modulus, description) of the webs the design needs.
-    let (thicknesses, density, modulus, description): (&[f64], f64, f64, &str) = match d.effect {
-        Effect::Permeability { .. } => (&[272e-6], 700.0, 4e9, "designed paper web"),
-        Effect::Inertia { areal_mass } => (&[500e-6], areal_mass / 500e-6, 4e9, "designed board"),
-        _ => (
-            &[98e-6, 150e-6, 182e-6, 122e-6, 250e-6],
-            1358.0,
-            4.83e9,
-            "designed PET web",
-        ),
-    };
+/// A test point to add to a designed dataset (a proposal of `webtraction design`), its
+/// μd the hidden truth's like every other point's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedPoint {
+    pub web_id: String,
+    pub speed: f64,
+    pub exit_tension: f64,
+    pub web_width_m: f64,
+}
+
+/// The webs' material: thicknesses cycled over the webs, density, Young's modulus and
+/// the catalog's description.
+struct Material {
+    thicknesses: &'static [f64],
+    density: f64,
+    modulus: f64,
+    description: &'static str,
+}
+
+fn material(e: &Effect) -> Material {
+    match *e {
+        Effect::Permeability { .. } => Material {
+            thicknesses: &[272e-6],
+            density: 700.0,
+            modulus: 4e9,
+            description: "designed paper web",
+        },
+        Effect::Inertia { areal_mass } => Material {
+            thicknesses: &[500e-6],
+            density: areal_mass / 500e-6,
+            modulus: 4e9,
+            description: "designed board",
+        },
+        _ => Material {
+            thicknesses: &[98e-6, 150e-6, 182e-6, 122e-6, 250e-6],
+            density: 1358.0,
+            modulus: 4.83e9,
+            description: "designed PET web",
+        },
+    }
+}
+
+/// Each web's truth from the seed, and the web catalog.
+fn web_truths(d: &Design, root: &Rng, mat: &Material, width: f64) -> (Vec<WebTruth>, String) {
     let mut webs_csv = String::from(
         "web_id,description,thickness_um,width_m,density_kg_per_m3,youngs_modulus_Pa,poisson_ratio,permeability_m2\n",
     );
@@ -270,23 +293,289 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
                 Effect::EntryTension { mu0 } => mu0 - 0.02 + 0.04 * um,
                 _ => 0.18 + 0.10 * um,
             },
-            thickness: thicknesses[k % thicknesses.len()],
+            thickness: mat.thicknesses[k % mat.thicknesses.len()],
         };
         webs_csv.push_str(&format!(
-            "{},{description},{},{width},{density},{modulus},0.3,\n",
+            "{},{},{},{width},{},{},0.3,\n",
             t.web_id,
-            t.thickness * 1e6
+            mat.description,
+            t.thickness * 1e6,
+            mat.density,
+            mat.modulus
         ));
         truths.push(t);
     }
+    (truths, webs_csv)
+}
+
+fn io_err(e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(e.to_string())
+}
+
+/// One web's truth at any test point: the baseline case and, for the extensions that
+/// change the case, the extended one (one simulator per slit width, made when first
+/// needed).
+struct WebGenerator {
+    effect: Effect,
+    base_case: Case,
+    extended: Option<Case>,
+    base_sim: Simulator,
+    extended_sims: Vec<(f64, Simulator)>,
+    te_min: f64,
+    mu0: f64,
+    /// Tension of the strips that measured μ0 (as the ingest reduces it).
+    tref: f64,
+}
+
+impl WebGenerator {
+    fn new(
+        d: &Design,
+        t: &WebTruth,
+        mat: &Material,
+        width: f64,
+        te_min: f64,
+    ) -> std::io::Result<Self> {
+        let theta = paper::WRAP_ANGLE_DEG.to_radians();
+        let web =
+            Web::try_new(t.thickness, mat.modulus, 0.3, mat.density, width).map_err(io_err)?;
+        let roller = Roller::try_new(paper::ROLLER_RADIUS_M, theta).map_err(io_err)?;
+        let base_case = Case {
+            roller,
+            web,
+            contact: Parabolic {
+                alpha: t.alpha,
+                beta: t.beta,
+            }
+            .into(),
+            mu0: t.mu0,
+            air: Air::STANDARD,
+            numerics: generating_numerics()?,
+            options: PhysicsOptions::default(),
+            extensions: Default::default(),
+        };
+        let extended = extended_case(&d.effect, &base_case, t)?;
+        let base_sim = generator(
+            base_case.clone(),
+            TensionRule::ExitHeld(te_min),
+            0.5 * te_min,
+        )
+        .map_err(io_err)?;
+        Ok(Self {
+            effect: d.effect,
+            base_case,
+            extended,
+            base_sim,
+            extended_sims: Vec::new(),
+            te_min,
+            mu0: t.mu0,
+            tref: 0.5 * STRIP_LOW_SIDE * (1.0 + (t.mu0 * theta).exp()),
+        })
+    }
+
+    /// The simulator of the extended case on a slit of `width` (m).
+    fn extended_sim(&mut self, width: f64) -> std::io::Result<Option<&mut Simulator>> {
+        let Some(c) = &self.extended else {
+            return Ok(None);
+        };
+        let k = match self.extended_sims.iter().position(|(w, _)| *w == width) {
+            Some(k) => k,
+            None => {
+                let mut c = c.clone();
+                c.web.width = width;
+                let sim = generator(c, TensionRule::ExitHeld(self.te_min), 0.5 * self.te_min)
+                    .map_err(io_err)?;
+                self.extended_sims.push((width, sim));
+                self.extended_sims.len() - 1
+            }
+        };
+        Ok(Some(&mut self.extended_sims[k].1))
+    }
+
+    /// (baseline, truth) μd under the tester's rule at the header's point; the point's
+    /// position `frac` ∈ [0, 1] in the design sets the covariates the effect varies
+    /// (temperature, RH), written into the header. None where a solve failed.
+    fn point(
+        &mut self,
+        header: &mut TractionHeader,
+        frac: f64,
+    ) -> std::io::Result<Option<(f64, f64)>> {
+        let (speed, te, mu0) = (header.speed, header.exit_tension, self.mu0);
+        let tref = self.tref;
+        let mut effect_sim: Option<Simulator> = None;
+        let mut mu0_fn: Box<dyn Fn(f64) -> f64> = Box::new(move |_| mu0);
+        match self.effect {
+            Effect::FrictionLoad { n: e } => {
+                mu0_fn = Box::new(move |ta| mu0 * (ta / tref).powf(e - 1.0));
+            }
+            Effect::AirTemperature { span_c } => {
+                header.temperature_c = 25.0 + span_c * (frac - 0.5);
+                let air = Air::from_conditions(header.temperature_c, header.pressure_pa)
+                    .map_err(io_err)?;
+                let mut c = self.base_case.clone();
+                c.air = air;
+                effect_sim = Some(
+                    generator(c, TensionRule::ExitHeld(self.te_min), 0.5 * self.te_min)
+                        .map_err(io_err)?,
+                );
+            }
+            Effect::Humidity { per_10_pct } => {
+                header.rh_pct = 20.0 + 60.0 * frac;
+                let f = 1.0 + per_10_pct * (header.rh_pct - REFERENCE_RH) / 10.0;
+                mu0_fn = Box::new(move |_| mu0 * f);
+            }
+            _ => {}
+        }
+        let plain = tester_mu(&mut self.base_sim, speed, te, &|_| mu0);
+        let truth = if let Some(s) = effect_sim.as_mut() {
+            tester_mu(s, speed, te, &*mu0_fn)
+        } else if let Some(s) = self.extended_sim(header.web_width_m)? {
+            s.solve_test_point(&TestPoint {
+                speed,
+                exit_tension: te,
+                measured_mu: None,
+            })
+            .ok()
+            .map(|p| p.mu_tester)
+        } else {
+            tester_mu(&mut self.base_sim, speed, te, &*mu0_fn)
+        };
+        Ok(plain.zip(truth))
+    }
+}
+
+/// The extended case whose tester reading is the truth (None: the effect changes μ0 or
+/// the air per point, not the case).
+fn extended_case(e: &Effect, base: &Case, t: &WebTruth) -> std::io::Result<Option<Case>> {
+    use crate::physics::Extensions;
+    let switched = |ext: Extensions| {
+        let mut c = base.clone();
+        c.extensions = ext;
+        Some(c)
+    };
+    Ok(match *e {
+        Effect::EntryTension { .. } => switched(Extensions {
+            entry_tension: true,
+            ..Default::default()
+        }),
+        Effect::SideLeakage { .. } => switched(Extensions {
+            side_leakage: true,
+            ..Default::default()
+        }),
+        Effect::Permeability { k_m2 } => switched(Extensions {
+            permeability: Some(k_m2),
+            ..Default::default()
+        }),
+        Effect::Inertia { .. } => switched(Extensions {
+            inertia: true,
+            ..Default::default()
+        }),
+        Effect::ContactGt { sigma_um } => {
+            use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
+            let law = Parabolic {
+                alpha: t.alpha,
+                beta: t.beta,
+            };
+            let load = paper::EXIT_TENSION_N_PER_M / paper::ROLLER_RADIUS_M;
+            let h = law.clearance_at(load);
+            let sigma = sigma_um * 1e-6;
+            let x = (GT_CUTOFF - h / sigma).max(0.25);
+            let k_scale = load / (GT_F52_COEFFICIENT * x.powf(GT_F52_EXPONENT));
+            let mut c = base.clone();
+            c.contact = GreenwoodTripp::try_new(k_scale, sigma)
+                .map_err(io_err)?
+                .into();
+            Some(c)
+        }
+        _ => None,
+    })
+}
+
+/// The speed range of a web's design points: fractions of the foil-bearing speed at
+/// clearance α (m/s).
+fn speed_range(e: &Effect, t: &WebTruth, te_min: f64) -> (f64, f64) {
+    // Tension whose foil-bearing speed scales the design's speeds.
+    let te_ref = match e {
+        Effect::Inertia { .. } | Effect::Permeability { .. } => HIGH_TENSION,
+        _ => te_min.max(paper::EXIT_TENSION_N_PER_M),
+    };
+    let (f_lo, f_hi) = match e {
+        Effect::EntryTension { .. } | Effect::Permeability { .. } => (0.08, 0.6),
+        Effect::ContactGt { .. } => (0.05, 1.5),
+        Effect::Inertia { .. } => (0.3, 1.2),
+        _ => (0.12, 0.8),
+    };
+    let v_fb = foil_bearing_speed(
+        paper::ROLLER_RADIUS_M,
+        Air::STANDARD.viscosity,
+        t.alpha,
+        150.0 * te_ref / paper::EXIT_TENSION_N_PER_M,
+    );
+    (v_fb * f_lo, v_fb * f_hi)
+}
+
+/// What the points written so far add up to.
+#[derive(Default)]
+struct Tally {
+    sum_sq: f64,
+    count: usize,
+    failed: usize,
+}
+
+/// Write one point's traction log with the lab's noise (drawn whatever the noise, so a
+/// noise-free design has the same ramps and covariates as the noisy one of its seed).
+fn write_point(
+    put: &mut dyn FnMut(String, &[u8]) -> std::io::Result<()>,
+    rng: &mut Rng,
+    header: &TractionHeader,
+    solved: Option<(f64, f64)>,
+    noise: f64,
+    tally: &mut Tally,
+) -> std::io::Result<()> {
+    let Some((plain, truth)) = solved else {
+        tally.failed += 1;
+        return Ok(());
+    };
+    tally.sum_sq += (truth - plain).powi(2);
+    tally.count += 1;
+    let mu = (truth + noise * rng.normal()).max(0.0);
+    let ramps: Vec<Option<f64>> = [-0.002, 0.0, 0.002]
+        .iter()
+        .map(|x| Some((mu + x).max(0.0)))
+        .collect();
+    let text = traction_log_with(rng, header, &ramps);
+    put(
+        format!("traction/{}/{}.csv", header.web_id, header.test_id),
+        text.as_bytes(),
+    )
+}
+
+/// Write a designed dataset under `dir`.
+pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignSummary> {
+    let root = Rng::new(d.seed);
+    let mut files = 0;
+    let mut put = |rel: String, bytes: &[u8]| -> std::io::Result<()> {
+        write_file(&dir.join(rel), bytes)?;
+        files += 1;
+        Ok(())
+    };
+    // Width of each point's slit, cycled over the points (the catalog gives the widest).
+    let slits: Vec<f64> = match d.effect {
+        Effect::SideLeakage { width_m } => SLITS.iter().map(|k| k * width_m).collect(),
+        _ => vec![paper::WEB_WIDTH_M],
+    };
+    let width = slits.iter().cloned().fold(0.0, f64::max);
+    let tensions: &[f64] = d
+        .exit_tensions
+        .as_deref()
+        .unwrap_or_else(|| design_tensions(&d.effect));
+    let mat = material(&d.effect);
+    let (truths, webs_csv) = web_truths(d, &root, &mat, width);
     put("catalog/webs.csv".into(), webs_csv.as_bytes())?;
     put(
         "catalog/rollers.csv".into(),
         super::paper_rollers_csv().as_bytes(),
     )?;
-    let mut sum_sq = 0.0;
-    let mut count = 0usize;
-    let mut failed = 0usize;
+    let mut tally = Tally::default();
     for (k, t) in truths.iter().enumerate() {
         // Low-speed friction: three strips about μ0 (at 40 % RH, 21.1 °C).
         for (st, off) in [-0.004, 0.0, 0.004].iter().enumerate() {
@@ -297,101 +586,17 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
                 text.as_bytes(),
             )?;
         }
-        // Tension of the strips that measured μ0 (as the ingest reduces it).
-        let tref = 0.5 * STRIP_LOW_SIDE * (1.0 + (t.mu0 * theta).exp());
-        let web = Web::try_new(t.thickness, modulus, 0.3, density, width)
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        let roller = Roller::try_new(paper::ROLLER_RADIUS_M, theta)
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        let numerics = generating_numerics()?;
-        let case = |air: Air| Case {
-            roller,
-            web,
-            contact: Parabolic {
-                alpha: t.alpha,
-                beta: t.beta,
-            }
-            .into(),
-            mu0: t.mu0,
-            air,
-            numerics,
-            options: PhysicsOptions::default(),
-            extensions: Default::default(),
-        };
         let te_min = tensions.iter().cloned().fold(f64::INFINITY, f64::min);
-        // Tension whose foil-bearing speed scales the design's speeds.
-        let te_ref = match d.effect {
-            Effect::Inertia { .. } | Effect::Permeability { .. } => HIGH_TENSION,
-            _ => te_min.max(paper::EXIT_TENSION_N_PER_M),
-        };
-        // Speeds as fractions of the foil-bearing speed at clearance α.
-        let (f_lo, f_hi) = match d.effect {
-            Effect::EntryTension { .. } | Effect::Permeability { .. } => (0.08, 0.6),
-            Effect::ContactGt { .. } => (0.05, 1.5),
-            Effect::Inertia { .. } => (0.3, 1.2),
-            _ => (0.12, 0.8),
-        };
-        // The extended case whose tester reading is the truth.
-        let switched = |ext: crate::physics::Extensions| {
-            let mut c = case(Air::STANDARD);
-            c.extensions = ext;
-            Some(c)
-        };
-        let extended: Option<Case> = match d.effect {
-            Effect::EntryTension { .. } => switched(crate::physics::Extensions {
-                entry_tension: true,
-                ..Default::default()
-            }),
-            Effect::SideLeakage { .. } => switched(crate::physics::Extensions {
-                side_leakage: true,
-                ..Default::default()
-            }),
-            Effect::Permeability { k_m2 } => switched(crate::physics::Extensions {
-                permeability: Some(k_m2),
-                ..Default::default()
-            }),
-            Effect::Inertia { .. } => switched(crate::physics::Extensions {
-                inertia: true,
-                ..Default::default()
-            }),
-            Effect::ContactGt { sigma_um } => {
-                use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
-                let law = Parabolic {
-                    alpha: t.alpha,
-                    beta: t.beta,
-                };
-                let load = paper::EXIT_TENSION_N_PER_M / paper::ROLLER_RADIUS_M;
-                let h = law.clearance_at(load);
-                let sigma = sigma_um * 1e-6;
-                let x = (GT_CUTOFF - h / sigma).max(0.25);
-                let k_scale = load / (GT_F52_COEFFICIENT * x.powf(GT_F52_EXPONENT));
-                let mut c = case(Air::STANDARD);
-                c.contact = GreenwoodTripp::try_new(k_scale, sigma)
-                    .map_err(|e| std::io::Error::other(e.to_string()))?
-                    .into();
-                Some(c)
-            }
-            _ => None,
-        };
-        // One simulator per slit width (one unless the design varies it).
-        let mut extended_sims: Vec<Simulator> = match extended {
-            Some(c) => slits
-                .iter()
-                .map(|&w| {
-                    let mut c = c.clone();
-                    c.web.width = w;
-                    generator(c, TensionRule::ExitHeld(te_min), 0.5 * te_min)
-                        .map_err(|e| std::io::Error::other(e.to_string()))
-                })
-                .collect::<Result<_, _>>()?,
-            None => Vec::new(),
-        };
-        let v_fb = foil_bearing_speed(
-            paper::ROLLER_RADIUS_M,
-            Air::STANDARD.viscosity,
-            t.alpha,
-            150.0 * te_ref / paper::EXIT_TENSION_N_PER_M,
-        );
+        // The simulators' free spans are sized for the lowest exit tension of any point
+        // of the web, the planned ones included.
+        let te_lowest = d
+            .extra
+            .iter()
+            .filter(|p| p.web_id == t.web_id)
+            .map(|p| p.exit_tension)
+            .fold(te_min, f64::min);
+        let mut gen = WebGenerator::new(d, t, &mat, width, te_lowest)?;
+        let (v_lo, v_hi) = speed_range(&d.effect, t, te_min);
         let mut prng = root.fork(4000 + k as u64);
         let n = d
             .points
@@ -405,83 +610,90 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             let m = ((prng.uniform() * (j + 1) as f64) as usize).min(j);
             order.swap(j, m);
         }
-        let mut base_sim = generator(
-            case(Air::STANDARD),
-            TensionRule::ExitHeld(te_min),
-            0.5 * te_min,
-        )
-        .map_err(|e| std::io::Error::other(e.to_string()))?;
         for j in 0..n {
-            let speed = v_fb * f_lo * (f_hi / f_lo).powf(j as f64 / (n - 1) as f64);
+            let speed = v_lo * (v_hi / v_lo).powf(j as f64 / (n - 1) as f64);
             let frac = order[j] as f64 / (n - 1).max(1) as f64;
             let mut header = TractionHeader::paper(&t.web_id, "", speed);
-            let slit = j % slits.len();
-            header.web_width_m = slits[slit];
+            header.web_width_m = slits[j % slits.len()];
             header.exit_tension = tensions[j % tensions.len()];
             header.date = format!("2026-02-{:02}T10:00:00", 1 + (j % 27));
-            let mut effect_sim: Option<Simulator> = None;
-            let mu0 = t.mu0;
-            let mut mu0_fn: Box<dyn Fn(f64) -> f64> = Box::new(move |_| mu0);
-            match d.effect {
-                Effect::None => {}
-                Effect::FrictionLoad { n: e } => {
-                    mu0_fn = Box::new(move |ta| mu0 * (ta / tref).powf(e - 1.0));
-                }
-                Effect::AirTemperature { span_c } => {
-                    header.temperature_c = 25.0 + span_c * (frac - 0.5);
-                    let air = Air::from_conditions(header.temperature_c, header.pressure_pa)
-                        .map_err(|e| std::io::Error::other(e.to_string()))?;
-                    effect_sim = Some(
-                        generator(case(air), TensionRule::ExitHeld(te_min), 0.5 * te_min)
-                            .map_err(|e| std::io::Error::other(e.to_string()))?,
-                    );
-                }
-                Effect::Humidity { per_10_pct } => {
-                    header.rh_pct = 20.0 + 60.0 * frac;
-                    let f = 1.0 + per_10_pct * (header.rh_pct - REFERENCE_RH) / 10.0;
-                    mu0_fn = Box::new(move |_| mu0 * f);
-                }
-                _ => {}
-            }
             header.test_id = format!("{}-{:02}-v{speed:.3}", t.web_id, j + 1);
-            let te = header.exit_tension;
-            let plain = tester_mu(&mut base_sim, speed, te, &|_| mu0);
-            let truth = match (effect_sim.as_mut(), extended_sims.get_mut(slit)) {
-                (Some(s), _) => tester_mu(s, speed, te, &*mu0_fn),
-                (None, Some(s)) => s
-                    .solve_test_point(&TestPoint {
-                        speed,
-                        exit_tension: te,
-                        measured_mu: None,
-                    })
-                    .ok()
-                    .map(|p| p.mu_tester),
-                (None, None) => tester_mu(&mut base_sim, speed, te, &*mu0_fn),
-            };
-            let (Some(plain), Some(truth)) = (plain, truth) else {
-                failed += 1;
-                continue;
-            };
-            sum_sq += (truth - plain).powi(2);
-            count += 1;
-            // The draw is taken whatever the noise, so a noise-free design has the same
-            // ramps and covariates as the noisy one of its seed.
-            let mu = (truth + d.noise * prng.normal()).max(0.0);
-            let ramps: Vec<Option<f64>> = [-0.002, 0.0, 0.002]
-                .iter()
-                .map(|x| Some((mu + x).max(0.0)))
-                .collect();
-            let text = traction_log_with(&mut prng, &header, &ramps);
-            put(
-                format!("traction/{}/{}.csv", t.web_id, header.test_id),
-                text.as_bytes(),
-            )?;
+            let solved = gen.point(&mut header, frac)?;
+            write_point(&mut put, &mut prng, &header, solved, d.noise, &mut tally)?;
+        }
+        // The planned points of this web, at the middle of the design's covariates.
+        let mut xrng = root.fork(6000 + k as u64);
+        for (j, p) in d.extra.iter().filter(|p| p.web_id == t.web_id).enumerate() {
+            let mut header = TractionHeader::paper(&t.web_id, "", p.speed);
+            header.web_width_m = p.web_width_m;
+            header.exit_tension = p.exit_tension;
+            header.date = format!("2026-03-{:02}T10:00:00", 1 + (j % 27));
+            header.test_id = format!("{}-planned-{:02}-v{:.3}", t.web_id, j + 1, p.speed);
+            let solved = gen.point(&mut header, 0.5)?;
+            write_point(&mut put, &mut xrng, &header, solved, d.noise, &mut tally)?;
         }
     }
     Ok(DesignSummary {
         files,
         webs: truths,
-        effect_rms_over_sigma: (sum_sq / count.max(1) as f64).sqrt() / MU_SIGMA,
-        failed_points: failed,
+        effect_rms_over_sigma: (tally.sum_sq / tally.count.max(1) as f64).sqrt() / MU_SIGMA,
+        failed_points: tally.failed,
     })
+}
+
+/// The planned points of a CSV with the columns `web_id`, `speed_m_per_s`,
+/// `exit_tension_n_per_m` and `web_width_m` (others ignored): the file `webtraction
+/// design` writes. An error names the file, line and field.
+pub fn read_planned_points(path: &Path) -> Result<Vec<PlannedPoint>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty file", path.display()))?
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| format!("{}:1: no column {name}", path.display()))
+    };
+    let (iw, is, it, iwd) = (
+        col("web_id")?,
+        col("speed_m_per_s")?,
+        col("exit_tension_n_per_m")?,
+        col("web_width_m")?,
+    );
+    let mut out = Vec::new();
+    for (k, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |i: usize, name: &str| -> Result<f64, String> {
+            cells
+                .get(i)
+                .and_then(|c| c.parse::<f64>().ok())
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .ok_or_else(|| {
+                    format!(
+                        "{}:{}: field {name}: expected a positive number",
+                        path.display(),
+                        k + 2
+                    )
+                })
+        };
+        out.push(PlannedPoint {
+            web_id: cells
+                .get(iw)
+                .filter(|c| !c.is_empty())
+                .ok_or_else(|| format!("{}:{}: field web_id: empty", path.display(), k + 2))?
+                .to_string(),
+            speed: num(is, "speed_m_per_s")?,
+            exit_tension: num(it, "exit_tension_n_per_m")?,
+            web_width_m: num(iwd, "web_width_m")?,
+        });
+    }
+    Ok(out)
 }

@@ -5,6 +5,7 @@ mod cli;
 mod common;
 mod corpus;
 mod dataset;
+mod design;
 mod diagnose;
 mod extensions;
 mod fit;

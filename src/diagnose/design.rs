@@ -1,0 +1,812 @@
+//! The next test to run (`webtraction design`): the test points, within the tester's
+//! feasible range, that best separate the hypotheses a diagnosis leaves standing.
+//!
+//! **Hypotheses.** From the dataset row of the diagnosis: the baseline, the named cause
+//! and what it is confounded with; for `ambiguous`, the baseline and every confounded
+//! explanation; with no cause named (`none`, `unexplained`), the baseline and the two
+//! testable candidates with the largest statistic (those the data lean to most). Each is
+//! taken at its fit to the dataset as it stands (the diagnosis's full fits; the rival
+//! `free-mu0`, which the diagnosis only probes, is fitted here).
+//!
+//! **Criterion (T-optimality, Atkinson & Fedorov 1975).** For an ordered pair (truth a,
+//! rival b) and a set S of test points, λ_ab(S) = ‖(I − P_J) r‖², r = (μ_a − μ_b)/se at
+//! the dataset's points and S, J = ∂μ_b/∂θ_b/se the rival's Jacobian in its free
+//! parameters (those on a bound held), all at the current fits: the part of a's prediction
+//! that a refit of b cannot absorb, the noncentrality of the most powerful test of b
+//! against a (its power Φ(√λ − z₁₋ₐ)). The proposal maximises the smallest λ over the
+//! ordered pairs, greedily, one point at a time (a point may be proposed more than once:
+//! a replicate); each point's row says which pair was the hardest before it.
+//!
+//! **Feasible points.** Per web: exit-tension set points geometric over the tester's
+//! range (default: the dataset's set points widened to ½ × the lowest and 2 × the
+//! highest), speeds geometric over the range the dataset already ran (default), and each
+//! slit width the dataset logged. A new point's standard error is the median of its web's;
+//! its temperature, humidity and pressure the median of its web's logs (they are ambient,
+//! not set). A grid point where any hypothesis's solve fails is dropped and counted.
+//!
+//! The criterion is a linearisation at the current fits (exact for a rival linear in its
+//! parameters); a proposal is to be tested by running it, which `synth dataset
+//! --add-points` does on designed data.
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+use super::data::{Point, WebData};
+use super::evidence::{orthonormal_columns, phi, z_quantile};
+use super::models::{Baseline, Candidate, FreeMu0, Hypothesis, ParamSpec, WebEngine};
+use super::select::{self, CandidateFit, FitLimits};
+use super::{make_candidates, DiagnoseConfig, Diagnosis, Fits};
+use crate::fit::study::StudyConfig;
+use crate::physics::Extension;
+use crate::units::longest_first_mut;
+
+/// What the lab asks for and the tester allows.
+#[derive(Debug, Clone)]
+pub struct DesignRequest {
+    /// Test points to propose.
+    pub points: usize,
+    /// Exit-tension range of the tester (N/m; None: from the dataset, module doc).
+    pub exit_tension_n_per_m: Option<[f64; 2]>,
+    /// Speed range of the tester (m/s; None: the dataset's).
+    pub speed_m_per_s: Option<[f64; 2]>,
+    /// Grid levels over each range.
+    pub tension_levels: usize,
+    pub speed_levels: usize,
+}
+
+impl Default for DesignRequest {
+    fn default() -> Self {
+        Self {
+            points: 6,
+            exit_tension_n_per_m: None,
+            speed_m_per_s: None,
+            tension_levels: 5,
+            speed_levels: 8,
+        }
+    }
+}
+
+/// The feasible range the proposal was chosen from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Feasible {
+    pub exit_tension_n_per_m: [f64; 2],
+    pub speed_m_per_s: [f64; 2],
+    pub web_widths_m: Vec<f64>,
+    /// Where each range came from.
+    pub tension_source: &'static str,
+    pub speed_source: &'static str,
+}
+
+/// One proposed test point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProposedPoint {
+    /// 1, 2, …: the order of the greedy choice (the first separates most).
+    pub order: usize,
+    pub web_id: String,
+    pub speed_m_per_s: f64,
+    pub exit_tension_n_per_m: f64,
+    pub web_width_m: f64,
+    /// The pair hardest to separate before this point was added.
+    pub target_truth: Hypothesis,
+    pub target_rival: Hypothesis,
+    /// Smallest λ over the pairs with this point and the earlier ones added.
+    pub min_lambda_after: f64,
+}
+
+/// How well an ordered pair is separated, now and with the proposal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairSeparation {
+    pub truth: Hypothesis,
+    pub rival: Hypothesis,
+    pub lambda_now: f64,
+    pub lambda_after: f64,
+}
+
+/// Two hypotheses that predict the same at every point at their fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SameModel {
+    pub first: Hypothesis,
+    pub second: Hypothesis,
+}
+
+/// The proposal.
+#[derive(Debug, Clone)]
+pub struct Proposal {
+    /// The dataset row's cause.
+    pub dataset_cause: String,
+    pub hypotheses: Vec<Hypothesis>,
+    /// Why these hypotheses, in words.
+    pub basis: String,
+    pub feasible: Feasible,
+    pub points: Vec<ProposedPoint>,
+    pub pairs: Vec<PairSeparation>,
+    /// Pairs that predict the same at every point at their fits (left out of the
+    /// criterion: the same model there).
+    pub same: Vec<SameModel>,
+    /// Level of the one-sided test the powers are stated at.
+    pub level: f64,
+    /// Feasible grid points considered, and those dropped for a failed solve.
+    pub grid_points: usize,
+    pub dropped_grid_points: usize,
+    /// Solves of the design phase (the diagnosis's are in `diagnosis`).
+    pub solves: usize,
+    pub failed_solves: usize,
+}
+
+impl Proposal {
+    /// Power of the most powerful one-sided test at λ.
+    pub fn power(&self, lambda: f64) -> f64 {
+        phi(lambda.max(0.0).sqrt() - z_quantile(1.0 - self.level))
+    }
+}
+
+/// Largest |μ_a − μ_b|/se over every point below which two hypotheses count as the same
+/// model at their fits.
+const SAME_PREDICTION: f64 = 1e-3;
+
+/// A hypothesis from its identifier in a diagnosis row.
+fn hypothesis(id: &str) -> Option<Hypothesis> {
+    match id {
+        "baseline" => Some(Hypothesis::Baseline),
+        "free-mu0" => Some(Hypothesis::FreeMu0),
+        other => other.parse::<Extension>().ok().map(Hypothesis::Cause),
+    }
+}
+
+/// The hypotheses to separate and why (module doc).
+fn leading(d: &Diagnosis) -> (Vec<Hypothesis>, String) {
+    let mut h = vec![Hypothesis::Baseline];
+    let row = d.rows.iter().find(|r| r.scope == "dataset");
+    let cause = row.map_or("none", |r| r.cause.as_str()).to_string();
+    let named = hypothesis(&cause).filter(|c| c.is_cause());
+    let basis = if let (Some(r), Some(c)) = (row, named) {
+        h.push(c);
+        h.extend(r.confounded_with.iter().filter_map(|s| hypothesis(s)));
+        format!("the diagnosis named {cause}: points that best confirm it against the baseline")
+    } else if let Some(r) = row.filter(|r| r.cause == "ambiguous") {
+        h.extend(r.confounded_with.iter().filter_map(|s| hypothesis(s)));
+        format!(
+            "the diagnosis could not tell {} apart: points that best separate them",
+            r.confounded_with.join(", ")
+        )
+    } else {
+        let mut c: Vec<_> = d
+            .candidates
+            .iter()
+            .filter(|c| c.scope == "dataset" && c.role == "cause" && c.testable)
+            .collect();
+        c.sort_by(|a, b| b.statistic.total_cmp(&a.statistic));
+        let top: Vec<Hypothesis> = c
+            .iter()
+            .take(2)
+            .filter_map(|c| hypothesis(c.candidate))
+            .collect();
+        let ids: Vec<&str> = top.iter().map(|t| t.id()).collect();
+        h.extend(top);
+        format!(
+            "the diagnosis named no cause ({cause}): points that best separate the baseline from the candidates the data lean to most ({})",
+            ids.join(", ")
+        )
+    };
+    let mut seen = Vec::new();
+    h.retain(|x| {
+        let new = !seen.contains(x);
+        seen.push(*x);
+        new
+    });
+    (h, basis)
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+fn geometric(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if n <= 1 || hi <= lo {
+        return vec![lo];
+    }
+    (0..n)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1) as f64))
+        .collect()
+}
+
+/// The feasible range (module doc).
+fn feasible(data: &[WebData], req: &DesignRequest) -> Feasible {
+    let all = || data.iter().flat_map(|w| &w.points);
+    let (mut t_lo, mut t_hi, mut v_lo, mut v_hi) = (f64::INFINITY, 0.0_f64, f64::INFINITY, 0.0_f64);
+    for p in all() {
+        t_lo = t_lo.min(p.exit_tension);
+        t_hi = t_hi.max(p.exit_tension);
+        v_lo = v_lo.min(p.speed);
+        v_hi = v_hi.max(p.speed);
+    }
+    let mut widths: Vec<f64> = all()
+        .map(|p| (p.web_width_m * 1e6).round() * 1e-6)
+        .collect();
+    widths.sort_by(f64::total_cmp);
+    widths.dedup();
+    let (tension, tension_source) = match req.exit_tension_n_per_m {
+        Some(r) => (r, "given"),
+        None => (
+            [0.5 * t_lo, 2.0 * t_hi],
+            "the dataset's exit-tension set points, from half the lowest to twice the highest",
+        ),
+    };
+    let (speed, speed_source) = match req.speed_m_per_s {
+        Some(r) => (r, "given"),
+        None => ([v_lo, v_hi], "the speeds the dataset ran"),
+    };
+    Feasible {
+        exit_tension_n_per_m: tension,
+        speed_m_per_s: speed,
+        web_widths_m: widths,
+        tension_source,
+        speed_source,
+    }
+}
+
+/// Each web's grid of feasible points (as test points without a measurement).
+fn grid(w: &WebData, f: &Feasible, req: &DesignRequest) -> Vec<Point> {
+    let se = median(w.points.iter().map(|p| p.se).collect()).unwrap_or(f64::NAN);
+    let temperature = median(w.points.iter().filter_map(|p| p.temperature_c).collect());
+    let rh = median(w.points.iter().filter_map(|p| p.rh_pct).collect());
+    let pressure = median(w.points.iter().filter_map(|p| p.pressure_pa).collect());
+    let mut out = Vec::new();
+    for &width in &f.web_widths_m {
+        for te in geometric(
+            f.exit_tension_n_per_m[0],
+            f.exit_tension_n_per_m[1],
+            req.tension_levels,
+        ) {
+            for v in geometric(f.speed_m_per_s[0], f.speed_m_per_s[1], req.speed_levels) {
+                out.push(Point {
+                    web_id: w.web_id.clone(),
+                    test_id: format!("design-{}", out.len() + 1),
+                    file: String::new(),
+                    speed: v,
+                    mu_d: f64::NAN,
+                    se,
+                    exit_tension: te,
+                    temperature_c: temperature,
+                    rh_pct: rh,
+                    pressure_pa: pressure,
+                    date: String::new(),
+                    operator: None,
+                    web_width_m: width,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// One point under one hypothesis: μ and its derivatives in the web's and the shared
+/// parameters.
+#[derive(Debug, Clone)]
+struct PointEval {
+    mu: f64,
+    d_web: Vec<f64>,
+    d_shared: Vec<f64>,
+}
+
+/// Forward (backward at the upper bound) step of a parameter.
+fn step(spec: &ParamSpec, v: f64) -> f64 {
+    if v + spec.fd_step > spec.hi {
+        -spec.fd_step
+    } else {
+        spec.fd_step
+    }
+}
+
+/// μ and its derivatives at every point of `web` (None where a solve failed).
+fn eval_points(
+    c: &dyn Candidate,
+    web: &WebData,
+    theta: &[f64],
+    shared: &[f64],
+) -> (Vec<Option<PointEval>>, usize, usize) {
+    let mut eng = WebEngine::new(web);
+    let (ws, ss) = (c.web_params(), c.shared_params());
+    let whole = (|| {
+        let mu = c.predict(&mut eng, theta, shared)?;
+        let mut d_web = Vec::new();
+        for (k, s) in ws.iter().enumerate() {
+            let h = step(s, theta[k]);
+            let mut th = theta.to_vec();
+            th[k] += h;
+            let m = c.predict(&mut eng, &th, shared)?;
+            d_web.push(
+                m.iter()
+                    .zip(&mu)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let mut d_shared = Vec::new();
+        for (k, s) in ss.iter().enumerate() {
+            let h = step(s, shared[k]);
+            let mut sh = shared.to_vec();
+            sh[k] += h;
+            let m = c.predict(&mut eng, theta, &sh)?;
+            d_shared.push(
+                m.iter()
+                    .zip(&mu)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect::<Vec<_>>(),
+            );
+        }
+        Some(
+            (0..mu.len())
+                .map(|i| {
+                    Some(PointEval {
+                        mu: mu[i],
+                        d_web: d_web.iter().map(|d| d[i]).collect(),
+                        d_shared: d_shared.iter().map(|d| d[i]).collect(),
+                    })
+                })
+                .collect::<Vec<_>>(),
+        )
+    })();
+    let (mut solves, mut failed) = (eng.solves, eng.failed_solves);
+    let out = match whole {
+        Some(v) => v,
+        // A failed point fails its web's sweep: then each point on its own.
+        None if web.points.len() > 1 => web
+            .points
+            .iter()
+            .map(|p| {
+                let one = WebData {
+                    points: vec![p.clone()],
+                    ..web.clone()
+                };
+                let (mut v, s, f) = eval_points(c, &one, theta, shared);
+                solves += s;
+                failed += f;
+                v.pop().flatten()
+            })
+            .collect(),
+        None => vec![None],
+    };
+    (out, solves, failed)
+}
+
+/// A hypothesis at its fit, evaluated at every web's points then its grid.
+struct Evaluated {
+    hypothesis: Hypothesis,
+    /// Per web and point (existing, then grid).
+    points: Vec<Vec<Option<PointEval>>>,
+    /// Per web: which web parameters are free (off their bounds); None: the web's fit
+    /// failed.
+    free_web: Vec<Option<Vec<bool>>>,
+    free_shared: Vec<bool>,
+}
+
+fn free(specs: &[ParamSpec], v: &[f64]) -> Vec<bool> {
+    specs.iter().zip(v).map(|(s, x)| !s.at_bound(*x)).collect()
+}
+
+/// One web under one hypothesis.
+struct WebEval {
+    points: Vec<Option<PointEval>>,
+    solves: usize,
+    failed: usize,
+    free: Option<Vec<bool>>,
+}
+
+fn evaluate(
+    c: &dyn Candidate,
+    fit: &CandidateFit,
+    webs: &mut [WebData],
+) -> (Evaluated, usize, usize) {
+    let ws = c.web_params();
+    let results: Vec<WebEval> = longest_first_mut(
+        webs,
+        |w| w.points.len() as f64,
+        |k, w| match &fit.theta[k] {
+            Some(th) => {
+                let (points, solves, failed) = eval_points(c, w, th, &fit.shared);
+                WebEval {
+                    points,
+                    solves,
+                    failed,
+                    free: Some(free(&ws, th)),
+                }
+            }
+            None => WebEval {
+                points: vec![None; w.points.len()],
+                solves: 0,
+                failed: 0,
+                free: None,
+            },
+        },
+    );
+    let (mut solves, mut failed) = (0, 0);
+    let mut points = Vec::new();
+    let mut free_web = Vec::new();
+    for r in results {
+        solves += r.solves;
+        failed += r.failed;
+        points.push(r.points);
+        free_web.push(r.free);
+    }
+    let e = Evaluated {
+        hypothesis: c.hypothesis(),
+        points,
+        free_web,
+        free_shared: free(&c.shared_params(), &fit.shared),
+    };
+    (e, solves, failed)
+}
+
+/// An ordered pair's rows: r = (μ_a − μ_b)/se and the rival's Jacobian row, per point
+/// of the usable set, existing points first (weight 1), then the grid candidates.
+struct PairRows {
+    truth: Hypothesis,
+    rival: Hypothesis,
+    r: Vec<f64>,
+    j: Vec<Vec<f64>>,
+    /// Rows of the dataset's points.
+    existing: Vec<usize>,
+    /// Row of each grid candidate (global candidate index → row).
+    candidate_row: Vec<usize>,
+}
+
+/// A usable grid candidate: web and point index (in the web's augmented list).
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    web: usize,
+    point: usize,
+}
+
+fn pair_rows(
+    a: &Evaluated,
+    b: &Evaluated,
+    webs: &[WebData],
+    existing_n: &[usize],
+    slots: &[Slot],
+) -> PairRows {
+    let ns: Vec<usize> = (0..b.free_shared.len())
+        .filter(|&k| b.free_shared[k])
+        .collect();
+    // Column offsets: the free shared parameters, then each web's free ones.
+    let mut offset = vec![0; webs.len()];
+    let mut cols = ns.len();
+    for (w, o) in offset.iter_mut().enumerate() {
+        *o = cols;
+        cols += b.free_web[w]
+            .as_ref()
+            .map_or(0, |f| f.iter().filter(|x| **x).count());
+    }
+    let row = |w: usize, i: usize| -> Option<(f64, Vec<f64>)> {
+        let (pa, pb) = (a.points[w][i].as_ref()?, b.points[w][i].as_ref()?);
+        let fw = b.free_web[w].as_ref()?;
+        a.free_web[w].as_ref()?;
+        let se = webs[w].points[i].se;
+        let mut jr = vec![0.0; cols];
+        for (c, &k) in ns.iter().enumerate() {
+            jr[c] = pb.d_shared[k] / se;
+        }
+        let mut c = offset[w];
+        for (k, f) in fw.iter().enumerate() {
+            if *f {
+                jr[c] = pb.d_web[k] / se;
+                c += 1;
+            }
+        }
+        Some(((pa.mu - pb.mu) / se, jr))
+    };
+    let (mut r, mut j, mut existing) = (Vec::new(), Vec::new(), Vec::new());
+    for (w, &n) in existing_n.iter().enumerate() {
+        for i in 0..n {
+            if let Some((ri, jr)) = row(w, i) {
+                existing.push(r.len());
+                r.push(ri);
+                j.push(jr);
+            }
+        }
+    }
+    let candidate_row = slots
+        .iter()
+        .map(|s| {
+            let (ri, jr) = row(s.web, s.point).expect("usable slot");
+            r.push(ri);
+            j.push(jr);
+            r.len() - 1
+        })
+        .collect();
+    PairRows {
+        truth: a.hypothesis,
+        rival: b.hypothesis,
+        r,
+        j,
+        existing,
+        candidate_row,
+    }
+}
+
+impl PairRows {
+    /// λ over the existing rows and the candidates with their counts (module doc).
+    fn lambda(&self, counts: &[(usize, usize)]) -> f64 {
+        let mut rows: Vec<(usize, f64)> = self.existing.iter().map(|&i| (i, 1.0)).collect();
+        rows.extend(
+            counts
+                .iter()
+                .map(|&(g, n)| (self.candidate_row[g], n as f64)),
+        );
+        let ncols = self.j.first().map_or(0, Vec::len);
+        let wj = DMatrix::from_fn(rows.len(), ncols, |i, k| {
+            rows[i].1.sqrt() * self.j[rows[i].0][k]
+        });
+        let r = DVector::from_iterator(rows.len(), rows.iter().map(|&(i, w)| w.sqrt() * self.r[i]));
+        if ncols == 0 {
+            return r.norm_squared();
+        }
+        let q = orthonormal_columns(&wj);
+        (r.norm_squared() - (q.transpose() * &r).norm_squared()).max(0.0)
+    }
+}
+
+/// Add `g` to the counts.
+fn with(counts: &[(usize, usize)], g: usize) -> Vec<(usize, usize)> {
+    let mut c = counts.to_vec();
+    match c.iter_mut().find(|(k, _)| *k == g) {
+        Some(e) => e.1 += 1,
+        None => c.push((g, 1)),
+    }
+    c
+}
+
+/// The smallest λ over the pairs, and which pair.
+fn min_pair(pairs: &[PairRows], counts: &[(usize, usize)]) -> (f64, usize) {
+    pairs
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (p.lambda(counts), k))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap_or((f64::INFINITY, 0))
+}
+
+/// The fit of each hypothesis at the dataset as it stands.
+fn hypothesis_fits(
+    hyps: &[Hypothesis],
+    fits: &Fits,
+    cands: &[Box<dyn Candidate>],
+    rival: &FreeMu0,
+    baseline: &Baseline,
+    limits: FitLimits,
+) -> Vec<(usize, CandidateFit)> {
+    let all: Vec<&dyn Candidate> = cands
+        .iter()
+        .map(|c| c.as_ref())
+        .chain([rival as &dyn Candidate, baseline as &dyn Candidate])
+        .collect();
+    hyps.iter()
+        .filter_map(|h| {
+            let k = all.iter().position(|c| c.hypothesis() == *h)?;
+            let known = match h {
+                Hypothesis::Baseline => Some(fits.base.clone()),
+                _ => fits
+                    .candidates
+                    .iter()
+                    .find(|f| f.hypothesis == *h)
+                    .and_then(|f| f.fit.clone()),
+            };
+            let fit = known.unwrap_or_else(|| {
+                let mut engines: Vec<WebEngine> = fits.data.iter().map(WebEngine::new).collect();
+                let starts: Vec<Vec<f64>> = fits
+                    .data
+                    .iter()
+                    .enumerate()
+                    .map(|(w, d)| {
+                        // A web whose baseline fit failed starts mid-range.
+                        let base = fits.base.theta[w].clone().unwrap_or_else(|| {
+                            baseline
+                                .web_params()
+                                .iter()
+                                .map(|s| 0.5 * (s.lo + s.hi))
+                                .collect()
+                        });
+                        all[k].web_start(d, &base)
+                    })
+                    .collect();
+                select::fit_only(all[k], &mut engines, &starts, limits)
+            });
+            Some((k, fit))
+        })
+        .collect()
+}
+
+/// Propose `req.points` test points from a diagnosis and the fits it was decided from
+/// (module doc).
+pub(super) fn propose(
+    fits: &Fits,
+    diagnosis: &Diagnosis,
+    study_cfg: &StudyConfig,
+    cfg: &DiagnoseConfig,
+    req: &DesignRequest,
+) -> Proposal {
+    let (hyps, basis) = leading(diagnosis);
+    let cands = make_candidates(&study_cfg.fit, cfg);
+    let (a, b) = (study_cfg.fit.alpha_um, study_cfg.fit.beta_pa);
+    let rival = FreeMu0 {
+        alpha_um: a,
+        beta_pa: b,
+    };
+    let baseline = Baseline {
+        alpha_um: a,
+        beta_pa: b,
+    };
+    let limits = FitLimits {
+        full_iterations: cfg.full_iterations,
+        ..FitLimits::default()
+    };
+    let hfits = hypothesis_fits(&hyps, fits, &cands, &rival, &baseline, limits);
+    let all: Vec<&dyn Candidate> = cands
+        .iter()
+        .map(|c| c.as_ref())
+        .chain([&rival as &dyn Candidate, &baseline as &dyn Candidate])
+        .collect();
+    let feasible = feasible(&fits.data, req);
+    let existing_n: Vec<usize> = fits.data.iter().map(|w| w.points.len()).collect();
+    let mut augmented: Vec<WebData> = fits
+        .data
+        .iter()
+        .map(|w| {
+            let mut a = w.clone();
+            a.points.extend(grid(w, &feasible, req));
+            a
+        })
+        .collect();
+    let (mut solves, mut failed) = (0, 0);
+    let evaluated: Vec<Evaluated> = hfits
+        .iter()
+        .map(|(k, fit)| {
+            let (e, s, f) = evaluate(all[*k], fit, &mut augmented);
+            solves += s;
+            failed += f;
+            e
+        })
+        .collect();
+    // Grid points every hypothesis solved.
+    let mut slots = Vec::new();
+    let mut grid_points = 0;
+    for (w, web) in augmented.iter().enumerate() {
+        for i in existing_n[w]..web.points.len() {
+            grid_points += 1;
+            if evaluated
+                .iter()
+                .all(|e| e.points[w][i].is_some() && e.free_web[w].is_some())
+            {
+                slots.push(Slot { web: w, point: i });
+            }
+        }
+    }
+    let mut pairs = Vec::new();
+    let mut same = Vec::new();
+    for ea in &evaluated {
+        for eb in &evaluated {
+            if ea.hypothesis != eb.hypothesis {
+                let p = pair_rows(ea, eb, &augmented, &existing_n, &slots);
+                // Two hypotheses that predict the same at every point (a nested candidate
+                // whose fit sits on its baseline bound) are one model there: no test
+                // separates them, and the smallest λ would be stuck at zero.
+                if p.r.iter().all(|r| r.abs() < SAME_PREDICTION) {
+                    if ea.hypothesis < eb.hypothesis {
+                        same.push(SameModel {
+                            first: ea.hypothesis,
+                            second: eb.hypothesis,
+                        });
+                    }
+                } else {
+                    pairs.push(p);
+                }
+            }
+        }
+    }
+    let (points, counts) = greedy(&pairs, &slots, &augmented, req.points);
+    let pair_sep: Vec<PairSeparation> = pairs
+        .iter()
+        .map(|p| PairSeparation {
+            truth: p.truth,
+            rival: p.rival,
+            lambda_now: p.lambda(&[]),
+            lambda_after: p.lambda(&counts),
+        })
+        .collect();
+    let z = z_quantile(1.0 - cfg.level);
+    let lambda_99 = (z + z_quantile(0.99)).powi(2);
+    let mut basis = basis;
+    if !pair_sep.is_empty() && pair_sep.iter().all(|p| p.lambda_now >= lambda_99) {
+        basis.push_str(&format!(
+            "; every pair is already told apart (λ ≥ {lambda_99:.1}, power ≥ 0.99 now), so these \
+             points only add margin: what the diagnosis leaves unexplained lies outside these \
+             hypotheses"
+        ));
+    }
+    Proposal {
+        dataset_cause: diagnosis
+            .rows
+            .first()
+            .map_or_else(|| "none".into(), |r| r.cause.clone()),
+        hypotheses: evaluated.iter().map(|e| e.hypothesis).collect(),
+        basis,
+        feasible,
+        points,
+        pairs: pair_sep,
+        level: cfg.level,
+        grid_points,
+        dropped_grid_points: grid_points - slots.len(),
+        same,
+        solves,
+        failed_solves: failed,
+    }
+}
+
+/// The greedy maximin choice of `n` points (module doc), and the final counts.
+fn greedy(
+    pairs: &[PairRows],
+    slots: &[Slot],
+    webs: &[WebData],
+    n: usize,
+) -> (Vec<ProposedPoint>, Vec<(usize, usize)>) {
+    let mut counts: Vec<(usize, usize)> = Vec::new();
+    let mut out = Vec::new();
+    if pairs.is_empty() || slots.is_empty() {
+        return (out, counts);
+    }
+    for order in 1..=n {
+        let (_, hardest) = min_pair(pairs, &counts);
+        let best = (0..slots.len())
+            .into_par_iter()
+            .map(|g| (min_pair(pairs, &with(&counts, g)).0, g))
+            .reduce(
+                || (f64::NEG_INFINITY, usize::MAX),
+                |x, y| {
+                    if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+                        y
+                    } else {
+                        x
+                    }
+                },
+            );
+        let g = best.1;
+        counts = with(&counts, g);
+        let p = &webs[slots[g].web].points[slots[g].point];
+        out.push(ProposedPoint {
+            order,
+            web_id: p.web_id.clone(),
+            speed_m_per_s: p.speed,
+            exit_tension_n_per_m: p.exit_tension,
+            web_width_m: p.web_width_m,
+            target_truth: pairs[hardest].truth,
+            target_rival: pairs[hardest].rival,
+            min_lambda_after: best.0,
+        });
+    }
+    (out, counts)
+}
+
+/// The proposal as the CSV the tester loads: one row per test point, in order.
+pub fn csv(p: &Proposal) -> String {
+    let mut s = String::from(
+        "order,web_id,speed_m_per_s,exit_tension_n_per_m,web_width_m,separates,min_lambda_after\n",
+    );
+    for q in &p.points {
+        s.push_str(&format!(
+            "{},{},{:.6},{:.3},{:.6},{} vs {},{:.3}\n",
+            q.order,
+            q.web_id,
+            q.speed_m_per_s,
+            q.exit_tension_n_per_m,
+            q.web_width_m,
+            q.target_truth.id(),
+            q.target_rival.id(),
+            q.min_lambda_after
+        ));
+    }
+    s
+}

@@ -1,0 +1,112 @@
+//! `webtraction design`: the proposal in words and as JSON (the computation is
+//! `crate::diagnose::design`).
+
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::diagnose::design::Proposal;
+
+fn ids(p: &Proposal) -> Vec<&'static str> {
+    p.hypotheses.iter().map(|h| h.id()).collect()
+}
+
+/// One JSON object: the hypotheses, the feasible range, the points and each pair's λ.
+pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
+    let f = &p.feasible;
+    json!({
+        "dataset_cause": p.dataset_cause,
+        "hypotheses": ids(p),
+        "basis": p.basis,
+        "feasible": {
+            "exit_tension_n_per_m": f.exit_tension_n_per_m,
+            "exit_tension_source": f.tension_source,
+            "speed_m_per_s": f.speed_m_per_s,
+            "speed_source": f.speed_source,
+            "web_width_m": f.web_widths_m,
+        },
+        "grid_points": p.grid_points,
+        "dropped_grid_points": p.dropped_grid_points,
+        "level": p.level,
+        "points": p.points.iter().map(|q| json!({
+            "order": q.order, "web_id": q.web_id, "speed_m_per_s": q.speed_m_per_s,
+            "exit_tension_n_per_m": q.exit_tension_n_per_m, "web_width_m": q.web_width_m,
+            "separates": [q.target_truth.id(), q.target_rival.id()],
+            "min_lambda_after": q.min_lambda_after,
+        })).collect::<Vec<_>>(),
+        "pairs": p.pairs.iter().map(|s| json!({
+            "truth": s.truth.id(), "rival": s.rival.id(),
+            "lambda_now": s.lambda_now, "lambda_after": s.lambda_after,
+            "power_now": p.power(s.lambda_now), "power_after": p.power(s.lambda_after),
+        })).collect::<Vec<_>>(),
+        "same_model": p.same.iter().map(|m| [m.first.id(), m.second.id()]).collect::<Vec<_>>(),
+        "csv": csv.display().to_string(),
+        "solves": p.solves,
+        "failed_solves": p.failed_solves,
+    })
+}
+
+/// The proposal as a few lines of text.
+pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
+    let f = &p.feasible;
+    let mut s = format!(
+        "design for {}: the diagnosis says {}\n  hypotheses  {} ({})\n",
+        dataset.display(),
+        p.dataset_cause,
+        ids(p).join(", "),
+        p.basis
+    );
+    s += &format!(
+        "  feasible    exit tension {:.0}–{:.0} N/m ({}); speed {:.3}–{:.3} m/s ({}); slit widths {} m; {} grid points, {} dropped (a solve failed)\n",
+        f.exit_tension_n_per_m[0],
+        f.exit_tension_n_per_m[1],
+        f.tension_source,
+        f.speed_m_per_s[0],
+        f.speed_m_per_s[1],
+        f.speed_source,
+        f.web_widths_m
+            .iter()
+            .map(|w| format!("{w}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        p.grid_points,
+        p.dropped_grid_points
+    );
+    s += &format!("  proposed    ({})\n", csv.display());
+    for q in &p.points {
+        s += &format!(
+            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>5.0} N/m  width {} m  separates {} from {}  (smallest λ after: {:.1})\n",
+            q.order,
+            q.web_id,
+            q.speed_m_per_s,
+            q.exit_tension_n_per_m,
+            q.web_width_m,
+            q.target_truth.id(),
+            q.target_rival.id(),
+            q.min_lambda_after
+        );
+    }
+    s += &format!(
+        "  separation  λ of each pair (truth, rival refitted) and the most powerful test's power at {}:\n",
+        p.level
+    );
+    for r in &p.pairs {
+        s += &format!(
+            "    {:<16} vs {:<16} now λ {:>7.2} (power {:.2})   with the proposal λ {:>7.2} (power {:.2})\n",
+            r.truth.id(),
+            r.rival.id(),
+            r.lambda_now,
+            p.power(r.lambda_now),
+            r.lambda_after,
+            p.power(r.lambda_after)
+        );
+    }
+    for m in &p.same {
+        s += &format!(
+            "    {} and {} predict the same at every point at their fits: no test separates them\n",
+            m.first.id(),
+            m.second.id()
+        );
+    }
+    s
+}

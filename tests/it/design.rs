@@ -1,0 +1,223 @@
+//! `webtraction design`, the next test to run. On designed data where friction-load
+//! (n = 0.7) is confounded with μ0 — one exit-tension set point, so the load varies only
+//! through μ itself — the diagnosis cannot name it; the points `design` proposes,
+//! synthesised with the same hidden truth (`synth dataset --add-points`) and added, let
+//! it name friction-load with n within ±0.1. And the λ it predicts for a proposal is the
+//! noncentrality the data then have: on noise-free data the baseline's χ² after its refit
+//! is the exact λ of "friction-load true, baseline refitted".
+
+use serde_json::Value;
+use webtraction::diagnose::{self, DiagnoseConfig};
+use webtraction::fit::study::StudyConfig;
+use webtraction::pipeline::ingest::measure;
+use webtraction::synth::design::{build_designed_dataset, Design, Effect, PlannedPoint};
+
+use crate::common::{bin, parse_json_lines, TempDir};
+
+/// The confounded design: 3 webs × 9 points at one exit tension.
+fn synth_args(dir: &std::path::Path, seed: u64) -> Vec<String> {
+    [
+        "synth",
+        "dataset",
+        "--out",
+        dir.to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--effect",
+        "friction-load",
+        "--strength",
+        "0.7",
+        "--webs",
+        "3",
+        "--points",
+        "9",
+        "--exit-tensions",
+        "175",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn run_ok(cmd: &mut std::process::Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // Exit 1 without a rejected file: failed solves reported as data.
+    assert!(
+        out.status.success()
+            || (out.status.code() == Some(1)
+                && stderr.contains("finished with 0 rejected files and")),
+        "{stderr}"
+    );
+    out
+}
+
+fn named_with_n(row: &Value) -> bool {
+    row["cause"] == "friction-load"
+        && row["estimate"]
+            .as_f64()
+            .is_some_and(|n| (n - 0.7).abs() <= 0.1)
+}
+
+/// One seed: (named before, named after, the proposal).
+fn before_and_after(seed: u64) -> (bool, bool, Value) {
+    let dir = TempDir::new();
+    let (data, data2) = (dir.path().join("data"), dir.path().join("data2"));
+    let csv = dir.path().join("design.csv");
+    run_ok(bin().args(synth_args(&data, seed)));
+    let out = run_ok(bin().args([
+        "design",
+        "--dataset",
+        data.to_str().unwrap(),
+        "--points",
+        "6",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]));
+    let proposal: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let before = proposal["dataset_cause"] == "friction-load";
+    // The CSV carries the proposal, one row per point, inside the feasible range.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let points = proposal["points"].as_array().unwrap();
+    assert_eq!(text.lines().count(), 1 + points.len());
+    let f = &proposal["feasible"];
+    for p in points {
+        let (v, t) = (
+            p["speed_m_per_s"].as_f64().unwrap(),
+            p["exit_tension_n_per_m"].as_f64().unwrap(),
+        );
+        let within = |x: f64, r: &Value| {
+            x >= r[0].as_f64().unwrap() * (1.0 - 1e-9) && x <= r[1].as_f64().unwrap() * (1.0 + 1e-9)
+        };
+        assert!(within(v, &f["speed_m_per_s"]), "{p}");
+        assert!(within(t, &f["exit_tension_n_per_m"]), "{p}");
+    }
+    let mut add = synth_args(&data2, seed);
+    add.extend(["--add-points".into(), csv.to_str().unwrap().into()]);
+    run_ok(bin().args(add));
+    let out = run_ok(bin().args([
+        "diagnose",
+        "--dataset",
+        data2.to_str().unwrap(),
+        "--out",
+        dir.path().join("out2").to_str().unwrap(),
+        "--json",
+    ]));
+    let rows = parse_json_lines(&out.stdout);
+    eprintln!(
+        "seed {seed}: before {} | after {} n = {} | {}",
+        proposal["dataset_cause"], rows[0]["cause"], rows[0]["estimate"], rows[0]["evidence"]
+    );
+    (before, named_with_n(&rows[0]), proposal)
+}
+
+/// Three seeds: named in none before; the proposal raises the separation of
+/// friction-load from free-mu0 (the confounded pair) in each; named with n within ±0.1
+/// in at least 2 of 3 after (the guard that the extended model fits within the noise
+/// rejects a true cause at its 5 % level, and one seed of this design is that).
+#[test]
+fn the_proposed_points_separate_friction_load_from_mu0() {
+    let runs: Vec<(bool, bool, Value)> = [21, 22, 23].map(before_and_after).to_vec();
+    assert!(
+        runs.iter().all(|r| !r.0),
+        "named before any point was added"
+    );
+    for (_, _, p) in &runs {
+        let hyps: Vec<&str> = p["hypotheses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(Value::as_str)
+            .collect();
+        assert!(hyps.contains(&"friction-load"), "{hyps:?}");
+        let pair = p["pairs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["truth"] == "friction-load" && s["rival"] == "free-mu0");
+        if let Some(s) = pair {
+            let (now, after) = (
+                s["lambda_now"].as_f64().unwrap(),
+                s["lambda_after"].as_f64().unwrap(),
+            );
+            assert!(after > now + 1.0, "λ {now} -> {after}");
+        }
+    }
+    let after = runs.iter().filter(|r| r.1).count();
+    assert!(after >= 2, "named with n ±0.1 in {after} of 3 seeds after");
+}
+
+fn noise_free(seed: u64, extra: Vec<PlannedPoint>) -> Design {
+    let mut d = Design::new(3, vec![9], seed, Effect::FrictionLoad { n: 0.7 });
+    d.noise = 0.0;
+    d.exit_tensions = Some(vec![175.0]);
+    d.extra = extra;
+    d
+}
+
+/// The predicted λ of (friction-load true, baseline refitted) with the proposal added
+/// against the baseline's χ² on the noise-free data with those points: the linearised
+/// criterion against a real refit.
+#[test]
+fn the_predicted_noncentrality_is_the_refit_misfit() {
+    let dir = TempDir::new();
+    let study = StudyConfig::default();
+    let cfg = DiagnoseConfig::default();
+    let data = dir.path().join("nf");
+    build_designed_dataset(&data, &noise_free(22, Vec::new())).unwrap();
+    let d = diagnose::run(&measure(&data, &Default::default()).unwrap(), &study, &cfg).unwrap();
+    let p = d.design.as_ref().unwrap();
+    let pair = |truth: &str, rival: &str| {
+        p.pairs
+            .iter()
+            .find(|s| s.truth.id() == truth && s.rival.id() == rival)
+            .cloned()
+    };
+    let fl = pair("friction-load", "baseline").expect("friction-load among the hypotheses");
+    // Before: the baseline's residual is orthogonal to its Jacobian, so λ is its χ².
+    let rel_now = fl.lambda_now / d.baseline_chi2 - 1.0;
+    eprintln!("λ now {} vs χ² {}", fl.lambda_now, d.baseline_chi2);
+    assert!(
+        rel_now.abs() < 0.02,
+        "λ now {} vs χ² {}",
+        fl.lambda_now,
+        d.baseline_chi2
+    );
+    let extra: Vec<PlannedPoint> = p
+        .points
+        .iter()
+        .map(|q| PlannedPoint {
+            web_id: q.web_id.clone(),
+            speed: q.speed_m_per_s,
+            exit_tension: q.exit_tension_n_per_m,
+            web_width_m: q.web_width_m,
+        })
+        .collect();
+    let data2 = dir.path().join("nf2");
+    build_designed_dataset(&data2, &noise_free(22, extra)).unwrap();
+    let cfg0 = DiagnoseConfig {
+        next_tests: 0,
+        ..DiagnoseConfig::default()
+    };
+    let d2 = diagnose::run(
+        &measure(&data2, &Default::default()).unwrap(),
+        &study,
+        &cfg0,
+    )
+    .unwrap();
+    eprintln!(
+        "λ predicted with the proposal {} vs the refit's χ² {}",
+        fl.lambda_after, d2.baseline_chi2
+    );
+    assert!(
+        d2.baseline_chi2 > d.baseline_chi2,
+        "the points add separation"
+    );
+    let rel = fl.lambda_after / d2.baseline_chi2 - 1.0;
+    assert!(
+        rel.abs() < 0.25,
+        "λ predicted {} vs χ² after the refit {}",
+        fl.lambda_after,
+        d2.baseline_chi2
+    );
+}
