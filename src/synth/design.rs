@@ -38,6 +38,10 @@
 //!
 //! The summary gives the effect's size in units of the point noise: the RMS over the
 //! design points of the change in μd that the effect causes, divided by σ.
+//!
+//! [`build_grooved_dataset`] is a design of another kind: one web on a smooth and on a
+//! grooved roller, its truth solved with numerics other than the fit's, for the
+//! prediction across rollers (fit on the smooth roller, predict the grooved one).
 
 use std::path::Path;
 
@@ -46,8 +50,8 @@ use super::{friction_log, traction_log_with, TractionHeader};
 use crate::paper;
 use crate::physics::params::{DEFAULT_GRID_SPACING, DEFAULT_GRID_TOLERANCE};
 use crate::physics::{
-    reference::foil_bearing_speed, Air, Case, Extension, GreenwoodTripp, Numerics, Parabolic,
-    PhysicsOptions, Roller, Simulator, SolveError, TensionRule, TestPoint, Web,
+    reference::foil_bearing_speed, Air, Case, Extension, GreenwoodTripp, Grooves, Numerics,
+    Parabolic, PhysicsOptions, Roller, Simulator, SolveError, TensionRule, TestPoint, Web,
 };
 use crate::rng::Rng;
 
@@ -210,18 +214,34 @@ fn generator(case: Case, rule: TensionRule, min_tension: f64) -> Result<Simulato
 /// μ under the tester's rule at one point: Ta = Te (1 + e^{−μθ})/2 and
 /// μ = μ0(Ta) Fc/Fb(Ta) iterated to a fixed point.
 fn tester_mu(sim: &mut Simulator, speed: f64, te: f64, mu0: &dyn Fn(f64) -> f64) -> Option<f64> {
+    tester_mu_or_error(sim, speed, te, mu0).ok()
+}
+
+/// [`tester_mu`] with the reason when there is none: the solver's error, or the tension
+/// fixed point not reached in 60 iterations.
+fn tester_mu_or_error(
+    sim: &mut Simulator,
+    speed: f64,
+    te: f64,
+    mu0: &dyn Fn(f64) -> f64,
+) -> Result<f64, String> {
     let theta = sim.model.case.roller.wrap_angle;
     let mut mu = mu0(te);
     for _ in 0..60 {
         let ta = 0.5 * te * (1.0 + (-mu * theta).exp());
-        let r = sim.solve_at_tension(speed, ta).ok()?.mu_ratio;
+        let r = sim
+            .solve_at_tension(speed, ta)
+            .map_err(|e| e.to_string())?
+            .mu_ratio;
         let next = mu0(ta) * r;
         if (next - mu).abs() < 1e-8 {
-            return Some(next);
+            return Ok(next);
         }
         mu = next;
     }
-    None
+    Err(format!(
+        "the tester's tension rule reached no fixed point at V = {speed} m/s in 60 iterations (last mu {mu})"
+    ))
 }
 
 /// Write a designed dataset under `dir`.
@@ -482,6 +502,216 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         files,
         webs: truths,
         effect_rms_over_sigma: (sum_sq / count.max(1) as f64).sqrt() / MU_SIGMA,
+        failed_points: failed,
+    })
+}
+
+/// Roller id of the grooved roller of [`build_grooved_dataset`] (the smooth one is the
+/// paper's).
+pub const GROOVED_ROLLER_ID: &str = "roller2";
+
+/// Grooves of the grooved-roller design: pitch 8 mm, grooves 1 mm wide (lands of 7 mm)
+/// and 0.3 mm deep. Narrower lands vent too well: with 2 mm pitch and 0.5 mm grooves the
+/// truth keeps μ above μ0/2 beyond the tester's 20 m/s, with 5 mm / 1 mm it loses half
+/// only near 9 m/s, slowly; with 8 mm / 1 mm an α = 4 µm, β = 25 kPa web loses half its
+/// traction near 2.9 m/s against 0.45 m/s on the smooth roller (fit numerics, exit
+/// tension 175 N/m): the grooves matter and the loss is still inside the scan.
+pub fn design_grooves() -> Grooves {
+    Grooves::try_new(8.0e-3, 1.0e-3, 0.3e-3).expect("valid grooves")
+}
+
+/// Numerics of the truth of [`build_grooved_dataset`]: a uniform 12.5 µm grid (the fit's
+/// is graded from 25 µm) and a Newton step tolerance of 10⁻⁹ (the fit's is
+/// `fit::FIT_STEP_TOLERANCE`, 5·10⁻⁵).
+pub const TRUTH_GRID_SPACING_M: f64 = 12.5e-6;
+pub const TRUTH_STEP_TOLERANCE: f64 = 1e-9;
+
+/// What [`build_grooved_dataset`] wrote and the truth it hid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroovedSummary {
+    pub files: usize,
+    pub web: WebTruth,
+    /// True speeds at 50 % traction loss (μ = μ0/2, exit tension held) on the smooth and
+    /// the grooved roller (m/s).
+    pub smooth_loss_speed: f64,
+    pub grooved_loss_speed: f64,
+    /// Solves that failed while computing the truth (their points are not written).
+    pub failed_points: usize,
+}
+
+/// Speed (m/s) where μ under the tester's rule falls to μ0/2: a log scan over
+/// [0.02, 20] m/s (the tester's range), then bisection in log V to 0.1 %. Ok(None): μ
+/// stays above μ0/2 up to 20 m/s; Err: a truth solve failed (the message says where).
+fn truth_loss_speed(sim: &mut Simulator, te: f64, mu0: f64) -> Result<Option<f64>, String> {
+    let half = 0.5 * mu0;
+    let mut below = |v: f64| tester_mu_or_error(sim, v, te, &|_| mu0).map(|m| m < half);
+    let grid: Vec<f64> = (0..41)
+        .map(|k| 0.02 * 1000f64.powf(k as f64 / 40.0))
+        .collect();
+    let mut lo = grid[0];
+    let mut hi = None;
+    for &v in &grid {
+        if below(v)? {
+            hi = Some(v);
+            break;
+        }
+        lo = v;
+    }
+    let Some(mut hi) = hi else {
+        return Ok(None);
+    };
+    while hi / lo > 1.001 {
+        let mid = (lo * hi).sqrt();
+        if below(mid)? {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Ok(Some((lo * hi).sqrt()))
+}
+
+/// A dataset of one PET web tested on the paper's smooth roller and on a grooved roller
+/// of the same radius ([`design_grooves`]): α ∈ [3, 5] µm, β ∈ [15, 35] kPa and μ0 ∈
+/// [0.2, 0.3] from the seed, low-speed friction strips for μ0, and `points` traction
+/// tests per roller log-spaced over [0.35, 2.5] × that roller's true loss speed. The
+/// true μd is the grooved-roller model under the tester's rule (exit tension 175 N/m
+/// held), solved with numerics other than the fit's ([`TRUTH_GRID_SPACING_M`],
+/// [`TRUTH_STEP_TOLERANCE`]), plus the tester's noise [`MU_SIGMA`] per point and ramps
+/// at ±0.002 about it. No roughness or compression files: the fit alone is tested.
+pub fn build_grooved_dataset(
+    dir: &Path,
+    seed: u64,
+    points: usize,
+) -> std::io::Result<GroovedSummary> {
+    let io = |e: String| std::io::Error::other(e);
+    let root = Rng::new(seed);
+    let mut files = 0;
+    let mut put = |rel: String, bytes: &[u8]| -> std::io::Result<()> {
+        write_file(&dir.join(rel), bytes)?;
+        files += 1;
+        Ok(())
+    };
+    let mut rng = root.fork(1);
+    let (ua, ub, um) = (rng.uniform(), rng.uniform(), rng.uniform());
+    let truth = WebTruth {
+        web_id: "web1".into(),
+        alpha: (3.0 + 2.0 * ua) * 1e-6,
+        beta: 15e3 + 20e3 * ub,
+        mu0: 0.20 + 0.10 * um,
+        thickness: 98e-6,
+    };
+    let (modulus, density, width) = (4.83e9, 1358.0, paper::WEB_WIDTH_M);
+    put(
+        "catalog/webs.csv".into(),
+        format!(
+            "web_id,description,thickness_um,width_m,density_kg_per_m3,youngs_modulus_Pa,poisson_ratio\n{},designed PET web,{},{width},{density},{modulus},0.3\n",
+            truth.web_id,
+            truth.thickness * 1e6
+        )
+        .as_bytes(),
+    )?;
+    let smooth = super::paper_roller_entry();
+    let mut grooved = smooth.clone();
+    grooved.roller_id = GROOVED_ROLLER_ID.into();
+    grooved.description = "grooved anodized aluminum roller".into();
+    grooved.grooves = Some(design_grooves());
+    put(
+        "catalog/rollers.csv".into(),
+        super::rollers_csv(&[smooth.clone(), grooved.clone()]).as_bytes(),
+    )?;
+    for (st, off) in [-0.004, 0.0, 0.004].iter().enumerate() {
+        let mut r = root.fork(3000 + st as u64);
+        let text = friction_log(
+            &mut r,
+            &truth.web_id,
+            &format!("strip{}", st + 1),
+            truth.mu0 + off,
+        );
+        put(
+            format!("friction/{}/strip{}.csv", truth.web_id, st + 1),
+            text.as_bytes(),
+        )?;
+    }
+    let theta = paper::WRAP_ANGLE_DEG.to_radians();
+    let te = paper::EXIT_TENSION_N_PER_M;
+    let web = Web::try_new(truth.thickness, modulus, 0.3, density, width)
+        .map_err(|e| io(e.to_string()))?;
+    let numerics = Numerics::with_tolerance(TRUTH_GRID_SPACING_M, 1.0, 0.05e-6, 0.0)
+        .map_err(|e| io(e.to_string()))?
+        .uniform();
+    let mut loss = [0.0; 2];
+    let mut failed = 0;
+    let mut prng = root.fork(4000);
+    for (k, entry) in [&smooth, &grooved].into_iter().enumerate() {
+        let mut roller = Roller::try_new(entry.radius_m, theta).map_err(|e| io(e.to_string()))?;
+        if let Some(g) = entry.grooves {
+            roller = roller.with_grooves(g);
+        }
+        let case = Case {
+            roller,
+            web,
+            contact: Parabolic {
+                alpha: truth.alpha,
+                beta: truth.beta,
+            }
+            .into(),
+            mu0: truth.mu0,
+            air: Air::STANDARD,
+            numerics,
+            options: PhysicsOptions::default(),
+            extensions: Default::default(),
+        };
+        let mut sim = Simulator::with_min_tension(case, TensionRule::ExitHeld(te), 0.5 * te)
+            .map_err(|e| io(e.to_string()))?;
+        sim.model.newton.step_tolerance = TRUTH_STEP_TOLERANCE;
+        let v50 = truth_loss_speed(&mut sim, te, truth.mu0)
+            .map_err(|e| {
+                io(format!(
+                    "a truth solve failed on {} while looking for the 50 % loss speed: {e}",
+                    entry.roller_id
+                ))
+            })?
+            .ok_or_else(|| {
+                io(format!(
+                    "the truth keeps mu above mu0/2 up to 20 m/s on {}: no 50 % loss speed in the tester's range",
+                    entry.roller_id
+                ))
+            })?;
+        loss[k] = v50;
+        let n = points.max(2);
+        for j in 0..n {
+            let speed = (v50 * 0.35 * (2.5f64 / 0.35).powf(j as f64 / (n - 1) as f64)).min(19.0);
+            let Some(mu) = tester_mu(&mut sim, speed, te, &|_| truth.mu0) else {
+                failed += 1;
+                continue;
+            };
+            let mut header = TractionHeader::paper(&truth.web_id, "", speed);
+            header.roller_id = entry.roller_id.clone();
+            header.date = format!("2026-03-{:02}T10:00:00", 1 + j % 27);
+            header.test_id = format!(
+                "{}-{}-{:02}-v{speed:.3}",
+                truth.web_id,
+                entry.roller_id,
+                j + 1
+            );
+            let mu = (mu + MU_SIGMA * prng.normal()).max(0.0);
+            let ramps: Vec<Option<f64>> = [-0.002, 0.0, 0.002]
+                .iter()
+                .map(|x| Some((mu + x).max(0.0)))
+                .collect();
+            let text = traction_log_with(&mut prng, &header, &ramps);
+            put(
+                format!("traction/{}/{}.csv", truth.web_id, header.test_id),
+                text.as_bytes(),
+            )?;
+        }
+    }
+    Ok(GroovedSummary {
+        files,
+        web: truth,
+        smooth_loss_speed: loss[0],
+        grooved_loss_speed: loss[1],
         failed_points: failed,
     })
 }

@@ -256,3 +256,108 @@ fn issue8_intervals_contain_the_best_point_and_open_at_a_bound() {
         assert!(f.profile_beta.len() >= webtraction::fit::study::PROFILE_POINTS);
     }
 }
+
+/// Every value of a column of a Parquet table as f64 (null: None; booleans as 0/1).
+fn column(path: &std::path::Path, col: &str) -> Vec<Option<f64>> {
+    use arrow_array::{Array, BooleanArray, Float64Array};
+    let mut v = Vec::new();
+    for b in crate::common::parquet_reader(path).build().unwrap() {
+        let b = b.unwrap();
+        let a = b
+            .column_by_name(col)
+            .unwrap_or_else(|| panic!("no column {col}"));
+        if let Some(f) = a.as_any().downcast_ref::<Float64Array>() {
+            v.extend((0..f.len()).map(|i| (!f.is_null(i)).then(|| f.value(i))));
+        } else {
+            let f = a.as_any().downcast_ref::<BooleanArray>().unwrap();
+            v.extend((0..f.len()).map(|i| (!f.is_null(i)).then(|| f.value(i) as u8 as f64)));
+        }
+    }
+    v
+}
+
+/// A web measured on the paper's smooth roller and on a grooved one, its truth solved
+/// with finer, uniform numerics and a tighter Newton tolerance than the fit's: the fit on
+/// the smooth roller alone predicts the grooved roller's 50 % loss speed within 10 % of
+/// the truth's, and the grooved roller's points out of sample within their stated noise.
+#[test]
+fn a_smooth_roller_fit_predicts_the_grooved_roller() {
+    use webtraction::synth::design::build_grooved_dataset;
+    let dir = crate::common::TempDir::new();
+    let ds = dir.path().join("grooved");
+    let truth = build_grooved_dataset(&ds, 19, 8).unwrap();
+    assert_eq!(truth.failed_points, 0);
+    eprintln!(
+        "true 50 % loss speeds: smooth {:.4} m/s, grooved {:.4} m/s (alpha {:.3} um, beta {:.0} Pa, mu0 {:.4})",
+        truth.smooth_loss_speed,
+        truth.grooved_loss_speed,
+        truth.web.alpha * 1e6,
+        truth.web.beta,
+        truth.web.mu0
+    );
+    // Grooves that matter: the grooved roller keeps traction to clearly higher speeds.
+    assert!(
+        truth.grooved_loss_speed > 1.5 * truth.smooth_loss_speed,
+        "{truth:?}"
+    );
+    let out = dir.path().join("out");
+    // Predicted curves over the tester's whole speed range.
+    let cfg = dir.path().join("grooved.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[pipeline]\ndataset = {:?}\n[predict]\nspeeds_m_per_s = [0.05, 20.0]\n",
+            ds.display().to_string()
+        ),
+    )
+    .unwrap();
+    let o = crate::common::bin()
+        .args(["fit", "--jobs", "2", "--quiet", "--dataset"])
+        .arg(&ds)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cur = out.join("current");
+    // Loss speeds: a row per roller; the grooved one predicted from the smooth fit.
+    let ls = cur.join("traction_loss_speeds.parquet");
+    let (fitted, speed) = (
+        column(&ls, "fitted_roller"),
+        column(&ls, "fitted_speed_m_per_s"),
+    );
+    assert_eq!(
+        fitted,
+        [Some(1.0), Some(0.0)],
+        "roller1 fitted, roller2 predicted"
+    );
+    let smooth = speed[0].expect("a predicted loss speed on the smooth roller");
+    let grooved = speed[1].expect("a predicted loss speed on the grooved roller");
+    eprintln!("predicted from the smooth fit: smooth {smooth:.4} m/s, grooved {grooved:.4} m/s");
+    let err = grooved / truth.grooved_loss_speed - 1.0;
+    assert!(
+        err.abs() < 0.10,
+        "grooved loss speed off the truth by {:+.1} %",
+        100.0 * err
+    );
+    // The transfer table: every grooved point, out of sample, within its stated noise:
+    // χ² of the normalised residuals within the 99.9 % point of χ²(n), and no point beyond
+    // 3.5 σ.
+    let tr = cur.join("roller_transfer.parquet");
+    let z: Vec<f64> = column(&tr, "residual_over_sigma")
+        .into_iter()
+        .map(|x| x.expect("every transfer solve converged"))
+        .collect();
+    assert_eq!(z.len(), 8);
+    let chi2: f64 = z.iter().map(|x| x * x).sum();
+    eprintln!(
+        "out-of-sample residuals / sigma: {z:.2?}, chi2 = {chi2:.2} over {} points",
+        z.len()
+    );
+    assert!(chi2 < 26.1, "chi2 {chi2} > chi2(8) 99.9 % point 26.1");
+    assert!(z.iter().all(|x| x.abs() < 3.5), "{z:?}");
+    let rollers = column(&tr, "grooved");
+    assert!(rollers.iter().all(|g| *g == Some(1.0)));
+}
