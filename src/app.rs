@@ -9,8 +9,8 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 
 use crate::cli::{
-    Cli, Command, DiagnoseArgs, FitArgs, IngestArgs, InspectArgs, RunArgs, SimulateArgs, StageOpts,
-    SynthCommand, ValidateArgs,
+    Cli, Command, DiagnoseArgs, FitArgs, IngestArgs, InspectArgs, RollerArgs, RunArgs,
+    SimulateArgs, StageOpts, SynthCommand, ValidateArgs,
 };
 use crate::config::case::{check_speeds, load_case};
 use crate::config::pipeline::{self, Pipeline};
@@ -30,6 +30,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Ingest(args) => ingest(&args),
         Command::Fit(args) => fit(&args),
         Command::Diagnose(args) => diagnose(&args),
+        Command::Roller(args) => roller(&args),
         Command::Inspect(args) => inspect(&args),
         Command::Synth(cmd) => synth(&cmd),
     }
@@ -452,6 +453,33 @@ fn validate(args: &ValidateArgs) -> Result<(), Error> {
         p.unfitted_webs
     );
     status(&p)
+}
+
+/// `roller`: the arguments checked against their ranges (exit 2 naming the flag), the
+/// web fitted and the grooves searched (`pipeline::roller`).
+fn roller(args: &RollerArgs) -> Result<(), Error> {
+    use crate::pipeline::roller::{self, check_range, KEEP_RANGE, SPEED_RANGE, TENSION_RANGE};
+    check_range("--speed", args.speed, SPEED_RANGE, " m/s").map_err(Error::Usage)?;
+    check_range("--keep", args.keep, KEEP_RANGE, "").map_err(Error::Usage)?;
+    if let Some(t) = args.tension {
+        check_range("--tension", t, TENSION_RANGE, " N/m").map_err(Error::Usage)?;
+    }
+    let pipeline = resolve_pipeline(&None, &args.dataset)?;
+    let (dataset, _) = dataset_and_out(&pipeline, &args.dataset, &None)?;
+    let req = roller::RollerRequest {
+        web_id: args.web.clone(),
+        speed: args.speed,
+        keep: args.keep,
+        tension: args.tension,
+    };
+    let cfg = pipeline.study();
+    let answer = with_jobs(args.jobs, || roller::roller(&dataset, &cfg, &req))??;
+    if args.json {
+        println!("{}", roller::answer_json(&answer));
+    } else {
+        print!("{}", roller::readable(&answer));
+    }
+    Ok(())
 }
 
 fn inspect(args: &InspectArgs) -> Result<(), Error> {

@@ -58,6 +58,9 @@ pub enum Command {
     /// Measure a dataset, fit the baseline, and diagnose what it gets wrong: residuals,
     /// the catalogue of extensions compared out of sample, the cause named.
     Diagnose(DiagnoseArgs),
+    /// Size the grooves a line needs: fit one web, then list the groove designs (pitch,
+    /// width, depth) that keep its traction up to a speed, beside the rule of thumb.
+    Roller(RollerArgs),
     /// Show what files are and what they reduce to.
     Inspect(InspectArgs),
     /// Write synthetic lab files from target summary values (deterministic from a seed).
@@ -234,6 +237,51 @@ pub struct DiagnoseArgs {
     pub json: bool,
     #[command(flatten)]
     pub opts: StageOpts,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = concat!("Fits the web as `fit` does (alpha, beta on its nonvented roller, mu0 from its
+low-speed strips or [fit.mu0_override]), then solves the fitted web at tension T on every
+groove design of the search range: pitch 1, 2, 3, 5, 8, 12, 20 mm; width 0.3, 0.5, 1, 2,
+3, 5 mm; depth 0.1, 0.25, 0.5, 1 mm; land (pitch - width) >= width: 116 designs. A design
+is listed when mu >= F mu0 at every speed of a log scan from 0.05 m/s to V; fewest grooves
+(largest pitch) first, then shallowest. Its margin is the speed where mu falls to F mu0
+(looked for up to 4 V), and mu/mu0 at V. Beside each design, the rule of thumb
+\"traction kept while the film is at most 3 x the composite roughness\": the model's
+film over the lands at V against 3 sqrt(Sq_web^2 + Sq_roller^2) from the measured maps.
+Designs on which the web would sag into the grooves are refused, with the reason (--json).
+Argument ranges: --speed 0.05-30 m/s, --keep 0.05-0.99, --tension 10-5000 N/m (default:
+the exit tension of the web's traction logs). Writes nothing.
+
+Examples:
+  webtraction roller --web web5 --speed 3 --keep 0.8
+  webtraction roller --web web1 --dataset /srv/lab/data --speed 6 --keep 0.9 --tension 200 --json", exit_codes!())
+)]
+pub struct RollerArgs {
+    /// The web to size grooves for (its id in catalog/webs.csv).
+    #[arg(long, value_name = "ID")]
+    pub web: String,
+    /// Dataset folder (default: the paper's pipeline and dataset; with --dataset the
+    /// defaults apply and no pipeline file is needed).
+    #[arg(long, value_name = "DIR")]
+    pub dataset: Option<std::path::PathBuf>,
+    /// Line speed V to keep traction up to (m/s), 0.05-30.
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    pub speed: f64,
+    /// Fraction F of mu0 to keep, 0.05-0.99.
+    #[arg(long, value_name = "F", allow_hyphen_values = true)]
+    pub keep: f64,
+    /// Web tension at the roller (N/m), 10-5000 (default: the exit tension of the web's
+    /// traction logs).
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub tension: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Print the answer as one JSON object (SI units in the keys) instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, clap::Args)]

@@ -21,6 +21,7 @@
 
 pub mod lm;
 pub mod profile;
+pub mod sizing;
 pub mod study;
 pub mod web_profiles;
 

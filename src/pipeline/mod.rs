@@ -11,4 +11,5 @@ pub mod ingest;
 pub mod inspect;
 pub mod manifest;
 pub mod progress;
+pub mod roller;
 pub mod run;

@@ -254,3 +254,113 @@ fn fit_writes_every_table_and_prints_the_fits() {
     assert_eq!(st.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&st.stderr).contains("grid_pionts"));
 }
+
+/// `roller` on the paper's web 5: the smooth roller, which loses traction below V, is not
+/// a listed design; the first listed design (fewest grooves), solved again on a grid
+/// twice as fine, keeps μ ≥ F·μ0 at every speed up to V; bad arguments exit 2 naming
+/// the flag and its range.
+#[test]
+fn roller_lists_grooves_that_keep_traction_and_not_the_smooth_roller() {
+    use webtraction::physics::{Grooves, Numerics, Simulator, TensionRule};
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/paper-1999");
+    let (speed, keep) = (3.0, 0.8);
+    let o = bin()
+        .args([
+            "roller",
+            "--web",
+            "web5",
+            "--jobs",
+            "2",
+            "--json",
+            "--dataset",
+        ])
+        .arg(&data)
+        .args(["--speed", &speed.to_string(), "--keep", &keep.to_string()])
+        .output()
+        .unwrap();
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = |x: &serde_json::Value| x.as_f64().unwrap();
+    let smooth = &v["smooth"];
+    assert_eq!(smooth["keeps"], false, "{smooth}");
+    let lost = f(&smooth["keep_lost_at_m_per_s"]);
+    assert!(lost < speed, "{smooth}");
+    let designs = v["designs"].as_array().unwrap();
+    assert!(!designs.is_empty(), "no design keeps traction: {v}");
+    assert!(designs
+        .iter()
+        .all(|d| d["keeps"] == true && d["error"].is_null()));
+    assert!(designs.iter().all(|d| !d["groove_pitch_m"].is_null()));
+    // Fewest grooves first.
+    let pitches: Vec<f64> = designs.iter().map(|d| f(&d["groove_pitch_m"])).collect();
+    assert!(pitches.windows(2).all(|w| w[0] >= w[1]), "{pitches:?}");
+    // The first design, re-solved on a finer grid: μ ≥ F μ0 up to V (solver tolerance
+    // and the grid's change allowed for: 0.5 % of μ0).
+    let d = &designs[0];
+    let (alpha, beta, mu0, t) = (
+        f(&v["alpha_m"]),
+        f(&v["beta_Pa"]),
+        f(&v["mu0"]),
+        f(&v["tension_N_per_m"]),
+    );
+    let grooves = Grooves::try_new(
+        f(&d["groove_pitch_m"]),
+        f(&d["groove_width_m"]),
+        f(&d["groove_depth_m"]),
+    )
+    .unwrap();
+    let solve_to_v = |grooves: Option<Grooves>| -> Vec<f64> {
+        let mut case = crate::common::table1_case(4, alpha, beta);
+        case.mu0 = mu0;
+        case.roller.grooves = grooves;
+        case.numerics = Numerics::try_new(12.5e-6, 1.0, 0.05e-6).unwrap();
+        let mut sim = Simulator::new(case, TensionRule::Fixed(t)).unwrap();
+        crate::common::log_speeds(0.05, speed, 12)
+            .into_iter()
+            .map(|s| sim.solve(s).unwrap().mu / mu0)
+            .collect()
+    };
+    let ratios = solve_to_v(Some(grooves));
+    assert!(
+        ratios.iter().all(|r| *r >= keep - 0.005),
+        "{d}: mu/mu0 up to V on a finer grid {ratios:?}"
+    );
+    // And the smooth roller, on the same finer grid, really is below F at V.
+    let smooth_ratios = solve_to_v(None);
+    assert!(*smooth_ratios.last().unwrap() < keep, "{smooth_ratios:?}");
+    // Bad arguments: exit 2, the flag and its range named.
+    for (flag, value, range) in [
+        ("--speed", "0", "[0.05, 30] m/s"),
+        ("--keep", "1.5", "[0.05, 0.99]"),
+        ("--tension", "-3", "[10, 5000] N/m"),
+    ] {
+        let mut args = vec![("--speed", "3"), ("--keep", "0.8")];
+        args.retain(|a| a.0 != flag);
+        args.push((flag, value));
+        let mut c = bin();
+        c.args(["roller", "--web", "web5", "--dataset"]).arg(&data);
+        for (k, x) in args {
+            c.arg(k).arg(x);
+        }
+        let o = c.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(flag) && err.contains(range), "{err}");
+    }
+    let o = bin()
+        .args([
+            "roller",
+            "--web",
+            "web9",
+            "--speed",
+            "3",
+            "--keep",
+            "0.8",
+            "--dataset",
+        ])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--web web9"));
+}
