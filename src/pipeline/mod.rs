@@ -12,4 +12,5 @@ pub mod ingest;
 pub mod inspect;
 pub mod manifest;
 pub mod progress;
+pub mod roller;
 pub mod run;
