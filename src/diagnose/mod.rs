@@ -496,6 +496,24 @@ fn test_scopes(fits: &Fits, level: f64) -> Vec<ScopeEvidence> {
     )
 }
 
+/// The extension whose predictions the residual rows carry beside the baseline's: the
+/// dataset row's cause, or when it is ambiguous the best of the explanations it cannot
+/// tell apart (the first of `confounded_with`, always a fitted cause); None when the
+/// dataset row names nothing.
+fn shown_extension<'a>(
+    fits: &'a Fits,
+    dataset: &DiagnosisRow,
+) -> Option<(&'static str, &'a CandidateFit)> {
+    let id = match dataset.cause.as_str() {
+        "ambiguous" => dataset.confounded_with.first()?.as_str(),
+        c => c,
+    };
+    fits.candidates
+        .iter()
+        .find(|c| c.hypothesis.is_cause() && c.hypothesis.id() == id)
+        .and_then(|c| Some((c.hypothesis.id(), c.fit.as_ref()?)))
+}
+
 /// Run the diagnosis on measured data.
 pub fn run(
     m: &Measurements,
@@ -525,9 +543,12 @@ pub fn run(
     );
     let evidence = test_scopes(&fits, cfg.level);
     // What the baseline gets wrong.
-    let residual_rows = residuals::rows(&fits.data, &fits.base.fitted, &fits.base.held_out);
+    let mut residual_rows = residuals::rows(&fits.data, &fits.base.fitted, &fits.base.held_out);
     let structure = residuals::structure(&residual_rows, fits.data.len() * 2)?;
     let (diag_rows, cand_rows) = rows::decide(&fits, &evidence, &structure, cfg.level);
+    if let Some((id, f)) = diag_rows.first().and_then(|d| shown_extension(&fits, d)) {
+        residuals::add_extension(&mut residual_rows, id, &f.fitted, &f.held_out);
+    }
     let all_fits =
         || std::iter::once(&fits.base).chain(fits.candidates.iter().filter_map(|c| c.fit.as_ref()));
     Ok(Diagnosis {

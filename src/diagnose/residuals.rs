@@ -30,6 +30,13 @@ pub struct ResidualRow {
     pub residual: Option<f64>,
     /// Baseline μm with this point held out (leave-one-point-out).
     pub mu_held_out: Option<f64>,
+    /// The catalogue entry whose predictions follow (the dataset's named cause, or the
+    /// best of the explanations it cannot tell apart); None when nothing is named.
+    pub extension: Option<String>,
+    /// That entry's μm at its full fit.
+    pub mu_extension: Option<f64>,
+    /// That entry's μm with this point held out.
+    pub mu_extension_held_out: Option<f64>,
     /// The baseline's own midwrap tension at the fit (eq. 10 with its μ and the exit
     /// tension held), N/m.
     pub model_mid_wrap_tension: Option<f64>,
@@ -118,6 +125,9 @@ pub fn rows(
                 mu_baseline: mu_b,
                 residual: mu_b.map(|m| p.mu_d - m),
                 mu_held_out: held_out[w][i],
+                extension: None,
+                mu_extension: None,
+                mu_extension_held_out: None,
                 model_mid_wrap_tension: mu_b.map(|m| {
                     0.5 * p.exit_tension * (1.0 + (-m * web.case.roller.wrap_angle).exp())
                 }),
@@ -136,6 +146,25 @@ pub fn rows(
         }
     }
     out
+}
+
+/// Set the predictions of catalogue entry `id` (its full fit and held-out μ per web and
+/// point, in the order of [`rows`]) beside the baseline's.
+pub fn add_extension(
+    rows: &mut [ResidualRow],
+    id: &str,
+    fitted: &[Vec<Option<f64>>],
+    held_out: &[Vec<Option<f64>>],
+) {
+    let per_point = fitted
+        .iter()
+        .zip(held_out)
+        .flat_map(|(f, h)| f.iter().copied().zip(h.iter().copied()));
+    for (r, (f, h)) in rows.iter_mut().zip(per_point) {
+        r.extension = Some(id.to_string());
+        r.mu_extension = f;
+        r.mu_extension_held_out = h;
+    }
 }
 
 /// The residual frame: point columns joined with the catalog columns by web.

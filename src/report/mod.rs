@@ -8,6 +8,7 @@
 //! `diagnosis` and `residuals` tables when the run has them.
 
 pub mod contour;
+mod misfit;
 pub mod svg;
 pub mod validation;
 
@@ -1025,54 +1026,97 @@ fn residual_points(r: &RunResults) -> Result<Option<Residuals>, OutputError> {
     Ok(Some((pts, "the predicted μ(V) of the fitted model interpolated in log V at each test speed (exact residuals come from the diagnosis stage)")))
 }
 
-/// The diagnosis: the `diagnosis` table when present, and residual plots.
+/// The per-scope rows of `diagnosis` as a table, and the dataset row's evidence line.
+fn scope_table(t: &Table) -> String {
+    // The decision per scope; every parameter and the candidates are in the tables.
+    const SHOWN: [&str; 9] = [
+        "scope",
+        "cause",
+        "confounded_with",
+        "parameter",
+        "estimate",
+        "ci95_low",
+        "ci95_high",
+        "p_adjusted",
+        "gain_pct",
+    ];
+    let cols: Vec<&crate::output::parquet::Column> = SHOWN
+        .iter()
+        .filter_map(|n| t.columns.iter().find(|c| c.name == *n))
+        .collect();
+    let head: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
+    let rows: Vec<Vec<String>> = (0..t.rows())
+        .map(|k| {
+            cols.iter()
+                .map(|c| match c.data.json(k) {
+                    serde_json::Value::Null => "—".into(),
+                    serde_json::Value::String(x) => x,
+                    serde_json::Value::Number(n) => n.as_f64().map_or(n.to_string(), |x| {
+                        if x.fract() == 0.0 && x.abs() < 1e9 {
+                            format!("{x}")
+                        } else {
+                            format!("{x:.4}")
+                        }
+                    }),
+                    serde_json::Value::Array(v) => v
+                        .iter()
+                        .map(|e| e.as_str().map_or(e.to_string(), str::to_string))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    v => v.to_string(),
+                })
+                .collect()
+        })
+        .collect();
+    let mut s = String::from(
+        "<p>The decision at each scope (<code>diagnosis</code>); the dataset row first.</p>",
+    );
+    s.push_str(&html_table(&head, &rows));
+    if let Some(e) = t.columns.iter().find(|c| c.name == "evidence") {
+        if let serde_json::Value::String(x) = e.data.json(0) {
+            let _ = write!(
+                s,
+                "<p class=\"note\">The dataset row's evidence, as the table words it: {}</p>",
+                esc(&x)
+            );
+        }
+    }
+    s
+}
+
+/// What the model gets wrong: the dataset's verdict in words, the per-web picture and
+/// the candidate table ([`misfit`]); a part whose columns cannot be read leaves a note
+/// instead of failing the section.
+fn misfit_html(r: &RunResults, diag: &Table) -> String {
+    let mut s = String::new();
+    let cands = r.table("diagnosis_candidates");
+    let mut part = |name: &str, x: Result<String, OutputError>| match x {
+        Ok(h) => s.push_str(&h),
+        Err(e) => {
+            let _ = write!(
+                s,
+                "<p class=\"note\">No {name}: {}.</p>",
+                esc(&e.to_string())
+            );
+        }
+    };
+    part("verdict", misfit::prose(diag, cands));
+    if let Some(res) = r.table("residuals") {
+        part("per-web picture", misfit::panels(res, diag));
+    }
+    if let Some(c) = cands {
+        part("candidate table", misfit::candidates(c));
+    }
+    s
+}
+
+/// The diagnosis: the `diagnosis` tables when present, and residual plots.
 fn diagnosis_section(r: &RunResults) -> Section {
     let mut s = String::new();
     match r.table("diagnosis") {
         Some(t) => {
-            // The decision per scope; every parameter and the candidates are in the tables.
-            const SHOWN: [&str; 9] = [
-                "scope",
-                "cause",
-                "confounded_with",
-                "parameter",
-                "estimate",
-                "ci95_low",
-                "ci95_high",
-                "p_adjusted",
-                "gain_pct",
-            ];
-            let cols: Vec<&crate::output::parquet::Column> = SHOWN
-                .iter()
-                .filter_map(|n| t.columns.iter().find(|c| c.name == *n))
-                .collect();
-            let head: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
-            let rows: Vec<Vec<String>> = (0..t.rows())
-                .map(|k| {
-                    cols.iter()
-                        .map(|c| match c.data.json(k) {
-                            serde_json::Value::Null => "—".into(),
-                            serde_json::Value::String(x) => x,
-                            serde_json::Value::Number(n) => n.as_f64().map_or(n.to_string(), |x| {
-                                if x.fract() == 0.0 && x.abs() < 1e9 { format!("{x}") } else { format!("{x:.4}") }
-                            }),
-                            serde_json::Value::Array(v) => v
-                                .iter()
-                                .map(|e| e.as_str().map_or(e.to_string(), str::to_string))
-                                .collect::<Vec<_>>()
-                                .join(", "),
-                            v => v.to_string(),
-                        })
-                        .collect()
-                })
-                .collect();
-            s.push_str("<p>Causes tested against the baseline (<code>diagnosis</code>); the dataset row first.</p>");
-            s.push_str(&html_table(&head, &rows));
-            if let Some(e) = t.columns.iter().find(|c| c.name == "evidence") {
-                if let serde_json::Value::String(x) = e.data.json(0) {
-                    let _ = write!(s, "<p>Dataset: {}</p>", esc(&x));
-                }
-            }
+            s.push_str(&misfit_html(r, t));
+            s.push_str(&scope_table(t));
         }
         None => s.push_str("<p class=\"note\">This run has no diagnosis stage (no <code>diagnosis</code> table): which physical effect explains the misfit is not assessed here.</p>"),
     }
@@ -1252,7 +1296,7 @@ th,td{border:1px solid #ccc;padding:3px 7px;text-align:left}th{background:#f3f3f
 td.n{text-align:right;font-variant-numeric:tabular-nums}.grid{display:flex;flex-wrap:wrap;gap:10px}\
 .pair{display:flex;flex-direction:column;gap:2px}.row{display:flex;flex-wrap:wrap;gap:24px;align-items:flex-start}\
 .legend span{margin-right:16px;white-space:nowrap}.legend svg{vertical-align:middle}\
-.note{color:#555}.ok{color:#2a7d2a;font-weight:bold}.missing{color:#8a6d00;background:#fff8e0;padding:6px 10px}\
+.note{color:#555}.verdict{max-width:1000px;background:#f6f8fb;border-left:4px solid #4e79a7;padding:2px 14px;margin:10px 0}.ok{color:#2a7d2a;font-weight:bold}.missing{color:#8a6d00;background:#fff8e0;padding:6px 10px}\
 .facts td{text-align:left}.status{display:flex;gap:12px;margin:10px 0}\
 .status div{border:1px solid #ccc;border-radius:4px;padding:6px 12px}.bad{background:#fdecea;border-color:#e15759!important}";
 

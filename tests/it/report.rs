@@ -1,7 +1,7 @@
-//! The report of the paper run (issue 10, item 4): report.html self-contained and
-//! rendered by headless Chromium into a screenshot that is checked, and
-//! docs/validation.md equal to what the run generates (its diagnosis section from the
-//! diagnosis stage on the paper's data).
+//! The report of the paper run: report.html self-contained and rendered by headless
+//! Chromium into a screenshot that is checked, and docs/validation.md equal to what the
+//! run generates (its diagnosis section from the diagnosis stage on the paper's data);
+//! the report of a designed dataset with a named cause, its diagnosis pictured per web.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -109,7 +109,8 @@ fn report_is_one_self_contained_page_with_every_section() {
         !html.contains("class=\"missing\""),
         "a section could not be drawn"
     );
-    // Fig. 2: two panels per web; Fig. 4: one per web plus web 5's four μ0; Fig. 11: one per web.
+    // Fig. 2: two panels per web; Fig. 4: one per web plus web 5's four μ0; Fig. 11, the
+    // diagnosis's measured-and-fitted picture and its residuals: one per web each.
     for w in 1..=8 {
         for p in ["prof-h", "prof-p", "ctr", "mu"] {
             assert!(
@@ -121,7 +122,7 @@ fn report_is_one_self_contained_page_with_every_section() {
     assert_eq!(
         html.matches("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"330\"")
             .count(),
-        8 * 5 + 4
+        8 * 6 + 4
     );
     // The error contours have segments: every contour panel draws paths of the level colours.
     assert!(html.matches("stroke=\"#440154\"").count() >= 8);
@@ -314,4 +315,132 @@ fn chromium_renders_the_report() {
     // lowest-speed profiles) and the darkest contour level (#440154) cover many pixels.
     assert!(count_colour(img, channels, [0x4e, 0x79, 0xa7], 12) > 2000);
     assert!(count_colour(img, channels, [0x44, 0x01, 0x54], 20) > 300);
+}
+
+/// The `<svg>` element of the panel whose clip path is `id`.
+fn panel_svg<'a>(html: &'a str, id: &str) -> &'a str {
+    let at = html
+        .find(&format!("clipPath id=\"{id}\""))
+        .unwrap_or_else(|| panic!("no panel {id}"));
+    let start = html[..at].rfind("<svg").unwrap();
+    let end = at + html[at..].find("</svg>").unwrap();
+    &html[start..end]
+}
+
+/// The number in `html` right before `suffix` (e.g. the "12.3" of "12.3 % lower").
+fn number_before(html: &str, suffix: &str) -> f64 {
+    let at = html.find(suffix).unwrap_or_else(|| panic!("no {suffix:?}"));
+    let head = &html[..at];
+    let from = head
+        .rfind(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .map_or(0, |k| k + 1);
+    head[from..].parse().unwrap()
+}
+
+/// A designed dataset whose cause is named (side-leakage on narrow slits, the diagnosis
+/// tests' design and first seed: 3 webs × 8 points), diagnosed end to end: its report
+/// draws one panel per web with every test point of `residuals` measured, the named
+/// cause's predictions at every point where its fit has one, and says the cause and the
+/// held-out gain the `diagnosis` table gives.
+#[test]
+fn the_report_pictures_what_the_model_gets_wrong_per_web() {
+    let dir = crate::common::TempDir::new();
+    let (data, out) = (dir.path().join("data"), dir.path().join("out"));
+    let synth = crate::common::bin()
+        .args([
+            "synth",
+            "dataset",
+            "--seed",
+            "61",
+            "--effect",
+            "side-leakage",
+        ])
+        .args([
+            "--strength",
+            "0.025",
+            "--webs",
+            "3",
+            "--points",
+            "8",
+            "--out",
+        ])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(
+        synth.status.success(),
+        "{}",
+        String::from_utf8_lossy(&synth.stderr)
+    );
+    let run = crate::common::bin()
+        .args(["diagnose", "--quiet", "--dataset"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let cur = out.join("current");
+    assert!(
+        cur.join("report.html").is_file(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let html = std::fs::read_to_string(cur.join("report.html")).unwrap();
+    let table = |n: &str| {
+        webtraction::output::parquet::read_table(&cur.join(format!("{n}.parquet"))).unwrap()
+    };
+    let (diag, res) = (table("diagnosis"), table("residuals"));
+    let cause = diag.strs("cause").unwrap()[0].clone().unwrap();
+    assert_eq!(
+        cause, "side-leakage",
+        "the design's premise: the dataset row names the cause"
+    );
+    // The prose names the cause and its held-out gain as the table gives it.
+    assert!(html.contains("<b>Dataset: side-leakage.</b>"), "verdict");
+    let gain = diag.f64s("gain_pct").unwrap()[0].unwrap();
+    assert!(gain > 0.0);
+    let shown = number_before(&html, " % lower</b>");
+    // Printed to 4 significant digits.
+    assert!(
+        (shown - gain).abs() <= 1e-3 * gain.abs(),
+        "{shown} vs {gain}"
+    );
+    // Per web: measured markers for every residual row, the cause's markers wherever its
+    // fit predicts the point, and its curve (a path in its colour).
+    let webs = res.strs("web_id").unwrap();
+    let ext = res.f64s("mu_extension").unwrap();
+    let ids = res.strs("extension").unwrap();
+    assert!(ids.iter().all(|i| i.as_deref() == Some("side-leakage")));
+    let mut names: Vec<String> = webs.iter().flatten().cloned().collect();
+    names.dedup();
+    assert_eq!(names.len(), 3);
+    for w in &names {
+        let svg = panel_svg(&html, &format!("misfit-{w}"));
+        let rows: Vec<usize> = (0..webs.len())
+            .filter(|&k| webs[k].as_ref() == Some(w))
+            .collect();
+        let measured = svg.matches("<circle").count();
+        assert_eq!(measured, rows.len(), "{w}: measured markers");
+        let predicted = rows.iter().filter(|&&k| ext[k].is_some()).count();
+        assert!(predicted > 0, "{w}: the cause predicts no point");
+        let diamonds = svg.matches("fill=\"#e15759\" stroke=\"#fff\"").count();
+        assert_eq!(diamonds, predicted, "{w}: the cause's markers");
+        assert!(
+            svg.contains("stroke=\"#e15759\" stroke-width=\"1.6\""),
+            "{w}: the cause's curve"
+        );
+    }
+    // The candidate table follows the panels.
+    let panels = html.find("clipPath id=\"misfit-").unwrap();
+    let cands = html.find("Candidates at the dataset scope").unwrap();
+    assert!(cands > panels);
+    if let Some(keep) = std::env::var_os("KEEP_SCREENSHOTS") {
+        let png = Path::new(&keep).join("designed.png");
+        std::fs::copy(
+            cur.join("report.html"),
+            Path::new(&keep).join("designed.html"),
+        )
+        .unwrap();
+        screenshot(&Path::new(&keep).join("designed.html"), &png, 3000);
+    }
 }
