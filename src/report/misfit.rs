@@ -11,6 +11,9 @@ use super::{esc, html_table, legend_html, strs, PALETTE};
 use crate::output::parquet::{OutputError, Table};
 use crate::output::schema::natural_cmp;
 
+/// One model's μ at a point (None: not predicted there).
+type Reading = fn(&Point) -> Option<f64>;
+
 /// Half-width of a 95 % normal interval in standard errors.
 const Z95: f64 = 1.959_963_984_540_054;
 const BASE: &str = PALETTE[0];
@@ -86,7 +89,7 @@ fn panel(web: &str, title: &str, pts: &[&Point]) -> String {
     });
     let ya = Axis::fit("μ", Scale::Linear, ys.flatten(), 0.08);
     let mut p = Plot::new(&format!("misfit-{web}"), title, 330.0, 240.0, xa, ya);
-    let models: [(fn(&Point) -> Option<f64>, &str, Marker); 2] = [
+    let models: [(Reading, &str, Marker); 2] = [
         (|p| p.base, BASE, Marker::Square),
         (|p| p.ext, EXT, Marker::Diamond),
     ];
