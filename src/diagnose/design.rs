@@ -671,42 +671,8 @@ pub(super) fn propose(
             e
         })
         .collect();
-    // Grid points every hypothesis solved.
-    let mut slots = Vec::new();
-    let mut grid_points = 0;
-    for (w, web) in augmented.iter().enumerate() {
-        for i in existing_n[w]..web.points.len() {
-            grid_points += 1;
-            if evaluated
-                .iter()
-                .all(|e| e.points[w][i].is_some() && e.free_web[w].is_some())
-            {
-                slots.push(Slot { web: w, point: i });
-            }
-        }
-    }
-    let mut pairs = Vec::new();
-    let mut same = Vec::new();
-    for ea in &evaluated {
-        for eb in &evaluated {
-            if ea.hypothesis != eb.hypothesis {
-                let p = pair_rows(ea, eb, &augmented, &existing_n, &slots);
-                // Two hypotheses that predict the same at every point (a nested candidate
-                // whose fit sits on its baseline bound) are one model there: no test
-                // separates them, and the smallest λ would be stuck at zero.
-                if p.r.iter().all(|r| r.abs() < SAME_PREDICTION) {
-                    if ea.hypothesis < eb.hypothesis {
-                        same.push(SameModel {
-                            first: ea.hypothesis,
-                            second: eb.hypothesis,
-                        });
-                    }
-                } else {
-                    pairs.push(p);
-                }
-            }
-        }
-    }
+    let (slots, grid_points) = usable_slots(&evaluated, &augmented, &existing_n);
+    let (pairs, same) = ordered_pairs(&evaluated, &augmented, &existing_n, &slots);
     let (points, counts) = greedy(&pairs, &slots, &augmented, req.points);
     let pair_sep: Vec<PairSeparation> = pairs
         .iter()
@@ -744,6 +710,60 @@ pub(super) fn propose(
         solves,
         failed_solves: failed,
     }
+}
+
+/// The grid points every hypothesis solved, and how many grid points there were.
+fn usable_slots(
+    evaluated: &[Evaluated],
+    augmented: &[WebData],
+    existing_n: &[usize],
+) -> (Vec<Slot>, usize) {
+    let mut slots = Vec::new();
+    let mut grid_points = 0;
+    for (w, web) in augmented.iter().enumerate() {
+        for i in existing_n[w]..web.points.len() {
+            grid_points += 1;
+            if evaluated
+                .iter()
+                .all(|e| e.points[w][i].is_some() && e.free_web[w].is_some())
+            {
+                slots.push(Slot { web: w, point: i });
+            }
+        }
+    }
+    (slots, grid_points)
+}
+
+/// Every ordered pair's rows, and the pairs that are one model at their fits.
+fn ordered_pairs(
+    evaluated: &[Evaluated],
+    augmented: &[WebData],
+    existing_n: &[usize],
+    slots: &[Slot],
+) -> (Vec<PairRows>, Vec<SameModel>) {
+    let mut pairs = Vec::new();
+    let mut same = Vec::new();
+    for ea in evaluated {
+        for eb in evaluated {
+            if ea.hypothesis != eb.hypothesis {
+                let p = pair_rows(ea, eb, augmented, existing_n, slots);
+                // Two hypotheses that predict the same at every point (a nested candidate
+                // whose fit sits on its baseline bound) are one model there: no test
+                // separates them, and the smallest λ would be stuck at zero.
+                if p.r.iter().all(|r| r.abs() < SAME_PREDICTION) {
+                    if ea.hypothesis < eb.hypothesis {
+                        same.push(SameModel {
+                            first: ea.hypothesis,
+                            second: eb.hypothesis,
+                        });
+                    }
+                } else {
+                    pairs.push(p);
+                }
+            }
+        }
+    }
+    (pairs, same)
 }
 
 /// The greedy maximin choice of `n` points (module doc), and the final counts.
