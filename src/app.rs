@@ -439,18 +439,18 @@ fn design(args: &DesignArgs) -> Result<(), Error> {
         .unwrap_or_else(|| out_for_dataset(&dataset).join("design.csv"));
     let started = std::time::Instant::now();
     let diagnosis = with_jobs(args.jobs, || -> Result<_, RunError> {
-        let files = run::scan_dataset(&dataset)?;
-        run::check_settings(&pipeline, &dataset)?;
-        let opts = crate::stats::roughness::FeatureOptions::default();
-        let budget = crate::ingest::MemoryBudget::from_option(None);
-        let m = crate::pipeline::ingest::measure_files(&dataset, files, &opts, &budget)
-            .map_err(|e| RunError::Dataset(format!("{}: {e}", dataset.display())))?;
+        let (_, m) = measure_dataset(&pipeline, &dataset, None)?;
         let cfg = pipeline.study();
         let (view, _) = crate::pipeline::fit::fit_view(&m, &cfg.fit);
         crate::diagnose::run(&view, &cfg, &dcfg)
             .map_err(|e| RunError::Dataset(format!("{}: design: {e}", dataset.display())))
     })??;
-    let proposal = diagnosis.design.as_ref().expect("next_tests >= 1");
+    let Some(proposal) = diagnosis.design.as_ref() else {
+        return Err(Error::Usage(format!(
+            "{}: the diagnosis made no proposal (--points must be at least 1)",
+            dataset.display()
+        )));
+    };
     crate::synth::writers::write_file(&csv_path, design::csv(proposal).as_bytes())
         .map_err(|e| write_error(&csv_path, e))?;
     if args.json {
@@ -489,19 +489,30 @@ fn ingest(args: &IngestArgs) -> Result<(), Error> {
     )
 }
 
+/// Scan a dataset, check the pipeline's settings against it, and measure every file:
+/// the files read and the measurements (what `validate` and `design` start from).
+fn measure_dataset(
+    pipeline: &Pipeline,
+    dataset: &Path,
+    memory_budget: Option<u64>,
+) -> Result<(usize, crate::measure::Measurements), RunError> {
+    let files = run::scan_dataset(dataset)?;
+    run::check_settings(pipeline, dataset)?;
+    let n = files.len();
+    let opts = crate::stats::roughness::FeatureOptions::default();
+    let budget = crate::ingest::MemoryBudget::from_option(memory_budget);
+    let m = crate::pipeline::ingest::measure_files(dataset, files, &opts, &budget)
+        .map_err(|e| RunError::Dataset(format!("{}: {e}", dataset.display())))?;
+    Ok((n, m))
+}
+
 fn validate(args: &ValidateArgs) -> Result<(), Error> {
     let pipeline = resolve_pipeline(&args.pipeline, &args.dataset)?;
     let (dataset, _) = dataset_and_out(&pipeline, &args.dataset, &None)?;
     let progress = Progress::new(true);
     let (files, mut m) = with_jobs(args.jobs, || -> Result<_, RunError> {
-        let files = run::scan_dataset(&dataset)?;
-        run::check_settings(&pipeline, &dataset)?;
-        let n = files.len();
         let bar = progress.stage("measure", None, "");
-        let opts = crate::stats::roughness::FeatureOptions::default();
-        let budget = crate::ingest::MemoryBudget::from_option(args.memory_budget);
-        let m = crate::pipeline::ingest::measure_files(&dataset, files, &opts, &budget)
-            .map_err(|e| RunError::Dataset(format!("{}: {e}", dataset.display())))?;
+        let (n, m) = measure_dataset(&pipeline, &dataset, args.memory_budget)?;
         bar.finish(&format!("{n} files read"));
         Ok((n, m))
     })??;

@@ -224,14 +224,7 @@ pub fn run_candidate(
     starts: &[Vec<f64>],
     limits: FitLimits,
 ) -> CandidateFit {
-    let mut fit = unfitted(c, engines);
-    // Full fit.
-    let mut full: Vec<Option<LmResult>> = vec![None; engines.len()];
-    let mut evaluations = if fit.shared_params.is_empty() {
-        fit_each_web(c, engines, starts, limits, &mut fit, &mut full)
-    } else {
-        fit_all_webs(c, engines, starts, limits, &mut fit)
-    };
+    let (mut fit, full) = full_fit(c, engines, starts, limits);
     for (w, eng) in engines.iter_mut().enumerate() {
         if let Some(th) = &fit.theta[w] {
             if let Some(mu) = c.predict(eng, th, &fit.shared) {
@@ -239,8 +232,7 @@ pub fn run_candidate(
             }
         }
     }
-    evaluations += leave_points_out(c, engines, starts, limits, &mut fit, full);
-    fit.evaluations = evaluations;
+    fit.evaluations += leave_points_out(c, engines, starts, limits, &mut fit, full);
     fit
 }
 
@@ -252,6 +244,17 @@ pub fn fit_only(
     starts: &[Vec<f64>],
     limits: FitLimits,
 ) -> CandidateFit {
+    full_fit(c, engines, starts, limits).0
+}
+
+/// The full fit (each web on its own, or jointly with the shared parameters) and, without
+/// shared parameters, each web's LM result for the held-out step.
+fn full_fit(
+    c: &dyn Candidate,
+    engines: &mut [WebEngine],
+    starts: &[Vec<f64>],
+    limits: FitLimits,
+) -> (CandidateFit, Vec<Option<LmResult>>) {
     let mut fit = unfitted(c, engines);
     let mut full: Vec<Option<LmResult>> = vec![None; engines.len()];
     fit.evaluations = if fit.shared_params.is_empty() {
@@ -259,7 +262,7 @@ pub fn fit_only(
     } else {
         fit_all_webs(c, engines, starts, limits, &mut fit)
     };
-    fit
+    (fit, full)
 }
 
 /// Candidate `c` before any fit: its parameters named, every estimate and prediction

@@ -754,8 +754,8 @@ fn refine(s: &Setup, fits: &mut [WebFit]) -> ExtraSolves {
         .targets
         .iter()
         .enumerate()
-        .filter(|(k, t)| t.main && s.fc.refine && fits[*k].second.is_some())
-        .map(|(k, t)| (k, t.web, fits[k].second.expect("filtered")))
+        .filter(|(_, t)| t.main && s.fc.refine)
+        .filter_map(|(k, t)| Some((k, t.web, fits[k].second?)))
         .collect();
     let shared: &[WebFit] = fits;
     let refined: Vec<(usize, Option<Optimum>, usize, Vec<Evaluation>)> = longest_first(
@@ -1237,15 +1237,16 @@ fn transfer_rows(cases: &[RollerCase], ci95: f64) -> Vec<TransferRow> {
             .find(|c| c.fitted && c.fit.web_id == web)
             .map_or(String::new(), |c| c.roller_id.clone())
     };
-    let others: Vec<&RollerCase> = cases
+    // The other rollers' cases of fitted webs, each with its web's best fit.
+    let others: Vec<(&RollerCase, Optimum)> = cases
         .iter()
-        .filter(|c| !c.fitted && c.fit.second.is_some())
+        .filter(|c| !c.fitted)
+        .filter_map(|c| Some((c, c.fit.second?)))
         .collect();
     let rows: Vec<Vec<TransferRow>> = longest_first(
         &others,
-        |c| c.problem.points.len() as f64,
-        |rc| {
-            let best = rc.fit.second.expect("filtered");
+        |(c, _)| c.problem.points.len() as f64,
+        |&(rc, best)| {
             let mu0 = rc.fit.mu0;
             let mut ev = Evaluator::new(&rc.problem).with_step_tolerance(FIT_STEP_TOLERANCE);
             let e = ev.eval(best.alpha, best.beta);

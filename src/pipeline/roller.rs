@@ -318,8 +318,7 @@ pub fn readable(a: &RollerAnswer) -> String {
         "pitch_mm  width_mm  depth_mm  land_mm  groove pressure          mu/mu0@V  lost at (m/s)  land film (um)  rule\n",
     );
     let mut n = 0;
-    for d in a.sizing.keeping() {
-        let g = d.grooves.expect("a design");
+    for (d, g) in a.sizing.keeping().filter_map(|d| Some((d, d.grooves?))) {
         n += 1;
         s.push_str(&format!(
             "{:>8.1}  {:>8.2}  {:>8.2}  {:>7.2}  {:<24}  {:>8}  {:>13}  {:>14}  {}\n",

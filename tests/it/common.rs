@@ -85,6 +85,21 @@ pub fn ok(o: &std::process::Output) -> String {
 }
 
 /// Run `cmd`, require success, and parse its stdout as JSON lines.
+/// Run a command that solves: success, or exit 1 with no rejected file (failed solves
+/// in the published fits, a solve at a corner of the start grid say: reported as data,
+/// the results stand). Panics with its stderr otherwise.
+pub fn solved(cmd: &mut std::process::Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success()
+            || (out.status.code() == Some(1)
+                && stderr.contains("finished with 0 rejected files and")),
+        "{stderr}"
+    );
+    out
+}
+
 pub fn json_lines(cmd: &mut std::process::Command) -> Vec<serde_json::Value> {
     let out = cmd.output().unwrap();
     ok(&out);

@@ -12,7 +12,7 @@ use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, Effect, PlannedPoint};
 
-use crate::common::{bin, parse_json_lines, TempDir};
+use crate::common::{bin, parse_json_lines, solved, TempDir};
 
 /// The confounded design: 3 webs × 9 points at one exit tension.
 fn synth_args(dir: &std::path::Path, seed: u64) -> Vec<String> {
@@ -38,19 +38,6 @@ fn synth_args(dir: &std::path::Path, seed: u64) -> Vec<String> {
     .to_vec()
 }
 
-fn run_ok(cmd: &mut std::process::Command) -> std::process::Output {
-    let out = cmd.output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    // Exit 1 without a rejected file: failed solves reported as data.
-    assert!(
-        out.status.success()
-            || (out.status.code() == Some(1)
-                && stderr.contains("finished with 0 rejected files and")),
-        "{stderr}"
-    );
-    out
-}
-
 fn named_with_n(row: &Value) -> bool {
     row["cause"] == "friction-load"
         && row["estimate"]
@@ -63,8 +50,8 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
     let dir = TempDir::new();
     let (data, data2) = (dir.path().join("data"), dir.path().join("data2"));
     let csv = dir.path().join("design.csv");
-    run_ok(bin().args(synth_args(&data, seed)));
-    let out = run_ok(bin().args([
+    solved(bin().args(synth_args(&data, seed)));
+    let out = solved(bin().args([
         "design",
         "--dataset",
         data.to_str().unwrap(),
@@ -94,8 +81,8 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
     }
     let mut add = synth_args(&data2, seed);
     add.extend(["--add-points".into(), csv.to_str().unwrap().into()]);
-    run_ok(bin().args(add));
-    let out = run_ok(bin().args([
+    solved(bin().args(add));
+    let out = solved(bin().args([
         "diagnose",
         "--dataset",
         data2.to_str().unwrap(),

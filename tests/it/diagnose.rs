@@ -7,7 +7,7 @@
 use serde_json::Value;
 use webtraction::output::parquet::{read_table, ColumnData};
 
-use crate::common::{bin, json_lines, parquet_reader, parse_json_lines, TempDir};
+use crate::common::{bin, json_lines, parquet_reader, parse_json_lines, solved, TempDir};
 
 /// Write a designed dataset and return its summary line.
 fn synth(
@@ -59,16 +59,7 @@ fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
     let mut cmd = bin();
     cmd.args(["diagnose", "--dataset", dir.to_str().unwrap(), "--json"]);
     cmd.args(extra);
-    // Exit status 1 with no rejected file means failed solves in the published fits (a
-    // solve at a corner of the start grid, say): reported as data, the diagnosis stands.
-    let out = cmd.output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success()
-            || (out.status.code() == Some(1)
-                && stderr.contains("finished with 0 rejected files and")),
-        "{stderr}"
-    );
+    let out = solved(&mut cmd);
     let rows = parse_json_lines(&out.stdout);
     for r in &rows {
         eprintln!("  {} {} | {}", r["scope"], r["cause"], r["evidence"]);
