@@ -102,7 +102,8 @@ pub struct PairSeparation {
     pub lambda_after: f64,
 }
 
-/// Two hypotheses that predict the same at every point at their fits.
+/// Two hypotheses that no feasible test separates at their fits (in one direction or
+/// both: each ordered pair is tested).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SameModel {
     pub first: Hypothesis,
@@ -120,8 +121,8 @@ pub struct Proposal {
     pub feasible: Feasible,
     pub points: Vec<ProposedPoint>,
     pub pairs: Vec<PairSeparation>,
-    /// Pairs that predict the same at every point at their fits (left out of the
-    /// criterion: the same model there).
+    /// Pairs that no feasible test separates at their fits (left out of the criterion:
+    /// one model over the tester's range).
     pub same: Vec<SameModel>,
     /// Level of the one-sided test the powers are stated at.
     pub level: f64,
@@ -140,9 +141,9 @@ impl Proposal {
     }
 }
 
-/// Largest |μ_a − μ_b|/se over every point below which two hypotheses count as the same
-/// model at their fits.
-const SAME_PREDICTION: f64 = 1e-3;
+/// λ with every feasible point added once below which a pair counts as one model over
+/// the tester's range (the most powerful test's power at 5 % is then at most 0.061).
+const SEPARABLE_LAMBDA: f64 = 0.01;
 
 /// A hypothesis from its identifier in a diagnosis row.
 fn hypothesis(id: &str) -> Option<Hypothesis> {
@@ -734,7 +735,7 @@ fn usable_slots(
     (slots, grid_points)
 }
 
-/// Every ordered pair's rows, and the pairs that are one model at their fits.
+/// Every ordered pair's rows, and the pairs that are one model over the tester's range.
 fn ordered_pairs(
     evaluated: &[Evaluated],
     augmented: &[WebData],
@@ -747,15 +748,18 @@ fn ordered_pairs(
         for eb in evaluated {
             if ea.hypothesis != eb.hypothesis {
                 let p = pair_rows(ea, eb, augmented, existing_n, slots);
-                // Two hypotheses that predict the same at every point (a nested candidate
-                // whose fit sits on its baseline bound) are one model there: no test
-                // separates them, and the smallest λ would be stuck at zero.
-                if p.r.iter().all(|r| r.abs() < SAME_PREDICTION) {
-                    if ea.hypothesis < eb.hypothesis {
-                        same.push(SameModel {
-                            first: ea.hypothesis,
-                            second: eb.hypothesis,
-                        });
+                // A pair that every feasible point together (each once) cannot separate
+                // (a nested candidate whose fit sits on its baseline bound is the baseline
+                // there) is one model over the tester's range: no test separates it, and
+                // the smallest λ would be stuck at zero.
+                let every: Vec<(usize, usize)> = (0..slots.len()).map(|g| (g, 1)).collect();
+                if p.lambda(&every) < SEPARABLE_LAMBDA {
+                    let m = SameModel {
+                        first: ea.hypothesis.min(eb.hypothesis),
+                        second: ea.hypothesis.max(eb.hypothesis),
+                    };
+                    if !same.contains(&m) {
+                        same.push(m);
                     }
                 } else {
                     pairs.push(p);

@@ -103,7 +103,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     }
     for m in &p.same {
         s += &format!(
-            "    {} and {} predict the same at every point at their fits: no test separates them\n",
+            "    {} and {} are one model over the tester's range at their fits: no feasible test separates them\n",
             m.first.id(),
             m.second.id()
         );

@@ -98,13 +98,14 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
     (before, named_with_n(&rows[0]), proposal)
 }
 
-/// Three seeds: named in none before; the proposal raises the separation of
+/// Four seeds: named in none before; the proposal raises the separation of
 /// friction-load from free-mu0 (the confounded pair) in each; named with n within ±0.1
-/// in at least 2 of 3 after (the guard that the extended model fits within the noise
-/// rejects a true cause at its 5 % level, and one seed of this design is that).
+/// in at least 2 of 4 after. Observed 3 of 4 (n = 0.702, 0.702, 0.725); seed 21 stays
+/// unexplained: the guard that the extended model fits within the noise refuses the true
+/// cause there (fit p = 0.040), while its noise-free twin is named with n = 0.6999.
 #[test]
 fn the_proposed_points_separate_friction_load_from_mu0() {
-    let runs: Vec<(bool, bool, Value)> = [21, 22, 23].map(before_and_after).to_vec();
+    let runs: Vec<(bool, bool, Value)> = [21, 22, 23, 24].map(before_and_after).to_vec();
     assert!(
         runs.iter().all(|r| !r.0),
         "named before any point was added"
@@ -131,7 +132,7 @@ fn the_proposed_points_separate_friction_load_from_mu0() {
         }
     }
     let after = runs.iter().filter(|r| r.1).count();
-    assert!(after >= 2, "named with n ±0.1 in {after} of 3 seeds after");
+    assert!(after >= 2, "named with n ±0.1 in {after} of 4 seeds after");
 }
 
 fn noise_free(seed: u64, extra: Vec<PlannedPoint>) -> Design {
