@@ -5,8 +5,9 @@
 //! The ingest path by map size: for maps of 1024², 2048², 4096², 8192² and 16384²
 //! points (up to `ROUGHNESS_BENCH_LARGEST` points a side, when set), generated here and
 //! written to a temporary X3P file, the whole path of one map — the X3P read with the
-//! ingest reader, levelling, height parameters, the peaks, the pits — with the time of
-//! each phase and the peak resident set (`VmHWM` of /proc/self/status, reset through
+//! ingest reader, levelling, height parameters, the peaks, the pits — on a pool of 2
+//! threads (`ROUGHNESS_BENCH_THREADS`, when set), with the time of each phase and the
+//! peak resident set (`VmHWM` of /proc/self/status, reset through
 //! /proc/self/clear_refs before each map) above the resident set before it, per
 //! megapixel.
 //!
@@ -94,7 +95,7 @@ fn peak_above<T>(f: impl FnOnce() -> T) -> (Option<u64>, T) {
 /// Phases and peak memory of reading and reducing one n × n X3P map (int16 heights, as
 /// the instruments and the embedded dataset write them), as ingest does it: the map is
 /// read, then reduced in place.
-fn ingest_path(n: usize, dir: &std::path::Path) {
+fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
     let z = surface(n, 7);
     let bytes = webtraction::synth::writers::x3p_bytes(n, n, 1e-6, 1e-6, &z, "2026-01-01");
     drop(z);
@@ -103,24 +104,26 @@ fn ingest_path(n: usize, dir: &std::path::Path) {
     drop(bytes);
     let opts = FeatureOptions::default();
     let (peak, (t, found)) = peak_above(|| {
-        let mut t = [0.0; 5];
-        let mut clock = Instant::now();
-        let mut lap = |k: usize| {
-            t[k] = clock.elapsed().as_secs_f64();
-            clock = Instant::now();
-        };
-        let m = read_x3p(&path).expect("own X3P");
-        lap(0);
-        let mut z = m.z;
-        assert!(level_in_place(m.nx, m.ny, m.dx, m.dy, &mut z));
-        lap(1);
-        let threshold = opts.wolf_fraction * height_parameters(&z).sz;
-        lap(2);
-        let peaks = significant_peaks(m.nx, m.ny, &z, threshold, opts.exclude_border);
-        lap(3);
-        let pits = significant_pits(m.nx, m.ny, &z, threshold, opts.exclude_border);
-        lap(4);
-        (t, peaks.len() + pits.len())
+        pool.install(|| {
+            let mut t = [0.0; 5];
+            let mut clock = Instant::now();
+            let mut lap = |k: usize| {
+                t[k] = clock.elapsed().as_secs_f64();
+                clock = Instant::now();
+            };
+            let m = read_x3p(&path).expect("own X3P");
+            lap(0);
+            let mut z = m.z;
+            assert!(level_in_place(m.nx, m.ny, m.dx, m.dy, &mut z));
+            lap(1);
+            let threshold = opts.wolf_fraction * height_parameters(&z).sz;
+            lap(2);
+            let peaks = significant_peaks(m.nx, m.ny, &z, threshold, opts.exclude_border);
+            lap(3);
+            let pits = significant_pits(m.nx, m.ny, &z, threshold, opts.exclude_border);
+            lap(4);
+            (t, peaks.len() + pits.len())
+        })
     });
     let _ = std::fs::remove_file(&path);
     let mp = (n * n) as f64 / 1e6;
@@ -172,9 +175,17 @@ fn main() {
             t * 1e9 / px / px.log2()
         );
     }
+    let threads = std::env::var("ROUGHNESS_BENCH_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2usize);
     println!(
-        "the ingest path of one map by size (1 thread; peak above the resident set before it):"
+        "the ingest path of one map by size ({threads} thread(s); peak above the resident set before it):"
     );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
     let dir = std::env::temp_dir().join(format!("webtraction-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let largest = std::env::var("ROUGHNESS_BENCH_LARGEST")
@@ -183,7 +194,7 @@ fn main() {
         .unwrap_or(16384usize);
     for n in [1024usize, 2048, 4096, 8192, 16384] {
         if n <= largest {
-            ingest_path(n, &dir);
+            ingest_path(n, &dir, &pool);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -31,6 +31,10 @@
 //! than 20 (a peak has no peak among its eight neighbours: at most a quarter of the
 //! points are peaks). `cargo bench --bench roughness` measures it.
 
+use std::ops::Range;
+
+use rayon::prelude::*;
+
 /// Options of the feature parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeatureOptions {
@@ -77,38 +81,77 @@ pub fn level(nx: usize, ny: usize, dx: f64, dy: f64, z: &[f64]) -> Option<Vec<f6
     level_in_place(nx, ny, dx, dy, &mut out).then_some(out)
 }
 
+/// Points per chunk of the parallel sums (levelling, height parameters; whole rows in
+/// the levelling): each chunk is summed in order and the chunks' sums are added in
+/// order, so the results do not depend on the threads; a map of at most this many
+/// points is summed exactly as one pass in order would.
+pub const SUM_CHUNK_POINTS: usize = 1 << 18;
+
+/// Element-wise sum of two partial sums.
+fn add<const N: usize>(a: [f64; N], b: [f64; N]) -> [f64; N] {
+    std::array::from_fn(|k| a[k] + b[k])
+}
+
+/// Rows per chunk of the levelling's sums.
+fn sum_chunk_rows(nx: usize) -> usize {
+    (SUM_CHUNK_POINTS / nx.max(1)).max(1)
+}
+
 /// [`level`] on the map itself; false (map untouched) when fewer than three valid points.
 pub fn level_in_place(nx: usize, ny: usize, dx: f64, dy: f64, z: &mut [f64]) -> bool {
-    let (mut n, mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0, 0.0);
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let v = z[iy * nx + ix];
-            if v.is_finite() {
-                n += 1.0;
-                sx += ix as f64 * dx;
-                sy += iy as f64 * dy;
-                sz += v;
-            }
-        }
+    if nx == 0 || ny == 0 {
+        return false;
     }
+    let z = &mut z[..nx * ny];
+    let rows = sum_chunk_rows(nx);
+    let [n, sx, sy, sz] = z
+        .par_chunks(rows * nx)
+        .enumerate()
+        .map(|(c, part)| {
+            let mut s = [0.0; 4];
+            for (r, row) in part.chunks(nx).enumerate() {
+                let iy = c * rows + r;
+                for (ix, &v) in row.iter().enumerate() {
+                    if v.is_finite() {
+                        s[0] += 1.0;
+                        s[1] += ix as f64 * dx;
+                        s[2] += iy as f64 * dy;
+                        s[3] += v;
+                    }
+                }
+            }
+            s
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold([0.0; 4], add);
     if n < 3.0 {
         return false;
     }
     let (mx, my, mz) = (sx / n, sy / n, sz / n);
-    let (mut xx, mut xy, mut yy, mut xz, mut yz) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let v = z[iy * nx + ix];
-            if v.is_finite() {
-                let (x, y, w) = (ix as f64 * dx - mx, iy as f64 * dy - my, v - mz);
-                xx += x * x;
-                xy += x * y;
-                yy += y * y;
-                xz += x * w;
-                yz += y * w;
+    let [xx, xy, yy, xz, yz] = z
+        .par_chunks(rows * nx)
+        .enumerate()
+        .map(|(c, part)| {
+            let mut s = [0.0; 5];
+            for (r, row) in part.chunks(nx).enumerate() {
+                let iy = c * rows + r;
+                for (ix, &v) in row.iter().enumerate() {
+                    if v.is_finite() {
+                        let (x, y, w) = (ix as f64 * dx - mx, iy as f64 * dy - my, v - mz);
+                        s[0] += x * x;
+                        s[1] += x * y;
+                        s[2] += y * y;
+                        s[3] += x * w;
+                        s[4] += y * w;
+                    }
+                }
             }
-        }
-    }
+            s
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold([0.0; 5], add);
     let det = xx * yy - xy * xy;
     let (b, c) = if det.abs() > 1e-300 {
         ((xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det)
@@ -119,14 +162,18 @@ pub fn level_in_place(nx: usize, ny: usize, dx: f64, dy: f64, z: &mut [f64]) -> 
     } else {
         (0.0, 0.0)
     };
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let k = iy * nx + ix;
-            if z[k].is_finite() {
-                z[k] -= mz + b * (ix as f64 * dx - mx) + c * (iy as f64 * dy - my);
+    z.par_chunks_mut(rows * nx)
+        .enumerate()
+        .for_each(|(ch, part)| {
+            for (r, row) in part.chunks_mut(nx).enumerate() {
+                let iy = ch * rows + r;
+                for (ix, v) in row.iter_mut().enumerate() {
+                    if v.is_finite() {
+                        *v -= mz + b * (ix as f64 * dx - mx) + c * (iy as f64 * dy - my);
+                    }
+                }
             }
-        }
-    }
+        });
     true
 }
 
@@ -171,19 +218,37 @@ pub struct HeightParameters {
 }
 
 /// Sa, Sq, Ssk, Sku, Sp, Sv and Sz of a levelled map, in one pass: each sum runs over
-/// the valid points in order, as a sum of its own would.
+/// the valid points of a chunk of [`SUM_CHUNK_POINTS`] in order, and the chunks' sums
+/// are added in order (a map of one chunk: as a sum of its own would).
 pub fn height_parameters(lz: &[f64]) -> HeightParameters {
-    let (mut count, mut s1, mut s2, mut s3, mut s4) = (0usize, -0.0, -0.0, -0.0, -0.0);
+    let parts: Vec<(usize, [f64; 4], f64, f64)> = lz
+        .par_chunks(SUM_CHUNK_POINTS)
+        .map(|part| {
+            let (mut count, mut s) = (0usize, [-0.0; 4]);
+            let (mut max, mut min) = (f64::NEG_INFINITY, f64::INFINITY);
+            for &v in part.iter().filter(|v| v.is_finite()) {
+                count += 1;
+                s[0] += v.abs();
+                s[1] += v * v;
+                s[2] += v.powi(3);
+                s[3] += v.powi(4);
+                max = max.max(v);
+                min = min.min(v);
+            }
+            (count, s, max, min)
+        })
+        .collect();
+    let (mut count, mut s) = (0usize, [-0.0; 4]);
     let (mut max, mut min) = (f64::NEG_INFINITY, f64::INFINITY);
-    for &v in lz.iter().filter(|v| v.is_finite()) {
-        count += 1;
-        s1 += v.abs();
-        s2 += v * v;
-        s3 += v.powi(3);
-        s4 += v.powi(4);
-        max = max.max(v);
-        min = min.min(v);
+    for (c, p, hi, lo) in parts {
+        count += c;
+        for k in 0..4 {
+            s[k] += p[k];
+        }
+        max = max.max(hi);
+        min = min.min(lo);
     }
+    let [s1, s2, s3, s4] = s;
     let n = count as f64;
     let m2 = s2 / n;
     let sq = m2.sqrt();
@@ -380,28 +445,30 @@ impl Surface<'_> {
     }
 }
 
-/// Five rows of order keys around the row of a scan (iy − 2 to iy + 2), each padded by
-/// two `HOLE` either side: the 5 × 5 window of every pixel of the row.
-struct KeyRing {
-    rows: [Vec<u64>; 5],
+/// Five rows of a raster (order keys or labels) around the row of a scan (iy − 2 to
+/// iy + 2), each padded by two entries either side: the 5 × 5 window of every pixel of
+/// the row.
+struct Ring<T> {
+    rows: [Vec<T>; 5],
     /// The row held in each slot.
     held: [isize; 5],
 }
 
-impl KeyRing {
-    fn new(nx: usize) -> Self {
+impl<T: Copy> Ring<T> {
+    fn new(nx: usize, pad: T) -> Self {
         Self {
-            rows: std::array::from_fn(|_| vec![HOLE; nx + 4]),
+            rows: std::array::from_fn(|_| vec![pad; nx + 4]),
             held: [isize::MIN; 5],
         }
     }
 
-    /// Make rows iy − 2 to iy + 2 present; returns them in order.
-    fn around(&mut self, s: &Surface, iy: usize) -> [&[u64]; 5] {
+    /// Make rows iy − 2 to iy + 2 present (`fill(r, slot)` writes row r, padding
+    /// included, when it is not held yet); returns them in order.
+    fn around(&mut self, iy: usize, mut fill: impl FnMut(isize, &mut [T])) -> [&[T]; 5] {
         for r in iy as isize - 2..=iy as isize + 2 {
             let slot = r.rem_euclid(5) as usize;
             if self.held[slot] != r {
-                s.key_row(r, 2, &mut self.rows[slot]);
+                fill(r, &mut self.rows[slot]);
                 self.held[slot] = r;
             }
         }
@@ -490,28 +557,142 @@ fn event(w: &[[u64; 5]; 5], basin: impl Fn(isize, isize) -> u32, met: &mut [u32;
     k
 }
 
-/// The 5 × 5 window of keys around column `ix` of the rows from [`KeyRing::around`].
+/// The 5 × 5 window of keys around column `ix` of the rows from [`Ring::around`].
 fn window(rows: &[&[u64]; 5], ix: usize) -> [[u64; 5]; 5] {
     rows.map(|r| r[ix..ix + 5].try_into().expect("five keys"))
+}
+
+/// Bands of rows of a map: `count` (at least one, at most one a row) of nearly equal
+/// height, top to bottom.
+fn row_bands(ny: usize, count: usize) -> Vec<Range<usize>> {
+    let count = count.clamp(1, ny.max(1));
+    (0..count)
+        .map(|b| b * ny / count..(b + 1) * ny / count)
+        .collect()
+}
+
+/// Points below which a map is segmented in one band of rows.
+const BANDED_POINTS: usize = 1 << 18;
+
+/// Bands of rows per thread of the pool for the segmentation of a large map (the
+/// results do not depend on the bands; more bands than threads even out their costs).
+const BANDS_PER_THREAD: usize = 4;
+
+/// The bands of rows in which an nx × ny map is segmented: one for a small map, else
+/// [`BANDS_PER_THREAD`] per thread of the current rayon pool.
+fn segment_bands(nx: usize, ny: usize) -> Vec<Range<usize>> {
+    let count = if nx * ny < BANDED_POINTS {
+        1
+    } else {
+        BANDS_PER_THREAD * rayon::current_num_threads()
+    };
+    row_bands(ny, count)
+}
+
+/// `v` (an nx-wide raster) cut into the rows of each band.
+fn split_bands<'v, T>(mut v: &'v mut [T], nx: usize, bands: &[Range<usize>]) -> Vec<&'v mut [T]> {
+    bands
+        .iter()
+        .map(|rows| {
+            let (head, tail) = std::mem::take(&mut v).split_at_mut(rows.len() * nx);
+            v = tail;
+            head
+        })
+        .collect()
 }
 
 /// Steepest ascent in raster order: every pixel points to its highest neighbour when
 /// that is higher than itself; a pixel with none is a peak; a pixel whose higher
 /// neighbours form two groups or more ([`UPPER_GROUPS`]) is marked `SADDLE`.
 /// Following the pointers (with path compression) then labels every valid pixel
-/// `BASIN | peak number` (invalid ones `NONE`), the marks kept. Returns the labels and
-/// the pixel of each peak.
-fn basins(s: &Surface) -> (Vec<u32>, Vec<u32>) {
+/// `BASIN | peak number` (invalid ones `NONE`), the marks kept; the peaks are numbered
+/// in raster order. Returns the labels and the pixel of each peak.
+///
+/// Each band of rows is done on its own: its pointers, then its pixels followed as far
+/// as the band goes (a path leaves a band through the row just above or below it);
+/// then the labels of the rows around each band are resolved (read only) and the
+/// paths that left a band take the label where they left it.
+fn basins(s: &Surface, bands: &[Range<usize>]) -> (Vec<u32>, Vec<u32>) {
     let (nx, ny) = (s.nx, s.ny);
-    let n = nx * ny;
-    let mut label = vec![NONE; n];
-    let mut peaks = 0usize;
+    let mut label = vec![NONE; nx * ny];
+    let peaks: Vec<Vec<u32>> = split_bands(&mut label, nx, bands)
+        .into_par_iter()
+        .zip(bands)
+        .map(|(part, rows)| ascent(s, rows.clone(), part))
+        .collect();
+    let pixel = peaks.concat();
+    drop(peaks);
+    for (p, &c) in pixel.iter().enumerate() {
+        label[c as usize] = BASIN | p as u32;
+    }
+    split_bands(&mut label, nx, bands)
+        .into_par_iter()
+        .zip(bands)
+        .for_each(|(part, rows)| climb_within(part, rows.start * nx));
+    let resolve = |label: &[u32], r: usize| -> Vec<u32> {
+        (r * nx..(r + 1) * nx)
+            .map(|j| {
+                let mut l = label[j];
+                if l == NONE {
+                    return NONE;
+                }
+                while l & BASIN == 0 {
+                    l = label[(l & ID) as usize];
+                }
+                l & !SADDLE
+            })
+            .collect()
+    };
+    let edges: Vec<(Vec<u32>, Vec<u32>)> = bands
+        .par_iter()
+        .map(|rows| {
+            let above = if rows.start > 0 {
+                resolve(&label, rows.start - 1)
+            } else {
+                Vec::new()
+            };
+            let below = if rows.end < ny {
+                resolve(&label, rows.end)
+            } else {
+                Vec::new()
+            };
+            (above, below)
+        })
+        .collect();
+    split_bands(&mut label, nx, bands)
+        .into_par_iter()
+        .zip(bands)
+        .zip(&edges)
+        .for_each(|((part, rows), (above, below))| {
+            let (start, end) = (rows.start * nx, rows.end * nx);
+            for l in part.iter_mut() {
+                if *l == NONE || *l & BASIN != 0 {
+                    continue;
+                }
+                let j = (*l & ID) as usize;
+                let root = if j < start {
+                    above[j + nx - start]
+                } else {
+                    below[j - end]
+                };
+                *l = root | (*l & SADDLE);
+            }
+        });
+    (label, pixel)
+}
+
+/// The steepest-ascent pointers of the rows `rows` (their labels `part`): a pointer
+/// (a pixel index) and the `SADDLE` mark, or `PEAK`; returns the peaks in raster order.
+fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u32> {
+    let nx = s.nx;
+    let mut peaks = Vec::new();
     let (mut up, mut mid, mut down) = (vec![HOLE; nx + 2], vec![HOLE; nx + 2], vec![HOLE; nx + 2]);
     let offset: [isize; 8] = AROUND.map(|(dx, dy)| dy * nx as isize + dx);
-    s.key_row(0, 1, &mut mid);
-    for iy in 0..ny {
+    s.key_row(rows.start as isize - 1, 1, &mut up);
+    s.key_row(rows.start as isize, 1, &mut mid);
+    for iy in rows.clone() {
         s.key_row(iy as isize + 1, 1, &mut down);
-        let row = &mut label[iy * nx..][..nx];
+        let row = &mut part[(iy - rows.start) * nx..][..nx];
         for (ix, l) in row.iter_mut().enumerate() {
             let ki = mid[ix + 1];
             if ki == HOLE {
@@ -538,7 +719,7 @@ fn basins(s: &Surface) -> (Vec<u32>, Vec<u32>) {
                 | ((around[7] < ki) as u8) << 7;
             if mask == 0 {
                 *l = PEAK;
-                peaks += 1;
+                peaks.push((iy * nx + ix) as u32);
                 continue;
             }
             // The highest neighbour: a strict minimum in raster order keeps the first of
@@ -560,29 +741,41 @@ fn basins(s: &Surface) -> (Vec<u32>, Vec<u32>) {
         std::mem::swap(&mut up, &mut mid);
         std::mem::swap(&mut mid, &mut down);
     }
-    let mut pixel: Vec<u32> = Vec::with_capacity(peaks);
-    for i in 0..n {
-        let l = label[i];
-        if l == NONE || (l & BASIN != 0 && l != PEAK) {
+    peaks
+}
+
+/// Follow the pointers of one band's labels (`part`, its first pixel `start`) with
+/// path compression: a path that ends at a labelled peak leaves `BASIN | peak` on its
+/// pixels, one that leaves the band the pixel where it leaves (the marks kept).
+fn climb_within(part: &mut [u32], start: usize) {
+    let len = part.len();
+    let inside = |j: usize| j.checked_sub(start).filter(|&k| k < len);
+    for i in 0..len {
+        let l = part[i];
+        if l == NONE || l & BASIN != 0 {
             continue;
         }
         let mut c = i;
-        while label[c] & BASIN == 0 {
-            c = (label[c] & ID) as usize;
-        }
-        if label[c] == PEAK {
-            label[c] = BASIN | pixel.len() as u32;
-            pixel.push(c as u32);
-        }
-        let root = label[c] & !SADDLE;
+        let end = loop {
+            let l = part[c];
+            if l & BASIN != 0 {
+                break l & !SADDLE;
+            }
+            match inside((l & ID) as usize) {
+                Some(k) => c = k,
+                None => break l & ID,
+            }
+        };
         let mut c = i;
-        while label[c] & BASIN == 0 {
-            let next = (label[c] & ID) as usize;
-            label[c] = root | (label[c] & SADDLE);
-            c = next;
+        while part[c] & BASIN == 0 {
+            let next = (part[c] & ID) as usize;
+            part[c] = end | (part[c] & SADDLE);
+            match inside(next) {
+                Some(k) => c = k,
+                None => break,
+            }
         }
     }
-    (label, pixel)
 }
 
 fn find(parent: &mut [u32], mut a: u32) -> u32 {
@@ -750,23 +943,23 @@ fn significant_features(
     exclude_border: bool,
 ) -> Vec<f64> {
     let extra = nx * ny * EVENT_BYTES_PER_PIXEL / std::mem::size_of::<Record>();
-    segment(nx, ny, z, sign, threshold, exclude_border, extra)
+    let s = Surface { nx, ny, z, sign };
+    segment(&s, threshold, exclude_border, extra, &segment_bands(nx, ny))
 }
 
-/// [`significant_features`] with at most `extra` event records beside the labels.
+/// [`significant_features`] in the bands of rows `bands`, with at most `extra` event
+/// records beside the labels.
 fn segment(
-    nx: usize,
-    ny: usize,
-    z: &[f64],
-    sign: f64,
+    s: &Surface,
     threshold: f64,
     exclude_border: bool,
     extra: usize,
+    bands: &[Range<usize>],
 ) -> Vec<f64> {
+    let (nx, ny, z, sign) = (s.nx, s.ny, s.z, s.sign);
     let n = nx * ny;
     assert!(n <= 1 << 28, "map of {n} points");
-    let s = Surface { nx, ny, z, sign };
-    let (label, pixel) = basins(&s);
+    let (label, pixel) = basins(s, bands);
     let peaks = pixel.len();
     // The basin of every valid border pixel, before the labels are overwritten.
     let border: Vec<u32> = if exclude_border {
@@ -780,20 +973,20 @@ fn segment(
         Vec::new()
     };
     let mut regions = Regions {
-        s: &s,
+        s,
         pixel,
         parent: (0..peaks as u32).collect(),
         link: vec![NONE; peaks],
         threshold,
     };
-    match events_in_place(&s, label, extra) {
+    match events_in_place(s, label, extra, bands) {
         Ok((mut arena, used, mut spill)) => {
             let inside = &mut arena.as_chunks_mut::<6>().0[..used];
-            inside.sort_unstable();
+            inside.par_sort_unstable();
             spill.sort_unstable();
             regions.apply(merged(inside, &spill));
         }
-        Err(()) => banded(&s, &mut regions, extra),
+        Err(()) => banded(s, &mut regions, extra, bands),
     }
     // 3. Owners: the first significant peak along the links (a peak never merged has
     //    an infinite prominence).
@@ -837,44 +1030,103 @@ fn segment(
     heights
 }
 
-/// The events of the whole map in one raster pass over the marked pixels, their
-/// records written over the labels of rows already passed (the first `used` records of
-/// the returned array) and the rest, at most `extra`, beside them. Err when there are
-/// more.
+/// The events of the whole map, each band of rows in one raster pass over its marked
+/// pixels ([`band_events`]), their records written over the band's labels already read
+/// and the rest, at most the band's share of `extra`, beside them; then the records of
+/// the bands moved together to the start of the array (the first `used` records of the
+/// returned array), those beside the labels after them. Err when a band has more.
 #[allow(clippy::type_complexity)]
 fn events_in_place(
     s: &Surface,
     mut label: Vec<u32>,
     extra: usize,
+    bands: &[Range<usize>],
 ) -> Result<(Vec<u32>, usize, Vec<Record>), ()> {
-    let nx = s.nx;
-    let mut ring = KeyRing::new(nx);
-    let mut used = 0usize;
-    let mut spill: Vec<Record> = Vec::new();
+    let (nx, ny) = (s.nx, s.ny);
+    // The labels of the two rows either side of each band, which its neighbours
+    // overwrite.
+    let halos: Vec<[Vec<u32>; 2]> = bands
+        .iter()
+        .map(|rows| {
+            let above = rows.start.saturating_sub(2)..rows.start;
+            let below = rows.end..(rows.end + 2).min(ny);
+            [above, below].map(|r| label[r.start * nx..r.end * nx].to_vec())
+        })
+        .collect();
+    let found: Vec<Option<(usize, Vec<Record>)>> = split_bands(&mut label, nx, bands)
+        .into_par_iter()
+        .zip(bands)
+        .zip(&halos)
+        .map(|((part, rows), halo)| {
+            band_events(s, part, rows.clone(), halo, extra * rows.len() / ny.max(1))
+        })
+        .collect();
+    drop(halos);
+    let (mut used, mut spill) = (0usize, Vec::new());
+    for (rows, band) in bands.iter().zip(found) {
+        let (k, beside) = band.ok_or(())?;
+        let from = rows.start * nx;
+        label.copy_within(from..from + 6 * k, 6 * used);
+        used += k;
+        spill.extend(beside);
+    }
+    Ok((label, used, spill))
+}
+
+/// The events of the rows `rows` (their labels `part`; `halo` the labels of the two
+/// rows above and below the band) in one raster pass over the marked pixels, the
+/// window of labels read from a ring of five rows. The records go over the band's
+/// labels of the rows already passed, the rest (at most `extra`) beside them. Returns
+/// how many records were written over the labels and those beside them, None when
+/// there are more.
+fn band_events(
+    s: &Surface,
+    part: &mut [u32],
+    rows: Range<usize>,
+    halo: &[Vec<u32>; 2],
+    extra: usize,
+) -> Option<(usize, Vec<Record>)> {
+    let (nx, ny) = (s.nx, s.ny);
+    let top = rows.start.saturating_sub(2);
+    let mut keys = Ring::new(nx, HOLE);
+    let mut labels = Ring::new(nx, NONE);
+    let (mut used, mut spill) = (0usize, Vec::new());
     let mut met = [NONE; 8];
-    for iy in 0..s.ny {
-        // An event reads the labels of two rows either side: rows before iy − 2 are
-        // free, the records go there.
-        let free = iy.saturating_sub(2) * nx;
-        let (done, ahead) = label.split_at_mut(free);
-        let (arena, _) = done.as_chunks_mut::<6>();
-        let rows = ring.around(s, iy);
+    for iy in rows.clone() {
+        let ks = keys.around(iy, |r, out| s.key_row(r, 2, out));
+        let ls = labels.around(iy, |r, out| {
+            out.fill(NONE);
+            if r < 0 || r as usize >= ny {
+                return;
+            }
+            let r = r as usize;
+            let src = if r < rows.start {
+                &halo[0][(r - top) * nx..]
+            } else if r >= rows.end {
+                &halo[1][(r - rows.end) * nx..]
+            } else {
+                &part[(r - rows.start) * nx..]
+            };
+            out[2..2 + nx].copy_from_slice(&src[..nx]);
+        });
+        // An event reads the labels of two rows either side: the band's rows before
+        // iy − 2 are free, the records go there.
+        let free = (iy.saturating_sub(2).max(rows.start) - rows.start) * nx;
+        let (arena, _) = part[..free].as_chunks_mut::<6>();
         for ix in 0..nx {
-            let i = iy * nx + ix;
-            let l = ahead[i - free];
+            let l = ls[2][ix + 2];
             if l == NONE || l & SADDLE == 0 {
                 continue;
             }
-            let w = window(&rows, ix);
-            let basin = |dx: isize, dy: isize| {
-                ahead[(i as isize + dy * nx as isize + dx) as usize - free] & ID
-            };
+            let w = window(&ks, ix);
+            let basin =
+                |dx: isize, dy: isize| ls[(2 + dy) as usize][(ix as isize + 2 + dx) as usize] & ID;
             let k = event(&w, basin, &mut met);
             if k == 0 {
                 continue;
             }
             let mut overflow = false;
-            records(w[2][2], i, &met[..k], |rec| {
+            records(w[2][2], iy * nx + ix, &met[..k], |rec| {
                 if used < arena.len() {
                     arena[used] = rec;
                     used += 1;
@@ -885,23 +1137,23 @@ fn events_in_place(
                 }
             });
             if overflow {
-                return Err(());
+                return None;
             }
         }
     }
-    Ok((label, used, spill))
+    Some((used, spill))
 }
 
 /// The flood in bands of height, for maps with more events than fit beside the
 /// labels: each band's events are collected into a buffer of `capacity` records by one
 /// pass over the marked pixels, sorted and applied. A band ends where its buffer
 /// fills.
-fn banded(s: &Surface, regions: &mut Regions, capacity: usize) {
+fn banded(s: &Surface, regions: &mut Regions, capacity: usize, bands: &[Range<usize>]) {
     let nx = s.nx;
-    let (label, _) = basins(s);
+    let (label, _) = basins(s, bands);
     let capacity = capacity.max(RECORDS_MIN);
     let mut buffer: Vec<Record> = Vec::with_capacity(capacity);
-    let mut ring = KeyRing::new(nx);
+    let mut ring = Ring::new(nx, HOLE);
     let mut met = [NONE; 8];
     let mut lo: (u64, usize) = (0, 0);
     let end: (u64, usize) = (HOLE, 0);
@@ -909,7 +1161,7 @@ fn banded(s: &Surface, regions: &mut Regions, capacity: usize) {
         let mut hi = end;
         buffer.clear();
         for iy in 0..s.ny {
-            let rows = ring.around(s, iy);
+            let rows = ring.around(iy, |r, out| s.key_row(r, 2, out));
             for ix in 0..nx {
                 let i = iy * nx + ix;
                 let ki = rows[2][ix + 2];
@@ -1029,17 +1281,19 @@ mod tests {
         let threshold = FeatureOptions::default().wolf_fraction * height_parameters(&lz).sz;
         // The rough background has more events than one band holds, and none fit
         // beside the labels of the first rows: the flood goes in several bands.
-        let s = Surface {
+        let one = row_bands(ny, 1);
+        let surface = |sign| Surface {
             nx,
             ny,
             z: &lz,
-            sign: 1.0,
+            sign,
         };
-        let all = events_in_place(&s, basins(&s).0, nx * ny).expect("room for all");
+        let s = surface(1.0);
+        let all = events_in_place(&s, basins(&s, &one).0, nx * ny, &one).expect("room for all");
         assert!(all.1 + all.2.len() > RECORDS_MIN, "{} records", all.1);
-        assert!(events_in_place(&s, basins(&s).0, 0).is_err());
-        let peaks = segment(nx, ny, &lz, 1.0, threshold, true, 0);
-        let depths = segment(nx, ny, &lz, -1.0, threshold, true, 0);
+        assert!(events_in_place(&s, basins(&s, &one).0, 0, &one).is_err());
+        let peaks = segment(&s, threshold, true, 0, &one);
+        let depths = segment(&surface(-1.0), threshold, true, 0, &one);
         let s5p: f64 = (0..5).map(|k| lz[centres[k]]).sum::<f64>() / 5.0;
         let s5v: f64 = -(0..5).map(|k| lz[centres[bumps.len() + k]]).sum::<f64>() / 5.0;
         assert!((peaks[..5].iter().sum::<f64>() / 5.0 - s5p).abs() < 1e-12);
@@ -1064,6 +1318,135 @@ mod tests {
         let with_border = roughness(nx, ny, 1.0, 1.0, &z, &all).unwrap();
         assert!(with_border.peaks_found > r.peaks_found);
         assert!(with_border.s5p.unwrap() > r.s5p.unwrap() + 1.0);
+    }
+
+    /// A rough map with bumps, pits, plateaus and holes: smoothed noise quantised to
+    /// steps (ties between neighbours, as int16 data has), Gaussian bumps and pits,
+    /// scattered dropouts, a rectangular hole and one invalid row.
+    fn holed_map(nx: usize, ny: usize, seed: u64) -> Vec<f64> {
+        let mut r = crate::rng::Rng::new(seed);
+        let white: Vec<f64> = (0..nx * ny).map(|_| r.normal()).collect();
+        let mut z: Vec<f64> = (0..nx * ny)
+            .map(|i| {
+                let (x, y) = (i % nx, i / nx);
+                let mut s = 0.0;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    s += white[(y + dy).min(ny - 1) * nx + (x + dx).min(nx - 1)];
+                }
+                s
+            })
+            .collect();
+        for k in 0..40 {
+            let h = if k % 2 == 0 { 6.0 } else { -6.0 } * (0.5 + r.uniform());
+            let (cx, cy) = (r.uniform() * nx as f64, r.uniform() * ny as f64);
+            bump(nx, ny, &mut z, cx, cy, h, 2.0 + 3.0 * r.uniform());
+        }
+        for v in z.iter_mut() {
+            *v = (*v * 4.0).round() / 4.0;
+            if r.uniform() < 0.02 {
+                *v = f64::NAN;
+            }
+        }
+        for y in ny / 3..ny / 3 + 9 {
+            z[y * nx + nx / 2..y * nx + nx / 2 + 13].fill(f64::NAN);
+        }
+        z[(ny / 2) * nx..(ny / 2 + 1) * nx].fill(f64::NAN);
+        z
+    }
+
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+    }
+
+    #[test]
+    fn segmentation_in_bands_of_rows_is_the_serial_one_bit_for_bit() {
+        let (nx, ny) = (157, 203);
+        let z = holed_map(nx, ny, 11);
+        let lz = level(nx, ny, 1.0, 1.0, &z).unwrap();
+        let threshold = 0.05 * height_parameters(&lz).sz;
+        let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<u64>>();
+        let extra = nx * ny * EVENT_BYTES_PER_PIXEL / std::mem::size_of::<Record>();
+        let (serial, parallel) = (pool(1), pool(2));
+        for sign in [1.0, -1.0] {
+            let s = Surface {
+                nx,
+                ny,
+                z: &lz,
+                sign,
+            };
+            let one = row_bands(ny, 1);
+            let reference = serial.install(|| basins(&s, &one));
+            for exclude_border in [true, false] {
+                let want = serial.install(|| segment(&s, threshold, exclude_border, extra, &one));
+                assert!(want.len() >= 5, "{} features", want.len());
+                // The height-band flood (no room beside the labels) is the same flood.
+                let flood = serial.install(|| segment(&s, threshold, exclude_border, 0, &one));
+                assert_eq!(bits(flood), bits(want.clone()));
+                // Bands of one row, of two, uneven bands, on one and two threads.
+                for count in [2, 3, 7, 64, ny / 2, ny] {
+                    let bands = row_bands(ny, count);
+                    assert_eq!(bands.len(), count);
+                    let (label, pixel) = parallel.install(|| basins(&s, &bands));
+                    assert!(
+                        label == reference.0 && pixel == reference.1,
+                        "{count} bands"
+                    );
+                    // Both floods are taken: the records in place (bands of eight rows
+                    // or more have room over their labels), and in height bands.
+                    let in_place = events_in_place(&s, label.clone(), extra, &bands).is_ok();
+                    assert!(in_place || ny / count < 8, "{count} bands");
+                    assert!(events_in_place(&s, label, 0, &bands).is_err());
+                    for (p, extra) in [(&serial, extra), (&parallel, extra), (&parallel, 0)] {
+                        let got =
+                            p.install(|| segment(&s, threshold, exclude_border, extra, &bands));
+                        assert_eq!(bits(got), bits(want.clone()), "{count} bands, sign {sign}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parameters_do_not_depend_on_the_threads_and_a_plane_levels_to_zero() {
+        // Larger than one chunk of the sums (three chunks of rows, three of points).
+        let (nx, ny) = (800, 700);
+        assert!(nx * ny > 2 * SUM_CHUNK_POINTS && ny > 2 * sum_chunk_rows(nx));
+        let z = holed_map(nx, ny, 5);
+        let opts = FeatureOptions::default();
+        let one = pool(1)
+            .install(|| roughness(nx, ny, 1e-6, 1e-6, &z, &opts))
+            .unwrap();
+        let two = pool(2)
+            .install(|| roughness(nx, ny, 1e-6, 1e-6, &z, &opts))
+            .unwrap();
+        assert_eq!(one, two);
+        assert!(one.peaks_found >= 5 && one.pits_found >= 5, "{one:?}");
+        assert_eq!(one.invalid_points, z.iter().filter(|v| v.is_nan()).count());
+        // A tilted plane with holes: every chunk's rows at their own heights.
+        let plane: Vec<f64> = (0..nx * ny)
+            .map(|i| {
+                let (x, y) = ((i % nx) as f64 * 2e-6, (i / nx) as f64 * 3e-6);
+                if z[i].is_nan() {
+                    f64::NAN
+                } else {
+                    4e-6 + 0.02 * x - 0.05 * y
+                }
+            })
+            .collect();
+        let lz = pool(2)
+            .install(|| level(nx, ny, 2e-6, 3e-6, &plane))
+            .unwrap();
+        let largest = |v: &[f64]| {
+            v.iter()
+                .filter(|v| v.is_finite())
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+        };
+        let (worst, scale) = (largest(&lz), largest(&plane));
+        // Rows levelled with another chunk's row numbers would be off by 0.05 · 3e-6 m a row.
+        assert!(worst < 1e-10 * scale, "{worst} of {scale}");
     }
 
     #[test]
