@@ -25,6 +25,7 @@ use std::io::{Read, Seek};
 use std::path::Path;
 
 use md5::{Digest, Md5};
+use rayon::prelude::*;
 
 use super::budget::{map_working_set, MemoryBudget, Reservation};
 use super::error::{ErrorKind, IngestError};
@@ -186,7 +187,7 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
                 .entry(&main)
                 .field("MatrixDimension")
         })?;
-    let (mut z, dy) = if let Some(link) = child(record3, "DataLink") {
+    let (z, dy) = if let Some(link) = child(record3, "DataLink") {
         let z = linked_points(&m, &mut zip, &root, link, &cy, &cz, sx * sy)?;
         (z, cy.increment)
     } else if let Some(list) = child(record3, "DataList") {
@@ -194,11 +195,6 @@ pub fn read_x3p_from<'b, R: Read + Seek>(
     } else {
         return Err(m.missing("DataLink or DataList", record3));
     };
-    for v in z.iter_mut() {
-        if !v.is_finite() {
-            *v = f64::NAN;
-        }
-    }
     Ok((
         HeightMap {
             nx: sx as usize,
@@ -444,11 +440,10 @@ fn linked_points<R: Read + Seek>(
     let entry = format!("{root}{data_name}");
     let dt = cz.data_type.unwrap_or(DataType::F64);
     let expected = points * dt.size() as u64;
-    let bytes = read_entry_exact(zip, m.path, &entry, expected)?;
-    let check = |bytes: &[u8], tag: &str, entry: &str| -> Result<(), IngestError> {
+    let check = |got: &[u8], tag: &str, entry: &str| -> Result<(), IngestError> {
         if let Some(sum) = child(link, tag) {
             let declared = text_of(Some(sum)).unwrap_or("").to_ascii_lowercase();
-            let got = hex(&Md5::digest(bytes));
+            let got = hex(got);
             if got != declared {
                 return Err(xerr(m.path, entry, ErrorKind::checksum(declared, got))
                     .at_line(m.line_of(sum))
@@ -457,20 +452,28 @@ fn linked_points<R: Read + Seek>(
         }
         Ok(())
     };
-    check(&bytes, "MD5ChecksumPointData", &entry)?;
-    let mut z = decode(&bytes, dt, points as usize, |raw| {
-        cz.offset + cz.increment * raw
-    });
-    drop(bytes);
+    // The points are hashed and decoded chunk by chunk as they are inflated.
+    let mut md5 = Md5::new();
+    let mut z: Vec<f64> = Vec::new();
+    let scale = |raw: f64| cz.offset + cz.increment * raw;
+    read_entry_streamed(zip, m.path, &entry, expected, |chunk| {
+        md5.update(chunk);
+        decode_into(chunk, dt, &mut z, scale);
+    })?;
+    check(&md5.finalize(), "MD5ChecksumPointData", &entry)?;
     if let Some(valid_name) = text_of(child(link, "ValidPointsLink")) {
         let ventry = format!("{root}{valid_name}");
         let vbytes = read_entry_exact(zip, m.path, &ventry, points.div_ceil(8))?;
-        check(&vbytes, "MD5ChecksumValidPoints", &ventry)?;
-        for (i, zi) in z.iter_mut().enumerate() {
-            if vbytes[i / 8] >> (i % 8) & 1 == 0 {
-                *zi = f64::NAN;
-            }
-        }
+        check(&Md5::digest(&vbytes), "MD5ChecksumValidPoints", &ventry)?;
+        z.par_chunks_mut(8)
+            .zip(vbytes.par_iter())
+            .for_each(|(eight, &bits)| {
+                for (k, zi) in eight.iter_mut().enumerate() {
+                    if bits >> k & 1 == 0 {
+                        *zi = f64::NAN;
+                    }
+                }
+            });
     }
     Ok(z)
 }
@@ -505,7 +508,8 @@ fn listed_points(
                 .field("Datum")
         };
         let zraw = parse_f64(parts[parts.len() - 1]).ok_or_else(|| bad(t))?;
-        z.push(cz.offset + cz.increment * zraw);
+        let v = cz.offset + cz.increment * zraw;
+        z.push(if v.is_finite() { v } else { f64::NAN });
         if cy.absolute {
             if parts.len() != 2 {
                 return Err(bad(t));
@@ -583,23 +587,39 @@ fn uniform_row_spacing(ys: &[Option<f64>], nx: usize, ny: usize) -> Option<f64> 
     (uniform && d > 0.0).then_some(d)
 }
 
-fn decode(bytes: &[u8], dt: DataType, n: usize, scale: impl Fn(f64) -> f64) -> Vec<f64> {
-    let s = dt.size();
-    bytes
-        .chunks_exact(s)
-        .take(n)
-        .map(|b| {
-            let raw = match dt {
-                DataType::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
-                DataType::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                DataType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                DataType::F64 => {
-                    f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
-                }
-            };
-            scale(raw)
-        })
-        .collect()
+/// Decode whole points of `bytes` onto `z`: z = scale(raw), NaN where not finite.
+fn decode_into(bytes: &[u8], dt: DataType, z: &mut Vec<f64>, scale: impl Fn(f64) -> f64) {
+    let finite = |v: f64| if v.is_finite() { v } else { f64::NAN };
+    match dt {
+        DataType::I16 => z.extend(
+            bytes
+                .as_chunks::<2>()
+                .0
+                .iter()
+                .map(|b| finite(scale(i16::from_le_bytes(*b) as f64))),
+        ),
+        DataType::I32 => z.extend(
+            bytes
+                .as_chunks::<4>()
+                .0
+                .iter()
+                .map(|b| finite(scale(i32::from_le_bytes(*b) as f64))),
+        ),
+        DataType::F32 => z.extend(
+            bytes
+                .as_chunks::<4>()
+                .0
+                .iter()
+                .map(|b| finite(scale(f32::from_le_bytes(*b) as f64))),
+        ),
+        DataType::F64 => z.extend(
+            bytes
+                .as_chunks::<8>()
+                .0
+                .iter()
+                .map(|b| finite(scale(f64::from_le_bytes(*b)))),
+        ),
+    }
 }
 
 fn hex(d: &[u8]) -> String {
@@ -632,6 +652,26 @@ fn read_entry_exact<R: Read + Seek>(
     name: &str,
     expected: u64,
 ) -> Result<Vec<u8>, IngestError> {
+    let mut buf = Vec::with_capacity(expected.min(1 << 24) as usize);
+    read_entry_streamed(zip, path, name, expected, |chunk| {
+        buf.extend_from_slice(chunk)
+    })?;
+    Ok(buf)
+}
+
+/// Bytes of an entry inflated at a time by [`read_entry_streamed`].
+const STREAM_CHUNK: usize = 1 << 20;
+
+/// [`read_entry_exact`] with the bytes handed to `consume` chunk by chunk as they are
+/// inflated instead of kept (on a second thread while the next chunk is inflated, for
+/// an entry of more than two chunks).
+fn read_entry_streamed<R: Read + Seek>(
+    zip: &mut zip::ZipArchive<R>,
+    path: &Path,
+    name: &str,
+    expected: u64,
+    consume: impl FnMut(&[u8]) + Send,
+) -> Result<(), IngestError> {
     let mut f = zip
         .by_name(name)
         .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
@@ -656,20 +696,10 @@ fn read_entry_exact<R: Read + Seek>(
             },
         ));
     }
-    let mut buf = Vec::with_capacity(expected.min(1 << 24) as usize);
-    (&mut f)
-        .take(expected)
-        .read_to_end(&mut buf)
+    let found = stream(&mut f, expected, consume)
         .map_err(|e| xerr(path, name, ErrorKind::Archive(e.to_string())))?;
-    if (buf.len() as u64) < expected {
-        return Err(xerr(
-            path,
-            name,
-            ErrorKind::Truncated {
-                expected,
-                found: buf.len() as u64,
-            },
-        ));
+    if found < expected {
+        return Err(xerr(path, name, ErrorKind::Truncated { expected, found }));
     }
     // The size in the zip directory may lie: look for one byte more.
     let mut one = [0u8; 1];
@@ -683,7 +713,55 @@ fn read_entry_exact<R: Read + Seek>(
             },
         ));
     }
-    Ok(buf)
+    Ok(())
+}
+
+/// Read at most `expected` bytes of `f` in chunks of [`STREAM_CHUNK`] handed to
+/// `consume` in order; returns how many bytes there were. With more than two chunks
+/// the chunks are consumed on a second thread while the next one is read.
+fn stream(
+    f: &mut impl Read,
+    expected: u64,
+    mut consume: impl FnMut(&[u8]) + Send,
+) -> std::io::Result<u64> {
+    let next = |f: &mut dyn Read, buf: &mut Vec<u8>, done: u64| {
+        buf.clear();
+        f.take((expected - done).min(STREAM_CHUNK as u64))
+            .read_to_end(buf)
+    };
+    let mut done = 0u64;
+    if expected <= 2 * STREAM_CHUNK as u64 {
+        let mut buf = Vec::new();
+        while done < expected {
+            let k = next(f, &mut buf, done)?;
+            if k == 0 {
+                break;
+            }
+            consume(&buf);
+            done += k as u64;
+        }
+        return Ok(done);
+    }
+    std::thread::scope(|scope| {
+        let (full, filled) = std::sync::mpsc::sync_channel::<Vec<u8>>(2);
+        let (give_back, empty) = std::sync::mpsc::channel::<Vec<u8>>();
+        scope.spawn(move || {
+            for buf in filled {
+                consume(&buf);
+                // The reader may have stopped already; the buffer is then dropped.
+                let _ = give_back.send(buf);
+            }
+        });
+        while done < expected {
+            let mut buf = empty.try_recv().unwrap_or_default();
+            let k = next(f, &mut buf, done)?;
+            if k == 0 || full.send(buf).is_err() {
+                break;
+            }
+            done += k as u64;
+        }
+        Ok(done)
+    })
 }
 
 /// Read the lab's ASCII height-map export (`format = heightmap-ascii/1`) within the
@@ -828,4 +906,40 @@ pub fn parse_ascii(
         metadata: f.metadata(),
         warnings: Vec::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streamed_chunks_arrive_whole_and_in_order_on_either_path() {
+        let bytes: Vec<u8> = (0..(5 * STREAM_CHUNK + 12_345) as u64)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+            .collect();
+        for expected in [
+            1000,
+            2 * STREAM_CHUNK as u64,
+            2 * STREAM_CHUNK as u64 + 1,
+            bytes.len() as u64,
+        ] {
+            let mut got = Vec::new();
+            let mut chunks = 0;
+            let n = stream(&mut &bytes[..], expected, |c| {
+                got.extend_from_slice(c);
+                chunks += 1;
+            })
+            .unwrap();
+            assert_eq!(n, expected);
+            assert_eq!(got, bytes[..expected as usize]);
+            assert_eq!(chunks, expected.div_ceil(STREAM_CHUNK as u64));
+        }
+        // A source shorter than expected: what there was, and its count.
+        let mut got = Vec::new();
+        let n = stream(&mut &bytes[..], bytes.len() as u64 + 99, |c| {
+            got.extend_from_slice(c)
+        })
+        .unwrap();
+        assert_eq!((n, &got[..]), (bytes.len() as u64, &bytes[..]));
+    }
 }

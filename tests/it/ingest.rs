@@ -314,3 +314,43 @@ fn the_budget_is_checked_before_the_points_are_read() {
     );
     assert_eq!(small.in_use(), 0, "a refused map holds nothing");
 }
+
+#[test]
+fn a_map_of_many_stream_chunks_reads_back_point_for_point() {
+    // 1201 x 1000 int16 points: the point data (2.4 MB) is inflated in several chunks,
+    // hashed and decoded on a second thread; the dropouts come from valid.bin.
+    let (nx, ny) = (1201, 1000);
+    let mut rng = webtraction::rng::Rng::new(3);
+    let z: Vec<f64> = (0..nx * ny)
+        .map(|i| {
+            if rng.uniform() < 0.01 {
+                f64::NAN
+            } else {
+                1e-6 * ((i % nx) as f64 * 0.01).sin() + 1e-7 * rng.normal()
+            }
+        })
+        .collect();
+    let bytes = webtraction::synth::writers::x3p_bytes(nx, ny, 1e-6, 2e-6, &z, "2026-01-01");
+    let budget = webtraction::ingest::MemoryBudget::unlimited();
+    let (m, _) = webtraction::ingest::read_x3p_from(
+        std::path::Path::new("big.x3p"),
+        std::io::Cursor::new(bytes),
+        &budget,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((m.nx, m.ny, m.z.len()), (nx, ny, nx * ny));
+    let zmax = z
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |a, v| a.max(v.abs()));
+    let quantum = zmax / 30_000.0;
+    for (i, (a, b)) in z.iter().zip(&m.z).enumerate() {
+        assert_eq!(a.is_finite(), b.is_finite(), "point {i}");
+        if a.is_finite() {
+            assert!(
+                (a - b).abs() <= 0.5 * quantum * (1.0 + 1e-9),
+                "point {i}: {a} vs {b}"
+            );
+        }
+    }
+}
