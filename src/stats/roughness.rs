@@ -419,15 +419,6 @@ struct Surface<'a> {
 }
 
 impl Surface<'_> {
-    fn key(&self, i: usize) -> u64 {
-        let v = self.z[i];
-        if v.is_finite() {
-            order_key(self.sign * v)
-        } else {
-            HOLE
-        }
-    }
-
     /// Keys of row `r` into `out` (nx + 2 pad entries: `pad` of `HOLE` either side),
     /// all `HOLE` off the map.
     fn key_row(&self, r: isize, pad: usize, out: &mut [u64]) {
@@ -606,29 +597,38 @@ fn split_bands<'v, T>(mut v: &'v mut [T], nx: usize, bands: &[Range<usize>]) -> 
 /// neighbours form two groups or more ([`UPPER_GROUPS`]) is marked `SADDLE`.
 /// Following the pointers (with path compression) then labels every valid pixel
 /// `BASIN | peak number` (invalid ones `NONE`), the marks kept; the peaks are numbered
-/// in raster order. Returns the labels and the pixel of each peak.
+/// in raster order. Returns the labels and the order key of each peak.
 ///
 /// Each band of rows is done on its own: its pointers, then its pixels followed as far
 /// as the band goes (a path leaves a band through the row just above or below it);
 /// then the labels of the rows around each band are resolved (read only) and the
 /// paths that left a band take the label where they left it.
-fn basins(s: &Surface, bands: &[Range<usize>]) -> (Vec<u32>, Vec<u32>) {
+fn basins(s: &Surface, bands: &[Range<usize>]) -> (Vec<u32>, Vec<u64>) {
     let (nx, ny) = (s.nx, s.ny);
     let mut label = vec![NONE; nx * ny];
-    let peaks: Vec<Vec<u32>> = split_bands(&mut label, nx, bands)
+    let peaks: Vec<Vec<u64>> = split_bands(&mut label, nx, bands)
         .into_par_iter()
         .zip(bands)
         .map(|(part, rows)| ascent(s, rows.clone(), part))
         .collect();
-    let pixel = peaks.concat();
-    drop(peaks);
-    for (p, &c) in pixel.iter().enumerate() {
-        label[c as usize] = BASIN | p as u32;
+    // The number of each band's first peak.
+    let first: Vec<u32> = peaks
+        .iter()
+        .scan(0, |count, band| {
+            let at = *count;
+            *count += band.len() as u32;
+            Some(at)
+        })
+        .collect();
+    let mut keys = Vec::with_capacity(peaks.iter().map(Vec::len).sum());
+    for band in peaks {
+        keys.extend(band);
     }
     split_bands(&mut label, nx, bands)
         .into_par_iter()
         .zip(bands)
-        .for_each(|(part, rows)| climb_within(part, rows.start * nx));
+        .zip(first)
+        .for_each(|((part, rows), first)| climb_within(part, rows.start * nx, first));
     let resolve = |label: &[u32], r: usize| -> Vec<u32> {
         (r * nx..(r + 1) * nx)
             .map(|j| {
@@ -678,12 +678,13 @@ fn basins(s: &Surface, bands: &[Range<usize>]) -> (Vec<u32>, Vec<u32>) {
                 *l = root | (*l & SADDLE);
             }
         });
-    (label, pixel)
+    (label, keys)
 }
 
 /// The steepest-ascent pointers of the rows `rows` (their labels `part`): a pointer
-/// (a pixel index) and the `SADDLE` mark, or `PEAK`; returns the peaks in raster order.
-fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u32> {
+/// (a pixel index) and the `SADDLE` mark, or `PEAK`; returns the order keys of the
+/// peaks in raster order.
+fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u64> {
     let nx = s.nx;
     let mut peaks = Vec::new();
     let (mut up, mut mid, mut down) = (vec![HOLE; nx + 2], vec![HOLE; nx + 2], vec![HOLE; nx + 2]);
@@ -719,7 +720,7 @@ fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u32> {
                 | ((around[7] < ki) as u8) << 7;
             if mask == 0 {
                 *l = PEAK;
-                peaks.push((iy * nx + ix) as u32);
+                peaks.push(ki);
                 continue;
             }
             // The highest neighbour: a strict minimum in raster order keeps the first of
@@ -744,10 +745,16 @@ fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u32> {
     peaks
 }
 
-/// Follow the pointers of one band's labels (`part`, its first pixel `start`) with
-/// path compression: a path that ends at a labelled peak leaves `BASIN | peak` on its
-/// pixels, one that leaves the band the pixel where it leaves (the marks kept).
-fn climb_within(part: &mut [u32], start: usize) {
+/// Number the peaks of one band's labels (`part`, its first pixel `start`) in raster
+/// order from `first`, then follow the pointers with path compression: a path that
+/// ends at a peak leaves `BASIN | peak` on its pixels, one that leaves the band the
+/// pixel where it leaves (the marks kept).
+fn climb_within(part: &mut [u32], start: usize, first: u32) {
+    let mut number = first;
+    for l in part.iter_mut().filter(|l| **l == PEAK) {
+        *l = BASIN | number;
+        number += 1;
+    }
     let len = part.len();
     let inside = |j: usize| j.checked_sub(start).filter(|&k| k < len);
     for i in 0..len {
@@ -834,18 +841,19 @@ fn merged<'r>(a: &'r [Record], b: &'r [Record]) -> impl Iterator<Item = &'r Reco
 }
 
 /// The union–find over peaks and what the flood records for each peak.
-struct Regions<'a> {
-    s: &'a Surface<'a>,
-    pixel: Vec<u32>,
+struct Regions {
+    /// The order key of each peak.
+    key: Vec<u64>,
     parent: Vec<u32>,
     link: Vec<u32>,
     threshold: f64,
 }
 
-impl Regions<'_> {
-    fn place(&self, p: u32) -> (u64, usize) {
-        let i = self.pixel[p as usize] as usize;
-        (self.s.key(i), i)
+impl Regions {
+    /// A peak's place in the flood order: its key, then its number (the numbers are in
+    /// raster order, as the pixels are).
+    fn place(&self, p: u32) -> (u64, u32) {
+        (self.key[p as usize], p)
     }
 
     /// The flood reaches the event pixel of key `key` whose higher neighbours lie in the
@@ -875,7 +883,7 @@ impl Regions<'_> {
         for m in (0..nr).filter(|&m| m != best) {
             let p = roots[m] as usize;
             self.parent[p] = roots[best];
-            let prominence = self.s.sign * self.s.z[self.pixel[p] as usize] - saddle;
+            let prominence = key_height(self.key[p]) - saddle;
             self.link[p] = if prominence >= self.threshold {
                 SIGNIFICANT
             } else {
@@ -956,11 +964,11 @@ fn segment(
     extra: usize,
     bands: &[Range<usize>],
 ) -> Vec<f64> {
-    let (nx, ny, z, sign) = (s.nx, s.ny, s.z, s.sign);
+    let (nx, ny) = (s.nx, s.ny);
     let n = nx * ny;
     assert!(n <= 1 << 28, "map of {n} points");
-    let (label, pixel) = basins(s, bands);
-    let peaks = pixel.len();
+    let (label, key) = basins(s, bands);
+    let peaks = key.len();
     // The basin of every valid border pixel, before the labels are overwritten.
     let border: Vec<u32> = if exclude_border {
         (0..nx)
@@ -973,8 +981,7 @@ fn segment(
         Vec::new()
     };
     let mut regions = Regions {
-        s,
-        pixel,
+        key,
         parent: (0..peaks as u32).collect(),
         link: vec![NONE; peaks],
         threshold,
@@ -991,10 +998,7 @@ fn segment(
     // 3. Owners: the first significant peak along the links (a peak never merged has
     //    an infinite prominence).
     let Regions {
-        pixel,
-        parent,
-        link,
-        ..
+        key, parent, link, ..
     } = regions;
     let top_significant = f64::INFINITY >= threshold;
     let mut owner = parent;
@@ -1024,7 +1028,7 @@ fn segment(
     }
     let mut heights: Vec<f64> = (0..peaks)
         .filter(|&p| owner[p] == p as u32 && !(exclude_border && touches[p]))
-        .map(|p| sign * z[pixel[p] as usize])
+        .map(|p| key_height(key[p]))
         .collect();
     heights.sort_by(|a, b| b.total_cmp(a));
     heights
@@ -1389,11 +1393,8 @@ mod tests {
                 for count in [2, 3, 7, 64, ny / 2, ny] {
                     let bands = row_bands(ny, count);
                     assert_eq!(bands.len(), count);
-                    let (label, pixel) = parallel.install(|| basins(&s, &bands));
-                    assert!(
-                        label == reference.0 && pixel == reference.1,
-                        "{count} bands"
-                    );
+                    let (label, key) = parallel.install(|| basins(&s, &bands));
+                    assert!(label == reference.0 && key == reference.1, "{count} bands");
                     // Both floods are taken: the records in place (bands of eight rows
                     // or more have room over their labels), and in height bands.
                     let in_place = events_in_place(&s, label.clone(), extra, &bands).is_ok();
