@@ -476,81 +476,79 @@ fn precedes(kj: u64, ki: u64, m: usize) -> bool {
     kj < ki || (kj == ki && m < 4)
 }
 
-/// The basins above the pixel at (cx, cy) of a 5 × 5 window (keys `w`, centre (2, 2);
-/// `basin(dx, dy)` the basin of the window pixel at that offset from the centre), in
-/// neighbour order of first occurrence; returns how many.
-fn basins_above(
-    w: &[[u64; 5]; 5],
-    basin: &impl Fn(isize, isize) -> u32,
-    cx: isize,
-    cy: isize,
-    out: &mut [u32; 8],
-) -> usize {
-    let ki = w[cy as usize][cx as usize];
+/// The event at the centre of a 5 × 5 window (keys `w`, basins `b`, centre (2, 2)), if
+/// it is one: the basins of its higher neighbours (two or more, in neighbour order of
+/// first occurrence) into `met`; returns how many, 0 when they are fewer or were
+/// already one region before the flood reaches it (the flood reaching each higher
+/// neighbour joined all the basins above that neighbour): such a pixel joins nothing.
+fn event(w: &[[u64; 5]; 5], b: &[[u32; 5]; 5], met: &mut [u32; 8]) -> usize {
+    let at = |(dx, dy): (isize, isize), (cx, cy): (usize, usize)| {
+        ((cx as isize + dx) as usize, (cy as isize + dy) as usize)
+    };
+    let ki = w[2][2];
     let mut k = 0;
-    for (m, &(dx, dy)) in AROUND.iter().enumerate() {
-        let (x, y) = (cx + dx, cy + dy);
-        if precedes(w[y as usize][x as usize], ki, m) {
-            let b = basin(x - 2, y - 2);
-            if !out[..k].contains(&b) {
-                out[k] = b;
+    let mut upper = [(0, 0); 8];
+    let mut nu = 0;
+    for (m, &d) in AROUND.iter().enumerate() {
+        let (x, y) = at(d, (2, 2));
+        if precedes(w[y][x], ki, m) {
+            upper[nu] = (x, y);
+            nu += 1;
+            if !met[..k].contains(&b[y][x]) {
+                met[k] = b[y][x];
                 k += 1;
             }
         }
     }
-    k
-}
-
-/// The event at the centre of a 5 × 5 window (see [`basins_above`]), if it is one: its
-/// basins above (two or more) into `met`; returns how many, 0 when they are fewer or
-/// were already one region before the flood reaches it (the flood reaching each
-/// higher neighbour joined all the basins above that neighbour): such a pixel joins
-/// nothing.
-fn event(w: &[[u64; 5]; 5], basin: impl Fn(isize, isize) -> u32, met: &mut [u32; 8]) -> usize {
-    let k = basins_above(w, &basin, 2, 2, met);
     if k < 2 {
         return 0;
     }
-    let met = &met[..k];
-    let mut group: [u8; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
-    let root = |group: &[u8; 8], mut g: u8| {
-        while group[g as usize] != g {
-            g = group[g as usize];
-        }
-        g
+    // Each higher neighbour joined the basins above it: the groups of `met` it joined,
+    // as bit sets.
+    let bit = |q: u32| {
+        met[..k]
+            .iter()
+            .position(|&m| m == q)
+            .map_or(0, |p| 1u8 << p)
     };
-    let mut groups = k;
-    let mut list = [NONE; 8];
-    for (m, &(dx, dy)) in AROUND.iter().enumerate() {
-        if !precedes(w[(2 + dy) as usize][(2 + dx) as usize], w[2][2], m) {
-            continue;
-        }
-        let kj = basins_above(w, &basin, 2 + dx, 2 + dy, &mut list);
-        let mut first = None;
-        for b in &list[..kj] {
-            let Some(pos) = met.iter().position(|m| m == b) else {
-                continue;
-            };
-            let g = root(&group, pos as u8);
-            match first {
-                None => first = Some(g),
-                Some(f) if f != g => {
-                    group[g as usize] = f;
-                    groups -= 1;
-                }
-                Some(_) => {}
+    let mut joined = [0u8; 8];
+    for (j, &(jx, jy)) in upper[..nu].iter().enumerate() {
+        let kj = w[jy][jx];
+        for (m, &d) in AROUND.iter().enumerate() {
+            let (x, y) = at(d, (jx, jy));
+            if precedes(w[y][x], kj, m) {
+                joined[j] |= bit(b[y][x]);
             }
         }
-        if groups == 1 {
+    }
+    // One region when every basin is reached from the first through the joins.
+    let all = (1u16 << k) - 1;
+    let mut reach = 1u16;
+    loop {
+        let before = reach;
+        for &g in &joined[..nu] {
+            if g as u16 & reach != 0 {
+                reach |= g as u16;
+            }
+        }
+        if reach == all {
             return 0;
         }
+        if reach == before {
+            return k;
+        }
     }
-    k
 }
 
 /// The 5 × 5 window of keys around column `ix` of the rows from [`Ring::around`].
 fn window(rows: &[&[u64]; 5], ix: usize) -> [[u64; 5]; 5] {
     rows.map(|r| r[ix..ix + 5].try_into().expect("five keys"))
+}
+
+/// The 5 × 5 window of basins around column `ix` of the label rows from
+/// [`Ring::around`].
+fn basin_window(rows: &[&[u32]; 5], ix: usize) -> [[u32; 5]; 5] {
+    rows.map(|r| std::array::from_fn(|x| r[ix + x] & ID))
 }
 
 /// Bands of rows of a map: `count` (at least one, at most one a row) of nearly equal
@@ -1123,9 +1121,7 @@ fn band_events(
                 continue;
             }
             let w = window(&ks, ix);
-            let basin =
-                |dx: isize, dy: isize| ls[(2 + dy) as usize][(ix as isize + 2 + dx) as usize] & ID;
-            let k = event(&w, basin, &mut met);
+            let k = event(&w, &basin_window(&ls, ix), &mut met);
             if k == 0 {
                 continue;
             }
@@ -1157,7 +1153,8 @@ fn banded(s: &Surface, regions: &mut Regions, capacity: usize, bands: &[Range<us
     let (label, _) = basins(s, bands);
     let capacity = capacity.max(RECORDS_MIN);
     let mut buffer: Vec<Record> = Vec::with_capacity(capacity);
-    let mut ring = Ring::new(nx, HOLE);
+    let mut keys = Ring::new(nx, HOLE);
+    let mut labels = Ring::new(nx, NONE);
     let mut met = [NONE; 8];
     let mut lo: (u64, usize) = (0, 0);
     let end: (u64, usize) = (HOLE, 0);
@@ -1165,7 +1162,13 @@ fn banded(s: &Surface, regions: &mut Regions, capacity: usize, bands: &[Range<us
         let mut hi = end;
         buffer.clear();
         for iy in 0..s.ny {
-            let rows = ring.around(iy, |r, out| s.key_row(r, 2, out));
+            let rows = keys.around(iy, |r, out| s.key_row(r, 2, out));
+            let ls = labels.around(iy, |r, out| {
+                out.fill(NONE);
+                if (0..s.ny as isize).contains(&r) {
+                    out[2..2 + nx].copy_from_slice(&label[r as usize * nx..][..nx]);
+                }
+            });
             for ix in 0..nx {
                 let i = iy * nx + ix;
                 let ki = rows[2][ix + 2];
@@ -1173,10 +1176,7 @@ fn banded(s: &Surface, regions: &mut Regions, capacity: usize, bands: &[Range<us
                     continue;
                 }
                 let w = window(&rows, ix);
-                let basin = |dx: isize, dy: isize| {
-                    label[(i as isize + dy * nx as isize + dx) as usize] & ID
-                };
-                let k = event(&w, basin, &mut met);
+                let k = event(&w, &basin_window(&ls, ix), &mut met);
                 if k == 0 {
                     continue;
                 }
