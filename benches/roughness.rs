@@ -9,7 +9,9 @@
 //! threads (`ROUGHNESS_BENCH_THREADS`, when set), with the time of each phase and the
 //! peak resident set (`VmHWM` of /proc/self/status, reset through
 //! /proc/self/clear_refs before each map) above the resident set before it, per
-//! megapixel.
+//! megapixel; with the CPU time of each phase (all threads, from /proc/self/stat), which
+//! says how much of the wall time both threads worked on a machine shared with other
+//! work. `ROUGHNESS_BENCH_INGEST_ONLY=1` runs the ingest path alone.
 //!
 //! Run: `cargo bench --bench roughness`.
 
@@ -82,6 +84,21 @@ fn status_bytes(key: &str) -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// CPU time of the process so far, user and system, all threads (s; 0 where /proc is
+/// not Linux's). The clock ticks of /proc/self/stat are USER_HZ = 100 a second.
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // The fields after the command name (which may hold spaces): state is
+            // field 3, utime 14 and stime 15.
+            let rest: Vec<&str> = s[s.rfind(')')? + 1..].split_whitespace().collect();
+            let ticks = |k: usize| rest.get(k)?.parse::<f64>().ok();
+            Some((ticks(11)? + ticks(12)?) / 100.0)
+        })
+        .unwrap_or(0.0)
+}
+
 /// Peak resident bytes above the start of `f` (None where /proc is not Linux's).
 fn peak_above<T>(f: impl FnOnce() -> T) -> (Option<u64>, T) {
     let before = std::fs::write("/proc/self/clear_refs", "5")
@@ -103,13 +120,15 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
     std::fs::write(&path, &bytes).expect("temp file");
     drop(bytes);
     let opts = FeatureOptions::default();
-    let (peak, (t, found)) = peak_above(|| {
+    let (peak, (t, cpu, found)) = peak_above(|| {
         pool.install(|| {
-            let mut t = [0.0; 5];
-            let mut clock = Instant::now();
+            let (mut t, mut cpu) = ([0.0; 5], [0.0; 5]);
+            let (mut clock, mut used) = (Instant::now(), cpu_seconds());
             let mut lap = |k: usize| {
                 t[k] = clock.elapsed().as_secs_f64();
+                cpu[k] = cpu_seconds() - used;
                 clock = Instant::now();
+                used = cpu_seconds();
             };
             let m = read_x3p(&path).expect("own X3P");
             lap(0);
@@ -122,20 +141,37 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
             lap(3);
             let pits = significant_pits(m.nx, m.ny, &z, threshold, opts.exclude_border);
             lap(4);
-            (t, peaks.len() + pits.len())
+            let top5 = |v: &[f64]| v.iter().take(5).sum::<f64>() / v.len().clamp(1, 5) as f64;
+            let found = format!(
+                "{} peaks, {} pits, S5p {:.6} um, S5v {:.6} um",
+                peaks.len(),
+                pits.len(),
+                top5(&peaks) * 1e6,
+                top5(&pits) * 1e6
+            );
+            (t, cpu, found)
         })
     });
     let _ = std::fs::remove_file(&path);
     let mp = (n * n) as f64 / 1e6;
     let total: f64 = t.iter().sum();
+    let phases = |t: &[f64; 5]| {
+        format!(
+            "read {:6.2} level {:5.2} heights {:5.2} peaks {:6.2} pits {:6.2} s",
+            t[0], t[1], t[2], t[3], t[4]
+        )
+    };
+    let cpu_total: f64 = cpu.iter().sum();
     println!(
-        "  {n:5} x {n:<5} {total:6.2} s {:5.0} ns/pixel | read {:6.2} level {:5.2} heights {:5.2} peaks {:6.2} pits {:6.2} s | {found} features",
+        "  {n:5} x {n:<5} {total:6.2} s {:5.0} ns/pixel | {} | {found}",
         total * 1e9 / (n * n) as f64,
-        t[0],
-        t[1],
-        t[2],
-        t[3],
-        t[4]
+        phases(&t)
+    );
+    println!(
+        "  {:13} cpu {cpu_total:6.2} s ({:3.1} per s) | {}",
+        "",
+        cpu_total / total,
+        phases(&cpu)
     );
     match peak {
         Some(peak) => println!(
@@ -151,29 +187,31 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
 
 fn main() {
     let n = 512;
-    let maps: Vec<Vec<f64>> = (0..100).map(|k| surface(n, k)).collect();
-    println!("webtraction roughness benchmark: 100 maps of {n} x {n}");
-    for threads in [1, 2] {
-        let best = (0..3)
-            .map(|_| run(&maps, n, threads))
-            .fold(f64::INFINITY, f64::min);
-        println!(
-            "  {threads} thread(s): {:.2} s, {:.1} maps/s",
-            best,
-            100.0 / best
-        );
-    }
-    println!("cost against map size (1 thread, 10 maps each):");
-    for n in [256usize, 512, 1024, 2048] {
-        let maps: Vec<Vec<f64>> = (0..10).map(|k| surface(n, 100 + k)).collect();
-        let t = run(&maps, n, 1) / 10.0;
-        let px = (n * n) as f64;
-        println!(
-            "  {n:5} x {n:<5} {:8.1} ms/map  {:6.1} ns/pixel  {:6.2} ns/(pixel log2 N)",
-            t * 1e3,
-            t * 1e9 / px,
-            t * 1e9 / px / px.log2()
-        );
+    if std::env::var("ROUGHNESS_BENCH_INGEST_ONLY").is_err() {
+        let maps: Vec<Vec<f64>> = (0..100).map(|k| surface(n, k)).collect();
+        println!("webtraction roughness benchmark: 100 maps of {n} x {n}");
+        for threads in [1, 2] {
+            let best = (0..3)
+                .map(|_| run(&maps, n, threads))
+                .fold(f64::INFINITY, f64::min);
+            println!(
+                "  {threads} thread(s): {:.2} s, {:.1} maps/s",
+                best,
+                100.0 / best
+            );
+        }
+        println!("cost against map size (1 thread, 10 maps each):");
+        for n in [256usize, 512, 1024, 2048] {
+            let maps: Vec<Vec<f64>> = (0..10).map(|k| surface(n, 100 + k)).collect();
+            let t = run(&maps, n, 1) / 10.0;
+            let px = (n * n) as f64;
+            println!(
+                "  {n:5} x {n:<5} {:8.1} ms/map  {:6.1} ns/pixel  {:6.2} ns/(pixel log2 N)",
+                t * 1e3,
+                t * 1e9 / px,
+                t * 1e9 / px / px.log2()
+            );
+        }
     }
     let threads = std::env::var("ROUGHNESS_BENCH_THREADS")
         .ok()
