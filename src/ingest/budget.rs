@@ -7,17 +7,19 @@
 //! Working set of a height map (measured by `benches/roughness.rs`, which prints the peak
 //! resident set per megapixel of reading and reducing one map):
 //! [`MAP_BYTES_PER_PIXEL`] per point for the heights and the segmentation, plus the raw
-//! point data while it is decoded. The default budget is [`DEFAULT_FRACTION`] of the
-//! machine's memory (`MemTotal` of /proc/meminfo).
+//! point size of X3P binary data (a margin: the reader decodes the point data chunk by
+//! chunk as it is inflated and never holds it whole). The default budget is
+//! [`DEFAULT_FRACTION`] of the machine's memory (`MemTotal` of /proc/meminfo).
 
 use std::sync::{Condvar, Mutex};
 
 /// Bytes per point of a height map while it is read and reduced: the f64 heights
 /// (levelled in place, 8 B), the segmentation's label (4 B) and flood events beside it
-/// (at most 2 B), and 21 B per peak (pixel, union–find parent, link, border flag,
-/// height) with at most one peak in four points (no two peaks are neighbours): at most
-/// 19.25 B. The measured peak of reading and reducing an 8192 × 8192 int16 X3P map is
-/// 12.3 bytes per point (28.5 before the segmentation went linear;
+/// (at most 2 B), and 16 B per peak (order key, union–find parent, link) with at most
+/// one peak in four points (no two peaks are neighbours): at most 18 B; once the labels
+/// are gone, 25 B per peak (with a border flag and a height): at most 14.25 B. The
+/// measured peak of reading and reducing a 16384 × 16384 int16 X3P map is 12.7 bytes
+/// per point, 12.6 at 8192 × 8192 (28.5 before the segmentation went linear;
 /// `cargo bench --bench roughness`).
 pub const MAP_BYTES_PER_PIXEL: u64 = 20;
 
@@ -200,7 +202,7 @@ mod tests {
         assert_eq!(b.in_use(), 2 * one);
         drop((r1, r2));
         assert_eq!(b.in_use(), 0);
-        // A 16384 x 16384 map (5.9 GB bound, 3.3 GB measured) fits beside another one;
+        // A 16384 x 16384 map (5.9 GB bound, 3.4 GB measured) fits beside another one;
         // a third waits.
         let big = map_working_set(16384, 16384, 2);
         assert!(2 * big <= b.limit() && 3 * big > b.limit());
