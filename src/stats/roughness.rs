@@ -758,10 +758,8 @@ fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u64> {
 /// ends at a peak leaves `BASIN | peak` on its pixels, one that leaves the band the
 /// pixel where it leaves (the marks kept).
 fn climb_within(part: &mut [u32], start: usize, first: u32) {
-    let mut number = first;
-    for l in part.iter_mut().filter(|l| **l == PEAK) {
+    for (number, l) in (first..).zip(part.iter_mut().filter(|l| **l == PEAK)) {
         *l = BASIN | number;
-        number += 1;
     }
     let len = part.len();
     let inside = |j: usize| j.checked_sub(start).filter(|&k| k < len);
