@@ -10,7 +10,8 @@
 //! `valid.bin` (one bit per point, least significant bit first, 0 = invalid), from empty
 //! `<Datum/>` and from non-finite values. Every MD5 the archive carries (main.xml in
 //! md5checksum.hex, the point data, the valid-point mask) is verified; a mismatch
-//! rejects the file. Rejected with the reason: point clouds (FeatureType PCL),
+//! rejects the file. The point data is hashed and decoded chunk by chunk as it is
+//! inflated (on a second thread for a large entry), never held whole. Rejected with the reason: point clouds (FeatureType PCL),
 //! multi-layer matrices (SizeZ > 1), absolute axes in binary data, a zero, negative or
 //! non-finite x or y increment, point data shorter or longer than the matrix needs, and
 //! a map whose working set does not fit in the memory budget (checked before anything
