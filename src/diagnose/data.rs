@@ -9,9 +9,9 @@
 //! its prediction (the midwrap tension of eq. 10 is the model's own, from the exit
 //! tension held).
 
-use crate::fit::study::{fit_roller, web_problem, FitConfig};
+use crate::fit::study::{fit_roller, roller_surface, web_problem, FitConfig};
 use crate::ingest::logs::WebEntry;
-use crate::measure::{Measurements, TractionRow};
+use crate::measure::{Conditions, Measurements, TractionRow};
 use crate::physics::Case;
 
 /// One dynamic test point and its covariates.
@@ -26,15 +26,8 @@ pub struct Point {
     pub mu_d: f64,
     /// Standard error of μd: √(σ_tester² + s_ramps²/n_ramps).
     pub se: f64,
-    /// Exit-tension set point (N/m).
-    pub exit_tension: f64,
-    pub temperature_c: Option<f64>,
-    pub rh_pct: Option<f64>,
-    pub pressure_pa: Option<f64>,
-    pub date: String,
-    pub operator: Option<String>,
-    /// Web width the air sees (m).
-    pub web_width_m: f64,
+    /// The point's logged conditions (its covariates).
+    pub at: Conditions,
 }
 
 /// One web: catalog entry, μ0, its points (sorted by speed) and the baseline case.
@@ -70,13 +63,7 @@ fn point_from_row(t: &TractionRow, sigma: f64) -> Option<Point> {
         speed: t.speed_setpoint,
         mu_d: s.mean,
         se: (sigma * sigma + ramp_se2).sqrt(),
-        exit_tension: t.exit_tension_setpoint,
-        temperature_c: t.temperature_c,
-        rh_pct: t.rh_pct,
-        pressure_pa: Some(t.barometric_pressure_pa),
-        date: t.date.clone(),
-        operator: t.operator.clone(),
-        web_width_m: t.web_width_m,
+        at: t.conditions(),
     })
 }
 
@@ -115,7 +102,7 @@ pub fn web_data(m: &Measurements, mu0s: &[(String, f64)], cfg: &FitConfig) -> Ve
         let mut case = problem.case;
         case.mu0 = *mu0;
         let composite_sq = m.surface(web_id).and_then(|ws| {
-            let r = m.surfaces.iter().find(|s| s.is_roller)?;
+            let r = roller_surface(m, web_id)?;
             Some((ws.sq.mean.powi(2) + r.sq.mean.powi(2)).sqrt())
         });
         out.push(WebData {

@@ -37,6 +37,7 @@ use super::models::{Baseline, Candidate, FreeMu0, Hypothesis, ParamSpec, WebEngi
 use super::select::{self, CandidateFit, FitLimits};
 use super::{make_candidates, DiagnoseConfig, Diagnosis, Fits};
 use crate::fit::study::StudyConfig;
+use crate::measure::Conditions;
 use crate::physics::Extension;
 use crate::units::longest_first_mut;
 
@@ -220,13 +221,13 @@ fn feasible(data: &[WebData], req: &DesignRequest) -> Feasible {
     let all = || data.iter().flat_map(|w| &w.points);
     let (mut t_lo, mut t_hi, mut v_lo, mut v_hi) = (f64::INFINITY, 0.0_f64, f64::INFINITY, 0.0_f64);
     for p in all() {
-        t_lo = t_lo.min(p.exit_tension);
-        t_hi = t_hi.max(p.exit_tension);
+        t_lo = t_lo.min(p.at.exit_tension);
+        t_hi = t_hi.max(p.at.exit_tension);
         v_lo = v_lo.min(p.speed);
         v_hi = v_hi.max(p.speed);
     }
     let mut widths: Vec<f64> = all()
-        .map(|p| (p.web_width_m * 1e6).round() * 1e-6)
+        .map(|p| (p.at.web_width_m * 1e6).round() * 1e-6)
         .collect();
     widths.sort_by(f64::total_cmp);
     widths.dedup();
@@ -253,9 +254,9 @@ fn feasible(data: &[WebData], req: &DesignRequest) -> Feasible {
 /// Each web's grid of feasible points (as test points without a measurement).
 fn grid(w: &WebData, f: &Feasible, req: &DesignRequest) -> Vec<Point> {
     let se = median(w.points.iter().map(|p| p.se).collect()).unwrap_or(f64::NAN);
-    let temperature = median(w.points.iter().filter_map(|p| p.temperature_c).collect());
-    let rh = median(w.points.iter().filter_map(|p| p.rh_pct).collect());
-    let pressure = median(w.points.iter().filter_map(|p| p.pressure_pa).collect());
+    let temperature = median(w.points.iter().filter_map(|p| p.at.temperature_c).collect());
+    let rh = median(w.points.iter().filter_map(|p| p.at.rh_pct).collect());
+    let pressure = median(w.points.iter().filter_map(|p| p.at.pressure_pa).collect());
     let mut out = Vec::new();
     for &width in &f.web_widths_m {
         for te in geometric(
@@ -271,13 +272,15 @@ fn grid(w: &WebData, f: &Feasible, req: &DesignRequest) -> Vec<Point> {
                     speed: v,
                     mu_d: f64::NAN,
                     se,
-                    exit_tension: te,
-                    temperature_c: temperature,
-                    rh_pct: rh,
-                    pressure_pa: pressure,
-                    date: String::new(),
-                    operator: None,
-                    web_width_m: width,
+                    at: Conditions {
+                        exit_tension: te,
+                        temperature_c: temperature,
+                        rh_pct: rh,
+                        pressure_pa: pressure,
+                        date: String::new(),
+                        operator: None,
+                        web_width_m: width,
+                    },
                 });
             }
         }
@@ -804,8 +807,8 @@ fn greedy(
             order,
             web_id: p.web_id.clone(),
             speed_m_per_s: p.speed,
-            exit_tension_n_per_m: p.exit_tension,
-            web_width_m: p.web_width_m,
+            exit_tension_n_per_m: p.at.exit_tension,
+            web_width_m: p.at.web_width_m,
             target_truth: pairs[hardest].truth,
             target_rival: pairs[hardest].rival,
             min_lambda_after: best.0,

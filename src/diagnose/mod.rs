@@ -159,6 +159,9 @@ pub struct Diagnosis {
     pub folds_refit: usize,
     /// The test points proposed to run next (None: `next_tests` = 0).
     pub design: Option<design::Proposal>,
+    /// Webs with traction points that the diagnosis left out because its baseline sweep
+    /// found no fit (no grid point of α, β solved every point), in natural order.
+    pub skipped_webs: Vec<String>,
 }
 
 /// The catalogue's candidates named in `cfg`, in catalogue order.
@@ -569,6 +572,14 @@ fn analyse(
         beta_pa: study_cfg.fit.beta_pa,
     };
     let (data, starts) = prepare(m, study_cfg, cfg);
+    let mut skipped_webs: Vec<String> = m
+        .traction
+        .iter()
+        .map(|t| t.web_id.clone())
+        .filter(|w| !data.iter().any(|d| &d.web_id == w))
+        .collect();
+    skipped_webs.sort_by(|a, b| crate::measure::natural_cmp(a, b));
+    skipped_webs.dedup();
     let limits = FitLimits {
         full_iterations: cfg.full_iterations,
         cv_iterations: cfg.cv_iterations,
@@ -608,6 +619,7 @@ fn analyse(
         folds_one_step: all_fits().map(|f| f.folds_one_step).sum(),
         folds_refit: all_fits().map(|f| f.folds_refit).sum(),
         design: None,
+        skipped_webs,
     };
     Ok((fits, d))
 }

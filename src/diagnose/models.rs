@@ -173,7 +173,7 @@ impl<'a> WebEngine<'a> {
                 let t_min = web
                     .points
                     .iter()
-                    .map(|q| q.exit_tension * (-2.0 * web.mu0 * theta).exp())
+                    .map(|q| q.at.exit_tension * (-2.0 * web.mu0 * theta).exp())
                     .fold(f64::INFINITY, f64::min);
                 self.sim =
                     Simulator::with_min_tension(case.clone(), TensionRule::ExitHeld(t_min), t_min)
@@ -192,7 +192,7 @@ impl<'a> WebEngine<'a> {
             self.solves += 1;
             match sim.solve_test_point(&TestPoint {
                 speed: p.speed,
-                exit_tension: p.exit_tension,
+                exit_tension: p.at.exit_tension,
                 measured_mu: None,
             }) {
                 Ok(pt) if pt.mu_tester.is_finite() => {
@@ -375,8 +375,8 @@ impl Candidate for AirTemperature {
         let base = parabolic_case(eng.web, web)?;
         eng.tester(web, &|p| {
             let mut c = base.clone();
-            if let Some(t) = p.temperature_c {
-                c.air = Air::from_conditions(t, p.pressure_pa.unwrap_or(101_325.0)).ok()?;
+            if let Some(t) = p.at.temperature_c {
+                c.air = Air::from_conditions(t, p.at.pressure_pa.unwrap_or(101_325.0)).ok()?;
             }
             Some(c)
         })
@@ -416,7 +416,7 @@ impl Candidate for Switched {
         eng.tester(web, &|p| {
             let mut c = base.clone();
             if leak {
-                c.web.width = p.web_width_m;
+                c.web.width = p.at.web_width_m;
             }
             Some(c)
         })
@@ -536,7 +536,11 @@ const SIGMA_LADDER_UM: [f64; 10] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.
 impl ContactGt {
     /// The web's wrap load T/R (Pa) at its highest exit-tension set point.
     fn wrap_load(w: &WebData) -> f64 {
-        w.points.iter().map(|p| p.exit_tension).fold(0.0, f64::max) / w.case.roller.radius
+        w.points
+            .iter()
+            .map(|p| p.at.exit_tension)
+            .fold(0.0, f64::max)
+            / w.case.roller.radius
     }
 }
 

@@ -14,6 +14,7 @@
 use polars::prelude::*;
 
 use super::data::WebData;
+use crate::measure::Conditions;
 use crate::stats::hypothesis::{chi_square_test, correlation_p, holm, runs_test, TestResult};
 
 /// One row of the `residuals` table.
@@ -40,13 +41,8 @@ pub struct ResidualRow {
     /// The baseline's own midwrap tension at the fit (eq. 10 with its μ and the exit
     /// tension held), N/m.
     pub model_mid_wrap_tension: Option<f64>,
-    pub exit_tension: f64,
-    pub temperature_c: Option<f64>,
-    pub rh_pct: Option<f64>,
-    pub pressure_pa: Option<f64>,
-    pub date: String,
-    pub operator: Option<String>,
-    pub web_width_m: f64,
+    /// The point's logged conditions.
+    pub at: Conditions,
     pub thickness_m: f64,
     pub density: f64,
     pub youngs_modulus: f64,
@@ -129,15 +125,9 @@ pub fn rows(
                 mu_extension: None,
                 mu_extension_held_out: None,
                 model_mid_wrap_tension: mu_b.map(|m| {
-                    0.5 * p.exit_tension * (1.0 + (-m * web.case.roller.wrap_angle).exp())
+                    0.5 * p.at.exit_tension * (1.0 + (-m * web.case.roller.wrap_angle).exp())
                 }),
-                exit_tension: p.exit_tension,
-                temperature_c: p.temperature_c,
-                rh_pct: p.rh_pct,
-                pressure_pa: p.pressure_pa,
-                date: p.date.clone(),
-                operator: p.operator.clone(),
-                web_width_m: p.web_width_m,
+                at: p.at.clone(),
                 thickness_m: web.catalog.thickness_m,
                 density: web.catalog.density_kg_per_m3,
                 youngs_modulus: web.catalog.youngs_modulus_pa,
@@ -177,11 +167,11 @@ pub fn frame(rows: &[ResidualRow]) -> PolarsResult<LazyFrame> {
         "mu_d" => rows.iter().map(|r| r.mu_d).collect::<Vec<_>>(),
         "se" => rows.iter().map(|r| r.se).collect::<Vec<_>>(),
         "residual" => rows.iter().map(|r| r.residual).collect::<Vec<_>>(),
-        "exit_tension" => rows.iter().map(|r| r.exit_tension).collect::<Vec<_>>(),
-        "temperature_c" => rows.iter().map(|r| r.temperature_c).collect::<Vec<_>>(),
-        "rh_pct" => rows.iter().map(|r| r.rh_pct).collect::<Vec<_>>(),
-        "pressure_pa" => rows.iter().map(|r| r.pressure_pa).collect::<Vec<_>>(),
-        "web_width_m" => rows.iter().map(|r| r.web_width_m).collect::<Vec<_>>(),
+        "exit_tension" => rows.iter().map(|r| r.at.exit_tension).collect::<Vec<_>>(),
+        "temperature_c" => rows.iter().map(|r| r.at.temperature_c).collect::<Vec<_>>(),
+        "rh_pct" => rows.iter().map(|r| r.at.rh_pct).collect::<Vec<_>>(),
+        "pressure_pa" => rows.iter().map(|r| r.at.pressure_pa).collect::<Vec<_>>(),
+        "web_width_m" => rows.iter().map(|r| r.at.web_width_m).collect::<Vec<_>>(),
     )?;
     let mut seen: Vec<&ResidualRow> = Vec::new();
     for r in rows {

@@ -20,7 +20,7 @@ use super::{
     argmin, linspace, nelder_mead, profile_interval, refined_axis, Evaluation, Evaluator,
     TractionDatum, WebProblem, FIT_STEP_TOLERANCE,
 };
-use crate::measure::{natural_cmp, Measurements, TractionRow};
+use crate::measure::{natural_cmp, Measurements, SurfaceSummary, TractionRow};
 use crate::physics::{
     Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
 };
@@ -549,9 +549,12 @@ struct Sweeps {
     second: Vec<SecondSweep>,
 }
 
-/// Solves counted outside the sweeps' cache (refinement and profiles): total, failed.
+/// Solves counted outside the sweeps' cache (refinement and profiles).
 #[derive(Default)]
-struct ExtraSolves(usize, usize);
+struct ExtraSolves {
+    total: usize,
+    failed: usize,
+}
 
 /// Run the study: engagement heights, then the phases sweep, refine, profile (with the
 /// intervals and error surfaces) and predict.
@@ -583,8 +586,8 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         intervals(&setup, &sweeps, k, fit);
         study.surface.extend(surface_rows(&setup, &sweeps, k));
     }
-    study.solves = sweeps.cache.values().map(|e| e.ratios.len()).sum::<usize>() + extra.0;
-    study.failed_solves = sweeps.cache.values().map(|e| e.failures).sum::<usize>() + extra.1;
+    study.solves = sweeps.cache.values().map(|e| e.ratios.len()).sum::<usize>() + extra.total;
+    study.failed_solves = sweeps.cache.values().map(|e| e.failures).sum::<usize>() + extra.failed;
     for (k, f) in fits.into_iter().enumerate() {
         if targets[k].main {
             study.fits.push(f);
@@ -598,17 +601,25 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
     study
 }
 
-/// Table 5 from the measured roughness, per web with a roughness summary.
+/// The measured roller surface a web's engagement height is made with: that of its fit
+/// roller ([`fit_roller`]) when its logs name one (None when that roller has no roughness
+/// maps), else the first roller surface measured.
+pub fn roller_surface<'a>(m: &'a Measurements, web_id: &str) -> Option<&'a SurfaceSummary> {
+    match fit_roller(m, web_id) {
+        Some(r) => m.surface(r).filter(|s| s.is_roller),
+        None => m.surfaces.iter().find(|s| s.is_roller),
+    }
+}
+
+/// Table 5 from the measured roughness, per web with a roughness summary and a measured
+/// roller surface ([`roller_surface`]).
 fn engagement_rows(m: &Measurements, web_ids: &[String]) -> Vec<EngagementRow> {
-    let Some(r) = m.surfaces.iter().find(|s| s.is_roller) else {
-        return Vec::new();
-    };
     let ci = |sm: &crate::stats::summary::Summary| {
         sm.std.map(|sd| t975(sm.n - 1) * sd / (sm.n as f64).sqrt())
     };
     let mut rows = Vec::new();
     for id in web_ids {
-        let Some(s) = m.surface(id) else {
+        let (Some(s), Some(r)) = (m.surface(id), roller_surface(m, id)) else {
             continue;
         };
         let mut row = engagement_row(id, (s.s5p.mean, s.s10z.mean), (r.s5p.mean, r.s10z.mean));
@@ -796,12 +807,38 @@ fn refine(s: &Setup, fits: &mut [WebFit]) -> ExtraSolves {
         fits[k].refined = opt;
         fits[k].refine_evaluations = evals;
         for e in seen {
-            extra.0 += e.ratios.len();
-            extra.1 += e.failures;
+            extra.total += e.ratios.len();
+            extra.failed += e.failures;
             fits[k].failed_solves += e.failures;
         }
     }
     extra
+}
+
+/// A contact parameter of the fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Param {
+    /// α, the asperity-contact height scale (m).
+    Alpha,
+    /// β, the asperity stiffness (Pa).
+    Beta,
+}
+
+/// One work unit of the profiles: a target's profile in one parameter.
+#[derive(Debug, Clone, Copy)]
+struct ProfileJob {
+    target: usize,
+    web: usize,
+    param: Param,
+}
+
+/// What a profile job found, with the solves it cost.
+struct ProfileRun {
+    target: usize,
+    param: Param,
+    points: Vec<ProfilePoint>,
+    solves: usize,
+    failed: usize,
 }
 
 /// Honest intervals for each web's own μ0: profiles about the best point found, each
@@ -809,12 +846,18 @@ fn refine(s: &Setup, fits: &mut [WebFit]) -> ExtraSolves {
 fn profile_fits(s: &Setup, fits: &mut [WebFit], extra: &mut ExtraSolves) {
     let ax = s.axes;
     let sigma = ax.sigma;
-    let jobs: Vec<(usize, usize, u8)> = s
+    let jobs: Vec<ProfileJob> = s
         .targets
         .iter()
         .enumerate()
         .filter(|(_, t)| t.main && s.fc.profiles)
-        .flat_map(|(k, t)| [(k, t.web, 0u8), (k, t.web, 1u8)])
+        .flat_map(|(k, t)| {
+            [Param::Alpha, Param::Beta].map(|param| ProfileJob {
+                target: k,
+                web: t.web,
+                param,
+            })
+        })
         .collect();
     let alpha_axis = linspace(ax.alpha.0, ax.alpha.1, PROFILE_POINTS);
     let beta_axis: Vec<f64> = linspace(ax.beta.0.ln(), ax.beta.1.ln(), PROFILE_POINTS)
@@ -822,12 +865,13 @@ fn profile_fits(s: &Setup, fits: &mut [WebFit], extra: &mut ExtraSolves) {
         .map(f64::exp)
         .collect();
     let shared: &[WebFit] = fits;
-    let profiles: Vec<(usize, u8, Vec<ProfilePoint>, usize, usize)> = longest_first(
+    let profiles: Vec<ProfileRun> = longest_first(
         &jobs,
-        |&(_, w, _)| s.problems[w].points.len() as f64,
-        |&(k, w, which)| {
+        |j| s.problems[j.web].points.len() as f64,
+        |j| {
+            let k = j.target;
             let best = shared[k].refined.or(shared[k].second)?;
-            let p = &s.problems[w];
+            let p = &s.problems[j.web];
             let mu0 = shared[k].mu0;
             let mut ev = Evaluator::new(p).with_step_tolerance(FIT_STEP_TOLERANCE);
             let (mut solves, mut failed) = (0usize, 0usize);
@@ -838,28 +882,37 @@ fn profile_fits(s: &Setup, fits: &mut [WebFit], extra: &mut ExtraSolves) {
                 e.error2(&p.points, mu0).map(|v| v / (sigma * sigma))
             };
             let c_best = best.error2 / (sigma * sigma);
-            let pts = if which == 0 {
-                let start = (best.alpha, best.beta, c_best);
-                profile(&mut chi2, start, &alpha_axis, ax.beta, true)
-            } else {
-                let mut swapped = |b: f64, a: f64| chi2(a, b);
-                let start = (best.beta, best.alpha, c_best);
-                profile(&mut swapped, start, &beta_axis, ax.alpha, false)
+            let points = match j.param {
+                Param::Alpha => {
+                    let start = (best.alpha, best.beta, c_best);
+                    profile(&mut chi2, start, &alpha_axis, ax.beta, true)
+                }
+                Param::Beta => {
+                    let mut swapped = |b: f64, a: f64| chi2(a, b);
+                    let start = (best.beta, best.alpha, c_best);
+                    profile(&mut swapped, start, &beta_axis, ax.alpha, false)
+                }
             };
-            Some((k, which, pts, solves, failed))
+            Some(ProfileRun {
+                target: k,
+                param: j.param,
+                points,
+                solves,
+                failed,
+            })
         },
     )
     .into_iter()
     .flatten()
     .collect();
-    for (k, which, pts, solves, failed) in profiles {
-        extra.0 += solves;
-        extra.1 += failed;
-        fits[k].failed_solves += failed;
-        if which == 0 {
-            fits[k].profile_alpha = pts;
-        } else {
-            fits[k].profile_beta = pts;
+    for r in profiles {
+        extra.total += r.solves;
+        extra.failed += r.failed;
+        let fit = &mut fits[r.target];
+        fit.failed_solves += r.failed;
+        match r.param {
+            Param::Alpha => fit.profile_alpha = r.points,
+            Param::Beta => fit.profile_beta = r.points,
         }
     }
 }

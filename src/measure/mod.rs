@@ -246,6 +246,40 @@ pub struct TractionRow {
     pub point: TractionPoint,
 }
 
+/// The logged or design conditions of one test point: the quantities a diagnosis may
+/// offer as a cause (none is derived from a measured μd).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conditions {
+    /// Exit-tension set point (N/m).
+    pub exit_tension: f64,
+    /// Ambient temperature (°C).
+    pub temperature_c: Option<f64>,
+    /// Relative humidity (%).
+    pub rh_pct: Option<f64>,
+    /// Barometric pressure (Pa).
+    pub pressure_pa: Option<f64>,
+    /// Test date (ISO 8601).
+    pub date: String,
+    pub operator: Option<String>,
+    /// Web width the air sees (m).
+    pub web_width_m: f64,
+}
+
+impl TractionRow {
+    /// The point's conditions, as its log header states them.
+    pub fn conditions(&self) -> Conditions {
+        Conditions {
+            exit_tension: self.exit_tension_setpoint,
+            temperature_c: self.temperature_c,
+            rh_pct: self.rh_pct,
+            pressure_pa: Some(self.barometric_pressure_pa),
+            date: self.date.clone(),
+            operator: self.operator.clone(),
+            web_width_m: self.web_width_m,
+        }
+    }
+}
+
 /// Everything the measurement stage produced.
 #[derive(Debug, Clone, Default)]
 pub struct Measurements {

@@ -38,7 +38,10 @@ use super::banded::BandMatrix;
 use super::newton::BandedSystem;
 use super::params::{Case, ParamError, Web};
 use super::solver::Model;
-use super::system::{air_gap, bernoulli, face_flux, Coefficients, Layout, System, W_SCALE};
+use super::system::{
+    air_gap, bending_membrane, bernoulli, face_flux, weighted_faces, Coefficients, Layout, System,
+    W_SCALE,
+};
 
 /// How the groove pressure is modelled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -445,6 +448,105 @@ pub struct GroovedSystem<'a> {
     pub groove: &'a GrooveCoefficients,
 }
 
+/// The rows of the end nodes: w = 0, p = p_g = Patm.
+#[inline(always)]
+fn end_rows(x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
+    let lay = Layout::GROOVED;
+    let n = x.len() / lay.stride;
+    for i in [0, n - 1] {
+        r[lay.w(i)] = x[lay.w(i)];
+        r[lay.p(i)] = x[lay.p(i)] - 1.0;
+        r[lay.g(i)] = x[lay.g(i)] - 1.0;
+        if let Some(j) = jac.as_deref_mut() {
+            let mut e = [0.0; 13];
+            e[6] = 1.0;
+            write_row(j, lay.w(i), &e);
+            write_row(j, lay.p(i), &e);
+            write_row(j, lay.g(i), &e);
+        }
+    }
+}
+
+/// The terms of an interior node's three rows that its Jacobian rows are made of.
+struct Interior<'a> {
+    cur: &'a Node,
+    /// Bending stencil of the web row.
+    bs: &'a [f64; 5],
+    /// Land faces left and right, groove faces left and right.
+    faces: [&'a [f64; 5]; 4],
+    /// Membrane terms of the faces left and right.
+    cl: f64,
+    cr: f64,
+    /// Load weight and shell stiffness of the web row.
+    v: f64,
+    shell: f64,
+    /// Scales of the land and groove rows.
+    sr: f64,
+    sg: f64,
+    /// Land-to-groove, side-leakage and Darcy coefficients.
+    vent: f64,
+    leak: f64,
+    perm: f64,
+    /// The land film's flux factor p h³ + 6 Kn h².
+    a_i: f64,
+}
+
+impl Interior<'_> {
+    /// The web row (columns 3i − 6 ..= 3i + 6), the land row (3i + 1: columns 3i − 5 ..=
+    /// 3i + 7) and the groove row (3i + 2: columns 3i − 4 ..= 3i + 8).
+    #[inline(always)]
+    fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 13]; 3] {
+        let Interior {
+            cur,
+            bs,
+            faces: [fl, fr, gl, gr],
+            cl,
+            cr,
+            v,
+            shell,
+            sr,
+            sg,
+            vent: vt,
+            leak: lk,
+            perm: pm,
+            a_i,
+        } = *self;
+        let phi_g = 1.0 - phi;
+        let (p, pg, h) = (cur.p, cur.pg, cur.h);
+        let h2 = h * h;
+        let da_dp = h2 * h;
+        let da_dh = 3.0 * p * h2 + 12.0 * kn * h;
+        let sink_w = (vt * (p - pg) + lk * (p - 1.0)) * da_dh * cur.dh;
+        let vent_w = vt * (p - pg) * da_dh * cur.dh;
+        let vent_p = vt * (a_i + da_dp * (p - pg));
+        let mut web = [0.0; 13];
+        web[0] = bs[0];
+        web[3] = bs[1] + cl;
+        web[6] = bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm);
+        web[7] = -v * phi;
+        web[8] = -v * phi_g;
+        web[9] = bs[3] + cr;
+        web[12] = bs[4];
+        let mut rey = [0.0; 13];
+        rey[2] = -sr * fl[3];
+        rey[3] = -sr * fl[1];
+        rey[5] = sr * (fr[3] - fl[4] + sink_w);
+        rey[6] = sr * (fr[1] - fl[2] + vent_p + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p);
+        rey[7] = -sr * vt * a_i;
+        rey[8] = sr * fr[4];
+        rey[9] = sr * fr[2];
+        let mut grv = [0.0; 13];
+        grv[1] = -sg * gl[3];
+        grv[3] = -sg * gl[1];
+        grv[4] = sg * (gr[3] - gl[4] - vent_w);
+        grv[5] = -sg * vent_p;
+        grv[6] = sg * (gr[1] - gl[2] + vt * a_i);
+        grv[7] = sg * gr[4];
+        grv[9] = sg * gr[2];
+        [web, rey, grv]
+    }
+}
+
 /// Node quantities of the grooved assembly.
 #[derive(Clone, Copy)]
 struct Node {
@@ -510,6 +612,38 @@ impl GroovedSystem<'_> {
     /// (Sub, super) bandwidths of the Jacobian.
     pub const BANDWIDTHS: (usize, usize) = (6, 6);
 
+    /// Node quantities of state `x`; the slopes only with `JAC` (else their arithmetic is
+    /// dead code).
+    #[inline(always)]
+    fn nodes<const JAC: bool>(&self, x: &[f64]) -> Vec<Node> {
+        let s = &self.base;
+        let (g, c) = (s.grid, s.coef);
+        let n = g.n;
+        let lay = Layout::GROOVED;
+        let inv_h0 = 1.0 / W_SCALE;
+        let floor = c.air_gap_floor * inv_h0;
+        let x = &x[..lay.len(n)];
+        let (delta, w_ref) = (&g.delta[..n], &s.w_ref[..n]);
+        let contact_law = c.contact;
+        (0..n)
+            .map(|i| {
+                let w = x[lay.w(i)];
+                let hm = w + delta[i] * inv_h0;
+                let (h, dh) = air_gap(hm, floor);
+                let (pc, dpc) = contact_law.pressure(hm * W_SCALE);
+                Node {
+                    u: w - w_ref[i] * inv_h0,
+                    p: x[lay.p(i)],
+                    pg: x[lay.g(i)],
+                    h,
+                    dh: if JAC { dh } else { 0.0 },
+                    pc,
+                    dpc: if JAC { dpc } else { 0.0 },
+                }
+            })
+            .collect()
+    }
+
     /// The assembly, with the Jacobian when `JAC`: the rows of [`System`] with the groove
     /// terms, and the groove rows. The residual is the same to the last bit either way.
     #[inline(always)]
@@ -530,14 +664,13 @@ impl GroovedSystem<'_> {
         let inv_h0 = 1.0 / W_SCALE;
         let kn = c.kn();
         let sig = c.sigma_per_spacing(s.speed);
-        let floor = c.air_gap_floor * inv_h0;
         let rho_v2 = c.areal_mass * s.speed * s.speed;
         let phi = c.land_fraction;
         let phi_g = 1.0 - phi;
         let m = lay.len(n);
         let x = &x[..m];
         let r = &mut r[..m];
-        let (delta, w_ref, pc_ref) = (&g.delta[..n], &s.w_ref[..n], &s.pc_ref[..n]);
+        let (w_ref, pc_ref) = (&s.w_ref[..n], &s.pc_ref[..n]);
         let (spacing, fw, mu) = (
             &g.face[..n - 1],
             &c.face_weight[..n - 1],
@@ -548,76 +681,22 @@ impl GroovedSystem<'_> {
         let (leak, perm, bend) = (&c.leak[..n], &c.perm[..n], &c.bend_stencil[..n]);
         let (vent, gs) = (&gc.vent[..n], &gc.scale[..n]);
         let (gamma, gw, gd) = (gc.width_ratio, gc.width, gc.depth);
-        let contact_law = c.contact;
-        let node = |i: usize| -> Node {
-            let w = x[lay.w(i)];
-            let hm = w + delta[i] * inv_h0;
-            let (h, dh) = air_gap(hm, floor);
-            let (pc, dpc) = contact_law.pressure(hm * W_SCALE);
-            Node {
-                u: w - w_ref[i] * inv_h0,
-                p: x[lay.p(i)],
-                pg: x[lay.g(i)],
-                h,
-                dh: if JAC { dh } else { 0.0 },
-                pc,
-                dpc: if JAC { dpc } else { 0.0 },
-            }
-        };
-        let nodes: Vec<Node> = (0..n).map(node).collect();
+        let nodes = self.nodes::<JAC>(x);
         // Land faces: flux and derivatives (∂P_a, ∂P_b, ∂W_a, ∂W_b); groove faces: the
         // same with (∂G_a, ∂G_b, ∂W_a, ∂W_b), per unit land width.
-        let faces: Vec<[f64; 5]> = nodes
-            .windows(2)
-            .enumerate()
-            .map(|(f, ab)| {
-                let (a, b) = (&ab[0], &ab[1]);
-                let ff = face_flux(a.p, b.p, a.h, b.h, kn, sig * spacing[f]);
-                let w = fw[f];
-                if !JAC {
-                    return [ff[0] * w, 0.0, 0.0, 0.0, 0.0];
-                }
-                [
-                    ff[0] * w,
-                    ff[1] * w,
-                    ff[2] * w,
-                    ff[3] * w * a.dh,
-                    ff[4] * w * b.dh,
-                ]
-            })
-            .collect();
-        let gfaces: Vec<[f64; 5]> = nodes
-            .windows(2)
-            .enumerate()
-            .map(|(f, ab)| {
-                let (a, b) = (&ab[0], &ab[1]);
-                let ff = groove_face_flux(a.pg, b.pg, a.h, b.h, gw, gd, sig * spacing[f]);
-                let w = gamma * fw[f];
-                if !JAC {
-                    return [ff[0] * w, 0.0, 0.0, 0.0, 0.0];
-                }
-                [
-                    ff[0] * w,
-                    ff[1] * w,
-                    ff[2] * w,
-                    ff[3] * w * a.dh,
-                    ff[4] * w * b.dh,
-                ]
-            })
-            .collect();
-        // Ends: w = 0, p = p_g = Patm.
-        for i in [0, n - 1] {
-            r[lay.w(i)] = x[lay.w(i)];
-            r[lay.p(i)] = x[lay.p(i)] - 1.0;
-            r[lay.g(i)] = x[lay.g(i)] - 1.0;
-            if let Some(j) = jac.as_deref_mut() {
-                let mut e = [0.0; 13];
-                e[6] = 1.0;
-                write_row(j, lay.w(i), &e);
-                write_row(j, lay.p(i), &e);
-                write_row(j, lay.g(i), &e);
-            }
-        }
+        let faces = weighted_faces::<JAC, _>(
+            &nodes,
+            |n| (n.p, n.h, n.dh),
+            |f, (pa, ha), (pb, hb)| face_flux(pa, pb, ha, hb, kn, sig * spacing[f]),
+            |f| fw[f],
+        );
+        let gfaces = weighted_faces::<JAC, _>(
+            &nodes,
+            |n| (n.pg, n.h, n.dh),
+            |f, (pa, ha), (pb, hb)| groove_face_flux(pa, pb, ha, hb, gw, gd, sig * spacing[f]),
+            |f| gamma * fw[f],
+        );
+        end_rows(x, r, jac.as_deref_mut());
         let mut u_m2 = 0.0;
         for i in 1..n - 1 {
             let (prev, cur, next) = (&nodes[i - 1], &nodes[i], &nodes[i + 1]);
@@ -635,13 +714,7 @@ impl GroovedSystem<'_> {
             } else {
                 0.0
             };
-            r[lay.w(i)] = bs[0] * u_m2
-                + bs[1] * prev.u
-                + bs[2] * cur.u
-                + bs[3] * next.u
-                + bs[4] * u_p2
-                + cr * (next.u - cur.u)
-                - cl * (cur.u - prev.u)
+            r[lay.w(i)] = bending_membrane(bs, [u_m2, prev.u, cur.u, next.u, u_p2], cl, cr)
                 + v * (shell * cur.u + phi * ((pc_ref[i] - cur.pc) * inv_patm)
                     - phi * (cur.p - 1.0)
                     - phi_g * (cur.pg - 1.0));
@@ -659,39 +732,22 @@ impl GroovedSystem<'_> {
             let sg = gs[i];
             r[lay.g(i)] = sg * (gr[0] - gl[0] - to_groove);
             if let Some(j) = jac.as_deref_mut() {
-                let da_dp = h2 * h;
-                let da_dh = 3.0 * p * h2 + 12.0 * kn * h;
-                let sink_w = (vt * (p - pg) + lk * (p - 1.0)) * da_dh * cur.dh;
-                let vent_w = vt * (p - pg) * da_dh * cur.dh;
-                let vent_p = vt * (a_i + da_dp * (p - pg));
-                // Web row, columns 3i − 6 ..= 3i + 6.
-                let mut web = [0.0; 13];
-                web[0] = bs[0];
-                web[3] = bs[1] + cl;
-                web[6] = bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm);
-                web[7] = -v * phi;
-                web[8] = -v * phi_g;
-                web[9] = bs[3] + cr;
-                web[12] = bs[4];
-                // Land row 3i + 1, columns 3i − 5 ..= 3i + 7.
-                let mut rey = [0.0; 13];
-                rey[2] = -sr * fl[3];
-                rey[3] = -sr * fl[1];
-                rey[5] = sr * (fr[3] - fl[4] + sink_w);
-                rey[6] =
-                    sr * (fr[1] - fl[2] + vent_p + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p);
-                rey[7] = -sr * vt * a_i;
-                rey[8] = sr * fr[4];
-                rey[9] = sr * fr[2];
-                // Groove row 3i + 2, columns 3i − 4 ..= 3i + 8.
-                let mut grv = [0.0; 13];
-                grv[1] = -sg * gl[3];
-                grv[3] = -sg * gl[1];
-                grv[4] = sg * (gr[3] - gl[4] - vent_w);
-                grv[5] = -sg * vent_p;
-                grv[6] = sg * (gr[1] - gl[2] + vt * a_i);
-                grv[7] = sg * gr[4];
-                grv[9] = sg * gr[2];
+                let t = Interior {
+                    cur,
+                    bs,
+                    faces: [fl, fr, gl, gr],
+                    cl,
+                    cr,
+                    v,
+                    shell,
+                    sr,
+                    sg,
+                    vent: vt,
+                    leak: lk,
+                    perm: pm,
+                    a_i,
+                };
+                let [web, rey, grv] = t.jacobian_rows(kn, phi, inv_patm);
                 write_row(j, lay.w(i), &web);
                 write_row(j, lay.p(i), &rey);
                 write_row(j, lay.g(i), &grv);

@@ -201,6 +201,87 @@ fn max_norm(v: &[f64]) -> f64 {
     }
 }
 
+/// A Newton step to be damped: its norm, the tolerance, whether its trial points skip
+/// the Jacobian, and the first damping factor to try.
+#[derive(Clone, Copy)]
+struct Step {
+    ndx: f64,
+    tol: f64,
+    lazy: bool,
+    lambda: f64,
+}
+
+/// How the damping of one step ended.
+enum Damped {
+    /// The trial point `ws.trial` passed the natural monotonicity test: its residual
+    /// norm, its simplified correction's norm and the factor taken.
+    Accepted { rn: f64, nbar: f64, lambda: f64 },
+    /// Step and correction both below the stagnation tolerance at the full step: the
+    /// iterate is at roundoff (the answer is `ws.trial + ws.dbar`).
+    Roundoff { rn: f64, nbar: f64 },
+    /// The factor fell below the minimum.
+    Failed,
+}
+
+/// Halve the factor along `ws.dx` from `step.lambda` until the trial point's simplified
+/// correction (solved with the current factorisation) is smaller than the step
+/// (Deuflhard's natural monotonicity test). Leaves the trial point, its residual and (when
+/// not lazy) its Jacobian in `ws`.
+fn damped_step<S: BandedSystem>(
+    sys: &S,
+    x: &[f64],
+    opts: &NewtonOptions,
+    ws: &mut NewtonWorkspace,
+    step: Step,
+) -> Damped {
+    let n = sys.dim();
+    let full_rows = sys.writes_full_rows();
+    let Step {
+        ndx,
+        tol,
+        lazy,
+        mut lambda,
+    } = step;
+    loop {
+        if lambda < opts.min_damping {
+            return Damped::Failed;
+        }
+        for i in 0..n {
+            ws.trial[i] = x[i] + lambda * ws.dx[i];
+        }
+        if !sys.admissible(&ws.trial) {
+            lambda *= 0.5;
+            continue;
+        }
+        if lazy {
+            sys.assemble(&ws.trial, &mut ws.r_trial, None);
+        } else {
+            if !full_rows {
+                ws.jac_trial.clear();
+            }
+            sys.assemble(&ws.trial, &mut ws.r_trial, Some(&mut ws.jac_trial));
+        }
+        let rn = max_norm(&ws.r_trial);
+        if !rn.is_finite() {
+            lambda *= 0.5;
+            continue;
+        }
+        for (d, r) in ws.dbar.iter_mut().zip(&ws.r_trial) {
+            *d = -*r;
+        }
+        ws.jac.solve_in_place(&mut ws.dbar);
+        let nbar = max_norm(&ws.dbar);
+        // Below tolerance the ratio test only sees roundoff: accept.
+        if nbar.is_finite() && (nbar <= (1.0 - 0.25 * lambda) * ndx || nbar <= tol) {
+            return Damped::Accepted { rn, nbar, lambda };
+        }
+        if lambda == 1.0 && ndx <= opts.stagnation_tolerance && nbar <= opts.stagnation_tolerance {
+            return Damped::Roundoff { rn, nbar };
+        }
+        lambda *= 0.5;
+    }
+}
+
 /// Solve `sys` from the starting point `x` (overwritten with the last iterate).
 pub fn solve<S: BandedSystem>(
     sys: &S,
@@ -272,45 +353,18 @@ pub fn solve<S: BandedSystem>(
         // goes on (the iterates are the same either way; only the cost differs).
         let lazy = ndx <= LAZY_JACOBIAN_STEP * tol;
         // Damping: start from a cautious guess after a damped step, full step otherwise.
-        let mut lambda = (2.0 * lambda_prev).min(1.0);
-        let accepted = loop {
-            if lambda < opts.min_damping {
-                break None;
-            }
-            for i in 0..n {
-                ws.trial[i] = x[i] + lambda * ws.dx[i];
-            }
-            if !sys.admissible(&ws.trial) {
-                lambda *= 0.5;
-                continue;
-            }
-            if lazy {
-                sys.assemble(&ws.trial, &mut ws.r_trial, None);
-            } else {
-                if !full_rows {
-                    ws.jac_trial.clear();
-                }
-                sys.assemble(&ws.trial, &mut ws.r_trial, Some(&mut ws.jac_trial));
-            }
-            let rn = max_norm(&ws.r_trial);
-            if !rn.is_finite() {
-                lambda *= 0.5;
-                continue;
-            }
-            for (d, r) in ws.dbar.iter_mut().zip(&ws.r_trial) {
-                *d = -*r;
-            }
-            ws.jac.solve_in_place(&mut ws.dbar);
-            let nbar = max_norm(&ws.dbar);
-            // Below tolerance the ratio test only sees roundoff: accept.
-            if nbar.is_finite() && (nbar <= (1.0 - 0.25 * lambda) * ndx || nbar <= tol) {
+        let step = Step {
+            ndx,
+            tol,
+            lazy,
+            lambda: (2.0 * lambda_prev).min(1.0),
+        };
+        let (nbar, lambda) = match damped_step(sys, x, opts, ws, step) {
+            Damped::Accepted { rn, nbar, lambda } => {
                 report.residual_norm = rn;
-                break Some(nbar);
+                (nbar, lambda)
             }
-            if lambda == 1.0
-                && ndx <= opts.stagnation_tolerance
-                && nbar <= opts.stagnation_tolerance
-            {
+            Damped::Roundoff { rn, nbar } => {
                 for i in 0..n {
                     x[i] = ws.trial[i] + ws.dbar[i];
                 }
@@ -319,11 +373,10 @@ pub fn solve<S: BandedSystem>(
                 report.status = NewtonStatus::RoundoffLimited;
                 return report;
             }
-            lambda *= 0.5;
-        };
-        let Some(nbar) = accepted else {
-            report.status = NewtonStatus::DampingFailed;
-            return report;
+            Damped::Failed => {
+                report.status = NewtonStatus::DampingFailed;
+                return report;
+            }
         };
         x.copy_from_slice(&ws.trial);
         std::mem::swap(&mut ws.r, &mut ws.r_trial);

@@ -1005,23 +1005,21 @@ impl Simulator {
         Ok((x, iterations, solves, rep))
     }
 
-    /// The coupled solve at `speed` about `q`: secant predictor, continuation from the
-    /// last state, from the quiescent state, then the floor homotopy. `field` is kept in
-    /// the continuation state (entry-tension warm starts).
-    fn solve_with(
+    /// The converged state at `speed` about `q` by the first strategy that converges (see
+    /// [`Self::solve_with`]), adding the Newton iterations and coupled solves it took.
+    fn converge(
         &mut self,
         q: &Quiescent,
         speed: f64,
-        field: Option<TensionField>,
-    ) -> Result<SpeedPoint, SolveError> {
-        let mut iterations = std::mem::take(&mut self.quiescent_iterations);
-        let mut solves = 0;
+        iterations: &mut usize,
+        solves: &mut usize,
+    ) -> Result<(Vec<f64>, NewtonReport), SolveError> {
         let mut outcome = None;
         // 1. Secant predictor along the current sweep.
         if let Some(mut x) = self.predict(speed, q.tension) {
             let rep = self.model.solve_coupled(q, speed, &mut x, &mut self.ws);
-            iterations += rep.iterations;
-            solves += 1;
+            *iterations += rep.iterations;
+            *solves += 1;
             if rep.converged() {
                 outcome = Some((x, rep));
             }
@@ -1040,18 +1038,18 @@ impl Simulator {
                     .continue_coupled(q, v_from, &mut x, speed, &mut self.ws)
                 {
                     Ok((it, s, rep)) => {
-                        iterations += it;
-                        solves += s;
+                        *iterations += it;
+                        *solves += s;
                         outcome = Some((x, rep));
                     }
-                    Err(SolveError::NotConverged { iterations: it, .. }) => iterations += it,
+                    Err(SolveError::NotConverged { iterations: it, .. }) => *iterations += it,
                     Err(e) => return Err(e),
                 }
             }
         }
         // 3. Continuation from the quiescent state (V = 0); 4. if that fails too, a
         // homotopy in the air-gap floor (see `floor_homotopy`).
-        let (x, rep) = match outcome {
+        let found = match outcome {
             Some(o) => o,
             None => {
                 let mut x = self.model.quiescent_state(q);
@@ -1060,8 +1058,8 @@ impl Simulator {
                     .continue_coupled(q, 0.0, &mut x, speed, &mut self.ws)
                 {
                     Ok((it, s, rep)) => {
-                        iterations += it;
-                        solves += s;
+                        *iterations += it;
+                        *solves += s;
                         (x, rep)
                     }
                     Err(SolveError::NotConverged {
@@ -1073,11 +1071,11 @@ impl Simulator {
                         residual_norm,
                         step_norm,
                     }) => {
-                        iterations += it;
+                        *iterations += it;
                         match self.floor_homotopy(q, speed) {
                             Ok((x, it, s, rep)) => {
-                                iterations += it;
-                                solves += s;
+                                *iterations += it;
+                                *solves += s;
                                 (x, rep)
                             }
                             Err(_) => {
@@ -1086,7 +1084,7 @@ impl Simulator {
                                     speed,
                                     tension,
                                     status,
-                                    iterations,
+                                    iterations: *iterations,
                                     residual_norm,
                                     step_norm,
                                 })
@@ -1097,6 +1095,21 @@ impl Simulator {
                 }
             }
         };
+        Ok(found)
+    }
+
+    /// The coupled solve at `speed` about `q`: secant predictor, continuation from the
+    /// last state, from the quiescent state, then the floor homotopy. `field` is kept in
+    /// the continuation state (entry-tension warm starts).
+    fn solve_with(
+        &mut self,
+        q: &Quiescent,
+        speed: f64,
+        field: Option<TensionField>,
+    ) -> Result<SpeedPoint, SolveError> {
+        let mut iterations = std::mem::take(&mut self.quiescent_iterations);
+        let mut solves = 0;
+        let (x, rep) = self.converge(q, speed, &mut iterations, &mut solves)?;
         let (profiles, tr) = if self.keep_profiles {
             self.model.evaluate(q, speed, &x)?
         } else {

@@ -477,22 +477,6 @@ impl System<'_> {
                 dpc: if JAC { dpc } else { 0.0 },
             }
         };
-        let face = |f: usize, a: &Node, b: &Node| -> [f64; 5] {
-            let ff = face_flux(a.p, b.p, a.h, b.h, kn, sig * spacing[f]);
-            if !JAC {
-                // Only the flux: inlined, the derivatives are dead code.
-                return [ff[0] * fw[f], 0.0, 0.0, 0.0, 0.0];
-            }
-            let w = fw[f];
-            // Derivatives with respect to W (not H) of both nodes.
-            [
-                ff[0] * w,
-                ff[1] * w,
-                ff[2] * w,
-                ff[3] * w * a.dh,
-                ff[4] * w * b.dh,
-            ]
-        };
         // Ends: w = 0, p = Patm.
         for i in [0, n - 1] {
             r[w_index(i)] = x[w_index(i)];
@@ -505,11 +489,12 @@ impl System<'_> {
             }
         }
         let nodes: Vec<Node> = (0..n).map(node).collect();
-        let faces: Vec<[f64; 5]> = nodes
-            .windows(2)
-            .enumerate()
-            .map(|(f, ab)| face(f, &ab[0], &ab[1]))
-            .collect();
+        let faces = weighted_faces::<JAC, _>(
+            &nodes,
+            |n| (n.p, n.h, n.dh),
+            |f, (pa, ha), (pb, hb)| face_flux(pa, pb, ha, hb, kn, sig * spacing[f]),
+            |f| fw[f],
+        );
         let mut u_m2 = 0.0; // u at i − 2 (the support node before i = 1... is w = 0)
         for i in 1..n - 1 {
             let (prev, cur, next) = (&nodes[i - 1], &nodes[i], &nodes[i + 1]);
@@ -525,13 +510,7 @@ impl System<'_> {
             } else {
                 0.0
             };
-            let res = bs[0] * u_m2
-                + bs[1] * prev.u
-                + bs[2] * cur.u
-                + bs[3] * next.u
-                + bs[4] * u_p2
-                + cr * (next.u - cur.u)
-                - cl * (cur.u - prev.u)
+            let res = bending_membrane(bs, [u_m2, prev.u, cur.u, next.u, u_p2], cl, cr)
                 + v * (shell * cur.u + phi * ((pc_ref[i] - cur.pc) * inv_patm)
                     - phi * (cur.p - 1.0));
             r[w_index(i)] = res;
@@ -543,34 +522,20 @@ impl System<'_> {
             let (lk, pm) = (leak[i], perm[i]);
             r[p_index(i)] = s * (fr[0] - fl[0] + lk * a_i * (p - 1.0) + pm * (p * p - 1.0));
             if let Some(j) = jac.as_deref_mut() {
-                // Web row, columns w_index(i) − 4 ..= + 4: W_{i−2}, P_{i−2}, W_{i−1}, P_{i−1},
-                // W_i, P_i, W_{i+1}, P_{i+1}, W_{i+2}.
-                let web = [
-                    bs[0],
-                    0.0,
-                    bs[1] + cl,
-                    0.0,
-                    bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm),
-                    -v * phi,
-                    bs[3] + cr,
-                    0.0,
-                    bs[4],
-                ];
-                // Reynolds row, columns p_index(i) − 4 ..= + 4: P_{i−2}, W_{i−1}, P_{i−1},
-                // W_i, P_i, W_{i+1}, P_{i+1}, W_{i+2}, P_{i+2}.
-                let da_dp = h2 * h;
-                let da_dh = 3.0 * p * h2 + 12.0 * kn * h;
-                let rey = [
-                    0.0,
-                    -s * fl[3],
-                    -s * fl[1],
-                    s * (fr[3] - fl[4] + lk * da_dh * (p - 1.0) * cur.dh),
-                    s * (fr[1] - fl[2] + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p),
-                    s * fr[4],
-                    s * fr[2],
-                    0.0,
-                    0.0,
-                ];
+                let t = Interior {
+                    cur,
+                    bs,
+                    faces: [fl, fr],
+                    cl,
+                    cr,
+                    v,
+                    shell,
+                    s,
+                    leak: lk,
+                    perm: pm,
+                    a_i,
+                };
+                let [web, rey] = t.jacobian_rows(kn, phi, inv_patm);
                 write_row(j, w_index(i), &web);
                 write_row(j, p_index(i), &rey);
             }
@@ -580,6 +545,121 @@ impl System<'_> {
             // Every row was written by `write_row`, which set its scale.
             j.mark_row_scales_set();
         }
+    }
+}
+
+/// The weighted flux of every face between consecutive nodes and, with `JAC`, its
+/// derivatives with respect to both nodes' pressures and displacements W (not h: the
+/// gap slopes are applied): `[q, ∂q/∂p_a, ∂q/∂p_b, ∂q/∂W_a, ∂q/∂W_b]` times `weight(f)`.
+/// Without `JAC` only the flux is kept (inlined, the derivatives are dead code).
+/// `pressure_gap(node)` is a node's (p, h, dh/dW); `flux(f, (p_a, h_a), (p_b, h_b))` the
+/// face's flux and its derivatives in (p_a, p_b, h_a, h_b) (the coupled and grooved
+/// assemblies share this pass, with the land or the groove flux).
+#[inline(always)]
+pub(super) fn weighted_faces<const JAC: bool, N>(
+    nodes: &[N],
+    pressure_gap: impl Fn(&N) -> (f64, f64, f64),
+    flux: impl Fn(usize, (f64, f64), (f64, f64)) -> [f64; 5],
+    weight: impl Fn(usize) -> f64,
+) -> Vec<[f64; 5]> {
+    nodes
+        .windows(2)
+        .enumerate()
+        .map(|(f, ab)| {
+            let ((pa, ha, dha), (pb, hb, dhb)) = (pressure_gap(&ab[0]), pressure_gap(&ab[1]));
+            let ff = flux(f, (pa, ha), (pb, hb));
+            let w = weight(f);
+            if !JAC {
+                return [ff[0] * w, 0.0, 0.0, 0.0, 0.0];
+            }
+            [
+                ff[0] * w,
+                ff[1] * w,
+                ff[2] * w,
+                ff[3] * w * dha,
+                ff[4] * w * dhb,
+            ]
+        })
+        .collect()
+}
+
+/// The bending and membrane terms of a web row: the five-point bending stencil `bs` on
+/// u at nodes i − 2 ..= i + 2, and the membrane terms of the faces left (`cl`) and right
+/// (`cr`) of node i.
+#[inline(always)]
+pub(super) fn bending_membrane(bs: &[f64; 5], u: [f64; 5], cl: f64, cr: f64) -> f64 {
+    bs[0] * u[0] + bs[1] * u[1] + bs[2] * u[2] + bs[3] * u[3] + bs[4] * u[4] + cr * (u[3] - u[2])
+        - cl * (u[2] - u[1])
+}
+
+/// The terms of an interior node's two rows that its Jacobian rows are made of.
+struct Interior<'a> {
+    cur: &'a Node,
+    /// Bending stencil of the web row.
+    bs: &'a [f64; 5],
+    /// Faces left and right.
+    faces: [&'a [f64; 5]; 2],
+    /// Membrane terms of the faces left and right.
+    cl: f64,
+    cr: f64,
+    /// Load weight and shell stiffness of the web row.
+    v: f64,
+    shell: f64,
+    /// Scale of the Reynolds row.
+    s: f64,
+    /// Side-leakage and Darcy coefficients.
+    leak: f64,
+    perm: f64,
+    /// The film's flux factor p h³ + 6 Kn h².
+    a_i: f64,
+}
+
+impl Interior<'_> {
+    /// The web row, columns w_index(i) − 4 ..= + 4: W_{i−2}, P_{i−2}, W_{i−1}, P_{i−1},
+    /// W_i, P_i, W_{i+1}, P_{i+1}, W_{i+2}; the Reynolds row, columns p_index(i) − 4 ..=
+    /// + 4: P_{i−2}, W_{i−1}, P_{i−1}, W_i, P_i, W_{i+1}, P_{i+1}, W_{i+2}, P_{i+2}.
+    #[inline(always)]
+    fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 9]; 2] {
+        let Interior {
+            cur,
+            bs,
+            faces: [fl, fr],
+            cl,
+            cr,
+            v,
+            shell,
+            s,
+            leak: lk,
+            perm: pm,
+            a_i,
+        } = *self;
+        let (p, h) = (cur.p, cur.h);
+        let h2 = h * h;
+        let web = [
+            bs[0],
+            0.0,
+            bs[1] + cl,
+            0.0,
+            bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm),
+            -v * phi,
+            bs[3] + cr,
+            0.0,
+            bs[4],
+        ];
+        let da_dp = h2 * h;
+        let da_dh = 3.0 * p * h2 + 12.0 * kn * h;
+        let rey = [
+            0.0,
+            -s * fl[3],
+            -s * fl[1],
+            s * (fr[3] - fl[4] + lk * da_dh * (p - 1.0) * cur.dh),
+            s * (fr[1] - fl[2] + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p),
+            s * fr[4],
+            s * fr[2],
+            0.0,
+            0.0,
+        ];
+        [web, rey]
     }
 }
 

@@ -26,13 +26,14 @@ use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
-use super::dataset::{id_of_web_folder, relative, role_of_names, scan, FileRole};
+use super::dataset::{id_of_web_folder, relative, role_of_names, scan, web_folder, FileRole};
 use super::ingest::measure_files;
 use super::manifest::{self, Manifest};
 use super::progress::{Progress, Stage};
 use crate::config::pipeline::{hex, Pipeline};
 use crate::fit::study::{Study, StudyConfig};
-use crate::measure::Measurements;
+use crate::ingest::error::quote;
+use crate::measure::{Measurements, Reject, Severity};
 use crate::output::generation::{
     test_hold, Generation, OutDir, PublishError, MANIFEST, REPORT, VALIDATION,
 };
@@ -468,8 +469,6 @@ fn compute(plan: &Plan, progress: &Progress) -> Result<Computed, RunError> {
         failed_solves = fitted.failed_solves;
         fit_tables = fitted.tables;
     }
-    let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
-    tables.extend(fit_tables);
     let mut dataset_tables = Vec::new();
     if req.stages.contains(&StageId::Diagnose) {
         // The diagnosis depends on every web: measure the whole dataset when only some
@@ -483,10 +482,14 @@ fn compute(plan: &Plan, progress: &Progress) -> Result<Computed, RunError> {
             None
         };
         let diagnosed = diagnose_stage(plan, all.as_ref().unwrap_or(&m), &cfg, &prov, progress)?;
-        solves += diagnosed.solves;
-        failed_solves += diagnosed.failed_solves;
-        dataset_tables = diagnosed.tables;
+        solves += diagnosed.computed.solves;
+        failed_solves += diagnosed.computed.failed_solves;
+        dataset_tables = diagnosed.computed.tables;
+        m.rejects
+            .extend(diagnosis_skips(&m, &diagnosed.skipped_webs));
     }
+    let mut tables = crate::pipeline::ingest::tables(&m, &prov)?;
+    tables.extend(fit_tables);
     test_hold("computed");
     let mut merged = dataset_tables;
     merged.extend(merge_tables(plan, &tables)?);
@@ -593,7 +596,7 @@ fn diagnose_stage(
     cfg: &StudyConfig,
     prov: &Provenance,
     progress: &Progress,
-) -> Result<Computed, RunError> {
+) -> Result<Diagnosed, RunError> {
     let root = &plan.req.dataset;
     let (m_all, _) = crate::pipeline::fit::fit_view(all, &cfg.fit);
     let bar = progress.stage("diagnose", None, "");
@@ -603,11 +606,44 @@ fn diagnose_stage(
         "{} webs, {} points, {} solves ({} failed)",
         d.webs, d.points, d.solves, d.failed_solves
     ));
-    Ok(Computed {
-        tables: crate::tables::diagnosis_tables(&d, prov)?,
-        solves: d.solves,
-        failed_solves: d.failed_solves,
+    Ok(Diagnosed {
+        computed: Computed {
+            tables: crate::tables::diagnosis_tables(&d, prov)?,
+            solves: d.solves,
+            failed_solves: d.failed_solves,
+        },
+        skipped_webs: d.skipped_webs,
     })
+}
+
+/// What the diagnosis stage computed, and the webs it left out.
+struct Diagnosed {
+    computed: Computed,
+    skipped_webs: Vec<String>,
+}
+
+/// A warning for each web the diagnosis left out that no earlier stage already rejected
+/// (a web the fits could not fit has its error row).
+fn diagnosis_skips(m: &Measurements, skipped: &[String]) -> Vec<Reject> {
+    skipped
+        .iter()
+        .filter(|w| {
+            let folder = web_folder("traction", w);
+            !m.rejects
+                .iter()
+                .any(|r| r.file == folder && r.severity == Severity::Error)
+        })
+        .map(|w| {
+            Reject::warning(
+                &web_folder("traction", w),
+                None,
+                format!(
+                    "web {} is in the fit tables but not in the diagnosis tables: the diagnosis's baseline sweep (its coarser α, β grid, `[diagnose] grid_points`) solved no grid point at every test point of this web, so no start for its fits exists; a finer `[diagnose] grid_points` or a wider α, β range may find one",
+                    quote(w)
+                ),
+            )
+        })
+        .collect()
 }
 
 /// The per-unit tables merged with the previous generation's, unit by unit.

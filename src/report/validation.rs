@@ -828,88 +828,8 @@ fn next_tests_section(s: &mut String, r: &RunResults) {
     let Some(t) = r.table("next_tests") else {
         return;
     };
-    let meta = |k: &str| {
-        t.metadata
-            .iter()
-            .find(|(key, _)| key == k)
-            .map(|(_, v)| v.clone())
-    };
     s.push_str("\n## The next test\n\n");
-    let Some(basis) = meta("next_tests.basis") else {
-        s.push_str("No test points were proposed (`[diagnose] next_tests = 0`).\n");
-        return;
-    };
-    let feasible: serde_json::Value = meta("next_tests.feasible")
-        .and_then(|v| serde_json::from_str(&v).ok())
-        .unwrap_or_default();
-    let range = |k: &str| {
-        feasible[k]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|x| x.as_f64())
-                    .map(|x| format!("{x:.3}"))
-                    .collect::<Vec<_>>()
-                    .join("–")
-            })
-            .unwrap_or_default()
-    };
-    s.push_str(&format!(
-        "What to measure next to tell apart what the diagnosis leaves standing (the `next_tests` \
-         table; `webtraction design` prints the same and writes it as a CSV for the tester). \
-         Hypotheses {basis}. The points are chosen from exit tensions {} N/m ({}) and speeds \
-         {} m/s ({}), one at a time, each raising most the smallest noncentrality λ between \
-         two hypotheses (the part of one's prediction a refit of the other cannot absorb; \
-         T-optimality).\n\n| order | web | speed (m/s) | exit tension (N/m) | width (m) | separates (truth vs rival) | smallest λ after |\n|---|---|---|---|---|---|---|\n",
-        range("exit_tension_N_per_m"),
-        feasible["exit_tension_source"].as_str().unwrap_or(""),
-        range("speed_m_per_s"),
-        feasible["speed_source"].as_str().unwrap_or(""),
-    ));
-    let col = |name: &str, k: usize| {
-        t.columns
-            .iter()
-            .find(|c| c.name == name)
-            .map(|c| c.data.json(k))
-            .unwrap_or_default()
-    };
-    for k in 0..t.rows() {
-        let f = |name: &str, d: usize| {
-            col(name, k)
-                .as_f64()
-                .map_or("–".into(), |x| format!("{x:.d$}"))
-        };
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} vs {} | {} |\n",
-            col("order", k),
-            col("web_id", k).as_str().unwrap_or(""),
-            f("speed_m_per_s", 3),
-            f("exit_tension_N_per_m", 0),
-            f("web_width_m", 3),
-            col("separates_truth", k).as_str().unwrap_or(""),
-            col("separates_rival", k).as_str().unwrap_or(""),
-            f("min_lambda_after", 1),
-        ));
-    }
-    let pairs: Vec<serde_json::Value> = meta("next_tests.pairs")
-        .and_then(|v| serde_json::from_str(&v).ok())
-        .unwrap_or_default();
-    s.push_str(
-        "\nEach ordered pair now and with these points (λ; the power of the most powerful test \
-         at the diagnosis level):\n\n| truth | rival refitted | λ now | power now | λ after | power after |\n|---|---|---|---|---|---|\n",
-    );
-    for p in &pairs {
-        let f = |k: &str, d: usize| p[k].as_f64().map_or("–".into(), |x| format!("{x:.d$}"));
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} |\n",
-            p["truth"].as_str().unwrap_or(""),
-            p["rival"].as_str().unwrap_or(""),
-            f("lambda_now", 2),
-            f("power_now", 2),
-            f("lambda_after", 2),
-            f("power_after", 2)
-        ));
-    }
+    s.push_str(&super::next::NextTests::read(t).markdown());
 }
 
 /// The diagnosis section from the run's `diagnosis` table: one row per scope (the dataset

@@ -47,6 +47,7 @@ use std::path::Path;
 
 use super::writers::write_file;
 use super::{friction_log, traction_log_with, TractionHeader};
+use crate::ingest::logs::RollerEntry;
 use crate::paper;
 use crate::physics::params::{DEFAULT_GRID_SPACING, DEFAULT_GRID_TOLERANCE};
 use crate::physics::{
@@ -788,7 +789,6 @@ pub fn build_grooved_dataset(
             text.as_bytes(),
         )?;
     }
-    let theta = paper::WRAP_ANGLE_DEG.to_radians();
     let te = paper::EXIT_TENSION_N_PER_M;
     let web = Web::try_new(truth.thickness, modulus, 0.3, density, width)
         .map_err(|e| io(e.to_string()))?;
@@ -799,27 +799,7 @@ pub fn build_grooved_dataset(
     let mut failed = 0;
     let mut prng = root.fork(4000);
     for (k, entry) in [&smooth, &grooved].into_iter().enumerate() {
-        let mut roller = Roller::try_new(entry.radius_m, theta).map_err(|e| io(e.to_string()))?;
-        if let Some(g) = entry.grooves {
-            roller = roller.with_grooves(g);
-        }
-        let case = Case {
-            roller,
-            web,
-            contact: Parabolic {
-                alpha: truth.alpha,
-                beta: truth.beta,
-            }
-            .into(),
-            mu0: truth.mu0,
-            air: Air::STANDARD,
-            numerics,
-            options: PhysicsOptions::default(),
-            extensions: Default::default(),
-        };
-        let mut sim = Simulator::with_min_tension(case, TensionRule::ExitHeld(te), 0.5 * te)
-            .map_err(|e| io(e.to_string()))?;
-        sim.model.newton.step_tolerance = TRUTH_STEP_TOLERANCE;
+        let mut sim = grooved_truth(entry, &truth, web, numerics)?;
         let v50 = truth_loss_speed(&mut sim, te, truth.mu0)
             .map_err(|e| {
                 io(format!(
@@ -869,6 +849,41 @@ pub fn build_grooved_dataset(
         grooved_loss_speed: loss[1],
         failed_points: failed,
     })
+}
+
+/// The grooved-roller design's truth on one roller: the tester's rule (exit tension
+/// held) with the truth's own numerics and Newton tolerance.
+fn grooved_truth(
+    entry: &RollerEntry,
+    truth: &WebTruth,
+    web: Web,
+    numerics: Numerics,
+) -> std::io::Result<Simulator> {
+    let io = |e: String| std::io::Error::other(e);
+    let te = paper::EXIT_TENSION_N_PER_M;
+    let mut roller = Roller::try_new(entry.radius_m, paper::WRAP_ANGLE_DEG.to_radians())
+        .map_err(|e| io(e.to_string()))?;
+    if let Some(g) = entry.grooves {
+        roller = roller.with_grooves(g);
+    }
+    let case = Case {
+        roller,
+        web,
+        contact: Parabolic {
+            alpha: truth.alpha,
+            beta: truth.beta,
+        }
+        .into(),
+        mu0: truth.mu0,
+        air: Air::STANDARD,
+        numerics,
+        options: PhysicsOptions::default(),
+        extensions: Default::default(),
+    };
+    let mut sim = Simulator::with_min_tension(case, TensionRule::ExitHeld(te), 0.5 * te)
+        .map_err(|e| io(e.to_string()))?;
+    sim.model.newton.step_tolerance = TRUTH_STEP_TOLERANCE;
+    Ok(sim)
 }
 
 /// The planned points of a CSV with the columns `web_id`, `speed_m_per_s`,

@@ -366,45 +366,7 @@ pub fn build_paper_dataset(dir: &Path, seed: u64) -> std::io::Result<DatasetSumm
     }
     put("catalog/webs.csv".into(), webs.as_bytes())?;
     put("catalog/rollers.csv".into(), paper_rollers_csv().as_bytes())?;
-    // Roughness: four locations × five samples per web (X3P), two × five on the roller
-    // (ASCII export).
-    for (k, &(rpm, rpm_sd, rz, rz_sd)) in paper::ROUGHNESS.iter().enumerate() {
-        let is_roller = k == 8;
-        let id = if is_roller {
-            paper::ROLLER_ID.to_string()
-        } else {
-            paper::web_id(k)
-        };
-        let nloc = if is_roller { 2 } else { 4 };
-        let mut rng = root.fork(1000 + k as u64);
-        let rpm_loc = spread_exact(rpm, rpm_sd, nloc, &mut rng);
-        // Same ordering for Rz: a location high in Rpm is high in Rz.
-        let mut rz_loc = spread_exact(rz, rz_sd, nloc, &mut Rng::new(0));
-        let mut idx: Vec<usize> = (0..nloc).collect();
-        idx.sort_by(|&a, &b| rpm_loc[a].total_cmp(&rpm_loc[b]));
-        rz_loc.sort_by(|a, b| a.total_cmp(b));
-        let mut rz_by_loc = vec![0.0; nloc];
-        for (rank, &l) in idx.iter().enumerate() {
-            rz_by_loc[l] = rz_loc[rank];
-        }
-        for l in 0..nloc {
-            let jitter = [-0.03, -0.015, 0.0, 0.015, 0.03];
-            for (smp, jit) in jitter.iter().enumerate() {
-                let p = rpm_loc[l] * (1.0 + jit) * 1e-6;
-                let z10 = rz_by_loc[l] * (1.0 + jit) * 1e-6;
-                let m = heightmap(&mut rng, p, z10 - p);
-                let loc = format!("loc{}", l + 1);
-                let name = format!("s{}", smp + 1);
-                if is_roller {
-                    let text = ascii_heightmap(&id, &loc, &name, m.nx, m.dx, m.dy, &m.z);
-                    put(format!("roughness/{id}/{loc}/{name}.asc"), text.as_bytes())?;
-                } else {
-                    let bytes = x3p_bytes(m.nx, m.ny, m.dx, m.dy, &m.z, "1999-01-20T09:00:00");
-                    put(format!("roughness/{id}/{loc}/{name}.x3p"), &bytes)?;
-                }
-            }
-        }
-    }
+    paper_roughness(&root, &mut put)?;
     // Stack compression: webs 1, 5, 8; three stacks of 5.1 mm; α from the roughness by
     // the rms rule, as the paper did.
     for &(web, beta) in &paper::STACK_BETA {
@@ -467,6 +429,53 @@ pub fn build_paper_dataset(dir: &Path, seed: u64) -> std::io::Result<DatasetSumm
         }
     }
     Ok(out)
+}
+
+/// The paper dataset's roughness maps: four locations × five samples per web (X3P), two
+/// × five on the roller (ASCII export), each location's Rpm and Rz drawn about Table 3's
+/// mean and spread.
+fn paper_roughness(
+    root: &Rng,
+    put: &mut dyn FnMut(String, &[u8]) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    for (k, &(rpm, rpm_sd, rz, rz_sd)) in paper::ROUGHNESS.iter().enumerate() {
+        let is_roller = k == 8;
+        let id = if is_roller {
+            paper::ROLLER_ID.to_string()
+        } else {
+            paper::web_id(k)
+        };
+        let nloc = if is_roller { 2 } else { 4 };
+        let mut rng = root.fork(1000 + k as u64);
+        let rpm_loc = spread_exact(rpm, rpm_sd, nloc, &mut rng);
+        // Same ordering for Rz: a location high in Rpm is high in Rz.
+        let mut rz_loc = spread_exact(rz, rz_sd, nloc, &mut Rng::new(0));
+        let mut idx: Vec<usize> = (0..nloc).collect();
+        idx.sort_by(|&a, &b| rpm_loc[a].total_cmp(&rpm_loc[b]));
+        rz_loc.sort_by(|a, b| a.total_cmp(b));
+        let mut rz_by_loc = vec![0.0; nloc];
+        for (rank, &l) in idx.iter().enumerate() {
+            rz_by_loc[l] = rz_loc[rank];
+        }
+        for l in 0..nloc {
+            let jitter = [-0.03, -0.015, 0.0, 0.015, 0.03];
+            for (smp, jit) in jitter.iter().enumerate() {
+                let p = rpm_loc[l] * (1.0 + jit) * 1e-6;
+                let z10 = rz_by_loc[l] * (1.0 + jit) * 1e-6;
+                let m = heightmap(&mut rng, p, z10 - p);
+                let loc = format!("loc{}", l + 1);
+                let name = format!("s{}", smp + 1);
+                if is_roller {
+                    let text = ascii_heightmap(&id, &loc, &name, m.nx, m.dx, m.dy, &m.z);
+                    put(format!("roughness/{id}/{loc}/{name}.asc"), text.as_bytes())?;
+                } else {
+                    let bytes = x3p_bytes(m.nx, m.ny, m.dx, m.dy, &m.z, "1999-01-20T09:00:00");
+                    put(format!("roughness/{id}/{loc}/{name}.x3p"), &bytes)?;
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `catalog/rollers.csv` with the paper's roller (the paper dataset and the designed

@@ -258,7 +258,7 @@ fn issue8_intervals_contain_the_best_point_and_open_at_a_bound() {
 }
 
 /// Every value of a column of a Parquet table as f64 (null: None; booleans as 0/1).
-fn column(path: &std::path::Path, col: &str) -> Vec<Option<f64>> {
+pub fn column(path: &std::path::Path, col: &str) -> Vec<Option<f64>> {
     use arrow_array::{Array, BooleanArray, Float64Array};
     let mut v = Vec::new();
     for b in crate::common::parquet_reader(path).build().unwrap() {

@@ -364,6 +364,57 @@ fn a_web_with_logs_on_two_rollers_is_fitted_on_the_one_with_most_logs_and_predic
     assert_eq!(curves, set(vec!["roller1".into(), "roller2".into()]));
 }
 
+/// Two measured rollers: each web's engagement height is made with the roughness of the
+/// roller it is fitted on. web5's logs all name roller2, whose maps are roller1's with every
+/// height doubled; web8 stays on roller1. Eq. 12 is linear in the heights, so web5's α_r is
+/// twice web8's.
+#[test]
+fn each_web_engages_the_roughness_of_the_roller_it_is_fitted_on() {
+    let dir = TempDir::new();
+    let ds = small_dataset(dir.path());
+    let rollers = ds.join("catalog/rollers.csv");
+    let text = std::fs::read_to_string(&rollers).unwrap() + "roller2,second roller,0.0508,1.5\n";
+    std::fs::write(&rollers, text).unwrap();
+    for loc in ["loc1", "loc2"] {
+        let from = ds.join("roughness/roller1").join(loc);
+        let to = ds.join("roughness/roller2").join(loc);
+        std::fs::create_dir_all(&to).unwrap();
+        for e in std::fs::read_dir(&from).unwrap() {
+            let e = e.unwrap();
+            let text = std::fs::read_to_string(e.path()).unwrap();
+            let doubled: String = text
+                .lines()
+                .map(|l| {
+                    if l.starts_with("# surface_id") {
+                        "# surface_id = roller2\n".to_string()
+                    } else if l.starts_with('#') {
+                        format!("{l}\n")
+                    } else {
+                        let z: Vec<String> = l
+                            .split_whitespace()
+                            .map(|v| format!("{}", 2.0 * v.parse::<f64>().unwrap()))
+                            .collect();
+                        format!("{}\n", z.join(" "))
+                    }
+                })
+                .collect();
+            std::fs::write(to.join(e.file_name()), doubled).unwrap();
+        }
+    }
+    for e in std::fs::read_dir(ds.join("traction/web5")).unwrap() {
+        set_header(&e.unwrap().path(), "roller_id", "roller2");
+    }
+    let p = quick_pipeline(dir.path(), &ds);
+    let out = dir.path().join("out");
+    ok(&fit(&ds, &p, &out).output().unwrap());
+    let table = out.join("current/engagement_heights.parquet");
+    let webs = strings(&table, "web_id");
+    let alpha_r = crate::fit::column(&table, "alpha_roller_m");
+    let of = |w: &str| alpha_r[webs.iter().position(|x| x == w).unwrap()].unwrap();
+    let ratio = of("web5") / of("web8");
+    assert!((ratio - 2.0).abs() < 1e-6, "α_r web5 / web8 = {ratio}");
+}
+
 #[test]
 fn output_folders_that_mix_with_inputs_or_drop_tables_are_refused() {
     let dir = TempDir::new();
