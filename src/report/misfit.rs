@@ -142,7 +142,9 @@ pub(super) fn panels(res: &Table, diag: &Table) -> Result<String, OutputError> {
     for w in webs {
         let mine: Vec<&Point> = pts.iter().filter(|p| p.web == w).collect();
         let own = (0..scope.len()).find(|&k| scope[k] == w);
-        let title = own.map_or(w.to_string(), |k| format!("{w}: {}", cause[k]));
+        let title = own.map_or(w.to_string(), |k| {
+            format!("{w}: {}{}", cause[k], short_parameters(diag, k))
+        });
         s.push_str(&panel(w, &title, &mine));
     }
     s.push_str("</div>");
@@ -322,6 +324,34 @@ fn parameters(diag: &Table) -> String {
         })
         .collect::<Vec<_>>()
         .join("; ")
+}
+
+/// The fitted parameters of row `k` in a few words for a panel title: " (n = 2, not
+/// determined)" when its estimate sits on a bound or its interval is open; empty when the
+/// row has none.
+fn short_parameters(diag: &Table, k: usize) -> String {
+    let Some(serde_json::Value::Array(ps)) = diag.column("parameters").map(|c| c.data.json(k))
+    else {
+        return String::new();
+    };
+    let words: Vec<String> = ps
+        .iter()
+        .filter_map(|p| {
+            let v = p["value"].as_f64()?;
+            let undetermined = p["determined"] != serde_json::Value::Bool(true);
+            Some(format!(
+                "{} = {}{}",
+                p["name"].as_str().unwrap_or("?"),
+                fmt_num(v),
+                if undetermined { ", not determined" } else { "" }
+            ))
+        })
+        .collect();
+    if words.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", words.join("; "))
+    }
 }
 
 /// How much the named entry gains out of sample, in words.
