@@ -9,6 +9,11 @@
 //!
 //! Run: `cargo run --release --example power -- [--seeds 6] [--null-seeds 40]
 //! [--effects none,friction-load,...]`. Prints a markdown table (docs/power.md).
+//!
+//! One dataset: `--seed 7002 --design 4x12 --effects side-leakage --detail` runs that seed
+//! of that design only and prints, to stderr, the dataset row's evidence and every
+//! candidate's statistics at the dataset scope (the parts of the decision rule);
+//! `--noise-free` diagnoses the noise-free truth of the seed in place of the noisy dataset.
 
 use rayon::prelude::*;
 use webtraction::diagnose::{self, DiagnoseConfig};
@@ -49,6 +54,83 @@ fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
     }
 }
 
+/// The dataset row and the dataset scope's candidate rows, one line each.
+fn print_detail(label: &str, d: &diagnose::Diagnosis) {
+    let r = &d.rows[0];
+    eprintln!(
+        "[{label}] cause {} {:?} | baseline χ² {:.1} over {} points\n  {}",
+        r.cause, r.confounded_with, d.baseline_chi2, d.points, r.evidence
+    );
+    let o = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
+    use statrs::distribution::{ChiSquared, ContinuousCDF};
+    for c in d.candidates.iter().filter(|c| c.scope == r.scope) {
+        // The full fit's χ² back from its goodness-of-fit p on its residual dof.
+        let k = match c.candidate {
+            "permeability" => 3 * d.webs,
+            "friction-load" => 2 * d.webs + 1,
+            _ => 2 * d.webs,
+        };
+        // Not inverted where p is within 1e-12 of 0 or 1 (the χ² is beyond its precision).
+        let chi2 = c
+            .fit_p
+            .filter(|p| (1e-12..=1.0 - 1e-12).contains(p))
+            .and_then(|p| {
+                let dist = ChiSquared::new((d.points - k) as f64).ok()?;
+                Some(dist.inverse_cdf(1.0 - p))
+            });
+        let params: Vec<String> = c
+            .parameters
+            .iter()
+            .map(|p| {
+                format!(
+                    "{}={:.4e}{}",
+                    p.name,
+                    p.value,
+                    if p.determined { "" } else { "?" }
+                )
+            })
+            .collect();
+        eprintln!(
+            "  {:<16} testable {} λmax {} S {:.2} Smax {} p {} p_adj {} gain% {} ΔAICc {} fit_p {} (χ² {} on {}) named {} sep_p {} {}",
+            c.candidate,
+            c.testable,
+            o(c.lambda_max),
+            c.statistic,
+            o(c.statistic_max),
+            o(c.p_value),
+            o(c.p_adjusted),
+            o(c.gain_pct),
+            o(c.delta_aicc),
+            o(c.fit_p),
+            o(chi2),
+            d.points - k,
+            c.named,
+            o(c.separation_p),
+            params.join(" ")
+        );
+    }
+    if std::env::args().any(|a| a == "--residuals") {
+        for p in &d.residuals {
+            let z = p.mu_extension.map(|m| (p.mu_d - m) / p.se);
+            eprintln!(
+                "    {} {} v {:.3} Te {:.0} T {:?} width {:.4} μd {:.5} ext {:?} (μd − ext)/se {}",
+                p.web_id,
+                p.test_id,
+                p.speed,
+                p.exit_tension,
+                p.temperature_c,
+                p.web_width_m,
+                p.mu_d,
+                p.mu_extension,
+                o(z)
+            );
+        }
+    }
+    for w in d.rows.iter().skip(1) {
+        eprintln!("  web {}: {} {:?}", w.scope, w.cause, w.confounded_with);
+    }
+}
+
 struct Trial {
     found: bool,
     /// Any catalogue cause named at the dataset scope (the level's event).
@@ -76,7 +158,14 @@ fn diagnose_design(
     (out, s)
 }
 
-fn trial(effect: &str, strength: f64, webs: usize, points: usize, seed: u64) -> Trial {
+/// What `--detail` and `--noise-free` ask to print.
+#[derive(Clone, Copy)]
+struct Show {
+    detail: bool,
+    noise_free: bool,
+}
+
+fn trial(effect: &str, strength: f64, webs: usize, points: usize, seed: u64, show: Show) -> Trial {
     let tag = format!("{effect}-{strength}-{webs}-{seed}");
     let mut truth = design(effect, strength, webs, points, seed);
     truth.noise = 0.0;
@@ -92,11 +181,16 @@ fn trial(effect: &str, strength: f64, webs: usize, points: usize, seed: u64) -> 
             .0
             .baseline_chi2
     };
-    let (d, summary) = diagnose_design(
-        &design(effect, strength, webs, points, seed),
-        &tag,
-        &DiagnoseConfig::default(),
-    );
+    // `--noise-free`: the diagnosis of the truth itself in place of the noisy dataset.
+    let run = if show.noise_free {
+        truth.clone()
+    } else {
+        design(effect, strength, webs, points, seed)
+    };
+    let (d, summary) = diagnose_design(&run, &tag, &DiagnoseConfig::default());
+    if show.detail {
+        print_detail(&format!("{tag} λ {lambda:.1}"), &d);
+    }
     let r = &d.rows[0];
     Trial {
         found: found(effect, strength, &d),
@@ -127,6 +221,12 @@ fn main() {
     let wanted: Vec<String> = arg("--effects")
         .map(|v| v.split(',').map(str::to_string).collect())
         .unwrap_or_else(|| EFFECTS.iter().map(|e| e.0.to_string()).collect());
+    let only_seed: Option<u64> = arg("--seed").and_then(|v| v.parse().ok());
+    let only_design: Option<String> = arg("--design");
+    let show = Show {
+        detail: args.iter().any(|a| a == "--detail"),
+        noise_free: args.iter().any(|a| a == "--noise-free"),
+    };
     let z = 1.644_853_626_951_472_2; // z₀.₉₅
     let t0 = std::time::Instant::now();
     println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | causes named (dataset row) |");
@@ -135,11 +235,23 @@ fn main() {
         if !wanted.iter().any(|w| w == effect) {
             continue;
         }
-        let n = if effect == "none" { null_seeds } else { seeds };
+        if only_design
+            .as_deref()
+            .is_some_and(|d| d != format!("{webs}x{points}"))
+        {
+            continue;
+        }
+        let seed_list: Vec<u64> = match only_seed {
+            Some(s) => vec![s],
+            None => (1..=if effect == "none" { null_seeds } else { seeds })
+                .map(|k| 7000 + k)
+                .collect(),
+        };
+        let n = seed_list.len() as u64;
         let te = std::time::Instant::now();
-        let trials: Vec<Trial> = (1..=n)
+        let trials: Vec<Trial> = seed_list
             .into_par_iter()
-            .map(|seed| trial(effect, strength, webs, points, 7000 + seed))
+            .map(|seed| trial(effect, strength, webs, points, seed, show))
             .collect();
         let hits = trials.iter().filter(|t| t.found).count();
         let mean = |f: &dyn Fn(&Trial) -> f64| trials.iter().map(f).sum::<f64>() / n as f64;
