@@ -28,8 +28,14 @@
 //! 3. A candidate is *named* when its adjusted p < `level`, its held-out RMSE at the
 //!    scope is below the baseline's (the held-out gain is the reported effect size and a
 //!    guard) and the extended model fits the scope within the stated noise (χ² on its
-//!    residual degrees of freedom, p ≥ `level`): a candidate that removes part of a misfit
-//!    and leaves the rest is not its cause.
+//!    residual degrees of freedom, p ≥ `level`/m, m as in rule 1): a candidate that
+//!    removes part of a misfit and leaves the rest is not its cause. The goodness-of-fit
+//!    test is Bonferroni over the candidates because its rejection is a claim too (that
+//!    something outside the catalogue is there, `unexplained`): at `level` itself it
+//!    refused the true cause in a fraction `level` of datasets however strong the effect
+//!    (the power study's side-leakage 4 × 12, λ ≈ 560, seed 7002: fit p = 0.011; its
+//!    air-temperature 4 × 12, seeds 7001 and 7002: p = 0.022 and 0.046, where the noise-free
+//!    truth is fitted to χ² ≈ 0.03), so no rate could exceed 1 − `level`.
 //! 4. Of the named candidates, the one with the best penalised fit (Δχ²/s² − 2 × its extra
 //!    parameters) is the cause, unless a rival — any other testable candidate, or
 //!    `free-mu0` (μ0 free per web: the low-speed test does not carry over) — explains the

@@ -308,7 +308,15 @@ fn decide_scope(
     seed: u64,
 ) -> Decision {
     let named: Vec<usize> = (0..fits.candidates.len())
-        .filter(|&c| is_named(&ev.candidates[c], gains[c], fit_p[c], level))
+        .filter(|&c| {
+            is_named(
+                &ev.candidates[c],
+                gains[c],
+                fit_p[c],
+                level,
+                fit_level(fits, level),
+            )
+        })
         .collect();
     let penalised = |c: usize| {
         ev.candidates[c].statistic - 2.0 * fits.candidates[c].family.extra_parameters(webs) as f64
@@ -380,13 +388,30 @@ fn separating_point(fits: &Fits, webs: &[usize], a: usize, b: usize) -> Option<S
 }
 
 /// Rule 3: significant after the family-wise correction, lower held-out RMSE, and the
-/// extended model fits the scope within the stated noise (its χ² not beyond level; a
-/// cause that removes part of a misfit and leaves the rest is not the cause).
-fn is_named(e: &Evidence, g: Option<Gain>, fit_p: Option<f64>, level: f64) -> bool {
+/// extended model fits the scope within the stated noise (a cause that removes part of a
+/// misfit and leaves the rest is not the cause): its χ² not beyond [`fit_level`].
+fn is_named(e: &Evidence, g: Option<Gain>, fit_p: Option<f64>, level: f64, fit_level: f64) -> bool {
     e.testable
         && e.p_adjusted.is_some_and(|p| p < level)
         && g.is_some_and(|g| g.pct > 0.0)
-        && fit_p.is_some_and(|p| p >= level)
+        && fit_p.is_some_and(|p| p >= fit_level)
+}
+
+/// The level of rule 3's goodness-of-fit test: `level`/m over the m catalogue candidates
+/// tried (Bonferroni, the m of rule 1). A rejection turns a significant cause into
+/// `unexplained`, a claim that something outside the catalogue is there, so it is held
+/// family-wise to `level` over the candidates it is applied to. Tested at `level` itself,
+/// the test would refuse the true cause in a fraction `level` of datasets however strong
+/// its effect (the rate could not exceed 1 − `level`); at `level`/m it refuses it in
+/// `level`/m.
+pub(crate) fn fit_level(fits: &Fits, level: f64) -> f64 {
+    let m = fits
+        .candidates
+        .iter()
+        .filter(|c| c.hypothesis.is_cause())
+        .count()
+        .max(1);
+    level / m as f64
 }
 
 /// [`CandidateRow::fit_p`] of every candidate at a scope.
@@ -488,7 +513,7 @@ pub fn decide(
                 gain_pct: gains[c].map(|g| g.pct),
                 delta_aicc: gains[c].and_then(|g| g.delta_aicc),
                 fit_p: fit_p[c],
-                named: is_named(e, gains[c], fit_p[c], level),
+                named: is_named(e, gains[c], fit_p[c], level, fit_level(fits, level)),
                 separation_p: d.separations[c].map(|s| s.p_value),
                 confounded_with: if d.winner == Some(c) {
                     d.confounded
@@ -719,7 +744,7 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
         || "no candidate is testable on this design".to_string(),
         |b| {
             let left = fit_ps(fits, webs)[b]
-                .filter(|p| *p < level)
+                .filter(|p| *p < fit_level(fits, level))
                 .map_or(String::new(), |p| {
                     format!(
                         "; it leaves a misfit beyond the stated noise (fit p = {})",
