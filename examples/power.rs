@@ -117,9 +117,9 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
                 p.web_id,
                 p.test_id,
                 p.speed,
-                p.exit_tension,
-                p.temperature_c,
-                p.web_width_m,
+                p.at.exit_tension,
+                p.at.temperature_c,
+                p.at.web_width_m,
                 p.mu_d,
                 p.mu_extension,
                 o(z)
