@@ -271,6 +271,17 @@ fn prepare(
     (data, starts)
 }
 
+/// Webs with traction points and a catalog entry that are missing from `data`: those the
+/// baseline sweep gave no start.
+fn prepare_unstarted(m: &Measurements, data: &[WebData]) -> Vec<String> {
+    m.traction
+        .iter()
+        .map(|t| t.web_id.clone())
+        .filter(|w| !data.iter().any(|d| &d.web_id == w))
+        .filter(|w| m.webs.iter().any(|e| &e.web_id == w))
+        .collect()
+}
+
 /// The baseline linearised at each web's fit (parameters on a bound held there).
 fn frames(base: &CandidateFit, data: &[WebData]) -> Vec<Frame> {
     (0..data.len())
@@ -578,12 +589,8 @@ fn analyse(
         beta_pa: study_cfg.fit.beta_pa,
     };
     let (data, starts) = prepare(m, study_cfg, cfg);
-    let mut skipped_webs: Vec<String> = m
-        .traction
-        .iter()
-        .map(|t| t.web_id.clone())
-        .filter(|w| !data.iter().any(|d| &d.web_id == w))
-        .collect();
+    // A web with no catalog entry is not blamed on the sweep (ingest rejects it).
+    let mut skipped_webs = prepare_unstarted(m, &data);
     skipped_webs.sort_by(|a, b| crate::measure::natural_cmp(a, b));
     skipped_webs.dedup();
     let limits = FitLimits {
