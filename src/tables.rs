@@ -506,7 +506,7 @@ fn param_records(r: &DiagnosisRow) -> Vec<Record> {
     records(&r.parameters)
 }
 
-pub const DECISION_RULE: &str = "per scope: a candidate is testable when lambda_max >= z(1 - level/m)^2 (m candidates tried); its statistic is the likelihood-ratio delta chi2 against the baseline with alpha, beta refitted to first order, at the baseline's fit and at the candidate's own full fit (switches: projection on (I - P_J) delta; a parameter: the best value of its ladder and of its fit; a per-web parameter: sum and maximum over webs), over the noise scale s^2 = max(1, min chi2/dof over the baseline and the candidates); p-values from a joint null simulation, adjusted by Westfall-Young min-P step-down over the testable candidates; named when p_adjusted < level, the held-out RMSE falls and the extended model fits within the stated noise (fit_p >= level); the named candidate with the largest delta chi2/s^2 - 2 k wins; it is ambiguous, with confounded_with, when a testable candidate or the rival free-mu0 is not told apart from it (separation p >= level: the observed advantage is within what the rival produces by chance); with none named: unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, logged covariates), else none";
+pub const DECISION_RULE: &str = "per scope: a candidate is testable when lambda_max >= z(1 - level/m)^2 (m candidates tried); its statistic is the likelihood-ratio delta chi2 against the baseline with alpha, beta refitted to first order, at the baseline's fit and at the candidate's own full fit (switches: projection on (I - P_J) delta; a parameter: the best value of its ladder and of its fit; a per-web parameter: sum and maximum over webs), over the noise scale s^2 = max(1, min chi2/dof over the baseline and the candidates); p-values from a joint null simulation, adjusted by Westfall-Young min-P step-down over the testable candidates; named when p_adjusted < level, the held-out RMSE falls and the extended model fits within the stated noise (fit_p >= level/m, Bonferroni over the m candidates tried); the named candidate with the largest delta chi2/s^2 - 2 k wins; it is ambiguous, with confounded_with, when a testable candidate or the rival free-mu0 is not told apart from it (separation p >= level: the observed advantage is within what the rival produces by chance); with none named: unexplained when the baseline residual structure is real (Holm family: chi2, runs along speed, logged covariates), else none";
 
 fn first_param(r: &DiagnosisRow) -> Option<&crate::diagnose::ParamValue> {
     r.parameters.first()
@@ -553,7 +553,7 @@ pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
         opt_f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", NO_HELD_OUT, |r| r.gain_pct),
         opt_f64("delta_aicc", "1", "AICc candidate − AICc baseline (in-sample, for reference; not part of the rule)", NO_AICC, |r| r.delta_aicc),
         opt_f64("fit_p", "1", "goodness of fit of the extended model at the scope: P(chi2 >= observed) on its residual degrees of freedom, residuals in units of each point's standard error", "the candidate was not fitted (not testable at any scope)", |r| r.fit_p),
-        bool("named", "testable, p_adjusted < level, the held-out RMSE falls and fit_p >= level", |r| r.named),
+        bool("named", "testable, p_adjusted < level, the held-out RMSE falls and fit_p >= level/m (m candidates tried)", |r| r.named),
         opt_f64("separation_p", "1", "p of the named cause's advantage over this candidate under this candidate (≥ level: confounded)", NO_SEPARATION, |r| r.separation_p),
         str_list("confounded_with", "the named cause's row: the rivals it cannot be told from, the best first", |r| r.confounded_with.clone()),
         record_list("parameters", "fitted parameters at this scope beyond the contact law (empty: none, or not fitted)", PARAMETER_FIELDS, |r| records(&r.parameters)),
@@ -579,13 +579,13 @@ pub fn residuals() -> TableDef<ResidualRow> {
         opt_f64("mu_extension", "1", "that entry's model at its full fit", "no entry named, or its fit failed at this point's web", |r| r.mu_extension),
         opt_f64("mu_extension_held_out", "1", "that entry with this point left out of its fit", "no entry named, or the refit without this point failed", |r| r.mu_extension_held_out),
         opt_f64("model_mid_wrap_tension_N_per_m", "N/m", "Ta of eq. 10 of the baseline at its fit (its own μ, the exit tension held)", NO_FIT, |r| r.model_mid_wrap_tension),
-        f64("exit_tension_setpoint_N_per_m", "N/m", "exit tension Te held by the tester", |r| r.exit_tension),
-        opt_f64("ambient_temperature_C", "degC", "ambient temperature of the test", NOT_LOGGED, |r| r.temperature_c),
-        opt_f64("relative_humidity_pct", "%", "relative humidity of the test", NOT_LOGGED, |r| r.rh_pct),
-        opt_f64("barometric_pressure_Pa", "Pa", "barometric pressure of the test", NOT_LOGGED, |r| r.pressure_pa),
-        str("date", "test date from the log header (ISO 8601)", |r| r.date.clone()),
-        opt_str("operator", "operator from the log header", NOT_LOGGED, |r| r.operator.clone()),
-        f64("web_width_m", "m", "web width the air sees (side-leakage)", |r| r.web_width_m),
+        f64("exit_tension_setpoint_N_per_m", "N/m", "exit tension Te held by the tester", |r| r.at.exit_tension),
+        opt_f64("ambient_temperature_C", "degC", "ambient temperature of the test", NOT_LOGGED, |r| r.at.temperature_c),
+        opt_f64("relative_humidity_pct", "%", "relative humidity of the test", NOT_LOGGED, |r| r.at.rh_pct),
+        opt_f64("barometric_pressure_Pa", "Pa", "barometric pressure of the test", NOT_LOGGED, |r| r.at.pressure_pa),
+        str("date", "test date from the log header (ISO 8601)", |r| r.at.date.clone()),
+        opt_str("operator", "operator from the log header", NOT_LOGGED, |r| r.at.operator.clone()),
+        f64("web_width_m", "m", "web width the air sees (side-leakage)", |r| r.at.web_width_m),
         f64("thickness_m", "m", "web thickness (catalog)", |r| r.thickness_m),
         f64("density_kg_per_m3", "kg/m^3", "web density (catalog)", |r| r.density),
         f64("youngs_modulus_Pa", "Pa", "web Young's modulus (catalog)", |r| r.youngs_modulus),

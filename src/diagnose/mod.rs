@@ -28,8 +28,14 @@
 //! 3. A candidate is *named* when its adjusted p < `level`, its held-out RMSE at the
 //!    scope is below the baseline's (the held-out gain is the reported effect size and a
 //!    guard) and the extended model fits the scope within the stated noise (χ² on its
-//!    residual degrees of freedom, p ≥ `level`): a candidate that removes part of a misfit
-//!    and leaves the rest is not its cause.
+//!    residual degrees of freedom, p ≥ `level`/m, m as in rule 1): a candidate that
+//!    removes part of a misfit and leaves the rest is not its cause. The goodness-of-fit
+//!    test is Bonferroni over the candidates because its rejection is a claim too (that
+//!    something outside the catalogue is there, `unexplained`): at `level` itself it
+//!    refused the true cause in a fraction `level` of datasets however strong the effect
+//!    (the power study's side-leakage 4 × 12, λ ≈ 560, seed 7002: fit p = 0.011; its
+//!    air-temperature 4 × 12, seeds 7001 and 7002: p = 0.022 and 0.046, where the noise-free
+//!    truth is fitted to χ² ≈ 0.03), so no rate could exceed 1 − `level`.
 //! 4. Of the named candidates, the one with the best penalised fit (Δχ²/s² − 2 × its extra
 //!    parameters) is the cause, unless a rival — any other testable candidate, or
 //!    `free-mu0` (μ0 free per web: the low-speed test does not carry over) — explains the
@@ -159,6 +165,9 @@ pub struct Diagnosis {
     pub folds_refit: usize,
     /// The test points proposed to run next (None: `next_tests` = 0).
     pub design: Option<design::Proposal>,
+    /// Webs with traction points that the diagnosis left out because its baseline sweep
+    /// found no fit (no grid point of α, β solved every point), in natural order.
+    pub skipped_webs: Vec<String>,
 }
 
 /// The catalogue's candidates named in `cfg`, in catalogue order.
@@ -260,6 +269,17 @@ fn prepare(
         })
         .collect();
     (data, starts)
+}
+
+/// Webs with traction points and a catalog entry that are missing from `data`: those the
+/// baseline sweep gave no start.
+fn prepare_unstarted(m: &Measurements, data: &[WebData]) -> Vec<String> {
+    m.traction
+        .iter()
+        .map(|t| t.web_id.clone())
+        .filter(|w| !data.iter().any(|d| &d.web_id == w))
+        .filter(|w| m.webs.iter().any(|e| &e.web_id == w))
+        .collect()
 }
 
 /// The baseline linearised at each web's fit (parameters on a bound held there).
@@ -569,6 +589,10 @@ fn analyse(
         beta_pa: study_cfg.fit.beta_pa,
     };
     let (data, starts) = prepare(m, study_cfg, cfg);
+    // A web with no catalog entry is not blamed on the sweep (ingest rejects it).
+    let mut skipped_webs = prepare_unstarted(m, &data);
+    skipped_webs.sort_by(|a, b| crate::measure::natural_cmp(a, b));
+    skipped_webs.dedup();
     let limits = FitLimits {
         full_iterations: cfg.full_iterations,
         cv_iterations: cfg.cv_iterations,
@@ -608,6 +632,7 @@ fn analyse(
         folds_one_step: all_fits().map(|f| f.folds_one_step).sum(),
         folds_refit: all_fits().map(|f| f.folds_refit).sum(),
         design: None,
+        skipped_webs,
     };
     Ok((fits, d))
 }
