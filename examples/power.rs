@@ -21,22 +21,34 @@ use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
 
-/// (effect, strength, webs, points per web). The designs differ from the integration
-/// tests' seeds (these use 7001…, the tests 11…91) and, for side leakage, put the only
-/// affected web among four.
-type Row = (&'static str, f64, usize, usize);
-const EFFECTS: [Row; 10] = [
-    ("none", 0.0, 3, 8),
-    ("friction-load", 0.85, 3, 9),
-    ("humidity", 0.04, 3, 8),
-    ("air-temperature", 60.0, 4, 12),
-    ("entry-tension", 0.45, 3, 8),
-    ("side-leakage", 0.025, 3, 8),
-    ("side-leakage", 0.02, 4, 12),
-    ("permeability", 1e-17, 3, 9),
-    ("contact-gt", 2.5, 3, 10),
-    ("inertia", 4.0, 4, 12),
+/// (effect, strength, webs, points per web, webs that carry the effect: 0 = all). The
+/// seeds differ from the integration tests' (these use 7001…, the tests 11…91); the
+/// `4x12/1` designs put the effect in one web of four.
+type Row = (&'static str, f64, usize, usize, usize);
+const EFFECTS: [Row; 13] = [
+    ("none", 0.0, 3, 8, 0),
+    ("none", 0.0, 4, 12, 0),
+    ("friction-load", 0.85, 3, 9, 0),
+    ("humidity", 0.04, 3, 8, 0),
+    ("air-temperature", 60.0, 4, 12, 0),
+    ("entry-tension", 0.45, 3, 8, 0),
+    ("side-leakage", 0.025, 3, 8, 0),
+    ("side-leakage", 0.02, 4, 12, 0),
+    ("side-leakage", 0.02, 4, 12, 1),
+    ("permeability", 1e-17, 3, 9, 0),
+    ("permeability", 1e-17, 4, 12, 1),
+    ("contact-gt", 2.5, 3, 10, 0),
+    ("inertia", 4.0, 4, 12, 0),
 ];
+
+/// A design's label: `WxP`, or `WxP/A` when only A webs carry the effect.
+fn label(webs: usize, points: usize, affected: usize) -> String {
+    if affected == 0 {
+        format!("{webs}x{points}")
+    } else {
+        format!("{webs}x{points}/{affected}")
+    }
+}
 
 /// Found: the cause (and parameter) the test of that effect requires.
 fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
@@ -140,9 +152,21 @@ struct Trial {
     lambda: f64,
 }
 
-fn design(effect: &str, strength: f64, webs: usize, points: usize, seed: u64) -> Design {
-    let e = Effect::parse(effect, strength).expect("known effect");
-    Design::new(webs, vec![points], seed, e)
+/// One study design: the effect, its strength and the layout.
+#[derive(Clone, Copy)]
+struct Spec<'a> {
+    effect: &'a str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+    affected: usize,
+}
+
+fn design(s: Spec, seed: u64) -> Design {
+    let e = Effect::parse(s.effect, s.strength).expect("known effect");
+    let mut d = Design::new(s.webs, vec![s.points], seed, e);
+    d.affected_webs = (s.affected > 0).then_some(s.affected);
+    d
 }
 
 fn diagnose_design(
@@ -165,9 +189,13 @@ struct Show {
     noise_free: bool,
 }
 
-fn trial(effect: &str, strength: f64, webs: usize, points: usize, seed: u64, show: Show) -> Trial {
-    let tag = format!("{effect}-{strength}-{webs}-{seed}");
-    let mut truth = design(effect, strength, webs, points, seed);
+fn trial(s: Spec, seed: u64, show: Show) -> Trial {
+    let (effect, strength) = (s.effect, s.strength);
+    let tag = format!(
+        "{effect}-{strength}-{}-{seed}",
+        label(s.webs, s.points, s.affected).replace('/', "of")
+    );
+    let mut truth = design(s, seed);
     truth.noise = 0.0;
     // The limit needs only the baseline's misfit of the truth: no candidates.
     let baseline_only = DiagnoseConfig {
@@ -185,7 +213,7 @@ fn trial(effect: &str, strength: f64, webs: usize, points: usize, seed: u64, sho
     let run = if show.noise_free {
         truth.clone()
     } else {
-        design(effect, strength, webs, points, seed)
+        design(s, seed)
     };
     let (d, summary) = diagnose_design(&run, &tag, &DiagnoseConfig::default());
     if show.detail {
@@ -231,14 +259,19 @@ fn main() {
     let t0 = std::time::Instant::now();
     println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | causes named (dataset row) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    for (effect, strength, webs, points) in EFFECTS {
+    for (effect, strength, webs, points, affected) in EFFECTS {
+        let spec = Spec {
+            effect,
+            strength,
+            webs,
+            points,
+            affected,
+        };
+        let name = label(webs, points, affected);
         if !wanted.iter().any(|w| w == effect) {
             continue;
         }
-        if only_design
-            .as_deref()
-            .is_some_and(|d| d != format!("{webs}x{points}"))
-        {
+        if only_design.as_deref().is_some_and(|d| d != name) {
             continue;
         }
         let seed_list: Vec<u64> = match only_seed {
@@ -251,7 +284,7 @@ fn main() {
         let te = std::time::Instant::now();
         let trials: Vec<Trial> = seed_list
             .into_par_iter()
-            .map(|seed| trial(effect, strength, webs, points, seed, show))
+            .map(|seed| trial(spec, seed, show))
             .collect();
         let hits = trials.iter().filter(|t| t.found).count();
         let mean = |f: &dyn Fn(&Trial) -> f64| trials.iter().map(f).sum::<f64>() / n as f64;
@@ -277,11 +310,12 @@ fn main() {
             )
         };
         eprintln!(
-            "  {effect} {strength}: {hits}/{n} ({:.0} s)",
+            "  {effect} {strength} {name}: {hits}/{n} ({:.0} s)",
             te.elapsed().as_secs_f64()
         );
         println!(
-            "| {effect} | {strength} | {webs} × {points} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {} |",
+            "| {effect} | {strength} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {} |",
+            name.replace('x', " × ").replace('/', ", affected "),
             100.0 * rate,
             named.join(", ")
         );

@@ -733,6 +733,14 @@ fn synth_dataset(args: &crate::cli::SynthDatasetArgs) -> Result<(), Error> {
         }
         design.exit_tensions = Some(t.clone());
     }
+    if let Some(n) = args.affected_webs {
+        if !(1..=webs).contains(&n) {
+            return Err(Error::Usage(format!(
+                "--affected-webs {n}: must lie in 1..={webs} (the number of webs)"
+            )));
+        }
+        design.affected_webs = Some(n);
+    }
     if let Some(f) = &args.add_points {
         design.extra = crate::synth::design::read_planned_points(f).map_err(Error::Usage)?;
     }
@@ -746,6 +754,7 @@ fn synth_dataset(args: &crate::cli::SynthDatasetArgs) -> Result<(), Error> {
             "strength": strength,
             "effect_rms_over_sigma": s.effect_rms_over_sigma,
             "failed_points": s.failed_points,
+            "affected_webs": design.affected_webs.unwrap_or(webs),
             "webs": s.webs.iter().map(|w| json!({
                 "web_id": w.web_id, "alpha_m": w.alpha, "beta_Pa": w.beta,
                 "mu0": w.mu0, "thickness_m": w.thickness,

@@ -564,4 +564,8 @@ pub struct SynthDatasetArgs {
     /// `webtraction design` writes).
     #[arg(long, value_name = "FILE")]
     pub add_points: Option<PathBuf>,
+    /// Only the first N webs carry the effect, the others are baseline webs (side-leakage:
+    /// the others run on the paper's 0.75 m slit). Default: every web.
+    #[arg(long, value_name = "N")]
+    pub affected_webs: Option<usize>,
 }

@@ -31,6 +31,10 @@
 //!   [exit-tension set points 200, 300, 600 N/m (ρV²/T varies at one speed), speeds
 //!   0.3–1.2 of the foil-bearing speed at 300 N/m, up to about 9 m/s].
 //!
+//! [`Design::affected_webs`] puts the effect in the first webs only (the others are
+//! baseline webs; for side leakage, webs on the paper's 0.75 m slit): an effect in one web
+//! of four is diluted by the unaffected webs' points in any pooled statistic.
+//!
 //! The extensions' truth is the tester's reading under the extended case
 //! (`Simulator::solve_test_point`, exit tension held). The truth is solved with finer
 //! numerics than any fit uses ([`generating_numerics`]: half the grid spacing, a quarter
@@ -141,6 +145,11 @@ pub struct Design {
     pub exit_tensions: Option<Vec<f64>>,
     /// Further test points (a proposal of `webtraction design`), after the design's own.
     pub extra: Vec<PlannedPoint>,
+    /// The first this many webs carry the effect, the others are baseline webs (None:
+    /// every web). For `side-leakage` the others run on the paper's 0.75 m slit, where
+    /// the side flow is negligible (still solved with it: the physics does not switch
+    /// off); for the other effects their truth is the baseline.
+    pub affected_webs: Option<usize>,
 }
 
 impl Design {
@@ -154,6 +163,22 @@ impl Design {
             noise: MU_SIGMA,
             exit_tensions: None,
             extra: Vec::new(),
+            affected_webs: None,
+        }
+    }
+
+    /// Whether web `k` (0-based) carries the effect.
+    pub fn carries(&self, k: usize) -> bool {
+        self.affected_webs.is_none_or(|n| k < n)
+    }
+
+    /// The effect in web `k`'s truth: the design's, or none for a web that does not carry
+    /// it (side leakage stays on, see [`Design::affected_webs`]).
+    fn effect_of(&self, k: usize) -> Effect {
+        match self.effect {
+            e @ Effect::SideLeakage { .. } => e,
+            e if self.carries(k) => e,
+            _ => Effect::None,
         }
     }
 }
@@ -350,7 +375,7 @@ struct WebGenerator {
 
 impl WebGenerator {
     fn new(
-        d: &Design,
+        effect: Effect,
         t: &WebTruth,
         mat: &Material,
         width: f64,
@@ -374,7 +399,7 @@ impl WebGenerator {
             options: PhysicsOptions::default(),
             extensions: Default::default(),
         };
-        let extended = extended_case(&d.effect, &base_case, t)?;
+        let extended = extended_case(&effect, &base_case, t)?;
         let base_sim = generator(
             base_case.clone(),
             TensionRule::ExitHeld(te_min),
@@ -382,7 +407,7 @@ impl WebGenerator {
         )
         .map_err(io_err)?;
         Ok(Self {
-            effect: d.effect,
+            effect,
             base_case,
             extended,
             base_sim,
@@ -579,12 +604,23 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
         files += 1;
         Ok(())
     };
-    // Width of each point's slit, cycled over the points (the catalog gives the widest).
+    // Width of each point's slit, cycled over the points (the catalog gives the widest);
+    // a web that does not carry the effect runs on the paper's slit.
     let slits: Vec<f64> = match d.effect {
         Effect::SideLeakage { width_m } => SLITS.iter().map(|k| k * width_m).collect(),
         _ => vec![paper::WEB_WIDTH_M],
     };
-    let width = slits.iter().cloned().fold(0.0, f64::max);
+    let plain_slit = [paper::WEB_WIDTH_M];
+    let slits_of = |k: usize| -> &[f64] {
+        if d.carries(k) {
+            &slits
+        } else {
+            &plain_slit
+        }
+    };
+    let width = (0..d.webs)
+        .flat_map(|k| slits_of(k).iter().copied())
+        .fold(0.0, f64::max);
     let tensions: &[f64] = d
         .exit_tensions
         .as_deref()
@@ -616,7 +652,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             .filter(|p| p.web_id == t.web_id)
             .map(|p| p.exit_tension)
             .fold(te_min, f64::min);
-        let mut gen = WebGenerator::new(d, t, &mat, width, te_lowest)?;
+        let mut gen = WebGenerator::new(d.effect_of(k), t, &mat, width, te_lowest)?;
         let (v_lo, v_hi) = speed_range(&d.effect, t, te_min);
         let mut prng = root.fork(4000 + k as u64);
         let n = d
@@ -635,7 +671,7 @@ pub fn build_designed_dataset(dir: &Path, d: &Design) -> std::io::Result<DesignS
             let speed = v_lo * (v_hi / v_lo).powf(j as f64 / (n - 1) as f64);
             let frac = order[j] as f64 / (n - 1).max(1) as f64;
             let mut header = TractionHeader::paper(&t.web_id, "", speed);
-            header.web_width_m = slits[j % slits.len()];
+            header.web_width_m = slits_of(k)[j % slits_of(k).len()];
             header.exit_tension = tensions[j % tensions.len()];
             header.date = format!("2026-02-{:02}T10:00:00", 1 + (j % 27));
             header.test_id = format!("{}-{:02}-v{speed:.3}", t.web_id, j + 1);

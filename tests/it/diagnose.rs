@@ -222,6 +222,61 @@ fn side_leakage_is_named_on_narrow_slits() {
     assert_named(&rows, "side-leakage");
 }
 
+/// The case that opened the rule's rework: of four webs only one (12 of 48 points) runs
+/// on narrow slits (20, 40, 80 mm), the others on the paper's 0.75 m, where the side flow
+/// is negligible. A statistic that counted signs over all points drowned the 12 in the 36
+/// unaffected ones; the likelihood-ratio statistic weighs their size (the power study's
+/// 4 × 12 one-affected design, λ ≈ 110 at 20 mm).
+#[test]
+fn side_leakage_in_one_web_of_four_is_named() {
+    let dir = TempDir::new();
+    let data = dir.path().join("data");
+    let lines = json_lines(bin().args([
+        "synth",
+        "dataset",
+        "--out",
+        data.to_str().unwrap(),
+        "--seed",
+        "64",
+        "--effect",
+        "side-leakage",
+        "--strength",
+        "0.02",
+        "--webs",
+        "4",
+        "--points",
+        "12",
+        "--affected-webs",
+        "1",
+    ]));
+    assert_eq!(lines[0]["affected_webs"], 1);
+    // The unaffected webs' logs name the paper's slit, the affected web's the narrow ones.
+    let width = |web: &str| -> Vec<f64> {
+        let mut w: Vec<f64> = std::fs::read_dir(data.join("traction").join(web))
+            .unwrap()
+            .map(|e| {
+                let text = std::fs::read_to_string(e.unwrap().path()).unwrap();
+                let line = text
+                    .lines()
+                    .find(|l| l.starts_with("# web_width_m = "))
+                    .unwrap()
+                    .to_string();
+                line["# web_width_m = ".len()..].parse().unwrap()
+            })
+            .collect();
+        w.sort_by(f64::total_cmp);
+        w.dedup();
+        w
+    };
+    assert_eq!(width("web1"), vec![0.02, 0.04, 0.08]);
+    for web in ["web2", "web3", "web4"] {
+        assert_eq!(width(web), vec![0.75], "{web}");
+    }
+    let out = dir.path().join("out");
+    let rows = diagnose_with(&data, &["--out", out.to_str().unwrap()]);
+    assert_named(&rows, "side-leakage");
+}
+
 /// k = 10⁻¹⁷ m² (10.7 σ RMS before the refit), in the range where the film is partly
 /// vented: at 10⁻¹⁵ m² (20 σ) it is fully vented over the design's speeds, the predictions
 /// no longer depend on k and every k above about 10⁻¹⁶ fits as well (seed 71 ran to the
