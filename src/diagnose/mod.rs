@@ -40,8 +40,10 @@
 //!    parameters) is the cause, unless a rival — any other testable candidate, or
 //!    `free-mu0` (μ0 free per web: the low-speed test does not carry over) — explains the
 //!    data as well: when the observed advantage over the rival is not beyond what the rival
-//!    itself would produce by chance (separation p ≥ `level`), the cause is `ambiguous` and
-//!    both are listed in `confounded_with`.
+//!    itself would produce by chance (separation p ≥ `level`), or a testable catalogue
+//!    candidate predicts the held-out points better than it (the held-out errors, the
+//!    rule's guard and effect size, do not favour it), the cause is `ambiguous` and both
+//!    are listed in `confounded_with`.
 //! 5. With none named, the cause is `unexplained` when the baseline's residual structure
 //!    is real (the Holm family of [`residuals`]), with the logged covariate the residuals
 //!    follow, and `none` otherwise; every candidate then reports the smallest strength the

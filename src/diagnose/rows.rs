@@ -341,7 +341,7 @@ fn decide_scope(
                 ev.scale,
                 seed + k as u64,
             );
-            if s.p_value >= level {
+            if s.p_value >= level || predicts_better(fits, ev, gains, k, w) {
                 confounded.push(k);
             }
             separations[k] = Some(s);
@@ -354,6 +354,26 @@ fn decide_scope(
         separations,
         inherited: false,
     }
+}
+
+/// Whether catalogue candidate `k`, testable at the scope, predicts the held-out points
+/// better than the winner `w`: then the held-out errors, which the rule keeps as its
+/// guard and its effect size, do not favour the winner, whatever the first-order
+/// statistics say (the power study's contact-gt 3 × 10, seed 7001: permeability named on
+/// the first-order statistics, separation p = 0.018, while contact-gt, the truth, cut the
+/// held-out RMSE by 10.7 % against 8.9 %), and the two are not told apart.
+fn predicts_better(
+    fits: &Fits,
+    ev: &ScopeEvidence,
+    gains: &[Option<Gain>],
+    k: usize,
+    w: usize,
+) -> bool {
+    fits.candidates[k].hypothesis.is_cause()
+        && ev.candidates[k].testable
+        && gains[k]
+            .zip(gains[w])
+            .is_some_and(|(r, win)| r.candidate < win.candidate)
 }
 
 /// A design point where the fitted effects of two candidates differ.
@@ -651,6 +671,7 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
         .separations
         .iter()
         .enumerate()
+        .filter(|(k, _)| !d.confounded.contains(k))
         .filter_map(|(k, s)| s.filter(|s| s.p_value < level).map(|s| (k, s)))
         .map(|(k, s)| format!("{} (p = {})", id(k), fmt_p(s.p_value)))
         .collect();
@@ -669,8 +690,16 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
             .iter()
             .map(|&k| {
                 let s = d.separations[k].expect("a confounded rival was tested");
+                let held_out = match (gains[k], gains[w]) {
+                    (Some(r), Some(c)) if s.p_value < level => format!(
+                        "; it predicts the held-out points better: RMSE {} against {}",
+                        fmt_v(r.candidate),
+                        fmt_v(c.candidate)
+                    ),
+                    _ => String::new(),
+                };
                 format!(
-                    "{} (separation p = {}, cosine of the effects {:.2})",
+                    "{} (separation p = {}, cosine of the effects {:.2}{held_out})",
                     id(k),
                     fmt_p(s.p_value),
                     s.cosine
