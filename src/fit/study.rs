@@ -25,7 +25,6 @@ use crate::physics::{
     Air, Case, Numerics, Parabolic, PhysicsOptions, Roller, Simulator, TensionRule, Web,
 };
 use crate::stats::contact::{engagement_height, select_rule, CompositeRule};
-use crate::stats::summary::t975;
 use crate::units::longest_first;
 
 /// Values on each profile axis (α linear, β logarithmic, over the whole allowed range).
@@ -614,16 +613,13 @@ pub fn roller_surface<'a>(m: &'a Measurements, web_id: &str) -> Option<&'a Surfa
 /// Table 5 from the measured roughness, per web with a roughness summary and a measured
 /// roller surface ([`roller_surface`]).
 fn engagement_rows(m: &Measurements, web_ids: &[String]) -> Vec<EngagementRow> {
-    let ci = |sm: &crate::stats::summary::Summary| {
-        sm.std.map(|sd| t975(sm.n - 1) * sd / (sm.n as f64).sqrt())
-    };
     let mut rows = Vec::new();
     for id in web_ids {
         let (Some(s), Some(r)) = (m.surface(id), roller_surface(m, id)) else {
             continue;
         };
         let mut row = engagement_row(id, (s.s5p.mean, s.s10z.mean), (r.s5p.mean, r.s10z.mean));
-        if let (Some(cw), Some(cr)) = (ci(&s.alpha_locations), ci(&r.alpha_locations)) {
+        if let (Some(cw), Some(cr)) = (s.alpha_locations.ci95, r.alpha_locations.ci95) {
             row.sum_ci95 = Some((cw * cw + cr * cr).sqrt());
             row.rms_ci95 = Some(
                 ((row.alpha_web * cw).powi(2) + (row.alpha_roller * cr).powi(2)).sqrt() / row.rms,

@@ -18,7 +18,7 @@ use std::fmt::Write;
 
 use crate::output::parquet::{OutputError, Table};
 use crate::output::schema::natural_cmp;
-use crate::stats::summary::t975;
+use crate::stats::summary::mean_ci95;
 use svg::{fmt_num, Axis, LegendPos, Marker, Plot, Scale, Style};
 
 /// What the report is made from: the run's tables and a few lines about the run.
@@ -811,7 +811,7 @@ fn mu_panel(c: &MuColumns, w: &str, roller: &str, id: &str, title: &str, ci: f64
         };
         let n = c.tn[k].unwrap_or(1).max(1) as usize;
         let ramp = match c.ts[k] {
-            Some(sd) if n > 1 => t975(n - 1) * sd / (n as f64).sqrt(),
+            Some(sd) if n > 1 => mean_ci95(sd, n),
             _ => 0.0,
         };
         let half = (ramp * ramp + ci * ci).sqrt();

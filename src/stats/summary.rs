@@ -29,6 +29,12 @@ pub struct Summary {
     pub n: usize,
 }
 
+/// Half-width of the 95 % Student interval of the mean of `n` ≥ 2 values with standard
+/// deviation `std`.
+pub fn mean_ci95(std: f64, n: usize) -> f64 {
+    t975(n - 1) * std / (n as f64).sqrt()
+}
+
 pub fn summarize(v: &[f64]) -> Option<Summary> {
     let n = v.len();
     if n == 0 {
@@ -48,7 +54,7 @@ pub fn summarize(v: &[f64]) -> Option<Summary> {
     Some(Summary {
         mean,
         std: Some(std),
-        ci95: Some(t975(n - 1) * std / (n as f64).sqrt()),
+        ci95: Some(mean_ci95(std, n)),
         n,
     })
 }
