@@ -8,7 +8,8 @@
 //!    uniform grid at the graded grid's finest spacing;
 //! 2. one Newton iteration taken apart at a converged state: assembly, factorisation
 //!    (structure-aware and partially pivoted), the two solves, against the serial-chain
-//!    bound of a banded factorisation;
+//!    bound of a banded factorisation (the same band shape factored and solved by a
+//!    minimal unpivoted kernel, timed beside them);
 //! 3. time per continuation point against the number of grid points N;
 //! 4. grooved rollers: the same sweep on a roller with ideally vented grooves (4 mm pitch,
 //!    1 mm wide, 0.5 mm deep) and with grooves whose pressure is solved (0.1 mm deep),
@@ -190,9 +191,15 @@ fn iteration_parts_of(case: &Case, label: &str) {
         b.copy_from_slice(&r);
         pivoted.solve_in_place(&mut b);
     });
-    // Serial-chain bound measured on this machine with a tight kernel: 45 µs factor and
-    // 31 µs solve for the 5256 rows of the uniform 50 µm grid (band 4 + 4).
-    let (bf, bs) = (45.0 * m as f64 / 5256.0, 31.0 * m as f64 / 5256.0);
+    // The serial-chain bound, measured here: the same band shape factored and solved by
+    // the tightest kernel (no pivoting, no checks, fixed loops).
+    let mut tight = TightBand::new(m, kl, ku);
+    let bf = time_us(reps, || tight.factor());
+    let mut y = vec![1.0; m];
+    let bs = time_us(reps, || {
+        y.fill(1.0);
+        tight.solve(&mut y);
+    });
     println!(
         "  {label:34} rows {m:5}: assemble {assemble:6.1} us (residual only {residual:5.1}), \
          factor {:6.1} us ({:?}; pivoted {:6.1}), solve {solve:5.1} us (pivoted {solve_pivoted:5.1}); \
@@ -204,6 +211,75 @@ fn iteration_parts_of(case: &Case, label: &str) {
         bf,
         bs
     );
+}
+
+/// A diagonally dominant band matrix (row i holds columns i − kl ..= i + ku) with the
+/// minimal LU without pivoting: the latency of the elimination's serial chain, the bound
+/// that the solver's factorisation is compared with.
+struct TightBand {
+    m: usize,
+    kl: usize,
+    ku: usize,
+    a: Vec<f64>,
+    original: Vec<f64>,
+}
+
+impl TightBand {
+    fn new(m: usize, kl: usize, ku: usize) -> Self {
+        let w = kl + ku + 1;
+        let mut a = vec![0.0; m * w];
+        for i in 0..m {
+            for (k, v) in a[i * w..(i + 1) * w].iter_mut().enumerate() {
+                *v = if k == kl { 4.0 + w as f64 } else { -1.0 };
+            }
+        }
+        Self {
+            m,
+            kl,
+            ku,
+            original: a.clone(),
+            a,
+        }
+    }
+
+    /// Doolittle elimination in the band (restored from the original first).
+    fn factor(&mut self) {
+        let (m, kl, ku, w) = (self.m, self.kl, self.ku, self.kl + self.ku + 1);
+        self.a.copy_from_slice(&self.original);
+        let a = &mut self.a;
+        for k in 0..m {
+            let pivot = a[k * w + kl];
+            for i in k + 1..(k + kl + 1).min(m) {
+                let l = a[i * w + k + kl - i] / pivot;
+                a[i * w + k + kl - i] = l;
+                for j in k + 1..(k + ku + 1).min(m) {
+                    a[i * w + j + kl - i] -= l * a[k * w + j + kl - k];
+                }
+            }
+        }
+        std::hint::black_box(&self.a);
+    }
+
+    /// Forward and back substitution in place.
+    fn solve(&self, b: &mut [f64]) {
+        let (m, kl, ku, w) = (self.m, self.kl, self.ku, self.kl + self.ku + 1);
+        let a = &self.a;
+        for i in 0..m {
+            let mut s = b[i];
+            for k in i.saturating_sub(kl)..i {
+                s -= a[i * w + k + kl - i] * b[k];
+            }
+            b[i] = s;
+        }
+        for i in (0..m).rev() {
+            let mut s = b[i];
+            for j in i + 1..(i + ku + 1).min(m) {
+                s -= a[i * w + j + kl - i] * b[j];
+            }
+            b[i] = s / a[i * w + kl];
+        }
+        std::hint::black_box(&*b);
+    }
 }
 
 /// Web 5 on the bench's roller with grooves of pitch, width and depth (mm).
