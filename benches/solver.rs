@@ -7,9 +7,8 @@
 //!    per point, on the default graded grid, the paper's uniform 50 µm grid and the
 //!    uniform grid at the graded grid's finest spacing;
 //! 2. one Newton iteration taken apart at a converged state: assembly, factorisation
-//!    (structure-aware and partially pivoted), the two solves, against the serial-chain
-//!    bound of a banded factorisation (the same band shape factored and solved by a
-//!    minimal unpivoted kernel, timed beside them);
+//!    (structure-aware and partially pivoted), the two solves, against a minimal generic
+//!    band LU of the same shape (unpivoted, every band entry touched), timed beside them;
 //! 3. time per continuation point against the number of grid points N;
 //! 4. grooved rollers: the same sweep on a roller with ideally vented grooves (4 mm pitch,
 //!    1 mm wide, 0.5 mm deep) and with grooves whose pressure is solved (0.1 mm deep),
@@ -191,8 +190,8 @@ fn iteration_parts_of(case: &Case, label: &str) {
         b.copy_from_slice(&r);
         pivoted.solve_in_place(&mut b);
     });
-    // The serial-chain bound, measured here: the same band shape factored and solved by
-    // the tightest kernel (no pivoting, no checks, fixed loops).
+    // A reference measured here: the same band shape factored and solved by a minimal
+    // generic kernel (no pivoting, no checks, fixed loops, every band entry touched).
     let mut tight = TightBand::new(m, kl, ku);
     let bf = time_us(reps, || tight.factor());
     let mut y = vec![1.0; m];
@@ -203,7 +202,7 @@ fn iteration_parts_of(case: &Case, label: &str) {
     println!(
         "  {label:34} rows {m:5}: assemble {assemble:6.1} us (residual only {residual:5.1}), \
          factor {:6.1} us ({:?}; pivoted {:6.1}), solve {solve:5.1} us (pivoted {solve_pivoted:5.1}); \
-         iteration = assemble + factor + 2 solves = {:6.1} us; serial-chain bound {:.1} + 2 x {:.1} us",
+         iteration = assemble + factor + 2 solves = {:6.1} us; minimal generic band LU {:.1} + 2 x {:.1} us",
         factor - copy,
         work.factor_kind(),
         factor_pivoted - copy,
@@ -214,8 +213,8 @@ fn iteration_parts_of(case: &Case, label: &str) {
 }
 
 /// A diagonally dominant band matrix (row i holds columns i − kl ..= i + ku) with the
-/// minimal LU without pivoting: the latency of the elimination's serial chain, the bound
-/// that the solver's factorisation is compared with.
+/// minimal LU without pivoting: what a generic band factorisation of the same shape costs
+/// on this machine, the reference the solver's structure-aware one is compared with.
 struct TightBand {
     m: usize,
     kl: usize,

@@ -8,7 +8,9 @@
 //! from its rivals, so its rate is below that limit; the ratio says how far.
 //!
 //! Run: `cargo run --release --example power -- [--seeds 6] [--null-seeds 40]
-//! [--effects none,friction-load,...]`. Prints a markdown table (docs/power.md).
+//! [--effects none,friction-load,...] [--design 4x12/1]`. Prints a markdown table
+//! (docs/power.md); stderr names, per design, the seeds whose verdict was not the
+//! required one.
 //!
 //! One dataset: `--seed 7002 --design 4x12 --effects side-leakage --detail` runs that seed
 //! of that design only and prints, to stderr, the dataset row's evidence and every
@@ -40,6 +42,15 @@ const EFFECTS: [Row; 13] = [
     ("contact-gt", 2.5, 3, 10, 0),
     ("inertia", 4.0, 4, 12, 0),
 ];
+
+/// A strength as the tables print it (1e-17, not seventeen decimals).
+fn strength_text(s: f64) -> String {
+    if s != 0.0 && s.abs() < 1e-3 {
+        format!("{s:e}")
+    } else {
+        format!("{s}")
+    }
+}
 
 /// A design's label: `WxP`, or `WxP/A` when only A webs carry the effect.
 fn label(webs: usize, points: usize, affected: usize) -> String {
@@ -192,7 +203,8 @@ struct Show {
 fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     let (effect, strength) = (s.effect, s.strength);
     let tag = format!(
-        "{effect}-{strength}-{}-{seed}",
+        "{effect}-{}-{}-{seed}",
+        strength_text(strength),
         label(s.webs, s.points, s.affected).replace('/', "of")
     );
     let mut truth = design(s, seed);
@@ -283,8 +295,15 @@ fn main() {
         let n = seed_list.len() as u64;
         let te = std::time::Instant::now();
         let trials: Vec<Trial> = seed_list
-            .into_par_iter()
-            .map(|seed| trial(spec, seed, show))
+            .par_iter()
+            .map(|&seed| trial(spec, seed, show))
+            .collect();
+        // The seeds whose verdict is not the required one, for `--seed S --detail`.
+        let misses: Vec<String> = seed_list
+            .iter()
+            .zip(&trials)
+            .filter(|(_, t)| !t.found)
+            .map(|(s, t)| format!("{s} {}", t.cause))
             .collect();
         let hits = trials.iter().filter(|t| t.found).count();
         let mean = |f: &dyn Fn(&Trial) -> f64| trials.iter().map(f).sum::<f64>() / n as f64;
@@ -310,11 +329,18 @@ fn main() {
             )
         };
         eprintln!(
-            "  {effect} {strength} {name}: {hits}/{n} ({:.0} s)",
-            te.elapsed().as_secs_f64()
+            "  {effect} {} {name}: {hits}/{n} ({:.0} s){}",
+            strength_text(strength),
+            te.elapsed().as_secs_f64(),
+            if misses.is_empty() {
+                String::new()
+            } else {
+                format!("; not found: {}", misses.join(", "))
+            }
         );
         println!(
-            "| {effect} | {strength} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {} |",
+            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {} |",
+            strength_text(strength),
             name.replace('x', " × ").replace('/', ", affected "),
             100.0 * rate,
             named.join(", ")

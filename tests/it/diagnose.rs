@@ -18,22 +18,39 @@ fn synth(
     webs: usize,
     points: usize,
 ) -> Value {
-    let lines = json_lines(bin().args([
-        "synth",
-        "dataset",
-        "--out",
-        dir.to_str().unwrap(),
-        "--seed",
-        &seed.to_string(),
-        "--effect",
-        effect,
-        "--strength",
-        &strength.to_string(),
-        "--webs",
-        &webs.to_string(),
-        "--points",
-        &points.to_string(),
-    ]));
+    synth_with(dir, seed, effect, strength, webs, points, &[])
+}
+
+/// [`synth`] with further options of `synth dataset`.
+fn synth_with(
+    dir: &std::path::Path,
+    seed: u64,
+    effect: &str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+    extra: &[&str],
+) -> Value {
+    let lines = json_lines(
+        bin()
+            .args([
+                "synth",
+                "dataset",
+                "--out",
+                dir.to_str().unwrap(),
+                "--seed",
+                &seed.to_string(),
+                "--effect",
+                effect,
+                "--strength",
+                &strength.to_string(),
+                "--webs",
+                &webs.to_string(),
+                "--points",
+                &points.to_string(),
+            ])
+            .args(extra),
+    );
     assert_eq!(lines.len(), 1);
     lines[0].clone()
 }
@@ -231,25 +248,16 @@ fn side_leakage_is_named_on_narrow_slits() {
 fn side_leakage_in_one_web_of_four_is_named() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
-    let lines = json_lines(bin().args([
-        "synth",
-        "dataset",
-        "--out",
-        data.to_str().unwrap(),
-        "--seed",
-        "64",
-        "--effect",
+    let summary = synth_with(
+        &data,
+        64,
         "side-leakage",
-        "--strength",
-        "0.02",
-        "--webs",
-        "4",
-        "--points",
-        "12",
-        "--affected-webs",
-        "1",
-    ]));
-    assert_eq!(lines[0]["affected_webs"], 1);
+        0.02,
+        4,
+        12,
+        &["--affected-webs", "1"],
+    );
+    assert_eq!(summary["affected_webs"], 1);
     // The unaffected webs' logs name the paper's slit, the affected web's the narrow ones.
     let width = |web: &str| -> Vec<f64> {
         let mut w: Vec<f64> = std::fs::read_dir(data.join("traction").join(web))
