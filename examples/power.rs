@@ -16,6 +16,10 @@
 //! of that design only and prints, to stderr, the dataset row's evidence and every
 //! candidate's statistics at the dataset scope (the parts of the decision rule);
 //! `--noise-free` diagnoses the noise-free truth of the seed in place of the noisy dataset.
+//! `--rival` also diagnoses the noise-free truth with every candidate and prints, per seed,
+//! λ between the truth and its nearest rival (the part of the effect that the rival cannot
+//! take up) and the power of the most powerful test between the two: naming the cause
+//! needs that test too, so the smaller of the two powers bounds the rate.
 
 use rayon::prelude::*;
 use webtraction::diagnose::{self, DiagnoseConfig};
@@ -77,6 +81,45 @@ fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
     }
 }
 
+/// A candidate's full-fit χ² at its scope, back from its goodness-of-fit p on its
+/// residual degrees of freedom, and its parameter count. None where p is within 1e-12 of
+/// 0 or 1 (the χ² is beyond its precision) or the candidate was not fitted.
+fn full_fit_chi2(d: &diagnose::Diagnosis, c: &diagnose::CandidateRow) -> (Option<f64>, usize) {
+    use statrs::distribution::{ChiSquared, ContinuousCDF};
+    let k = match c.candidate {
+        "permeability" => 3 * d.webs,
+        "friction-load" => 2 * d.webs + 1,
+        _ => 2 * d.webs,
+    };
+    let chi2 = c
+        .fit_p
+        .filter(|p| (1e-12..=1.0 - 1e-12).contains(p))
+        .and_then(|p| {
+            let dist = ChiSquared::new((d.points - k) as f64).ok()?;
+            Some(dist.inverse_cdf(1.0 - p))
+        });
+    (chi2, k)
+}
+
+/// The noncentrality between the truth and its nearest rival, on the noise-free dataset
+/// `d` (diagnosed with every candidate): for each candidate other than the effect's own
+/// (free-mu0 included), the part of the baseline's misfit λ that it cannot take up: its
+/// full fit's χ² where known, else λ − its first-order Δχ² (the noise scale is 1 on
+/// noise-free data). The smallest over the rivals, and that rival. The most powerful
+/// test of the truth against that rival has power Φ(√λ_rival − z).
+fn nearest_rival(effect: &str, d: &diagnose::Diagnosis) -> Option<(f64, String)> {
+    let lambda = d.baseline_chi2;
+    d.candidates
+        .iter()
+        .filter(|c| c.scope == "dataset" && c.candidate != effect)
+        .map(|c| {
+            let first_order = (lambda - c.statistic.max(c.statistic_max.unwrap_or(0.0))).max(0.0);
+            let full = full_fit_chi2(d, c).0.unwrap_or(f64::INFINITY);
+            (first_order.min(full), c.candidate.to_string())
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
 /// The dataset row and the dataset scope's candidate rows, one line each.
 fn print_detail(label: &str, d: &diagnose::Diagnosis) {
     let r = &d.rows[0];
@@ -85,22 +128,8 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
         r.cause, r.confounded_with, d.baseline_chi2, d.points, r.evidence
     );
     let o = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
-    use statrs::distribution::{ChiSquared, ContinuousCDF};
     for c in d.candidates.iter().filter(|c| c.scope == r.scope) {
-        // The full fit's χ² back from its goodness-of-fit p on its residual dof.
-        let k = match c.candidate {
-            "permeability" => 3 * d.webs,
-            "friction-load" => 2 * d.webs + 1,
-            _ => 2 * d.webs,
-        };
-        // Not inverted where p is within 1e-12 of 0 or 1 (the χ² is beyond its precision).
-        let chi2 = c
-            .fit_p
-            .filter(|p| (1e-12..=1.0 - 1e-12).contains(p))
-            .and_then(|p| {
-                let dist = ChiSquared::new((d.points - k) as f64).ok()?;
-                Some(dist.inverse_cdf(1.0 - p))
-            });
+        let (chi2, k) = full_fit_chi2(d, c);
         let params: Vec<String> = c
             .parameters
             .iter()
@@ -161,6 +190,8 @@ struct Trial {
     cause: String,
     summary: DesignSummary,
     lambda: f64,
+    /// `--rival`: λ between the truth and its nearest rival, and that rival.
+    rival: Option<(f64, String)>,
 }
 
 /// One study design: the effect, its strength and the layout.
@@ -198,6 +229,7 @@ fn diagnose_design(
 struct Show {
     detail: bool,
     noise_free: bool,
+    rival: bool,
 }
 
 fn trial(s: Spec, seed: u64, show: Show) -> Trial {
@@ -214,12 +246,18 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         candidates: Vec::new(),
         ..DiagnoseConfig::default()
     };
-    let lambda = if effect == "none" {
-        0.0
+    // `--rival`: the truth diagnosed with every candidate, for the nearest rival too.
+    let truth_cfg = if show.rival {
+        DiagnoseConfig::default()
     } else {
-        diagnose_design(&truth, &format!("{tag}-truth"), &baseline_only)
-            .0
-            .baseline_chi2
+        baseline_only
+    };
+    let (lambda, rival) = if effect == "none" {
+        (0.0, None)
+    } else {
+        let t = diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0;
+        let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
+        (t.baseline_chi2, rival)
     };
     // `--noise-free`: the diagnosis of the truth itself in place of the noisy dataset.
     let run = if show.noise_free {
@@ -238,6 +276,7 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         cause: r.cause.clone(),
         summary,
         lambda,
+        rival,
     }
 }
 
@@ -266,6 +305,7 @@ fn main() {
     let show = Show {
         detail: args.iter().any(|a| a == "--detail"),
         noise_free: args.iter().any(|a| a == "--noise-free"),
+        rival: args.iter().any(|a| a == "--rival"),
     };
     let z = 1.644_853_626_951_472_2; // z₀.₉₅
     let t0 = std::time::Instant::now();
@@ -328,6 +368,17 @@ fn main() {
                 format!("{:.2}", rate / limit.max(1e-9)),
             )
         };
+        for (seed, t) in seed_list.iter().zip(&trials) {
+            if let Some((l, who)) = &t.rival {
+                eprintln!(
+                    "  {effect} {name} seed {seed}: λ {:.1} (NP {:.2}), nearest rival {who} λ {l:.1} (NP {:.2}){}",
+                    t.lambda,
+                    phi(t.lambda.sqrt() - z),
+                    phi(l.sqrt() - z),
+                    if t.found { "" } else { "; not found" }
+                );
+            }
+        }
         eprintln!(
             "  {effect} {} {name}: {hits}/{n} ({:.0} s){}",
             strength_text(strength),

@@ -294,7 +294,7 @@ fn side_leakage_in_one_web_of_four_is_named() {
 /// upper bound on two webs of three, and contact-gt's free σ, K matched the vented curve).
 ///
 /// The power study finds it in 2 of 3 seeds (the miss `ambiguous` with free-mu0, which
-/// that design separates from it with power 0.95 only); at least 1 of 3 here, and on
+/// that design separates from it with power 0.96 only); at least 1 of 3 here, and on
 /// seed 71 every web's k within a factor of 2.
 #[test]
 fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
