@@ -81,30 +81,10 @@ fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
     }
 }
 
-/// A candidate's full-fit χ² at its scope, back from its goodness-of-fit p on its
-/// residual degrees of freedom, and its parameter count. None where p is within 1e-12 of
-/// 0 or 1 (the χ² is beyond its precision) or the candidate was not fitted.
-fn full_fit_chi2(d: &diagnose::Diagnosis, c: &diagnose::CandidateRow) -> (Option<f64>, usize) {
-    use statrs::distribution::{ChiSquared, ContinuousCDF};
-    let k = match c.candidate {
-        "permeability" => 3 * d.webs,
-        "friction-load" => 2 * d.webs + 1,
-        _ => 2 * d.webs,
-    };
-    let chi2 = c
-        .fit_p
-        .filter(|p| (1e-12..=1.0 - 1e-12).contains(p))
-        .and_then(|p| {
-            let dist = ChiSquared::new((d.points - k) as f64).ok()?;
-            Some(dist.inverse_cdf(1.0 - p))
-        });
-    (chi2, k)
-}
-
 /// The noncentrality between the truth and its nearest rival, on the noise-free dataset
 /// `d` (diagnosed with every candidate): for each candidate other than the effect's own
 /// (free-mu0 included), the part of the baseline's misfit λ that it cannot take up: its
-/// full fit's χ² where known, else λ − its first-order Δχ² (the noise scale is 1 on
+/// full fit's χ² where fitted, else λ − its first-order Δχ² (the noise scale is 1 on
 /// noise-free data). The smallest over the rivals, and that rival. The most powerful
 /// test of the truth against that rival has power Φ(√λ_rival − z).
 fn nearest_rival(effect: &str, d: &diagnose::Diagnosis) -> Option<(f64, String)> {
@@ -114,7 +94,7 @@ fn nearest_rival(effect: &str, d: &diagnose::Diagnosis) -> Option<(f64, String)>
         .filter(|c| c.scope == "dataset" && c.candidate != effect)
         .map(|c| {
             let first_order = (lambda - c.statistic.max(c.statistic_max.unwrap_or(0.0))).max(0.0);
-            let full = full_fit_chi2(d, c).0.unwrap_or(f64::INFINITY);
+            let full = c.fit_chi2.map_or(f64::INFINITY, |f| f.0);
             (first_order.min(full), c.candidate.to_string())
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -129,7 +109,7 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
     );
     let o = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
     for c in d.candidates.iter().filter(|c| c.scope == r.scope) {
-        let (chi2, k) = full_fit_chi2(d, c);
+        let (chi2, dof) = (c.fit_chi2.map(|f| f.0), c.fit_chi2.map(|f| f.1));
         let params: Vec<String> = c
             .parameters
             .iter()
@@ -155,7 +135,7 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
             o(c.delta_aicc),
             o(c.fit_p),
             o(chi2),
-            d.points - k,
+            dof.map_or("-".to_string(), |v| v.to_string()),
             c.named,
             o(c.separation_p),
             params.join(" ")

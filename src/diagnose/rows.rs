@@ -67,6 +67,8 @@ pub struct CandidateRow {
     /// Goodness of fit of the extended model at the scope: P(χ² ≥ observed) on its
     /// residual degrees of freedom (None: not fitted).
     pub fit_p: Option<f64>,
+    /// That χ² (in units of each point's standard error) and its degrees of freedom.
+    pub fit_chi2: Option<(f64, usize)>,
     pub named: bool,
     /// p of the scope's named cause beating this candidate by chance alone (the
     /// separation test; None: no named cause, or this is it).
@@ -436,6 +438,14 @@ pub(crate) fn fit_level(fits: &Fits, level: f64) -> f64 {
 
 /// [`CandidateRow::fit_p`] of every candidate at a scope.
 fn fit_ps(fits: &Fits, webs: &[usize]) -> Vec<Option<f64>> {
+    fit_tests(fits, webs)
+        .into_iter()
+        .map(|t| t.map(|t| t.2))
+        .collect()
+}
+
+/// Each candidate's full fit at a scope: (χ², residual degrees of freedom, p).
+fn fit_tests(fits: &Fits, webs: &[usize]) -> Vec<Option<(f64, usize, f64)>> {
     fits.candidates
         .iter()
         .map(|c| {
@@ -445,7 +455,7 @@ fn fit_ps(fits: &Fits, webs: &[usize]) -> Vec<Option<f64>> {
             let k = webs.len() * f.web_params.len() + f.shared_params.len();
             let dof = n.checked_sub(k).filter(|d| *d >= 1)?;
             let z = [chi2.sqrt()];
-            chi_square_test(&z, dof as f64).map(|t| t.p_value)
+            chi_square_test(&z, dof as f64).map(|t| (chi2, dof, t.p_value))
         })
         .collect()
 }
@@ -470,7 +480,8 @@ pub fn decide(
                     .and_then(|f| gain(&fits.base, f, fits, &webs))
             })
             .collect();
-        let fit_p = fit_ps(fits, &webs);
+        let tests = fit_tests(fits, &webs);
+        let fit_p: Vec<Option<f64>> = tests.iter().map(|t| t.map(|t| t.2)).collect();
         let mut d = decide_scope(
             fits,
             ev,
@@ -533,6 +544,7 @@ pub fn decide(
                 gain_pct: gains[c].map(|g| g.pct),
                 delta_aicc: gains[c].and_then(|g| g.delta_aicc),
                 fit_p: fit_p[c],
+                fit_chi2: tests[c].map(|t| (t.0, t.1)),
                 named: is_named(e, gains[c], fit_p[c], level, fit_level(fits, level)),
                 separation_p: d.separations[c].map(|s| s.p_value),
                 confounded_with: if d.winner == Some(c) {
