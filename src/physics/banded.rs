@@ -55,6 +55,21 @@ pub struct FactorCounts {
     pub pivoted: u64,
 }
 
+/// What the assembly knows of where a band's nonzeros lie, for the elimination without
+/// interchanges (it creates no fill left of a row's first nonzero or above a column's
+/// first nonzero, so the entries outside a declared envelope stay zero).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Envelope {
+    /// Any band entry may be nonzero.
+    Band,
+    /// A (6, 6) band whose rows repeat with period 3 where, fill included, column j's
+    /// multipliers lie in rows j + 1 ..= j + 3 and j + `far[j % 3]` and row j of U in
+    /// columns j + 1 ..= j + 3 and j + `far[j % 3]` (the coupled system with the groove
+    /// pressure solved has far = [5, 4, 6]: 48 multiply-adds per three columns where the
+    /// band has 108).
+    Stride3 { far: [usize; 3] },
+}
+
 /// Square banded matrix with `kl` sub- and `ku` super-diagonals.
 #[derive(Debug, Clone)]
 pub struct BandMatrix {
@@ -75,6 +90,8 @@ pub struct BandMatrix {
     symmetric: bool,
     /// Skip the structure-aware attempt (benchmarks and tests of the fallback).
     pub force_pivoting: bool,
+    /// Declared by the assembly ([`BandMatrix::declare_envelope`]).
+    envelope: Envelope,
     kind: FactorKind,
     pub counts: FactorCounts,
     pivots: Vec<usize>,
@@ -102,6 +119,7 @@ impl BandMatrix {
             row_scales_set: false,
             symmetric: false,
             force_pivoting: false,
+            envelope: Envelope::Band,
             kind: FactorKind::Pivoted,
             counts: FactorCounts::default(),
             pivots: vec![0; n],
@@ -226,6 +244,34 @@ impl BandMatrix {
         self.row_scale[row] = scale;
     }
 
+    /// Where the nonzeros of the assembled matrix lie (kept until declared again). An
+    /// [`Envelope::Stride3`] requires a (6, 6) band; in debug builds the factorisation
+    /// checks that no entry outside it is nonzero.
+    pub fn declare_envelope(&mut self, envelope: Envelope) {
+        assert!(
+            matches!(envelope, Envelope::Band) || (self.kl, self.ku) == (6, 6),
+            "a Stride3 envelope needs a (6, 6) band"
+        );
+        self.envelope = envelope;
+    }
+
+    /// True when every nonzero entry of the (unfactored) matrix lies inside its declared
+    /// envelope.
+    pub fn within_envelope(&self) -> bool {
+        let Envelope::Stride3 { far } = self.envelope else {
+            return true;
+        };
+        let inside = |i: usize, j: usize| {
+            let (lo, hi) = (i.min(j), i.max(j));
+            let d = hi - lo;
+            d == 0 || d <= 3 || d == far[lo % 3]
+        };
+        (0..self.n).all(|i| {
+            (i.saturating_sub(self.kl)..=(i + self.ku).min(self.n - 1))
+                .all(|j| inside(i, j) || self.data[self.idx(i, j)] == 0.0)
+        })
+    }
+
     /// The assembly has set every row's scale after writing it: the next factorisation
     /// uses them instead of scanning the matrix. Any later write clears this.
     pub fn mark_row_scales_set(&mut self) {
@@ -289,6 +335,7 @@ impl BandMatrix {
                 self.compute_row_scale();
             }
             self.row_scales_set = false;
+            debug_assert!(self.within_envelope(), "a nonzero outside the envelope");
             // Some(k): factored, 1/U(j, j) already stored for the columns j < k.
             let (n, scale, inv) = (self.n, &self.row_scale, &mut self.inv_diag);
             let done = if self.symmetric && self.kl == self.ku {
@@ -299,6 +346,9 @@ impl BandMatrix {
             } else {
                 match (self.kl, self.ku) {
                     (4, 4) => factor_unpivoted_window::<4, 5>(n, &mut self.data, scale, inv),
+                    (6, 6) if self.envelope == (Envelope::Stride3 { far: [5, 4, 6] }) => {
+                        factor_unpivoted_stride3::<5, 4, 6>(n, &mut self.data, scale, inv)
+                    }
                     (6, 6) => {
                         factor_unpivoted_envelope::<6, 6>(n, &mut self.data, scale).then_some(0)
                     }
@@ -532,9 +582,9 @@ fn factor_unpivoted<const KL: usize, const KU: usize>(
     factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
 }
 
-/// [`factor_unpivoted`] for a band whose rows and columns mostly end short of it (the
-/// (6, 6) band of the coupled system with the groove pressure solved: its rows reach
-/// 4–6 columns left, its columns 3–6 rows up). Elimination without interchanges creates
+/// [`factor_unpivoted`] for a (6, 6) band with no declared envelope whose rows and
+/// columns mostly end short of it (as the grooved coupled system's do with w first: rows
+/// reaching 4–6 columns left, columns 3–6 rows up). Elimination without interchanges creates
 /// no fill left of a row's first nonzero or above a column's first nonzero, so column j
 /// is applied to the rows down to its last nonzero multiplier only, and pivot-row entries
 /// that are zero are skipped: the same operations on the entries that can be nonzero, so
@@ -583,6 +633,79 @@ fn factor_unpivoted_envelope<const KL: usize, const KU: usize>(
         }
     }
     factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
+}
+
+/// [`factor_unpivoted`] for a (6, 6) band with the [`Envelope::Stride3`] envelope
+/// `[F0, F1, F2]`: column j's four multipliers (rows j + 1, j + 2, j + 3, j + F) are
+/// applied to the four entries of U in row j (columns j + 1, j + 2, j + 3, j + F), F =
+/// F_{j mod 3}, all offsets known at compile time. The entries skipped are zero in the
+/// column form too, so the factors are the same to the last bit (unit test). Stores
+/// 1/U(j, j) of the columns it factors and returns how many (the tail is general).
+fn factor_unpivoted_stride3<const F0: usize, const F1: usize, const F2: usize>(
+    n: usize,
+    data: &mut [f64],
+    row_scale: &[f64],
+    inv_diag: &mut [f64],
+) -> Option<usize> {
+    const K: usize = 6;
+    const LD: usize = 3 * K + 1;
+    const KV: usize = 2 * K;
+    assert!([F0, F1, F2].iter().all(|f| (4..=K).contains(f)));
+    if n <= 2 * K + 1 {
+        return factor_unpivoted_general(n, K, K, data, row_scale).then_some(0);
+    }
+    let body = n - K; // columns whose rows and columns j + K fit
+    assert!(data.len() >= n * LD && row_scale.len() >= n && inv_diag.len() >= n);
+    /// One column: false when its pivot fails.
+    #[inline(always)]
+    fn column<const F: usize>(
+        j: usize,
+        data: &mut [f64],
+        row_scale: &[f64],
+        inv_diag: &mut [f64],
+    ) -> bool {
+        let col = j * LD + KV;
+        let piv = data[col];
+        if !pivot_ok(piv, row_scale[j]) {
+            return false;
+        }
+        let inv = 1.0 / piv;
+        inv_diag[j] = inv;
+        // SAFETY (here and below): j + K < n, so every A(j + r, j + c) with r, c ≤ K lies
+        // below n·LD (asserted by the caller).
+        unsafe {
+            let l = [
+                *data.get_unchecked(col + 1) * inv,
+                *data.get_unchecked(col + 2) * inv,
+                *data.get_unchecked(col + 3) * inv,
+                *data.get_unchecked(col + F) * inv,
+            ];
+            *data.get_unchecked_mut(col + 1) = l[0];
+            *data.get_unchecked_mut(col + 2) = l[1];
+            *data.get_unchecked_mut(col + 3) = l[2];
+            *data.get_unchecked_mut(col + F) = l[3];
+            for c in [1, 2, 3, F] {
+                let base = (j + c) * LD + KV - c; // A(j, j + c)
+                let a = *data.get_unchecked(base);
+                *data.get_unchecked_mut(base + 1) -= l[0] * a;
+                *data.get_unchecked_mut(base + 2) -= l[1] * a;
+                *data.get_unchecked_mut(base + 3) -= l[2] * a;
+                *data.get_unchecked_mut(base + F) -= l[3] * a;
+            }
+        }
+        true
+    }
+    for j in 0..body {
+        let ok = match j % 3 {
+            0 => column::<F0>(j, data, row_scale, inv_diag),
+            1 => column::<F1>(j, data, row_scale, inv_diag),
+            _ => column::<F2>(j, data, row_scale, inv_diag),
+        };
+        if !ok {
+            return None;
+        }
+    }
+    factor_unpivoted_tail(body, n, K, K, data, row_scale).then_some(body)
 }
 
 /// `factor_unpivoted` (the column form) for KL = KU = K (W = K + 1) with the active
@@ -1376,6 +1499,43 @@ mod tests {
                 ));
                 assert!(factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale));
                 assert_eq!(envelope, column, "full {full}, n = {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn stride3_factors_are_the_column_factors_to_the_last_bit() {
+        // Random (6, 6) bands holding only entries of the [5, 4, 6] envelope (the grooved
+        // system's; its rows start at any phase of the period at the ends), every size
+        // through the general small-matrix path, the body and the tail.
+        let far = [5usize, 4, 6];
+        for n in 1..=60 {
+            let mut s = 71u64 + n as u64;
+            let mut a = BandMatrix::zeros(n, 6, 6);
+            for i in 0..n {
+                for j in i.saturating_sub(6)..=(i + 6).min(n - 1) {
+                    let d = i.abs_diff(j);
+                    if d <= 3 || d == far[i.min(j) % 3] {
+                        a.add(i, j, if i == j { 12.0 } else { lcg(&mut s) });
+                    }
+                }
+            }
+            a.declare_envelope(Envelope::Stride3 { far: [5, 4, 6] });
+            assert!(a.within_envelope());
+            a.compute_row_scale();
+            let (mut stride3, mut column) = (a.data.clone(), a.data.clone());
+            let mut inv = vec![0.0; n];
+            let done = factor_unpivoted_stride3::<5, 4, 6>(n, &mut stride3, &a.row_scale, &mut inv)
+                .expect("factors");
+            assert!(factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale));
+            assert_eq!(stride3, column, "n = {n}");
+            for (j, v) in inv.iter().enumerate().take(done) {
+                assert_eq!(*v, 1.0 / column[j * 19 + 12], "n = {n}, j = {j}");
+            }
+            // An entry outside the envelope is seen.
+            if n > 8 {
+                a.add(7, 2, 1.0);
+                assert!(!a.within_envelope(), "n = {n}");
             }
         }
     }

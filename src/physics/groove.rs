@@ -34,7 +34,7 @@ use std::f64::consts::PI;
 
 use thiserror::Error;
 
-use super::banded::BandMatrix;
+use super::banded::{BandMatrix, Envelope};
 use super::newton::BandedSystem;
 use super::params::{Case, ParamError, Web};
 use super::solver::Model;
@@ -437,10 +437,9 @@ pub fn groove_face_flux(
 }
 
 /// The coupled problem with the groove pressure solved: unknowns interleaved
-/// (w_i/h₀, p_i/Patm, p_g,i/Patm) ([`Layout::GROOVED`]); per node the web row, the land
-/// Reynolds row and the groove row, in that order (the loads of p and p_g on a web row
-/// lie above the diagonal, as in [`System`]). Band 6 + 6: a web row reaches w two nodes
-/// away.
+/// (p_i/Patm, p_g,i/Patm, w_i/h₀) ([`Layout::GROOVED`]); the land Reynolds row, the
+/// groove row and the web row at the positions of p, p_g and w. Band 6 + 6: a web row
+/// reaches w two nodes away.
 pub struct GroovedSystem<'a> {
     /// The two-unknown system of the lands (grid, coefficients, speed, tension, quiescent
     /// reference).
@@ -491,9 +490,20 @@ struct Interior<'a> {
     a_i: f64,
 }
 
+/// Entry of a 13-wide band row (`v[k]` is column row − 6 + k) of the row of unknown
+/// `row` (a [`Layout::GROOVED`] offset) at node i holding unknown `unknown` at node
+/// i + `node`.
+const fn col(row: usize, unknown: usize, node: isize) -> usize {
+    (6 + 3 * node + unknown as isize - row as isize) as usize
+}
+
+/// Offsets of w, p and p_g within a node of [`Layout::GROOVED`].
+const W: usize = Layout::GROOVED.w(0);
+const P: usize = Layout::GROOVED.p(0);
+const G: usize = Layout::GROOVED.g(0);
+
 impl Interior<'_> {
-    /// The web row (columns 3i − 6 ..= 3i + 6), the land row (3i + 1: columns 3i − 5 ..=
-    /// 3i + 7) and the groove row (3i + 2: columns 3i − 4 ..= 3i + 8).
+    /// The web, land and groove rows of node i (13 band entries each, [`col`]).
     #[inline(always)]
     fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 13]; 3] {
         let Interior {
@@ -520,29 +530,30 @@ impl Interior<'_> {
         let vent_w = vt * (p - pg) * da_dh * cur.dh;
         let vent_p = vt * (a_i + da_dp * (p - pg));
         let mut web = [0.0; 13];
-        web[0] = bs[0];
-        web[3] = bs[1] + cl;
-        web[6] = bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm);
-        web[7] = -v * phi;
-        web[8] = -v * phi_g;
-        web[9] = bs[3] + cr;
-        web[12] = bs[4];
+        web[col(W, W, -2)] = bs[0];
+        web[col(W, W, -1)] = bs[1] + cl;
+        web[col(W, W, 0)] = bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm);
+        web[col(W, P, 0)] = -v * phi;
+        web[col(W, G, 0)] = -v * phi_g;
+        web[col(W, W, 1)] = bs[3] + cr;
+        web[col(W, W, 2)] = bs[4];
         let mut rey = [0.0; 13];
-        rey[2] = -sr * fl[3];
-        rey[3] = -sr * fl[1];
-        rey[5] = sr * (fr[3] - fl[4] + sink_w);
-        rey[6] = sr * (fr[1] - fl[2] + vent_p + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p);
-        rey[7] = -sr * vt * a_i;
-        rey[8] = sr * fr[4];
-        rey[9] = sr * fr[2];
+        rey[col(P, W, -1)] = -sr * fl[3];
+        rey[col(P, P, -1)] = -sr * fl[1];
+        rey[col(P, W, 0)] = sr * (fr[3] - fl[4] + sink_w);
+        rey[col(P, P, 0)] =
+            sr * (fr[1] - fl[2] + vent_p + lk * (a_i + da_dp * (p - 1.0)) + 2.0 * pm * p);
+        rey[col(P, G, 0)] = -sr * vt * a_i;
+        rey[col(P, W, 1)] = sr * fr[4];
+        rey[col(P, P, 1)] = sr * fr[2];
         let mut grv = [0.0; 13];
-        grv[1] = -sg * gl[3];
-        grv[3] = -sg * gl[1];
-        grv[4] = sg * (gr[3] - gl[4] - vent_w);
-        grv[5] = -sg * vent_p;
-        grv[6] = sg * (gr[1] - gl[2] + vt * a_i);
-        grv[7] = sg * gr[4];
-        grv[9] = sg * gr[2];
+        grv[col(G, W, -1)] = -sg * gl[3];
+        grv[col(G, G, -1)] = -sg * gl[1];
+        grv[col(G, W, 0)] = sg * (gr[3] - gl[4] - vent_w);
+        grv[col(G, P, 0)] = -sg * vent_p;
+        grv[col(G, G, 0)] = sg * (gr[1] - gl[2] + vt * a_i);
+        grv[col(G, W, 1)] = sg * gr[4];
+        grv[col(G, G, 1)] = sg * gr[2];
         [web, rey, grv]
     }
 }
@@ -611,6 +622,12 @@ impl BandedSystem for GroovedSystem<'_> {
 impl GroovedSystem<'_> {
     /// (Sub, super) bandwidths of the Jacobian.
     pub const BANDWIDTHS: (usize, usize) = (6, 6);
+
+    /// Where the Jacobian's nonzeros and the fill of its elimination lie: per node, the
+    /// p column reaches 5 rows down (the web row of node i + 1), the p_g column 4 (the
+    /// same row) and the w column 6 (the web row of node i + 2); the rows the same
+    /// distances right (a unit test checks the assembly against it).
+    pub const ENVELOPE: Envelope = Envelope::Stride3 { far: [5, 4, 6] };
 
     /// Node quantities of state `x`; the slopes only with `JAC` (else their arithmetic is
     /// dead code).
@@ -756,6 +773,7 @@ impl GroovedSystem<'_> {
         }
         if let Some(j) = jac {
             j.mark_row_scales_set();
+            j.declare_envelope(Self::ENVELOPE);
         }
     }
 }
@@ -1001,8 +1019,23 @@ mod tests {
             let mut jac = BandMatrix::zeros(lay.len(n), 6, 6);
             let mut r = vec![0.0; lay.len(n)];
             sys.assemble(&x, &mut r, Some(&mut jac));
+            // The structured factorisation relies on this envelope.
+            assert!(
+                jac.within_envelope(),
+                "{grading:?}: an entry outside the envelope"
+            );
+            let mut full = jac.clone();
+            full.declare_envelope(Envelope::Band);
             let (assembled, computed) = jac.row_scales_assembled_and_computed();
             assert_eq!(assembled, Some(computed));
+            // Factored with the envelope and as a plain band: the same solution.
+            let b: Vec<f64> = (0..lay.len(n)).map(|k| (k as f64 * 0.37).sin()).collect();
+            let (mut y1, mut y2) = (b.clone(), b.clone());
+            jac.factor().expect("factors");
+            full.factor().expect("factors");
+            jac.solve_in_place(&mut y1);
+            full.solve_in_place(&mut y2);
+            assert_eq!(y1, y2, "{grading:?}");
         }
     }
 }

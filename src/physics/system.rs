@@ -69,31 +69,47 @@ pub const fn p_index(i: usize) -> usize {
 }
 
 /// Where the unknowns of node i sit in the unknown vector: `stride` per node, w then p
-/// ([`Layout::PLAIN`], the [`w_index`] and [`p_index`] of the baseline), then the groove
-/// pressure p_g/Patm when it is solved ([`Layout::GROOVED`], `groove.rs`).
+/// ([`Layout::PLAIN`], the [`w_index`] and [`p_index`] of the baseline), or p, p_g/Patm,
+/// w when the groove pressure is solved ([`Layout::GROOVED`], `groove.rs`: in that order
+/// the elimination without interchanges fills 48 band entries per node instead of 60
+/// with w first, both within the (6, 6) band).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layout {
     pub stride: usize,
+    /// Offsets of w, p and (GROOVED) p_g within a node's `stride` entries.
+    offset_w: usize,
+    offset_p: usize,
+    offset_g: usize,
 }
 
 impl Layout {
-    pub const PLAIN: Layout = Layout { stride: 2 };
-    pub const GROOVED: Layout = Layout { stride: 3 };
+    pub const PLAIN: Layout = Layout {
+        stride: 2,
+        offset_w: 0,
+        offset_p: 1,
+        offset_g: usize::MAX,
+    };
+    pub const GROOVED: Layout = Layout {
+        stride: 3,
+        offset_w: 2,
+        offset_p: 0,
+        offset_g: 1,
+    };
 
     #[inline]
     pub const fn w(self, i: usize) -> usize {
-        self.stride * i
+        self.stride * i + self.offset_w
     }
 
     #[inline]
     pub const fn p(self, i: usize) -> usize {
-        self.stride * i + 1
+        self.stride * i + self.offset_p
     }
 
     /// Position of p_g,i/Patm ([`Layout::GROOVED`] only).
     #[inline]
     pub const fn g(self, i: usize) -> usize {
-        self.stride * i + 2
+        self.stride * i + self.offset_g
     }
 
     /// Number of unknowns on n nodes.
@@ -104,8 +120,11 @@ impl Layout {
 
     /// Every absolute pressure of `x` (p, and p_g when solved) positive.
     pub fn admissible(self, x: &[f64]) -> bool {
-        x.chunks_exact(self.stride)
-            .all(|c| c[1..].iter().all(|&p| p > 0.0))
+        x.chunks_exact(self.stride).all(|c| {
+            c.iter()
+                .enumerate()
+                .all(|(k, &v)| k == self.offset_w || v > 0.0)
+        })
     }
 }
 
