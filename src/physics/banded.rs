@@ -349,9 +349,6 @@ impl BandMatrix {
                     (6, 6) if self.envelope == (Envelope::Stride3 { far: [5, 4, 6] }) => {
                         factor_unpivoted_stride3::<5, 4, 6>(n, &mut self.data, scale, inv)
                     }
-                    (6, 6) => {
-                        factor_unpivoted_envelope::<6, 6>(n, &mut self.data, scale).then_some(0)
-                    }
                     (2, 2) => factor_unpivoted_window::<2, 3>(n, &mut self.data, scale, inv),
                     _ => factor_unpivoted_general(n, self.kl, self.ku, &mut self.data, scale)
                         .then_some(0),
@@ -539,107 +536,12 @@ fn pivot_ok(p: f64, row_scale: f64) -> bool {
     p.is_finite() && p.abs() > PIVOT_TOLERANCE * row_scale && p != 0.0
 }
 
-/// LU without row interchanges, bandwidths known at compile time, column by column.
-/// Returns false (the matrix partly overwritten) when a pivot fails [`pivot_ok`]. The
-/// solver factors by [`factor_unpivoted_window`] and [`factor_unpivoted_envelope`]; this
-/// column form is the reference they are tested against.
-#[cfg(test)]
-fn factor_unpivoted<const KL: usize, const KU: usize>(
-    n: usize,
-    data: &mut [f64],
-    row_scale: &[f64],
-) -> bool {
-    let ld = 2 * KL + KU + 1;
-    let kv = KL + KU;
-    if n <= KL + KU + 1 {
-        return factor_unpivoted_general(n, KL, KU, data, row_scale);
-    }
-    let body = n - KU.max(KL); // columns whose full column and row fit
-    assert!(data.len() >= n * ld && row_scale.len() >= n);
-    for j in 0..body {
-        let col = j * ld + kv;
-        let piv = data[col];
-        if !pivot_ok(piv, row_scale[j]) {
-            return false;
-        }
-        let inv = 1.0 / piv;
-        let mut l = [0.0f64; KL];
-        for r in 0..KL {
-            data[col + 1 + r] *= inv;
-            l[r] = data[col + 1 + r];
-        }
-        for c in 1..KU + 1 {
-            let base = (j + c) * ld + kv - c; // A(j, j + c)
-                                              // SAFETY: j + c < n and kv − c + KL < ld, so base + KL < n·ld (asserted above).
-            unsafe {
-                let a = *data.get_unchecked(base);
-                for r in 0..KL {
-                    *data.get_unchecked_mut(base + 1 + r) -= l[r] * a;
-                }
-            }
-        }
-    }
-    factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
-}
-
-/// [`factor_unpivoted`] for a (6, 6) band with no declared envelope whose rows and
-/// columns mostly end short of it (as the grooved coupled system's do with w first: rows
-/// reaching 4–6 columns left, columns 3–6 rows up). Elimination without interchanges creates
-/// no fill left of a row's first nonzero or above a column's first nonzero, so column j
-/// is applied to the rows down to its last nonzero multiplier only, and pivot-row entries
-/// that are zero are skipped: the same operations on the entries that can be nonzero, so
-/// the same factors to the last bit (unit test), with 60 instead of 108 multiply-adds per
-/// node of that band. Column by column: a 7 × 7 window does not fit the registers (2091
-/// rows: 139 µs windowed, 89 µs column by column over the whole band).
-fn factor_unpivoted_envelope<const KL: usize, const KU: usize>(
-    n: usize,
-    data: &mut [f64],
-    row_scale: &[f64],
-) -> bool {
-    let ld = 2 * KL + KU + 1;
-    let kv = KL + KU;
-    if n <= KL + KU + 1 {
-        return factor_unpivoted_general(n, KL, KU, data, row_scale);
-    }
-    let body = n - KU.max(KL); // columns whose full column and row fit
-    assert!(data.len() >= n * ld && row_scale.len() >= n);
-    for j in 0..body {
-        let col = j * ld + kv;
-        let piv = data[col];
-        if !pivot_ok(piv, row_scale[j]) {
-            return false;
-        }
-        let inv = 1.0 / piv;
-        let mut l = [0.0f64; KL];
-        let mut rows = 0;
-        for r in 0..KL {
-            data[col + 1 + r] *= inv;
-            l[r] = data[col + 1 + r];
-            if l[r] != 0.0 {
-                rows = r + 1;
-            }
-        }
-        for c in 1..KU + 1 {
-            let base = (j + c) * ld + kv - c; // A(j, j + c)
-                                              // SAFETY: j + c < n and kv − c + KL < ld, so base + KL < n·ld (asserted above).
-            unsafe {
-                let a = *data.get_unchecked(base);
-                if a != 0.0 {
-                    for (r, l) in l.iter().enumerate().take(rows) {
-                        *data.get_unchecked_mut(base + 1 + r) -= l * a;
-                    }
-                }
-            }
-        }
-    }
-    factor_unpivoted_tail(body, n, KL, KU, data, row_scale)
-}
-
-/// [`factor_unpivoted`] for a (6, 6) band with the [`Envelope::Stride3`] envelope
+/// The LU without interchanges for a (6, 6) band with the [`Envelope::Stride3`] envelope
 /// `[F0, F1, F2]`: column j's four multipliers (rows j + 1, j + 2, j + 3, j + F) are
 /// applied to the four entries of U in row j (columns j + 1, j + 2, j + 3, j + F), F =
 /// F_{j mod 3}, all offsets known at compile time. The entries skipped are zero in the
-/// column form too, so the factors are the same to the last bit (unit test). Stores
+/// plain right-looking elimination too, so the factors are its factors to the last bit
+/// (unit test). Stores
 /// 1/U(j, j) of the columns it factors and returns how many (the tail is general).
 fn factor_unpivoted_stride3<const F0: usize, const F1: usize, const F2: usize>(
     n: usize,
@@ -708,14 +610,14 @@ fn factor_unpivoted_stride3<const F0: usize, const F1: usize, const F2: usize>(
     factor_unpivoted_tail(body, n, K, K, data, row_scale).then_some(body)
 }
 
-/// `factor_unpivoted` (the column form) for KL = KU = K (W = K + 1) with the active
+/// The LU without interchanges for KL = KU = K (W = K + 1) with the active
 /// (K + 1) × (K + 1) block held in local variables: at column j it holds A(j..=j+K, j..=j+K) with every
 /// update so far; the pivot row and the multipliers are stored as they are final, the
 /// block shifts by one, and the new row and column come from memory, where no update has
-/// touched them yet. The operations and their order are those of `factor_unpivoted`
-/// (the same factors to the last bit, unit test), but no value is stored and read back
-/// within the serial chain (in the column form, stores of one width read back at another
-/// stalled the store-to-load forwarding).
+/// touched them yet. The operations and their order are those of the plain right-looking
+/// elimination (the same factors to the last bit, unit test), but no value is stored and
+/// read back within the serial chain (column by column through memory, stores of one
+/// width read back at another stalled the store-to-load forwarding).
 fn factor_unpivoted_window<const K: usize, const W: usize>(
     n: usize,
     data: &mut [f64],
@@ -1436,78 +1338,75 @@ mod tests {
         }
     }
 
+    /// The LU without interchanges of `a` by the plain right-looking elimination on a
+    /// dense copy (multipliers by the reciprocal pivot, every entry updated column after
+    /// column), written back in band storage: the oracle of the structured kernels, which
+    /// must give these factors to the last bit (they skip only updates by exact zeros).
+    fn dense_lu(a: &BandMatrix) -> Vec<f64> {
+        let n = a.n;
+        let mut d: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| a.get(i, j)).collect())
+            .collect();
+        for k in 0..n {
+            let inv = 1.0 / d[k][k];
+            for i in k + 1..n {
+                d[i][k] *= inv;
+            }
+            for j in k + 1..n {
+                let u = d[k][j];
+                for i in k + 1..n {
+                    d[i][j] -= d[i][k] * u;
+                }
+            }
+        }
+        let mut data = a.data.clone();
+        for i in 0..n {
+            for j in 0..n {
+                if a.in_band(i, j) {
+                    data[a.idx(i, j)] = d[i][j];
+                } else {
+                    assert_eq!(d[i][j], 0.0, "fill outside the band at ({i}, {j})");
+                }
+            }
+        }
+        data
+    }
+
+    /// `a` factored by `factor` (the structured kernel its shape and envelope select)
+    /// against [`dense_lu`]: the same factors and reciprocal pivots, bit for bit.
+    fn check_against_dense(mut a: BandMatrix, label: &str) {
+        let want = dense_lu(&a);
+        a.factor().expect("factors");
+        assert_eq!(a.factor_kind(), FactorKind::Unpivoted, "{label}");
+        assert_eq!(a.data, want, "{label}");
+        for j in 0..a.n {
+            assert_eq!(a.inv_diag[j], 1.0 / want[a.idx(j, j)], "{label}, j = {j}");
+        }
+    }
+
     #[test]
-    fn windowed_unpivoted_factors_are_the_column_factors_to_the_last_bit() {
-        for (k, n_max) in [(4usize, 30usize), (2, 14)] {
+    fn structured_unpivoted_factors_are_the_dense_elimination_to_the_last_bit() {
+        // The windowed kernels (4, 4) and (2, 2), the general loop (3, 1) and an
+        // undeclared (6, 6) band, every size through the small-matrix path, the body and
+        // the tail.
+        for (k, n_max) in [(4usize, 30usize), (2, 14), (6, 40)] {
             for n in 1..=n_max {
-                let mut a = dominant(n, k, 9.0, &mut (17u64 + n as u64));
-                a.compute_row_scale();
-                let (mut window, mut column) = (a.data.clone(), a.data.clone());
-                let mut inv = vec![f64::NAN; n];
-                let (done, ok_c) = match k {
-                    4 => (
-                        factor_unpivoted_window::<4, 5>(n, &mut window, &a.row_scale, &mut inv),
-                        factor_unpivoted::<4, 4>(n, &mut column, &a.row_scale),
-                    ),
-                    _ => (
-                        factor_unpivoted_window::<2, 3>(n, &mut window, &a.row_scale, &mut inv),
-                        factor_unpivoted::<2, 2>(n, &mut column, &a.row_scale),
-                    ),
-                };
-                let done = done.expect("factored");
-                assert!(ok_c, "k = {k}, n = {n}");
-                assert_eq!(window, column, "k = {k}, n = {n}");
-                // The reciprocal pivots it stored are those of the factors.
-                for (j, v) in inv.iter().enumerate().take(done) {
-                    assert_eq!(
-                        *v,
-                        1.0 / column[j * (3 * k + 1) + 2 * k],
-                        "k = {k}, j = {j}"
-                    );
-                }
+                let a = dominant(n, k, 9.0, &mut (17u64 + n as u64));
+                check_against_dense(a, &format!("({k}, {k}), n = {n}"));
             }
         }
-    }
-
-    #[test]
-    fn envelope_factors_are_the_column_factors_to_the_last_bit() {
-        // A (6, 6) band with the envelope of the grooved coupled system (per node of three
-        // rows: the first reaches 6 columns left and 6 right, the others 4 and 5 left and
-        // 3 right; columns end 6, 3, 3 rows up) and a full one, every size.
-        for full in [false, true] {
-            for n in 1..=60 {
-                let mut s = 29u64 + n as u64;
-                let mut a = BandMatrix::zeros(n, 6, 6);
-                let lower = [6usize, 4, 5];
-                let upper = [6usize, 3, 3];
-                for i in 0..n {
-                    for j in i.saturating_sub(6)..=(i + 6).min(n - 1) {
-                        let inside = full
-                            || (j <= i && i - j <= lower[i % 3])
-                            || (j > i && j - i <= upper[j % 3]);
-                        if inside {
-                            a.add(i, j, if i == j { 12.0 } else { lcg(&mut s) });
-                        }
-                    }
+        for n in 1..=20 {
+            let mut a = BandMatrix::zeros(n, 3, 1);
+            let mut s = 5u64 + n as u64;
+            for i in 0..n {
+                for j in i.saturating_sub(3)..=(i + 1).min(n - 1) {
+                    a.add(i, j, if i == j { 6.0 } else { lcg(&mut s) });
                 }
-                a.compute_row_scale();
-                let (mut envelope, mut column) = (a.data.clone(), a.data.clone());
-                assert!(factor_unpivoted_envelope::<6, 6>(
-                    n,
-                    &mut envelope,
-                    &a.row_scale
-                ));
-                assert!(factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale));
-                assert_eq!(envelope, column, "full {full}, n = {n}");
             }
+            check_against_dense(a, &format!("(3, 1), n = {n}"));
         }
-    }
-
-    #[test]
-    fn stride3_factors_are_the_column_factors_to_the_last_bit() {
-        // Random (6, 6) bands holding only entries of the [5, 4, 6] envelope (the grooved
-        // system's; its rows start at any phase of the period at the ends), every size
-        // through the general small-matrix path, the body and the tail.
+        // The stride-3 kernel: random (6, 6) bands holding only entries of the [5, 4, 6]
+        // envelope (the grooved system's), every size.
         let far = [5usize, 4, 6];
         for n in 1..=60 {
             let mut s = 71u64 + n as u64;
@@ -1520,23 +1419,15 @@ mod tests {
                     }
                 }
             }
-            a.declare_envelope(Envelope::Stride3 { far: [5, 4, 6] });
+            a.declare_envelope(Envelope::Stride3 { far });
             assert!(a.within_envelope());
-            a.compute_row_scale();
-            let (mut stride3, mut column) = (a.data.clone(), a.data.clone());
-            let mut inv = vec![0.0; n];
-            let done = factor_unpivoted_stride3::<5, 4, 6>(n, &mut stride3, &a.row_scale, &mut inv)
-                .expect("factors");
-            assert!(factor_unpivoted::<6, 6>(n, &mut column, &a.row_scale));
-            assert_eq!(stride3, column, "n = {n}");
-            for (j, v) in inv.iter().enumerate().take(done) {
-                assert_eq!(*v, 1.0 / column[j * 19 + 12], "n = {n}, j = {j}");
-            }
             // An entry outside the envelope is seen.
             if n > 8 {
-                a.add(7, 2, 1.0);
-                assert!(!a.within_envelope(), "n = {n}");
+                let mut b = a.clone();
+                b.add(7, 2, 1.0);
+                assert!(!b.within_envelope(), "n = {n}");
             }
+            check_against_dense(a, &format!("stride 3, n = {n}"));
         }
     }
 
