@@ -39,8 +39,7 @@ use super::newton::BandedSystem;
 use super::params::{Case, ParamError, Web};
 use super::solver::Model;
 use super::system::{
-    air_gap, bending_membrane, bernoulli, face_flux, weighted_faces, Coefficients, Layout, System,
-    W_SCALE,
+    air_gap, bernoulli, face_flux, weighted_faces, Layout, System, WebTerms, W_SCALE,
 };
 
 /// How the groove pressure is modelled.
@@ -629,38 +628,6 @@ impl GroovedSystem<'_> {
     /// distances right (a unit test checks the assembly against it).
     pub const ENVELOPE: Envelope = Envelope::Stride3 { far: [5, 4, 6] };
 
-    /// Node quantities of state `x`; the slopes only with `JAC` (else their arithmetic is
-    /// dead code).
-    #[inline(always)]
-    fn nodes<const JAC: bool>(&self, x: &[f64]) -> Vec<Node> {
-        let s = &self.base;
-        let (g, c) = (s.grid, s.coef);
-        let n = g.n;
-        let lay = Layout::GROOVED;
-        let inv_h0 = 1.0 / W_SCALE;
-        let floor = c.air_gap_floor * inv_h0;
-        let x = &x[..lay.len(n)];
-        let (delta, w_ref) = (&g.delta[..n], &s.w_ref[..n]);
-        let contact_law = c.contact;
-        (0..n)
-            .map(|i| {
-                let w = x[lay.w(i)];
-                let hm = w + delta[i] * inv_h0;
-                let (h, dh) = air_gap(hm, floor);
-                let (pc, dpc) = contact_law.pressure(hm * W_SCALE);
-                Node {
-                    u: w - w_ref[i] * inv_h0,
-                    p: x[lay.p(i)],
-                    pg: x[lay.g(i)],
-                    h,
-                    dh: if JAC { dh } else { 0.0 },
-                    pc,
-                    dpc: if JAC { dpc } else { 0.0 },
-                }
-            })
-            .collect()
-    }
-
     /// The assembly, with the Jacobian when `JAC`: the rows of [`System`] with the groove
     /// terms, and the groove rows. The residual is the same to the last bit either way.
     #[inline(always)]
@@ -670,48 +637,44 @@ impl GroovedSystem<'_> {
         r: &mut [f64],
         mut jac: Option<&mut BandMatrix>,
     ) {
-        let s = &self.base;
-        let g = s.grid;
-        let n = g.n;
-        let c: &Coefficients = s.coef;
+        let f = self.base.fields();
+        let n = f.n;
         let gc = self.groove;
         let lay = Layout::GROOVED;
-        let patm = c.air.ambient_pressure;
-        let inv_patm = 1.0 / patm;
-        let inv_h0 = 1.0 / W_SCALE;
-        let kn = c.kn();
-        let sig = c.sigma_per_spacing(s.speed);
-        let rho_v2 = c.areal_mass * s.speed * s.speed;
-        let phi = c.land_fraction;
+        let (kn, phi, inv_patm) = (f.kn, f.phi, f.inv_patm);
         let phi_g = 1.0 - phi;
         let m = lay.len(n);
         let x = &x[..m];
         let r = &mut r[..m];
-        let (w_ref, pc_ref) = (&s.w_ref[..n], &s.pc_ref[..n]);
-        let (spacing, fw, mu) = (
-            &g.face[..n - 1],
-            &c.face_weight[..n - 1],
-            &c.membrane_unit[..n - 1],
-        );
-        let tension = &s.tension[..n - 1];
-        let (vol, shell_k, rs) = (&c.vol_weight[..n], &c.shell[..n], &c.reynolds_scale[..n]);
-        let (leak, perm, bend) = (&c.leak[..n], &c.perm[..n], &c.bend_stencil[..n]);
         let (vent, gs) = (&gc.vent[..n], &gc.scale[..n]);
         let (gamma, gw, gd) = (gc.width_ratio, gc.width, gc.depth);
-        let nodes = self.nodes::<JAC>(x);
+        let nodes: Vec<Node> = (0..n)
+            .map(|i| {
+                let (u, h, dh, pc, dpc) = f.node::<JAC>(i, x[lay.w(i)]);
+                Node {
+                    u,
+                    p: x[lay.p(i)],
+                    pg: x[lay.g(i)],
+                    h,
+                    dh,
+                    pc,
+                    dpc,
+                }
+            })
+            .collect();
         // Land faces: flux and derivatives (∂P_a, ∂P_b, ∂W_a, ∂W_b); groove faces: the
         // same with (∂G_a, ∂G_b, ∂W_a, ∂W_b), per unit land width.
         let faces = weighted_faces::<JAC, _>(
             &nodes,
             |n| (n.p, n.h, n.dh),
-            |f, (pa, ha), (pb, hb)| face_flux(pa, pb, ha, hb, kn, sig * spacing[f]),
-            |f| fw[f],
+            |k, (pa, ha), (pb, hb)| face_flux(pa, pb, ha, hb, kn, f.sig * f.spacing[k]),
+            |k| f.fw[k],
         );
         let gfaces = weighted_faces::<JAC, _>(
             &nodes,
             |n| (n.pg, n.h, n.dh),
-            |f, (pa, ha), (pb, hb)| groove_face_flux(pa, pb, ha, hb, gw, gd, sig * spacing[f]),
-            |f| gamma * fw[f],
+            |k, (pa, ha), (pb, hb)| groove_face_flux(pa, pb, ha, hb, gw, gd, f.sig * f.spacing[k]),
+            |k| gamma * f.fw[k],
         );
         end_rows(x, r, jac.as_deref_mut());
         let mut u_m2 = 0.0;
@@ -721,27 +684,26 @@ impl GroovedSystem<'_> {
             let (gl, gr) = (&gfaces[i - 1], &gfaces[i]);
             // --- Web row: the pitch-averaged load φ[(p − Patm) + Pc − Pc_q] +
             // (1 − φ)(p_g − Patm).
-            let v = vol[i];
-            let bs = &bend[i];
-            let cl = (rho_v2 - tension[i - 1]) * mu[i - 1];
-            let cr = (rho_v2 - tension[i]) * mu[i];
-            let shell = shell_k[i] * W_SCALE * inv_patm;
-            let u_p2 = if i + 2 < n {
-                x[lay.w(i + 2)] - w_ref[i + 2] * inv_h0
-            } else {
-                0.0
-            };
-            r[lay.w(i)] = bending_membrane(bs, [u_m2, prev.u, cur.u, next.u, u_p2], cl, cr)
-                + v * (shell * cur.u + phi * ((pc_ref[i] - cur.pc) * inv_patm)
+            let web = f.web_terms(i, [u_m2, prev.u, cur.u, next.u], x, |k| lay.w(k));
+            let WebTerms {
+                v,
+                bs,
+                cl,
+                cr,
+                shell,
+                ..
+            } = web;
+            r[lay.w(i)] = web.force
+                + v * (shell * cur.u + phi * ((f.pc_ref[i] - cur.pc) * inv_patm)
                     - phi * (cur.p - 1.0)
                     - phi_g * (cur.pg - 1.0));
             // --- Land Reynolds row: the sink to the grooves, and side leakage and Darcy
             // flow to ambient.
-            let sr = rs[i];
+            let sr = f.rs[i];
             let (p, pg, h) = (cur.p, cur.pg, cur.h);
             let h2 = h * h;
             let a_i = p * h2 * h + 6.0 * kn * h2;
-            let (vt, lk, pm) = (vent[i], leak[i], perm[i]);
+            let (vt, lk, pm) = (vent[i], f.leak[i], f.perm[i]);
             let to_groove = vt * a_i * (p - pg);
             r[lay.p(i)] =
                 sr * (fr[0] - fl[0] + to_groove + lk * a_i * (p - 1.0) + pm * (p * p - 1.0));
@@ -836,6 +798,7 @@ mod tests {
     use crate::physics::grid::Grid;
     use crate::physics::params::{Air, Grading, Numerics, Parabolic, PhysicsOptions, Roller};
     use crate::physics::system::jacobian_tests::check_jacobian;
+    use crate::physics::system::Coefficients;
 
     #[test]
     fn shape_factor_has_its_known_limits_and_values() {

@@ -435,6 +435,133 @@ impl BandedSystem for System<'_> {
     }
 }
 
+/// What an assembly of the coupled problem reads: the scalars of the state and every
+/// field sliced to its exact length once, so that indexing is checked against one bound
+/// ([`System`] and the grooved system share it).
+pub(super) struct Fields<'a> {
+    pub n: usize,
+    pub inv_patm: f64,
+    pub kn: f64,
+    /// σ per unit face spacing at this speed.
+    pub sig: f64,
+    /// Air-gap floor over h₀.
+    pub floor: f64,
+    /// ρ V² (N/m): the membrane's inertia term.
+    pub rho_v2: f64,
+    pub phi: f64,
+    pub contact: ContactLaw,
+    /// Per node: δ, w_q, Pc_q, load weight, shell stiffness, Reynolds scale, side-leakage
+    /// and Darcy coefficients, bending stencil.
+    pub delta: &'a [f64],
+    pub w_ref: &'a [f64],
+    pub pc_ref: &'a [f64],
+    pub vol: &'a [f64],
+    pub shell: &'a [f64],
+    pub rs: &'a [f64],
+    pub leak: &'a [f64],
+    pub perm: &'a [f64],
+    pub bend: &'a [[f64; 5]],
+    /// Per face: spacing, flux weight, membrane unit, tension.
+    pub spacing: &'a [f64],
+    pub fw: &'a [f64],
+    pub mu: &'a [f64],
+    pub tension: &'a [f64],
+}
+
+/// The web row of node i apart from its air loads: the bending and membrane terms
+/// ([`bending_membrane`]) and the pieces the Jacobian row is made of.
+pub(super) struct WebTerms<'a> {
+    /// Bending and membrane force (web row units).
+    pub force: f64,
+    pub v: f64,
+    pub bs: &'a [f64; 5],
+    pub cl: f64,
+    pub cr: f64,
+    pub shell: f64,
+}
+
+impl Fields<'_> {
+    /// Gap, contact pressure and u = w − w_q of node i at scaled displacement `w`:
+    /// (u, h, dh/dw, Pc, dPc/dh), the slopes only with `JAC` (else their arithmetic is
+    /// dead code).
+    #[inline(always)]
+    pub fn node<const JAC: bool>(&self, i: usize, w: f64) -> (f64, f64, f64, f64, f64) {
+        let inv_h0 = 1.0 / W_SCALE;
+        let hm = w + self.delta[i] * inv_h0; // mechanical clearance (µm)
+        let (h, dh) = air_gap(hm, self.floor);
+        let (pc, dpc) = self.contact.pressure(hm * W_SCALE);
+        let u = w - self.w_ref[i] * inv_h0;
+        if JAC {
+            (u, h, dh, pc, dpc)
+        } else {
+            (u, h, 0.0, pc, 0.0)
+        }
+    }
+
+    /// The web row's terms at interior node i from u at nodes i − 2 ..= i + 1 (u at
+    /// i + 2 is read from `x`, w at position `w_at(i + 2)`; zero past the support).
+    #[inline(always)]
+    pub fn web_terms(
+        &self,
+        i: usize,
+        u: [f64; 4],
+        x: &[f64],
+        w_at: impl Fn(usize) -> usize,
+    ) -> WebTerms<'_> {
+        let inv_h0 = 1.0 / W_SCALE;
+        let bs = &self.bend[i];
+        let cl = (self.rho_v2 - self.tension[i - 1]) * self.mu[i - 1];
+        let cr = (self.rho_v2 - self.tension[i]) * self.mu[i];
+        let shell = self.shell[i] * W_SCALE * self.inv_patm;
+        let u_p2 = if i + 2 < self.n {
+            x[w_at(i + 2)] - self.w_ref[i + 2] * inv_h0
+        } else {
+            0.0
+        };
+        WebTerms {
+            force: bending_membrane(bs, [u[0], u[1], u[2], u[3], u_p2], cl, cr),
+            v: self.vol[i],
+            bs,
+            cl,
+            cr,
+            shell,
+        }
+    }
+}
+
+impl<'a> System<'a> {
+    /// The fields of this state's assembly.
+    #[inline(always)]
+    pub(super) fn fields(&self) -> Fields<'a> {
+        let g = self.grid;
+        let n = g.n;
+        let c = self.coef;
+        Fields {
+            n,
+            inv_patm: 1.0 / c.air.ambient_pressure,
+            kn: c.kn(),
+            sig: c.sigma_per_spacing(self.speed),
+            floor: c.air_gap_floor * (1.0 / W_SCALE),
+            rho_v2: c.areal_mass * self.speed * self.speed,
+            phi: c.land_fraction,
+            contact: c.contact,
+            delta: &g.delta[..n],
+            w_ref: &self.w_ref[..n],
+            pc_ref: &self.pc_ref[..n],
+            vol: &c.vol_weight[..n],
+            shell: &c.shell[..n],
+            rs: &c.reynolds_scale[..n],
+            leak: &c.leak[..n],
+            perm: &c.perm[..n],
+            bend: &c.bend_stencil[..n],
+            spacing: &g.face[..n - 1],
+            fw: &c.face_weight[..n - 1],
+            mu: &c.membrane_unit[..n - 1],
+            tension: &self.tension[..n - 1],
+        }
+    }
+}
+
 impl System<'_> {
     /// (Sub, super) bandwidths of the Jacobian.
     pub const BANDWIDTHS: (usize, usize) = (4, 4);
@@ -452,48 +579,24 @@ impl System<'_> {
         mut jac: Option<&mut BandMatrix>,
     ) {
         debug_assert_eq!(JAC, jac.is_some());
-        let g = self.grid;
-        let n = g.n;
-        let c = self.coef;
-        let patm = c.air.ambient_pressure;
-        let inv_patm = 1.0 / patm;
-        let inv_h0 = 1.0 / W_SCALE;
-        let kn = c.kn();
-        let sig = c.sigma_per_spacing(self.speed);
-        let floor = c.air_gap_floor * inv_h0;
-        let rho_v2 = c.areal_mass * self.speed * self.speed;
-        // Every field sliced to its exact length once, so that indexing below is checked
-        // against one bound.
+        let f = self.fields();
+        let n = f.n;
+        let (kn, phi, inv_patm) = (f.kn, f.phi, f.inv_patm);
         let x = &x[..2 * n];
         let r = &mut r[..2 * n];
-        let (delta, w_ref, pc_ref) = (&g.delta[..n], &self.w_ref[..n], &self.pc_ref[..n]);
-        let (spacing, fw, mu) = (
-            &g.face[..n - 1],
-            &c.face_weight[..n - 1],
-            &c.membrane_unit[..n - 1],
-        );
-        let tension = &self.tension[..n - 1];
-        let (vol, shell_k, rs) = (&c.vol_weight[..n], &c.shell[..n], &c.reynolds_scale[..n]);
-        let (leak, perm, bend) = (&c.leak[..n], &c.perm[..n], &c.bend_stencil[..n]);
-        let contact_law = c.contact;
-        let phi = c.land_fraction;
         // Three passes: the node quantities, then the face fluxes, each a loop of
         // independent iterations (so that the long dependency chains of a face flux, a
         // division and the Bernoulli polynomial, overlap from one face to the next), then
         // the rows, every Jacobian row written once.
         let node = |i: usize| -> Node {
-            let w = x[w_index(i)];
-            let hm = w + delta[i] * inv_h0; // mechanical clearance (µm)
-            let (h, dh) = air_gap(hm, floor);
-            let (pc, dpc) = contact_law.pressure(hm * W_SCALE);
+            let (u, h, dh, pc, dpc) = f.node::<JAC>(i, x[w_index(i)]);
             Node {
-                u: w - w_ref[i] * inv_h0,
+                u,
                 p: x[p_index(i)],
                 h,
-                // Slopes only for the Jacobian (else their arithmetic is dead code).
-                dh: if JAC { dh } else { 0.0 },
+                dh,
                 pc,
-                dpc: if JAC { dpc } else { 0.0 },
+                dpc,
             }
         };
         // Ends: w = 0, p = Patm.
@@ -511,34 +614,33 @@ impl System<'_> {
         let faces = weighted_faces::<JAC, _>(
             &nodes,
             |n| (n.p, n.h, n.dh),
-            |f, (pa, ha), (pb, hb)| face_flux(pa, pb, ha, hb, kn, sig * spacing[f]),
-            |f| fw[f],
+            |k, (pa, ha), (pb, hb)| face_flux(pa, pb, ha, hb, kn, f.sig * f.spacing[k]),
+            |k| f.fw[k],
         );
         let mut u_m2 = 0.0; // u at i − 2 (the support node before i = 1... is w = 0)
         for i in 1..n - 1 {
             let (prev, cur, next) = (&nodes[i - 1], &nodes[i], &nodes[i + 1]);
             let (fl, fr) = (&faces[i - 1], &faces[i]);
             // --- Web row (force per control volume).
-            let v = vol[i];
-            let bs = &bend[i];
-            let cl = (rho_v2 - tension[i - 1]) * mu[i - 1];
-            let cr = (rho_v2 - tension[i]) * mu[i];
-            let shell = shell_k[i] * W_SCALE * inv_patm;
-            let u_p2 = if i + 2 < n {
-                x[w_index(i + 2)] - w_ref[i + 2] * inv_h0
-            } else {
-                0.0
-            };
-            let res = bending_membrane(bs, [u_m2, prev.u, cur.u, next.u, u_p2], cl, cr)
-                + v * (shell * cur.u + phi * ((pc_ref[i] - cur.pc) * inv_patm)
+            let web = f.web_terms(i, [u_m2, prev.u, cur.u, next.u], x, w_index);
+            let WebTerms {
+                v,
+                bs,
+                cl,
+                cr,
+                shell,
+                ..
+            } = web;
+            let res = web.force
+                + v * (shell * cur.u + phi * ((f.pc_ref[i] - cur.pc) * inv_patm)
                     - phi * (cur.p - 1.0));
             r[w_index(i)] = res;
             // --- Reynolds row (flux balance of the control volume).
-            let s = rs[i];
+            let s = f.rs[i];
             let (p, h) = (cur.p, cur.h);
             let h2 = h * h;
             let a_i = p * h2 * h + 6.0 * kn * h2;
-            let (lk, pm) = (leak[i], perm[i]);
+            let (lk, pm) = (f.leak[i], f.perm[i]);
             r[p_index(i)] = s * (fr[0] - fl[0] + lk * a_i * (p - 1.0) + pm * (p * p - 1.0));
             if let Some(j) = jac.as_deref_mut() {
                 let t = Interior {
