@@ -36,7 +36,7 @@ use thiserror::Error;
 
 use super::banded::{BandMatrix, Envelope};
 use super::newton::BandedSystem;
-use super::params::{Case, ParamError, Web};
+use super::params::{positive, Case, ParamError, Web};
 use super::solver::Model;
 use super::system::{
     air_gap, bernoulli, face_flux, weighted_faces, Layout, System, WebTerms, W_SCALE,
@@ -158,17 +158,6 @@ pub fn groove_coefficient(height: f64, width: f64) -> (f64, f64) {
 impl Grooves {
     /// Grooves of pitch P, width g and depth d (m): all finite and > 0, g < P.
     pub fn try_new(pitch_m: f64, width_m: f64, depth_m: f64) -> Result<Self, ParamError> {
-        let positive = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(v)
-            } else {
-                Err(ParamError {
-                    name,
-                    value: v,
-                    reason: "must be finite and > 0",
-                })
-            }
-        };
         positive("groove_pitch_m", pitch_m)?;
         positive("groove_width_m", width_m)?;
         positive("groove_depth_m", depth_m)?;
@@ -797,7 +786,7 @@ mod tests {
     use super::*;
     use crate::physics::grid::Grid;
     use crate::physics::params::{Air, Grading, Numerics, Parabolic, PhysicsOptions, Roller};
-    use crate::physics::system::jacobian_tests::check_jacobian;
+    use crate::physics::system::jacobian_tests::{check_jacobian, reference_state};
     use crate::physics::system::Coefficients;
 
     #[test]
@@ -946,19 +935,7 @@ mod tests {
             let coef = Coefficients::new(&grid, &case);
             let gc = GrooveCoefficients::new(&grid, &case, &model);
             let n = grid.n;
-            let tension: Vec<f64> = (0..n - 1).map(|f| 100.0 + 0.1 * f as f64).collect();
-            let w_ref: Vec<f64> = (0..n)
-                .map(|i| {
-                    if i == 0 || i + 1 == n {
-                        0.0
-                    } else {
-                        2.5e-6 * (i as f64 * 0.1).sin().abs()
-                    }
-                })
-                .collect();
-            let pc_ref: Vec<f64> = (0..n)
-                .map(|i| coef.contact.pressure(w_ref[i] + grid.delta[i]).0)
-                .collect();
+            let (tension, w_ref, pc_ref) = reference_state(&grid, &coef);
             let sys = GroovedSystem {
                 base: System {
                     grid: &grid,

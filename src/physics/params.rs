@@ -15,7 +15,7 @@ pub struct ParamError {
     pub reason: &'static str,
 }
 
-fn positive(name: &'static str, v: f64) -> Result<f64, ParamError> {
+pub(super) fn positive(name: &'static str, v: f64) -> Result<f64, ParamError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {

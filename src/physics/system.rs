@@ -982,6 +982,30 @@ pub(crate) mod jacobian_tests {
         Extensions, FrictionLoad, Numerics, Parabolic, PhysicsOptions, Roller, Web,
     };
 
+    /// A reference state to check Jacobians about: a tension field varying along the
+    /// faces (as with entry-tension), a quiescent displacement away from zero inside the
+    /// ends and its contact pressure.
+    pub(crate) fn reference_state(
+        grid: &Grid,
+        coef: &Coefficients,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = grid.n;
+        let tension: Vec<f64> = (0..n - 1).map(|f| 100.0 + 0.1 * f as f64).collect();
+        let w_ref: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 0 || i + 1 == n {
+                    0.0
+                } else {
+                    2.5e-6 * (i as f64 * 0.1).sin().abs()
+                }
+            })
+            .collect();
+        let pc_ref: Vec<f64> = (0..n)
+            .map(|i| coef.contact.pressure(w_ref[i] + grid.delta[i]).0)
+            .collect();
+        (tension, w_ref, pc_ref)
+    }
+
     fn small_case(grading: Grading, ext: Extensions) -> (Grid, Coefficients) {
         let roller = Roller::try_new(0.01, 0.6).unwrap();
         let web = Web::try_new(20e-6, 4.83e9, 0.3, 1358.0, 0.05).unwrap();
@@ -1028,21 +1052,8 @@ pub(crate) mod jacobian_tests {
             let (grid, coef) = small_case(grading, ext);
             let n = grid.n;
             assert!(n > 20 && n < 200, "n = {n}");
-            // A tension field varying along the faces, as with entry-tension.
-            let tension: Vec<f64> = (0..n - 1).map(|f| 100.0 + 0.1 * f as f64).collect();
+            let (tension, w_ref, pc_ref) = reference_state(&grid, &coef);
             let tension_node: Vec<f64> = (0..n).map(|i| 100.0 + 0.1 * i as f64).collect();
-            let w_ref: Vec<f64> = (0..n)
-                .map(|i| {
-                    if i == 0 || i + 1 == n {
-                        0.0
-                    } else {
-                        2.5e-6 * (i as f64 * 0.1).sin().abs()
-                    }
-                })
-                .collect();
-            let pc_ref: Vec<f64> = (0..n)
-                .map(|i| coef.contact.pressure(w_ref[i] + grid.delta[i]).0)
-                .collect();
             let sys = System {
                 grid: &grid,
                 coef: &coef,
