@@ -4,6 +4,9 @@
 //! [`check_web_ids`] the ids of the per-web tables (`[fit.mu0_override]`,
 //! `[fit.mu0_sensitivity_override]`) against the web catalog once the dataset is known.
 
+use std::collections::BTreeMap;
+use std::ops::RangeInclusive;
+
 use crate::diagnose::DiagnoseConfig;
 use crate::fit::study::{FitConfig, PredictConfig};
 use crate::physics::Extension;
@@ -168,158 +171,124 @@ fn mu0_list_ok(v: &[f64]) -> bool {
     v.len() <= MU0_LIST_MAX && v.iter().all(|&x| mu0_ok(x))
 }
 
-fn check_fit(f: &FitConfig) -> Result<(), Violation> {
-    let t = "fit";
-    let num = |k: &str, ok: bool, v: String| {
+/// The checks of one table's settings: each fails with the violation of its key, whose
+/// rule has the same name, and the value as the message shows it.
+struct Checks(&'static str);
+
+impl Checks {
+    fn ok(&self, key: &str, ok: bool, value: String) -> Result<(), Violation> {
         if ok {
             Ok(())
         } else {
-            Err(violation(t, k, v, k))
+            Err(violation(self.0, key, value, key))
         }
-    };
-    num(
-        "alpha_um",
-        pair_in(f.alpha_um, 0.0, 100.0),
-        format!("{:?}", f.alpha_um),
-    )?;
-    num(
-        "beta_Pa",
-        pair_in(f.beta_pa, 0.0, 1e9),
-        format!("{:?}", f.beta_pa),
-    )?;
-    num(
-        "grid_points",
-        (2..=50).contains(&f.grid_points),
-        f.grid_points.to_string(),
-    )?;
-    num(
+    }
+
+    /// A `[low, high]` setting: [`pair_in`]`(v, lo, hi)`.
+    fn pair(&self, key: &str, v: [f64; 2], lo: f64, hi: f64) -> Result<(), Violation> {
+        self.ok(key, pair_in(v, lo, hi), format!("{v:?}"))
+    }
+
+    /// A number in a closed range.
+    fn within<T: PartialOrd + ToString>(
+        &self,
+        key: &str,
+        v: T,
+        range: RangeInclusive<T>,
+    ) -> Result<(), Violation> {
+        self.ok(key, range.contains(&v), v.to_string())
+    }
+
+    /// `[]`, or `[low, high]` with `0 < low <= high <= hi`, both finite.
+    fn empty_or_range(&self, key: &str, r: &[f64], hi: f64) -> Result<(), Violation> {
+        let ok = match r {
+            [] => true,
+            [a, b] => a.is_finite() && b.is_finite() && *a > 0.0 && a <= b && *b <= hi,
+            _ => false,
+        };
+        self.ok(key, ok, format!("{r:?}"))
+    }
+
+    /// A per-web table `[<table>.<key>]`: every web's value `ok`.
+    fn per_web<V>(
+        &self,
+        key: &str,
+        table: &BTreeMap<String, V>,
+        ok: impl Fn(&V) -> bool,
+        show: impl Fn(&V) -> String,
+    ) -> Result<(), Violation> {
+        match table.iter().find(|(_, v)| !ok(v)) {
+            Some((web, v)) => Err(violation(&format!("{}.{key}", self.0), web, show(v), key)),
+            None => Ok(()),
+        }
+    }
+}
+
+fn check_fit(f: &FitConfig) -> Result<(), Violation> {
+    let c = Checks("fit");
+    c.pair("alpha_um", f.alpha_um, 0.0, 100.0)?;
+    c.pair("beta_Pa", f.beta_pa, 0.0, 1e9)?;
+    c.within("grid_points", f.grid_points, 2..=50)?;
+    c.ok(
         "mu0_sensitivity",
         mu0_list_ok(&f.mu0_sensitivity),
         format!("{:?}", f.mu0_sensitivity),
     )?;
-    num(
+    c.ok(
         "measurement_ci95",
         f.measurement_ci95 > 0.0 && f.measurement_ci95 <= 0.5,
         f.measurement_ci95.to_string(),
     )?;
-    num(
-        "grid_spacing_um",
-        (1.0..=1000.0).contains(&f.grid_spacing_um),
-        f.grid_spacing_um.to_string(),
+    c.within("grid_spacing_um", f.grid_spacing_um, 1.0..=1000.0)?;
+    c.within("grid_tolerance", f.grid_tolerance, 0.0..=0.1)?;
+    c.per_web(
+        "mu0_override",
+        &f.mu0_override,
+        |&v| mu0_ok(v),
+        |v| v.to_string(),
     )?;
-    num(
-        "grid_tolerance",
-        (0.0..=0.1).contains(&f.grid_tolerance),
-        f.grid_tolerance.to_string(),
-    )?;
-    for (web, &v) in &f.mu0_override {
-        if !mu0_ok(v) {
-            return Err(violation(
-                "fit.mu0_override",
-                web,
-                v.to_string(),
-                "mu0_override",
-            ));
-        }
-    }
-    for (web, v) in &f.mu0_sensitivity_override {
-        if !mu0_list_ok(v) {
-            return Err(violation(
-                "fit.mu0_sensitivity_override",
-                web,
-                format!("{v:?}"),
-                "mu0_sensitivity_override",
-            ));
-        }
-    }
-    Ok(())
+    c.per_web(
+        "mu0_sensitivity_override",
+        &f.mu0_sensitivity_override,
+        |v| mu0_list_ok(v),
+        |v| format!("{v:?}"),
+    )
 }
 
 fn check_predict(p: &PredictConfig) -> Result<(), Violation> {
-    let t = "predict";
-    if !pair_in(p.speeds_m_per_s, 0.0, 100.0) {
-        return Err(violation(
-            t,
-            "speeds_m_per_s",
-            format!("{:?}", p.speeds_m_per_s),
-            "speeds_m_per_s",
-        ));
-    }
-    if p.points > 1000 {
-        return Err(violation(t, "points", p.points.to_string(), "points"));
-    }
-    Ok(())
+    let c = Checks("predict");
+    c.pair("speeds_m_per_s", p.speeds_m_per_s, 0.0, 100.0)?;
+    c.within("points", p.points, 0..=1000)
 }
 
 fn check_diagnose(d: &DiagnoseConfig) -> Result<(), Violation> {
-    let t = "diagnose";
-    let num = |k: &str, ok: bool, v: String| {
-        if ok {
-            Ok(())
-        } else {
-            Err(violation(t, k, v, k))
-        }
-    };
-    num(
+    let c = Checks("diagnose");
+    c.ok(
         "level",
         d.level > 0.0 && d.level <= 0.5,
         d.level.to_string(),
     )?;
-    num(
+    c.ok(
         "exponent",
         pair_in(d.exponent, 0.0, 3.0) && d.exponent[0] < 1.0 && d.exponent[1] > 1.0,
         format!("{:?}", d.exponent),
     )?;
-    num(
-        "permeability_m2",
-        pair_in(d.permeability_m2, 0.0, 1e-10),
-        format!("{:?}", d.permeability_m2),
-    )?;
-    num(
-        "gt_sigma_um",
-        pair_in(d.gt_sigma_um, 0.0, 50.0),
-        format!("{:?}", d.gt_sigma_um),
-    )?;
-    num(
-        "gt_scale_pa",
-        pair_in(d.gt_scale_pa, 0.0, 1e15),
-        format!("{:?}", d.gt_scale_pa),
-    )?;
+    c.pair("permeability_m2", d.permeability_m2, 0.0, 1e-10)?;
+    c.pair("gt_sigma_um", d.gt_sigma_um, 0.0, 50.0)?;
+    c.pair("gt_scale_pa", d.gt_scale_pa, 0.0, 1e15)?;
     let ids: Vec<&str> = d.candidates.iter().map(|e| e.id()).collect();
     let twice = ids.iter().enumerate().any(|(k, id)| ids[..k].contains(id));
-    num("candidates", !twice, format!("{ids:?}"))?;
-    num(
-        "full_iterations",
-        (1..=1000).contains(&d.full_iterations),
-        d.full_iterations.to_string(),
-    )?;
-    num(
-        "cv_iterations",
-        (1..=1000).contains(&d.cv_iterations),
-        d.cv_iterations.to_string(),
-    )?;
-    num(
-        "grid_points",
-        (2..=50).contains(&d.grid_points),
-        d.grid_points.to_string(),
-    )?;
-    num("next_tests", d.next_tests <= 50, d.next_tests.to_string())?;
-    let range = |r: &[f64], hi: f64| match r {
-        [] => true,
-        [a, b] => a.is_finite() && b.is_finite() && *a > 0.0 && a <= b && *b <= hi,
-        _ => false,
-    };
-    num(
+    c.ok("candidates", !twice, format!("{ids:?}"))?;
+    c.within("full_iterations", d.full_iterations, 1..=1000)?;
+    c.within("cv_iterations", d.cv_iterations, 1..=1000)?;
+    c.within("grid_points", d.grid_points, 2..=50)?;
+    c.within("next_tests", d.next_tests, 0..=50)?;
+    c.empty_or_range(
         "tester_exit_tension_n_per_m",
-        range(&d.tester_exit_tension_n_per_m, 1e5),
-        format!("{:?}", d.tester_exit_tension_n_per_m),
+        &d.tester_exit_tension_n_per_m,
+        1e5,
     )?;
-    num(
-        "tester_speed_m_per_s",
-        range(&d.tester_speed_m_per_s, 100.0),
-        format!("{:?}", d.tester_speed_m_per_s),
-    )?;
-    Ok(())
+    c.empty_or_range("tester_speed_m_per_s", &d.tester_speed_m_per_s, 100.0)
 }
 
 /// The first setting outside its range, if any.
