@@ -102,6 +102,36 @@ fn sum_chunk_rows(nx: usize) -> usize {
     (SUM_CHUNK_POINTS / nx.max(1)).max(1)
 }
 
+/// The sums `term(s, x, y, z)` over the valid points of a map of rows `nx` long, at
+/// x = ix dx, y = iy dy: each chunk of `rows` rows in order, the chunks' sums added in
+/// order (the levelling's passes).
+fn plane_sums<const N: usize>(
+    z: &[f64],
+    nx: usize,
+    rows: usize,
+    dx: f64,
+    dy: f64,
+    term: impl Fn(&mut [f64; N], f64, f64, f64) + Sync,
+) -> [f64; N] {
+    z.par_chunks(rows * nx)
+        .enumerate()
+        .map(|(c, part)| {
+            let mut s = [0.0; N];
+            for (r, row) in part.chunks(nx).enumerate() {
+                let y = (c * rows + r) as f64 * dy;
+                for (ix, &v) in row.iter().enumerate() {
+                    if v.is_finite() {
+                        term(&mut s, ix as f64 * dx, y, v);
+                    }
+                }
+            }
+            s
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold([0.0; N], add)
+}
+
 /// [`level`] on the map itself; false (map untouched) when fewer than three valid points.
 pub fn level_in_place(nx: usize, ny: usize, dx: f64, dy: f64, z: &mut [f64]) -> bool {
     if nx == 0 || ny == 0 {
@@ -109,54 +139,24 @@ pub fn level_in_place(nx: usize, ny: usize, dx: f64, dy: f64, z: &mut [f64]) -> 
     }
     let z = &mut z[..nx * ny];
     let rows = sum_chunk_rows(nx);
-    let [n, sx, sy, sz] = z
-        .par_chunks(rows * nx)
-        .enumerate()
-        .map(|(c, part)| {
-            let mut s = [0.0; 4];
-            for (r, row) in part.chunks(nx).enumerate() {
-                let iy = c * rows + r;
-                for (ix, &v) in row.iter().enumerate() {
-                    if v.is_finite() {
-                        s[0] += 1.0;
-                        s[1] += ix as f64 * dx;
-                        s[2] += iy as f64 * dy;
-                        s[3] += v;
-                    }
-                }
-            }
-            s
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .fold([0.0; 4], add);
+    let [n, sx, sy, sz] = plane_sums(z, nx, rows, dx, dy, |s: &mut [f64; 4], x, y, v| {
+        s[0] += 1.0;
+        s[1] += x;
+        s[2] += y;
+        s[3] += v;
+    });
     if n < 3.0 {
         return false;
     }
     let (mx, my, mz) = (sx / n, sy / n, sz / n);
-    let [xx, xy, yy, xz, yz] = z
-        .par_chunks(rows * nx)
-        .enumerate()
-        .map(|(c, part)| {
-            let mut s = [0.0; 5];
-            for (r, row) in part.chunks(nx).enumerate() {
-                let iy = c * rows + r;
-                for (ix, &v) in row.iter().enumerate() {
-                    if v.is_finite() {
-                        let (x, y, w) = (ix as f64 * dx - mx, iy as f64 * dy - my, v - mz);
-                        s[0] += x * x;
-                        s[1] += x * y;
-                        s[2] += y * y;
-                        s[3] += x * w;
-                        s[4] += y * w;
-                    }
-                }
-            }
-            s
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .fold([0.0; 5], add);
+    let [xx, xy, yy, xz, yz] = plane_sums(z, nx, rows, dx, dy, |s: &mut [f64; 5], x, y, v| {
+        let (x, y, w) = (x - mx, y - my, v - mz);
+        s[0] += x * x;
+        s[1] += x * y;
+        s[2] += y * y;
+        s[3] += x * w;
+        s[4] += y * w;
+    });
     let det = xx * yy - xy * xy;
     let (b, c) = if det.abs() > 1e-300 {
         ((xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det)
