@@ -457,16 +457,10 @@ fn end_rows(x: &[f64], r: &mut [f64], mut jac: Option<&mut BandMatrix>) {
 /// The terms of an interior node's three rows that its Jacobian rows are made of.
 struct Interior<'a> {
     cur: &'a Node,
-    /// Bending stencil of the web row.
-    bs: &'a [f64; 5],
+    /// The web row's bending, membrane, load-weight and shell terms.
+    web: WebTerms<'a>,
     /// Land faces left and right, groove faces left and right.
     faces: [&'a [f64; 5]; 4],
-    /// Membrane terms of the faces left and right.
-    cl: f64,
-    cr: f64,
-    /// Load weight and shell stiffness of the web row.
-    v: f64,
-    shell: f64,
     /// Scales of the land and groove rows.
     sr: f64,
     sg: f64,
@@ -496,12 +490,16 @@ impl Interior<'_> {
     fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 13]; 3] {
         let Interior {
             cur,
-            bs,
+            web:
+                WebTerms {
+                    bs,
+                    cl,
+                    cr,
+                    v,
+                    shell,
+                    ..
+                },
             faces: [fl, fr, gl, gr],
-            cl,
-            cr,
-            v,
-            shell,
             sr,
             sg,
             vent: vt,
@@ -674,14 +672,7 @@ impl GroovedSystem<'_> {
             // --- Web row: the pitch-averaged load φ[(p − Patm) + Pc − Pc_q] +
             // (1 − φ)(p_g − Patm).
             let web = f.web_terms(i, [u_m2, prev.u, cur.u, next.u], x, |k| lay.w(k));
-            let WebTerms {
-                v,
-                bs,
-                cl,
-                cr,
-                shell,
-                ..
-            } = web;
+            let (v, shell) = (web.v, web.shell);
             r[lay.w(i)] = web.force
                 + v * (shell * cur.u + phi * ((f.pc_ref[i] - cur.pc) * inv_patm)
                     - phi * (cur.p - 1.0)
@@ -702,12 +693,8 @@ impl GroovedSystem<'_> {
             if let Some(j) = jac.as_deref_mut() {
                 let t = Interior {
                     cur,
-                    bs,
+                    web,
                     faces: [fl, fr, gl, gr],
-                    cl,
-                    cr,
-                    v,
-                    shell,
                     sr,
                     sg,
                     vent: vt,

@@ -470,6 +470,7 @@ pub(super) struct Fields<'a> {
 
 /// The web row of node i apart from its air loads: the bending and membrane terms
 /// ([`bending_membrane`]) and the pieces the Jacobian row is made of.
+#[derive(Clone, Copy)]
 pub(super) struct WebTerms<'a> {
     /// Bending and membrane force (web row units).
     pub force: f64,
@@ -623,14 +624,7 @@ impl System<'_> {
             let (fl, fr) = (&faces[i - 1], &faces[i]);
             // --- Web row (force per control volume).
             let web = f.web_terms(i, [u_m2, prev.u, cur.u, next.u], x, w_index);
-            let WebTerms {
-                v,
-                bs,
-                cl,
-                cr,
-                shell,
-                ..
-            } = web;
+            let (v, shell) = (web.v, web.shell);
             let res = web.force
                 + v * (shell * cur.u + phi * ((f.pc_ref[i] - cur.pc) * inv_patm)
                     - phi * (cur.p - 1.0));
@@ -645,12 +639,8 @@ impl System<'_> {
             if let Some(j) = jac.as_deref_mut() {
                 let t = Interior {
                     cur,
-                    bs,
+                    web,
                     faces: [fl, fr],
-                    cl,
-                    cr,
-                    v,
-                    shell,
                     s,
                     leak: lk,
                     perm: pm,
@@ -716,16 +706,10 @@ pub(super) fn bending_membrane(bs: &[f64; 5], u: [f64; 5], cl: f64, cr: f64) -> 
 /// The terms of an interior node's two rows that its Jacobian rows are made of.
 struct Interior<'a> {
     cur: &'a Node,
-    /// Bending stencil of the web row.
-    bs: &'a [f64; 5],
+    /// The web row's bending, membrane, load-weight and shell terms.
+    web: WebTerms<'a>,
     /// Faces left and right.
     faces: [&'a [f64; 5]; 2],
-    /// Membrane terms of the faces left and right.
-    cl: f64,
-    cr: f64,
-    /// Load weight and shell stiffness of the web row.
-    v: f64,
-    shell: f64,
     /// Scale of the Reynolds row.
     s: f64,
     /// Side-leakage and Darcy coefficients.
@@ -743,12 +727,16 @@ impl Interior<'_> {
     fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 9]; 2] {
         let Interior {
             cur,
-            bs,
+            web:
+                WebTerms {
+                    bs,
+                    cl,
+                    cr,
+                    v,
+                    shell,
+                    ..
+                },
             faces: [fl, fr],
-            cl,
-            cr,
-            v,
-            shell,
             s,
             leak: lk,
             perm: pm,
