@@ -490,15 +490,7 @@ impl Interior<'_> {
     fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 13]; 3] {
         let Interior {
             cur,
-            web:
-                WebTerms {
-                    bs,
-                    cl,
-                    cr,
-                    v,
-                    shell,
-                    ..
-                },
+            web: terms,
             faces: [fl, fr, gl, gr],
             sr,
             sg,
@@ -516,13 +508,12 @@ impl Interior<'_> {
         let vent_w = vt * (p - pg) * da_dh * cur.dh;
         let vent_p = vt * (a_i + da_dp * (p - pg));
         let mut web = [0.0; 13];
-        web[col(W, W, -2)] = bs[0];
-        web[col(W, W, -1)] = bs[1] + cl;
-        web[col(W, W, 0)] = bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm);
-        web[col(W, P, 0)] = -v * phi;
-        web[col(W, G, 0)] = -v * phi_g;
-        web[col(W, W, 1)] = bs[3] + cr;
-        web[col(W, W, 2)] = bs[4];
+        let dw = terms.w_derivatives(phi, cur.dpc, inv_patm);
+        for (k, d) in dw.into_iter().enumerate() {
+            web[col(W, W, k as isize - 2)] = d;
+        }
+        web[col(W, P, 0)] = -terms.v * phi;
+        web[col(W, G, 0)] = -terms.v * phi_g;
         let mut rey = [0.0; 13];
         rey[col(P, W, -1)] = -sr * fl[3];
         rey[col(P, P, -1)] = -sr * fl[1];

@@ -481,6 +481,29 @@ pub(super) struct WebTerms<'a> {
     pub shell: f64,
 }
 
+impl WebTerms<'_> {
+    /// The web row's derivatives with respect to w at nodes i − 2 ..= i + 2 (scaled
+    /// unknowns) for land fraction `phi` and the node's dPc/dh `dpc`.
+    #[inline(always)]
+    pub fn w_derivatives(&self, phi: f64, dpc: f64, inv_patm: f64) -> [f64; 5] {
+        let WebTerms {
+            bs,
+            cl,
+            cr,
+            v,
+            shell,
+            ..
+        } = *self;
+        [
+            bs[0],
+            bs[1] + cl,
+            bs[2] - cl - cr + v * (shell - phi * dpc * W_SCALE * inv_patm),
+            bs[3] + cr,
+            bs[4],
+        ]
+    }
+}
+
 impl Fields<'_> {
     /// Gap, contact pressure and u = w − w_q of node i at scaled displacement `w`:
     /// (u, h, dh/dw, Pc, dPc/dh), the slopes only with `JAC` (else their arithmetic is
@@ -727,15 +750,7 @@ impl Interior<'_> {
     fn jacobian_rows(&self, kn: f64, phi: f64, inv_patm: f64) -> [[f64; 9]; 2] {
         let Interior {
             cur,
-            web:
-                WebTerms {
-                    bs,
-                    cl,
-                    cr,
-                    v,
-                    shell,
-                    ..
-                },
+            web,
             faces: [fl, fr],
             s,
             leak: lk,
@@ -744,16 +759,17 @@ impl Interior<'_> {
         } = *self;
         let (p, h) = (cur.p, cur.h);
         let h2 = h * h;
+        let dw = web.w_derivatives(phi, cur.dpc, inv_patm);
         let web = [
-            bs[0],
+            dw[0],
             0.0,
-            bs[1] + cl,
+            dw[1],
             0.0,
-            bs[2] - cl - cr + v * (shell - phi * cur.dpc * W_SCALE * inv_patm),
-            -v * phi,
-            bs[3] + cr,
+            dw[2],
+            -web.v * phi,
+            dw[3],
             0.0,
-            bs[4],
+            dw[4],
         ];
         let da_dp = h2 * h;
         let da_dh = 3.0 * p * h2 + 12.0 * kn * h;
