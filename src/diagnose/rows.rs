@@ -436,14 +436,6 @@ pub(crate) fn fit_level(fits: &Fits, level: f64) -> f64 {
     level / m as f64
 }
 
-/// [`CandidateRow::fit_p`] of every candidate at a scope.
-fn fit_ps(fits: &Fits, webs: &[usize]) -> Vec<Option<f64>> {
-    fit_tests(fits, webs)
-        .into_iter()
-        .map(|t| t.map(|t| t.2))
-        .collect()
-}
-
 /// Each candidate's full fit at a scope: (χ², residual degrees of freedom, p).
 fn fit_tests(fits: &Fits, webs: &[usize]) -> Vec<Option<(f64, usize, f64)>> {
     fits.candidates
@@ -519,6 +511,7 @@ pub fn decide(
             ev,
             d: &d,
             gains: &gains,
+            fit_p: &fit_p,
             params: &params,
         };
         diag.push(diagnosis_row(fits, &at, structure, level));
@@ -653,6 +646,8 @@ struct AtScope<'a> {
     ev: &'a ScopeEvidence,
     d: &'a Decision,
     gains: &'a [Option<Gain>],
+    /// [`CandidateRow::fit_p`] of every candidate.
+    fit_p: &'a [Option<f64>],
     params: &'a [Vec<ParamValue>],
 }
 
@@ -675,6 +670,7 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
         d,
         gains,
         params,
+        ..
     } = *at;
     let id = |c: usize| fits.candidates[c].hypothesis.id().to_string();
     let g = gains[w];
@@ -769,6 +765,7 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
         webs,
         ev,
         gains,
+        fit_p,
         ..
     } = *at;
     // Nothing named: residual structure beyond the noise, and what could have been seen.
@@ -784,14 +781,15 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
     let best_txt = best.map_or_else(
         || "no candidate is testable on this design".to_string(),
         |b| {
-            let left = fit_ps(fits, webs)[b]
-                .filter(|p| *p < fit_level(fits, level))
-                .map_or(String::new(), |p| {
-                    format!(
-                        "; it leaves a misfit beyond the stated noise (fit p = {})",
-                        fmt_p(p)
-                    )
-                });
+            let left =
+                fit_p[b]
+                    .filter(|p| *p < fit_level(fits, level))
+                    .map_or(String::new(), |p| {
+                        format!(
+                            "; it leaves a misfit beyond the stated noise (fit p = {})",
+                            fmt_p(p)
+                        )
+                    });
             format!(
                 "best candidate {}{left}",
                 cause_text(fits, b, ev, gains[b], &[])
