@@ -1,8 +1,11 @@
 //! Diagnosis benchmark: wall time of `diagnose::run` on a designed dataset of 5 webs with
 //! 7–18 test points each and on data/paper-1999, on 1 and 2 threads, and its growth with
-//! the number of webs (4, 8, 16).
+//! the number of webs (4, 8, 16). With `whole`, instead: the whole `webtraction run`
+//! (ingest, fits, predictions, diagnosis, next tests, tables) on designed null datasets of
+//! 8, 32, 64 and 128 webs of 8 points, its wall and CPU time per web and peak memory.
 //!
-//! Run: `cargo bench --bench diagnose`.
+//! Run: `cargo bench --bench diagnose` (about 4 min), `cargo bench --bench diagnose --
+//! whole` (about 15 min on 2 cores).
 
 use std::path::Path;
 use std::time::Instant;
@@ -35,7 +38,58 @@ fn time(label: &str, root: &Path, cfg: &StudyConfig, dcfg: &DiagnoseConfig) {
     }
 }
 
+/// The whole run at 8, 32, 64 and 128 webs (the binary, as a lab runs it; CPU time and
+/// peak memory from the child's resource usage).
+fn whole_run_scaling() {
+    println!("webtraction run on designed null datasets, 8 points per web, all threads:");
+    let exe = env!("CARGO_BIN_EXE_webtraction");
+    for webs in [8, 32, 64, 128] {
+        let base = std::env::temp_dir().join(format!(
+            "webtraction-bench-whole-{webs}-{}",
+            std::process::id()
+        ));
+        let (data, out) = (base.join("data"), base.join("out"));
+        build_designed_dataset(&data, &Design::new(webs, vec![8], 9, Effect::None))
+            .expect("designed dataset");
+        let t = Instant::now();
+        let status = std::process::Command::new("/usr/bin/time")
+            .args(["-f", "%U %S %M", "-o"])
+            .arg(base.join("usage"))
+            .arg(exe)
+            .args(["run", "--quiet", "--dataset"])
+            .arg(&data)
+            .arg("--out")
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .status()
+            .expect("webtraction run (needs /usr/bin/time)");
+        let secs = t.elapsed().as_secs_f64();
+        let usage = std::fs::read_to_string(base.join("usage")).unwrap_or_default();
+        let f: Vec<f64> = usage
+            .lines()
+            .last()
+            .unwrap_or("")
+            .split_whitespace()
+            .filter_map(|v| v.parse().ok())
+            .collect();
+        let (cpu, mb) = match f.as_slice() {
+            [u, s, kb] => (u + s, kb / 1024.0),
+            _ => (f64::NAN, f64::NAN),
+        };
+        println!(
+            "  {webs:4} webs: {secs:7.1} s wall ({:.2} s per web), {cpu:7.1} s CPU ({:.2} s per web), {mb:6.0} MB peak, exit {}",
+            secs / webs as f64,
+            cpu / webs as f64,
+            status.code().unwrap_or(-1)
+        );
+        let _ = std::fs::remove_dir_all(&base);
+    }
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "whole") {
+        return whole_run_scaling();
+    }
     println!("webtraction diagnose benchmark");
     let dir =
         std::env::temp_dir().join(format!("webtraction-bench-diagnose-{}", std::process::id()));
