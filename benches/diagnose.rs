@@ -5,7 +5,7 @@
 //! 8, 32, 64 and 128 webs of 8 points, its wall and CPU time per web and peak memory.
 //!
 //! Run: `cargo bench --bench diagnose` (about 4 min), `cargo bench --bench diagnose --
-//! whole` (about 15 min on 2 cores).
+//! whole [N ...] [--keep]` (the sizes; 8 to 64 webs take about 12 min on 2 cores).
 
 use std::path::Path;
 use std::time::Instant;
@@ -40,10 +40,10 @@ fn time(label: &str, root: &Path, cfg: &StudyConfig, dcfg: &DiagnoseConfig) {
 
 /// The whole run at 8, 32, 64 and 128 webs (the binary, as a lab runs it; CPU time and
 /// peak memory from the child's resource usage).
-fn whole_run_scaling() {
+fn whole_run_scaling(sizes: &[usize], keep: bool) {
     println!("webtraction run on designed null datasets, 8 points per web, all threads:");
     let exe = env!("CARGO_BIN_EXE_webtraction");
-    for webs in [8, 32, 64, 128] {
+    for &webs in sizes {
         let base = std::env::temp_dir().join(format!(
             "webtraction-bench-whole-{webs}-{}",
             std::process::id()
@@ -82,13 +82,26 @@ fn whole_run_scaling() {
             cpu / webs as f64,
             status.code().unwrap_or(-1)
         );
-        let _ = std::fs::remove_dir_all(&base);
+        if keep {
+            println!("        dataset kept: {}", data.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&base);
+        }
     }
 }
 
 fn main() {
-    if std::env::args().any(|a| a == "whole") {
-        return whole_run_scaling();
+    let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "whole") {
+        // `whole [N ...] [--keep]`: the sizes to run (default 8 32 64 128); --keep leaves
+        // the datasets in the temporary folder (to profile a run).
+        let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+        let sizes = if sizes.is_empty() {
+            vec![8, 32, 64, 128]
+        } else {
+            sizes
+        };
+        return whole_run_scaling(&sizes, args.iter().any(|a| a == "--keep"));
     }
     println!("webtraction diagnose benchmark");
     let dir =

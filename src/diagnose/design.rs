@@ -457,6 +457,12 @@ struct PairRows {
     existing: Vec<usize>,
     /// Row of each grid candidate (global candidate index → row).
     candidate_row: Vec<usize>,
+    /// The web of each row.
+    row_web: Vec<usize>,
+    /// Columns: the first `shared` are the free shared parameters; web w's free ones are
+    /// `blocks[w]` = (first column, count), and they enter only that web's rows.
+    shared: usize,
+    blocks: Vec<(usize, usize)>,
 }
 
 /// A usable grid candidate: web and point index (in the web's augmented list).
@@ -503,13 +509,15 @@ fn pair_rows(
         }
         Some(((pa.mu - pb.mu) / se, jr))
     };
-    let (mut r, mut j, mut existing) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut r, mut j, mut existing, mut row_web) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (w, &n) in existing_n.iter().enumerate() {
         for i in 0..n {
             if let Some((ri, jr)) = row(w, i) {
                 existing.push(r.len());
                 r.push(ri);
                 j.push(jr);
+                row_web.push(w);
             }
         }
     }
@@ -519,7 +527,14 @@ fn pair_rows(
             let (ri, jr) = row(s.web, s.point).expect("usable slot");
             r.push(ri);
             j.push(jr);
+            row_web.push(s.web);
             r.len() - 1
+        })
+        .collect();
+    let blocks = (0..webs.len())
+        .map(|w| {
+            let end = offset.get(w + 1).copied().unwrap_or(cols);
+            (offset[w], end - offset[w])
         })
         .collect();
     PairRows {
@@ -529,28 +544,66 @@ fn pair_rows(
         j,
         existing,
         candidate_row,
+        row_web,
+        shared: ns.len(),
+        blocks,
     }
 }
 
 impl PairRows {
-    /// λ over the existing rows and the candidates with their counts (module doc).
+    /// λ over the existing rows and the candidates with their counts (module doc): the
+    /// weighted residual r after its least-squares fit by the rival's free parameters.
+    /// A web's own parameters enter only its rows, so the projection is taken web by web
+    /// (the rows of web w onto its columns, then what is left onto the shared columns
+    /// left after each web's projection): the same λ as one projection onto all the
+    /// columns, at a cost linear in the number of webs.
     fn lambda(&self, counts: &[(usize, usize)]) -> f64 {
-        let mut rows: Vec<(usize, f64)> = self.existing.iter().map(|&i| (i, 1.0)).collect();
-        rows.extend(
+        let mut by_web: Vec<Vec<(usize, f64)>> = vec![Vec::new(); self.blocks.len()];
+        let weighted = self.existing.iter().map(|&i| (i, 1.0)).chain(
             counts
                 .iter()
                 .map(|&(g, n)| (self.candidate_row[g], n as f64)),
         );
-        let ncols = self.j.first().map_or(0, Vec::len);
-        let wj = DMatrix::from_fn(rows.len(), ncols, |i, k| {
-            rows[i].1.sqrt() * self.j[rows[i].0][k]
-        });
-        let r = DVector::from_iterator(rows.len(), rows.iter().map(|&(i, w)| w.sqrt() * self.r[i]));
-        if ncols == 0 {
-            return r.norm_squared();
+        for (i, w) in weighted {
+            by_web[self.row_web[i]].push((i, w.sqrt()));
         }
-        let q = orthonormal_columns(&wj);
-        (r.norm_squared() - (q.transpose() * &r).norm_squared()).max(0.0)
+        let ns = self.shared;
+        let mut left = 0.0;
+        // The shared columns and r after each web's projection, stacked.
+        let (mut s_rows, mut r_rows): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        for (rows, &(first, width)) in by_web.iter().zip(&self.blocks) {
+            if rows.is_empty() {
+                continue;
+            }
+            let r = DVector::from_iterator(rows.len(), rows.iter().map(|&(i, w)| w * self.r[i]));
+            let sm = DMatrix::from_fn(rows.len(), ns, |k, c| rows[k].1 * self.j[rows[k].0][c]);
+            let (r, sm) = if width == 0 {
+                (r, sm)
+            } else {
+                let b = DMatrix::from_fn(rows.len(), width, |k, c| {
+                    rows[k].1 * self.j[rows[k].0][first + c]
+                });
+                let q = orthonormal_columns(&b);
+                let r_perp = &r - &q * (q.transpose() * &r);
+                let s_perp = &sm - &q * (q.transpose() * &sm);
+                (r_perp, s_perp)
+            };
+            left += r.norm_squared();
+            if ns > 0 {
+                for k in 0..rows.len() {
+                    r_rows.push(r[k]);
+                    s_rows.extend(sm.row(k).iter());
+                }
+            }
+        }
+        if ns > 0 && !r_rows.is_empty() {
+            let m = r_rows.len();
+            let sm = DMatrix::from_row_slice(m, ns, &s_rows);
+            let q = orthonormal_columns(&sm);
+            let r = DVector::from_vec(r_rows);
+            left -= (q.transpose() * &r).norm_squared();
+        }
+        left.max(0.0)
     }
 }
 
@@ -836,4 +889,80 @@ pub fn csv(p: &Proposal) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// λ taken web by web against one projection onto all the columns (the thin SVD of
+    /// the whole weighted Jacobian), on random rows with one shared column and two, one
+    /// and no columns of their own for three webs, with candidates counted twice.
+    #[test]
+    fn lambda_web_by_web_is_the_projection_onto_all_columns() {
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+        };
+        let widths = [2usize, 1, 0];
+        let (shared, mut first) = (1usize, 1usize);
+        let mut blocks = Vec::new();
+        for w in widths {
+            blocks.push((first, w));
+            first += w;
+        }
+        let cols = first;
+        let (mut r, mut j, mut row_web) = (Vec::new(), Vec::new(), Vec::new());
+        for (w, &(f, width)) in blocks.iter().enumerate() {
+            for _ in 0..6 {
+                let mut row = vec![0.0; cols];
+                row[0] = rnd();
+                for c in f..f + width {
+                    row[c] = rnd();
+                }
+                r.push(rnd());
+                j.push(row);
+                row_web.push(w);
+            }
+        }
+        let n = r.len();
+        let pair = PairRows {
+            truth: Hypothesis::Baseline,
+            rival: Hypothesis::FreeMu0,
+            r,
+            j,
+            existing: (0..n - 4).collect(),
+            candidate_row: (n - 4..n).collect(),
+            row_web,
+            shared,
+            blocks,
+        };
+        let counts = [(0usize, 2usize), (3, 1)];
+        let rows: Vec<(usize, f64)> = pair
+            .existing
+            .iter()
+            .map(|&i| (i, 1.0))
+            .chain(
+                counts
+                    .iter()
+                    .map(|&(g, c)| (pair.candidate_row[g], c as f64)),
+            )
+            .collect();
+        let wj = DMatrix::from_fn(rows.len(), cols, |i, k| {
+            rows[i].1.sqrt() * pair.j[rows[i].0][k]
+        });
+        let rv =
+            DVector::from_iterator(rows.len(), rows.iter().map(|&(i, w)| w.sqrt() * pair.r[i]));
+        let q = orthonormal_columns(&wj);
+        let whole = rv.norm_squared() - (q.transpose() * &rv).norm_squared();
+        let by_web = pair.lambda(&counts);
+        assert!(whole > 0.1, "a residual is left: {whole}");
+        assert!(
+            (by_web - whole).abs() < 1e-12 * whole.max(1.0),
+            "{by_web} vs {whole}"
+        );
+    }
 }
