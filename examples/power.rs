@@ -94,7 +94,7 @@ fn nearest_rival(effect: &str, d: &diagnose::Diagnosis) -> Option<(f64, String)>
         .filter(|c| c.scope == "dataset" && c.candidate != effect)
         .map(|c| {
             let first_order = (lambda - c.statistic.max(c.statistic_max.unwrap_or(0.0))).max(0.0);
-            let full = c.fit_chi2.map_or(f64::INFINITY, |f| f.0);
+            let full = c.fit.map_or(f64::INFINITY, |f| f.chi2);
             (first_order.min(full), c.candidate.to_string())
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -109,7 +109,7 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
     );
     let o = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
     for c in d.candidates.iter().filter(|c| c.scope == r.scope) {
-        let (chi2, dof) = (c.fit_chi2.map(|f| f.0), c.fit_chi2.map(|f| f.1));
+        let (chi2, dof) = (c.fit.map(|f| f.chi2), c.fit.map(|f| f.dof));
         let params: Vec<String> = c
             .parameters
             .iter()
@@ -133,7 +133,7 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
             o(c.p_adjusted),
             o(c.gain_pct),
             o(c.delta_aicc),
-            o(c.fit_p),
+            o(c.fit.map(|f| f.p)),
             o(chi2),
             dof.map_or("-".to_string(), |v| v.to_string()),
             c.named,

@@ -552,7 +552,7 @@ pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
         opt_f64("cv_rmse", "1", "held-out RMSE of μd, this candidate", NO_HELD_OUT, |r| r.cv_rmse),
         opt_f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", NO_HELD_OUT, |r| r.gain_pct),
         opt_f64("delta_aicc", "1", "AICc candidate − AICc baseline (in-sample, for reference; not part of the rule)", NO_AICC, |r| r.delta_aicc),
-        opt_f64("fit_p", "1", "goodness of fit of the extended model at the scope: P(chi2 >= observed) on its residual degrees of freedom, residuals in units of each point's standard error", "the candidate was not fitted (not testable at any scope)", |r| r.fit_p),
+        opt_f64("fit_p", "1", "goodness of fit of the extended model at the scope: P(chi2 >= observed) on its residual degrees of freedom, residuals in units of each point's standard error", "the candidate was not fitted (not testable at any scope)", |r| r.fit.map(|f| f.p)),
         bool("named", "testable, p_adjusted < level, the held-out RMSE falls and fit_p >= level/m (m candidates tried)", |r| r.named),
         opt_f64("separation_p", "1", "p of the named cause's advantage over this candidate under this candidate (≥ level: confounded)", NO_SEPARATION, |r| r.separation_p),
         str_list("confounded_with", "the named cause's row: the rivals it cannot be told from, the best first", |r| r.confounded_with.clone()),

@@ -44,6 +44,17 @@ pub struct DiagnosisRow {
     pub evidence: String,
 }
 
+/// The goodness of fit of a candidate's full fit at a scope.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitTest {
+    /// χ² of the residuals in units of each point's standard error.
+    pub chi2: f64,
+    /// Residual degrees of freedom.
+    pub dof: usize,
+    /// P(χ² ≥ observed) on `dof`.
+    pub p: f64,
+}
+
 /// Every candidate at every scope.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CandidateRow {
@@ -64,11 +75,8 @@ pub struct CandidateRow {
     pub cv_rmse: Option<f64>,
     pub gain_pct: Option<f64>,
     pub delta_aicc: Option<f64>,
-    /// Goodness of fit of the extended model at the scope: P(χ² ≥ observed) on its
-    /// residual degrees of freedom (None: not fitted).
-    pub fit_p: Option<f64>,
-    /// That χ² (in units of each point's standard error) and its degrees of freedom.
-    pub fit_chi2: Option<(f64, usize)>,
+    /// Goodness of fit of the extended model at the scope (None: not fitted).
+    pub fit: Option<FitTest>,
     pub named: bool,
     /// p of the scope's named cause beating this candidate by chance alone (the
     /// separation test; None: no named cause, or this is it).
@@ -436,8 +444,8 @@ pub(crate) fn fit_level(fits: &Fits, level: f64) -> f64 {
     level / m as f64
 }
 
-/// Each candidate's full fit at a scope: (χ², residual degrees of freedom, p).
-fn fit_tests(fits: &Fits, webs: &[usize]) -> Vec<Option<(f64, usize, f64)>> {
+/// Each candidate's goodness of fit at a scope.
+fn fit_tests(fits: &Fits, webs: &[usize]) -> Vec<Option<FitTest>> {
     fits.candidates
         .iter()
         .map(|c| {
@@ -447,7 +455,11 @@ fn fit_tests(fits: &Fits, webs: &[usize]) -> Vec<Option<(f64, usize, f64)>> {
             let k = webs.len() * f.web_params.len() + f.shared_params.len();
             let dof = n.checked_sub(k).filter(|d| *d >= 1)?;
             let z = [chi2.sqrt()];
-            chi_square_test(&z, dof as f64).map(|t| (chi2, dof, t.p_value))
+            chi_square_test(&z, dof as f64).map(|t| FitTest {
+                chi2,
+                dof,
+                p: t.p_value,
+            })
         })
         .collect()
 }
@@ -473,7 +485,7 @@ pub fn decide(
             })
             .collect();
         let tests = fit_tests(fits, &webs);
-        let fit_p: Vec<Option<f64>> = tests.iter().map(|t| t.map(|t| t.2)).collect();
+        let fit_p: Vec<Option<f64>> = tests.iter().map(|t| t.map(|t| t.p)).collect();
         let mut d = decide_scope(
             fits,
             ev,
@@ -536,8 +548,7 @@ pub fn decide(
                 cv_rmse: gains[c].map(|g| g.candidate),
                 gain_pct: gains[c].map(|g| g.pct),
                 delta_aicc: gains[c].and_then(|g| g.delta_aicc),
-                fit_p: fit_p[c],
-                fit_chi2: tests[c].map(|t| (t.0, t.1)),
+                fit: tests[c],
                 named: is_named(e, gains[c], fit_p[c], level, fit_level(fits, level)),
                 separation_p: d.separations[c].map(|s| s.p_value),
                 confounded_with: if d.winner == Some(c) {
@@ -646,7 +657,7 @@ struct AtScope<'a> {
     ev: &'a ScopeEvidence,
     d: &'a Decision,
     gains: &'a [Option<Gain>],
-    /// [`CandidateRow::fit_p`] of every candidate.
+    /// The p of every candidate's [`CandidateRow::fit`].
     fit_p: &'a [Option<f64>],
     params: &'a [Vec<ParamValue>],
 }

@@ -264,7 +264,7 @@ impl BandMatrix {
         let inside = |i: usize, j: usize| {
             let (lo, hi) = (i.min(j), i.max(j));
             let d = hi - lo;
-            d == 0 || d <= 3 || d == far[lo % 3]
+            d <= 3 || d == far[lo % 3]
         };
         (0..self.n).all(|i| {
             (i.saturating_sub(self.kl)..=(i + self.ku).min(self.n - 1))
@@ -541,8 +541,8 @@ fn pivot_ok(p: f64, row_scale: f64) -> bool {
 /// applied to the four entries of U in row j (columns j + 1, j + 2, j + 3, j + F), F =
 /// F_{j mod 3}, all offsets known at compile time. The entries skipped are zero in the
 /// plain right-looking elimination too, so the factors are its factors to the last bit
-/// (unit test). Stores
-/// 1/U(j, j) of the columns it factors and returns how many (the tail is general).
+/// (unit test). Stores 1/U(j, j) of the columns it factors and returns how many (the
+/// tail is general).
 fn factor_unpivoted_stride3<const F0: usize, const F1: usize, const F2: usize>(
     n: usize,
     data: &mut [f64],

@@ -38,9 +38,7 @@ use super::banded::{BandMatrix, Envelope};
 use super::newton::BandedSystem;
 use super::params::{positive, Case, ParamError, Web};
 use super::solver::Model;
-use super::system::{
-    air_gap, bernoulli, face_flux, weighted_faces, Layout, System, WebTerms, W_SCALE,
-};
+use super::system::{bernoulli, face_flux, weighted_faces, Layout, System, WebTerms, W_SCALE};
 
 /// How the groove pressure is modelled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -732,27 +730,21 @@ impl Model {
         let gc = self.groove_coefficients()?;
         let model = self.groove()?;
         let (g, c) = (&self.grid, self.coefficients());
-        let air = &self.case.air;
         let lay = self.layout();
         let sig = c.sigma_per_spacing(speed);
-        let floor = self.case.numerics.air_gap_floor / W_SCALE;
-        let gap = |i: usize| air_gap(x[lay.w(i)] + g.delta[i] / W_SCALE, floor).0;
         Some(
             (0..g.n - 1)
                 .map(|f| {
-                    let scale =
-                        model.grooves.width * air.ambient_pressure.powi(2) * W_SCALE.powi(3)
-                            / g.face[f]
-                            / (12.0 * air.viscosity);
                     groove_face_flux(
                         x[lay.g(f)],
                         x[lay.g(f + 1)],
-                        gap(f),
-                        gap(f + 1),
+                        self.gap_at(x, f),
+                        self.gap_at(x, f + 1),
                         gc.width,
                         gc.depth,
                         sig * g.face[f],
-                    )[0] * scale
+                    )[0] * model.grooves.width
+                        * self.flux_scale(g.face[f])
                 })
                 .collect(),
         )

@@ -420,7 +420,7 @@ impl BandedSystem for System<'_> {
     }
 
     fn admissible(&self, x: &[f64]) -> bool {
-        x.chunks_exact(2).all(|c| c[1] > 0.0)
+        Layout::PLAIN.admissible(x)
     }
 
     fn writes_full_rows(&self) -> bool {

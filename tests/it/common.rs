@@ -100,6 +100,36 @@ pub fn solved(cmd: &mut std::process::Command) -> std::process::Output {
     out
 }
 
+/// The arguments of `webtraction synth dataset`: a designed dataset in `dir` with
+/// `effect` hidden at `strength`, `webs` webs of `points` test points, from `seed`.
+pub fn synth_args(
+    dir: &std::path::Path,
+    seed: u64,
+    effect: &str,
+    strength: f64,
+    webs: usize,
+    points: usize,
+) -> Vec<String> {
+    [
+        "synth",
+        "dataset",
+        "--out",
+        dir.to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--effect",
+        effect,
+        "--strength",
+        &strength.to_string(),
+        "--webs",
+        &webs.to_string(),
+        "--points",
+        &points.to_string(),
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
 pub fn json_lines(cmd: &mut std::process::Command) -> Vec<serde_json::Value> {
     let out = cmd.output().unwrap();
     ok(&out);

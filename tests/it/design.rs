@@ -12,30 +12,13 @@ use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, Effect, PlannedPoint};
 
-use crate::common::{bin, parse_json_lines, solved, TempDir};
+use crate::common::{bin, parse_json_lines, solved, synth_args, TempDir};
 
 /// The confounded design: 3 webs × 9 points at one exit tension.
-fn synth_args(dir: &std::path::Path, seed: u64) -> Vec<String> {
-    [
-        "synth",
-        "dataset",
-        "--out",
-        dir.to_str().unwrap(),
-        "--seed",
-        &seed.to_string(),
-        "--effect",
-        "friction-load",
-        "--strength",
-        "0.7",
-        "--webs",
-        "3",
-        "--points",
-        "9",
-        "--exit-tensions",
-        "175",
-    ]
-    .map(String::from)
-    .to_vec()
+fn confounded(dir: &std::path::Path, seed: u64) -> Vec<String> {
+    let mut args = synth_args(dir, seed, "friction-load", 0.7, 3, 9);
+    args.extend(["--exit-tensions".into(), "175".into()]);
+    args
 }
 
 fn named_with_n(row: &Value) -> bool {
@@ -50,7 +33,7 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
     let dir = TempDir::new();
     let (data, data2) = (dir.path().join("data"), dir.path().join("data2"));
     let csv = dir.path().join("design.csv");
-    solved(bin().args(synth_args(&data, seed)));
+    solved(bin().args(confounded(&data, seed)));
     let out = solved(bin().args([
         "design",
         "--dataset",
@@ -79,7 +62,7 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
         assert!(within(v, &f["speed_m_per_s"]), "{p}");
         assert!(within(t, &f["exit_tension_n_per_m"]), "{p}");
     }
-    let mut add = synth_args(&data2, seed);
+    let mut add = confounded(&data2, seed);
     add.extend(["--add-points".into(), csv.to_str().unwrap().into()]);
     solved(bin().args(add));
     let out = solved(bin().args([

@@ -7,22 +7,13 @@
 use serde_json::Value;
 use webtraction::output::parquet::{read_table, ColumnData};
 
-use crate::common::{bin, json_lines, parquet_reader, parse_json_lines, solved, TempDir};
+use crate::common::{
+    bin, json_lines, parquet_reader, parse_json_lines, solved, synth_args, TempDir,
+};
 
-/// Write a designed dataset and return its summary line.
+/// Write a designed dataset (with further options `extra` of `synth dataset`) and
+/// return its summary line.
 fn synth(
-    dir: &std::path::Path,
-    seed: u64,
-    effect: &str,
-    strength: f64,
-    webs: usize,
-    points: usize,
-) -> Value {
-    synth_with(dir, seed, effect, strength, webs, points, &[])
-}
-
-/// [`synth`] with further options of `synth dataset`.
-fn synth_with(
     dir: &std::path::Path,
     seed: u64,
     effect: &str,
@@ -33,22 +24,7 @@ fn synth_with(
 ) -> Value {
     let lines = json_lines(
         bin()
-            .args([
-                "synth",
-                "dataset",
-                "--out",
-                dir.to_str().unwrap(),
-                "--seed",
-                &seed.to_string(),
-                "--effect",
-                effect,
-                "--strength",
-                &strength.to_string(),
-                "--webs",
-                &webs.to_string(),
-                "--points",
-                &points.to_string(),
-            ])
+            .args(synth_args(dir, seed, effect, strength, webs, points))
             .args(extra),
     );
     assert_eq!(lines.len(), 1);
@@ -66,6 +42,7 @@ fn hidden(seed: u64, effect: &str, strength: f64, webs: usize, points: usize) ->
         strength,
         webs,
         points,
+        &[],
     );
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
     let out = dir.path().join("out");
@@ -109,7 +86,7 @@ fn null_dataset_gives_none() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
     let out = dir.path().join("out");
-    let s = synth(&data, 11, "none", 0.0, 3, 8);
+    let s = synth(&data, 11, "none", 0.0, 3, 8, &[]);
     assert!(s["effect_rms_over_sigma"].as_f64().unwrap() < 1e-6);
     let rows = diagnose_with(&data, &["--out", out.to_str().unwrap()]);
     // The tables: the diagnosis columns in order, a unit on every field, one residual row
@@ -251,7 +228,7 @@ fn side_leakage_is_named_on_narrow_slits() {
 fn side_leakage_in_one_web_of_four_is_named() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
-    let summary = synth_with(
+    let summary = synth(
         &data,
         64,
         "side-leakage",
@@ -357,7 +334,7 @@ fn inertia_is_named_on_a_heavy_web_at_high_speed() {
 fn one_step_held_out_predictions_match_refits() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
-    synth(&data, 11, "none", 0.0, 3, 8);
+    synth(&data, 11, "none", 0.0, 3, 8, &[]);
     let mut held: Vec<Vec<(String, f64)>> = Vec::new();
     let mut rmse = Vec::new();
     for cv in ["one-step", "refit"] {
@@ -444,7 +421,7 @@ fn held_out_by_test(out: &std::path::Path, web: &str) -> Vec<(String, f64, f64)>
 fn a_held_out_prediction_ignores_its_own_measurement() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
-    synth(&data, 11, "none", 0.0, 3, 8);
+    synth(&data, 11, "none", 0.0, 3, 8, &[]);
     let cfg = dir.path().join("fl.toml");
     std::fs::write(&cfg, "[diagnose]\ncandidates = [\"friction-load\"]\n").unwrap();
     let run = |out: &std::path::Path| {

@@ -391,31 +391,37 @@ impl Model {
         })
     }
 
+    /// Air gap (units of h₀) at node i of the coupled state `x`.
+    pub(crate) fn gap_at(&self, x: &[f64], i: usize) -> f64 {
+        let floor = self.case.numerics.air_gap_floor / W_SCALE;
+        crate::physics::system::air_gap(x[self.layout.w(i)] + self.grid.delta[i] / W_SCALE, floor).0
+    }
+
+    /// Patm² h₀³ / (Δ · 12 μa): the physical flux over 12 μa (Pa·m²/s) per scaled flux
+    /// of a control volume or face of spacing Δ (m).
+    pub(crate) fn flux_scale(&self, spacing: f64) -> f64 {
+        let air = &self.case.air;
+        air.ambient_pressure.powi(2) * W_SCALE.powi(3) / spacing / (12.0 * air.viscosity)
+    }
+
     /// Discrete face fluxes G = Λ p h − (p h³ + 6 λa Patm h²) dp/dx at a coupled state,
     /// divided by 12 μa: the quantity the finite-volume rows conserve, per face (n − 1
     /// values), in Pa·m²/s.
     pub fn face_fluxes(&self, speed: f64, x: &[f64]) -> Vec<f64> {
         let g = &self.grid;
-        let air = &self.case.air;
         let kn = self.coef.kn();
         let sig = self.coef.sigma_per_spacing(speed);
-        let floor = self.case.numerics.air_gap_floor / W_SCALE;
         let lay = self.layout;
-        let gap =
-            |i: usize| crate::physics::system::air_gap(x[lay.w(i)] + g.delta[i] / W_SCALE, floor).0;
         (0..g.n - 1)
             .map(|f| {
-                let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3)
-                    / g.face[f]
-                    / (12.0 * air.viscosity);
                 face_flux(
                     x[lay.p(f)],
                     x[lay.p(f + 1)],
-                    gap(f),
-                    gap(f + 1),
+                    self.gap_at(x, f),
+                    self.gap_at(x, f + 1),
                     kn,
                     sig * g.face[f],
-                )[0] * scale
+                )[0] * self.flux_scale(g.face[f])
             })
             .collect()
     }
@@ -426,19 +432,14 @@ impl Model {
     pub fn sink_fluxes(&self, x: &[f64]) -> Vec<f64> {
         let lay = self.layout;
         let g = &self.grid;
-        let air = &self.case.air;
         let kn = self.coef.kn();
-        let floor = self.case.numerics.air_gap_floor / W_SCALE;
-        let scale = air.ambient_pressure.powi(2) * W_SCALE.powi(3)
-            / self.coef.dx_ref
-            / (12.0 * air.viscosity);
+        let scale = self.flux_scale(self.coef.dx_ref);
         (0..g.n)
             .map(|i| {
                 if i == 0 || i + 1 == g.n {
                     return 0.0;
                 }
-                let h =
-                    crate::physics::system::air_gap(x[lay.w(i)] + g.delta[i] / W_SCALE, floor).0;
+                let h = self.gap_at(x, i);
                 let p = x[lay.p(i)];
                 let a = p * h * h * h + 6.0 * kn * h * h;
                 let ambient = self.coef.leak[i] * a * (p - 1.0) + self.coef.perm[i] * (p * p - 1.0);
