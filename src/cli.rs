@@ -104,7 +104,8 @@ so is one holding the tables of a wider command (`ingest` into a `run` folder).
 The tables are published together as one set: out/<pipeline>/current/<table>.parquet
 (and a link out/<pipeline>/<table>.parquet to each); a run killed or stopped by a full
 disk leaves the previous set in place. A rerun with no new or changed file does no work;
-a new traction log refits only its web.
+a new traction log refits only its web, and the diagnosis solves again only what that web
+changes (the same tables as a full run).
 
 Examples:
   webtraction run

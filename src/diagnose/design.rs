@@ -33,6 +33,7 @@ use rayon::prelude::*;
 
 use super::data::{Point, WebData};
 use super::evidence::{orthonormal_columns, phi, z_quantile};
+use super::memo::Memo;
 use super::models::{Baseline, Candidate, FreeMu0, Hypothesis, ParamSpec, WebEngine};
 use super::select::{self, CandidateFit, FitLimits};
 use super::{make_candidates, DiagnoseConfig, Diagnosis, Fits};
@@ -312,8 +313,16 @@ fn eval_points(
     web: &WebData,
     theta: &[f64],
     shared: &[f64],
+    memo: &Memo,
 ) -> (Vec<Option<PointEval>>, usize, usize) {
-    let mut eng = WebEngine::new(web);
+    // One job: its role names its inputs, so only the same job reads its readings.
+    let bits = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{:016x}", x.to_bits()))
+            .collect::<String>()
+    };
+    let role = format!("design-eval/{}/{}/{}", c.id(), bits(theta), bits(shared));
+    let mut eng = WebEngine::memoised(web, memo, &role);
     let (ws, ss) = (c.web_params(), c.shared_params());
     let whole = (|| {
         let mu = c.predict(&mut eng, theta, shared)?;
@@ -367,7 +376,7 @@ fn eval_points(
                     points: vec![p.clone()],
                     ..web.clone()
                 };
-                let (mut v, s, f) = eval_points(c, &one, theta, shared);
+                let (mut v, s, f) = eval_points(c, &one, theta, shared, memo);
                 solves += s;
                 failed += f;
                 v.pop().flatten()
@@ -405,6 +414,7 @@ fn evaluate(
     c: &dyn Candidate,
     fit: &CandidateFit,
     webs: &mut [WebData],
+    memo: &Memo,
 ) -> (Evaluated, usize, usize) {
     let ws = c.web_params();
     let results: Vec<WebEval> = longest_first_mut(
@@ -412,7 +422,7 @@ fn evaluate(
         |w| w.points.len() as f64,
         |k, w| match &fit.theta[k] {
             Some(th) => {
-                let (points, solves, failed) = eval_points(c, w, th, &fit.shared);
+                let (points, solves, failed) = eval_points(c, w, th, &fit.shared, memo);
                 WebEval {
                     points,
                     solves,
@@ -635,6 +645,7 @@ fn hypothesis_fits(
     rival: &FreeMu0,
     baseline: &Baseline,
     limits: FitLimits,
+    memo: &Memo,
 ) -> Vec<(usize, CandidateFit)> {
     let all: Vec<&dyn Candidate> = cands
         .iter()
@@ -653,7 +664,11 @@ fn hypothesis_fits(
                     .and_then(|f| f.fit.clone()),
             };
             let fit = known.unwrap_or_else(|| {
-                let mut engines: Vec<WebEngine> = fits.data.iter().map(WebEngine::new).collect();
+                let mut engines: Vec<WebEngine> = fits
+                    .data
+                    .iter()
+                    .map(|d| WebEngine::memoised(d, memo, &format!("design-fit/{}", all[k].id())))
+                    .collect();
                 let starts: Vec<Vec<f64>> = fits
                     .data
                     .iter()
@@ -685,6 +700,7 @@ pub(super) fn propose(
     study_cfg: &StudyConfig,
     cfg: &DiagnoseConfig,
     req: &DesignRequest,
+    memo: &Memo,
 ) -> Proposal {
     let (hyps, basis) = leading(diagnosis);
     let cands = make_candidates(&study_cfg.fit, cfg);
@@ -701,7 +717,7 @@ pub(super) fn propose(
         full_iterations: cfg.full_iterations,
         ..FitLimits::default()
     };
-    let hfits = hypothesis_fits(&hyps, fits, &cands, &rival, &baseline, limits);
+    let hfits = hypothesis_fits(&hyps, fits, &cands, &rival, &baseline, limits, memo);
     let all: Vec<&dyn Candidate> = cands
         .iter()
         .map(|c| c.as_ref())
@@ -722,7 +738,7 @@ pub(super) fn propose(
     let evaluated: Vec<Evaluated> = hfits
         .iter()
         .map(|(k, fit)| {
-            let (e, s, f) = evaluate(all[*k], fit, &mut augmented);
+            let (e, s, f) = evaluate(all[*k], fit, &mut augmented, memo);
             solves += s;
             failed += f;
             e

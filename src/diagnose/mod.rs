@@ -54,6 +54,7 @@
 pub mod data;
 pub mod design;
 pub mod evidence;
+pub mod memo;
 pub mod models;
 pub mod residuals;
 pub mod rows;
@@ -69,6 +70,7 @@ use crate::physics::Extension;
 use crate::units::longest_first_mut;
 use data::WebData;
 use evidence::{Family, Frame, ScopeEvidence};
+use memo::Memo;
 use models::{
     AirTemperature, Baseline, Candidate, ContactGt, FreeMu0, FrictionLoad, Hypothesis,
     Permeability, Probe, Switched, WebEngine,
@@ -357,41 +359,42 @@ fn probe_effects(
 /// could detect somewhere ([`testable_somewhere`]) fitted in full with their held-out
 /// predictions (a fit of a candidate the design cannot see would only cost time: it is
 /// never tested).
+/// `all` is the catalogue's candidates, then the rival `free-mu0` last.
 fn fit_all(
     data: Vec<WebData>,
     starts: &[Vec<f64>],
-    candidates: &[Box<dyn Candidate>],
-    rival: &dyn Candidate,
+    all: &[&dyn Candidate],
     limits: FitLimits,
     alpha_beta: ([f64; 2], [f64; 2]),
     level: f64,
+    memo: &Memo,
 ) -> Fits {
     let baseline = Baseline {
         alpha_um: alpha_beta.0,
         beta_pa: alpha_beta.1,
     };
-    let mut base_engines: Vec<WebEngine> = data.iter().map(WebEngine::new).collect();
+    let engines_of = |c: &dyn Candidate| -> Vec<WebEngine> {
+        data.iter()
+            .map(|d| WebEngine::memoised(d, memo, c.id()))
+            .collect()
+    };
+    let mut base_engines = engines_of(&baseline);
     let base = run_candidate(&baseline, &mut base_engines, starts, limits);
     let frames = frames(&base, &data);
     let base_starts: Vec<Vec<f64>> = (0..data.len())
         .map(|w| base.theta[w].clone().unwrap_or_else(|| starts[w].clone()))
         .collect();
     let (mut solves, mut failed) = count(&base_engines);
-    let all: Vec<&dyn Candidate> = candidates
-        .iter()
-        .map(|c| c.as_ref())
-        .chain([rival])
-        .collect();
     // One simulator per web and candidate: its warm starts stay with its own cases.
-    let mut engines: Vec<Vec<WebEngine>> = all
-        .iter()
-        .map(|_| data.iter().map(WebEngine::new).collect())
-        .collect();
-    let mut fitted: Vec<Fitted> = all
-        .iter()
-        .zip(engines.iter_mut())
-        .map(|(c, engines)| {
-            let effects = probe_effects(*c, engines, &base);
+    let mut engines: Vec<Vec<WebEngine>> = all.iter().map(|c| engines_of(*c)).collect();
+    // Candidates side by side (each its own engines, so the results do not depend on the
+    // threads); within one, webs side by side.
+    let mut fitted: Vec<Fitted> = longest_first_mut(
+        &mut engines,
+        |_| 1.0,
+        |k, engines| {
+            let c = all[k];
+            let effects = probe_effects(c, engines, &base);
             let probe = c.probe();
             let family = Family::new(probe.shape, &frames, effects.clone());
             Fitted {
@@ -401,25 +404,39 @@ fn fit_all(
                 effects,
                 family,
             }
-        })
-        .collect();
+        },
+    );
     let tested: Vec<bool> = fitted.iter().map(|f| f.hypothesis.is_cause()).collect();
     let families: Vec<&Family> = fitted.iter().map(|f| &f.family).collect();
     let detectable = testable_somewhere(&families, &tested, &scopes(&data), level);
-    for (k, (c, engines)) in all.iter().zip(engines.iter_mut()).enumerate() {
-        if detectable[k] {
+    // A candidate's cost: its parameters per web, over every point.
+    let cost = |k: usize| (all[k].web_params().len() + all[k].shared_params().len()) as f64;
+    let mut jobs: Vec<(usize, &mut Vec<WebEngine>)> = engines
+        .iter_mut()
+        .enumerate()
+        .filter(|(k, _)| detectable[*k])
+        .collect();
+    let fits: Vec<(usize, CandidateFit)> = longest_first_mut(
+        &mut jobs,
+        |(k, _)| cost(*k),
+        |_, (k, engines)| {
+            let c = all[*k];
             let st: Vec<Vec<f64>> = longest_first_mut(engines, select::points, |w, eng| {
                 let starts = c.web_starts(eng.web, &base_starts[w]);
-                select::best_start(*c, eng, &starts)
+                select::best_start(c, eng, &starts)
             });
-            let fit = run_candidate(*c, engines, &st, limits);
-            let delta: Vec<Option<Vec<f64>>> = (0..data.len())
-                .map(|w| fitted_shift(&base, &fit, &data[w], w))
-                .collect();
-            let family = std::mem::replace(&mut fitted[k].family, Family::empty());
-            fitted[k].family = family.with_fitted(&frames, &delta);
-            fitted[k].fit = Some(fit);
-        }
+            (*k, run_candidate(c, engines, &st, limits))
+        },
+    );
+    for (k, fit) in fits {
+        let delta: Vec<Option<Vec<f64>>> = (0..data.len())
+            .map(|w| fitted_shift(&base, &fit, &data[w], w))
+            .collect();
+        let family = std::mem::replace(&mut fitted[k].family, Family::empty());
+        fitted[k].family = family.with_fitted(&frames, &delta);
+        fitted[k].fit = Some(fit);
+    }
+    for engines in &engines {
         let (s, f) = count(engines);
         solves += s;
         failed += f;
@@ -555,7 +572,19 @@ pub fn run(
     study_cfg: &StudyConfig,
     cfg: &DiagnoseConfig,
 ) -> Result<Diagnosis, DiagnoseError> {
-    let (fits, mut d) = analyse(m, study_cfg, cfg)?;
+    run_memoised(m, study_cfg, cfg, &Memo::new())
+}
+
+/// [`run`], reading the predictions `memo` already holds and adding those it solves
+/// ([`memo`]: a memo filled by an earlier run of the same program and settings makes
+/// the webs whose data did not change cost no solves).
+pub fn run_memoised(
+    m: &Measurements,
+    study_cfg: &StudyConfig,
+    cfg: &DiagnoseConfig,
+    memo: &Memo,
+) -> Result<Diagnosis, DiagnoseError> {
+    let (fits, mut d) = analyse(m, study_cfg, cfg, memo)?;
     if cfg.next_tests > 0 {
         let req = design::DesignRequest {
             points: cfg.next_tests,
@@ -563,7 +592,7 @@ pub fn run(
             speed_m_per_s: range(&cfg.tester_speed_m_per_s),
             ..design::DesignRequest::default()
         };
-        let p = design::propose(&fits, &d, study_cfg, cfg, &req);
+        let p = design::propose(&fits, &d, study_cfg, cfg, &req, memo);
         d.solves += p.solves;
         d.failed_solves += p.failed_solves;
         d.design = Some(p);
@@ -584,6 +613,7 @@ fn analyse(
     m: &Measurements,
     study_cfg: &StudyConfig,
     cfg: &DiagnoseConfig,
+    memo: &Memo,
 ) -> Result<(Fits, Diagnosis), DiagnoseError> {
     let candidates = make_candidates(&study_cfg.fit, cfg);
     let rival = FreeMu0 {
@@ -601,14 +631,19 @@ fn analyse(
         cv: cfg.cv,
         ..FitLimits::default()
     };
+    let all: Vec<&dyn Candidate> = candidates
+        .iter()
+        .map(|c| c.as_ref())
+        .chain([&rival as &dyn Candidate])
+        .collect();
     let fits = fit_all(
         data,
         &starts,
-        &candidates,
-        &rival,
+        &all,
         limits,
         (study_cfg.fit.alpha_um, study_cfg.fit.beta_pa),
         cfg.level,
+        memo,
     );
     let evidence = test_scopes(&fits, cfg.level);
     // What the baseline gets wrong.

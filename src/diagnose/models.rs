@@ -29,6 +29,7 @@ use std::collections::HashMap;
 
 use super::data::{Point, WebData};
 use super::evidence::Shape;
+use super::memo::{Memo, Namespace};
 use crate::physics::params::{GT_CUTOFF, GT_F52_COEFFICIENT, GT_F52_EXPONENT};
 use crate::physics::{
     Air, Case, Continuation, Extension, FrictionLoad as FrictionLaw, GreenwoodTripp, Parabolic,
@@ -123,11 +124,23 @@ pub struct Probe {
 /// Solves of one web under a candidate's cases, the tester's reading cached per parameter
 /// vector; one simulator per web, its case replaced per point (`set_case` keeps warm
 /// starts on the same grid), each point seeded from its own last converged state.
+///
+/// With a memo ([`WebEngine::memoised`]) a reading the memo holds is not solved. A solve
+/// depends on the warm starts the engine's earlier solves left, so the cases of every
+/// reading answered by the memo are kept, and before the first solve after them they are
+/// solved again in order: the engine then stands where it would have stood without the
+/// memo, and every reading it gives is the one a run without the memo gives, bit for bit,
+/// as long as the memo was filled by an engine of the same namespace whose earlier
+/// readings were the same (what a namespace must guarantee: [`Namespace`]).
 pub struct WebEngine<'a> {
     pub web: &'a WebData,
     sim: Option<Simulator>,
     warm: Vec<Option<Continuation>>,
     cache: HashMap<Vec<u64>, Option<Vec<f64>>>,
+    /// The run's memo and this engine's namespace (None: this engine's own cache only).
+    memo: Option<(&'a Memo, Namespace)>,
+    /// Cases of the readings the memo answered since the last solve, in order.
+    unsolved: Vec<Vec<Option<Case>>>,
     pub solves: usize,
     pub failed_solves: usize,
 }
@@ -139,8 +152,19 @@ impl<'a> WebEngine<'a> {
             sim: None,
             warm: vec![None; web.points.len()],
             cache: HashMap::new(),
+            memo: None,
+            unsolved: Vec::new(),
             solves: 0,
             failed_solves: 0,
+        }
+    }
+
+    /// An engine on `web` that reads and fills `memo` under `role` (the candidate's id,
+    /// and what else makes this engine's sequence of readings its own: [`Namespace`]).
+    pub fn memoised(web: &'a WebData, memo: &'a Memo, role: &str) -> Self {
+        Self {
+            memo: Some((memo, Namespace::new(role, web))),
+            ..Self::new(web)
         }
     }
 
@@ -156,16 +180,30 @@ impl<'a> WebEngine<'a> {
         if let Some(r) = self.cache.get(&key) {
             return r.clone();
         }
-        let r = self.tester_solve(case_at);
+        let cases: Vec<Option<Case>> = self.web.points.iter().map(case_at).collect();
+        let kept = self.memo.map(|(m, ns)| (m, ns.key(&key)));
+        if let Some(r) = kept.and_then(|(m, k)| m.get(&k)) {
+            self.unsolved.push(cases);
+            self.cache.insert(key, r.clone());
+            return r;
+        }
+        for earlier in std::mem::take(&mut self.unsolved) {
+            self.tester_solve(&earlier);
+        }
+        let r = self.tester_solve(&cases);
+        if let Some((m, k)) = kept {
+            m.put(k, r.clone());
+        }
         self.cache.insert(key, r.clone());
         r
     }
 
-    fn tester_solve(&mut self, case_at: &dyn Fn(&Point) -> Option<Case>) -> Option<Vec<f64>> {
+    /// The tester's reading with point i solved under `cases[i]`.
+    fn tester_solve(&mut self, cases: &[Option<Case>]) -> Option<Vec<f64>> {
         let web = self.web;
         let mut out = Vec::with_capacity(web.points.len());
         for (i, p) in web.points.iter().enumerate() {
-            let case = case_at(p)?;
+            let case = cases[i].clone()?;
             if self.sim.is_none() {
                 // Free spans sized for the lowest tension on the wrap: the entry tension at
                 // twice μ0 (the fixed point's own cap), from design quantities only.

@@ -40,6 +40,8 @@ pub const MANIFEST: &str = "manifest.json";
 pub const REPORT: &str = "report.html";
 /// The validation text (docs/validation.md is this file of the default run).
 pub const VALIDATION: &str = "validation.md";
+/// The diagnosis's memo of predictions (`diagnose::memo`), read by the next run.
+pub const MEMO: &str = "diagnosis.memo";
 
 #[derive(Debug, Error)]
 pub enum PublishError {
@@ -282,12 +284,19 @@ impl Generation {
 
     /// Write one file into the generation and fsync it.
     pub fn write_file(&mut self, name: &str, bytes: &[u8]) -> Result<(), PublishError> {
+        self.write_unlinked(name, bytes)?;
+        self.files.push(name.to_string());
+        Ok(())
+    }
+
+    /// Write a file of the program's own (a cache the next run reads) into the
+    /// generation and fsync it; it gets no top-level link.
+    pub fn write_unlinked(&mut self, name: &str, bytes: &[u8]) -> Result<(), PublishError> {
         let path = self.dir.join(name);
         let mut f = File::create(&path).map_err(io(&path))?;
         f.write_all(bytes)
             .and_then(|_| f.sync_all())
             .map_err(io(&path))?;
-        self.files.push(name.to_string());
         Ok(())
     }
 

@@ -6,35 +6,33 @@
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-/// Where progress goes.
-#[derive(Debug, Clone, Copy)]
+/// Where progress goes: the terminal's lines, or nowhere.
+#[derive(Debug, Clone)]
 pub struct Progress {
-    shown: bool,
+    shown: Option<MultiProgress>,
 }
 
 impl Progress {
     /// Bars are shown when `wanted` and stderr is a terminal.
     pub fn new(wanted: bool) -> Self {
         Self {
-            shown: wanted && std::io::stderr().is_terminal(),
+            shown: (wanted && std::io::stderr().is_terminal()).then(MultiProgress::new),
         }
     }
 
     /// No output at all (tests, library use).
     pub fn hidden() -> Self {
-        Self { shown: false }
+        Self { shown: None }
     }
 
     /// A stage with `len` steps of `unit` (None: a spinner with the elapsed time).
     pub fn stage(&self, name: &str, len: Option<u64>, unit: &str) -> Stage {
-        let target = if self.shown {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
+        let bar = match &self.shown {
+            Some(lines) => lines.add(len.map_or_else(ProgressBar::no_length, ProgressBar::new)),
+            None => ProgressBar::with_draw_target(len, ProgressDrawTarget::hidden()),
         };
-        let bar = ProgressBar::with_draw_target(len, target);
         let template = match len {
             Some(_) => format!(
                 "{{prefix:<9}} [{{bar:30}}] {{pos}}/{{len}} {unit}  {{elapsed_precise}} {{msg}}"
@@ -45,7 +43,7 @@ impl Progress {
             bar.set_style(style.progress_chars("=> "));
         }
         bar.set_prefix(name.to_string());
-        if self.shown {
+        if self.shown.is_some() {
             bar.enable_steady_tick(Duration::from_millis(200));
         }
         Stage {

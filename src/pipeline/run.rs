@@ -31,11 +31,12 @@ use super::ingest::measure_files;
 use super::manifest::{self, Manifest};
 use super::progress::{Progress, Stage};
 use crate::config::pipeline::{hex, Pipeline};
+use crate::diagnose::memo::Memo;
 use crate::fit::study::{Study, StudyConfig};
 use crate::ingest::error::quote;
 use crate::measure::{Measurements, Reject, Severity};
 use crate::output::generation::{
-    test_hold, Generation, OutDir, PublishError, MANIFEST, REPORT, VALIDATION,
+    test_hold, Generation, OutDir, PublishError, MANIFEST, MEMO, REPORT, VALIDATION,
 };
 use crate::output::merge::{merge, unit_column, MergeError};
 use crate::output::parquet::{ColumnData, OutputError, Table};
@@ -447,6 +448,9 @@ struct Plan<'a> {
     recompute: BTreeSet<String>,
     /// The previous generation's folder to merge with; None: a full run.
     prev: Option<&'a Path>,
+    /// The diagnosis's predictions, from the previous generation when it was computed
+    /// by the same program and settings.
+    memo: &'a Memo,
 }
 
 /// Run the stages for the units the plan recomputes and merge with its previous
@@ -461,27 +465,42 @@ fn compute(plan: &Plan, progress: &Progress) -> Result<Computed, RunError> {
     }
     .inputs(&m.inputs)
     .config(crate::tables::config_json(&cfg));
+    // The diagnosis depends on every web: measure the whole dataset when only some units
+    // were recomputed (measuring is cheap; the fits of unchanged webs are not redone, the
+    // diagnosis makes its own). It runs beside the fits: neither reads the other's work.
+    let diagnose = req.stages.contains(&StageId::Diagnose);
+    let whole = (diagnose && !partial).then(|| m.clone());
+    let (fitted, diagnosed) = rayon::join(
+        || {
+            req.stages
+                .contains(&StageId::Fit)
+                .then(|| fit_stage(plan, &mut m, &cfg, &prov, progress))
+                .transpose()
+        },
+        || -> Result<Option<Diagnosed>, RunError> {
+            if !diagnose {
+                return Ok(None);
+            }
+            let all = match whole {
+                Some(all) => all,
+                None => {
+                    let mut all = measure(plan, plan.files.to_vec())?;
+                    all.inputs = plan.hashes.clone();
+                    all
+                }
+            };
+            diagnose_stage(plan, &all, &cfg, &prov, progress).map(Some)
+        },
+    );
     let (mut solves, mut failed_solves) = (0, 0);
     let mut fit_tables = Vec::new();
-    if req.stages.contains(&StageId::Fit) {
-        let fitted = fit_stage(plan, &mut m, &cfg, &prov, progress)?;
+    if let Some(fitted) = fitted? {
         solves = fitted.solves;
         failed_solves = fitted.failed_solves;
         fit_tables = fitted.tables;
     }
     let mut dataset_tables = Vec::new();
-    if req.stages.contains(&StageId::Diagnose) {
-        // The diagnosis depends on every web: measure the whole dataset when only some
-        // units were recomputed (measuring is cheap; the fits of unchanged webs are not
-        // redone, the diagnosis makes its own).
-        let all = if partial {
-            let mut all = measure(plan, plan.files.to_vec())?;
-            all.inputs = plan.hashes.clone();
-            Some(all)
-        } else {
-            None
-        };
-        let diagnosed = diagnose_stage(plan, all.as_ref().unwrap_or(&m), &cfg, &prov, progress)?;
+    if let Some(diagnosed) = diagnosed? {
         solves += diagnosed.computed.solves;
         failed_solves += diagnosed.computed.failed_solves;
         dataset_tables = diagnosed.computed.tables;
@@ -600,8 +619,9 @@ fn diagnose_stage(
     let root = &plan.req.dataset;
     let (m_all, _) = crate::pipeline::fit::fit_view(all, &cfg.fit);
     let bar = progress.stage("diagnose", None, "");
-    let d = crate::diagnose::run(&m_all, cfg, &plan.req.pipeline.config.diagnose)
-        .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
+    let d =
+        crate::diagnose::run_memoised(&m_all, cfg, &plan.req.pipeline.config.diagnose, plan.memo)
+            .map_err(|e| RunError::Dataset(format!("{}: diagnosis: {e}", root.display())))?;
     bar.finish(&format!(
         "{} webs, {} points, {} solves ({} failed)",
         d.webs, d.points, d.solves, d.failed_solves
@@ -1099,6 +1119,15 @@ fn compute_or_all(
     }
 }
 
+/// The memo at `path` when it was written under `fingerprint`; an empty one otherwise
+/// (missing, of other settings or damaged: a cache, it only costs time).
+fn read_memo(path: &Path, fingerprint: &str) -> Memo {
+    std::fs::read(path)
+        .ok()
+        .and_then(|b| Memo::from_bytes(&b, fingerprint).ok())
+        .unwrap_or_default()
+}
+
 /// Run the stages and publish. See the module doc for what is recomputed.
 pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError> {
     let t0 = Instant::now();
@@ -1139,6 +1168,10 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         Some(r) => (true, r),
         None => (false, changed_reason(&changed)),
     };
+    let memo = match prev_complete {
+        Some((d, _)) if !req.full => read_memo(&d.join(MEMO), &fp.shared),
+        _ => Memo::new(),
+    };
     let plan = Plan {
         req,
         files: &files,
@@ -1154,6 +1187,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         } else {
             prev_complete.map(|(d, _)| d.as_path())
         },
+        memo: &memo,
     };
     let Outcome {
         computed,
@@ -1164,6 +1198,9 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
     // Write the generation.
     let bar = progress.stage("write", Some(computed.tables.len() as u64 + 1), "files");
     write_results(&mut gen, req, &computed.tables, &bar)?;
+    if req.stages.contains(&StageId::Diagnose) {
+        gen.write_unlinked(MEMO, &memo.to_bytes(&fp.shared))?;
+    }
     let (manifest_units, recomputed, reused) = manifest_units(
         &fp,
         &units,

@@ -225,6 +225,7 @@ fn rerun_reuses_unchanged_webs_and_equals_a_full_run() {
     add_traction_log(&ds, 0.7);
     let err = ok(&run(&p, &out, &["--jobs", "1"]));
     assert!(err.contains("recomputed roller1, web5"), "{err}");
+    let incremental_solves = solves(&err);
     let m3 = manifest(&out);
     assert_eq!(m3["units"]["web8"]["computed_in"], 1);
     assert_eq!(m3["units"]["web5"]["computed_in"], 2);
@@ -232,7 +233,15 @@ fn rerun_reuses_unchanged_webs_and_equals_a_full_run() {
     assert_eq!(m3["run"]["reused"], serde_json::json!(["web8"]));
     // The reused rows are exactly what a full recomputation gives.
     let full = dir.path().join("full");
-    ok(&run(&p, &full, &["--full"]));
+    let full_solves = solves(&ok(&run(&p, &full, &["--full"])));
+    // The diagnosis replayed web 8 from the memo: web 5's fits (one point new) and
+    // the fits coupled through the shared exponent were solved again, web 8's were not
+    // (0.64 of a full run's solves on 2026-12-24; without the memo about 0.9: the whole
+    // diagnosis and web 5's fits).
+    assert!(
+        (incremental_solves as f64) < 0.75 * full_solves as f64,
+        "{incremental_solves} solves after the new log, {full_solves} in a full run"
+    );
     assert_same_sets(
         &read_set(&out.join("current")),
         &read_set(&full.join("current")),
@@ -250,6 +259,17 @@ fn rerun_reuses_unchanged_webs_and_equals_a_full_run() {
     // The stable paths resolve to the current set.
     assert!(out.join("contact_fits.parquet").is_file());
     assert!(out.join("manifest.json").is_file());
+}
+
+/// The solves a run's summary reports ("… 19331 solves this run …").
+fn solves(summary: &str) -> usize {
+    summary
+        .lines()
+        .find_map(|l| {
+            let (head, _) = l.split_once(" solves this run")?;
+            head.rsplit(' ').next()?.parse().ok()
+        })
+        .unwrap_or_else(|| panic!("no solve count in {summary}"))
 }
 
 /// Start a run that holds at `point`, wait until it is there, SIGKILL it.
