@@ -180,3 +180,47 @@ pub fn drop_unfitted(view: &Measurements, study: &mut Study) -> Vec<Reject> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::study;
+
+    #[test]
+    fn a_web_the_study_could_not_fit_leaves_every_study_table_with_its_reason() {
+        // Webs 5 and 8 of the paper's data, a quick study; then web 8 as the model would
+        // leave it when it refuses the web's inputs: no fit, but rows elsewhere.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper-1999");
+        let mut m = crate::pipeline::ingest::measure(&root, &Default::default()).unwrap();
+        let two = |w: &str| w == "web5" || w == "web8";
+        m.webs.retain(|w| two(&w.web_id));
+        m.traction.retain(|t| two(&t.web_id));
+        m.friction.retain(|f| two(&f.web_id));
+        let mut cfg = StudyConfig::default();
+        cfg.fit.grid_points = 3;
+        cfg.fit.refine = false;
+        cfg.predict.points = 3;
+        let (view, left_out) = fit_view(&m, &cfg.fit);
+        assert!(left_out.is_empty(), "{left_out:?}");
+        let mut s = study::run(&view, &cfg);
+        let webs = |s: &Study| -> BTreeSet<String> {
+            let mut all = BTreeSet::new();
+            all.extend(s.sensitivity.iter().map(|r| r.web_id.clone()));
+            all.extend(s.surface.iter().map(|r| r.web_id.clone()));
+            all.extend(s.predictions.iter().map(|r| r.web_id.clone()));
+            all.extend(s.loss_speeds.iter().map(|r| r.web_id.clone()));
+            all
+        };
+        assert!(webs(&s).contains("web8"), "the quick study covers web 8");
+        assert!(drop_unfitted(&view, &mut s).is_empty(), "both webs fitted");
+        s.fits.retain(|f| f.web_id != "web8");
+        let rejects = drop_unfitted(&view, &mut s);
+        assert_eq!(rejects.len(), 1, "{rejects:?}");
+        let r = &rejects[0];
+        assert_eq!(r.file, "traction/web8/");
+        assert_eq!(r.severity, Severity::Error);
+        assert!(r.reason.contains("\"web8\" cannot be fitted"), "{}", r.reason);
+        let left: Vec<String> = webs(&s).into_iter().collect();
+        assert_eq!(left, ["web5"], "no study table keeps a row of web 8");
+    }
+}
