@@ -294,10 +294,14 @@ fn run_stages(
             if let Some(ColumnData::Str(v)) = run::column(&outcome.tables, "contact_fits", "web_id")
             {
                 eprintln!(
-                    "  fits        {} webs; {} solves this run ({} failed); {} failed solves in the published results",
+                    "  fits        {} webs; {} solves this run ({} failed){}; {} failed solves in the published results",
                     v.len(),
                     outcome.solves,
                     outcome.failed_solves,
+                    match outcome.memo_readings {
+                        0 => String::new(),
+                        n => format!(", {n} diagnosis readings from the previous run"),
+                    },
                     p.failed_solves
                 );
             }

@@ -219,7 +219,11 @@ mod tests {
         let r = &rejects[0];
         assert_eq!(r.file, "traction/web8/");
         assert_eq!(r.severity, Severity::Error);
-        assert!(r.reason.contains("\"web8\" cannot be fitted"), "{}", r.reason);
+        assert!(
+            r.reason.contains("\"web8\" cannot be fitted"),
+            "{}",
+            r.reason
+        );
         let left: Vec<String> = webs(&s).into_iter().collect();
         assert_eq!(left, ["web5"], "no study table keeps a row of web 8");
     }

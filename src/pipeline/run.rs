@@ -142,6 +142,8 @@ pub struct RunOutcome {
     /// Solves this run did and how many of them failed.
     pub solves: usize,
     pub failed_solves: usize,
+    /// Readings of the diagnosis answered by the previous run's memo (`diagnose::memo`).
+    pub memo_readings: usize,
     /// Stale files and folders of earlier runs that were removed.
     pub cleaned: Vec<String>,
     pub wall_s: f64,
@@ -1009,6 +1011,7 @@ fn nothing_new(
         full: false,
         reason: "nothing new".into(),
         recomputed: Vec::new(),
+        memo_readings: 0,
         reused: m.units.keys().filter(|u| !u.is_empty()).cloned().collect(),
         solves: 0,
         failed_solves: 0,
@@ -1253,6 +1256,7 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
         reused,
         solves: computed.solves,
         failed_solves: computed.failed_solves,
+        memo_readings: memo.counts().0,
         cleaned,
         wall_s: t0.elapsed().as_secs_f64(),
         problems: manifest.run.problems,
