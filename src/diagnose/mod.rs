@@ -359,6 +359,7 @@ fn probe_effects(
 /// could detect somewhere ([`testable_somewhere`]) fitted in full with their held-out
 /// predictions (a fit of a candidate the design cannot see would only cost time: it is
 /// never tested).
+///
 /// `all` is the catalogue's candidates, then the rival `free-mu0` last.
 fn fit_all(
     data: Vec<WebData>,
@@ -409,7 +410,7 @@ fn fit_all(
     let tested: Vec<bool> = fitted.iter().map(|f| f.hypothesis.is_cause()).collect();
     let families: Vec<&Family> = fitted.iter().map(|f| &f.family).collect();
     let detectable = testable_somewhere(&families, &tested, &scopes(&data), level);
-    // A candidate's cost: its parameters per web, over every point.
+    // A candidate's cost, for the order of the work: its parameters (per web and shared).
     let cost = |k: usize| (all[k].web_params().len() + all[k].shared_params().len()) as f64;
     let mut jobs: Vec<(usize, &mut Vec<WebEngine>)> = engines
         .iter_mut()
