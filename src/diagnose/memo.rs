@@ -4,25 +4,27 @@
 //! id; its settings are part of the pipeline's), the web's data (catalog entry, μ0, case
 //! and every test point with its logged conditions) and the parameter vector, and, to the
 //! solver's tolerance, of the warm starts earlier solves of the same engine left. [`Memo`]
-//! keeps each prediction under a key hashed from the engine's [`Namespace`] (its role
-//! and its web's data written out in full by the `Debug` form, in which an `f64` is
-//! printed to the digits that read back to the same bits) and the parameters' bits,
-//! failed predictions included.
+//! keeps each prediction under a key hashed from the engine's [`Namespace`] (its role,
+//! its web's data written out in full by the `Debug` form, in which an `f64` is printed
+//! to the digits that read back to the same bits, and the parameters' bits of every
+//! reading the engine solved before this one), failed predictions included.
 //!
 //! A run that starts from the previous run's memo replays the work of every web whose
 //! data did not change without a solve: its fits ask for the same parameter vectors in
 //! the same order and read the numbers the previous run solved. Where an engine's
 //! readings part from the previous run's (a fit whose shared parameter now sees one more
-//! web, a candidate the design can now detect), the engine first solves the readings it
-//! was given, to stand where it would have stood, and goes on solving: the results are
-//! those of a run without the memo, bit for bit (`models::WebEngine`). The memo belongs
+//! web, a candidate the design can now detect), its keys are new from there on: the
+//! engine first solves the readings it was given, to stand where it would have stood,
+//! and goes on solving. The results are those of a run without the memo, bit for bit
+//! (`models::WebEngine`). The memo belongs
 //! to the program and settings that filled it: the pipeline stores it with the shared
 //! fingerprint and reads it only under the same one.
 //!
 //! File format ([`Memo::to_bytes`]): the magic `webtraction-memo/1\n`, the fingerprint's
 //! length (u32) and bytes, the entry count (u64), then per entry in key order the 16-byte
-//! key, a length (u32; `u32::MAX` for a failed prediction) and that many f64; little
-//! endian throughout. Only the entries this run used are written, so the file tracks the
+//! key, a length (u32; `u32::MAX` for a failed prediction) and that many f64, and last
+//! the SHA-256 of everything before it; little endian throughout. A file whose checksum
+//! does not match is not read. Only the entries this run used are written, so the file tracks the
 //! dataset and does not grow with its history.
 
 use std::collections::{BTreeMap, HashMap};
@@ -36,21 +38,21 @@ use super::data::WebData;
 /// The key of one prediction.
 pub type Key = [u8; 16];
 
-/// The part of a key fixed by one engine: its role and its web.
+/// One engine's position in its history of readings: its role and its web, then every
+/// reading it has solved (or would have solved) so far, chained.
 ///
 /// A role names one engine of a run (`models::WebEngine`): the candidate's id, and for an
-/// engine made for one job the job's inputs too. What the memo promises (readings equal
-/// to a run without it, bit for bit) needs that the engine of a namespace asks for the
-/// same readings in the same order in every run up to where its inputs differ, and that
-/// no two engines of different histories share a namespace in one run. An engine whose
-/// every reading depends only on its web (the per-web fits, the probes) gets the
-/// candidate's id; a fit coupled to the other webs (shared parameters) diverges where a
-/// web changed and is solved from there on.
+/// engine made for one job the job's inputs too. The key of a reading hashes the chain of
+/// every reading before it, so the memo answers a reading only when the engine asked for
+/// exactly the same readings in the same order before it: the history its warm starts
+/// came from is the one the stored value was solved after. A history that parts from the
+/// previous run's (a fit coupled through a shared parameter once a web changed, a
+/// candidate that became detectable) finds no key from there on and is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Namespace([u8; 32]);
 
 impl Namespace {
-    /// The namespace of `role` on `web`.
+    /// The start of the history of `role` on `web`.
     pub fn new(role: &str, web: &WebData) -> Self {
         let mut h = Sha256::new();
         h.update(b"webtraction-memo/1\0");
@@ -60,16 +62,17 @@ impl Namespace {
         Self(h.finalize().into())
     }
 
-    /// The key of the parameter vector `params` (as bits) in this namespace.
-    pub fn key(&self, params: &[u64]) -> Key {
+    /// The key of the next reading, at the parameter vector `params` (as bits); the
+    /// history moves on past it.
+    pub fn next(&mut self, params: &[u64]) -> Key {
         let mut h = Sha256::new();
         h.update(self.0);
         for p in params {
             h.update(p.to_le_bytes());
         }
-        let d = h.finalize();
+        self.0 = h.finalize().into();
         let mut k = [0u8; 16];
-        k.copy_from_slice(&d[..16]);
+        k.copy_from_slice(&self.0[..16]);
         k
     }
 }
@@ -101,6 +104,8 @@ pub enum MemoError {
     Truncated(usize),
     #[error("{0} bytes after the last entry")]
     Trailing(usize),
+    #[error("checksum does not match")]
+    Checksum,
 }
 
 impl Memo {
@@ -165,12 +170,16 @@ impl Memo {
                 }
             }
         }
+        let sum: [u8; 32] = Sha256::digest(&out).into();
+        out.extend_from_slice(&sum);
         out
     }
 
     /// A memo read from `bytes`, written under `fingerprint`; none of its entries counts
     /// as used until a lookup asks for it.
     pub fn from_bytes(bytes: &[u8], fingerprint: &str) -> Result<Self, MemoError> {
+        let body = bytes.len().checked_sub(32).ok_or(MemoError::Truncated(0))?;
+        let (bytes, sum) = bytes.split_at(body);
         let mut r = Reader { bytes, at: 0 };
         if r.take(MAGIC.len())? != MAGIC {
             return Err(MemoError::Magic);
@@ -199,6 +208,9 @@ impl Memo {
         }
         if r.at != bytes.len() {
             return Err(MemoError::Trailing(bytes.len() - r.at));
+        }
+        if Sha256::digest(bytes).as_slice() != sum {
+            return Err(MemoError::Checksum);
         }
         Ok(Self {
             state: Mutex::new(State {
@@ -292,18 +304,47 @@ mod tests {
         let mut bad = bytes.clone();
         bad[0] ^= 1;
         assert_eq!(Memo::from_bytes(&bad, "fp").unwrap_err(), MemoError::Magic);
-        for cut in [bytes.len() - 1, bytes.len() - 9, 30] {
-            assert!(matches!(
-                Memo::from_bytes(&bytes[..cut], "fp"),
-                Err(MemoError::Truncated(_))
-            ));
-        }
-        let mut long = bytes;
-        long.push(0);
+        // A flipped bit in a value reads as a file, and the checksum refuses it.
+        // The last value of entry a, before the entries b and c (key and length each).
+        let value_at = bytes.len() - 32 - 2 * (16 + 4) - 8;
+        let mut flipped = bytes.clone();
+        flipped[value_at] ^= 0x10;
         assert_eq!(
-            Memo::from_bytes(&long, "fp").unwrap_err(),
-            MemoError::Trailing(1)
+            Memo::from_bytes(&flipped, "fp").unwrap_err(),
+            MemoError::Checksum
         );
+        let mut sum = bytes.clone();
+        *sum.last_mut().unwrap() ^= 1;
+        assert_eq!(
+            Memo::from_bytes(&sum, "fp").unwrap_err(),
+            MemoError::Checksum
+        );
+        // Cut short: an entry, a value or the checksum missing.
+        for cut in [bytes.len() - 1, bytes.len() - 33, bytes.len() - 41, 30] {
+            assert!(
+                Memo::from_bytes(&bytes[..cut], "fp").is_err(),
+                "cut at {cut}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_key_names_the_whole_history_before_it() {
+        // The same reading after a different history has another key, so the memo
+        // cannot answer it with a value solved after other warm starts.
+        let start = Namespace([7; 32]);
+        let (a, b, c) = ([1u64], [2u64], [3u64]);
+        let keys = |seq: &[&[u64]]| -> Vec<Key> {
+            let mut ns = start;
+            seq.iter().map(|p| ns.next(p)).collect()
+        };
+        let abc = keys(&[&a, &b, &c]);
+        assert_eq!(abc, keys(&[&a, &b, &c]), "the same history, the same keys");
+        assert_eq!(keys(&[&a, &c])[0], abc[0]);
+        assert_ne!(keys(&[&a, &c])[1], abc[2], "c after a is not c after a, b");
+        assert_ne!(keys(&[&b, &a])[1], abc[0]);
+        let mut other = Namespace([8; 32]);
+        assert_ne!(other.next(&a), abc[0], "another engine, another key");
     }
 
     #[test]

@@ -129,9 +129,9 @@ pub struct Probe {
 /// depends on the warm starts the engine's earlier solves left, so the cases of every
 /// reading answered by the memo are kept, and before the first solve after them they are
 /// solved again in order: the engine then stands where it would have stood without the
-/// memo, and every reading it gives is the one a run without the memo gives, bit for bit,
-/// as long as the memo was filled by an engine of the same namespace whose earlier
-/// readings were the same (what a namespace must guarantee: [`Namespace`]).
+/// memo, and every reading it gives is the one a run without the memo gives, bit for bit:
+/// a key names the engine's role, its web and every reading before it ([`Namespace`]), so
+/// the memo answers only readings solved after the same warm starts.
 pub struct WebEngine<'a> {
     pub web: &'a WebData,
     sim: Option<Simulator>,
@@ -181,7 +181,8 @@ impl<'a> WebEngine<'a> {
             return r.clone();
         }
         let cases: Vec<Option<Case>> = self.web.points.iter().map(case_at).collect();
-        let kept = self.memo.map(|(m, ns)| (m, ns.key(&key)));
+        // The memo answers only while this engine's history is the previous run's.
+        let kept = self.memo.as_mut().map(|(m, ns)| (*m, ns.next(&key)));
         if let Some(r) = kept.and_then(|(m, k)| m.get(&k)) {
             self.unsolved.push(cases);
             self.cache.insert(key, r.clone());

@@ -1201,8 +1201,14 @@ pub fn run(req: &RunRequest, progress: &Progress) -> Result<RunOutcome, RunError
     // Write the generation.
     let bar = progress.stage("write", Some(computed.tables.len() as u64 + 1), "files");
     write_results(&mut gen, req, &computed.tables, &bar)?;
-    if req.stages.contains(&StageId::Diagnose) {
-        gen.write_unlinked(MEMO, &memo.to_bytes(&fp.shared))?;
+    // The memo is a cache: a run that cannot write it publishes without it (the next run
+    // solves more).
+    if req.stages.contains(&StageId::Diagnose)
+        && gen
+            .write_unlinked(MEMO, &memo.to_bytes(&fp.shared))
+            .is_err()
+    {
+        let _ = std::fs::remove_file(gen.dir().join(MEMO));
     }
     let (manifest_units, recomputed, reused) = manifest_units(
         &fp,
