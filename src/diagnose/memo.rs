@@ -146,7 +146,8 @@ impl Memo {
     }
 
     /// Entries this run used.
-    pub fn used(&self) -> usize {
+    #[cfg(test)]
+    fn used(&self) -> usize {
         self.lock().used.len()
     }
 

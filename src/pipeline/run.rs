@@ -470,33 +470,33 @@ fn compute(plan: &Plan, progress: &Progress) -> Result<Computed, RunError> {
     // The diagnosis depends on every web: measure the whole dataset when only some units
     // were recomputed (measuring is cheap; the fits of unchanged webs are not redone, the
     // diagnosis makes its own). It runs beside the fits: neither reads the other's work.
-    let diagnose = req.stages.contains(&StageId::Diagnose);
-    let whole = (diagnose && !partial).then(|| m.clone());
     let (fitted, diagnosed) = rayon::join(
         || {
             req.stages
                 .contains(&StageId::Fit)
-                .then(|| fit_stage(plan, &mut m, &cfg, &prov, progress))
+                .then(|| fit_stage(plan, &m, &cfg, &prov, progress))
                 .transpose()
         },
         || -> Result<Option<Diagnosed>, RunError> {
-            if !diagnose {
+            if !req.stages.contains(&StageId::Diagnose) {
                 return Ok(None);
             }
-            let all = match whole {
-                Some(all) => all,
-                None => {
-                    let mut all = measure(plan, plan.files.to_vec())?;
-                    all.inputs = plan.hashes.clone();
-                    all
-                }
+            let whole;
+            let all = if partial {
+                let mut read = measure(plan, plan.files.to_vec())?;
+                read.inputs = plan.hashes.clone();
+                whole = read;
+                &whole
+            } else {
+                &m
             };
-            diagnose_stage(plan, &all, &cfg, &prov, progress).map(Some)
+            diagnose_stage(plan, all, &cfg, &prov, progress).map(Some)
         },
     );
     let (mut solves, mut failed_solves) = (0, 0);
     let mut fit_tables = Vec::new();
-    if let Some(fitted) = fitted? {
+    if let Some((fitted, left_out)) = fitted? {
+        m.rejects.extend(left_out);
         solves = fitted.solves;
         failed_solves = fitted.failed_solves;
         fit_tables = fitted.tables;
@@ -557,17 +557,16 @@ fn measure_stage(plan: &Plan, progress: &Progress) -> Result<(Measurements, bool
 }
 
 /// The fits of the recomputed webs, their predictions and profiles; what the fits leave
-/// out goes to `m`'s rejects.
+/// out is returned beside them (the rows of `rejects`).
 fn fit_stage(
     plan: &Plan,
-    m: &mut Measurements,
+    m: &Measurements,
     cfg: &StudyConfig,
     prov: &Provenance,
     progress: &Progress,
-) -> Result<Computed, RunError> {
+) -> Result<(Computed, Vec<Reject>), RunError> {
     // What the fits may use; what they leave out is in `rejects`.
-    let (view, left_out) = crate::pipeline::fit::fit_view(m, &cfg.fit);
-    m.rejects.extend(left_out);
+    let (view, mut left_out) = crate::pipeline::fit::fit_view(m, &cfg.fit);
     let mut webs: Vec<String> = view
         .webs
         .iter()
@@ -588,8 +587,7 @@ fn fit_stage(
         },
     );
     let mut study = concat_studies(parts);
-    m.rejects
-        .extend(crate::pipeline::fit::drop_unfitted(&view, &mut study));
+    left_out.extend(crate::pipeline::fit::drop_unfitted(&view, &mut study));
     bar.finish(&format!(
         "{} webs fitted, {} solves ({} failed)",
         study.fits.len(),
@@ -603,11 +601,14 @@ fn fit_stage(
     let profiles = crate::fit::web_profiles::web_profiles(&view, &study, cfg);
     tables.extend(crate::tables::profile_tables(&profiles, prov)?);
     bar.finish("profiles solved");
-    Ok(Computed {
-        tables,
-        solves: study.solves,
-        failed_solves: study.failed_solves,
-    })
+    Ok((
+        Computed {
+            tables,
+            solves: study.solves,
+            failed_solves: study.failed_solves,
+        },
+        left_out,
+    ))
 }
 
 /// The diagnosis of the whole dataset `all` (the same webs and points as the fits).

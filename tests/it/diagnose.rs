@@ -11,22 +11,10 @@ use crate::common::{
     bin, json_lines, parquet_reader, parse_json_lines, solved, synth_args, TempDir,
 };
 
-/// Write a designed dataset (with further options `extra` of `synth dataset`) and
-/// return its summary line.
-fn synth(
-    dir: &std::path::Path,
-    seed: u64,
-    effect: &str,
-    strength: f64,
-    webs: usize,
-    points: usize,
-    extra: &[&str],
-) -> Value {
-    let lines = json_lines(
-        bin()
-            .args(synth_args(dir, seed, effect, strength, webs, points))
-            .args(extra),
-    );
+/// Write a designed dataset (`synth dataset` with `args`, see [`synth_args`], and
+/// further options `extra`) and return its summary line.
+fn synth(args: Vec<String>, extra: &[&str]) -> Value {
+    let lines = json_lines(bin().args(args).args(extra));
     assert_eq!(lines.len(), 1);
     lines[0].clone()
 }
@@ -35,18 +23,11 @@ fn synth(
 /// the rows as JSON objects (dataset row first).
 fn hidden(seed: u64, effect: &str, strength: f64, webs: usize, points: usize) -> Vec<Value> {
     let dir = TempDir::new();
-    let s = synth(
-        &dir.path().join("data"),
-        seed,
-        effect,
-        strength,
-        webs,
-        points,
-        &[],
-    );
+    let data = dir.path().join("data");
+    let s = synth(synth_args(&data, seed, effect, strength, webs, points), &[]);
     eprintln!("effect {} sigma (RMS)", s["effect_rms_over_sigma"]);
     let out = dir.path().join("out");
-    diagnose_with(&dir.path().join("data"), &["--out", out.to_str().unwrap()])
+    diagnose_with(&data, &["--out", out.to_str().unwrap()])
 }
 
 fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
@@ -86,7 +67,7 @@ fn null_dataset_gives_none() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
     let out = dir.path().join("out");
-    let s = synth(&data, 11, "none", 0.0, 3, 8, &[]);
+    let s = synth(synth_args(&data, 11, "none", 0.0, 3, 8), &[]);
     assert!(s["effect_rms_over_sigma"].as_f64().unwrap() < 1e-6);
     let rows = diagnose_with(&data, &["--out", out.to_str().unwrap()]);
     // The tables: the diagnosis columns in order, a unit on every field, one residual row
@@ -229,12 +210,7 @@ fn side_leakage_in_one_web_of_four_is_named() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
     let summary = synth(
-        &data,
-        64,
-        "side-leakage",
-        0.02,
-        4,
-        12,
+        synth_args(&data, 64, "side-leakage", 0.02, 4, 12),
         &["--affected-webs", "1"],
     );
     assert_eq!(summary["affected_webs"], 1);
@@ -334,7 +310,7 @@ fn inertia_is_named_on_a_heavy_web_at_high_speed() {
 fn one_step_held_out_predictions_match_refits() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
-    synth(&data, 11, "none", 0.0, 3, 8, &[]);
+    synth(synth_args(&data, 11, "none", 0.0, 3, 8), &[]);
     let mut held: Vec<Vec<(String, f64)>> = Vec::new();
     let mut rmse = Vec::new();
     for cv in ["one-step", "refit"] {
@@ -421,7 +397,7 @@ fn held_out_by_test(out: &std::path::Path, web: &str) -> Vec<(String, f64, f64)>
 fn a_held_out_prediction_ignores_its_own_measurement() {
     let dir = TempDir::new();
     let data = dir.path().join("data");
-    synth(&data, 11, "none", 0.0, 3, 8, &[]);
+    synth(synth_args(&data, 11, "none", 0.0, 3, 8), &[]);
     let cfg = dir.path().join("fl.toml");
     std::fs::write(&cfg, "[diagnose]\ncandidates = [\"friction-load\"]\n").unwrap();
     let run = |out: &std::path::Path| {
