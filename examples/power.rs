@@ -19,7 +19,8 @@
 //! `--rival` also diagnoses the noise-free truth with every candidate and prints, per seed,
 //! λ between the truth and its nearest rival (the part of the effect that the rival cannot
 //! take up) and the power of the most powerful test between the two: naming the cause
-//! needs that test too, so the smaller of the two powers bounds the rate.
+//! needs that test too, so the smaller of the two powers bounds the rate. With `--rival`
+//! the table's "rival limit" is the mean over the seeds of that smaller power.
 
 use rayon::prelude::*;
 use webtraction::diagnose::{self, DiagnoseConfig};
@@ -289,8 +290,8 @@ fn main() {
     };
     let z = 1.644_853_626_951_472_2; // z₀.₉₅
     let t0 = std::time::Instant::now();
-    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | causes named (dataset row) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | rival limit (mean power) | rate / rival limit | causes named (dataset row) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (effect, strength, webs, points, affected) in EFFECTS {
         let spec = Spec {
             effect,
@@ -336,6 +337,15 @@ fn main() {
         }
         let named: Vec<String> = causes.iter().map(|(c, k)| format!("{c} {k}")).collect();
         let rate = hits as f64 / n as f64;
+        // `--rival`: per seed the smaller of the two powers (against the baseline, and
+        // between the truth and its nearest rival), both needed to name the cause.
+        let rival_limit =
+            (!trials.is_empty() && trials.iter().all(|t| t.rival.is_some())).then(|| {
+                mean(&|t| {
+                    let l = t.rival.as_ref().map_or(0.0, |r| r.0);
+                    phi(t.lambda.sqrt() - z).min(phi(l.sqrt() - z))
+                })
+            });
         let (limit_s, ratio_s) = if effect == "none" {
             let fp = trials.iter().filter(|t| t.named).count();
             (
@@ -347,6 +357,12 @@ fn main() {
                 format!("{limit:.2}"),
                 format!("{:.2}", rate / limit.max(1e-9)),
             )
+        };
+        let (rival_s, rival_ratio_s) = match rival_limit {
+            Some(r) if effect != "none" => {
+                (format!("{r:.2}"), format!("{:.2}", rate / r.max(1e-9)))
+            }
+            _ => ("–".to_string(), "–".to_string()),
         };
         for (seed, t) in seed_list.iter().zip(&trials) {
             if let Some((l, who)) = &t.rival {
@@ -370,7 +386,7 @@ fn main() {
             }
         );
         println!(
-            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {} |",
+            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {rival_s} | {rival_ratio_s} | {} |",
             strength_text(strength),
             name.replace('x', " × ").replace('/', ", affected "),
             100.0 * rate,
