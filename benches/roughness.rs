@@ -11,7 +11,9 @@
 //! /proc/self/clear_refs before each map) above the resident set before it, per
 //! megapixel; with the CPU time of each phase (all threads, from /proc/self/stat), which
 //! says how much of the wall time both threads worked on a machine shared with other
-//! work. `ROUGHNESS_BENCH_INGEST_ONLY=1` runs the ingest path alone.
+//! work. A small map goes through the path several times and the fastest pass is shown;
+//! the last line is the cost per pixel of the largest map against the smallest.
+//! `ROUGHNESS_BENCH_INGEST_ONLY=1` runs the ingest path alone.
 //!
 //! Run: `cargo bench --bench roughness`.
 
@@ -112,7 +114,11 @@ fn peak_above<T>(f: impl FnOnce() -> T) -> (Option<u64>, T) {
 /// Phases and peak memory of reading and reducing one n × n X3P map (int16 heights, as
 /// the instruments and the embedded dataset write them), as ingest does it: the map is
 /// read, then reduced in place.
-fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
+///
+/// A small map is read and reduced several times (at least [`POINTS_PER_SIZE`] points in
+/// all) and the fastest pass is reported, so that the cost per pixel of a 1024² map is
+/// not one tenth of a second on a shared machine. Returns the wall time per pixel (ns).
+fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) -> f64 {
     let z = surface(n, 7);
     let bytes = webtraction::synth::writers::x3p_bytes(n, n, 1e-6, 1e-6, &z, "2026-01-01");
     drop(z);
@@ -120,38 +126,49 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
     std::fs::write(&path, &bytes).expect("temp file");
     drop(bytes);
     let opts = FeatureOptions::default();
-    let (peak, (t, cpu, found)) = peak_above(|| {
-        pool.install(|| {
-            let (mut t, mut cpu) = ([0.0; 5], [0.0; 5]);
-            let (mut clock, mut used) = (Instant::now(), cpu_seconds());
-            let mut lap = |k: usize| {
-                t[k] = clock.elapsed().as_secs_f64();
-                cpu[k] = cpu_seconds() - used;
-                clock = Instant::now();
-                used = cpu_seconds();
-            };
-            let m = read_x3p(&path).expect("own X3P");
-            lap(0);
-            let mut z = m.z;
-            assert!(level_in_place(m.nx, m.ny, m.dx, m.dy, &mut z));
-            lap(1);
-            let threshold = opts.wolf_fraction * height_parameters(&z).sz;
-            lap(2);
-            let peaks = significant_peaks(m.nx, m.ny, &z, threshold, opts.exclude_border);
-            lap(3);
-            let pits = significant_pits(m.nx, m.ny, &z, threshold, opts.exclude_border);
-            lap(4);
-            let top5 = |v: &[f64]| v.iter().take(5).sum::<f64>() / v.len().clamp(1, 5) as f64;
-            let found = format!(
-                "{} peaks, {} pits, S5p {:.6} um, S5v {:.6} um",
-                peaks.len(),
-                pits.len(),
-                top5(&peaks) * 1e6,
-                top5(&pits) * 1e6
-            );
-            (t, cpu, found)
+    let passes = POINTS_PER_SIZE.div_ceil(n * n).max(1);
+    let pass = || {
+        peak_above(|| {
+            pool.install(|| {
+                let (mut t, mut cpu) = ([0.0; 5], [0.0; 5]);
+                let (mut clock, mut used) = (Instant::now(), cpu_seconds());
+                let mut lap = |k: usize| {
+                    t[k] = clock.elapsed().as_secs_f64();
+                    cpu[k] = cpu_seconds() - used;
+                    clock = Instant::now();
+                    used = cpu_seconds();
+                };
+                let m = read_x3p(&path).expect("own X3P");
+                lap(0);
+                let mut z = m.z;
+                assert!(level_in_place(m.nx, m.ny, m.dx, m.dy, &mut z));
+                lap(1);
+                let threshold = opts.wolf_fraction * height_parameters(&z).sz;
+                lap(2);
+                let peaks = significant_peaks(m.nx, m.ny, &z, threshold, opts.exclude_border);
+                lap(3);
+                let pits = significant_pits(m.nx, m.ny, &z, threshold, opts.exclude_border);
+                lap(4);
+                let top5 = |v: &[f64]| v.iter().take(5).sum::<f64>() / v.len().clamp(1, 5) as f64;
+                let found = format!(
+                    "{} peaks, {} pits, S5p {:.6} um, S5v {:.6} um",
+                    peaks.len(),
+                    pits.len(),
+                    top5(&peaks) * 1e6,
+                    top5(&pits) * 1e6
+                );
+                (t, cpu, found)
+            })
         })
-    });
+    };
+    // The peak of the first pass: later ones find the memory already resident.
+    let (peak, first) = pass();
+    let wall = |r: &([f64; 5], [f64; 5], String)| r.0.iter().sum::<f64>();
+    let (t, cpu, found) =
+        (1..passes).map(|_| pass().1).fold(
+            first,
+            |best, r| if wall(&r) < wall(&best) { r } else { best },
+        );
     let _ = std::fs::remove_file(&path);
     let mp = (n * n) as f64 / 1e6;
     let total: f64 = t.iter().sum();
@@ -162,9 +179,9 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
         )
     };
     let cpu_total: f64 = cpu.iter().sum();
+    let per_pixel = total * 1e9 / (n * n) as f64;
     println!(
-        "  {n:5} x {n:<5} {total:6.2} s {:5.0} ns/pixel | {} | {found}",
-        total * 1e9 / (n * n) as f64,
+        "  {n:5} x {n:<5} {total:6.2} s {per_pixel:5.0} ns/pixel | {} | {found} | best of {passes}",
         phases(&t)
     );
     println!(
@@ -183,7 +200,11 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) {
         ),
         None => println!("  {:13} peak memory: /proc/self/status not available", ""),
     }
+    per_pixel
 }
+
+/// The points read and reduced at each size of the ingest path: a 1024² map 16 times.
+const POINTS_PER_SIZE: usize = 1 << 24;
 
 fn main() {
     let n = 512;
@@ -230,10 +251,16 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(16384usize);
-    for n in [1024usize, 2048, 4096, 8192, 16384] {
-        if n <= largest {
-            ingest_path(n, &dir, &pool);
-        }
+    let sizes: Vec<(usize, f64)> = [1024usize, 2048, 4096, 8192, 16384]
+        .into_iter()
+        .filter(|&n| n <= largest)
+        .map(|n| (n, ingest_path(n, &dir, &pool)))
+        .collect();
+    if let (Some(&(n0, first)), Some(&(n1, last))) = (sizes.first(), sizes.last()) {
+        println!(
+            "cost per pixel at {n1}^2 against {n0}^2: {:.2} (1 is linear in the points)",
+            last / first
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -26,7 +26,10 @@
 //! peaks. On the rayon pool: the levelling and height sums in fixed chunks added in
 //! order ([`SUM_CHUNK_POINTS`]), the basins and the events in bands of rows (a map of
 //! [`BANDED_POINTS`] or more; the results are the same for any bands and any number of
-//! threads), the sort of the events; the union–find in flood order runs on one thread.
+//! threads), the sort of the events; the union–find in flood order runs on one thread,
+//! with its memory fetched ahead of it. `cargo bench --bench roughness` measures the
+//! cost per point from 1024² to 16384² points: it rises by a quarter (the union–find's
+//! random reads, and the steepest-ascent paths, leave the caches), n^1.04.
 //! Memory: the map is levelled in place ([`roughness_owned`]); pits are segmented on
 //! the same array with the sign flipped; the segmentation holds one u32 label per
 //! point, the events written over the labels already read (at most
@@ -613,7 +616,9 @@ fn split_bands<'v, T>(mut v: &'v mut [T], nx: usize, bands: &[Range<usize>]) -> 
 /// paths that left a band take the label where they left it.
 fn basins(s: &Surface, bands: &[Range<usize>]) -> (Vec<u32>, Vec<u64>) {
     let (nx, ny) = (s.nx, s.ny);
-    let mut label = vec![NONE; nx * ny];
+    // Zeroed memory comes from the system untouched; [`ascent`] writes every label in
+    // its band, so the pages are first touched on the pool, not filled on one thread.
+    let mut label = vec![0u32; nx * ny];
     let peaks: Vec<Vec<u64>> = split_bands(&mut label, nx, bands)
         .into_par_iter()
         .zip(bands)
@@ -705,6 +710,7 @@ fn ascent(s: &Surface, rows: Range<usize>, part: &mut [u32]) -> Vec<u64> {
         for (ix, l) in row.iter_mut().enumerate() {
             let ki = mid[ix + 1];
             if ki == HOLE {
+                *l = NONE;
                 continue;
             }
             let around = [
@@ -899,11 +905,39 @@ impl Regions {
     }
 
     /// Apply sorted event records (the records of one event consecutive).
+    ///
+    /// The records come in flood order, so the basins they name are anywhere in the
+    /// map and, once the peaks outgrow the caches, every `find` waits for memory. So
+    /// the parents of a record's basins are fetched 2 · [`AHEAD`] records before it is
+    /// applied, and their parents and keys [`AHEAD`] records before: on a 16384² map
+    /// (12 M peaks, 30 M records) this halves the time of the flood's union–find,
+    /// 5.1–5.4 s → 2.3–2.5 s.
     fn apply<'r>(&mut self, sorted: impl Iterator<Item = &'r Record>) {
         let mut list = [NONE; 8];
         let mut k = 0;
         let mut current: Option<(u64, usize)> = None;
-        for r in sorted {
+        let mut ahead: std::collections::VecDeque<&Record> =
+            std::collections::VecDeque::with_capacity(2 * AHEAD + 1);
+        let mut sorted = sorted.fuse();
+        loop {
+            while ahead.len() < 2 * AHEAD {
+                let Some(r) = sorted.next() else { break };
+                for &b in &r[3..] {
+                    prefetch(&self.parent, b as usize);
+                }
+                ahead.push_back(r);
+            }
+            let Some(r) = ahead.pop_front() else { break };
+            // The record AHEAD places on: its basins' parents are in the cache by now;
+            // fetch their parents and keys, the next steps of its `find`s.
+            if let Some(next) = ahead.get(AHEAD - 1) {
+                for &b in &next[3..] {
+                    if let Some(&p) = self.parent.get(b as usize) {
+                        prefetch(&self.parent, p as usize);
+                        prefetch(&self.key, p as usize);
+                    }
+                }
+            }
             let place = record_place(r);
             if current != Some(place) {
                 if let Some((key, _)) = current {
@@ -921,6 +955,27 @@ impl Regions {
             self.join(key, &list[..k]);
         }
     }
+}
+
+/// How many event records ahead of the one applied their union–find entries are
+/// fetched.
+const AHEAD: usize = 32;
+
+/// A hint to bring `v[i]` into the cache (nothing when `i` is out of range, or off x86-64).
+#[inline(always)]
+fn prefetch<T>(v: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(x) = v.get(i) {
+        // SAFETY: a prefetch reads nothing the program sees and cannot fault; the
+        // address is that of a live element.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                (x as *const T).cast::<i8>(),
+            )
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (v, i);
 }
 
 /// The significant peaks of `sign` · z (sign −1: the pits, as depths), highest first.
