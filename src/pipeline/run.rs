@@ -690,10 +690,24 @@ fn merge_tables(plan: &Plan, tables: &[Table]) -> Result<Vec<Table>, RunError> {
 }
 
 fn executable_sha256() -> String {
-    std::env::current_exe()
-        .ok()
-        .and_then(|p| sha256_file(&p))
-        .unwrap_or_else(|| "unknown".into())
+    program_identity(std::env::current_exe().ok().and_then(|p| sha256_file(&p)))
+}
+
+/// What an executable that could not be read is called in place of its SHA-256.
+const UNHASHED: &str = "unhashed";
+
+/// The program's identity in the fingerprints: its executable's SHA-256, or, when that
+/// could not be read, a name of this run alone, so that no earlier table or memo is taken
+/// as the work of the same program.
+fn program_identity(sha256: Option<String>) -> String {
+    static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    sha256.unwrap_or_else(|| {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos());
+        let run = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        format!("{UNHASHED}-{}-{nanos}-{run}", std::process::id())
+    })
 }
 
 /// Rows per unit of each table.
@@ -848,7 +862,9 @@ fn what_changed(
             BTreeSet::new(),
         )),
         Some((_, m)) => {
-            let why = if m.program.executable_sha256 != fp.exe
+            let why = if fp.exe.starts_with(UNHASHED) {
+                Some("the program's executable could not be read to fingerprint it".to_string())
+            } else if m.program.executable_sha256 != fp.exe
                 || m.program.version != env!("CARGO_PKG_VERSION")
             {
                 Some("the program changed".to_string())
@@ -1294,4 +1310,21 @@ pub fn rows_json(t: &Table) -> Vec<serde_json::Value> {
             serde_json::Value::Object(o)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_program_that_cannot_be_hashed_never_matches_an_earlier_run() {
+        let sha = "ab".repeat(32);
+        assert_eq!(program_identity(Some(sha.clone())), sha);
+        // Two runs of an unreadable executable (the same process, the same instant at
+        // the clock's resolution included) never share a fingerprint, so neither reads
+        // the other's tables or memo as its own.
+        let (a, b) = (program_identity(None), program_identity(None));
+        assert!(a.starts_with(UNHASHED) && b.starts_with(UNHASHED));
+        assert_ne!(a, b);
+    }
 }
