@@ -11,7 +11,8 @@
 //! /proc/self/clear_refs before each map) above the resident set before it, per
 //! megapixel; with the CPU time of each phase (all threads, from /proc/self/stat), which
 //! says how much of the wall time both threads worked on a machine shared with other
-//! work. A small map goes through the path several times and the fastest pass is shown;
+//! work. Each map goes through the path twice, a small one more often (16 Mpx in all), and
+//! the fastest pass is shown;
 //! the last line is the cost per pixel of the largest map against the smallest.
 //! `ROUGHNESS_BENCH_INGEST_ONLY=1` runs the ingest path alone.
 //!
@@ -115,7 +116,7 @@ fn peak_above<T>(f: impl FnOnce() -> T) -> (Option<u64>, T) {
 /// the instruments and the embedded dataset write them), as ingest does it: the map is
 /// read, then reduced in place.
 ///
-/// A small map is read and reduced several times (at least [`POINTS_PER_SIZE`] points in
+/// A map is read and reduced twice, a small one more often (at least [`POINTS_PER_SIZE`] points in
 /// all) and the fastest pass is reported, so that the cost per pixel of a 1024² map is
 /// not one tenth of a second on a shared machine. Returns the wall time per pixel (ns).
 fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) -> f64 {
@@ -126,7 +127,7 @@ fn ingest_path(n: usize, dir: &std::path::Path, pool: &rayon::ThreadPool) -> f64
     std::fs::write(&path, &bytes).expect("temp file");
     drop(bytes);
     let opts = FeatureOptions::default();
-    let passes = POINTS_PER_SIZE.div_ceil(n * n).max(1);
+    let passes = POINTS_PER_SIZE.div_ceil(n * n).max(2);
     let pass = || {
         peak_above(|| {
             pool.install(|| {
@@ -256,7 +257,7 @@ fn main() {
         .filter(|&n| n <= largest)
         .map(|n| (n, ingest_path(n, &dir, &pool)))
         .collect();
-    if let (Some(&(n0, first)), Some(&(n1, last))) = (sizes.first(), sizes.last()) {
+    if let [(n0, first), .., (n1, last)] = sizes[..] {
         println!(
             "cost per pixel at {n1}^2 against {n0}^2: {:.2} (1 is linear in the points)",
             last / first

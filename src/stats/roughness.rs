@@ -28,8 +28,8 @@
 //! [`BANDED_POINTS`] or more; the results are the same for any bands and any number of
 //! threads), the sort of the events; the union–find in flood order runs on one thread,
 //! with its memory fetched ahead of it. `cargo bench --bench roughness` measures the
-//! cost per point from 1024² to 16384² points: it rises by a quarter (the union–find's
-//! random reads, and the steepest-ascent paths, leave the caches), n^1.04.
+//! cost per point from 1024² to 16384² points: it rises by 1.25–1.37 × (the union–find's
+//! random reads, and the steepest-ascent paths, leave the caches), n^1.04–1.06.
 //! Memory: the map is levelled in place ([`roughness_owned`]); pits are segmented on
 //! the same array with the sign flipped; the segmentation holds one u32 label per
 //! point, the events written over the labels already read (at most
@@ -616,8 +616,9 @@ fn split_bands<'v, T>(mut v: &'v mut [T], nx: usize, bands: &[Range<usize>]) -> 
 /// paths that left a band take the label where they left it.
 fn basins(s: &Surface, bands: &[Range<usize>]) -> (Vec<u32>, Vec<u64>) {
     let (nx, ny) = (s.nx, s.ny);
-    // Zeroed memory comes from the system untouched; [`ascent`] writes every label in
-    // its band, so the pages are first touched on the pool, not filled on one thread.
+    // A large zeroed allocation comes from the system untouched; [`ascent`] writes
+    // every label in its band, so its pages are first touched on the pool, not filled
+    // on one thread (a small one may be reused memory, zeroed by the allocator).
     let mut label = vec![0u32; nx * ny];
     let peaks: Vec<Vec<u64>> = split_bands(&mut label, nx, bands)
         .into_par_iter()
@@ -908,8 +909,9 @@ impl Regions {
     ///
     /// The records come in flood order, so the basins they name are anywhere in the
     /// map and, once the peaks outgrow the caches, every `find` waits for memory. So
-    /// the parents of a record's basins are fetched 2 · [`AHEAD`] records before it is
-    /// applied, and their parents and keys [`AHEAD`] records before: on a 16384² map
+    /// the parents of a record's basins are fetched when it enters a queue of
+    /// 2 · [`AHEAD`] records, and their parents and keys [`AHEAD`] records before it is
+    /// applied (on x86-64; elsewhere the queue only delays): on a 16384² map
     /// (12 M peaks, 30 M records) this halves the time of the flood's union–find,
     /// 5.1–5.4 s → 2.3–2.5 s.
     fn apply<'r>(&mut self, sorted: impl Iterator<Item = &'r Record>) {
@@ -930,6 +932,7 @@ impl Regions {
             let Some(r) = ahead.pop_front() else { break };
             // The record AHEAD places on: its basins' parents are in the cache by now;
             // fetch their parents and keys, the next steps of its `find`s.
+            #[cfg(target_arch = "x86_64")]
             if let Some(next) = ahead.get(AHEAD - 1) {
                 for &b in &next[3..] {
                     if let Some(&p) = self.parent.get(b as usize) {

@@ -151,7 +151,7 @@ fn friction_load_is_named_with_its_exponent() {
 
 #[test]
 fn air_temperature_is_named() {
-    // The power study: 3 of 3 at NP power 0.99 (λ ≈ 18); these seeds gave 2 of 3 on
+    // The power study: 6 of 6 at NP power 0.99 (λ ≈ 23); these seeds gave 2 of 3 on
     // 2026-12-23, and the test keeps a margin of one: at least 1 of 3.
     let (rows, n_found) = found_in_seeds(&[31, 32, 33], "air-temperature", 60.0, 4, 12, |r| {
         names(r, "air-temperature")
@@ -181,7 +181,7 @@ fn assert_named(rows: &[Value], cause: &str) {
 
 #[test]
 fn entry_tension_is_named_on_high_friction_webs_at_low_speed() {
-    // The power study: 3 of 3 at NP power 1.00; at least 2 of 3 here.
+    // The power study: 6 of 6 at NP power 1.00; at least 2 of 3 here.
     let (rows, n_found) = found_in_seeds(&[51, 52, 53], "entry-tension", 0.45, 3, 8, |r| {
         names(r, "entry-tension")
     });
@@ -192,7 +192,7 @@ fn entry_tension_is_named_on_high_friction_webs_at_low_speed() {
 
 #[test]
 fn side_leakage_is_named_on_narrow_slits() {
-    // The power study: 3 of 3 at NP power 1.00; at least 2 of 3 here.
+    // The power study: 6 of 6 at NP power 1.00; at least 2 of 3 here.
     let (rows, n_found) = found_in_seeds(&[61, 62, 63], "side-leakage", 0.025, 3, 8, |r| {
         names(r, "side-leakage")
     });
@@ -204,7 +204,7 @@ fn side_leakage_is_named_on_narrow_slits() {
 /// on narrow slits (20, 40, 80 mm), the others on the paper's 0.75 m, where the side flow
 /// is negligible. A statistic that counted signs over all points drowned the 12 in the 36
 /// unaffected ones; the likelihood-ratio statistic weighs their size (the power study's
-/// 4 × 12 one-affected design, λ ≈ 110 at 20 mm).
+/// 4 × 12 one-affected design, 6 of 6 at λ ≈ 153 at 20 mm).
 #[test]
 fn side_leakage_in_one_web_of_four_is_named() {
     let dir = TempDir::new();
@@ -246,8 +246,8 @@ fn side_leakage_in_one_web_of_four_is_named() {
 /// no longer depend on k and every k above about 10⁻¹⁶ fits as well (seed 71 ran to the
 /// upper bound on two webs of three, and contact-gt's free σ, K matched the vented curve).
 ///
-/// The power study finds it in 2 of 3 seeds (the miss `ambiguous` with free-mu0, which
-/// that design separates from it with power 0.96 only); at least 1 of 3 here, and on
+/// The power study finds it in 4 of 6 seeds (the misses `ambiguous` with free-mu0, which
+/// that design separates from it with power 0.93–0.96 only); at least 1 of 3 here, and on
 /// seed 71 every web's k within a factor of 2.
 #[test]
 fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
@@ -269,7 +269,7 @@ fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
     }
 }
 
-/// The power study: 2 of 3 at NP power 0.98 (λ ≈ 25; the miss `ambiguous` with
+/// The power study: 5 of 6 at NP power 0.99 (λ ≈ 28; the miss `ambiguous` with
 /// permeability); at least 1 of 3 here and no other catalogue entry named.
 #[test]
 fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
@@ -293,7 +293,7 @@ fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
 }
 
 /// 4 kg/m² (3.2 σ RMS before the refit) over a tension sweep, on 4 webs × 12 points (the
-/// power study's design: found in 3 of 3 seeds, λ ≈ 41); at least 2 of 3 here.
+/// power study's design: found in 6 of 6 seeds, λ ≈ 41); at least 2 of 3 here.
 #[test]
 fn inertia_is_named_on_a_heavy_web_at_high_speed() {
     let (rows, n_found) = found_in_seeds(&[91, 92, 93], "inertia", 4.0, 4, 12, |r| {
