@@ -339,13 +339,15 @@ fn main() {
         let rate = hits as f64 / n as f64;
         // `--rival`: per seed the smaller of the two powers (against the baseline, and
         // between the truth and its nearest rival), both needed to name the cause.
-        let rival_limit =
-            (!trials.is_empty() && trials.iter().all(|t| t.rival.is_some())).then(|| {
-                mean(&|t| {
-                    let l = t.rival.as_ref().map_or(0.0, |r| r.0);
-                    phi(t.lambda.sqrt() - z).min(phi(l.sqrt() - z))
-                })
-            });
+        let rival_limit = trials
+            .iter()
+            .map(|t| {
+                let (l, _) = t.rival.as_ref()?;
+                Some(phi(t.lambda.sqrt() - z).min(phi(l.sqrt() - z)))
+            })
+            .collect::<Option<Vec<f64>>>()
+            .filter(|p| !p.is_empty())
+            .map(|p| p.iter().sum::<f64>() / p.len() as f64);
         let (limit_s, ratio_s) = if effect == "none" {
             let fp = trials.iter().filter(|t| t.named).count();
             (
