@@ -2,9 +2,14 @@
 //!
 //! Minimises S(θ) = Σ r_i(θ)² for residuals r(θ) ∈ ℝᵐ (already divided by their standard
 //! errors) over a box lo ≤ θ ≤ hi. Each iteration solves the damped normal equations
-//! (JᵀJ + λ diag(JᵀJ)) δ = −Jᵀr (Marquardt's scaling, Nocedal & Wright §10.3), projects
-//! the step onto the box and accepts it when S falls; λ shrinks by 3 after a success and
-//! grows by 4 after a failure. The Jacobian is by forward differences with a step per
+//! (JᵀJ + λ diag(JᵀJ)) δ = −Jᵀr (Marquardt's scaling, Nocedal & Wright §10.3) in the
+//! parameters not held on a bound, projects the step onto the box and accepts it when S
+//! falls; λ shrinks by 3 after a success and grows by 4 after a failure. A parameter on
+//! its bound is held there while the gradient pushes it outward (the active set of a
+//! projected Newton method, Bertsekas 1982): projecting the step of every parameter
+//! instead keeps the others' share of a move the held one cannot make, and with
+//! correlated parameters (α and β against the β bound, `entry-tension` on the designed
+//! null data) that crawled along the bound for the whole iteration budget. The Jacobian is by forward differences with a step per
 //! parameter chosen by the caller: the solver behind r converges to a residual far below
 //! the step's effect (measured in `diagnose`), so forward differences of relative size
 //! 10⁻⁴ carry no visible noise.
@@ -153,12 +158,26 @@ pub fn minimise(
         let jt = j.transpose();
         let a = &jt * j;
         let g = &jt * DVector::from_column_slice(&r);
+        // A parameter on a bound that the descent direction −g pushes outward is held
+        // there: the step is solved in the others alone. (Clamping the full step instead
+        // keeps the part of the others' step that only made sense together with the
+        // held parameter's move, and crawls along the bound.)
+        let free: Vec<usize> = (0..p)
+            .filter(|&k| !((theta[k] <= lo[k] && g[k] > 0.0) || (theta[k] >= hi[k] && g[k] < 0.0)))
+            .collect();
+        if free.is_empty() {
+            termination = Termination::SmallStep;
+            break;
+        }
+        let nf = free.len();
+        let a = DMatrix::from_fn(nf, nf, |x, y| a[(free[x], free[y])]);
+        let g = DVector::from_iterator(nf, free.iter().map(|&k| g[k]));
         loop {
             let mut damped = a.clone();
-            for k in 0..p {
+            for k in 0..nf {
                 damped[(k, k)] += lambda * a[(k, k)].max(1e-12);
             }
-            let Some(delta) = damped.lu().solve(&(-&g)) else {
+            let Some(step) = damped.lu().solve(&(-&g)) else {
                 lambda *= 4.0;
                 if lambda > 1e10 {
                     termination = Termination::Stalled;
@@ -166,6 +185,10 @@ pub fn minimise(
                 }
                 continue;
             };
+            let mut delta = vec![0.0; p];
+            for (x, &k) in free.iter().enumerate() {
+                delta[k] = step[x];
+            }
             let mut trial: Vec<f64> = (0..p).map(|k| theta[k] + delta[k]).collect();
             clamp(&mut trial);
             let moved: Vec<f64> = (0..p).map(|k| trial[k] - theta[k]).collect();
@@ -260,6 +283,34 @@ mod tests {
         let r = minimise(&mut f, &[0.0], &[-5.0], &[1.0], &opts(1));
         assert!((r.theta[0] - 1.0).abs() < 1e-12, "{:?}", r.theta);
         assert!((r.cost - 4.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_correlated_parameter_on_its_bound_is_held_and_the_other_refitted_at_once() {
+        // r = A θ − b with strongly correlated columns; the unconstrained minimum has
+        // θ₂ > 1, so over θ₂ ≤ 1 the answer is θ₂ = 1 and θ₁ the one-parameter fit
+        // a₁ᵀ(b − a₂)/a₁ᵀa₁. Clamping the joint step would keep θ₁'s share of the move
+        // that θ₂ cannot make (here of the wrong sign) and crawl along the bound.
+        let a = [[1.0, 0.9], [1.0, 1.1], [1.0, 1.0], [1.0, 0.95]];
+        let b = [3.0, 3.4, 3.2, 3.1];
+        let mut f = |th: &[f64]| {
+            Some(
+                a.iter()
+                    .zip(&b)
+                    .map(|(row, b)| row[0] * th[0] + row[1] * th[1] - b)
+                    .collect(),
+            )
+        };
+        let mut o = opts(2);
+        o.max_iterations = 40;
+        o.f_tol = 1e-12;
+        o.x_tol = vec![1e-10; 2];
+        let r = minimise(&mut f, &[0.0, 0.0], &[-10.0, -10.0], &[10.0, 1.0], &o);
+        let num: f64 = a.iter().zip(&b).map(|(row, b)| row[0] * (b - row[1])).sum();
+        let den: f64 = a.iter().map(|row| row[0] * row[0]).sum();
+        assert_eq!(r.theta[1], 1.0);
+        assert!((r.theta[0] - num / den).abs() < 1e-8, "{:?}", r.theta);
+        assert!(r.iterations <= 6, "{} iterations", r.iterations);
     }
 
     #[test]
