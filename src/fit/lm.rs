@@ -5,13 +5,14 @@
 //! (JᵀJ + λ diag(JᵀJ)) δ = −Jᵀr (Marquardt's scaling, Nocedal & Wright §10.3) in the
 //! parameters not held on a bound, projects the step onto the box and accepts it when S
 //! falls; λ shrinks by 3 after a success and grows by 4 after a failure. A parameter on
-//! its bound is held there while the gradient pushes it outward (the active set of a
-//! projected Newton method, Bertsekas 1982): projecting the step of every parameter
-//! instead keeps the others' share of a move the held one cannot make, and with
-//! correlated parameters (α and β against the β bound, `entry-tension` on the designed
-//! null data) that crawled along the bound for the whole iteration budget. The Jacobian is by forward differences with a step per
-//! parameter chosen by the caller: the solver behind r converges to a residual far below
-//! the step's effect (measured in `diagnose`), so forward differences of relative size
+//! its bound is held there while the descent direction −Jᵀr points out of the box (the
+//! active set of a projected Newton method, Bertsekas 1982): projecting the step of
+//! every parameter instead keeps the others' share of a move the held one cannot make,
+//! and with correlated parameters (α and β against the β bound, `entry-tension` on the
+//! designed null data) that crawled along the bound for 30–40 iterations. The Jacobian
+//! is by forward differences with a step per parameter chosen by the caller: the solver
+//! behind r converges to a residual far below the step's effect (measured in
+//! `diagnose`), so forward differences of relative size
 //! 10⁻⁴ carry no visible noise.
 //!
 //! The residual function may fail (a solve that did not converge): a failed trial step
@@ -24,7 +25,8 @@ use nalgebra::{DMatrix, DVector};
 pub enum Termination {
     /// Relative fall of S below `f_tol` over an accepted step.
     Converged,
-    /// Every step component below `x_tol` of its scale.
+    /// Every step component below `x_tol` of its scale, or every parameter held on its
+    /// bound (the descent direction points out of the box in each).
     SmallStep,
     /// λ grew past 10¹⁰ without a successful step: at a (possibly bounded) minimum.
     Stalled,
