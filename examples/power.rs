@@ -86,8 +86,9 @@ fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
 /// `d` (diagnosed with every candidate): for each candidate other than the effect's own
 /// (free-mu0 included), the part of the baseline's misfit λ that it cannot take up: the
 /// smaller of its full fit's χ² (where fitted) and λ − its first-order Δχ² (the noise
-/// scale is 1 on noise-free data), so the rival's limit errs low, not high. The smallest over the rivals, and that rival. The most powerful
-/// test of the truth against that rival has power Φ(√λ_rival − z).
+/// scale is 1 on noise-free data), so the rival's limit errs low, not high. The smallest
+/// over the rivals, and that rival. The most powerful test of the truth against that
+/// rival has power Φ(√λ_rival − z).
 fn nearest_rival(effect: &str, d: &diagnose::Diagnosis) -> Option<(f64, String)> {
     let lambda = d.baseline_chi2;
     d.candidates

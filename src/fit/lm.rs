@@ -12,8 +12,7 @@
 //! designed null data) that crawled along the bound for 30–40 iterations. The Jacobian
 //! is by forward differences with a step per parameter chosen by the caller: the solver
 //! behind r converges to a residual far below the step's effect (measured in
-//! `diagnose`), so forward differences of relative size
-//! 10⁻⁴ carry no visible noise.
+//! `diagnose`), so forward differences of relative size 10⁻⁴ carry no visible noise.
 //!
 //! The residual function may fail (a solve that did not converge): a failed trial step
 //! counts as a rise of S. Every run ends with a [`Termination`].

@@ -204,7 +204,7 @@ fn side_leakage_is_named_on_narrow_slits() {
 /// on narrow slits (20, 40, 80 mm), the others on the paper's 0.75 m, where the side flow
 /// is negligible. A statistic that counted signs over all points drowned the 12 in the 36
 /// unaffected ones; the likelihood-ratio statistic weighs their size (the power study's
-/// 4 × 12 one-affected design, 6 of 6 at λ ≈ 153 at 20 mm).
+/// 4 × 12 one-affected design, 6 of 6 at λ ≈ 150 at 20 mm).
 #[test]
 fn side_leakage_in_one_web_of_four_is_named() {
     let dir = TempDir::new();
@@ -246,8 +246,8 @@ fn side_leakage_in_one_web_of_four_is_named() {
 /// no longer depend on k and every k above about 10⁻¹⁶ fits as well (seed 71 ran to the
 /// upper bound on two webs of three, and contact-gt's free σ, K matched the vented curve).
 ///
-/// The power study finds it in 4 of 6 seeds (the misses `ambiguous` with free-mu0, which
-/// that design separates from it with power 0.93–0.96 only); at least 1 of 3 here, and on
+/// The power study finds it in 17 of 20 seeds (the misses `ambiguous`, their nearest
+/// rival free-mu0 separated from it with power 0.92–0.95 only); at least 1 of 3 here, and on
 /// seed 71 every web's k within a factor of 2.
 #[test]
 fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
@@ -269,8 +269,8 @@ fn permeability_is_named_with_k_per_web_within_a_factor_of_2() {
     }
 }
 
-/// The power study: 5 of 6 at NP power 0.99 (λ ≈ 28; the miss `ambiguous` with
-/// permeability); at least 1 of 3 here and no other catalogue entry named.
+/// The power study: 16 of 20 at NP power 0.99 (λ ≈ 23; one miss `ambiguous` with
+/// permeability, three `none`); at least 1 of 3 here and no other catalogue entry named.
 #[test]
 fn contact_gt_is_named_from_the_shape_over_load_and_speed() {
     let seeds = [81, 82, 83];
