@@ -7,7 +7,8 @@
 //! traction log, against a full run of the same files, wall and CPU time.
 //!
 //! Run: `cargo bench --bench diagnose` (about 4 min), `cargo bench --bench diagnose --
-//! whole [N ...] [--keep]` (the sizes; 8 to 64 webs took 3.7 min on 2 cores on 2026-12-24),
+//! whole [N ...] [--keep]` (the sizes; 8 to 64 webs took 3.7 min and 128 webs 4.4 min on
+//! 2 cores on 2026-12-24),
 //! `cargo bench --bench diagnose -- incremental [R]` (R rounds, default 3; about 1 min
 //! each).
 
