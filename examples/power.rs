@@ -28,24 +28,30 @@ use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
 
-/// (effect, strength, webs, points per web, webs that carry the effect: 0 = all). The
-/// seeds differ from the integration tests' (these use 7001…, the tests 11…91); the
-/// `4x12/1` designs put the effect in one web of four.
-type Row = (&'static str, f64, usize, usize, usize);
-const EFFECTS: [Row; 13] = [
-    ("none", 0.0, 3, 8, 0),
-    ("none", 0.0, 4, 12, 0),
-    ("friction-load", 0.85, 3, 9, 0),
-    ("humidity", 0.04, 3, 8, 0),
-    ("air-temperature", 60.0, 4, 12, 0),
-    ("entry-tension", 0.45, 3, 8, 0),
-    ("side-leakage", 0.025, 3, 8, 0),
-    ("side-leakage", 0.02, 4, 12, 0),
-    ("side-leakage", 0.02, 4, 12, 1),
-    ("permeability", 1e-17, 3, 9, 0),
-    ("permeability", 1e-17, 4, 12, 1),
-    ("contact-gt", 2.5, 3, 10, 0),
-    ("inertia", 4.0, 4, 12, 0),
+/// (effect, strength, webs, points per web, webs that carry the effect: 0 = all, factors
+/// on the strength cycled over the webs: empty = the same at every web). The seeds differ
+/// from the integration tests' (these use 7001…, the tests 11…91); the `4x12/1` designs
+/// put the effect in one web of four, the `~` designs give each web its own strength
+/// (contact-gt σ 1.5, 2.5 and 3.5 µm; permeability k 0.5, 1 and 2 × 10⁻¹⁷ m²).
+type Row = (&'static str, f64, usize, usize, usize, &'static [f64]);
+const SPREAD_GT: &[f64] = &[0.6, 1.0, 1.4];
+const SPREAD_K: &[f64] = &[0.5, 1.0, 2.0];
+const EFFECTS: [Row; 15] = [
+    ("none", 0.0, 3, 8, 0, &[]),
+    ("none", 0.0, 4, 12, 0, &[]),
+    ("friction-load", 0.85, 3, 9, 0, &[]),
+    ("humidity", 0.04, 3, 8, 0, &[]),
+    ("air-temperature", 60.0, 4, 12, 0, &[]),
+    ("entry-tension", 0.45, 3, 8, 0, &[]),
+    ("side-leakage", 0.025, 3, 8, 0, &[]),
+    ("side-leakage", 0.02, 4, 12, 0, &[]),
+    ("side-leakage", 0.02, 4, 12, 1, &[]),
+    ("permeability", 1e-17, 3, 9, 0, &[]),
+    ("permeability", 1e-17, 3, 9, 0, SPREAD_K),
+    ("permeability", 1e-17, 4, 12, 1, &[]),
+    ("contact-gt", 2.5, 3, 10, 0, &[]),
+    ("contact-gt", 2.5, 3, 10, 0, SPREAD_GT),
+    ("inertia", 4.0, 4, 12, 0, &[]),
 ];
 
 /// A strength as the tables print it (1e-17, not seventeen decimals).
@@ -57,12 +63,14 @@ fn strength_text(s: f64) -> String {
     }
 }
 
-/// A design's label: `WxP`, or `WxP/A` when only A webs carry the effect.
-fn label(webs: usize, points: usize, affected: usize) -> String {
+/// A design's label: `WxP`, or `WxP/A` when only A webs carry the effect; `~` after it
+/// when the strength differs by web.
+fn label(webs: usize, points: usize, affected: usize, spread: &[f64]) -> String {
+    let tilde = if spread.is_empty() { "" } else { "~" };
     if affected == 0 {
-        format!("{webs}x{points}")
+        format!("{webs}x{points}{tilde}")
     } else {
-        format!("{webs}x{points}/{affected}")
+        format!("{webs}x{points}/{affected}{tilde}")
     }
 }
 
@@ -125,12 +133,13 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
             })
             .collect();
         eprintln!(
-            "  {:<16} testable {} λmax {} S {:.2} Smax {} p {} p_adj {} gain% {} ΔAICc {} fit_p {} (χ² {} on {}) named {} sep_p {} {}",
+            "  {:<16} testable {} λmax {} S {:.2} Smax {} Scommon {} p {} p_adj {} gain% {} ΔAICc {} fit_p {} (χ² {} on {}) named {} sep_p {} {}",
             c.candidate,
             c.testable,
             o(c.lambda_max),
             c.statistic,
             o(c.statistic_max),
+            o(c.statistic_common),
             o(c.p_value),
             o(c.p_adjusted),
             o(c.gain_pct),
@@ -174,6 +183,8 @@ struct Trial {
     lambda: f64,
     /// `--rival`: λ between the truth and its nearest rival, and that rival.
     rival: Option<(f64, String)>,
+    /// Candidates the rule tested at the dataset scope (the family of its correction).
+    tested: usize,
 }
 
 /// One study design: the effect, its strength and the layout.
@@ -184,12 +195,14 @@ struct Spec<'a> {
     webs: usize,
     points: usize,
     affected: usize,
+    spread: &'a [f64],
 }
 
 fn design(s: Spec, seed: u64) -> Design {
     let e = Effect::parse(s.effect, s.strength).expect("known effect");
     let mut d = Design::new(s.webs, vec![s.points], seed, e);
     d.affected_webs = (s.affected > 0).then_some(s.affected);
+    d.strength_factors = s.spread.to_vec();
     d
 }
 
@@ -219,7 +232,9 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     let tag = format!(
         "{effect}-{}-{}-{seed}",
         strength_text(strength),
-        label(s.webs, s.points, s.affected).replace('/', "of")
+        label(s.webs, s.points, s.affected, s.spread)
+            .replace('/', "of")
+            .replace('~', "-spread")
     );
     let mut truth = design(s, seed);
     truth.noise = 0.0;
@@ -252,7 +267,13 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         print_detail(&format!("{tag} λ {lambda:.1}"), &d);
     }
     let r = &d.rows[0];
+    let tested = d
+        .candidates
+        .iter()
+        .filter(|c| c.scope == "dataset" && c.testable)
+        .count();
     Trial {
+        tested,
         found: found(effect, strength, &d),
         named: !matches!(r.cause.as_str(), "none" | "unexplained"),
         cause: r.cause.clone(),
@@ -265,6 +286,12 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
 fn phi(x: f64) -> f64 {
     use statrs::distribution::{ContinuousCDF, Normal};
     Normal::standard().cdf(x)
+}
+
+/// The one-sided critical value at level 0.05/m (Bonferroni over m tests).
+fn z_bonferroni(m: usize) -> f64 {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    Normal::standard().inverse_cdf(1.0 - 0.05 / m.max(1) as f64)
 }
 
 fn main() {
@@ -291,17 +318,18 @@ fn main() {
     };
     let z = 1.644_853_626_951_472_2; // z₀.₉₅
     let t0 = std::time::Instant::now();
-    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | rival limit (mean power) | rate / rival limit | causes named (dataset row) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (effect, strength, webs, points, affected) in EFFECTS {
+    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | family-wise NP limit (rate / it) | rival limit (mean power) | rate / rival limit | causes named (dataset row) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (effect, strength, webs, points, affected, spread) in EFFECTS {
         let spec = Spec {
             effect,
             strength,
             webs,
             points,
             affected,
+            spread,
         };
-        let name = label(webs, points, affected);
+        let name = label(webs, points, affected, spread);
         if !wanted.iter().any(|w| w == effect) {
             continue;
         }
@@ -332,6 +360,9 @@ fn main() {
         let rms = mean(&|t| t.summary.effect_rms_over_sigma);
         let lambda = mean(&|t| t.lambda);
         let limit = mean(&|t| phi(t.lambda.sqrt() - z));
+        // The same test at the family-wise level of the m candidates the rule tested: what
+        // knowing the effect's form is worth once the cause itself is not known.
+        let fw_limit = mean(&|t| phi(t.lambda.sqrt() - z_bonferroni(t.tested)));
         let mut causes: std::collections::BTreeMap<&str, usize> = Default::default();
         for t in &trials {
             *causes.entry(t.cause.as_str()).or_default() += 1;
@@ -349,16 +380,18 @@ fn main() {
             .collect::<Option<Vec<f64>>>()
             .filter(|p| !p.is_empty())
             .map(|p| p.iter().sum::<f64>() / p.len() as f64);
-        let (limit_s, ratio_s) = if effect == "none" {
+        let (limit_s, ratio_s, fw_s) = if effect == "none" {
             let fp = trials.iter().filter(|t| t.named).count();
             (
                 format!("level 0.05; named a cause {fp}/{n}"),
+                "–".to_string(),
                 "–".to_string(),
             )
         } else {
             (
                 format!("{limit:.2}"),
                 format!("{:.2}", rate / limit.max(1e-9)),
+                format!("{fw_limit:.2} ({:.2})", rate / fw_limit.max(1e-9)),
             )
         };
         let (rival_s, rival_ratio_s) = match rival_limit {
@@ -389,9 +422,11 @@ fn main() {
             }
         );
         println!(
-            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {rival_s} | {rival_ratio_s} | {} |",
+            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {fw_s} | {rival_s} | {rival_ratio_s} | {} |",
             strength_text(strength),
-            name.replace('x', " × ").replace('/', ", affected "),
+            name.replace('x', " × ")
+                .replace('/', ", affected ")
+                .replace('~', ", strength by web"),
             100.0 * rate,
             named.join(", ")
         );

@@ -112,6 +112,33 @@ impl Effect {
         }
     }
 
+    /// The effect at `factor` times its strength (the null unchanged).
+    pub fn scaled(self, factor: f64) -> Effect {
+        match self {
+            Effect::None => Effect::None,
+            Effect::FrictionLoad { n } => Effect::FrictionLoad { n: n * factor },
+            Effect::AirTemperature { span_c } => Effect::AirTemperature {
+                span_c: span_c * factor,
+            },
+            Effect::Humidity { per_10_pct } => Effect::Humidity {
+                per_10_pct: per_10_pct * factor,
+            },
+            Effect::EntryTension { mu0 } => Effect::EntryTension { mu0: mu0 * factor },
+            Effect::SideLeakage { width_m } => Effect::SideLeakage {
+                width_m: width_m * factor,
+            },
+            Effect::Permeability { k_m2 } => Effect::Permeability {
+                k_m2: k_m2 * factor,
+            },
+            Effect::ContactGt { sigma_um } => Effect::ContactGt {
+                sigma_um: sigma_um * factor,
+            },
+            Effect::Inertia { areal_mass } => Effect::Inertia {
+                areal_mass: areal_mass * factor,
+            },
+        }
+    }
+
     /// The catalogue extension this effect switches on (None: the null and the humidity
     /// drift, which is outside the catalogue).
     pub fn extension(&self) -> Option<Extension> {
@@ -150,6 +177,9 @@ pub struct Design {
     /// the side flow is negligible (still solved with it: the physics does not switch
     /// off); for the other effects their truth is the baseline.
     pub affected_webs: Option<usize>,
+    /// Factors on the effect's strength, cycled over the webs that carry it (empty: the
+    /// same strength at every web), so that a per-web parameter differs from web to web.
+    pub strength_factors: Vec<f64>,
 }
 
 impl Design {
@@ -164,6 +194,7 @@ impl Design {
             exit_tensions: None,
             extra: Vec::new(),
             affected_webs: None,
+            strength_factors: Vec::new(),
         }
     }
 
@@ -175,9 +206,13 @@ impl Design {
     /// The effect in web `k`'s truth: the design's, or none for a web that does not carry
     /// it (side leakage stays on, see [`Design::affected_webs`]).
     fn effect_of(&self, k: usize) -> Effect {
+        let factor = match self.strength_factors.as_slice() {
+            [] => 1.0,
+            f => f[k % f.len()],
+        };
         match self.effect {
             e @ Effect::SideLeakage { .. } => e,
-            e if self.carries(k) => e,
+            e if self.carries(k) => e.scaled(factor),
             _ => Effect::None,
         }
     }
