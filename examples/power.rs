@@ -133,13 +133,12 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
             })
             .collect();
         eprintln!(
-            "  {:<16} testable {} λmax {} S {:.2} Smax {} Scommon {} p {} p_adj {} gain% {} ΔAICc {} fit_p {} (χ² {} on {}) named {} sep_p {} {}",
+            "  {:<16} testable {} λmax {} S {:.2} Smax {} p {} p_adj {} gain% {} ΔAICc {} fit_p {} (χ² {} on {}) named {} sep_p {} {}",
             c.candidate,
             c.testable,
             o(c.lambda_max),
             c.statistic,
             o(c.statistic_max),
-            o(c.statistic_common),
             o(c.p_value),
             o(c.p_adjusted),
             o(c.gain_pct),

@@ -20,12 +20,9 @@
 //!   best value of the ladder, S = max_j Σ_w (2⟨u_wj, r_w⟩ − ‖u_wj‖²), and 0 (the baseline)
 //!   where the family passes through it.
 //! - [`Shape::PerWeb`] (a parameter per web, e.g. the permeability): each web's best,
-//!   S_w = max(0, max_j (2⟨u_wj, r_w⟩ − ‖u_wj‖²)), combined over the webs of a scope by
-//!   their sum (an effect at every web, its size free per web) and by their maximum (an
-//!   effect at one web), and the best common value, max_j Σ_w (2⟨u_wj, r_w⟩ − ‖u_wj‖²) (an
-//!   effect at every web with one value, as one roller's roughness or one material's
-//!   permeability: one ladder choice for the scope instead of one per web); the smallest of
-//!   the three calibrated p-values is the candidate's statistic.
+//!   S_w = max(0, max_j (2⟨u_wj, r_w⟩ − ‖u_wj‖²)), combined over the webs of a scope both by
+//!   their sum (an effect at every web) and by their maximum (an effect at one web), and
+//!   the smaller of the two calibrated p-values is the candidate's statistic.
 //! - [`Shape::Linear`] (a free coefficient per web, the rival `free-mu0`): S_w = ‖P_U r_w‖².
 //!
 //! **Noise scale.** Every statistic is divided by s² = max(1, min over the baseline and the
@@ -285,8 +282,6 @@ impl Family {
 pub struct Stat {
     pub sum: f64,
     pub max: Option<f64>,
-    /// Per-web families at a scope of several webs: the best common ladder value's Δχ².
-    pub common: Option<f64>,
     /// Shared: the chosen ladder index (None: the baseline itself).
     pub shared: Option<usize>,
     /// Per web: the chosen ladder index (None: the baseline).
@@ -313,7 +308,6 @@ pub fn statistic(f: &Family, scope: &[usize], r: &[DVector<f64>]) -> Stat {
             Stat {
                 sum: s,
                 max: None,
-                common: None,
                 shared: Some(0),
                 per_web,
             }
@@ -343,7 +337,6 @@ pub fn statistic(f: &Family, scope: &[usize], r: &[DVector<f64>]) -> Stat {
             Stat {
                 sum: best.0,
                 max: None,
-                common: None,
                 shared: best.1,
                 per_web,
             }
@@ -367,11 +360,9 @@ pub fn statistic(f: &Family, scope: &[usize], r: &[DVector<f64>]) -> Stat {
                 sum += best.0;
                 max = max.max(best.0);
             }
-            let common = common_best(f, scope, through_zero, |w, _, u| llr(u, &r[w]));
             Stat {
                 sum,
                 max: (scope.len() > 1).then_some(max),
-                common,
                 shared: None,
                 per_web,
             }
@@ -387,38 +378,11 @@ pub fn statistic(f: &Family, scope: &[usize], r: &[DVector<f64>]) -> Stat {
             Stat {
                 sum,
                 max: (scope.len() > 1).then_some(max),
-                common: None,
                 shared: None,
                 per_web,
             }
         }
     }
-}
-
-/// A per-web family's best common ladder value at a scope: max_j Σ_w `llr(w, j, u_wj)`
-/// over the ladder values every web of the family has (0 with the baseline in the family).
-/// None when fewer than two webs of the scope have the family: there it is the sum.
-fn common_best(
-    f: &Family,
-    scope: &[usize],
-    through_zero: bool,
-    llr_at: impl Fn(usize, usize, &DVector<f64>) -> f64,
-) -> Option<f64> {
-    // No allocation: this runs in the null simulation's inner loop.
-    let webs = || {
-        scope
-            .iter()
-            .filter_map(|&w| f.webs[w].as_ref().map(|v| (w, v)))
-    };
-    if webs().count() < 2 {
-        return None;
-    }
-    let values = webs().map(|(_, v)| v.len()).min().unwrap_or(0);
-    let mut best = if through_zero { 0.0 } else { f64::NEG_INFINITY };
-    for j in 0..values {
-        best = f64::max(best, webs().map(|(w, v)| llr_at(w, j, &v[j])).sum());
-    }
-    best.is_finite().then_some(best)
 }
 
 /// The effect vector a family fitted at each web of the scope (zero where it chose the
@@ -473,7 +437,7 @@ fn dot(u: &DVector<f64>, e: &[f64]) -> f64 {
     u.as_slice().iter().zip(e).map(|(a, b)| a * b).sum()
 }
 
-/// [`statistic`]'s (sum, max, common) for residuals r_w = shift_w + scale·ε_w seen through the
+/// [`statistic`]'s (sum, max) for residuals r_w = shift_w + scale·ε_w seen through the
 /// family's vectors (which are orthogonal to J): ⟨u, r⟩ = shift + scale ⟨u, ε⟩. No
 /// allocation: the inner loop of the simulations.
 fn draw_statistic(
@@ -482,7 +446,7 @@ fn draw_statistic(
     eps: &[Vec<f64>],
     shift: Option<&[Vec<f64>]>,
     scale: f64,
-) -> (f64, Option<f64>, Option<f64>) {
+) -> (f64, Option<f64>) {
     let ur = |w: usize, j: usize, u: &DVector<f64>| {
         shift.map_or(0.0, |s| s[w][j]) + scale * dot(u, &eps[w])
     };
@@ -494,7 +458,7 @@ fn draw_statistic(
                     s += 2.0 * ur(w, 0, &v[0]) - v[0].norm_squared();
                 }
             }
-            (s, None, None)
+            (s, None)
         }
         Shape::Shared { through_zero } => {
             let mut best = if through_zero { 0.0 } else { f64::NEG_INFINITY };
@@ -507,7 +471,7 @@ fn draw_statistic(
                 }
                 best = best.max(a);
             }
-            (best, None, None)
+            (best, None)
         }
         Shape::PerWeb { through_zero } => {
             let (mut sum, mut max) = (0.0, f64::NEG_INFINITY);
@@ -520,10 +484,7 @@ fn draw_statistic(
                 sum += best;
                 max = max.max(best);
             }
-            let common = common_best(f, scope, through_zero, |w, j, u| {
-                2.0 * ur(w, j, u) - u.norm_squared()
-            });
-            (sum, (scope.len() > 1).then_some(max), common)
+            (sum, (scope.len() > 1).then_some(max))
         }
         Shape::Linear => {
             let (mut sum, mut max) = (0.0, f64::NEG_INFINITY);
@@ -533,7 +494,7 @@ fn draw_statistic(
                 sum += a;
                 max = max.max(a);
             }
-            (sum, (scope.len() > 1).then_some(max), None)
+            (sum, (scope.len() > 1).then_some(max))
         }
     }
 }
@@ -550,8 +511,6 @@ pub struct Evidence {
     pub statistic: f64,
     /// Per-web families: the maximum over webs (over s²).
     pub statistic_max: Option<f64>,
-    /// Per-web families: the best common ladder value's Δχ² over the webs (over s²).
-    pub statistic_common: Option<f64>,
     /// Calibrated marginal p-value (None: not testable).
     pub p_value: Option<f64>,
     /// Westfall–Young adjusted p-value over the testable candidates of the scope.
@@ -643,10 +602,9 @@ pub fn analyse(
     let nf = families.len();
     let mut sims_sum = vec![Vec::with_capacity(DRAWS); nf];
     let mut sims_max = vec![Vec::with_capacity(DRAWS); nf];
-    let mut sims_common = vec![Vec::with_capacity(DRAWS); nf];
     if testable.iter().any(|t| *t) {
         let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
-        let mut st = vec![(0.0, None, None); nf];
+        let mut st = vec![(0.0, None); nf];
         let mut rem = Vec::with_capacity(nf);
         for _ in 0..DRAWS {
             let mut chi2_b = 0.0;
@@ -668,43 +626,32 @@ pub fn analyse(
                 if testable[c] {
                     sims_sum[c].push(st[c].0 / s2);
                     sims_max[c].push(st[c].1.map_or(f64::NAN, |x: f64| x / s2));
-                    sims_common[c].push(st[c].2.map_or(f64::NAN, |x: f64| x / s2));
                 }
             }
         }
     }
     // Marginal p of every draw and of the observation, per test; a per-web family's
-    // statistic is the smallest p of its sum, max and common tests, calibrated again.
+    // statistic is the smaller p of its sum and max tests, calibrated again.
     let mut p_obs = vec![None; nf];
     let mut p_draws: Vec<Vec<f64>> = vec![Vec::new(); nf];
     for c in 0..nf {
         if !testable[c] {
             continue;
         }
-        let marginal = |obs: f64, draws: &[f64]| {
-            let tail = Tail::new(draws);
-            let d: Vec<f64> = draws.iter().map(|&x| tail.p_within(x)).collect();
-            (tail.p(obs), d)
-        };
-        let mut tests = vec![marginal(stats_obs[c].sum / s2_obs, &sims_sum[c])];
+        let obs_sum = stats_obs[c].sum / s2_obs;
+        let sum_tail = Tail::new(&sims_sum[c]);
+        let mut p_o = sum_tail.p(obs_sum);
+        let mut p_d: Vec<f64> = sims_sum[c].iter().map(|&x| sum_tail.p_within(x)).collect();
         if let Some(obs_max) = stats_obs[c].max {
-            tests.push(marginal(obs_max / s2_obs, &sims_max[c]));
-        }
-        if let Some(obs_common) = stats_obs[c].common {
-            tests.push(marginal(obs_common / s2_obs, &sims_common[c]));
-        }
-        let (mut p_o, mut p_d) = tests.swap_remove(0);
-        if !tests.is_empty() {
+            let max_tail = Tail::new(&sims_max[c]);
+            let pm_o = max_tail.p(obs_max / s2_obs);
+            let pm_d: Vec<f64> = sims_max[c].iter().map(|&x| max_tail.p_within(x)).collect();
+            let comb_obs = p_o.min(pm_o);
+            let comb_d: Vec<f64> = p_d.iter().zip(&pm_d).map(|(a, b)| a.min(*b)).collect();
             // Calibrate the minimum: the fraction of draws with a minimum at most as large.
-            for (o, d) in &tests {
-                p_o = p_o.min(*o);
-                for (a, b) in p_d.iter_mut().zip(d) {
-                    *a = a.min(*b);
-                }
-            }
-            let lower = LowerTail::new(&p_d);
-            p_o = lower.p(p_o);
-            p_d = p_d.iter().map(|&x| lower.p_within(x)).collect();
+            let lower = LowerTail::new(&comb_d);
+            p_o = lower.p(comb_obs);
+            p_d = comb_d.iter().map(|&x| lower.p_within(x)).collect();
         }
         p_obs[c] = Some(p_o);
         p_draws[c] = p_d;
@@ -718,7 +665,6 @@ pub fn analyse(
             lambda_max: f.lambda_max(scope),
             statistic: stats_obs[c].sum / s2_obs,
             statistic_max: stats_obs[c].max.map(|x| x / s2_obs),
-            statistic_common: stats_obs[c].common.map(|x| x / s2_obs),
             p_value: p_obs[c],
             p_adjusted: p_adj[c],
             stat: stats_obs[c].clone(),
@@ -1001,69 +947,6 @@ mod tests {
             np > 0.8 && rate > 0.8 * np,
             "one-web effect found {rate}, NP {np}"
         );
-    }
-
-    /// A bump of height h centred at c.
-    fn bump_at(t: &[f64], h: f64, c: f64) -> Vec<f64> {
-        t.iter()
-            .map(|x| h * (-(x - c).powi(2) / 0.01).exp())
-            .collect()
-    }
-
-    /// Level and power of a per-web family whose ladder is a family of shapes (bumps at
-    /// six centres), on four webs of 12 points; the truth `centre` at every web (None:
-    /// the null), of height h. (rejections, trials, mean NP power at the truth.)
-    fn per_web_shapes(centre: Option<f64>, h: f64, trials: u64, seed: u64) -> (usize, u64, f64) {
-        let t = design(12);
-        let ladder = [0.2, 0.32, 0.44, 0.56, 0.68, 0.8];
-        let mut rng = Rng::new(seed);
-        let (mut hits, mut np) = (0, 0.0);
-        for k in 0..trials {
-            let mut frames = Vec::new();
-            let mut raw = Vec::new();
-            for _ in 0..4 {
-                let d = centre.map_or(vec![0.0; t.len()], |c| bump_at(&t, h, c));
-                let y: Vec<f64> = t
-                    .iter()
-                    .zip(&d)
-                    .map(|(x, d)| 1.0 + 0.5 * x + d + rng.normal())
-                    .collect();
-                frames.push(linear_frame(&t, &y));
-                raw.push(Some(ladder.iter().map(|&c| bump_at(&t, h, c)).collect()));
-            }
-            let fam = Family::new(Shape::PerWeb { through_zero: true }, &frames, raw);
-            let scope = [0, 1, 2, 3];
-            if let Some(c) = centre {
-                let truth = Family::new(
-                    Shape::Switch,
-                    &frames,
-                    vec![Some(vec![bump_at(&t, h, c)]); 4],
-                );
-                np += phi(truth.lambda(&scope, 0).sqrt() - z_quantile(0.95)) / trials as f64;
-            }
-            let ev = analyse(&frames, &[fam], &[true], &[None], &scope, 0.05, seed + k);
-            if ev.candidates[0].p_adjusted.unwrap() < 0.05 {
-                hits += 1;
-            }
-        }
-        (hits, trials, np)
-    }
-
-    #[test]
-    fn a_per_web_family_with_one_value_at_every_web_is_found_near_the_limit() {
-        // The same shape at every web: the best common value spends one ladder choice
-        // where the sum of the webs' own bests spends four. On these 300 trials (NP power
-        // 0.89) the rule finds 0.62 with the common test and 0.48 without it (0.69 and
-        // 0.54 of NP); the rest is the price of not knowing which of six nearly orthogonal
-        // shapes, and of the min-P over three tests.
-        let (hits, trials, np) = per_web_shapes(Some(0.56), 1.4, 300, 4100);
-        let rate = hits as f64 / trials as f64;
-        assert!(np > 0.8, "NP {np}");
-        assert!(rate > 0.6 * np, "found {rate}, NP {np}");
-        // Its level holds under the null (binomial sd ≈ 0.013 at 5 % over 300 trials).
-        let (false_hits, trials, _) = per_web_shapes(None, 1.4, 300, 5100);
-        let level = false_hits as f64 / trials as f64;
-        assert!(level < 0.085, "level {level}");
     }
 
     #[test]

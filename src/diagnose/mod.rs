@@ -19,8 +19,7 @@
 //! 2. Each testable candidate's statistic is its likelihood-ratio Δχ² against the
 //!    baseline with α, β refitted to first order (a switch: the standardised projection of
 //!    the residuals on (I − P_J)δ, the Neyman–Pearson test; a parameter: the best value of
-//!    its ladder; a per-web parameter: the sum and the maximum over webs and the best
-//!    value common to the webs, the smallest of their calibrated p-values), over the noise
+//!    its ladder; a per-web parameter: the sum and the maximum over webs), over the noise
 //!    scale s² ([`evidence`]). The candidate's own full fit enters as one more member of
 //!    its family (δ = its fitted μd − the baseline's), so a large effect is weighed where
 //!    the linearisation holds. Its null distribution is simulated jointly for all

@@ -179,6 +179,11 @@ pub struct Design {
     pub affected_webs: Option<usize>,
     /// Factors on the effect's strength, cycled over the webs that carry it (empty: the
     /// same strength at every web), so that a per-web parameter differs from web to web.
+    /// Honoured where the web's generator reads the strength: permeability (k),
+    /// contact-gt (σ), friction-load (n itself, not n − 1; the model's n is shared, so a
+    /// spread is a misspecification), air temperature (span) and humidity; ignored by
+    /// entry tension (its μ0 is drawn per web), inertia (the material's areal mass) and
+    /// side leakage (the slit widths).
     pub strength_factors: Vec<f64>,
 }
 
