@@ -23,6 +23,7 @@
 //! the table's "rival limit" is the mean over the seeds of that smaller power.
 
 use rayon::prelude::*;
+use webtraction::diagnose::evidence::{phi, z_quantile};
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
@@ -282,15 +283,9 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     }
 }
 
-fn phi(x: f64) -> f64 {
-    use statrs::distribution::{ContinuousCDF, Normal};
-    Normal::standard().cdf(x)
-}
-
 /// The one-sided critical value at level 0.05/m (Bonferroni over m tests).
 fn z_bonferroni(m: usize) -> f64 {
-    use statrs::distribution::{ContinuousCDF, Normal};
-    Normal::standard().inverse_cdf(1.0 - 0.05 / m.max(1) as f64)
+    z_quantile(1.0 - 0.05 / m.max(1) as f64)
 }
 
 fn main() {
@@ -315,7 +310,7 @@ fn main() {
         noise_free: args.iter().any(|a| a == "--noise-free"),
         rival: args.iter().any(|a| a == "--rival"),
     };
-    let z = 1.644_853_626_951_472_2; // z₀.₉₅
+    let z = z_quantile(0.95);
     let t0 = std::time::Instant::now();
     println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | family-wise NP limit (rate / it) | rival limit (mean power) | rate / rival limit | causes named (dataset row) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");

@@ -112,10 +112,10 @@ impl Effect {
         }
     }
 
-    /// The effect at `factor` times its strength (the null unchanged).
+    /// The effect at `factor` times its strength, for the effects whose strength the web's
+    /// generator reads (see [`Design::strength_factors`]); the others unchanged.
     pub fn scaled(self, factor: f64) -> Effect {
         match self {
-            Effect::None => Effect::None,
             Effect::FrictionLoad { n } => Effect::FrictionLoad { n: n * factor },
             Effect::AirTemperature { span_c } => Effect::AirTemperature {
                 span_c: span_c * factor,
@@ -123,19 +123,18 @@ impl Effect {
             Effect::Humidity { per_10_pct } => Effect::Humidity {
                 per_10_pct: per_10_pct * factor,
             },
-            Effect::EntryTension { mu0 } => Effect::EntryTension { mu0: mu0 * factor },
-            Effect::SideLeakage { width_m } => Effect::SideLeakage {
-                width_m: width_m * factor,
-            },
             Effect::Permeability { k_m2 } => Effect::Permeability {
                 k_m2: k_m2 * factor,
             },
             Effect::ContactGt { sigma_um } => Effect::ContactGt {
                 sigma_um: sigma_um * factor,
             },
-            Effect::Inertia { areal_mass } => Effect::Inertia {
-                areal_mass: areal_mass * factor,
-            },
+            // The null; entry tension's μ0 is drawn per web, inertia's areal mass is the
+            // material's and side leakage's strength is the slit widths.
+            e @ (Effect::None
+            | Effect::EntryTension { .. }
+            | Effect::Inertia { .. }
+            | Effect::SideLeakage { .. }) => e,
         }
     }
 
