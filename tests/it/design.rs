@@ -4,7 +4,8 @@
 //! synthesised with the same hidden truth (`synth dataset --add-points`) and added, let
 //! it name friction-load with n within ±0.1. And the λ it predicts for a proposal is the
 //! noncentrality the data then have: on noise-free data the baseline's χ² after its refit
-//! is the exact λ of "friction-load true, baseline refitted".
+//! is the exact λ of "friction-load true, baseline refitted". Last, the designed datasets'
+//! strength by web (the power study's "by web" designs) against the physics it scales.
 
 use serde_json::Value;
 use webtraction::diagnose::{self, DiagnoseConfig};
@@ -190,5 +191,55 @@ fn the_predicted_noncentrality_is_the_refit_misfit() {
         "λ predicted {} vs χ² after the refit {}",
         fl.lambda_after,
         d2.baseline_chi2
+    );
+}
+
+/// Mean μd of each web of a noise-free designed dataset (in web order).
+fn web_mean_mu(d: &Design) -> Vec<f64> {
+    let dir = TempDir::new();
+    let data = dir.path().join("data");
+    build_designed_dataset(&data, d).unwrap();
+    let m = measure(&data, &Default::default()).unwrap();
+    let mut webs: Vec<(String, f64, usize)> = Vec::new();
+    for t in &m.traction {
+        let mu = t.point.mu_d.as_ref().expect("a slip onset").mean;
+        match webs.iter_mut().find(|w| w.0 == t.web_id) {
+            Some(w) => {
+                w.1 += mu;
+                w.2 += 1;
+            }
+            None => webs.push((t.web_id.clone(), mu, 1)),
+        }
+    }
+    webs.sort_by(|a, b| a.0.cmp(&b.0));
+    webs.iter().map(|w| w.1 / w.2 as f64).collect()
+}
+
+/// A strength by web (`Design::strength_factors`, the power study's "by web" designs)
+/// against physics: air that escapes through a more permeable web leaves a thinner film
+/// and more traction, so on noise-free data the web given half the permeability keeps
+/// less traction than in the one-strength design, the web given twice as much keeps
+/// more, and the web at factor 1 is that design's web.
+#[test]
+fn a_strength_by_web_orders_each_webs_traction_by_its_permeability() {
+    let mut uniform = Design::new(3, vec![9], 31, Effect::Permeability { k_m2: 1e-17 });
+    uniform.noise = 0.0;
+    let mut by_web = uniform.clone();
+    by_web.strength_factors = vec![0.5, 1.0, 2.0];
+    let (a, b) = (web_mean_mu(&uniform), web_mean_mu(&by_web));
+    eprintln!("mean μd per web: one strength {a:?}, by web {b:?}");
+    assert_eq!(a.len(), 3);
+    // Measured: −0.012 and +0.017 (seed 31); required: a third of the tester's σ, 0.003.
+    assert!(
+        b[0] < a[0] - 0.003,
+        "k × 0.5 keeps less traction: {b:?} vs {a:?}"
+    );
+    assert!(
+        (b[1] - a[1]).abs() < 1e-12,
+        "k × 1 is the same web: {b:?} vs {a:?}"
+    );
+    assert!(
+        b[2] > a[2] + 0.003,
+        "k × 2 keeps more traction: {b:?} vs {a:?}"
     );
 }
