@@ -23,6 +23,7 @@
 //! the table's "rival limit" is the mean over the seeds of that smaller power.
 
 use rayon::prelude::*;
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 use webtraction::diagnose::evidence::{phi, z_quantile};
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
@@ -185,6 +186,8 @@ struct Trial {
     rival: Option<(f64, String)>,
     /// Candidates the rule tested at the dataset scope (the family of its correction).
     tested: usize,
+    /// The noise-free truth's baseline χ² of each web (λ_w; they sum to `lambda`).
+    lambda_webs: Vec<f64>,
 }
 
 /// One study design: the effect, its strength and the layout.
@@ -249,12 +252,12 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     } else {
         baseline_only
     };
-    let (lambda, rival) = if effect == "none" {
-        (0.0, None)
+    let (lambda, rival, lambda_webs) = if effect == "none" {
+        (0.0, None, Vec::new())
     } else {
         let t = diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0;
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
-        (t.baseline_chi2, rival)
+        (t.baseline_chi2, rival, web_chi2(&t))
     };
     // `--noise-free`: the diagnosis of the truth itself in place of the noisy dataset.
     let run = if show.noise_free {
@@ -274,6 +277,7 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         .count();
     Trial {
         tested,
+        lambda_webs,
         found: found(effect, strength, &d),
         named: !matches!(r.cause.as_str(), "none" | "unexplained"),
         cause: r.cause.clone(),
@@ -281,6 +285,73 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         lambda,
         rival,
     }
+}
+
+/// The baseline's χ² of each web of a diagnosis (Σ ((μd − μb)/se)² over its points), in
+/// the order the webs first appear.
+fn web_chi2(d: &diagnose::Diagnosis) -> Vec<f64> {
+    let mut webs: Vec<(&str, f64)> = Vec::new();
+    for p in &d.residuals {
+        let Some(mb) = p.mu_baseline else { continue };
+        let c = ((p.mu_d - mb) / p.se).powi(2);
+        match webs.iter_mut().find(|(w, _)| *w == p.web_id) {
+            Some(e) => e.1 += c,
+            None => webs.push((p.web_id.as_str(), c)),
+        }
+    }
+    webs.into_iter().map(|(_, c)| c).collect()
+}
+
+/// The catalogue's candidates with a parameter per web (`Shape::PerWeb`): the rule must
+/// estimate each web's strength, so the per-web limit applies to their designs.
+const PER_WEB: [&str; 2] = ["permeability", "contact-gt"];
+
+/// Draws of the per-web limit's Monte Carlo.
+const PER_WEB_DRAWS: usize = 200_000;
+
+/// The power of the likelihood-ratio test that knows the effect's direction at every web
+/// but not its strength there (a non-negative amplitude per web): T = Σ_w max(0, z_w)²
+/// with z_w ~ N(√λ_w, 1), against its null law, the chi-bar-squared mixture P(T > c) =
+/// Σ_k C(W, k) 2^(−W) P(χ²_k > c), at level `level`. It is what estimating W strengths
+/// costs on its own: no test is most powerful at every set of per-web strengths, and this
+/// one still knows what the rule searches a ladder for (each web's direction), so it is
+/// the reference of a rule with a parameter per web, not a bound on every test.
+fn per_web_limit(lambda_webs: &[f64], level: f64, seed: u64) -> f64 {
+    let w = lambda_webs.len();
+    if w == 0 {
+        return f64::NAN;
+    }
+    let binom = |k: usize| -> f64 { (0..k).fold(1.0, |a, i| a * (w - i) as f64 / (i + 1) as f64) };
+    let tail = |c: f64| -> f64 {
+        (1..=w)
+            .map(|k| {
+                let chi = ChiSquared::new(k as f64).expect("dof > 0");
+                binom(k) * 0.5f64.powi(w as i32) * (1.0 - chi.cdf(c))
+            })
+            .sum()
+    };
+    let (mut lo, mut hi) = (0.0, 400.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if tail(mid) > level {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let c = 0.5 * (lo + hi);
+    let mut rng = webtraction::rng::Rng::new(seed);
+    let roots: Vec<f64> = lambda_webs.iter().map(|l| l.max(0.0).sqrt()).collect();
+    let hits = (0..PER_WEB_DRAWS)
+        .filter(|_| {
+            let t: f64 = roots
+                .iter()
+                .map(|m| (m + rng.normal()).max(0.0).powi(2))
+                .sum();
+            t > c
+        })
+        .count();
+    hits as f64 / PER_WEB_DRAWS as f64
 }
 
 /// The one-sided critical value at level 0.05/m (Bonferroni over m tests).
@@ -312,8 +383,8 @@ fn main() {
     };
     let z = z_quantile(0.95);
     let t0 = std::time::Instant::now();
-    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | family-wise NP limit (rate / it) | rival limit (mean power) | rate / rival limit | causes named (dataset row) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| effect | strength | webs × points | effect RMS / σ (mean) | λ (mean) | seeds | found | rate | NP limit (mean power) | rate / limit | family-wise NP limit (rate / it) | per-web limit (rate / it) | rival limit (mean power) | rate / rival limit | causes named (dataset row) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (effect, strength, webs, points, affected, spread) in EFFECTS {
         let spec = Spec {
             effect,
@@ -357,6 +428,16 @@ fn main() {
         // The same test at the family-wise level of the m candidates the rule tested: what
         // knowing the effect's form is worth once the cause itself is not known.
         let fw_limit = mean(&|t| phi(t.lambda.sqrt() - z_bonferroni(t.tested)));
+        // A candidate with a parameter per web: the same family-wise level, each web's
+        // strength not known (the chi-bar-squared test along the true directions).
+        let per_web = PER_WEB.contains(&effect).then(|| {
+            let p: Vec<f64> = seed_list
+                .iter()
+                .zip(&trials)
+                .map(|(s, t)| per_web_limit(&t.lambda_webs, 0.05 / t.tested.max(1) as f64, *s))
+                .collect();
+            p.iter().sum::<f64>() / p.len() as f64
+        });
         let mut causes: std::collections::BTreeMap<&str, usize> = Default::default();
         for t in &trials {
             *causes.entry(t.cause.as_str()).or_default() += 1;
@@ -388,6 +469,10 @@ fn main() {
                 format!("{fw_limit:.2} ({:.2})", rate / fw_limit.max(1e-9)),
             )
         };
+        let per_web_s = match per_web {
+            Some(l) => format!("{l:.2} ({:.2})", rate / l.max(1e-9)),
+            None => "–".to_string(),
+        };
         let (rival_s, rival_ratio_s) = match rival_limit {
             Some(r) if effect != "none" => {
                 (format!("{r:.2}"), format!("{:.2}", rate / r.max(1e-9)))
@@ -396,9 +481,11 @@ fn main() {
         };
         for (seed, t) in seed_list.iter().zip(&trials) {
             if let Some((l, who)) = &t.rival {
+                let webs: Vec<String> = t.lambda_webs.iter().map(|l| format!("{l:.1}")).collect();
                 eprintln!(
-                    "  {effect} {name} seed {seed}: λ {:.1} (NP {:.2}), nearest rival {who} λ {l:.1} (NP {:.2}){}",
+                    "  {effect} {name} seed {seed}: λ {:.1} (webs {}; NP {:.2}), nearest rival {who} λ {l:.1} (NP {:.2}){}",
                     t.lambda,
+                    webs.join(" "),
                     phi(t.lambda.sqrt() - z),
                     phi(l.sqrt() - z),
                     if t.found { "" } else { "; not found" }
@@ -416,7 +503,7 @@ fn main() {
             }
         );
         println!(
-            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {fw_s} | {rival_s} | {rival_ratio_s} | {} |",
+            "| {effect} | {} | {} | {rms:.2} | {lambda:.1} | {n} | {hits} | {:.0} % | {limit_s} | {ratio_s} | {fw_s} | {per_web_s} | {rival_s} | {rival_ratio_s} | {} |",
             strength_text(strength),
             name.replace('x', " × ")
                 .replace('/', ", affected ")
