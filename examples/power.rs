@@ -20,7 +20,9 @@
 //! λ between the truth and its nearest rival (the part of the effect that the rival cannot
 //! take up) and the power of the most powerful test between the two: naming the cause
 //! needs that test too, so the smaller of the two powers bounds the rate. With `--rival`
-//! the table's "rival limit" is the mean over the seeds of that smaller power.
+//! the table's "rival limit" is the mean over the seeds of that smaller power. For the
+//! candidates with a parameter per web the "per-web limit" is the power of the test that
+//! knows each web's direction but not its strength (see [`per_web_limit`]).
 
 use rayon::prelude::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
