@@ -188,7 +188,9 @@ struct Trial {
     rival: Option<(f64, String)>,
     /// Candidates the rule tested at the dataset scope (the family of its correction).
     tested: usize,
-    /// The noise-free truth's baseline χ² of each web (λ_w; they sum to `lambda`).
+    /// The noise-free truth's baseline χ² of each web (λ_w, from the residual rows; empty
+    /// where they do not sum to `lambda`, a web whose prediction failed in one and not
+    /// the other).
     lambda_webs: Vec<f64>,
 }
 
@@ -259,7 +261,16 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     } else {
         let t = diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0;
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
-        (t.baseline_chi2, rival, web_chi2(&t))
+        let mut webs = web_chi2(&t);
+        let total: f64 = webs.iter().sum();
+        if (total - t.baseline_chi2).abs() > 1e-6 * t.baseline_chi2.max(1.0) {
+            eprintln!(
+                "  {tag}: the webs' χ² sum to {total:.3}, not λ = {:.3}; no per-web limit for this seed",
+                t.baseline_chi2
+            );
+            webs.clear();
+        }
+        (t.baseline_chi2, rival, webs)
     };
     // `--noise-free`: the diagnosis of the truth itself in place of the noisy dataset.
     let run = if show.noise_free {
@@ -317,7 +328,9 @@ const PER_WEB_DRAWS: usize = 200_000;
 /// Σ_k C(W, k) 2^(−W) P(χ²_k > c), at level `level`. It is what estimating W strengths
 /// costs on its own: no test is most powerful at every set of per-web strengths, and this
 /// one still knows what the rule searches a ladder for (each web's direction), so it is
-/// the reference of a rule with a parameter per web, not a bound on every test.
+/// the reference of a rule with a parameter per web, not a bound on every test. (It lets
+/// every web drop to the baseline, max(0, ·); contact-gt's family does not contain the
+/// baseline, so there the reference is the more favourable.)
 fn per_web_limit(lambda_webs: &[f64], level: f64, seed: u64) -> f64 {
     let w = lambda_webs.len();
     if w == 0 {
@@ -436,9 +449,10 @@ fn main() {
             let p: Vec<f64> = seed_list
                 .iter()
                 .zip(&trials)
+                .filter(|(_, t)| !t.lambda_webs.is_empty())
                 .map(|(s, t)| per_web_limit(&t.lambda_webs, 0.05 / t.tested.max(1) as f64, *s))
                 .collect();
-            p.iter().sum::<f64>() / p.len() as f64
+            p.iter().sum::<f64>() / p.len().max(1) as f64
         });
         let mut causes: std::collections::BTreeMap<&str, usize> = Default::default();
         for t in &trials {

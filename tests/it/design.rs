@@ -11,7 +11,7 @@ use serde_json::Value;
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
-use webtraction::synth::design::{build_designed_dataset, Design, Effect, PlannedPoint};
+use webtraction::synth::design::{build_designed_dataset, Design, Effect, PlannedPoint, MU_SIGMA};
 
 use crate::common::{bin, parse_json_lines, solved, synth_args, TempDir};
 
@@ -211,7 +211,7 @@ fn web_mean_mu(d: &Design) -> Vec<f64> {
             None => webs.push((t.web_id.clone(), mu, 1)),
         }
     }
-    webs.sort_by(|a, b| a.0.cmp(&b.0));
+    webs.sort_by(|a, b| webtraction::measure::natural_cmp(&a.0, &b.0));
     webs.iter().map(|w| w.1 / w.2 as f64).collect()
 }
 
@@ -229,9 +229,10 @@ fn a_strength_by_web_orders_each_webs_traction_by_its_permeability() {
     let (a, b) = (web_mean_mu(&uniform), web_mean_mu(&by_web));
     eprintln!("mean μd per web: one strength {a:?}, by web {b:?}");
     assert_eq!(a.len(), 3);
-    // Measured: −0.012 and +0.017 (seed 31); required: a third of the tester's σ, 0.003.
+    // Measured: −0.012 and +0.017 (seed 31); required: 0.3 of the tester's σ on μd.
+    let margin = 0.3 * MU_SIGMA;
     assert!(
-        b[0] < a[0] - 0.003,
+        b[0] < a[0] - margin,
         "k × 0.5 keeps less traction: {b:?} vs {a:?}"
     );
     assert!(
@@ -239,7 +240,7 @@ fn a_strength_by_web_orders_each_webs_traction_by_its_permeability() {
         "k × 1 is the same web: {b:?} vs {a:?}"
     );
     assert!(
-        b[2] > a[2] + 0.003,
+        b[2] > a[2] + margin,
         "k × 2 keeps more traction: {b:?} vs {a:?}"
     );
 }
