@@ -102,7 +102,7 @@ fn found(effect: &str, strength: f64, d: &diagnose::Diagnosis) -> bool {
 /// over the rivals, and that rival. The most powerful test of the truth against that
 /// rival has power Φ(√λ_rival − z).
 fn nearest_rival(effect: &str, d: &diagnose::Diagnosis) -> Option<(f64, String)> {
-    let lambda = d.baseline_chi2;
+    let lambda = d.baseline_chi2();
     d.candidates
         .iter()
         .filter(|c| c.scope == "dataset" && c.candidate != effect)
@@ -119,7 +119,11 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
     let r = &d.rows[0];
     eprintln!(
         "[{label}] cause {} {:?} | baseline χ² {:.1} over {} points\n  {}",
-        r.cause, r.confounded_with, d.baseline_chi2, d.points, r.evidence
+        r.cause,
+        r.confounded_with,
+        d.baseline_chi2(),
+        d.points,
+        r.evidence
     );
     let o = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
     for c in d.candidates.iter().filter(|c| c.scope == r.scope) {
@@ -188,9 +192,7 @@ struct Trial {
     rival: Option<(f64, String)>,
     /// Candidates the rule tested at the dataset scope (the family of its correction).
     tested: usize,
-    /// The noise-free truth's baseline χ² of each web (λ_w, from the residual rows; empty
-    /// where they do not sum to `lambda`, a web whose prediction failed in one and not
-    /// the other).
+    /// The noise-free truth's baseline χ² of each web (λ_w; they sum to `lambda`).
     lambda_webs: Vec<f64>,
 }
 
@@ -261,16 +263,8 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     } else {
         let t = diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0;
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
-        let mut webs = web_chi2(&t);
-        let total: f64 = webs.iter().sum();
-        if (total - t.baseline_chi2).abs() > 1e-6 * t.baseline_chi2.max(1.0) {
-            eprintln!(
-                "  {tag}: the webs' χ² sum to {total:.3}, not λ = {:.3}; no per-web limit for this seed",
-                t.baseline_chi2
-            );
-            webs.clear();
-        }
-        (t.baseline_chi2, rival, webs)
+        let webs = t.baseline_chi2_by_web.iter().map(|(_, c)| *c).collect();
+        (t.baseline_chi2(), rival, webs)
     };
     // `--noise-free`: the diagnosis of the truth itself in place of the noisy dataset.
     let run = if show.noise_free {
@@ -298,21 +292,6 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         lambda,
         rival,
     }
-}
-
-/// The baseline's χ² of each web of a diagnosis (Σ ((μd − μb)/se)² over its points), in
-/// the order the webs first appear.
-fn web_chi2(d: &diagnose::Diagnosis) -> Vec<f64> {
-    let mut webs: Vec<(&str, f64)> = Vec::new();
-    for p in &d.residuals {
-        let Some(mb) = p.mu_baseline else { continue };
-        let c = ((p.mu_d - mb) / p.se).powi(2);
-        match webs.iter_mut().find(|(w, _)| *w == p.web_id) {
-            Some(e) => e.1 += c,
-            None => webs.push((p.web_id.as_str(), c)),
-        }
-    }
-    webs.into_iter().map(|(_, c)| c).collect()
 }
 
 /// The catalogue's candidates with a parameter per web (`Shape::PerWeb`): the rule must
@@ -449,10 +428,9 @@ fn main() {
             let p: Vec<f64> = seed_list
                 .iter()
                 .zip(&trials)
-                .filter(|(_, t)| !t.lambda_webs.is_empty())
                 .map(|(s, t)| per_web_limit(&t.lambda_webs, 0.05 / t.tested.max(1) as f64, *s))
                 .collect();
-            p.iter().sum::<f64>() / p.len().max(1) as f64
+            p.iter().sum::<f64>() / p.len() as f64
         });
         let mut causes: std::collections::BTreeMap<&str, usize> = Default::default();
         for t in &trials {

@@ -155,10 +155,10 @@ pub struct Diagnosis {
     pub candidates: Vec<CandidateRow>,
     pub residuals: Vec<ResidualRow>,
     pub structure: Structure,
-    /// The baseline's χ² (residuals in units of each point's standard error) over every
-    /// web: on noise-free data, the noncentrality of the most powerful test of the truth
-    /// against the baseline.
-    pub baseline_chi2: f64,
+    /// The baseline's χ² of each web (residuals in units of each point's standard error),
+    /// with its web id, in the diagnosis's web order (0 for a web whose fit has no
+    /// Jacobian). On noise-free data, web w's share λ_w of the noncentrality.
+    pub baseline_chi2_by_web: Vec<(String, f64)>,
     pub webs: usize,
     pub points: usize,
     pub solves: usize,
@@ -172,6 +172,14 @@ pub struct Diagnosis {
     /// Webs with traction points that the diagnosis left out because its baseline sweep
     /// found no fit (no grid point of α, β solved every point), in natural order.
     pub skipped_webs: Vec<String>,
+}
+
+impl Diagnosis {
+    /// The baseline's χ² over every web: on noise-free data, the noncentrality λ of the
+    /// most powerful test of the truth against the baseline.
+    pub fn baseline_chi2(&self) -> f64 {
+        self.baseline_chi2_by_web.iter().map(|(_, c)| c).sum()
+    }
 }
 
 /// The catalogue's candidates named in `cfg`, in catalogue order.
@@ -661,7 +669,12 @@ fn analyse(
         candidates: cand_rows,
         residuals: residual_rows,
         structure,
-        baseline_chi2: fits.frames.iter().map(Frame::chi2).sum(),
+        baseline_chi2_by_web: fits
+            .data
+            .iter()
+            .zip(&fits.frames)
+            .map(|(w, f)| (w.web_id.clone(), f.chi2()))
+            .collect(),
         webs: fits.data.len(),
         points: fits.data.iter().map(|w| w.points.len()).sum(),
         solves: fits.solves,

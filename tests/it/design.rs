@@ -147,13 +147,13 @@ fn the_predicted_noncentrality_is_the_refit_misfit() {
     };
     let fl = pair("friction-load", "baseline").expect("friction-load among the hypotheses");
     // Before: the baseline's residual is orthogonal to its Jacobian, so λ is its χ².
-    let rel_now = fl.lambda_now / d.baseline_chi2 - 1.0;
-    eprintln!("λ now {} vs χ² {}", fl.lambda_now, d.baseline_chi2);
+    let rel_now = fl.lambda_now / d.baseline_chi2() - 1.0;
+    eprintln!("λ now {} vs χ² {}", fl.lambda_now, d.baseline_chi2());
     assert!(
         rel_now.abs() < 0.02,
         "λ now {} vs χ² {}",
         fl.lambda_now,
-        d.baseline_chi2
+        d.baseline_chi2()
     );
     let extra: Vec<PlannedPoint> = p
         .points
@@ -179,18 +179,19 @@ fn the_predicted_noncentrality_is_the_refit_misfit() {
     .unwrap();
     eprintln!(
         "λ predicted with the proposal {} vs the refit's χ² {}",
-        fl.lambda_after, d2.baseline_chi2
+        fl.lambda_after,
+        d2.baseline_chi2()
     );
     assert!(
-        d2.baseline_chi2 > d.baseline_chi2,
+        d2.baseline_chi2() > d.baseline_chi2(),
         "the points add separation"
     );
-    let rel = fl.lambda_after / d2.baseline_chi2 - 1.0;
+    let rel = fl.lambda_after / d2.baseline_chi2() - 1.0;
     assert!(
         rel.abs() < 0.25,
         "λ predicted {} vs χ² after the refit {}",
         fl.lambda_after,
-        d2.baseline_chi2
+        d2.baseline_chi2()
     );
 }
 
