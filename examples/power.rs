@@ -23,10 +23,20 @@
 //! the table's "rival limit" is the mean over the seeds of that smaller power. For the
 //! candidates with a parameter per web the "per-web limit" is the power of the test that
 //! knows each web's direction but not its strength (see [`per_web_limit`]).
+//!
+//! `--first-step W,...` also simulates, per seed, the decision's first step on the
+//! noise-free truth (`diagnose::detection_power`: the truth's baseline residuals plus
+//! noise, in the linear model the statistics are built on, 2000 draws; the adjusted p of
+//! the truth's candidate below 0.05) for each sum weight W of the per-web families'
+//! combination (the rule's is 0.5), and places the seed's noisy marginal p among the
+//! simulated ones (its mid-rank), beside the p the seed's own noise gives in the truth's
+//! frames: where the two agree, the rule on that dataset is the linear model, and the
+//! mid-ranks' mean is ½ where the noise is as the model says. `--first-seed S` runs the
+//! seeds S, S + 1, … in place of 7001, ….
 
 use rayon::prelude::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
-use webtraction::diagnose::evidence::{phi, z_quantile};
+use webtraction::diagnose::evidence::{phi, z_quantile, FirstStep};
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::pipeline::ingest::measure;
@@ -181,6 +191,11 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
     }
 }
 
+/// `--first-step` on one seed: the simulation with the families as built and with their
+/// ladders alone, and the mid-ranks of the noisy p and of the seed's noise in the truth's
+/// frames.
+type FirstStepOfSeed = (FirstStep, FirstStep, (f64, Option<f64>));
+
 struct Trial {
     found: bool,
     /// Any catalogue cause named at the dataset scope (the level's event).
@@ -194,6 +209,10 @@ struct Trial {
     tested: usize,
     /// The noise-free truth's baseline χ² of each web (λ_w; they sum to `lambda`).
     lambda_webs: Vec<f64>,
+    /// `--first-step`: the first step simulated on this truth (the families as built, and
+    /// their ladders alone), and where this seed's noisy marginal p lies among the built
+    /// families' draws.
+    first_step: Option<FirstStepOfSeed>,
 }
 
 /// One study design: the effect, its strength and the layout.
@@ -215,18 +234,32 @@ fn design(s: Spec, seed: u64) -> Design {
     d
 }
 
+/// The designed dataset, written, measured and diagnosed by `run`.
+fn with_design<T>(
+    d: &Design,
+    tag: &str,
+    run: impl FnOnce(&webtraction::measure::Measurements) -> T,
+) -> (T, DesignSummary) {
+    let dir = std::env::temp_dir().join(format!("webtraction-power-{}-{tag}", std::process::id()));
+    let s = build_designed_dataset(&dir, d).expect("dataset");
+    let m = measure(&dir, &Default::default()).expect("measure");
+    let out = run(&m);
+    let _ = std::fs::remove_dir_all(&dir);
+    (out, s)
+}
+
 fn diagnose_design(
     d: &Design,
     tag: &str,
     cfg: &DiagnoseConfig,
 ) -> (diagnose::Diagnosis, DesignSummary) {
-    let dir = std::env::temp_dir().join(format!("webtraction-power-{}-{tag}", std::process::id()));
-    let s = build_designed_dataset(&dir, d).expect("dataset");
-    let m = measure(&dir, &Default::default()).expect("measure");
-    let out = diagnose::run(&m, &StudyConfig::default(), cfg).expect("diagnosis");
-    let _ = std::fs::remove_dir_all(&dir);
-    (out, s)
+    with_design(d, tag, |m| {
+        diagnose::run(m, &StudyConfig::default(), cfg).expect("diagnosis")
+    })
 }
+
+/// Draws of `--first-step`'s simulation per seed.
+const FIRST_STEP_DRAWS: usize = 2000;
 
 /// What `--detail` and `--noise-free` ask to print.
 #[derive(Clone, Copy)]
@@ -234,6 +267,8 @@ struct Show {
     detail: bool,
     noise_free: bool,
     rival: bool,
+    /// `--first-step W,...`: the sum weights of the per-web combination to simulate.
+    first_step: Option<&'static [f64]>,
 }
 
 fn trial(s: Spec, seed: u64, show: Show) -> Trial {
@@ -253,15 +288,40 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         ..DiagnoseConfig::default()
     };
     // `--rival`: the truth diagnosed with every candidate, for the nearest rival too.
-    let truth_cfg = if show.rival {
+    let truth_cfg = if show.rival || show.first_step.is_some() {
         DiagnoseConfig::default()
     } else {
         baseline_only
     };
+    let mut first_step = None;
     let (lambda, rival, lambda_webs) = if effect == "none" {
         (0.0, None, Vec::new())
     } else {
-        let t = diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0;
+        let (t, fs) = match show.first_step {
+            Some(weights) => {
+                // The noisy dataset of this seed, for its own noise in the truth's frames.
+                let noisy = with_design(&design(s, seed), &format!("{tag}-noise"), |m| m.clone()).0;
+                with_design(&truth, &format!("{tag}-truth"), |m| {
+                    diagnose::detection_power(
+                        m,
+                        &StudyConfig::default(),
+                        &DiagnoseConfig::default(),
+                        effect,
+                        weights,
+                        FIRST_STEP_DRAWS,
+                        seed,
+                        Some(&noisy),
+                    )
+                    .expect("diagnosis")
+                })
+                .0
+            }
+            None => (
+                diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0,
+                None,
+            ),
+        };
+        first_step = fs;
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
         let webs = t.baseline_chi2_by_web.iter().map(|(_, c)| *c).collect();
         (t.baseline_chi2(), rival, webs)
@@ -273,6 +333,23 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         design(s, seed)
     };
     let (d, summary) = diagnose_design(&run, &tag, &DiagnoseConfig::default());
+    // The noisy dataset's marginal p of the truth's candidate, placed among the draws.
+    let first_step = first_step.map(|(built, ladder): (FirstStep, FirstStep)| {
+        let p = d
+            .candidates
+            .iter()
+            .find(|c| c.scope == "dataset" && c.candidate == effect)
+            .and_then(|c| c.p_value)
+            .unwrap_or(1.0);
+        let rank = (built.rank_of(p), built.observed_p.map(|x| built.rank_of(x)));
+        eprintln!(
+            "  {tag}: noisy p {p:.4} (rank {:.3}); the same noise in the truth's frames: p {} (rank {})",
+            rank.0,
+            built.observed_p.map_or("-".into(), |x| format!("{x:.4}")),
+            rank.1.map_or("-".into(), |x| format!("{x:.3}"))
+        );
+        (built, ladder, rank)
+    });
     if show.detail {
         print_detail(&format!("{tag} λ {lambda:.1}"), &d);
     }
@@ -285,6 +362,7 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     Trial {
         tested,
         lambda_webs,
+        first_step,
         found: found(effect, strength, &d),
         named: !matches!(r.cause.as_str(), "none" | "unexplained"),
         cause: r.cause.clone(),
@@ -369,11 +447,22 @@ fn main() {
         .map(|v| v.split(',').map(str::to_string).collect())
         .unwrap_or_else(|| EFFECTS.iter().map(|e| e.0.to_string()).collect());
     let only_seed: Option<u64> = arg("--seed").and_then(|v| v.parse().ok());
+    // `--first-seed S`: the seeds S, S + 1, … (default 7001), for fresh seeds of a design.
+    let first_seed: u64 = arg("--first-seed")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(7001);
     let only_design: Option<String> = arg("--design");
     let show = Show {
         detail: args.iter().any(|a| a == "--detail"),
         noise_free: args.iter().any(|a| a == "--noise-free"),
         rival: args.iter().any(|a| a == "--rival"),
+        first_step: arg("--first-step").map(|v| {
+            let w: Vec<f64> = v
+                .split(',')
+                .map(|x| x.parse().expect("--first-step: sum weights in (0, 1)"))
+                .collect();
+            &*Vec::leak(w)
+        }),
     };
     let z = z_quantile(0.95);
     let t0 = std::time::Instant::now();
@@ -398,7 +487,7 @@ fn main() {
         let seed_list: Vec<u64> = match only_seed {
             Some(s) => vec![s],
             None => (1..=if effect == "none" { null_seeds } else { seeds })
-                .map(|k| 7000 + k)
+                .map(|k| first_seed - 1 + k)
                 .collect(),
         };
         let n = seed_list.len() as u64;
@@ -483,6 +572,52 @@ fn main() {
                     phi(t.lambda.sqrt() - z),
                     phi(l.sqrt() - z),
                     if t.found { "" } else { "; not found" }
+                );
+            }
+        }
+        if let Some(weights) = show.first_step {
+            for (seed, t) in seed_list.iter().zip(&trials) {
+                if let Some((built, ladder, rank)) = &t.first_step {
+                    let cells: Vec<String> = weights
+                        .iter()
+                        .zip(built.power.iter().zip(&ladder.power))
+                        .map(|(w, (b, l))| format!("w {w}: {b:.2} / {l:.2}"))
+                        .collect();
+                    eprintln!(
+                        "  {effect} {name} seed {seed}: first step (built / ladder) {}; rank of the noisy p {:.3}{}",
+                        cells.join(", "),
+                        rank.0,
+                        if t.found { "" } else { "; not found" }
+                    );
+                }
+            }
+            let with: Vec<&FirstStepOfSeed> = trials
+                .iter()
+                .filter_map(|t| t.first_step.as_ref())
+                .collect();
+            if !with.is_empty() {
+                let k = with.len() as f64;
+                let cells: Vec<String> = weights
+                    .iter()
+                    .enumerate()
+                    .map(|(i, w)| {
+                        let b = with.iter().map(|p| p.0.power[i]).sum::<f64>() / k;
+                        let l = with.iter().map(|p| p.1.power[i]).sum::<f64>() / k;
+                        format!("w {w}: {b:.3} / {l:.3}")
+                    })
+                    .collect();
+                // Uniform ranks have mean ½ (sd 0.29/√k); above ½, the noisy data carry
+                // less of the effect than the linear model says.
+                let ranks: Vec<f64> = with.iter().map(|p| p.2 .0).collect();
+                let mean_rank = ranks.iter().sum::<f64>() / k;
+                let above = ranks.iter().filter(|r| **r > 0.5).count();
+                let linear: Vec<f64> = with.iter().filter_map(|p| p.2 .1).collect();
+                let mean_linear = linear.iter().sum::<f64>() / linear.len().max(1) as f64;
+                eprintln!(
+                    "  {effect} {name}: first step's mean power (built / ladder) {}; rate {hits}/{n}; noisy p's mid-rank mean {mean_rank:.3} (uniform: 0.5 ± {:.3}), {above} of {} above ½; the same noise in the truth's frames: {mean_linear:.3}",
+                    cells.join(", "),
+                    0.2887 / k.sqrt(),
+                    with.len()
                 );
             }
         }

@@ -22,7 +22,7 @@
 //! - [`Shape::PerWeb`] (a parameter per web, e.g. the permeability): each web's best,
 //!   S_w = max(0, max_j (2⟨u_wj, r_w⟩ − ‖u_wj‖²)), combined over the webs of a scope both by
 //!   their sum (an effect at every web) and by their maximum (an effect at one web), and
-//!   the smaller of the two calibrated p-values is the candidate's statistic.
+//!   the smaller of the two calibrated p-values is the candidate's statistic ([`SUM_WEIGHT`]).
 //! - [`Shape::Linear`] (a free coefficient per web, the rival `free-mu0`): S_w = ‖P_U r_w‖².
 //!
 //! **Noise scale.** Every statistic is divided by s² = max(1, min over the baseline and the
@@ -40,6 +40,11 @@
 //! **Separation.** Whether candidate A explains the data better than a rival B can by
 //! chance: under B (r = B's fitted effect + s·(I − P_J) ε) the difference S_A − S_B is
 //! simulated and compared with the observed one.
+//!
+//! **Power.** [`detection_power`] runs the same statistics, scale and adjustment on a
+//! noise-free truth's residuals plus (I − P_J) ε: the power of the first step (the
+//! candidate's adjusted p below the level) in the linear model the rule is built on,
+//! beside the limits of `docs/power.md`.
 
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{ContinuousCDF, Normal};
@@ -590,18 +595,76 @@ pub fn analyse(
     let mut removed_obs = removed(&stats_obs);
     removed_obs.extend(nonlinear.iter().flatten().map(|&(c2, k)| (chi2 - c2, k)));
     let s2_obs = scale2(chi2, dof, &removed_obs);
-    let testable: Vec<bool> = families
+    let testable = testable_families(families, tested, scope, first_step_z);
+    let null = simulate_null(frames, families, &testable, scope, dof, seed);
+    let cal = Calibration::new(&null, SUM_WEIGHT);
+    let p_obs: Vec<Option<f64>> = (0..families.len())
+        .map(|c| {
+            cal.p(
+                c,
+                stats_obs[c].sum / s2_obs,
+                stats_obs[c].max.map(|x| x / s2_obs),
+            )
+        })
+        .collect();
+    let p_draws = &cal.p_draws;
+    let p_adj = westfall_young(&p_obs, p_draws);
+    let candidates = families
+        .iter()
+        .enumerate()
+        .map(|(c, f)| Evidence {
+            testable: testable[c],
+            lambda_max: f.lambda_max(scope),
+            statistic: stats_obs[c].sum / s2_obs,
+            statistic_max: stats_obs[c].max.map(|x| x / s2_obs),
+            p_value: p_obs[c],
+            p_adjusted: p_adj[c],
+            stat: stats_obs[c].clone(),
+        })
+        .collect();
+    ScopeEvidence {
+        candidates,
+        scale: s2_obs.sqrt(),
+        chi2,
+        dof,
+        first_step_z,
+    }
+}
+
+/// Weight of the sum in a per-web family's combination of its two tests: the statistic
+/// is min(p_sum / w, p_max / (1 − w)), calibrated again (w = ½: the smaller p).
+pub const SUM_WEIGHT: f64 = 0.5;
+
+/// Rule 1 over the families: tested and detectable at the first step.
+fn testable_families(families: &[Family], tested: &[bool], scope: &[usize], z: f64) -> Vec<bool> {
+    families
         .iter()
         .zip(tested)
-        .map(|(f, t)| *t && f.testable(scope, first_step_z))
-        .collect();
-    // Null draws: every family's statistics and the scale from r* = (I − P) ε. The
-    // effect vectors are orthogonal to J, so ⟨u, r*⟩ = ⟨u, ε⟩ and only χ² needs the
-    // projection.
+        .map(|(f, t)| *t && f.testable(scope, z))
+        .collect()
+}
+
+/// Every testable family's statistics (sum, max; over the scale s²) on null draws.
+struct NullDraws {
+    testable: Vec<bool>,
+    sums: Vec<Vec<f64>>,
+    maxs: Vec<Vec<f64>>,
+}
+
+/// Null draws: every family's statistics and the scale from r* = (I − P) ε. The effect
+/// vectors are orthogonal to J, so ⟨u, r*⟩ = ⟨u, ε⟩ and only χ² needs the projection.
+fn simulate_null(
+    frames: &[Frame],
+    families: &[Family],
+    testable: &[bool],
+    scope: &[usize],
+    dof: usize,
+    seed: u64,
+) -> NullDraws {
     let mut rng = Rng::new(seed);
     let nf = families.len();
-    let mut sims_sum = vec![Vec::with_capacity(DRAWS); nf];
-    let mut sims_max = vec![Vec::with_capacity(DRAWS); nf];
+    let mut sums = vec![Vec::with_capacity(DRAWS); nf];
+    let mut maxs = vec![Vec::with_capacity(DRAWS); nf];
     if testable.iter().any(|t| *t) {
         let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
         let mut st = vec![(0.0, None); nf];
@@ -624,58 +687,209 @@ pub fn analyse(
             let s2 = scale2(chi2_b, dof, &rem);
             for c in 0..nf {
                 if testable[c] {
-                    sims_sum[c].push(st[c].0 / s2);
-                    sims_max[c].push(st[c].1.map_or(f64::NAN, |x: f64| x / s2));
+                    sums[c].push(st[c].0 / s2);
+                    maxs[c].push(st[c].1.map_or(f64::NAN, |x: f64| x / s2));
                 }
             }
         }
     }
-    // Marginal p of every draw and of the observation, per test; a per-web family's
-    // statistic is the smaller p of its sum and max tests, calibrated again.
-    let mut p_obs = vec![None; nf];
-    let mut p_draws: Vec<Vec<f64>> = vec![Vec::new(); nf];
-    for c in 0..nf {
-        if !testable[c] {
-            continue;
-        }
-        let obs_sum = stats_obs[c].sum / s2_obs;
-        let sum_tail = Tail::new(&sims_sum[c]);
-        let mut p_o = sum_tail.p(obs_sum);
-        let mut p_d: Vec<f64> = sims_sum[c].iter().map(|&x| sum_tail.p_within(x)).collect();
-        if let Some(obs_max) = stats_obs[c].max {
-            let max_tail = Tail::new(&sims_max[c]);
-            let pm_o = max_tail.p(obs_max / s2_obs);
-            let pm_d: Vec<f64> = sims_max[c].iter().map(|&x| max_tail.p_within(x)).collect();
-            let comb_obs = p_o.min(pm_o);
-            let comb_d: Vec<f64> = p_d.iter().zip(&pm_d).map(|(a, b)| a.min(*b)).collect();
-            // Calibrate the minimum: the fraction of draws with a minimum at most as large.
-            let lower = LowerTail::new(&comb_d);
-            p_o = lower.p(comb_obs);
-            p_d = comb_d.iter().map(|&x| lower.p_within(x)).collect();
-        }
-        p_obs[c] = Some(p_o);
-        p_draws[c] = p_d;
+    NullDraws {
+        testable: testable.to_vec(),
+        sums,
+        maxs,
     }
-    let p_adj = westfall_young(&p_obs, &p_draws);
-    let candidates = families
-        .iter()
-        .enumerate()
-        .map(|(c, f)| Evidence {
-            testable: testable[c],
-            lambda_max: f.lambda_max(scope),
-            statistic: stats_obs[c].sum / s2_obs,
-            statistic_max: stats_obs[c].max.map(|x| x / s2_obs),
-            p_value: p_obs[c],
-            p_adjusted: p_adj[c],
-            stat: stats_obs[c].clone(),
+}
+
+/// The marginal p-values of the testable families, calibrated on the null draws: each
+/// draw's own p (for Westfall–Young) and the tails an observation is read against.
+struct Calibration {
+    weight: f64,
+    sum: Vec<Option<Tail>>,
+    /// Per-web families: the maximum's tail and the combination's.
+    max: Vec<Option<(Tail, LowerTail)>>,
+    p_draws: Vec<Vec<f64>>,
+}
+
+impl Calibration {
+    fn new(null: &NullDraws, weight: f64) -> Self {
+        let nf = null.testable.len();
+        let (mut sum, mut max) = (Vec::with_capacity(nf), Vec::with_capacity(nf));
+        let mut p_draws = vec![Vec::new(); nf];
+        for c in 0..nf {
+            if !null.testable[c] {
+                sum.push(None);
+                max.push(None);
+                continue;
+            }
+            let sum_tail = Tail::new(&null.sums[c]);
+            let mut p_d: Vec<f64> = null.sums[c].iter().map(|&x| sum_tail.p_within(x)).collect();
+            let mut comb = None;
+            if null.maxs[c].iter().any(|x| !x.is_nan()) {
+                let max_tail = Tail::new(&null.maxs[c]);
+                let comb_d: Vec<f64> = p_d
+                    .iter()
+                    .zip(&null.maxs[c])
+                    .map(|(&a, &x)| combine(a, max_tail.p_within(x), weight))
+                    .collect();
+                // Calibrate the combination: the fraction of draws at most as large.
+                let lower = LowerTail::new(&comb_d);
+                p_d = comb_d.iter().map(|&x| lower.p_within(x)).collect();
+                comb = Some((max_tail, lower));
+            }
+            sum.push(Some(sum_tail));
+            max.push(comb);
+            p_draws[c] = p_d;
+        }
+        Self {
+            weight,
+            sum,
+            max,
+            p_draws,
+        }
+    }
+
+    /// Family c's calibrated p of an observation (its sum and, per-web, maximum, over s²).
+    fn p(&self, c: usize, obs_sum: f64, obs_max: Option<f64>) -> Option<f64> {
+        let p_sum = self.sum[c].as_ref()?.p(obs_sum);
+        Some(match (&self.max[c], obs_max) {
+            (Some((max_tail, lower)), Some(m)) => {
+                lower.p(combine(p_sum, max_tail.p(m), self.weight))
+            }
+            _ => p_sum,
         })
+    }
+}
+
+/// A per-web family's combination of its sum's and its maximum's p-values.
+fn combine(p_sum: f64, p_max: f64, weight: f64) -> f64 {
+    (p_sum / weight).min(p_max / (1.0 - weight))
+}
+
+/// The power of the rule's test of family `target` at a scope, at family-wise level
+/// `level`, in the linear model the statistics are built on: the residuals are the frames'
+/// own (a noise-free truth's baseline residuals) plus (I − P) ε, ε standard normal, the
+/// statistics, the scale and Westfall–Young's adjustment as [`analyse`] computes them
+/// (first-order noise scale only). One power per sum weight of [`combine`] (the null draws
+/// shared): what the decision's first step would find on data of this truth, and what a
+/// different combination would; and the target's marginal p of every draw at the first
+/// weight (sorted), the distribution an observed p of data of this truth is read against;
+/// with `observed_noise` (per web, standardised), the target's p for that noise.
+/// Deterministic in `seed`.
+#[allow(clippy::too_many_arguments)]
+pub fn detection_power(
+    frames: &[Frame],
+    families: &[Family],
+    tested: &[bool],
+    scope: &[usize],
+    level: f64,
+    target: usize,
+    weights: &[f64],
+    draws: usize,
+    seed: u64,
+    observed_noise: Option<&[Vec<f64>]>,
+) -> FirstStep {
+    let z = first_step_z(tested, level);
+    let testable = testable_families(families, tested, scope, z);
+    if !testable[target] {
+        return FirstStep {
+            power: vec![0.0; weights.len()],
+            marginal_p: Vec::new(),
+            observed_p: None,
+        };
+    }
+    let dof: usize = scope
+        .iter()
+        .map(|&w| frames[w].points().saturating_sub(frames[w].rank()))
+        .sum();
+    let null = simulate_null(frames, families, &testable, scope, dof, seed);
+    let cals: Vec<Calibration> = weights
+        .iter()
+        .map(|&w| Calibration::new(&null, w))
         .collect();
-    ScopeEvidence {
-        candidates,
-        scale: s2_obs.sqrt(),
-        chi2,
-        dof,
-        first_step_z,
+    // The truth's residuals, orthogonal to J, seen through every family's vectors.
+    let truth: Vec<DVector<f64>> = frames
+        .iter()
+        .map(|f| f.residualise(f.r.as_slice()))
+        .collect();
+    let shift: Vec<Vec<Vec<f64>>> = families.iter().map(|f| shifts(f, scope, &truth)).collect();
+    let nf = families.len();
+    // Every family's marginal p per weight for residuals truth + (I − P) ε.
+    let evaluate = |eps: &[Vec<f64>]| -> Vec<Vec<Option<f64>>> {
+        let chi2: f64 = scope
+            .iter()
+            .map(|&w| {
+                truth[w].norm_squared()
+                    + 2.0 * dot(&truth[w], &eps[w])
+                    + frames[w].residual_norm2(&eps[w])
+            })
+            .sum();
+        let st: Vec<(f64, Option<f64>)> = (0..nf)
+            .map(|c| draw_statistic(&families[c], scope, eps, Some(&shift[c]), 1.0))
+            .collect();
+        let rem: Vec<(f64, usize)> = (0..nf)
+            .filter(|&c| families[c].evaluated(scope))
+            .map(|c| (st[c].0, families[c].extra_parameters(scope)))
+            .collect();
+        let s2 = scale2(chi2, dof, &rem);
+        cals.iter()
+            .map(|cal| {
+                (0..nf)
+                    .map(|c| cal.p(c, st[c].0 / s2, st[c].1.map(|x| x / s2)))
+                    .collect()
+            })
+            .collect()
+    };
+    let mut rng = Rng::new(seed ^ 0x0a17_0a17);
+    let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
+    let mut hits = vec![0usize; weights.len()];
+    let mut marginal_p = Vec::with_capacity(draws);
+    for _ in 0..draws {
+        for &w in scope {
+            for e in eps[w].iter_mut() {
+                *e = rng.normal();
+            }
+        }
+        let ps = evaluate(&eps);
+        marginal_p.extend(ps[0][target]);
+        for ((cal, p_obs), hit) in cals.iter().zip(&ps).zip(hits.iter_mut()) {
+            if westfall_young(p_obs, &cal.p_draws)[target].is_some_and(|p| p < level) {
+                *hit += 1;
+            }
+        }
+    }
+    marginal_p.sort_by(|a, b| a.total_cmp(b));
+    FirstStep {
+        power: hits
+            .iter()
+            .map(|&h| h as f64 / draws.max(1) as f64)
+            .collect(),
+        marginal_p,
+        observed_p: observed_noise.and_then(|e| evaluate(e)[0][target]),
+    }
+}
+
+/// What [`detection_power`] simulates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FirstStep {
+    /// Per sum weight: the fraction of draws whose adjusted p is below the level.
+    pub power: Vec<f64>,
+    /// The target's marginal p of every draw (first weight), sorted.
+    pub marginal_p: Vec<f64>,
+    /// The target's marginal p (first weight) for a given noise: the truth's residuals
+    /// plus (I − P) ε with ε a noisy dataset's own standardised noise, in the truth's
+    /// frames (what that dataset would give if the model were linear).
+    pub observed_p: Option<f64>,
+}
+
+impl FirstStep {
+    /// Where an observed marginal p lies in the simulated ones: the mid-rank, the
+    /// fraction of draws below it plus half of those equal (p-values pile up at the
+    /// calibration's floor 1/(B + 1)); its mean over datasets of the truth is ½ where the
+    /// linear model holds, above ½ where the data carry less of the effect than it says.
+    pub fn rank_of(&self, p: f64) -> f64 {
+        let below = self.marginal_p.partition_point(|x| *x < p);
+        let equal = self.marginal_p.partition_point(|x| *x <= p) - below;
+        (below as f64 + 0.5 * equal as f64) / self.marginal_p.len().max(1) as f64
     }
 }
 
@@ -946,6 +1160,70 @@ mod tests {
         assert!(
             np > 0.8 && rate > 0.8 * np,
             "one-web effect found {rate}, NP {np}"
+        );
+    }
+
+    #[test]
+    fn the_first_steps_power_is_the_rules_rate_where_the_model_is_linear() {
+        // Where the baseline is linear in its parameters the frames of noisy data are the
+        // truth's frames plus (I − P) ε exactly, so the first step's simulated power on
+        // the noise-free truth must be the rate at which `analyse` rejects on noisy data.
+        // A per-web family with the effect at one web of three, and a shared ladder.
+        let t = design(18);
+        let ladder: Vec<f64> = vec![0.5, 1.0, 1.5, 2.0];
+        let heights = [1.4, 0.0, 0.7];
+        let raw: Vec<Option<Vec<Vec<f64>>>> = (0..3)
+            .map(|_| Some(ladder.iter().map(|&a| bump(&t, a)).collect()))
+            .collect();
+        let web = |w: usize, noise: &mut dyn FnMut() -> f64| -> Frame {
+            let y: Vec<f64> = t
+                .iter()
+                .zip(bump(&t, heights[w]))
+                .map(|(x, d)| 1.0 + 0.5 * x + d + noise())
+                .collect();
+            linear_frame(&t, &y)
+        };
+        let truth: Vec<Frame> = (0..3).map(|w| web(w, &mut || 0.0)).collect();
+        let scope = [0, 1, 2];
+        let shapes = [
+            Shape::PerWeb { through_zero: true },
+            Shape::Shared { through_zero: true },
+        ];
+        let families = |frames: &[Frame]| {
+            shapes
+                .map(|sh| Family::new(sh, frames, raw.clone()))
+                .to_vec()
+        };
+        let tested = [true, true];
+        let power = detection_power(
+            &truth,
+            &families(&truth),
+            &tested,
+            &scope,
+            0.05,
+            0,
+            &[SUM_WEIGHT],
+            4000,
+            3,
+            None,
+        )
+        .power[0];
+        let mut rng = Rng::new(17);
+        let trials = 300;
+        let hits = (0..trials)
+            .filter(|&k| {
+                let frames: Vec<Frame> = (0..3).map(|w| web(w, &mut || rng.normal())).collect();
+                let fams = families(&frames);
+                let ev = analyse(&frames, &fams, &tested, &[None, None], &scope, 0.05, 40 + k);
+                ev.candidates[0].p_adjusted.unwrap() < 0.05
+            })
+            .count();
+        let rate = hits as f64 / trials as f64;
+        eprintln!("first step: rate {rate} over {trials} datasets, simulated power {power}");
+        // Binomial sd of the rate ≤ 0.029 over 300 trials, of the power ≤ 0.008.
+        assert!(
+            (0.2..0.95).contains(&power) && (rate - power).abs() < 0.09,
+            "rate {rate} against the simulated power {power}"
         );
     }
 

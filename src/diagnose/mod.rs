@@ -69,7 +69,7 @@ use crate::measure::Measurements;
 use crate::physics::Extension;
 use crate::units::longest_first_mut;
 use data::WebData;
-use evidence::{Family, Frame, ScopeEvidence};
+use evidence::{Family, FirstStep, Frame, ScopeEvidence};
 use memo::Memo;
 use models::{
     AirTemperature, Baseline, Candidate, ContactGt, FreeMu0, FrictionLoad, Hypothesis,
@@ -607,6 +607,83 @@ pub fn run_memoised(
         d.design = Some(p);
     }
     Ok(d)
+}
+
+/// The power of the decision's first step to detect `cause` at the dataset scope, on
+/// data whose noise-free truth is `m` ([`evidence::detection_power`]: the truth's
+/// baseline residuals plus noise, in the linear model the statistics are built on), per
+/// sum weight of the per-web families' combination; with the diagnosis of `m` itself.
+/// Two powers per weight: the families as the rule builds them (the candidate's own fit
+/// to the truth among their members, which knows the truth's direction) and their probe
+/// ladders alone (which do not); the rule on noisy data lies between. With `noisy` (a
+/// noisy dataset of the same design and seed), each also carries the target's p for that
+/// dataset's own noise in the truth's frames. None: `cause` is not a candidate.
+#[allow(clippy::too_many_arguments)]
+pub fn detection_power(
+    m: &Measurements,
+    study_cfg: &StudyConfig,
+    cfg: &DiagnoseConfig,
+    cause: &str,
+    weights: &[f64],
+    draws: usize,
+    seed: u64,
+    noisy: Option<&Measurements>,
+) -> Result<(Diagnosis, Option<(FirstStep, FirstStep)>), DiagnoseError> {
+    let (fits, d) = analyse(m, study_cfg, cfg, &Memo::new())?;
+    // A noisy dataset of the same design: its standardised noise per point of the truth.
+    let noise: Option<Vec<Vec<f64>>> = noisy.map(|n| {
+        let mu: std::collections::HashMap<(&str, &str), f64> = n
+            .traction
+            .iter()
+            .filter_map(|t| Some(((t.web_id.as_str(), t.test_id.as_str()), t.point.mu_d?.mean)))
+            .collect();
+        fits.data
+            .iter()
+            .map(|w| {
+                w.points
+                    .iter()
+                    .map(|p| {
+                        mu.get(&(p.web_id.as_str(), p.test_id.as_str()))
+                            .map_or(0.0, |m| (m - p.mu_d) / p.se)
+                    })
+                    .collect()
+            })
+            .collect()
+    });
+    let Some(target) = fits
+        .candidates
+        .iter()
+        .position(|c| c.hypothesis.is_cause() && c.hypothesis.id() == cause)
+    else {
+        return Ok((d, None));
+    };
+    let tested: Vec<bool> = fits
+        .candidates
+        .iter()
+        .map(|c| c.hypothesis.is_cause())
+        .collect();
+    let scope: Vec<usize> = (0..fits.data.len()).collect();
+    let power = |families: &[Family]| {
+        evidence::detection_power(
+            &fits.frames,
+            families,
+            &tested,
+            &scope,
+            cfg.level,
+            target,
+            weights,
+            draws,
+            seed,
+            noise.as_deref(),
+        )
+    };
+    let with_fit: Vec<Family> = fits.candidates.iter().map(|c| c.family.clone()).collect();
+    let ladders: Vec<Family> = fits
+        .candidates
+        .iter()
+        .map(|c| Family::new(c.probe.shape, &fits.frames, c.effects.clone()))
+        .collect();
+    Ok((d, Some((power(&with_fit), power(&ladders)))))
 }
 
 /// A `[low, high]` setting (empty: none).
