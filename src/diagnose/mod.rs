@@ -615,8 +615,8 @@ pub fn run_memoised(
 /// sum weight of the per-web families' combination; with the diagnosis of `m` itself.
 /// Two powers per weight: the families as the rule builds them (the candidate's own fit
 /// to the truth among their members, which knows the truth's direction) and their probe
-/// ladders alone (which do not); the rule on noisy data lies between. With `noisy` (a
-/// noisy dataset of the same design and seed), each also carries the target's p for that
+/// ladders alone (which do not). With `noisy` (a noisy dataset of the same design and
+/// seed; a point it lacks counts as noise 0), each also carries the target's p for that
 /// dataset's own noise in the truth's frames. None: `cause` is not a candidate.
 #[allow(clippy::too_many_arguments)]
 pub fn detection_power(
