@@ -576,10 +576,7 @@ pub fn analyse(
 ) -> ScopeEvidence {
     let first_step_z = first_step_z(tested, level);
     let chi2: f64 = scope.iter().map(|&w| frames[w].chi2()).sum();
-    let dof: usize = scope
-        .iter()
-        .map(|&w| frames[w].points().saturating_sub(frames[w].rank()))
-        .sum();
+    let dof = scope_dof(frames, scope);
     let r_obs: Vec<DVector<f64>> = frames.iter().map(|f| f.r.clone()).collect();
     let stats_obs: Vec<Stat> = families
         .iter()
@@ -634,6 +631,14 @@ pub fn analyse(
 /// Weight of the sum in a per-web family's combination of its two tests: the statistic
 /// is min(p_sum / w, p_max / (1 − w)), calibrated again (w = ½: the smaller p).
 pub const SUM_WEIGHT: f64 = 0.5;
+
+/// Residual degrees of freedom of a scope: each web's points less its free parameters.
+fn scope_dof(frames: &[Frame], scope: &[usize]) -> usize {
+    scope
+        .iter()
+        .map(|&w| frames[w].points().saturating_sub(frames[w].rank()))
+        .sum()
+}
 
 /// Rule 1 over the families: tested and detectable at the first step.
 fn testable_families(families: &[Family], tested: &[bool], scope: &[usize], z: f64) -> Vec<bool> {
@@ -797,10 +802,7 @@ pub fn detection_power(
             observed_p: None,
         };
     }
-    let dof: usize = scope
-        .iter()
-        .map(|&w| frames[w].points().saturating_sub(frames[w].rank()))
-        .sum();
+    let dof = scope_dof(frames, scope);
     let null = simulate_null(frames, families, &testable, scope, dof, seed);
     let cals: Vec<Calibration> = weights
         .iter()
@@ -1161,6 +1163,49 @@ mod tests {
             np > 0.8 && rate > 0.8 * np,
             "one-web effect found {rate}, NP {np}"
         );
+    }
+
+    #[test]
+    fn the_first_steps_simulated_power_of_one_direction_is_neyman_pearsons() {
+        // One switch family, one web: the first step is the one-sided test along u, whose
+        // power is Φ(√λ − z₀.₉₅) in closed form (the scale s² = max(1, ·) can only lower
+        // it); the simulation must find that at three strengths, and the level at none.
+        let t = design(16);
+        let base: Vec<f64> = t.iter().map(|x| 1.0 + 0.3 * x).collect();
+        for (h, seed) in [(0.0, 1), (0.8, 2), (1.3, 3), (1.8, 4)] {
+            let y: Vec<f64> = base.iter().zip(bump(&t, h)).map(|(b, d)| b + d).collect();
+            let f = linear_frame(&t, &y);
+            let fam = Family::new(
+                Shape::Switch,
+                std::slice::from_ref(&f),
+                vec![Some(vec![bump(&t, 1.6)])],
+            );
+            // The direction is the truth's shape; λ is the truth's own unabsorbed size.
+            let lambda = f.chi2();
+            let sim = detection_power(
+                &[f],
+                &[fam],
+                &[true],
+                &[0],
+                0.05,
+                0,
+                &[0.5],
+                4000,
+                seed,
+                None,
+            );
+            let np = phi(lambda.sqrt() - z_quantile(0.95));
+            eprintln!(
+                "h {h}: λ {lambda:.2}, simulated {}, NP {np:.4}",
+                sim.power[0]
+            );
+            // Binomial sd over 4000 draws ≤ 0.008.
+            assert!(
+                sim.power[0] <= np + 0.025 && sim.power[0] >= np - 0.06,
+                "h {h}: simulated power {} against Φ(√λ − z) = {np} (λ {lambda})",
+                sim.power[0]
+            );
+        }
     }
 
     #[test]
