@@ -39,6 +39,7 @@ use statrs::distribution::{ChiSquared, ContinuousCDF};
 use webtraction::diagnose::evidence::{phi, z_quantile, FirstStep};
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
+use webtraction::measure::Measurements;
 use webtraction::pipeline::ingest::measure;
 use webtraction::synth::design::{build_designed_dataset, Design, DesignSummary, Effect};
 
@@ -234,28 +235,17 @@ fn design(s: Spec, seed: u64) -> Design {
     d
 }
 
-/// The designed dataset, written, measured and diagnosed by `run`.
-fn with_design<T>(
-    d: &Design,
-    tag: &str,
-    run: impl FnOnce(&webtraction::measure::Measurements) -> T,
-) -> (T, DesignSummary) {
+/// The designed dataset, written to a temporary folder, measured, and the folder removed.
+fn measure_design(d: &Design, tag: &str) -> (Measurements, DesignSummary) {
     let dir = std::env::temp_dir().join(format!("webtraction-power-{}-{tag}", std::process::id()));
     let s = build_designed_dataset(&dir, d).expect("dataset");
     let m = measure(&dir, &Default::default()).expect("measure");
-    let out = run(&m);
     let _ = std::fs::remove_dir_all(&dir);
-    (out, s)
+    (m, s)
 }
 
-fn diagnose_design(
-    d: &Design,
-    tag: &str,
-    cfg: &DiagnoseConfig,
-) -> (diagnose::Diagnosis, DesignSummary) {
-    with_design(d, tag, |m| {
-        diagnose::run(m, &StudyConfig::default(), cfg).expect("diagnosis")
-    })
+fn run_diagnosis(m: &Measurements, cfg: &DiagnoseConfig) -> diagnose::Diagnosis {
+    diagnose::run(m, &StudyConfig::default(), cfg).expect("diagnosis")
 }
 
 /// Draws of `--first-step`'s simulation per seed.
@@ -293,46 +283,39 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     } else {
         baseline_only
     };
+    // The seed's dataset (`--noise-free`: the truth itself in place of the noisy one),
+    // written and measured once: the diagnosis reads it, and `--first-step` its noise.
+    let run = if show.noise_free {
+        truth.clone()
+    } else {
+        design(s, seed)
+    };
+    let (m_run, summary) = measure_design(&run, &tag);
     let mut first_step = None;
     let (lambda, rival, lambda_webs) = if effect == "none" {
         (0.0, None, Vec::new())
     } else {
+        let m_truth = measure_design(&truth, &format!("{tag}-truth")).0;
         let (t, fs) = match show.first_step {
-            Some(weights) => {
-                // The noisy dataset of this seed, for its own noise in the truth's frames.
-                let noisy = with_design(&design(s, seed), &format!("{tag}-noise"), |m| m.clone()).0;
-                with_design(&truth, &format!("{tag}-truth"), |m| {
-                    diagnose::detection_power(
-                        m,
-                        &StudyConfig::default(),
-                        &DiagnoseConfig::default(),
-                        effect,
-                        weights,
-                        FIRST_STEP_DRAWS,
-                        seed,
-                        Some(&noisy),
-                    )
-                    .expect("diagnosis")
-                })
-                .0
-            }
-            None => (
-                diagnose_design(&truth, &format!("{tag}-truth"), &truth_cfg).0,
-                None,
-            ),
+            Some(weights) => diagnose::detection_power(
+                &m_truth,
+                &StudyConfig::default(),
+                &DiagnoseConfig::default(),
+                effect,
+                weights,
+                FIRST_STEP_DRAWS,
+                seed,
+                Some(&m_run),
+            )
+            .expect("diagnosis"),
+            None => (run_diagnosis(&m_truth, &truth_cfg), None),
         };
         first_step = fs;
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
         let webs = t.baseline_chi2_by_web.iter().map(|(_, c)| *c).collect();
         (t.baseline_chi2(), rival, webs)
     };
-    // `--noise-free`: the diagnosis of the truth itself in place of the noisy dataset.
-    let run = if show.noise_free {
-        truth.clone()
-    } else {
-        design(s, seed)
-    };
-    let (d, summary) = diagnose_design(&run, &tag, &DiagnoseConfig::default());
+    let d = run_diagnosis(&m_run, &DiagnoseConfig::default());
     // The noisy dataset's marginal p of the truth's candidate, placed among the draws.
     let first_step = first_step.map(|(built, ladder): (FirstStep, FirstStep)| {
         let p = d

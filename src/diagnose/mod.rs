@@ -630,6 +630,13 @@ pub fn detection_power(
     noisy: Option<&Measurements>,
 ) -> Result<(Diagnosis, Option<(FirstStep, FirstStep)>), DiagnoseError> {
     let (fits, d) = analyse(m, study_cfg, cfg, &Memo::new())?;
+    let Some(target) = fits
+        .candidates
+        .iter()
+        .position(|c| c.hypothesis.is_cause() && c.hypothesis.id() == cause)
+    else {
+        return Ok((d, None));
+    };
     // A noisy dataset of the same design: its standardised noise per point of the truth.
     let noise: Option<Vec<Vec<f64>>> = noisy.map(|n| {
         let mu: std::collections::HashMap<(&str, &str), f64> = n
@@ -650,13 +657,6 @@ pub fn detection_power(
             })
             .collect()
     });
-    let Some(target) = fits
-        .candidates
-        .iter()
-        .position(|c| c.hypothesis.is_cause() && c.hypothesis.id() == cause)
-    else {
-        return Ok((d, None));
-    };
     let tested: Vec<bool> = fits
         .candidates
         .iter()
