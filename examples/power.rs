@@ -33,10 +33,22 @@
 //! frames: where the two agree, the rule on that dataset is the linear model, and the
 //! mid-ranks' mean is ½ where the noise is as the model says. `--first-seed S` runs the
 //! seeds S, S + 1, … in place of 7001, ….
+//!
+//! `--naming D` (with or without `--first-step`) simulates the naming stage too, D draws
+//! per seed (`diagnose::evidence::naming_power`): in the same linear model, the first
+//! step, rule 3's fit check to first order, rule 4's choice and the separation test from
+//! every rival, as the rule runs it. Per seed it prints the fraction of draws that name
+//! the cause and, of the draws where the cause is chosen, the fraction separated from
+//! each rival (with `--rival`, beside the most powerful test's power against the nearest
+//! one); the mean over seeds is the rate the rule would have were the data the linear
+//! model, held-out guards aside. Beside it, on the same draws, the oracle that knows the
+//! truth (every most powerful test, against the baseline and each rival's nearest point,
+//! rejecting at 0.05) and the smallest of those tests' powers, which bounds any rule that
+//! must reject each rival.
 
 use rayon::prelude::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
-use webtraction::diagnose::evidence::{phi, z_quantile, FirstStep};
+use webtraction::diagnose::evidence::{phi, z_quantile, FirstStep, NamingStep, SUM_WEIGHT};
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::measure::Measurements;
@@ -214,6 +226,8 @@ struct Trial {
     /// their ladders alone), and where this seed's noisy marginal p lies among the built
     /// families' draws.
     first_step: Option<FirstStepOfSeed>,
+    /// `--naming`: the naming stage simulated on this truth, with each family's id.
+    naming: Option<(NamingStep, Vec<String>)>,
 }
 
 /// One study design: the effect, its strength and the layout.
@@ -259,6 +273,8 @@ struct Show {
     rival: bool,
     /// `--first-step W,...`: the sum weights of the per-web combination to simulate.
     first_step: Option<&'static [f64]>,
+    /// `--naming D`: draws of the naming stage's simulation per seed (0: none).
+    naming: usize,
 }
 
 fn trial(s: Spec, seed: u64, show: Show) -> Trial {
@@ -278,7 +294,7 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         ..DiagnoseConfig::default()
     };
     // `--rival`: the truth diagnosed with every candidate, for the nearest rival too.
-    let truth_cfg = if show.rival || show.first_step.is_some() {
+    let truth_cfg = if show.rival || show.first_step.is_some() || show.naming > 0 {
         DiagnoseConfig::default()
     } else {
         baseline_only
@@ -292,11 +308,15 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
     };
     let (m_run, summary) = measure_design(&run, &tag);
     let mut first_step = None;
+    let mut naming = None;
     let (lambda, rival, lambda_webs) = if effect == "none" {
         (0.0, None, Vec::new())
     } else {
         let m_truth = measure_design(&truth, &format!("{tag}-truth")).0;
-        let (t, fs) = match show.first_step {
+        let weights = show
+            .first_step
+            .or((show.naming > 0).then_some(&[SUM_WEIGHT][..]));
+        let (t, fs) = match weights {
             Some(weights) => diagnose::detection_power(
                 &m_truth,
                 &StudyConfig::default(),
@@ -304,13 +324,17 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
                 effect,
                 weights,
                 FIRST_STEP_DRAWS,
+                show.naming,
                 seed,
                 Some(&m_run),
             )
             .expect("diagnosis"),
             None => (run_diagnosis(&m_truth, &truth_cfg), None),
         };
-        first_step = fs;
+        if let Some(p) = fs {
+            naming = p.naming.map(|n| (n, p.ids));
+            first_step = show.first_step.map(|_| (p.built, p.ladders));
+        }
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
         let webs = t.baseline_chi2_by_web.iter().map(|(_, c)| *c).collect();
         (t.baseline_chi2(), rival, webs)
@@ -346,12 +370,100 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         tested,
         lambda_webs,
         first_step,
+        naming,
         found: found(effect, strength, &d),
         named: !matches!(r.cause.as_str(), "none" | "unexplained"),
         cause: r.cause.clone(),
         summary,
         lambda,
         rival,
+    }
+}
+
+/// `--naming`: per seed, the naming stage simulated on the truth (the fractions of draws
+/// that pass the first step, choose the cause, and name it; of the chosen, the fraction
+/// separated from each rival), beside the nearest rival's most powerful test with
+/// `--rival`; then the means over the seeds beside the rate.
+fn print_naming(effect: &str, name: &str, seeds: &[u64], trials: &[Trial], z: f64) {
+    let mut sums = [0.0; 5];
+    let mut k = 0usize;
+    // The separation from the nearest rival (of the chosen draws) and its NP power.
+    let (mut sep_sum, mut np_sum, mut kr) = (0.0, 0.0, 0usize);
+    for (seed, t) in seeds.iter().zip(trials) {
+        let Some((n, ids)) = &t.naming else { continue };
+        let frac = [
+            n.rate(n.first),
+            n.rate(n.chosen),
+            n.rate(n.named),
+            n.rate(n.oracle),
+            n.bound,
+        ];
+        for (s, f) in sums.iter_mut().zip(frac) {
+            *s += f;
+        }
+        k += 1;
+        let seps: Vec<String> = n
+            .separated
+            .iter()
+            .zip(ids)
+            .filter_map(|(h, id)| {
+                h.map(|h| format!("{id} {:.3}", h as f64 / n.chosen.max(1) as f64))
+            })
+            .collect();
+        let beaten: Vec<String> = n
+            .beaten
+            .iter()
+            .zip(ids)
+            .filter(|(b, _)| **b > 0)
+            .map(|(b, id)| format!("{id} {:.3}", n.rate(*b)))
+            .collect();
+        if let Some((l, who)) = &t.rival {
+            let sep = ids
+                .iter()
+                .position(|id| id == who)
+                .and_then(|i| n.separated[i]);
+            if let (Some(h), true) = (sep, n.chosen > 0) {
+                sep_sum += h as f64 / n.chosen as f64;
+                np_sum += phi(l.sqrt() - z);
+                kr += 1;
+            }
+        }
+        let rival = t.rival.as_ref().map_or(String::new(), |(l, who)| {
+            format!("; nearest rival {who}: NP {:.3}", phi(l.sqrt() - z))
+        });
+        eprintln!(
+            "  {effect} {name} seed {seed}: naming (linear model, {} draws): first step {:.3}, chosen {:.3} (another chosen: {}; none fits: {:.3}), named {:.3}; oracle {:.3} (bound {:.3}); separated (of chosen) from {}{rival}{}",
+            n.draws,
+            frac[0],
+            frac[1],
+            if beaten.is_empty() { "-".to_string() } else { beaten.join(", ") },
+            n.rate(n.unfit),
+            frac[2],
+            frac[3],
+            frac[4],
+            seps.join(", "),
+            if t.found { "" } else { "; not found" }
+        );
+    }
+    if k > 0 {
+        let hits = trials.iter().filter(|t| t.found).count();
+        let m = |i: usize| sums[i] / k as f64;
+        eprintln!(
+            "  {effect} {name}: naming's mean over {k} seeds: first step {:.3}, chosen {:.3}, named {:.3}; oracle {:.3} (bound {:.3}); rate {hits}/{}",
+            m(0),
+            m(1),
+            m(2),
+            m(3),
+            m(4),
+            trials.len()
+        );
+        if kr > 0 {
+            eprintln!(
+                "  {effect} {name}: separated from the nearest rival (of chosen; {kr} seeds) {:.3}, its most powerful test {:.3}",
+                sep_sum / kr as f64,
+                np_sum / kr as f64
+            );
+        }
     }
 }
 
@@ -446,6 +558,7 @@ fn main() {
                 .collect();
             &*Vec::leak(w)
         }),
+        naming: arg("--naming").map_or(0, |v| v.parse().expect("--naming: draws per seed")),
     };
     let z = z_quantile(0.95);
     let t0 = std::time::Instant::now();
@@ -603,6 +716,9 @@ fn main() {
                     with.len()
                 );
             }
+        }
+        if show.naming > 0 {
+            print_naming(effect, &name, &seed_list, &trials, z);
         }
         eprintln!(
             "  {effect} {} {name}: {hits}/{n} ({:.0} s){}",

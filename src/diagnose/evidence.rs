@@ -47,7 +47,7 @@
 //! beside the limits of `docs/power.md`.
 
 use nalgebra::{DMatrix, DVector};
-use statrs::distribution::{ContinuousCDF, Normal};
+use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
 
 use crate::rng::Rng;
 
@@ -802,44 +802,16 @@ pub fn detection_power(
             observed_p: None,
         };
     }
-    let dof = scope_dof(frames, scope);
-    let null = simulate_null(frames, families, &testable, scope, dof, seed);
+    let truth = LinearTruth::new(frames, families, scope);
+    let null = simulate_null(frames, families, &testable, scope, truth.dof, seed);
     let cals: Vec<Calibration> = weights
         .iter()
         .map(|&w| Calibration::new(&null, w))
         .collect();
-    // The truth's residuals, orthogonal to J, seen through every family's vectors.
-    let truth: Vec<DVector<f64>> = frames
-        .iter()
-        .map(|f| f.residualise(f.r.as_slice()))
-        .collect();
-    let shift: Vec<Vec<Vec<f64>>> = families.iter().map(|f| shifts(f, scope, &truth)).collect();
-    let nf = families.len();
     // Every family's marginal p per weight for residuals truth + (I − P) ε.
     let evaluate = |eps: &[Vec<f64>]| -> Vec<Vec<Option<f64>>> {
-        let chi2: f64 = scope
-            .iter()
-            .map(|&w| {
-                truth[w].norm_squared()
-                    + 2.0 * dot(&truth[w], &eps[w])
-                    + frames[w].residual_norm2(&eps[w])
-            })
-            .sum();
-        let st: Vec<(f64, Option<f64>)> = (0..nf)
-            .map(|c| draw_statistic(&families[c], scope, eps, Some(&shift[c]), 1.0))
-            .collect();
-        let rem: Vec<(f64, usize)> = (0..nf)
-            .filter(|&c| families[c].evaluated(scope))
-            .map(|c| (st[c].0, families[c].extra_parameters(scope)))
-            .collect();
-        let s2 = scale2(chi2, dof, &rem);
-        cals.iter()
-            .map(|cal| {
-                (0..nf)
-                    .map(|c| cal.p(c, st[c].0 / s2, st[c].1.map(|x| x / s2)))
-                    .collect()
-            })
-            .collect()
+        let draw = truth.draw(eps);
+        cals.iter().map(|cal| draw.p_values(cal)).collect()
     };
     let mut rng = Rng::new(seed ^ 0x0a17_0a17);
     let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
@@ -892,6 +864,266 @@ impl FirstStep {
         let below = self.marginal_p.partition_point(|x| *x < p);
         let equal = self.marginal_p.partition_point(|x| *x <= p) - below;
         (below as f64 + 0.5 * equal as f64) / self.marginal_p.len().max(1) as f64
+    }
+}
+
+/// A noise-free truth's residuals in the frames (orthogonal to J) and every family's view
+/// of them: the linear model the simulations of the rule's steps draw from, residuals
+/// truth + (I − P) ε with ε standard normal.
+struct LinearTruth<'a> {
+    frames: &'a [Frame],
+    families: &'a [Family],
+    scope: &'a [usize],
+    dof: usize,
+    truth: Vec<DVector<f64>>,
+    /// ⟨u, truth⟩ for every vector u of every family.
+    shift: Vec<Vec<Vec<f64>>>,
+}
+
+/// One draw of a [`LinearTruth`].
+struct LinearDraw {
+    /// Every family's statistic (sum, max), unscaled.
+    st: Vec<(f64, Option<f64>)>,
+    /// The scope's χ² of the baseline.
+    chi2: f64,
+    /// The draw's noise scale s² (first-order removal, as the null draws compute it).
+    s2: f64,
+}
+
+impl<'a> LinearTruth<'a> {
+    fn new(frames: &'a [Frame], families: &'a [Family], scope: &'a [usize]) -> Self {
+        let truth: Vec<DVector<f64>> = frames
+            .iter()
+            .map(|f| f.residualise(f.r.as_slice()))
+            .collect();
+        let shift = families.iter().map(|f| shifts(f, scope, &truth)).collect();
+        Self {
+            frames,
+            families,
+            scope,
+            dof: scope_dof(frames, scope),
+            truth,
+            shift,
+        }
+    }
+
+    fn draw(&self, eps: &[Vec<f64>]) -> LinearDraw {
+        let chi2: f64 = self
+            .scope
+            .iter()
+            .map(|&w| {
+                self.truth[w].norm_squared()
+                    + 2.0 * dot(&self.truth[w], &eps[w])
+                    + self.frames[w].residual_norm2(&eps[w])
+            })
+            .sum();
+        let st: Vec<(f64, Option<f64>)> = self
+            .families
+            .iter()
+            .zip(&self.shift)
+            .map(|(f, s)| draw_statistic(f, self.scope, eps, Some(s), 1.0))
+            .collect();
+        let rem: Vec<(f64, usize)> = self
+            .families
+            .iter()
+            .zip(&st)
+            .filter(|(f, _)| f.evaluated(self.scope))
+            .map(|(f, s)| (s.0, f.extra_parameters(self.scope)))
+            .collect();
+        let s2 = scale2(chi2, self.dof, &rem);
+        LinearDraw { st, chi2, s2 }
+    }
+
+    /// The residuals truth + (I − P) ε of every web.
+    fn residuals(&self, eps: &[Vec<f64>]) -> Vec<DVector<f64>> {
+        self.frames
+            .iter()
+            .zip(&self.truth)
+            .zip(eps)
+            .map(|((f, t), e)| t + f.residualise(e))
+            .collect()
+    }
+}
+
+impl LinearDraw {
+    /// Every family's calibrated marginal p.
+    fn p_values(&self, cal: &Calibration) -> Vec<Option<f64>> {
+        self.st
+            .iter()
+            .enumerate()
+            .map(|(c, st)| cal.p(c, st.0 / self.s2, st.1.map(|x| x / self.s2)))
+            .collect()
+    }
+}
+
+/// The power of the rule's naming stage at a scope for family `target`, in the linear
+/// model of [`detection_power`] (residuals truth + (I − P) ε): per draw, the first step
+/// (the target's adjusted p below `level`), rule 3's goodness-of-fit check to first order
+/// (χ² less the family's Δχ², on the scope's degrees of freedom less its parameters, at
+/// `fit_level`), rule 4's choice (the named family of the best penalised Δχ²) and the
+/// [`separation`] of the target from every rival (each other testable family and those
+/// marked in `rival`, such as `free-mu0`), the test the rule runs, with its own draws. Not
+/// simulated: the held-out guards, which need the full fits. Deterministic in `seed`.
+///
+/// Beside it, on the same draws, the oracle that knows the truth: the intersection of the
+/// most powerful tests, each at `level`, of the truth against the baseline and against
+/// each rival's nearest point (its first-order fit to the noise-free truth), d = truth −
+/// that point, rejecting where ⟨d, ε⟩ > ‖d‖ (z − ‖d‖). A rule that must reject each rival
+/// at `level` can do no better than the smallest of these powers ([`NamingStep::bound`]);
+/// the oracle's rate is what their intersection reaches.
+#[allow(clippy::too_many_arguments)]
+pub fn naming_power(
+    frames: &[Frame],
+    families: &[Family],
+    tested: &[bool],
+    rival: &[bool],
+    scope: &[usize],
+    level: f64,
+    fit_level: f64,
+    target: usize,
+    draws: usize,
+    seed: u64,
+) -> NamingStep {
+    let nf = families.len();
+    let testable = testable_families(families, tested, scope, first_step_z(tested, level));
+    let rivals: Vec<usize> = (0..nf)
+        .filter(|&k| k != target && (testable[k] || rival[k]) && families[k].evaluated(scope))
+        .collect();
+    let mut out = NamingStep {
+        draws,
+        first: 0,
+        chosen: 0,
+        named: 0,
+        oracle: 0,
+        bound: 0.0,
+        beaten: vec![0; nf],
+        unfit: 0,
+        separated: (0..nf).map(|k| rivals.contains(&k).then_some(0)).collect(),
+    };
+    if !testable[target] || draws == 0 {
+        return out;
+    }
+    let truth = LinearTruth::new(frames, families, scope);
+    let null = simulate_null(frames, families, &testable, scope, truth.dof, seed);
+    let cal = Calibration::new(&null, SUM_WEIGHT);
+    // The oracle's directions: the truth against the baseline, and against each rival's
+    // nearest point.
+    let z = z_quantile(1.0 - level);
+    let oracle: Vec<(Vec<DVector<f64>>, f64)> = std::iter::once(truth.truth.clone())
+        .chain(rivals.iter().map(|&k| {
+            let near = fitted_effect(&families[k], scope, &truth.truth);
+            truth.truth.iter().zip(near).map(|(t, u)| t - u).collect()
+        }))
+        .map(|d: Vec<DVector<f64>>| {
+            let n = scope
+                .iter()
+                .map(|&w| d[w].norm_squared())
+                .sum::<f64>()
+                .sqrt();
+            (d, n)
+        })
+        .collect();
+    out.bound = oracle.iter().map(|(_, n)| phi(n - z)).fold(1.0, f64::min);
+    let extra: Vec<f64> = families
+        .iter()
+        .map(|f| f.extra_parameters(scope) as f64)
+        .collect();
+    let fits_within_noise = |d: &LinearDraw, c: usize| {
+        let Some(dof) = truth.dof.checked_sub(extra[c] as usize).filter(|d| *d >= 1) else {
+            return false;
+        };
+        let chi2 = (d.chi2 - d.st[c].0.max(0.0)).max(0.0);
+        ChiSquared::new(dof as f64).is_ok_and(|x| x.sf(chi2) >= fit_level)
+    };
+    let mut rng = Rng::new(seed ^ 0x5e9a_0a17);
+    let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
+    for _ in 0..draws {
+        for &w in scope {
+            for e in eps[w].iter_mut() {
+                *e = rng.normal();
+            }
+        }
+        let passes = |(d, n): &(Vec<DVector<f64>>, f64)| {
+            let along: f64 = scope.iter().map(|&w| dot(&d[w], &eps[w])).sum();
+            *n > 0.0 && along > n * (z - n)
+        };
+        out.oracle += oracle.iter().all(passes) as usize;
+        let d = truth.draw(&eps);
+        let adj = westfall_young(&d.p_values(&cal), &cal.p_draws);
+        let significant = |c: usize| adj[c].is_some_and(|p| p < level);
+        if !significant(target) {
+            continue;
+        }
+        out.first += 1;
+        let penalised = |c: usize| d.st[c].0 / d.s2 - 2.0 * extra[c];
+        let winner = (0..nf)
+            .filter(|&c| testable[c] && significant(c) && fits_within_noise(&d, c))
+            .max_by(|&a, &b| penalised(a).total_cmp(&penalised(b)));
+        match winner {
+            Some(w) if w == target => out.chosen += 1,
+            Some(w) => {
+                out.beaten[w] += 1;
+                continue;
+            }
+            None => {
+                out.unfit += 1;
+                continue;
+            }
+        }
+        let r = truth.residuals(&eps);
+        let sep_seed = rng.next_u64();
+        let mut all = true;
+        for &k in &rivals {
+            let s = separation_of(
+                &r,
+                &families[target],
+                &families[k],
+                scope,
+                d.s2.sqrt(),
+                sep_seed.wrapping_add(k as u64),
+            );
+            if s.p_value < level {
+                if let Some(h) = out.separated[k].as_mut() {
+                    *h += 1;
+                }
+            } else {
+                all = false;
+            }
+        }
+        out.named += all as usize;
+    }
+    out
+}
+
+/// What [`naming_power`] simulates: counts of draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamingStep {
+    pub draws: usize,
+    /// The target's adjusted p below the level (the first step).
+    pub first: usize,
+    /// …and the target is the named family of the best penalised fit (rule 4's choice),
+    /// its fit within the noise (rule 3).
+    pub chosen: usize,
+    /// …and separated from every rival: the cause named (held-out guards aside).
+    pub named: usize,
+    /// The oracle's draws: every most powerful test, against the baseline and each
+    /// rival's nearest point, rejects.
+    pub oracle: usize,
+    /// The smallest of those tests' powers, Φ(‖d‖ − z): the naming stage's upper bound.
+    pub bound: f64,
+    /// Per family: of the draws past the first step, those where rule 4 chose it.
+    pub beaten: Vec<usize>,
+    /// Of the draws past the first step, those where no named family fits within the
+    /// noise (rule 3 refuses every one).
+    pub unfit: usize,
+    /// Per family: of the `chosen` draws, those separated from it (None: not a rival).
+    pub separated: Vec<Option<usize>>,
+}
+
+impl NamingStep {
+    /// A count as a fraction of the draws.
+    pub fn rate(&self, count: usize) -> f64 {
+        count as f64 / self.draws.max(1) as f64
     }
 }
 
@@ -984,9 +1216,21 @@ pub fn separation(
     seed: u64,
 ) -> Separation {
     let r_obs: Vec<DVector<f64>> = frames.iter().map(|f| f.r.clone()).collect();
-    let d_obs = statistic(a, scope, &r_obs).sum - statistic(b, scope, &r_obs).sum;
-    let ua = fitted_effect(a, scope, &r_obs);
-    let ub = fitted_effect(b, scope, &r_obs);
+    separation_of(&r_obs, a, b, scope, scale, seed)
+}
+
+/// [`separation`] for given residuals `r_obs` (per web).
+fn separation_of(
+    r_obs: &[DVector<f64>],
+    a: &Family,
+    b: &Family,
+    scope: &[usize],
+    scale: f64,
+    seed: u64,
+) -> Separation {
+    let d_obs = statistic(a, scope, r_obs).sum - statistic(b, scope, r_obs).sum;
+    let ua = fitted_effect(a, scope, r_obs);
+    let ub = fitted_effect(b, scope, r_obs);
     let (mut dot, mut na, mut nb) = (0.0, 0.0, 0.0);
     for &w in scope {
         dot += ua[w].dot(&ub[w]);
@@ -1002,7 +1246,7 @@ pub fn separation(
     let shift_a = shifts(a, scope, &ub);
     let shift_b = shifts(b, scope, &ub);
     let mut rng = Rng::new(seed);
-    let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
+    let mut eps: Vec<Vec<f64>> = r_obs.iter().map(|r| vec![0.0; r.len()]).collect();
     let mut hits = 0usize;
     for _ in 0..SEPARATION_DRAWS {
         for &w in scope {
@@ -1204,6 +1448,70 @@ mod tests {
                 sim.power[0] <= np + 0.025 && sim.power[0] >= np - 0.06,
                 "h {h}: simulated power {} against Φ(√λ − z) = {np} (λ {lambda})",
                 sim.power[0]
+            );
+        }
+    }
+
+    #[test]
+    fn the_naming_stages_power_between_two_switches_is_neyman_pearsons() {
+        // The truth a and a rival b, both switches (no parameter), a strong enough that the
+        // first step always passes: S_a − S_b = 2⟨u_a − u_b, r⟩ − ‖u_a‖² + ‖u_b‖² is then
+        // the Neyman–Pearson statistic between the two simple hypotheses, and the naming
+        // stage's power is Φ(‖u_a − u_b‖ − z₀.₉₅) in closed form (the scale s² ≥ 1 can only
+        // lower it). Three rivals, the bump moved further each time.
+        let t = design(16);
+        let shifted = |c: f64, h: f64| -> Vec<f64> {
+            t.iter()
+                .map(|x| h * (-(x - c).powi(2) / 0.02).exp())
+                .collect()
+        };
+        let y: Vec<f64> = t
+            .iter()
+            .zip(bump(&t, 3.5))
+            .map(|(x, d)| 1.0 + 0.3 * x + d)
+            .collect();
+        let frames = vec![linear_frame(&t, &y)];
+        let a = Family::new(Shape::Switch, &frames, vec![Some(vec![bump(&t, 3.5)])]);
+        for (k, c) in [0.53, 0.56, 0.6].into_iter().enumerate() {
+            let b = Family::new(Shape::Switch, &frames, vec![Some(vec![shifted(c, 3.5)])]);
+            let gap = (&a.webs[0].as_ref().unwrap()[0] - &b.webs[0].as_ref().unwrap()[0]).norm();
+            let np = phi(gap - z_quantile(0.95));
+            let sim = naming_power(
+                &frames,
+                &[a.clone(), b],
+                &[true, true],
+                &[false, false],
+                &[0],
+                0.05,
+                0.0,
+                0,
+                1500,
+                10 + k as u64,
+            );
+            let named = sim.rate(sim.named);
+            eprintln!(
+                "rival at {c}: ‖u_a − u_b‖ {gap:.2}, first {}, chosen {}, named {named:.3}, oracle {:.3}, NP {np:.3}",
+                sim.rate(sim.first),
+                sim.rate(sim.chosen),
+                sim.rate(sim.oracle)
+            );
+            assert!(sim.rate(sim.first) > 0.99, "{sim:?}");
+            // The oracle is the most powerful test against b (the baseline is far): its
+            // rate is Φ(‖Δ‖ − z) within the draws' noise, and its bound is that exactly.
+            assert!(
+                (sim.bound - np).abs() < 1e-9,
+                "bound {} against {np}",
+                sim.bound
+            );
+            assert!(
+                (sim.rate(sim.oracle) - np).abs() < 0.04,
+                "oracle {} against {np}",
+                sim.rate(sim.oracle)
+            );
+            // Binomial sd over 1500 draws ≤ 0.013.
+            assert!(
+                named <= np + 0.04 && named >= np - 0.07,
+                "rival at {c}: named {named} against Φ(‖Δ‖ − z) = {np}"
             );
         }
     }

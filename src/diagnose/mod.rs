@@ -69,7 +69,7 @@ use crate::measure::Measurements;
 use crate::physics::Extension;
 use crate::units::longest_first_mut;
 use data::WebData;
-use evidence::{Family, FirstStep, Frame, ScopeEvidence};
+use evidence::{Family, FirstStep, Frame, NamingStep, ScopeEvidence};
 use memo::Memo;
 use models::{
     AirTemperature, Baseline, Candidate, ContactGt, FreeMu0, FrictionLoad, Hypothesis,
@@ -617,7 +617,10 @@ pub fn run_memoised(
 /// to the truth among their members, which knows the truth's direction) and their probe
 /// ladders alone (which do not). With `noisy` (a noisy dataset of the same design and
 /// seed; a point it lacks counts as noise 0), each also carries the target's p for that
-/// dataset's own noise in the truth's frames. None: `cause` is not a candidate.
+/// dataset's own noise in the truth's frames. With `naming_draws` > 0, the naming stage
+/// too ([`evidence::naming_power`], the families as built, the rivals the rule separates
+/// the cause from: every other testable candidate and `free-mu0`). None: `cause` is not a
+/// candidate.
 #[allow(clippy::too_many_arguments)]
 pub fn detection_power(
     m: &Measurements,
@@ -626,9 +629,10 @@ pub fn detection_power(
     cause: &str,
     weights: &[f64],
     draws: usize,
+    naming_draws: usize,
     seed: u64,
     noisy: Option<&Measurements>,
-) -> Result<(Diagnosis, Option<(FirstStep, FirstStep)>), DiagnoseError> {
+) -> Result<(Diagnosis, Option<PowerOfTruth>), DiagnoseError> {
     let (fits, d) = analyse(m, study_cfg, cfg, &Memo::new())?;
     let Some(target) = fits
         .candidates
@@ -683,7 +687,49 @@ pub fn detection_power(
         .iter()
         .map(|c| Family::new(c.probe.shape, &fits.frames, c.effects.clone()))
         .collect();
-    Ok((d, Some((power(&with_fit), power(&ladders)))))
+    let rival: Vec<bool> = fits
+        .candidates
+        .iter()
+        .map(|c| c.hypothesis == Hypothesis::FreeMu0)
+        .collect();
+    let naming = (naming_draws > 0).then(|| {
+        evidence::naming_power(
+            &fits.frames,
+            &with_fit,
+            &tested,
+            &rival,
+            &scope,
+            cfg.level,
+            rows::fit_level(&fits, cfg.level),
+            target,
+            naming_draws,
+            seed,
+        )
+    });
+    let out = PowerOfTruth {
+        built: power(&with_fit),
+        ladders: power(&ladders),
+        naming,
+        ids: fits
+            .candidates
+            .iter()
+            .map(|c| c.hypothesis.id().to_string())
+            .collect(),
+    };
+    Ok((d, Some(out)))
+}
+
+/// What [`detection_power`] simulates on a truth.
+#[derive(Debug, Clone)]
+pub struct PowerOfTruth {
+    /// The first step, the families as the rule builds them.
+    pub built: FirstStep,
+    /// The first step, the families' probe ladders alone.
+    pub ladders: FirstStep,
+    /// The naming stage (the families as built), when asked for.
+    pub naming: Option<NamingStep>,
+    /// Each family's id, in the order of [`NamingStep::separated`].
+    pub ids: Vec<String>,
 }
 
 /// A `[low, high]` setting (empty: none).
