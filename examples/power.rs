@@ -44,7 +44,8 @@
 //! model, held-out guards aside. Beside it, on the same draws, the oracle that knows the
 //! truth (every most powerful test, against the baseline and each rival's nearest point,
 //! rejecting at 0.05) and the smallest of those tests' powers, which bounds any rule that
-//! must reject each rival.
+//! must reject each rival; and, of the draws where rule 4 chose another candidate, those
+//! where the cause would still have separated from every rival.
 
 use rayon::prelude::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
@@ -385,7 +386,7 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
 /// separated from each rival), beside the nearest rival's most powerful test with
 /// `--rival`; then the means over the seeds beside the rate.
 fn print_naming(effect: &str, name: &str, seeds: &[u64], trials: &[Trial], z: f64) {
-    let mut sums = [0.0; 5];
+    let mut sums = [0.0; 6];
     let mut k = 0usize;
     // The separation from the nearest rival (of the chosen draws) and its NP power.
     let (mut sep_sum, mut np_sum, mut kr) = (0.0, 0.0, 0usize);
@@ -397,6 +398,7 @@ fn print_naming(effect: &str, name: &str, seeds: &[u64], trials: &[Trial], z: f6
             n.rate(n.named),
             n.rate(n.oracle),
             n.bound,
+            n.rate(n.passed_over),
         ];
         for (s, f) in sums.iter_mut().zip(frac) {
             *s += f;
@@ -432,11 +434,12 @@ fn print_naming(effect: &str, name: &str, seeds: &[u64], trials: &[Trial], z: f6
             format!("; nearest rival {who}: NP {:.3}", phi(l.sqrt() - z))
         });
         eprintln!(
-            "  {effect} {name} seed {seed}: naming (linear model, {} draws): first step {:.3}, chosen {:.3} (another chosen: {}; none fits: {:.3}), named {:.3}; oracle {:.3} (bound {:.3}); separated (of chosen) from {}{rival}{}",
+            "  {effect} {name} seed {seed}: naming (linear model, {} draws): first step {:.3}, chosen {:.3} (another chosen: {}, of which the cause separates from all: {:.3}; none fits: {:.3}), named {:.3}; oracle {:.3} (bound {:.3}); separated (of chosen) from {}{rival}{}",
             n.draws,
             frac[0],
             frac[1],
             if beaten.is_empty() { "-".to_string() } else { beaten.join(", ") },
+            n.rate(n.passed_over),
             n.rate(n.unfit),
             frac[2],
             frac[3],
@@ -449,12 +452,13 @@ fn print_naming(effect: &str, name: &str, seeds: &[u64], trials: &[Trial], z: f6
         let hits = trials.iter().filter(|t| t.found).count();
         let m = |i: usize| sums[i] / k as f64;
         eprintln!(
-            "  {effect} {name}: naming's mean over {k} seeds: first step {:.3}, chosen {:.3}, named {:.3}; oracle {:.3} (bound {:.3}); rate {hits}/{}",
+            "  {effect} {name}: naming's mean over {k} seeds: first step {:.3}, chosen {:.3}, named {:.3}; oracle {:.3} (bound {:.3}); passed over by rule 4 yet separated from all {:.3}; rate {hits}/{}",
             m(0),
             m(1),
             m(2),
             m(3),
             m(4),
+            m(5),
             trials.len()
         );
         if kr > 0 {

@@ -998,6 +998,7 @@ pub fn naming_power(
         bound: 0.0,
         beaten: vec![0; nf],
         unfit: 0,
+        passed_over: 0,
         separated: (0..nf).map(|k| rivals.contains(&k).then_some(0)).collect(),
     };
     if !testable[target] || draws == 0 {
@@ -1059,38 +1060,48 @@ pub fn naming_power(
         let winner = (0..nf)
             .filter(|&c| testable[c] && significant(c) && fits_within_noise(&d, c))
             .max_by(|&a, &b| penalised(a).total_cmp(&penalised(b)));
+        let separates = |sep_seed: u64, tally: Option<&mut Vec<Option<usize>>>| {
+            let r = truth.residuals(&eps);
+            let hits: Vec<bool> = rivals
+                .iter()
+                .map(|&k| {
+                    let s = separation_of(
+                        &r,
+                        &families[target],
+                        &families[k],
+                        scope,
+                        d.s2.sqrt(),
+                        sep_seed.wrapping_add(k as u64),
+                    );
+                    s.p_value < level
+                })
+                .collect();
+            if let Some(t) = tally {
+                for (&k, _) in rivals.iter().zip(&hits).filter(|(_, h)| **h) {
+                    if let Some(h) = t[k].as_mut() {
+                        *h += 1;
+                    }
+                }
+            }
+            hits.iter().all(|h| *h)
+        };
         match winner {
-            Some(w) if w == target => out.chosen += 1,
+            Some(w) if w == target => {
+                out.chosen += 1;
+                let sep_seed = rng.next_u64();
+                out.named += separates(sep_seed, Some(&mut out.separated)) as usize;
+            }
             Some(w) => {
                 out.beaten[w] += 1;
-                continue;
-            }
-            None => {
-                out.unfit += 1;
-                continue;
-            }
-        }
-        let r = truth.residuals(&eps);
-        let sep_seed = rng.next_u64();
-        let mut all = true;
-        for &k in &rivals {
-            let s = separation_of(
-                &r,
-                &families[target],
-                &families[k],
-                scope,
-                d.s2.sqrt(),
-                sep_seed.wrapping_add(k as u64),
-            );
-            if s.p_value < level {
-                if let Some(h) = out.separated[k].as_mut() {
-                    *h += 1;
+                // Whether the target, passed over by rule 4, would still have separated
+                // from every rival (the winner among them).
+                if fits_within_noise(&d, target) {
+                    let sep_seed = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ out.first as u64;
+                    out.passed_over += separates(sep_seed, None) as usize;
                 }
-            } else {
-                all = false;
             }
+            None => out.unfit += 1,
         }
-        out.named += all as usize;
     }
     out
 }
@@ -1116,6 +1127,10 @@ pub struct NamingStep {
     /// Of the draws past the first step, those where no named family fits within the
     /// noise (rule 3 refuses every one).
     pub unfit: usize,
+    /// Of the draws where rule 4 chose another family, those where the target fits within
+    /// the noise and separates from every rival, the chosen one included: what a rule that
+    /// names the family separated from all the others would gain.
+    pub passed_over: usize,
     /// Per family: of the `chosen` draws, those separated from it (None: not a rival).
     pub separated: Vec<Option<usize>>,
 }
