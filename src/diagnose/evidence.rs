@@ -577,7 +577,7 @@ pub fn analyse(
     let first_step_z = first_step_z(tested, level);
     let chi2: f64 = scope.iter().map(|&w| frames[w].chi2()).sum();
     let dof = scope_dof(frames, scope);
-    let r_obs: Vec<DVector<f64>> = frames.iter().map(|f| f.r.clone()).collect();
+    let r_obs = residuals(frames);
     let stats_obs: Vec<Stat> = families
         .iter()
         .map(|f| statistic(f, scope, &r_obs))
@@ -628,6 +628,26 @@ pub fn analyse(
     }
 }
 
+/// Every frame's baseline residuals r_w.
+pub fn residuals(frames: &[Frame]) -> Vec<DVector<f64>> {
+    frames.iter().map(|f| f.r.clone()).collect()
+}
+
+/// Rule 4's penalised statistic of a family: its Δχ²/s² less twice its parameters
+/// (AIC), by which the rule chooses among the named families.
+pub fn penalised(statistic: f64, extra_parameters: usize) -> f64 {
+    statistic - 2.0 * extra_parameters as f64
+}
+
+/// Fills the scope's webs of `eps` with standard normal draws.
+fn draw_noise(eps: &mut [Vec<f64>], scope: &[usize], rng: &mut Rng) {
+    for &w in scope {
+        for e in eps[w].iter_mut() {
+            *e = rng.normal();
+        }
+    }
+}
+
 /// Weight of the sum in a per-web family's combination of its two tests: the statistic
 /// is min(p_sum / w, p_max / (1 − w)), calibrated again (w = ½: the smaller p).
 pub const SUM_WEIGHT: f64 = 0.5;
@@ -675,13 +695,11 @@ fn simulate_null(
         let mut st = vec![(0.0, None); nf];
         let mut rem = Vec::with_capacity(nf);
         for _ in 0..DRAWS {
-            let mut chi2_b = 0.0;
-            for &w in scope {
-                for e in eps[w].iter_mut() {
-                    *e = rng.normal();
-                }
-                chi2_b += frames[w].residual_norm2(&eps[w]);
-            }
+            draw_noise(&mut eps, scope, &mut rng);
+            let chi2_b: f64 = scope
+                .iter()
+                .map(|&w| frames[w].residual_norm2(&eps[w]))
+                .sum();
             rem.clear();
             for c in 0..nf {
                 if testable[c] {
@@ -818,11 +836,7 @@ pub fn detection_power(
     let mut hits = vec![0usize; weights.len()];
     let mut marginal_p = Vec::with_capacity(draws);
     for _ in 0..draws {
-        for &w in scope {
-            for e in eps[w].iter_mut() {
-                *e = rng.normal();
-            }
-        }
+        draw_noise(&mut eps, scope, &mut rng);
         let ps = evaluate(&eps);
         marginal_p.extend(ps[0][target]);
         for ((cal, p_obs), hit) in cals.iter().zip(&ps).zip(hits.iter_mut()) {
@@ -1025,12 +1039,9 @@ pub fn naming_power(
         })
         .collect();
     out.bound = oracle.iter().map(|(_, n)| phi(n - z)).fold(1.0, f64::min);
-    let extra: Vec<f64> = families
-        .iter()
-        .map(|f| f.extra_parameters(scope) as f64)
-        .collect();
+    let extra: Vec<usize> = families.iter().map(|f| f.extra_parameters(scope)).collect();
     let fits_within_noise = |d: &LinearDraw, c: usize| {
-        let Some(dof) = truth.dof.checked_sub(extra[c] as usize).filter(|d| *d >= 1) else {
+        let Some(dof) = truth.dof.checked_sub(extra[c]).filter(|d| *d >= 1) else {
             return false;
         };
         let chi2 = (d.chi2 - d.st[c].0.max(0.0)).max(0.0);
@@ -1039,11 +1050,7 @@ pub fn naming_power(
     let mut rng = Rng::new(seed ^ 0x5e9a_0a17);
     let mut eps: Vec<Vec<f64>> = frames.iter().map(|f| vec![0.0; f.points()]).collect();
     for _ in 0..draws {
-        for &w in scope {
-            for e in eps[w].iter_mut() {
-                *e = rng.normal();
-            }
-        }
+        draw_noise(&mut eps, scope, &mut rng);
         let passes = |(d, n): &(Vec<DVector<f64>>, f64)| {
             let along: f64 = scope.iter().map(|&w| dot(&d[w], &eps[w])).sum();
             *n > 0.0 && along > n * (z - n)
@@ -1056,16 +1063,16 @@ pub fn naming_power(
             continue;
         }
         out.first += 1;
-        let penalised = |c: usize| d.st[c].0 / d.s2 - 2.0 * extra[c];
+        let pen = |c: usize| penalised(d.st[c].0 / d.s2, extra[c]);
         let winner = (0..nf)
             .filter(|&c| testable[c] && significant(c) && fits_within_noise(&d, c))
-            .max_by(|&a, &b| penalised(a).total_cmp(&penalised(b)));
+            .max_by(|&a, &b| pen(a).total_cmp(&pen(b)));
         let separates = |sep_seed: u64, tally: Option<&mut Vec<Option<usize>>>| {
             let r = truth.residuals(&eps);
             let hits: Vec<bool> = rivals
                 .iter()
                 .map(|&k| {
-                    let s = separation_of(
+                    let s = separation(
                         &r,
                         &families[target],
                         &families[k],
@@ -1220,22 +1227,9 @@ pub fn westfall_young(p_obs: &[Option<f64>], p_draws: &[Vec<f64>]) -> Vec<Option
 
 /// Whether family `a` explains the scope's residuals better than rival `b` can by chance:
 /// the p-value of the observed S_a − S_b under b (the data = b's fitted effect plus noise
-/// at scale `scale`), with the cosine between the two fitted effects. Deterministic in
-/// `seed`.
+/// at scale `scale`), with the cosine between the two fitted effects; `r_obs` the
+/// scope's residuals per web ([`residuals`] of the frames). Deterministic in `seed`.
 pub fn separation(
-    frames: &[Frame],
-    a: &Family,
-    b: &Family,
-    scope: &[usize],
-    scale: f64,
-    seed: u64,
-) -> Separation {
-    let r_obs: Vec<DVector<f64>> = frames.iter().map(|f| f.r.clone()).collect();
-    separation_of(&r_obs, a, b, scope, scale, seed)
-}
-
-/// [`separation`] for given residuals `r_obs` (per web).
-fn separation_of(
     r_obs: &[DVector<f64>],
     a: &Family,
     b: &Family,
@@ -1264,11 +1258,7 @@ fn separation_of(
     let mut eps: Vec<Vec<f64>> = r_obs.iter().map(|r| vec![0.0; r.len()]).collect();
     let mut hits = 0usize;
     for _ in 0..SEPARATION_DRAWS {
-        for &w in scope {
-            for e in eps[w].iter_mut() {
-                *e = rng.normal();
-            }
-        }
+        draw_noise(&mut eps, scope, &mut rng);
         let d = draw_statistic(a, scope, &eps, Some(&shift_a), scale).0
             - draw_statistic(b, scope, &eps, Some(&shift_b), scale).0;
         if d >= d_obs {
@@ -1505,12 +1495,35 @@ mod tests {
             );
             let named = sim.rate(sim.named);
             eprintln!(
-                "rival at {c}: ‖u_a − u_b‖ {gap:.2}, first {}, chosen {}, named {named:.3}, oracle {:.3}, NP {np:.3}",
+                "rival at {c}: ‖u_a − u_b‖ {gap:.2}, first {}, chosen {}, passed over yet separated {}, named {named:.3}, oracle {:.3}, NP {np:.3}",
                 sim.rate(sim.first),
                 sim.rate(sim.chosen),
+                sim.rate(sim.passed_over),
                 sim.rate(sim.oracle)
             );
             assert!(sim.rate(sim.first) > 0.99, "{sim:?}");
+            // Rule 4 chooses a when S_a > S_b (no parameters, the same s²): D = S_a − S_b
+            // ~ N(‖Δ‖², 4‖Δ‖²) under a, so P(chosen) = Φ(‖Δ‖/2).
+            let chosen = phi(gap / 2.0);
+            assert!(
+                (sim.rate(sim.chosen) - chosen).abs() < 0.04,
+                "chosen {} against Φ(‖Δ‖/2) = {chosen}",
+                sim.rate(sim.chosen)
+            );
+            // Passed over (D < 0) yet separated from b (D above b's 95 % quantile, at least
+            // q = −‖Δ‖² + 2‖Δ‖z as s ≥ 1): none where q > 0, at most
+            // Φ(−‖Δ‖/2) − Φ((q − ‖Δ‖²)/2‖Δ‖) where q < 0.
+            let q = -gap * gap + 2.0 * gap * z_quantile(0.95);
+            let most = if q < 0.0 {
+                phi(-gap / 2.0) - phi((q - gap * gap) / (2.0 * gap))
+            } else {
+                0.0
+            };
+            assert!(
+                sim.rate(sim.passed_over) <= most + 0.008,
+                "passed over yet separated {} against at most {most}",
+                sim.rate(sim.passed_over)
+            );
             // The oracle is the most powerful test against b (the baseline is far): its
             // rate is Φ(‖Δ‖ − z) within the draws' noise, and its bound is that exactly.
             assert!(
@@ -1609,12 +1622,12 @@ mod tests {
         let a = Family::new(Shape::Switch, &frames, vec![Some(vec![bump(&t, 2.0)])]);
         // The same shape, slightly smaller: not separable.
         let same = Family::new(Shape::Switch, &frames, vec![Some(vec![bump(&t, 1.9)])]);
-        let s = separation(&frames, &a, &same, &[0], 1.0, 1);
+        let s = separation(&residuals(&frames), &a, &same, &[0], 1.0, 1);
         assert!(s.p_value > 0.05 && s.cosine > 0.99, "{s:?}");
         // An orthogonal rival (a sine across the range): separable.
         let other: Vec<f64> = t.iter().map(|x| 1.5 * (6.0 * x).sin()).collect();
         let b = Family::new(Shape::Switch, &frames, vec![Some(vec![other])]);
-        let s = separation(&frames, &a, &b, &[0], 1.0, 2);
+        let s = separation(&residuals(&frames), &a, &b, &[0], 1.0, 2);
         assert!(s.p_value < 0.01, "{s:?}");
     }
 }

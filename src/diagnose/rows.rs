@@ -329,7 +329,10 @@ fn decide_scope(
         })
         .collect();
     let penalised = |c: usize| {
-        ev.candidates[c].statistic - 2.0 * fits.candidates[c].family.extra_parameters(webs) as f64
+        evidence::penalised(
+            ev.candidates[c].statistic,
+            fits.candidates[c].family.extra_parameters(webs),
+        )
     };
     let winner = named
         .iter()
@@ -338,13 +341,14 @@ fn decide_scope(
     let mut separations = vec![None; fits.candidates.len()];
     let mut confounded = Vec::new();
     if let Some(w) = winner {
+        let r_obs = evidence::residuals(&fits.frames);
         for (k, c) in fits.candidates.iter().enumerate() {
             let rival = c.hypothesis == Hypothesis::FreeMu0 || ev.candidates[k].testable;
             if k == w || !rival || !c.family.evaluated(webs) {
                 continue;
             }
             let s = evidence::separation(
-                &fits.frames,
+                &r_obs,
                 &fits.candidates[w].family,
                 &c.family,
                 webs,
