@@ -49,7 +49,7 @@
 
 use rayon::prelude::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
-use webtraction::diagnose::evidence::{phi, z_quantile, FirstStep, NamingStep, SUM_WEIGHT};
+use webtraction::diagnose::evidence::{phi, z_quantile, FirstStep, NamingStep};
 use webtraction::diagnose::{self, DiagnoseConfig};
 use webtraction::fit::study::StudyConfig;
 use webtraction::measure::Measurements;
@@ -314,27 +314,25 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         (0.0, None, Vec::new())
     } else {
         let m_truth = measure_design(&truth, &format!("{tag}-truth")).0;
-        let weights = show
-            .first_step
-            .or((show.naming > 0).then_some(&[SUM_WEIGHT][..]));
-        let (t, fs) = match weights {
-            Some(weights) => diagnose::detection_power(
+        let (t, fs) = if show.first_step.is_some() || show.naming > 0 {
+            diagnose::detection_power(
                 &m_truth,
                 &StudyConfig::default(),
                 &DiagnoseConfig::default(),
                 effect,
-                weights,
+                show.first_step.unwrap_or(&[]),
                 FIRST_STEP_DRAWS,
                 show.naming,
                 seed,
-                Some(&m_run),
+                show.first_step.and(Some(&m_run)),
             )
-            .expect("diagnosis"),
-            None => (run_diagnosis(&m_truth, &truth_cfg), None),
+            .expect("diagnosis")
+        } else {
+            (run_diagnosis(&m_truth, &truth_cfg), None)
         };
         if let Some(p) = fs {
             naming = p.naming.map(|n| (n, p.ids));
-            first_step = show.first_step.map(|_| (p.built, p.ladders));
+            first_step = p.built.zip(p.ladders);
         }
         let rival = show.rival.then(|| nearest_rival(effect, &t)).flatten();
         let webs = t.baseline_chi2_by_web.iter().map(|(_, c)| *c).collect();

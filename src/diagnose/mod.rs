@@ -612,7 +612,8 @@ pub fn run_memoised(
 /// The power of the decision's first step to detect `cause` at the dataset scope, on
 /// data whose noise-free truth is `m` ([`evidence::detection_power`]: the truth's
 /// baseline residuals plus noise, in the linear model the statistics are built on), per
-/// sum weight of the per-web families' combination; with the diagnosis of `m` itself.
+/// sum weight of the per-web families' combination (no weights: no first step); with
+/// the diagnosis of `m` itself.
 /// Two powers per weight: the families as the rule builds them (the candidate's own fit
 /// to the truth among their members, which knows the truth's direction) and their probe
 /// ladders alone (which do not). With `noisy` (a noisy dataset of the same design and
@@ -682,11 +683,12 @@ pub fn detection_power(
         )
     };
     let with_fit: Vec<Family> = fits.candidates.iter().map(|c| c.family.clone()).collect();
-    let ladders: Vec<Family> = fits
-        .candidates
-        .iter()
-        .map(|c| Family::new(c.probe.shape, &fits.frames, c.effects.clone()))
-        .collect();
+    let ladders = || -> Vec<Family> {
+        fits.candidates
+            .iter()
+            .map(|c| Family::new(c.probe.shape, &fits.frames, c.effects.clone()))
+            .collect()
+    };
     let rival: Vec<bool> = fits
         .candidates
         .iter()
@@ -706,9 +708,10 @@ pub fn detection_power(
             seed,
         )
     });
+    let first_step = !weights.is_empty();
     let out = PowerOfTruth {
-        built: power(&with_fit),
-        ladders: power(&ladders),
+        built: first_step.then(|| power(&with_fit)),
+        ladders: first_step.then(|| power(&ladders())),
         naming,
         ids: fits
             .candidates
@@ -722,10 +725,10 @@ pub fn detection_power(
 /// What [`detection_power`] simulates on a truth.
 #[derive(Debug, Clone)]
 pub struct PowerOfTruth {
-    /// The first step, the families as the rule builds them.
-    pub built: FirstStep,
-    /// The first step, the families' probe ladders alone.
-    pub ladders: FirstStep,
+    /// The first step, the families as the rule builds them (None: no sum weight asked).
+    pub built: Option<FirstStep>,
+    /// The first step, the families' probe ladders alone (None: no sum weight asked).
+    pub ladders: Option<FirstStep>,
     /// The naming stage (the families as built), when asked for.
     pub naming: Option<NamingStep>,
     /// Each family's id, in the order of [`NamingStep::separated`].
