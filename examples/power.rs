@@ -215,6 +215,8 @@ struct Trial {
     /// Any catalogue cause named at the dataset scope (the level's event).
     named: bool,
     cause: String,
+    /// Why the verdict is what it is, for a miss: [`why`].
+    why: String,
     summary: DesignSummary,
     lambda: f64,
     /// `--rival`: λ between the truth and its nearest rival, and that rival.
@@ -373,10 +375,56 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         found: found(effect, strength, &d),
         named: !matches!(r.cause.as_str(), "none" | "unexplained"),
         cause: r.cause.clone(),
+        why: why(effect, &d),
         summary,
         lambda,
         rival,
     }
+}
+
+/// The parts of the rule that decided the dataset row, for a miss: the truth's candidate
+/// at the dataset scope (adjusted p, held-out gain, fit check, named), the candidate the
+/// row names where another, and every rival it was confounded with and by which test (the
+/// separation's p at or above the level, or `held-out`: the rival predicts the held-out
+/// points better).
+fn why(effect: &str, d: &diagnose::Diagnosis) -> String {
+    let at = |id: &str| {
+        d.candidates
+            .iter()
+            .find(|c| c.scope == "dataset" && c.candidate == id)
+    };
+    let f = |x: Option<f64>, p: usize| x.map_or("-".into(), |v| format!("{v:.p$}"));
+    let mut out = Vec::new();
+    if let Some(c) = at(effect) {
+        out.push(format!(
+            "{effect}: p_adj {}, gain {} %, fit p {}{}",
+            f(c.p_adjusted, 4),
+            f(c.gain_pct, 1),
+            f(c.fit.map(|t| t.p), 3),
+            if c.named { ", named" } else { "" }
+        ));
+    }
+    let r = &d.rows[0];
+    let chosen = if r.cause == "ambiguous" {
+        r.confounded_with.first().map(String::as_str)
+    } else {
+        Some(r.cause.as_str())
+    };
+    if let Some(w) = chosen.filter(|w| *w != effect) {
+        if let Some(c) = at(w) {
+            out.push(format!("chosen {w} (gain {} %)", f(c.gain_pct, 1)));
+        }
+    }
+    for k in r.confounded_with.iter().skip(1) {
+        if let Some(c) = at(k) {
+            let sep = c.separation_p.filter(|p| *p >= 0.05);
+            out.push(match sep {
+                Some(p) => format!("{k}: separation p {p:.3}"),
+                None => format!("{k}: held-out (gain {} %)", f(c.gain_pct, 1)),
+            });
+        }
+    }
+    out.join("; ")
 }
 
 /// `--naming`: per seed, the naming stage simulated on the truth (the fractions of draws
@@ -599,7 +647,7 @@ fn main() {
             .iter()
             .zip(&trials)
             .filter(|(_, t)| !t.found)
-            .map(|(s, t)| format!("{s} {}", t.cause))
+            .map(|(s, t)| format!("{s} {} [{}]", t.cause, t.why))
             .collect();
         let hits = trials.iter().filter(|t| t.found).count();
         let mean = |f: &dyn Fn(&Trial) -> f64| trials.iter().map(f).sum::<f64>() / n as f64;

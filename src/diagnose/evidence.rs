@@ -1001,7 +1001,7 @@ pub fn naming_power(
     let nf = families.len();
     let testable = testable_families(families, tested, scope, first_step_z(tested, level));
     let rivals: Vec<usize> = (0..nf)
-        .filter(|&k| k != target && (testable[k] || rival[k]) && families[k].evaluated(scope))
+        .filter(|&k| is_rival(k, target, testable[k], rival[k], &families[k], scope))
         .collect();
     let mut out = NamingStep {
         draws,
@@ -1223,6 +1223,21 @@ pub fn westfall_young(p_obs: &[Option<f64>], p_draws: &[Vec<f64>]) -> Vec<Option
         out[c] = Some(running.min(1.0));
     }
     out
+}
+
+/// Whether family `k` is a rival the cause `winner` must be separated from at `scope`
+/// (rule 4): another family, testable there or a rival whatever its power (`always`:
+/// `free-mu0`), and evaluated at the scope. The rule ([`crate::diagnose`]'s rows) and its
+/// simulation ([`naming_power`]) both ask this.
+pub fn is_rival(
+    k: usize,
+    winner: usize,
+    testable: bool,
+    always: bool,
+    family: &Family,
+    scope: &[usize],
+) -> bool {
+    k != winner && (testable || always) && family.evaluated(scope)
 }
 
 /// Whether family `a` explains the scope's residuals better than rival `b` can by chance:

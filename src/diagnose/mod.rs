@@ -692,7 +692,7 @@ pub fn detection_power(
     let rival: Vec<bool> = fits
         .candidates
         .iter()
-        .map(|c| c.hypothesis == Hypothesis::FreeMu0)
+        .map(|c| c.hypothesis.always_rival())
         .collect();
     let naming = (naming_draws > 0).then(|| {
         evidence::naming_power(

@@ -59,6 +59,12 @@ impl Hypothesis {
     pub fn is_cause(self) -> bool {
         matches!(self, Hypothesis::Cause(_))
     }
+
+    /// A rival only (`free-mu0`): a named cause must be told apart from it whether or not
+    /// it is testable ([`crate::diagnose::evidence::is_rival`]).
+    pub fn always_rival(self) -> bool {
+        !self.is_cause()
+    }
 }
 
 /// One fitted parameter, in fit coordinates.

@@ -343,8 +343,8 @@ fn decide_scope(
     if let Some(w) = winner {
         let r_obs = evidence::residuals(&fits.frames);
         for (k, c) in fits.candidates.iter().enumerate() {
-            let rival = c.hypothesis == Hypothesis::FreeMu0 || ev.candidates[k].testable;
-            if k == w || !rival || !c.family.evaluated(webs) {
+            let testable = ev.candidates[k].testable;
+            if !evidence::is_rival(k, w, testable, c.hypothesis.always_rival(), &c.family, webs) {
                 continue;
             }
             let s = evidence::separation(
