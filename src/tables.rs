@@ -455,7 +455,7 @@ const NOT_TESTED: &str =
     "not testable on this design (lambda_max below the first-step threshold), or a rival";
 const NO_SEPARATION: &str =
     "no cause named at this scope, this is the named cause, or the candidate is not testable";
-const NOT_DETECTABLE: &str = "no strength within the allowed range reaches 90 % power (or a rival)";
+const NOT_DETECTABLE: &str = "the strongest allowed value does not reach 90 % power (or a rival)";
 
 /// The decision rule, as stated in the `diagnosis` table's metadata.
 const OPEN_INTERVAL: &str = "the profile does not rise 3.84 s^2 above its minimum on this side within the allowed range (the interval is open)";
@@ -557,7 +557,8 @@ pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
         opt_f64("separation_p", "1", "p of the named cause's advantage over this candidate under this candidate (≥ level: confounded)", NO_SEPARATION, |r| r.separation_p),
         str_list("confounded_with", "the named cause's row: the rivals it cannot be told from, the best first", |r| r.confounded_with.clone()),
         record_list("parameters", "fitted parameters at this scope beyond the contact law (empty: none, or not fitted)", PARAMETER_FIELDS, |r| records(&r.parameters)),
-        opt_f64("detectable_strength", "detectable_unit", "smallest strength detected with 90 % power at this scope (of detectable_strength_of)", NOT_DETECTABLE, |r| r.detectable_strength),
+        opt_f64("detectable_strength", "detectable_unit", "every strength at or above it (of detectable_strength_of) is detected with 90 % power at this scope: where the noncentrality crosses 90 % power for the last time along the candidate's probe", NOT_DETECTABLE, |r| r.detectable_strength),
+        opt_f64("detectable_strength_below", "detectable_unit", "a candidate whose effect grows on both sides of a strength that mimics the baseline (contact-gt's sigma): every strength at or below it is detected too; between it and detectable_strength lies the band this design cannot vouch for", "one-sided (no strength mimics the baseline), every strength detected, or the weakest allowed not detected", |r| r.detectable_strength_below),
         str("detectable_strength_of", "what detectable_strength measures: the fraction of the modelled effect (switches), |n − 1|, k, sigma", |r| r.detectable_strength_of.to_string()),
         str("detectable_unit", "unit of detectable_strength", |r| r.detectable_unit.to_string()),
     ]}

@@ -46,8 +46,10 @@
 //!    are listed in `confounded_with`.
 //! 5. With none named, the cause is `unexplained` when the baseline's residual structure
 //!    is real (the Holm family of [`residuals`]), with the logged covariate the residuals
-//!    follow, and `none` otherwise; every candidate then reports the smallest strength the
-//!    design would have detected with 90 % power.
+//!    follow, and `none` otherwise; every candidate then reports the strengths the design
+//!    would have detected with 90 % power: every strength beyond a bound, and for a
+//!    family that mimics the baseline inside its range (contact-gt's σ) on both sides of
+//!    that band ([`rows::Detectable`]).
 //!
 //! A web's own scope inherits the dataset's cause where the cause gains there too.
 

@@ -86,6 +86,9 @@ pub struct CandidateRow {
     /// Smallest strength the design detects with 90 % power, in `detectable_unit` of
     /// `detectable_strength_of`; None where no strength in the allowed range reaches it.
     pub detectable_strength: Option<f64>,
+    /// Two-sided families (contact-gt's σ): every strength at or below it is detected
+    /// too; between it and `detectable_strength` the band the design cannot vouch for.
+    pub detectable_strength_below: Option<f64>,
     pub detectable_strength_of: &'static str,
     pub detectable_unit: &'static str,
 }
@@ -201,19 +204,40 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
     out
 }
 
-/// The smallest strength the design detects with 90 % power at the first step of the
-/// family-wise test, along the candidate's probe (None: not reached in the range).
-fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Option<f64> {
+/// Where the design detects a candidate with 90 % power at the first step of the
+/// family-wise test, along its probe: every allowed strength at or above `above`, and,
+/// for a family whose effect grows on both sides of a value that mimics the baseline
+/// (contact-gt's σ: the Greenwood–Tripp law nearest the parabolic one), every allowed
+/// strength at or below `below` as well. Between the two lies the band the design cannot
+/// vouch for. The noncentrality along a probe need not grow with the strength (the
+/// baseline's refit of α, β takes up more of some strengths than of weaker ones), so each
+/// bound is where λ crosses the target for the last time on its side, not the first:
+/// "nothing is there above these strengths" then holds at every ladder value beyond them.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Detectable {
+    /// Every strength at or above it is detected (None: not the strongest allowed).
+    pub above: Option<f64>,
+    /// Two-sided families: every strength at or below it is detected too (None: the
+    /// weakest allowed is not, or the family has no lower side).
+    pub below: Option<f64>,
+}
+
+fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Detectable {
     let target = evidence::lambda_for_power(0.9, ev.first_step_z);
     let f = &c.family;
     match f.shape {
-        Shape::Linear => None,
+        Shape::Linear => Detectable::default(),
         Shape::Switch => {
             let l = f.lambda(webs, 0);
-            (l > 0.0).then(|| (target / l).sqrt())
+            Detectable {
+                above: (l > 0.0).then(|| (target / l).sqrt()),
+                below: None,
+            }
         }
         Shape::Shared { .. } => {
-            // |n − 1| on each side of the baseline's n = 1, λ growing from 0 there.
+            // |n − 1| on each side of the baseline's n = 1, λ growing from 0 there; the
+            // bound holds on both sides (the larger), and on neither if one side never
+            // reaches the target.
             let side = |above: bool| {
                 let mut pts: Vec<(f64, f64)> = c
                     .probe
@@ -223,19 +247,24 @@ fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Option<f64> {
                     .filter(|(_, v)| (**v > 1.0) == above)
                     .map(|(j, v)| ((v - 1.0).abs(), f.lambda(webs, j)))
                     .collect();
+                if pts.is_empty() {
+                    return None;
+                }
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                first_crossing(
-                    &[(0.0, 0.0)].into_iter().chain(pts).collect::<Vec<_>>(),
-                    target,
-                    false,
-                )
+                let pts: Vec<_> = [(0.0, 0.0)].into_iter().chain(pts).collect();
+                Some(detected_above(&pts, target, false))
             };
-            match (side(false), side(true)) {
-                (Some(a), Some(b)) => Some(a.min(b)),
-                (a, b) => a.or(b),
+            let sides: Vec<Option<f64>> = [side(false), side(true)].into_iter().flatten().collect();
+            Detectable {
+                above: if sides.iter().all(Option::is_some) {
+                    sides.into_iter().flatten().reduce(f64::max)
+                } else {
+                    None
+                },
+                below: None,
             }
         }
-        Shape::PerWeb { .. } => {
+        Shape::PerWeb { through_zero } => {
             let pts: Vec<(f64, f64)> = c
                 .probe
                 .values
@@ -243,19 +272,71 @@ fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Option<f64> {
                 .enumerate()
                 .map(|(j, v)| (*v, f.lambda(webs, j)))
                 .collect();
-            first_crossing(&pts, target, true)
+            if through_zero {
+                return Detectable {
+                    above: detected_above(&pts, target, true),
+                    below: None,
+                };
+            }
+            two_sided(&pts, target)
         }
     }
 }
 
-/// The first strength (in order) at which λ reaches `target`, interpolated linearly in
-/// √λ between ladder points (in ln strength where `log`).
-fn first_crossing(pts: &[(f64, f64)], target: f64, log: bool) -> Option<f64> {
-    let k = pts.iter().position(|p| p.1 >= target)?;
-    if k == 0 {
-        return Some(pts[0].0);
+/// A family with no baseline member along `pts` (strength, λ; increasing strength): λ
+/// falls towards the strength that mimics the baseline and rises again beyond it; each
+/// side of its smallest λ has its own bound (every strength detected where that λ reaches
+/// `target`).
+fn two_sided(pts: &[(f64, f64)], target: f64) -> Detectable {
+    let Some(m) = (0..pts.len()).min_by(|&a, &b| pts[a].1.total_cmp(&pts[b].1)) else {
+        return Detectable::default();
+    };
+    if pts[m].1 >= target {
+        return Detectable {
+            above: Some(pts[0].0),
+            below: None,
+        };
     }
-    let (a, b) = (pts[k - 1], pts[k]);
+    let lower: Vec<_> = pts[..=m].iter().rev().copied().collect();
+    Detectable {
+        above: detected_above(&pts[m..], target, true),
+        below: detected_above(&lower, target, true),
+    }
+}
+
+/// A candidate's [`Detectable`] in words (the dataset row's evidence and the report):
+/// "contact-gt at sigma ≤ a or ≥ b m", numbers by `fmt`.
+pub fn detection_words(
+    id: &str,
+    of: &str,
+    unit: &str,
+    d: Detectable,
+    fmt: fn(f64) -> String,
+) -> String {
+    let unit = match unit {
+        "1" => String::new(),
+        u => format!(" {u}"),
+    };
+    match (d.above, d.below) {
+        (Some(s), _) if of.starts_with("fraction") => {
+            format!("{id} at {}× its modelled effect", fmt(s))
+        }
+        (Some(a), Some(b)) => format!("{id} at {of} ≤ {} or ≥ {}{unit}", fmt(b), fmt(a)),
+        (Some(a), None) => format!("{id} at {of} ≥ {}{unit}", fmt(a)),
+        (None, Some(b)) => format!("{id} at {of} ≤ {}{unit}", fmt(b)),
+        (None, None) => format!("{id} at no strength within its allowed range"),
+    }
+}
+
+/// Along `pts` (strength, λ), in order away from the weakest effect: the strength from
+/// which on every point reaches `target`: interpolated linearly in √λ (in ln strength
+/// where `log`) between the last point below it and the next; the first point's strength
+/// where none is below; None where the last is.
+fn detected_above(pts: &[(f64, f64)], target: f64, log: bool) -> Option<f64> {
+    let Some(k) = pts.iter().rposition(|p| p.1 < target) else {
+        return pts.first().map(|p| p.0);
+    };
+    let (a, b) = (pts[k], *pts.get(k + 1)?);
     let (ra, rb, rt) = (a.1.sqrt(), b.1.sqrt(), target.sqrt());
     let f = if rb > ra { (rt - ra) / (rb - ra) } else { 1.0 };
     Some(if log {
@@ -533,6 +614,7 @@ pub fn decide(
         diag.push(diagnosis_row(fits, &at, structure, level));
         for (c, f) in fits.candidates.iter().enumerate() {
             let e = &ev.candidates[c];
+            let detect = detectable(f, &webs, ev);
             cands.push(CandidateRow {
                 scope: scope.clone(),
                 candidate: f.hypothesis.id(),
@@ -564,7 +646,8 @@ pub fn decide(
                     Vec::new()
                 },
                 parameters: params[c].clone(),
-                detectable_strength: detectable(f, &webs, ev),
+                detectable_strength: detect.above,
+                detectable_strength_below: detect.below,
                 detectable_strength_of: f.probe.strength,
                 detectable_unit: f.probe.strength_unit,
             });
@@ -586,24 +669,14 @@ fn detectability_text(fits: &Fits, webs: &[usize], ev: &ScopeEvidence) -> String
             blind.push(format!("{} (λ ≤ {:.2})", f.hypothesis.id(), e.lambda_max));
             continue;
         }
-        match detectable(f, webs, ev) {
-            Some(s) if f.family.shape == Shape::Switch => found.push(format!(
-                "{} at {:.2}× its modelled effect",
-                f.hypothesis.id(),
-                s
-            )),
-            Some(s) => found.push(format!(
-                "{} at {} ≥ {} {}",
-                f.hypothesis.id(),
-                f.probe.strength,
-                fmt_v(s),
-                f.probe.strength_unit
-            )),
-            None => found.push(format!(
-                "{}: not within its allowed range",
-                f.hypothesis.id()
-            )),
-        }
+        let d = detectable(f, webs, ev);
+        found.push(detection_words(
+            f.hypothesis.id(),
+            f.probe.strength,
+            f.probe.strength_unit,
+            d,
+            fmt_v,
+        ));
     }
     let mut t = String::new();
     if !found.is_empty() {
@@ -901,5 +974,112 @@ fn structure_at(
             };
             (real, cov, txt)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Every ladder value on the detected side of a bound reaches the target, and the
+    /// ladder value next to the bound on the other side does not (the bound is not loose
+    /// by a whole step), on random ladders: one-sided ones that dip on the way up, and
+    /// two-sided ones with a minimum inside.
+    #[test]
+    fn a_detection_bound_holds_at_every_ladder_value_beyond_it() {
+        let mut rng = Rng::new(17);
+        let target = 13.9;
+        let (mut dips, mut bands) = (0, 0);
+        for trial in 0..2000 {
+            let n = 4 + trial % 9;
+            let s: Vec<f64> = (0..n).map(|j| 10f64.powf(j as f64 / 2.0 - 20.0)).collect();
+            let two = trial % 2 == 1;
+            let m = if two { (trial / 2) % n } else { 0 };
+            // λ grows away from m with noise on the log scale (a dip now and then).
+            let lam: Vec<f64> = (0..n)
+                .map(|j| {
+                    let d = (j as f64 - m as f64).abs();
+                    (1.2 * d + 1.0 * rng.normal()).exp() * 1.5
+                })
+                .collect();
+            let pts: Vec<(f64, f64)> = s.iter().copied().zip(lam.iter().copied()).collect();
+            let d = if two {
+                two_sided(&pts, target)
+            } else {
+                Detectable {
+                    above: detected_above(&pts, target, true),
+                    below: None,
+                }
+            };
+            if let Some(a) = d.above {
+                for &(x, l) in &pts {
+                    if x >= a * (1.0 + 1e-12) {
+                        assert!(l >= target, "trial {trial}: λ {l} at {x} above {a}");
+                    }
+                }
+                // The last ladder value below the target lies below the bound.
+                let lowest_ok = pts.iter().rposition(|p| p.1 < target);
+                if let Some(k) = lowest_ok {
+                    assert!(pts[k].0 < a, "trial {trial}");
+                    if pts[..k].iter().any(|p| p.1 >= target) && !two {
+                        dips += 1;
+                    }
+                }
+            } else {
+                assert!(
+                    pts.last().unwrap().1 < target,
+                    "trial {trial}: top detected, no bound"
+                );
+            }
+            if let Some(b) = d.below {
+                bands += 1;
+                assert!(two, "a one-sided family has no lower bound");
+                for &(x, l) in &pts {
+                    if x <= b * (1.0 - 1e-12) {
+                        assert!(l >= target, "trial {trial}: λ {l} at {x} below {b}");
+                    }
+                }
+                assert!(
+                    d.above.is_none_or(|a| a > b),
+                    "trial {trial}: an empty band"
+                );
+            }
+        }
+        // The cases that matter occurred: ladders that cross the target and fall back
+        // below it (the first crossing would be wrong there), and bands on both sides.
+        assert!(dips > 50, "{dips} dips");
+        assert!(bands > 200, "{bands} bands");
+    }
+
+    #[test]
+    fn a_greenwood_tripp_ladder_is_detected_on_both_sides_of_the_parabolic_law() {
+        // λ along contact-gt's σ ladder on a 3 × 10 design (seed 7015 of the power study,
+        // noise-free, 2026-12-25): the law nearest the parabolic one, at 2.5 µm, is not
+        // detected; σ ≤ 1.5 µm and σ ≥ 3 µm are.
+        let pts: Vec<(f64, f64)> = [
+            (0.25, 2456.1),
+            (0.5, 609.7),
+            (0.75, 187.5),
+            (1.0, 100.2),
+            (1.5, 19.70),
+            (2.0, 9.436),
+            (2.5, 7.747),
+            (3.0, 21.58),
+            (4.0, 151.7),
+            (5.0, 415.5),
+        ]
+        .iter()
+        .map(|&(s, l)| (s * 1e-6, l))
+        .collect();
+        let d = two_sided(&pts, 13.92);
+        let (a, b) = (d.above.unwrap() * 1e6, d.below.unwrap() * 1e6);
+        assert!(
+            (1.5..2.0).contains(&b) && (2.5..3.0).contains(&a),
+            "{b} {a}"
+        );
+        // Interpolated in √λ against ln σ: √13.92 between √19.70 and √9.436.
+        let f = (13.92f64.sqrt() - 19.70f64.sqrt()) / (9.436f64.sqrt() - 19.70f64.sqrt());
+        assert!((b - (1.5f64.ln() + f * (2.0f64 / 1.5).ln()).exp()).abs() < 1e-9);
     }
 }

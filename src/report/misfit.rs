@@ -8,6 +8,7 @@ use std::fmt::Write;
 
 use super::svg::{fmt_num, Axis, Marker, Plot, Scale, Style};
 use super::{esc, html_table, legend_html, strs, PALETTE};
+use crate::diagnose::rows::{detection_words, Detectable};
 use crate::output::parquet::{OutputError, Table};
 use crate::output::schema::natural_cmp;
 
@@ -177,8 +178,9 @@ impl<'a> Candidates<'a> {
         let t = self.t;
         let (id, role) = (strs(t, "candidate")?, strs(t, "role")?);
         let (test, lam) = (t.bools("testable")?, t.f64s("lambda_max")?);
-        let (d, of, unit) = (
+        let (above, below, of, unit) = (
             t.f64s("detectable_strength")?,
+            t.f64s("detectable_strength_below")?,
             strs(t, "detectable_strength_of")?,
             strs(t, "detectable_unit")?,
         );
@@ -187,19 +189,14 @@ impl<'a> Candidates<'a> {
             if role[k] != "cause" || named.contains(&id[k]) {
                 continue;
             }
-            match (test[k] == Some(true), d[k]) {
-                (false, _) => blind.push(format!("{} (λ ≤ {})", id[k], cell(lam[k]))),
-                (true, None) => seen.push(format!("{} at no strength in its range", id[k])),
-                (true, Some(x)) if unit[k] == "1" && of[k].starts_with("fraction") => {
-                    seen.push(format!("{} at {}× its modelled effect", id[k], fmt_num(x)))
-                }
-                (true, Some(x)) => seen.push(format!(
-                    "{} at {} ≥ {} {}",
-                    id[k],
-                    of[k],
-                    fmt_num(x),
-                    unit[k]
-                )),
+            if test[k] == Some(true) {
+                let d = Detectable {
+                    above: above[k],
+                    below: below[k],
+                };
+                seen.push(detection_words(&id[k], &of[k], &unit[k], d, fmt_num));
+            } else {
+                blind.push(format!("{} (λ ≤ {})", id[k], cell(lam[k])));
             }
         }
         let mut s = Vec::new();
@@ -244,6 +241,7 @@ impl<'a> Candidates<'a> {
             f("separation_p")?,
             f("detectable_strength")?,
         );
+        let below = f("detectable_strength_below")?;
         let (of, unit) = (
             strs(t, "detectable_strength_of")?,
             strs(t, "detectable_unit")?,
@@ -265,9 +263,14 @@ impl<'a> Candidates<'a> {
                     cell(fit_p[k]),
                     yes(named[k]),
                     cell(sep[k]),
-                    det[k].map_or("—".into(), |x| {
-                        format!("{} = {} {}", of[k], fmt_num(x), unit[k])
-                    }),
+                    match (det[k], below[k]) {
+                        (Some(a), Some(b)) => {
+                            format!("{} ≤ {} or ≥ {} {}", of[k], fmt_num(b), fmt_num(a), unit[k])
+                        }
+                        (Some(a), None) => format!("{} ≥ {} {}", of[k], fmt_num(a), unit[k]),
+                        (None, Some(b)) => format!("{} ≤ {} {}", of[k], fmt_num(b), unit[k]),
+                        (None, None) => "—".into(),
+                    },
                 ]
             })
             .collect();
@@ -532,6 +535,12 @@ mod tests {
             "1",
             "",
             vec![0.5, f64::NAN, 0.9],
+        ))
+        .push(Column::f64(
+            "detectable_strength_below",
+            "1",
+            "",
+            vec![f64::NAN; 3],
         ))
         .push(Column::str(
             "detectable_strength_of",
