@@ -537,7 +537,7 @@ pub fn diagnosis() -> TableDef<DiagnosisRow> {
 
 #[rustfmt::skip]
 pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
-    TableDef { name: "diagnosis_candidates", about: "One candidate at one scope (the dataset, then each web): testability, the test statistic and adjusted p-value of the decision rule, the held-out error, the separation from the named cause, the parameters and the smallest strength this design detects (rows in the diagnosis's order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
+    TableDef { name: "diagnosis_candidates", about: "One candidate at one scope (the dataset, then each web): testability, the test statistic and adjusted p-value of the decision rule, the held-out error, the separation from the named cause, the parameters and the strengths this design detects (rows in the diagnosis's order, not sorted).", key: &[], inputs: DIAGNOSIS_INPUTS, cols: vec![
         str("scope", "`dataset` or a web id", |r| r.scope.clone()),
         str("candidate", "catalogue identifier, or free-mu0 (the rival: μ0 free per web)", |r| r.candidate.to_string()),
         str("role", "`cause` (the rule may name it) or `rival` (only its confusion with a cause is reported)", |r| r.role.to_string()),
@@ -558,8 +558,8 @@ pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
         str_list("confounded_with", "the named cause's row: the rivals it cannot be told from, the best first", |r| r.confounded_with.clone()),
         record_list("parameters", "fitted parameters at this scope beyond the contact law (empty: none, or not fitted)", PARAMETER_FIELDS, |r| records(&r.parameters)),
         opt_f64("detectable_strength", "detectable_unit", "every strength at or above it (of detectable_strength_of) is detected with 90 % power at this scope: where the noncentrality crosses 90 % power for the last time along the candidate's probe", NOT_DETECTABLE, |r| r.detectable_strength),
-        opt_f64("detectable_strength_below", "detectable_unit", "a candidate whose effect grows on both sides of a strength that mimics the baseline (contact-gt's sigma): every strength at or below it is detected too; between it and detectable_strength lies the band this design cannot vouch for", "one-sided (no strength mimics the baseline), every strength detected, or the weakest allowed not detected", |r| r.detectable_strength_below),
-        str("detectable_strength_of", "what detectable_strength measures: the fraction of the modelled effect (switches), |n − 1|, k, sigma", |r| r.detectable_strength_of.to_string()),
+        opt_f64("detectable_strength_below", "detectable_unit", "a candidate whose effect grows on both sides of a value that is or mimics the baseline (friction-load's n about 1, contact-gt's sigma): every strength at or below it is detected too; between it and detectable_strength lies the band this design cannot vouch for", "one-sided (no value is or mimics the baseline), every value detected, or the smallest allowed value not detected", |r| r.detectable_strength_below),
+        str("detectable_strength_of", "what detectable_strength and detectable_strength_below measure: the fraction of the modelled effect (switches), n, k, sigma", |r| r.detectable_strength_of.to_string()),
         str("detectable_unit", "unit of detectable_strength", |r| r.detectable_unit.to_string()),
     ]}
 }

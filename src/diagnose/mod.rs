@@ -48,8 +48,8 @@
 //!    is real (the Holm family of [`residuals`]), with the logged covariate the residuals
 //!    follow, and `none` otherwise; every candidate then reports the strengths the design
 //!    would have detected with 90 % power: every strength beyond a bound, and for a
-//!    family that mimics the baseline inside its range (contact-gt's σ) on both sides of
-//!    that band ([`rows::Detectable`]).
+//!    family that is or mimics the baseline inside its range (friction-load's n = 1,
+//!    contact-gt's σ) every one on both sides of that band ([`rows::Detectable`]).
 //!
 //! A web's own scope inherits the dataset's cause where the cause gains there too.
 

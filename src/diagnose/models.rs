@@ -63,7 +63,7 @@ impl Hypothesis {
     /// A rival only (`free-mu0`): a named cause must be told apart from it whether or not
     /// it is testable ([`crate::diagnose::evidence::is_rival`]).
     pub fn always_rival(self) -> bool {
-        !self.is_cause()
+        self == Hypothesis::FreeMu0
     }
 }
 
@@ -393,7 +393,7 @@ impl Candidate for FrictionLoad {
                 .copied()
                 .filter(|n| (self.exponent[0]..=self.exponent[1]).contains(n))
                 .collect(),
-            strength: "|n - 1|",
+            strength: "n",
             strength_unit: "1",
         }
     }

@@ -83,11 +83,12 @@ pub struct CandidateRow {
     pub separation_p: Option<f64>,
     pub confounded_with: Vec<String>,
     pub parameters: Vec<ParamValue>,
-    /// Smallest strength the design detects with 90 % power, in `detectable_unit` of
-    /// `detectable_strength_of`; None where no strength in the allowed range reaches it.
+    /// Every allowed strength at or above it is detected with 90 % power, in
+    /// `detectable_unit` of `detectable_strength_of` ([`Detectable::above`]).
     pub detectable_strength: Option<f64>,
-    /// Two-sided families (contact-gt's σ): every strength at or below it is detected
-    /// too; between it and `detectable_strength` the band the design cannot vouch for.
+    /// Two-sided families (friction-load's n, contact-gt's σ): every allowed strength at
+    /// or below it is detected too; between it and `detectable_strength` lies the band
+    /// the design cannot vouch for ([`Detectable::below`]).
     pub detectable_strength_below: Option<f64>,
     pub detectable_strength_of: &'static str,
     pub detectable_unit: &'static str,
@@ -206,19 +207,20 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
 
 /// Where the design detects a candidate with 90 % power at the first step of the
 /// family-wise test, along its probe: every allowed strength at or above `above`, and,
-/// for a family whose effect grows on both sides of a value that mimics the baseline
-/// (contact-gt's σ: the Greenwood–Tripp law nearest the parabolic one), every allowed
-/// strength at or below `below` as well. Between the two lies the band the design cannot
+/// for a family whose effect grows on both sides of a value that is or mimics the
+/// baseline (friction-load's n about 1; contact-gt's σ, the Greenwood–Tripp law nearest
+/// the parabolic one), every allowed strength at or below `below` as well. Between the two lies the band the design cannot
 /// vouch for. The noncentrality along a probe need not grow with the strength (the
 /// baseline's refit of α, β takes up more of some strengths than of weaker ones), so each
 /// bound is where λ crosses the target for the last time on its side, not the first:
-/// "nothing is there above these strengths" then holds at every ladder value beyond them.
+/// "nothing is there beyond these strengths" then holds at every ladder value beyond them.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Detectable {
-    /// Every strength at or above it is detected (None: not the strongest allowed).
+    /// Every allowed strength at or above it is detected (None: the largest allowed
+    /// value is not).
     pub above: Option<f64>,
-    /// Two-sided families: every strength at or below it is detected too (None: the
-    /// weakest allowed is not, or the family has no lower side).
+    /// Two-sided families: every allowed strength at or below it is detected too (None:
+    /// the smallest allowed value is not, or the family has no lower side).
     pub below: Option<f64>,
 }
 
@@ -235,34 +237,14 @@ fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Detectable {
             }
         }
         Shape::Shared { .. } => {
-            // |n − 1| on each side of the baseline's n = 1, λ growing from 0 there; the
-            // bound holds on both sides (the larger), and on neither if one side never
-            // reaches the target.
-            let side = |above: bool| {
-                let mut pts: Vec<(f64, f64)> = c
-                    .probe
-                    .values
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, v)| (**v > 1.0) == above)
-                    .map(|(j, v)| ((v - 1.0).abs(), f.lambda(webs, j)))
-                    .collect();
-                if pts.is_empty() {
-                    return None;
-                }
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let pts: Vec<_> = [(0.0, 0.0)].into_iter().chain(pts).collect();
-                Some(detected_above(&pts, target, false))
-            };
-            let sides: Vec<Option<f64>> = [side(false), side(true)].into_iter().flatten().collect();
-            Detectable {
-                above: if sides.iter().all(Option::is_some) {
-                    sides.into_iter().flatten().reduce(f64::max)
-                } else {
-                    None
-                },
-                below: None,
-            }
+            let pts: Vec<(f64, f64)> = c
+                .probe
+                .values
+                .iter()
+                .enumerate()
+                .map(|(j, v)| (*v, f.lambda(webs, j)))
+                .collect();
+            about_one(&pts, target)
         }
         Shape::PerWeb { through_zero } => {
             let pts: Vec<(f64, f64)> = c
@@ -280,6 +262,29 @@ fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Detectable {
             }
             two_sided(&pts, target)
         }
+    }
+}
+
+/// A family through the baseline at n = 1 along `pts` (n, λ): λ grows from 0 there on
+/// each side; the band around it the design cannot vouch for (a side without ladder
+/// values, or whose farthest value is not detected, has no bound).
+fn about_one(pts: &[(f64, f64)], target: f64) -> Detectable {
+    let side = |upper: bool| {
+        let mut p: Vec<(f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|v| (v.0 > 1.0) == upper)
+            .collect();
+        p.sort_by(|a, b| (a.0 - 1.0).abs().total_cmp(&(b.0 - 1.0).abs()));
+        if p.is_empty() {
+            return None;
+        }
+        let p: Vec<_> = [(1.0, 0.0)].into_iter().chain(p).collect();
+        detected_above(&p, target, false)
+    };
+    Detectable {
+        above: side(true),
+        below: side(false),
     }
 }
 
@@ -313,19 +318,31 @@ pub fn detection_words(
     d: Detectable,
     fmt: fn(f64) -> String,
 ) -> String {
+    match detection_bounds(of, unit, d, fmt) {
+        Some(b) => format!("{id} at {b}"),
+        None => format!("{id} at no strength within its allowed range"),
+    }
+}
+
+/// The bounds of a [`Detectable`]: "sigma ≤ a or ≥ b m", "0.33× its modelled effect"
+/// (None: no allowed strength is vouched for).
+pub fn detection_bounds(
+    of: &str,
+    unit: &str,
+    d: Detectable,
+    fmt: fn(f64) -> String,
+) -> Option<String> {
     let unit = match unit {
         "1" => String::new(),
         u => format!(" {u}"),
     };
-    match (d.above, d.below) {
-        (Some(s), _) if of.starts_with("fraction") => {
-            format!("{id} at {}× its modelled effect", fmt(s))
-        }
-        (Some(a), Some(b)) => format!("{id} at {of} ≤ {} or ≥ {}{unit}", fmt(b), fmt(a)),
-        (Some(a), None) => format!("{id} at {of} ≥ {}{unit}", fmt(a)),
-        (None, Some(b)) => format!("{id} at {of} ≤ {}{unit}", fmt(b)),
-        (None, None) => format!("{id} at no strength within its allowed range"),
-    }
+    Some(match (d.above, d.below) {
+        (Some(s), _) if of.starts_with("fraction") => format!("{}× its modelled effect", fmt(s)),
+        (Some(a), Some(b)) => format!("{of} ≤ {} or ≥ {}{unit}", fmt(b), fmt(a)),
+        (Some(a), None) => format!("{of} ≥ {}{unit}", fmt(a)),
+        (None, Some(b)) => format!("{of} ≤ {}{unit}", fmt(b)),
+        (None, None) => return None,
+    })
 }
 
 /// Along `pts` (strength, λ), in order away from the weakest effect: the strength from
@@ -333,12 +350,17 @@ pub fn detection_words(
 /// where `log`) between the last point below it and the next; the first point's strength
 /// where none is below; None where the last is.
 fn detected_above(pts: &[(f64, f64)], target: f64, log: bool) -> Option<f64> {
-    let Some(k) = pts.iter().rposition(|p| p.1 < target) else {
+    // A λ that is not a number is not a detection.
+    let Some(k) = pts.iter().rposition(|p| p.1 < target || p.1.is_nan()) else {
         return pts.first().map(|p| p.0);
     };
     let (a, b) = (pts[k], *pts.get(k + 1)?);
     let (ra, rb, rt) = (a.1.sqrt(), b.1.sqrt(), target.sqrt());
-    let f = if rb > ra { (rt - ra) / (rb - ra) } else { 1.0 };
+    if !ra.is_finite() {
+        return Some(b.0);
+    }
+    // ra < rt ≤ rb: a is below the target, b the first point from which on all reach it.
+    let f = (rt - ra) / (rb - ra);
     Some(if log {
         (a.0.ln() + f * (b.0.ln() - a.0.ln())).exp()
     } else {
@@ -888,7 +910,7 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
     let evidence = if real {
         format!("{struct_txt}; no catalogue entry explains it ({best_txt}); {detect}")
     } else {
-        format!("residuals consistent with the tester's noise ({struct_txt}); no candidate beats the baseline ({best_txt}); nothing is there above what {detect}")
+        format!("residuals consistent with the tester's noise ({struct_txt}); no candidate beats the baseline ({best_txt}); nothing is there beyond what {detect}")
     };
     DiagnosisRow {
         scope: scope.to_string(),
@@ -1034,7 +1056,9 @@ mod tests {
             }
             if let Some(b) = d.below {
                 bands += 1;
-                assert!(two, "a one-sided family has no lower bound");
+                // The first ladder value below the target lies above the bound.
+                let k = pts.iter().position(|p| p.1 < target).expect("a band");
+                assert!(pts[k].0 > b, "trial {trial}");
                 for &(x, l) in &pts {
                     if x <= b * (1.0 - 1e-12) {
                         assert!(l >= target, "trial {trial}: λ {l} at {x} below {b}");
@@ -1050,6 +1074,38 @@ mod tests {
         // below it (the first crossing would be wrong there), and bands on both sides.
         assert!(dips > 50, "{dips} dips");
         assert!(bands > 200, "{bands} bands");
+    }
+
+    #[test]
+    fn friction_loads_band_about_n_1_is_the_closed_forms_on_each_side() {
+        // λ = c_side (n − 1)²: √λ is linear in n, so the interpolated bound is exact,
+        // n = 1 ± √(target / c_side), each side with its own curvature; a side without
+        // ladder values has no bound, and one whose farthest value is short neither.
+        let target = 13.9;
+        let ladder = [0.5, 0.7, 0.8, 0.9, 0.95, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0];
+        let lam = |n: f64| if n < 1.0 { 900.0 } else { 400.0 } * (n - 1.0).powi(2);
+        let pts: Vec<(f64, f64)> = ladder.iter().map(|&n| (n, lam(n))).collect();
+        let d = about_one(&pts, target);
+        let (lo, hi) = (1.0 - (target / 900.0).sqrt(), 1.0 + (target / 400.0).sqrt());
+        assert!(
+            (d.below.unwrap() - lo).abs() < 1e-12,
+            "{:?} against {lo}",
+            d.below
+        );
+        assert!(
+            (d.above.unwrap() - hi).abs() < 1e-12,
+            "{:?} against {hi}",
+            d.above
+        );
+        let upper: Vec<_> = pts.iter().copied().filter(|p| p.0 > 1.0).collect();
+        assert_eq!(about_one(&upper, target).below, None);
+        let short: Vec<_> = pts.iter().copied().filter(|p| p.0 > 0.9).collect();
+        assert_eq!(
+            about_one(&short, target).below,
+            None,
+            "0.95 is not detected"
+        );
+        assert!(about_one(&short, target).above.is_some());
     }
 
     #[test]

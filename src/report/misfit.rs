@@ -8,7 +8,7 @@ use std::fmt::Write;
 
 use super::svg::{fmt_num, Axis, Marker, Plot, Scale, Style};
 use super::{esc, html_table, legend_html, strs, PALETTE};
-use crate::diagnose::rows::{detection_words, Detectable};
+use crate::diagnose::rows::{detection_bounds, detection_words, Detectable};
 use crate::output::parquet::{OutputError, Table};
 use crate::output::schema::natural_cmp;
 
@@ -263,14 +263,16 @@ impl<'a> Candidates<'a> {
                     cell(fit_p[k]),
                     yes(named[k]),
                     cell(sep[k]),
-                    match (det[k], below[k]) {
-                        (Some(a), Some(b)) => {
-                            format!("{} ≤ {} or ≥ {} {}", of[k], fmt_num(b), fmt_num(a), unit[k])
-                        }
-                        (Some(a), None) => format!("{} ≥ {} {}", of[k], fmt_num(a), unit[k]),
-                        (None, Some(b)) => format!("{} ≤ {} {}", of[k], fmt_num(b), unit[k]),
-                        (None, None) => "—".into(),
-                    },
+                    detection_bounds(
+                        &of[k],
+                        &unit[k],
+                        Detectable {
+                            above: det[k],
+                            below: below[k],
+                        },
+                        fmt_num,
+                    )
+                    .unwrap_or_else(|| "—".into()),
                 ]
             })
             .collect();
@@ -423,7 +425,7 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
             let follows = cov
                 .as_ref()
                 .map_or(String::new(), |c| format!(", following <b>{}</b>", esc(c)));
-            let _ = write!(s, "The baseline's residuals have structure beyond the tester's noise{follows}, and no catalogue entry explains it; the panels show the baseline alone.{test}</p><p><b>What to measure next.</b> {}: the cause lies outside the catalogue or below these strengths.", esc(&detect));
+            let _ = write!(s, "The baseline's residuals have structure beyond the tester's noise{follows}, and no catalogue entry explains it; the panels show the baseline alone.{test}</p><p><b>What to measure next.</b> {}: the cause lies outside the catalogue or short of these strengths.", esc(&detect));
             if let Some(c) = cov {
                 let _ = write!(s, " Tests that vary {} on purpose, with everything else held, would show what it does.", esc(&c.replace('_', " ")));
             }
@@ -482,7 +484,7 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
 
 /// The candidates at the dataset scope (`diagnosis_candidates`).
 pub(super) fn candidates(cands: &Table) -> Result<String, OutputError> {
-    let mut s = String::from("<p>Candidates at the dataset scope (<code>diagnosis_candidates</code>, which also holds every web's rows): λ_max is the largest noncentrality the design reaches over the entry's allowed range, the gain is out of sample, and the last column the smallest strength this design detects with 90 % power.</p>");
+    let mut s = String::from("<p>Candidates at the dataset scope (<code>diagnosis_candidates</code>, which also holds every web's rows): λ_max is the largest noncentrality the design reaches over the entry's allowed range, the gain is out of sample, and the last column the strengths this design detects with 90 % power (every one beyond the bounds shown).</p>");
     s.push_str(&Candidates::new(cands)?.html()?);
     Ok(s)
 }
