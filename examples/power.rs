@@ -417,7 +417,9 @@ fn why(effect: &str, d: &diagnose::Diagnosis) -> String {
     }
     for k in r.confounded_with.iter().skip(1) {
         if let Some(c) = at(k) {
-            let sep = c.separation_p.filter(|p| *p >= 0.05);
+            let sep = c
+                .separation_p
+                .filter(|p| *p >= DiagnoseConfig::default().level);
             out.push(match sep {
                 Some(p) => format!("{k}: separation p {p:.3}"),
                 None => format!("{k}: held-out (gain {} %)", f(c.gain_pct, 1)),

@@ -209,8 +209,8 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
 /// family-wise test, along its probe: every allowed strength at or above `above`, and,
 /// for a family whose effect grows on both sides of a value that is or mimics the
 /// baseline (friction-load's n about 1; contact-gt's σ, the Greenwood–Tripp law nearest
-/// the parabolic one), every allowed strength at or below `below` as well. Between the two lies the band the design cannot
-/// vouch for. The noncentrality along a probe need not grow with the strength (the
+/// the parabolic one), every allowed strength at or below `below` as well. Between the
+/// two lies the band the design cannot vouch for. The noncentrality along a probe need not grow with the strength (the
 /// baseline's refit of α, β takes up more of some strengths than of weaker ones), so each
 /// bound is where λ crosses the target for the last time on its side, not the first:
 /// "nothing is there beyond these strengths" then holds at every ladder value beyond them.
@@ -227,6 +227,14 @@ pub struct Detectable {
 fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Detectable {
     let target = evidence::lambda_for_power(0.9, ev.first_step_z);
     let f = &c.family;
+    // λ at each of the probe's values (empty for switches and linear families).
+    let pts: Vec<(f64, f64)> = c
+        .probe
+        .values
+        .iter()
+        .enumerate()
+        .map(|(j, v)| (*v, f.lambda(webs, j)))
+        .collect();
     match f.shape {
         Shape::Linear => Detectable::default(),
         Shape::Switch => {
@@ -236,32 +244,14 @@ fn detectable(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Detectable {
                 below: None,
             }
         }
-        Shape::Shared { .. } => {
-            let pts: Vec<(f64, f64)> = c
-                .probe
-                .values
-                .iter()
-                .enumerate()
-                .map(|(j, v)| (*v, f.lambda(webs, j)))
-                .collect();
-            about_one(&pts, target)
-        }
-        Shape::PerWeb { through_zero } => {
-            let pts: Vec<(f64, f64)> = c
-                .probe
-                .values
-                .iter()
-                .enumerate()
-                .map(|(j, v)| (*v, f.lambda(webs, j)))
-                .collect();
-            if through_zero {
-                return Detectable {
-                    above: detected_above(&pts, target, true),
-                    below: None,
-                };
-            }
-            two_sided(&pts, target)
-        }
+        Shape::Shared { .. } => about_one(&pts, target),
+        Shape::PerWeb { through_zero: true } => Detectable {
+            above: detected_above(&pts, target, true),
+            below: None,
+        },
+        Shape::PerWeb {
+            through_zero: false,
+        } => two_sided(&pts, target),
     }
 }
 
@@ -624,6 +614,11 @@ pub fn decide(
             .iter()
             .map(|c| own_parameters(c, &webs, ev))
             .collect();
+        let detect: Vec<Detectable> = fits
+            .candidates
+            .iter()
+            .map(|c| detectable(c, &webs, ev))
+            .collect();
         let at = AtScope {
             scope: &scope,
             webs: &webs,
@@ -632,11 +627,11 @@ pub fn decide(
             gains: &gains,
             fit_p: &fit_p,
             params: &params,
+            detect: &detect,
         };
         diag.push(diagnosis_row(fits, &at, structure, level));
         for (c, f) in fits.candidates.iter().enumerate() {
             let e = &ev.candidates[c];
-            let detect = detectable(f, &webs, ev);
             cands.push(CandidateRow {
                 scope: scope.clone(),
                 candidate: f.hypothesis.id(),
@@ -668,8 +663,8 @@ pub fn decide(
                     Vec::new()
                 },
                 parameters: params[c].clone(),
-                detectable_strength: detect.above,
-                detectable_strength_below: detect.below,
+                detectable_strength: detect[c].above,
+                detectable_strength_below: detect[c].below,
                 detectable_strength_of: f.probe.strength,
                 detectable_unit: f.probe.strength_unit,
             });
@@ -679,7 +674,7 @@ pub fn decide(
 }
 
 /// The testable candidates' detectability and the untestable ones, in words.
-fn detectability_text(fits: &Fits, webs: &[usize], ev: &ScopeEvidence) -> String {
+fn detectability_text(fits: &Fits, ev: &ScopeEvidence, detect: &[Detectable]) -> String {
     let mut found = Vec::new();
     let mut blind = Vec::new();
     for (c, f) in fits.candidates.iter().enumerate() {
@@ -691,12 +686,11 @@ fn detectability_text(fits: &Fits, webs: &[usize], ev: &ScopeEvidence) -> String
             blind.push(format!("{} (λ ≤ {:.2})", f.hypothesis.id(), e.lambda_max));
             continue;
         }
-        let d = detectable(f, webs, ev);
         found.push(detection_words(
             f.hypothesis.id(),
             f.probe.strength,
             f.probe.strength_unit,
-            d,
+            detect[c],
             fmt_v,
         ));
     }
@@ -759,6 +753,8 @@ struct AtScope<'a> {
     /// The p of every candidate's [`CandidateRow::fit`].
     fit_p: &'a [Option<f64>],
     params: &'a [Vec<ParamValue>],
+    /// Every candidate's [`Detectable`] at the scope.
+    detect: &'a [Detectable],
 }
 
 /// The diagnosis row of a scope: the cause named (or the explanations it cannot tell
@@ -906,7 +902,7 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
             )
         },
     );
-    let detect = detectability_text(fits, webs, ev);
+    let detect = detectability_text(fits, ev, at.detect);
     let evidence = if real {
         format!("{struct_txt}; no catalogue entry explains it ({best_txt}); {detect}")
     } else {
