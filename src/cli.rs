@@ -2,6 +2,11 @@
 //! types in `app.rs`; clap types never reach the library. Every subcommand and option
 //! has a help text; every subcommand's `-h` and `--help` end with examples (and the
 //! stage commands' with the exit codes).
+//!
+//! The doc comments here are clap's help text, read in a terminal: their `[fit]` and
+//! `[roller]` are TOML tables and `out/<name>` a path, not intra-doc links or HTML, so
+//! rustdoc's checks of those are off here.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 
 use std::path::PathBuf;
 

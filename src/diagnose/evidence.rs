@@ -792,7 +792,7 @@ fn combine(p_sum: f64, p_max: f64, weight: f64) -> f64 {
 /// `level`, in the linear model the statistics are built on: the residuals are the frames'
 /// own (a noise-free truth's baseline residuals) plus (I − P) ε, ε standard normal, the
 /// statistics, the scale and Westfall–Young's adjustment as [`analyse`] computes them
-/// (first-order noise scale only). One power per sum weight of [`combine`] (the null draws
+/// (first-order noise scale only). One power per sum weight of `combine` (the null draws
 /// shared): what the decision's first step would find on data of this truth, and what a
 /// different combination would; and the target's marginal p of every draw at the first
 /// weight (sorted), the distribution an observed p of data of this truth is read against;

@@ -1,7 +1,7 @@
 //! Residual and analytic Jacobian of the discretised model (eqs. 3, 4, 6, 7) on a
 //! uniform or graded grid, with the extensions as coefficient values.
 //!
-//! Unknowns are interleaved and scaled: x[2i] = w_i / h₀ (h₀ = 1 µm), x[2i+1] = p_i / Patm
+//! Unknowns are interleaved and scaled: `x[2i] = w_i / h₀` (h₀ = 1 µm), `x[2i+1] = p_i / Patm`
 //! (see [`w_index`], [`p_index`]). The web row of node i comes before its Reynolds row, so
 //! the pressure load −(p − Patm) of a web row lies *above* the diagonal: elimination
 //! without row interchanges never divides a web row by a (possibly tiny) Reynolds
@@ -25,7 +25,7 @@
 //! **Web** (eq. 6 as fixed in the model notes), integrated over each control volume, with
 //! u = w − w_q:
 //!   D u'''' + k u − ((T − ρV²) u')' = (p − Patm) + Pc(w + δ) − Pc(w_q + δ)   (System)
-//!   D w'''' − (T w')' = Pc(w + δ) − ((T − C)/R)·[wrap]                     (QuiescentSystem)
+//!   D w'''' − (T w')' = Pc(w + δ) − ((T − C)/R)·\[wrap\]                     (QuiescentSystem)
 //! C = ρV² with the `inertia` extension (the belt-wrap balance of a moving web, so the
 //! reference state depends on the speed), else 0. With the difference
 //! operator (S u)_i = (u_{i+1} − u_i)/Δ_{i+½} − (u_i − u_{i−1})/Δ_{i−½} ≈ vol_i u''_i,
@@ -806,7 +806,7 @@ struct Node {
 /// The quiescent sweep on its own unknowns: w only (scaled by h₀), pentadiagonal and,
 /// with the end columns dropped (w = 0 there), symmetric positive definite.
 /// Same stencils and load weights as [`System`]:
-/// D w'''' − (T w')' = Pc(w + δ) − ((T − C)/R)·[wrap].
+/// D w'''' − (T w')' = Pc(w + δ) − ((T − C)/R)·\[wrap\].
 pub struct QuiescentSystem<'a> {
     pub grid: &'a Grid,
     pub coef: &'a Coefficients,

@@ -331,7 +331,7 @@ pub fn significant_pits(
 }
 
 /// Bytes per point of the event records held beside the labels before the
-/// segmentation works in bands of height instead (see [`significant_features`]).
+/// segmentation works in bands of height instead (see `significant_features`).
 pub const EVENT_BYTES_PER_PIXEL: usize = 2;
 
 /// Bytes per peak of the segmentation: its order key, union–find parent and link.

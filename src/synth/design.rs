@@ -37,7 +37,7 @@
 //!
 //! The extensions' truth is the tester's reading under the extended case
 //! (`Simulator::solve_test_point`, exit tension held). The truth is solved with finer
-//! numerics than any fit uses ([`generating_numerics`]: half the grid spacing, a quarter
+//! numerics than any fit uses (`generating_numerics`: half the grid spacing, a quarter
 //! of the grading tolerance, longer spans, a 100× tighter Newton tolerance).
 //!
 //! The summary gives the effect's size in units of the point noise: the RMS over the
