@@ -311,10 +311,14 @@ fn parabolic_case(w: &WebData, web: &[f64]) -> Option<Case> {
     Some(c)
 }
 
+/// What a switch's strength measures (`detectable_strength_of` of a switch): a switch has
+/// no parameter, so its detectable strength is a multiple of its modelled effect.
+pub const SWITCH_STRENGTH: &str = "fraction of the modelled effect";
+
 const SWITCH: Probe = Probe {
     shape: Shape::Switch,
     values: Vec::new(),
-    strength: "fraction of the modelled effect",
+    strength: SWITCH_STRENGTH,
     strength_unit: "1",
 };
 

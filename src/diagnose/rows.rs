@@ -2,7 +2,7 @@
 //! `diagnosis` and `diagnosis_candidates` tables, with the evidence in words.
 
 use super::evidence::{self, Evidence, ScopeEvidence, Shape};
-use super::models::Hypothesis;
+use super::models::{Hypothesis, SWITCH_STRENGTH};
 use super::residuals::Structure;
 use super::select::CandidateFit;
 use super::{scopes, Fits, Fitted};
@@ -327,7 +327,7 @@ pub fn detection_bounds(
         u => format!(" {u}"),
     };
     Some(match (d.above, d.below) {
-        (Some(s), _) if of.starts_with("fraction") => format!("{}× its modelled effect", fmt(s)),
+        (Some(s), _) if of == SWITCH_STRENGTH => format!("{}× its modelled effect", fmt(s)),
         (Some(a), Some(b)) => format!("{of} ≤ {} or ≥ {}{unit}", fmt(b), fmt(a)),
         (Some(a), None) => format!("{of} ≥ {}{unit}", fmt(a)),
         (None, Some(b)) => format!("{of} ≤ {}{unit}", fmt(b)),

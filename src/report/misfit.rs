@@ -522,27 +522,33 @@ mod tests {
         c.push(Column::str(
             "scope",
             "",
-            strings(&["dataset", "dataset", "web1"]),
+            strings(&["dataset", "dataset", "web1", "dataset"]),
         ))
         .push(Column::str(
             "candidate",
             "",
-            strings(&["side-leakage", "permeability", "side-leakage"]),
+            strings(&["side-leakage", "permeability", "side-leakage", "contact-gt"]),
         ))
-        .push(Column::str("role", "", strings(&["cause"; 3])))
-        .push(Column::bool("testable", "", vec![true, false, true]))
-        .push(Column::f64("lambda_max", "1", "", vec![40.0, 0.3, 12.0]))
+        .push(Column::str("role", "", strings(&["cause"; 4])))
+        .push(Column::bool("testable", "", vec![true, false, true, true]))
+        .push(Column::f64(
+            "lambda_max",
+            "1",
+            "",
+            vec![40.0, 0.3, 12.0, 25.0],
+        ))
         .push(Column::f64(
             "detectable_strength",
             "1",
             "",
-            vec![0.5, f64::NAN, 0.9],
+            vec![0.5, f64::NAN, 0.9, 3.67e-6],
         ))
+        // Contact-gt's band: detected at σ ≤ 0.97 µm or ≥ 3.67 µm, not between.
         .push(Column::f64(
             "detectable_strength_below",
             "1",
             "",
-            vec![f64::NAN; 3],
+            vec![f64::NAN, f64::NAN, f64::NAN, 0.97e-6],
         ))
         .push(Column::str(
             "detectable_strength_of",
@@ -551,12 +557,13 @@ mod tests {
                 "fraction of the modelled effect",
                 "k",
                 "fraction of the modelled effect",
+                "sigma",
             ]),
         ))
         .push(Column::str(
             "detectable_unit",
             "",
-            strings(&["1", "m^2", "1"]),
+            strings(&["1", "m^2", "1", "m"]),
         ));
         let html = panels(&res, &diag).unwrap();
         // The panel, after the legend's swatches.
@@ -578,6 +585,11 @@ mod tests {
             "{p}"
         );
         assert!(p.contains("cannot see permeability (λ ≤ 0.3)"), "{p}");
+        // A band reads as both its sides, the lower first.
+        assert!(
+            p.contains("contact-gt at sigma ≤ 9.7e-7 or ≥ 3.7e-6 m"),
+            "{p}"
+        );
         assert!(
             p.contains("<code>none</code> means nothing above these strengths"),
             "{p}"
