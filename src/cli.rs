@@ -320,10 +320,10 @@ pub struct DesignArgs {
     pub points: usize,
     /// The tester's exit-tension range LO,HI in N/m (default: half the dataset's lowest
     /// set point to twice its highest).
-    #[arg(long, value_name = "LO,HI", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "LO,HI", value_delimiter = ',')]
     pub tension: Option<Vec<f64>>,
     /// The tester's speed range LO,HI in m/s (default: the speeds the dataset ran).
-    #[arg(long, value_name = "LO,HI", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "LO,HI", value_delimiter = ',')]
     pub speed: Option<Vec<f64>>,
     /// Where to write the proposal's CSV (default: out/<dataset folder name>/design.csv).
     #[arg(long, value_name = "FILE")]
@@ -516,6 +516,57 @@ mod tests {
         }
         Cli::command().debug_assert();
         walk(&Cli::command(), "webtraction");
+    }
+
+    /// Every example line a help text prints (`  webtraction …`, a trailing `# comment`
+    /// or `| pipe` cut off) is a command line clap accepts, so no example teaches a form
+    /// the parser refuses (`design --tension 50,600` once did: two values were required
+    /// before the comma split them).
+    #[test]
+    fn every_example_in_the_help_parses() {
+        fn examples(c: &clap::Command, out: &mut Vec<String>) {
+            for text in [c.get_after_help(), c.get_after_long_help()]
+                .into_iter()
+                .flatten()
+            {
+                for line in text.to_string().lines() {
+                    let line = line.trim_start();
+                    if line.starts_with("webtraction ") {
+                        let line = line.split(['#', '|']).next().unwrap_or("");
+                        out.push(line.trim().to_string());
+                    }
+                }
+            }
+            for s in c.get_subcommands() {
+                examples(s, out);
+            }
+        }
+        let mut lines = Vec::new();
+        examples(&Cli::command(), &mut lines);
+        assert!(lines.len() >= 20, "found {} examples", lines.len());
+        for line in &lines {
+            let words: Vec<&str> = line.split_whitespace().collect();
+            if let Err(e) = Cli::try_parse_from(&words) {
+                panic!("the help's example `{line}` does not parse:\n{e}");
+            }
+        }
+        // The ranges split on their comma.
+        let cli = Cli::try_parse_from([
+            "webtraction",
+            "design",
+            "--dataset",
+            "d",
+            "--tension",
+            "50,600",
+            "--speed",
+            "0.5,12",
+        ])
+        .unwrap();
+        let Command::Design(a) = cli.command else {
+            panic!("not design")
+        };
+        assert_eq!(a.tension, Some(vec![50.0, 600.0]));
+        assert_eq!(a.speed, Some(vec![0.5, 12.0]));
     }
 
     #[test]
