@@ -19,7 +19,7 @@ macro_rules! exit_codes {
 
 Exit codes:
   0  everything was computed and written
-  1  finished, but some inputs were rejected or some solves failed (each one reported)
+  1  finished, but some inputs were rejected or some published solves failed (each reported)
   2  usage or configuration error: bad arguments, bad pipeline or case file, a setting
      outside its range, dataset path wrong, empty dataset, an output folder inside the
      dataset or holding a wider command's tables
@@ -238,7 +238,8 @@ pub struct DiagnoseArgs {
     /// out/<dataset folder name>).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Pipeline file with [fit] and [diagnose] tables (default: pipelines/defaults.toml).
+    /// Pipeline file with [fit] and [diagnose] tables (default: the embedded defaults, those
+    /// of pipelines/defaults.toml; a run's results need the run's pipeline file).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Print one JSON object per diagnosis row, keys named as the table's columns.
@@ -305,14 +306,15 @@ pair's most powerful test; its power is printed beside it). Writes the points as
 min_lambda_after) that `synth dataset --add-points` and a tester can read.
 
 Examples:
-  webtraction design --dataset data/paper-1999
+  webtraction design --dataset data/paper-1999 --config pipelines/paper-1999.toml
   webtraction design --dataset /srv/lab/ds --points 8 --tension 50,600 --speed 0.5,12 --csv next.csv --json", exit_codes!())
 )]
 pub struct DesignArgs {
     /// Dataset folder (catalog/, roughness/, compression/, friction/, traction/).
     #[arg(long, value_name = "DIR")]
     pub dataset: PathBuf,
-    /// Pipeline file with [fit] and [diagnose] tables (default: the embedded defaults).
+    /// Pipeline file with [fit] and [diagnose] tables (default: the embedded defaults, those
+    /// of pipelines/defaults.toml; a run's proposal needs the run's pipeline file).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Test points to propose (1..=50).

@@ -760,10 +760,14 @@ pub(super) fn propose(
     let lambda_99 = (z + z_quantile(0.99)).powi(2);
     let mut basis = basis;
     if !pair_sep.is_empty() && pair_sep.iter().all(|p| p.lambda_now >= lambda_99) {
+        let smallest = pair_sep
+            .iter()
+            .map(|p| p.lambda_now)
+            .fold(f64::INFINITY, f64::min);
         basis.push_str(&format!(
-            "; every pair is already told apart (λ ≥ {lambda_99:.1}, power ≥ 0.99 now), so these \
-             points only add margin: what the diagnosis leaves unexplained lies outside these \
-             hypotheses"
+            "; every pair is already told apart (the smallest λ now, {smallest:.1}, is above \
+             {lambda_99:.1}, the λ of power 0.99), so these points only add margin: what the \
+             diagnosis leaves unexplained lies outside these hypotheses"
         ));
     }
     Proposal {

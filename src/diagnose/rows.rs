@@ -8,14 +8,16 @@ use super::select::CandidateFit;
 use super::{scopes, Fits, Fitted};
 use crate::stats::hypothesis::{chi_square_test, holm};
 
-/// A fitted parameter with its profile interval.
+/// A fitted parameter with its 95 % interval: Wald, from the full fit's covariance scaled
+/// by s², in the fit's coordinates (ln K, ln k), cut where it leaves the allowed range. A
+/// profile interval (the candidate refitted at each fixed value) is still to be built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamValue {
     pub name: String,
     pub unit: String,
     pub value: f64,
-    /// 95 % profile interval within the allowed range; None where it does not close
-    /// before the range ends (open on that side).
+    /// 95 % Wald interval within the allowed range; None where it reaches beyond the
+    /// range's end (open on that side).
     pub ci95_low: Option<f64>,
     pub ci95_high: Option<f64>,
     /// Off a bound of the allowed range and the interval closed on both sides.

@@ -113,7 +113,8 @@ impl NextTests {
     fn lead(&self, basis: &str) -> String {
         format!(
             "What to measure next to tell apart what the diagnosis leaves standing (the `next_tests` \
-             table; `webtraction design` prints the same and writes it as a CSV for the tester). \
+             table; `webtraction design` on the same dataset, with this run's pipeline file as its \
+             `--config`, prints the same and writes it as a CSV for the tester). \
              Hypotheses {basis}. The points are chosen from exit tensions {} N/m ({}) and speeds \
              {} m/s ({}), one at a time, each raising most the smallest noncentrality λ between \
              two hypotheses (the part of one's prediction a refit of the other cannot absorb; \
