@@ -220,11 +220,15 @@ pub struct FitArgs {
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = concat!("Runs the measurement stage, the baseline fit and the diagnosis: the tables of
-`webtraction fit` plus diagnosis (the named cause per web and for the dataset, with its
-parameter, held-out RMSE of the baseline and of the extended model, gain, delta AICc and
-one line of evidence), diagnosis_candidates (every catalogue entry fitted) and residuals
-(each test point with the baseline prediction and every covariate), published as one set
-in DIR/current/. Without --json the diagnosis is printed as a readable table.
+`webtraction fit` plus diagnosis (the named cause per web and for the dataset: an
+extension, `ambiguous` with what it is confounded with, `none` or `unexplained`, with its
+parameter, held-out RMSE of the baseline and of the extended model, gain and one line of
+evidence), diagnosis_candidates (every catalogue entry at every scope: lambda, testable,
+the likelihood-ratio statistic, adjusted p, held-out error, fit p, separation, parameters,
+detectable strength; the testable ones fitted in full), residuals (each test point with
+the baseline prediction and every covariate) and next_tests (the points that would best
+separate what is left standing), published as one set in DIR/current/. Without --json the
+diagnosis is printed as a readable table.
 
 Examples:
   webtraction diagnose --dataset data/paper-1999 --config pipelines/paper-1999.toml --out out/diag
