@@ -57,7 +57,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
         p.basis
     );
     s += &format!(
-        "  feasible    exit tension {:.0}–{:.0} N/m ({}); speed {:.3}–{:.3} m/s ({}); slit widths {} m; {} grid points, {} dropped (a solve failed)\n",
+        "  feasible    exit tension {:.1}–{:.1} N/m ({}); speed {:.3}–{:.3} m/s ({}); slit widths {} m; {} grid points ({} dropped where a solve failed)\n",
         f.exit_tension_n_per_m[0],
         f.exit_tension_n_per_m[1],
         f.tension_source,
@@ -75,7 +75,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     s += &format!("  proposed    ({})\n", csv.display());
     for q in &p.points {
         s += &format!(
-            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>5.0} N/m  width {} m  separates {} from {}  (smallest λ after: {:.1})\n",
+            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>6.1} N/m  width {} m  separates {} from {}  (smallest λ after: {:.1})\n",
             q.order,
             q.web_id,
             q.speed_m_per_s,

@@ -128,7 +128,7 @@ impl NextTests {
             p.order.clone(),
             p.web.clone(),
             fixed(p.speed, 3),
-            fixed(p.tension, 0),
+            fixed(p.tension, 1),
             fixed(p.width, 3),
             format!("{} vs {}", p.truth, p.rival),
             fixed(p.min_lambda_after, 1),
