@@ -415,11 +415,11 @@ fn why(effect: &str, d: &diagnose::Diagnosis) -> String {
             out.push(format!("chosen {w} (gain {} %)", f(c.gain_pct, 1)));
         }
     }
+    // The study diagnoses with the default configuration, so its level is the rule's.
+    let level = DiagnoseConfig::default().level;
     for k in r.confounded_with.iter().skip(1) {
         if let Some(c) = at(k) {
-            let sep = c
-                .separation_p
-                .filter(|p| *p >= DiagnoseConfig::default().level);
+            let sep = c.separation_p.filter(|p| *p >= level);
             out.push(match sep {
                 Some(p) => format!("{k}: separation p {p:.3}"),
                 None => format!("{k}: held-out (gain {} %)", f(c.gain_pct, 1)),

@@ -444,7 +444,6 @@ pub fn web_profile_speeds() -> TableDef<ProfileSpeed> {
 
 const DIAGNOSIS_INPUTS: Inputs = Inputs::Prefixes(&["traction/", "catalog/", "friction/"]);
 const NO_PARAMETER: &str = "the cause has no parameter of its own at this scope (none, unexplained, ambiguous, a parameter-free entry, or per-web parameters at the dataset scope)";
-const OPEN: &str = "the Wald interval reaches beyond that end of the allowed range (open)";
 const NO_HELD_OUT: &str = "no point of the scope has a held-out prediction (every refit failed)";
 const NO_CANDIDATE: &str = "no candidate was fitted at this scope";
 const NO_AICC: &str = "too few points for AICc (N ≤ k + 1) or a zero residual sum";
@@ -521,8 +520,8 @@ pub fn diagnosis() -> TableDef<DiagnosisRow> {
         opt_str("parameter", "the named cause's parameter: n (friction-load), k (permeability, per web), sigma (contact-gt, per web)", NO_PARAMETER, |r| first_param(r).map(|p| p.name.clone())),
         opt_str("parameter_unit", "unit of estimate, ci95_low and ci95_high", NO_PARAMETER, |r| first_param(r).map(|p| p.unit.clone())),
         opt_f64("estimate", "parameter_unit", "fitted value of the parameter", NO_PARAMETER, |r| first_param(r).map(|p| p.value)),
-        opt_f64("ci95_low", "parameter_unit", "95 % Wald interval inside the allowed range (see parameters), low end", OPEN, |r| first_param(r).and_then(|p| p.ci95_low)),
-        opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN, |r| first_param(r).and_then(|p| p.ci95_high)),
+        opt_f64("ci95_low", "parameter_unit", "95 % Wald interval inside the allowed range (see parameters), low end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_low)),
+        opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_high)),
         bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined)),
         record_list("parameters", "every fitted parameter of the named cause at this scope beyond the contact law (the first is the one in parameter, estimate, ...; contact-gt at a web: sigma and K)", PARAMETER_FIELDS, param_records),
         opt_f64("statistic", "1", "delta chi2 / s^2 of the named cause (otherwise the best testable candidate)", NOT_TESTED, |r| r.statistic),
