@@ -231,6 +231,47 @@ struct Trial {
     first_step: Option<FirstStepOfSeed>,
     /// `--naming`: the naming stage simulated on this truth, with each family's id.
     naming: Option<(NamingStep, Vec<String>)>,
+    /// The truth's own parameter at every scope whose candidate row reports it: (its
+    /// interval's kind, whether the interval covers the true value).
+    coverage: Vec<(&'static str, bool)>,
+}
+
+/// Per scope of `d` whose row of the truth's candidate reports the candidate's own
+/// parameter (friction-load's shared n at the dataset scope, one interval per dataset;
+/// permeability's k and contact-gt's σ at each web that carries the effect): the
+/// interval's kind and whether it covers the true value (an open end reaches the allowed
+/// range's bound).
+fn coverage(s: Spec, d: &diagnose::Diagnosis) -> Vec<(&'static str, bool)> {
+    let (name, unit) = match s.effect {
+        "friction-load" => ("n", 1.0),
+        "permeability" => ("k", 1.0),
+        "contact-gt" => ("sigma", 1e-6),
+        _ => return Vec::new(),
+    };
+    let truth = design(s, 0);
+    d.candidates
+        .iter()
+        .filter(|c| c.candidate == s.effect)
+        .filter(|c| s.effect != "friction-load" || c.scope == "dataset")
+        .filter_map(|c| {
+            let p = c.parameters.iter().find(|p| p.name == name)?;
+            let factor = if s.effect == "friction-load" {
+                1.0
+            } else {
+                let k: usize = c.scope.strip_prefix("web")?.parse::<usize>().ok()? - 1;
+                if !truth.carries(k) {
+                    return None;
+                }
+                match s.spread {
+                    [] => 1.0,
+                    f => f[k % f.len()],
+                }
+            };
+            let v = s.strength * unit * factor;
+            let covered = p.ci95_low.is_none_or(|l| l <= v) && p.ci95_high.is_none_or(|h| v <= h);
+            Some((p.interval.as_str(), covered))
+        })
+        .collect()
 }
 
 /// One study design: the effect, its strength and the layout.
@@ -376,6 +417,7 @@ fn trial(s: Spec, seed: u64, show: Show) -> Trial {
         named: !matches!(r.cause.as_str(), "none" | "unexplained"),
         cause: r.cause.clone(),
         why: why(effect, &d),
+        coverage: coverage(s, &d),
         summary,
         lambda,
         rival,
@@ -771,6 +813,20 @@ fn main() {
         }
         if show.naming > 0 {
             print_naming(effect, &name, &seed_list, &trials, z);
+        }
+        for kind in ["profile", "wald"] {
+            let c: Vec<bool> = trials
+                .iter()
+                .flat_map(|t| t.coverage.iter().filter(|c| c.0 == kind).map(|c| c.1))
+                .collect();
+            if !c.is_empty() {
+                let k = c.iter().filter(|x| **x).count();
+                eprintln!(
+                    "  {effect} {name}: {kind} 95 % intervals of the true parameter cover it {k}/{} ({:.3})",
+                    c.len(),
+                    k as f64 / c.len() as f64
+                );
+            }
         }
         eprintln!(
             "  {effect} {} {name}: {hits}/{n} ({:.0} s){}",

@@ -457,7 +457,7 @@ const NO_SEPARATION: &str =
 const NOT_DETECTABLE: &str = "the strongest allowed value does not reach 90 % power (or a rival)";
 
 /// The decision rule, as stated in the `diagnosis` table's metadata.
-const OPEN_INTERVAL: &str = "estimate ± 1.96 s sqrt(var) reaches beyond the allowed range on this side (the interval is open)";
+const OPEN_INTERVAL: &str = "the interval does not close inside the allowed range on this side (profile: the profile does not rise 1.96^2 s^2 before the bound, or a refit on the way failed; wald: estimate ± 1.96 s sqrt(var) reaches beyond the bound): open";
 
 /// A fitted parameter of `diagnosis_candidates.parameters`.
 const PARAMETER_FIELDS: &[FieldDef] = &[
@@ -471,7 +471,7 @@ const PARAMETER_FIELDS: &[FieldDef] = &[
     FieldDef::opt_f64(
         "ci95_low",
         "[unit]",
-        "95 % Wald interval (the full fit's covariance scaled by s^2, in the fit's coordinates: ln K and ln k symmetric in the log), low end",
+        "95 % interval, low end, of the kind in the interval field",
         OPEN_INTERVAL,
     ),
     FieldDef::opt_f64(
@@ -483,6 +483,10 @@ const PARAMETER_FIELDS: &[FieldDef] = &[
     FieldDef::bool(
         "determined",
         "the data determine the parameter: inside its allowed range with a closed interval",
+    ),
+    FieldDef::str(
+        "interval",
+        "how ci95 was computed: `profile` for the causes a scope names or cannot tell apart (the candidate refitted with the parameter held, every other parameter free; the ends where chi2 rises 1.96^2 s^2 above its least value), `wald` for every other candidate (estimate ± 1.96 s sqrt(var) from the full fit's covariance, in the fit's coordinates: ln K and ln k symmetric in the log)",
     ),
 ];
 
@@ -496,6 +500,7 @@ fn records(ps: &[ParamValue]) -> Vec<Record> {
                 p.ci95_low.into(),
                 p.ci95_high.into(),
                 p.determined.into(),
+                p.interval.as_str().to_string().into(),
             ]
         })
         .collect()
@@ -520,7 +525,7 @@ pub fn diagnosis() -> TableDef<DiagnosisRow> {
         opt_str("parameter", "the named cause's parameter: n (friction-load), k (permeability, per web), sigma (contact-gt, per web)", NO_PARAMETER, |r| first_param(r).map(|p| p.name.clone())),
         opt_str("parameter_unit", "unit of estimate, ci95_low and ci95_high", NO_PARAMETER, |r| first_param(r).map(|p| p.unit.clone())),
         opt_f64("estimate", "parameter_unit", "fitted value of the parameter", NO_PARAMETER, |r| first_param(r).map(|p| p.value)),
-        opt_f64("ci95_low", "parameter_unit", "95 % Wald interval inside the allowed range (see parameters), low end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_low)),
+        opt_f64("ci95_low", "parameter_unit", "95 % profile-likelihood interval inside the allowed range (chi2 within 1.96^2 s^2 of its least value with every other parameter refitted; see parameters), low end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_low)),
         opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_high)),
         bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined)),
         record_list("parameters", "every fitted parameter of the named cause at this scope beyond the contact law (the first is the one in parameter, estimate, ...; contact-gt at a web: sigma and K)", PARAMETER_FIELDS, param_records),

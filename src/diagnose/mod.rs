@@ -9,7 +9,9 @@
 //! candidate is *probed* at the baseline's fit along a ladder of its own parameter and
 //! fitted in full with its held-out predictions → [`evidence`] weighs the probes against
 //! the residuals per scope (the dataset, then each web) → the decision rule below names
-//! a cause → [`rows`] writes the tables' rows and the evidence in words.
+//! a cause → [`profile`] gives the parameters of the causes each scope names or cannot
+//! tell apart their profile-likelihood intervals → [`rows`] writes the tables' rows and
+//! the evidence in words.
 //!
 //! **Decision rule** (also in the `diagnosis` table's metadata), at a scope:
 //! 1. A candidate is *testable* when the design could detect it at the strongest value of
@@ -58,6 +60,7 @@ pub mod design;
 pub mod evidence;
 pub mod memo;
 pub mod models;
+pub mod profile;
 pub mod residuals;
 pub mod rows;
 pub mod select;
@@ -78,7 +81,7 @@ use models::{
     Permeability, Probe, Switched, WebEngine,
 };
 use residuals::{ResidualRow, Structure};
-pub use rows::{CandidateRow, DiagnosisRow, ParamValue};
+pub use rows::{CandidateRow, DiagnosisRow, Interval, ParamValue};
 pub use select::CvMethod;
 use select::{run_candidate, CandidateFit, FitLimits};
 
@@ -786,7 +789,17 @@ fn analyse(
     // What the baseline gets wrong.
     let mut residual_rows = residuals::rows(&fits.data, &fits.base.fitted, &fits.base.held_out);
     let structure = residuals::structure(&residual_rows, fits.data.len() * 2)?;
-    let (diag_rows, cand_rows) = rows::decide(&fits, &evidence, &structure, cfg.level);
+    let mut profiler = profile::Profiler::new(&fits, &all, memo, limits);
+    let (diag_rows, cand_rows) = rows::decide(
+        &fits,
+        &evidence,
+        &structure,
+        cfg.level,
+        &mut |c, webs, s, wald| profiler.parameters(c, webs, s, wald),
+    );
+    let (profile_solves, profile_failed) = profiler.solves();
+    let profile_evaluations = profiler.evaluations;
+    drop(profiler);
     if let Some((id, f)) = diag_rows.first().and_then(|d| shown_extension(&fits, d)) {
         residuals::add_extension(&mut residual_rows, id, &f.fitted, &f.held_out);
     }
@@ -805,9 +818,9 @@ fn analyse(
             .collect(),
         webs: fits.data.len(),
         points: fits.data.iter().map(|w| w.points.len()).sum(),
-        solves: fits.solves,
-        failed_solves: fits.failed_solves,
-        evaluations: all_fits().map(|f| f.evaluations).sum(),
+        solves: fits.solves + profile_solves,
+        failed_solves: fits.failed_solves + profile_failed,
+        evaluations: all_fits().map(|f| f.evaluations).sum::<usize>() + profile_evaluations,
         folds_one_step: all_fits().map(|f| f.folds_one_step).sum(),
         folds_refit: all_fits().map(|f| f.folds_refit).sum(),
         design: None,

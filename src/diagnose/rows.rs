@@ -8,20 +8,40 @@ use super::select::CandidateFit;
 use super::{scopes, Fits, Fitted};
 use crate::stats::hypothesis::{chi_square_test, holm};
 
-/// A fitted parameter with its 95 % interval: Wald, from the full fit's covariance scaled
-/// by s², in the fit's coordinates (ln K, ln k), cut where it leaves the allowed range. A
-/// profile interval (the candidate refitted at each fixed value) is still to be built.
+/// How a parameter's interval was computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interval {
+    /// The profile likelihood ([`super::profile`]): the parameters of the causes a scope
+    /// names or cannot tell apart.
+    Profile,
+    /// Estimate ± 1.96 s √var from the full fit's covariance, in the fit's coordinates
+    /// (ln K, ln k): every other candidate's, whose fits the rule did not act on.
+    Wald,
+}
+
+impl Interval {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Interval::Profile => "profile",
+            Interval::Wald => "wald",
+        }
+    }
+}
+
+/// A fitted parameter with its 95 % interval ([`Interval`]), cut where it leaves the
+/// allowed range.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamValue {
     pub name: String,
     pub unit: String,
     pub value: f64,
-    /// 95 % Wald interval within the allowed range; None where it reaches beyond the
+    /// 95 % interval within the allowed range; None where it does not close before the
     /// range's end (open on that side).
     pub ci95_low: Option<f64>,
     pub ci95_high: Option<f64>,
     /// Off a bound of the allowed range and the interval closed on both sides.
     pub determined: bool,
+    pub interval: Interval,
 }
 
 /// One row of the `diagnosis` table.
@@ -171,7 +191,9 @@ fn baseline_cv(fits: &Fits, webs: &[usize]) -> Option<f64> {
 
 /// The candidate's own parameters at a scope: the full fit's estimates with Wald 95 %
 /// intervals from the fit's covariance scaled by s² (in fit coordinates, so ln K and ln k
-/// get intervals symmetric in the log), an end beyond the allowed range left open.
+/// get intervals symmetric in the log), an end beyond the allowed range left open. The
+/// causes a scope names or cannot tell apart get profile intervals in their place
+/// ([`decide`]'s `profile`).
 fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamValue> {
     let Some(fit) = &c.fit else {
         return Vec::new();
@@ -190,6 +212,7 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
             ci95_low: lo.map(spec.to_physical),
             ci95_high: hi.map(spec.to_physical),
             determined: !spec.at_bound(v) && lo.is_some() && hi.is_some(),
+            interval: Interval::Wald,
         });
     };
     for (j, spec) in fit.shared_params.iter().enumerate() {
@@ -382,14 +405,15 @@ fn fmt_param(p: &ParamValue) -> String {
     let note = if p.determined {
         ""
     } else {
-        " (not determined: on a bound of its allowed range or its interval open)"
+        "; not determined: on a bound of its allowed range or its interval open"
     };
     format!(
-        "{} = {} [{}, {}]{note}",
+        "{} = {} [{}, {}] (95 % {} interval{note})",
         p.name,
         fmt_v(p.value),
         ci(p.ci95_low, "open"),
-        ci(p.ci95_high, "open")
+        ci(p.ci95_high, "open"),
+        p.interval.as_str()
     )
 }
 
@@ -563,12 +587,19 @@ fn fit_tests(fits: &Fits, webs: &[usize]) -> Vec<Option<FitTest>> {
         .collect()
 }
 
-/// Every scope's decision and rows.
+/// Profile intervals of a candidate's parameters at a scope: (candidate, the scope's
+/// webs, its noise scale s, the parameters with Wald intervals) → the parameters with
+/// the intervals replaced where they can be profiled ([`super::profile::Profiler`]).
+pub type ProfileFn<'a> = dyn FnMut(usize, &[usize], f64, &[ParamValue]) -> Vec<ParamValue> + 'a;
+
+/// Every scope's decision and rows; the parameters of the causes a scope names or cannot
+/// tell apart get `profile`'s intervals, every other candidate's keep Wald's.
 pub fn decide(
     fits: &Fits,
     evidence: &[ScopeEvidence],
     structure: &Structure,
     level: f64,
+    profile: &mut ProfileFn,
 ) -> (Vec<DiagnosisRow>, Vec<CandidateRow>) {
     let mut diag = Vec::new();
     let mut cands = Vec::new();
@@ -611,11 +642,16 @@ pub fn decide(
                 d.inherited = true;
             }
         }
-        let params: Vec<Vec<ParamValue>> = fits
+        let mut params: Vec<Vec<ParamValue>> = fits
             .candidates
             .iter()
             .map(|c| own_parameters(c, &webs, ev))
             .collect();
+        for &c in d.winner.iter().chain(&d.confounded) {
+            if !params[c].is_empty() {
+                params[c] = profile(c, &webs, ev.scale, &params[c]);
+            }
+        }
         let detect: Vec<Detectable> = fits
             .candidates
             .iter()

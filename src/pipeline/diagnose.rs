@@ -20,6 +20,7 @@ pub fn rows_json(d: &Diagnosis) -> Vec<serde_json::Value> {
                 "parameters": r.parameters.iter().map(|p| json!({
                     "name": p.name, "unit": p.unit, "value": p.value,
                     "ci95_low": p.ci95_low, "ci95_high": p.ci95_high, "determined": p.determined,
+                    "interval": p.interval.as_str(),
                 })).collect::<Vec<_>>(),
                 "statistic": r.statistic, "p_adjusted": r.p_adjusted,
                 "baseline_cv_rmse": r.baseline_cv_rmse, "extended_cv_rmse": r.extended_cv_rmse,

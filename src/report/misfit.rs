@@ -319,8 +319,11 @@ fn parameters(diag: &Table) -> String {
             } else {
                 ", not determined by these data (on a bound of its range or its interval open)"
             };
+            let kind = p["interval"]
+                .as_str()
+                .map_or(String::new(), |k| format!("{k} "));
             format!(
-                "{} = {}{unit} (95 % interval {} to {}{note})",
+                "{} = {}{unit} (95 % {kind}interval {} to {}{note})",
                 p["name"].as_str().unwrap_or("?"),
                 p["value"].as_f64().map_or("—".into(), fmt_num),
                 end(&p["ci95_low"]),

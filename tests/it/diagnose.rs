@@ -144,6 +144,7 @@ fn friction_load_is_named_with_its_exponent() {
         rows[0]["ci95_high"].as_f64().unwrap(),
     );
     assert!(lo < n && n < hi);
+    assert_eq!(rows[0]["parameters"][0]["interval"], "profile");
     assert!(rows[0]["gain_pct"].as_f64().unwrap() > 0.0);
     assert!(rows[0]["p_adjusted"].as_f64().unwrap() < 0.05);
     assert_eq!(rows[0]["confounded_with"], serde_json::json!([]));
@@ -472,5 +473,52 @@ fn a_held_out_prediction_ignores_its_own_measurement() {
     assert!(
         others_moved > 2e-3,
         "no other held-out prediction of the web moved ({others_moved}): the change did not reach the fits"
+    );
+}
+
+/// On the paper's data, the parameters of every cause a scope names or cannot tell apart
+/// carry profile intervals, every other candidate's Wald ones. friction-load's n sits on
+/// its allowed bound 2 at web2: not determined, its interval open above and closed below,
+/// below the estimate. Every closed end lies on its side of the estimate.
+#[test]
+fn acting_causes_carry_profile_intervals_open_at_a_bound() {
+    use webtraction::diagnose::Interval;
+    let d = crate::report::paper_diagnosis();
+    let acting = |scope: &str, cand: &str| {
+        d.rows.iter().any(|r| {
+            r.scope == scope && (r.cause == cand || r.confounded_with.iter().any(|c| c == cand))
+        })
+    };
+    let mut profiled = 0;
+    for c in d.candidates.iter().filter(|c| !c.parameters.is_empty()) {
+        let want = if acting(&c.scope, c.candidate) {
+            Interval::Profile
+        } else {
+            Interval::Wald
+        };
+        for p in &c.parameters {
+            assert_eq!(p.interval, want, "{} {} {}", c.scope, c.candidate, p.name);
+            assert!(p.ci95_low.is_none_or(|l| l <= p.value), "{} {p:?}", c.scope);
+            assert!(
+                p.ci95_high.is_none_or(|h| h >= p.value),
+                "{} {p:?}",
+                c.scope
+            );
+            profiled += usize::from(want == Interval::Profile);
+        }
+    }
+    assert!(profiled >= 5, "{profiled} profiled parameters");
+    let web2 = d.rows.iter().find(|r| r.scope == "web2").unwrap();
+    assert_eq!(web2.cause, "friction-load", "{}", web2.evidence);
+    let n = &web2.parameters[0];
+    assert_eq!((n.name.as_str(), n.interval), ("n", Interval::Profile));
+    assert!((n.value - 2.0).abs() < 1e-3 && !n.determined, "{n:?}");
+    assert!(n.ci95_high.is_none(), "{n:?}");
+    let lo = n.ci95_low.expect("the profile closes below the bound");
+    assert!(lo > 1.0 && lo < n.value - 0.05, "{n:?}");
+    assert!(
+        web2.evidence.contains("profile interval"),
+        "{}",
+        web2.evidence
     );
 }

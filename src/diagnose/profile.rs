@@ -1,0 +1,625 @@
+//! Profile-likelihood intervals of the parameters of the causes a scope names (or cannot
+//! tell apart).
+//!
+//! The profile of a parameter θ_j is P(v) = min χ² over every other parameter of the
+//! candidate's full fit with θ_j held at v (χ² over the webs the parameter enters:
+//! every web for a shared parameter, its own web for a per-web one). Its 95 % interval
+//! at a scope is where P − min P stays below 1.96² s², s the scope's noise scale (the
+//! scale every statistic of the rule is divided by): the likelihood-ratio interval,
+//! which follows a curved or one-sided likelihood where the Wald interval (estimate ±
+//! 1.96 s √var of the covariance) cannot. An end is open (None) where the profile does
+//! not rise that far before the bound of the allowed range, or where a refit on the way
+//! failed; a parameter is determined only off its bounds with both ends closed.
+//!
+//! **Search**, per side, outward from the estimate: the first trial is the Wald
+//! half-width (5 % of the range without a covariance); each next one is the secant
+//! through the estimate in the signed root ρ(v) = √(P(v) − min P), which is linear in v
+//! for a quadratic profile, aimed 5 % beyond the target ρ = 1.96 s so that it brackets
+//! it, and at most 4× further out than the last. The end is interpolated linearly in ρ
+//! between the two points that bracket it (exact for a quadratic profile). A profile
+//! reused at a scope with another s takes its end from the points already evaluated
+//! where they bracket it, and extends the search where they do not. At most
+//! [`MAX_TRIALS`] refits per side.
+//!
+//! **Refits.** With a shared parameter held, the webs' own parameters decouple: each web
+//! is refitted alone (webs in parallel), warm-started from the nearest evaluated point on
+//! the same side. A per-web parameter of a candidate without shared parameters is
+//! profiled on its web alone. A parameter whose profile would need a joint refit of
+//! further shared parameters (no catalogue candidate has one) keeps its Wald interval,
+//! marked as such in the record. The refits run on engines of their own (memo role
+//! `profile/<candidate>`), so the candidates' fits and their memoised readings are those
+//! of a run without profiles.
+
+use std::collections::HashMap;
+
+use super::data::WebData;
+use super::memo::Memo;
+use super::models::{Candidate, ParamSpec, WebEngine};
+use super::rows::{Interval, ParamValue};
+use super::select::{self, FitLimits};
+use super::Fits;
+use crate::fit::lm::{minimise, LmOptions, LmResult, Termination};
+use crate::units::longest_first_mut;
+
+/// z₀.₉₇₅: the 95 % interval's end is where the profile rises (z s)².
+const Z95: f64 = 1.959_963_984_540_054;
+/// Refits per side of a profile at most.
+pub const MAX_TRIALS: usize = 10;
+/// A bracket is accepted when it spans at most this fraction of the target root in ρ;
+/// a wider one is narrowed by safeguarded false position.
+const REFINE: f64 = 0.5;
+/// A trial outward goes at least this fraction further than the last.
+const MIN_GROWTH: f64 = 0.1;
+/// Aim of each secant trial beyond the target root (so that it brackets it).
+const OVERSHOOT: f64 = 1.05;
+/// A trial goes at most this many times further out than the last.
+const MAX_GROWTH: f64 = 4.0;
+/// First trial without a covariance: this fraction of the allowed range.
+const NO_COVARIANCE_STEP: f64 = 0.05;
+
+/// Which parameter a profile holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Held {
+    /// The j-th shared parameter.
+    Shared(usize),
+    /// Web w's j-th own parameter.
+    Web(usize, usize),
+}
+
+/// One evaluated value of the profile.
+#[derive(Debug, Clone)]
+struct Trial {
+    /// The held value (fit coordinates).
+    v: f64,
+    /// P(v) (None: a refit failed).
+    chi2: Option<f64>,
+    /// Each refitted web's parameters at v (warm start of the next trial outward).
+    thetas: Vec<Option<Vec<f64>>>,
+}
+
+/// Why a side's search stopped without bracketing every target asked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// The allowed range's bound was reached below the target.
+    Bound,
+    /// A refit failed.
+    Failed,
+    /// [`MAX_TRIALS`] refits.
+    Exhausted,
+}
+
+/// The profile of one parameter: the estimate, the refit there, and each side's trials
+/// in outward order.
+#[derive(Debug, Clone)]
+struct Curve {
+    spec: ParamSpec,
+    estimate: f64,
+    /// √var of the estimate (fit coordinates, residuals in units of se).
+    sd: Option<f64>,
+    centre: Trial,
+    sides: [(Vec<Trial>, Option<Stop>); 2],
+}
+
+impl Curve {
+    /// The least P evaluated (the reference of Δχ²).
+    fn minimum(&self) -> Option<f64> {
+        std::iter::once(&self.centre)
+            .chain(self.sides.iter().flat_map(|s| s.0.iter()))
+            .filter_map(|t| t.chi2)
+            .min_by(f64::total_cmp)
+    }
+
+    /// Side `k`'s evaluated points outward from the centre as (v, ρ), ρ the signed root's
+    /// size √(P − min P); failed trials left out.
+    fn roots(&self, k: usize) -> Vec<(f64, f64)> {
+        let Some(min) = self.minimum() else {
+            return Vec::new();
+        };
+        std::iter::once(&self.centre)
+            .chain(&self.sides[k].0)
+            .filter_map(|t| Some((t.v, (t.chi2? - min).max(0.0).sqrt())))
+            .collect()
+    }
+
+    /// Where side `k`'s search stands toward root `target`.
+    fn locate(&self, k: usize, target: f64) -> Search {
+        let pts = self.roots(k);
+        let Some(b) = (1..pts.len()).find(|&j| pts[j].1 >= target) else {
+            return Search::Outward;
+        };
+        let ((va, ra), (vb, rb)) = (pts[b - 1], pts[b]);
+        let f = if rb > ra {
+            ((target - ra) / (rb - ra)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let end = va + f * (vb - va);
+        if rb - ra <= REFINE * target {
+            Search::Found(end)
+        } else {
+            // Safeguarded false position: inside the middle half of the bracket.
+            let g = f.clamp(0.25, 0.75);
+            Search::Refine {
+                end,
+                next: va + g * (vb - va),
+            }
+        }
+    }
+
+    /// The end on side `k` at root `target`, extending the search with `eval` (P at a
+    /// value, warm-started from the given parameters) until it is bracketed or the side
+    /// stops (None: open).
+    fn end(&mut self, k: usize, target: f64, eval: &mut Evaluate) -> Option<f64> {
+        let dir = if k == 0 { -1.0 } else { 1.0 };
+        loop {
+            let trials = self.sides[k].0.len();
+            let next = match self.locate(k, target) {
+                Search::Found(x) => return Some(x),
+                Search::Refine { end, next } => {
+                    if trials >= MAX_TRIALS {
+                        return Some(end);
+                    }
+                    next
+                }
+                Search::Outward => {
+                    if self.sides[k].1.is_some() {
+                        return None;
+                    }
+                    let Some(v) = next_trial(self, k, target) else {
+                        self.sides[k].1 = Some(Stop::Bound);
+                        return None;
+                    };
+                    if trials >= MAX_TRIALS {
+                        self.sides[k].1 = Some(Stop::Exhausted);
+                        return None;
+                    }
+                    v
+                }
+            };
+            let outward = matches!(self.locate(k, target), Search::Outward);
+            // Warm start: the nearest evaluated point inward of `next`.
+            let warm = self.sides[k]
+                .0
+                .iter()
+                .rfind(|t| t.chi2.is_some() && (t.v - next) * dir < 0.0)
+                .unwrap_or(&self.centre)
+                .thetas
+                .clone();
+            let t = eval(next, &warm);
+            let failed = t.chi2.is_none();
+            let side = &mut self.sides[k].0;
+            side.push(t);
+            side.sort_by(|a, b| ((a.v - b.v) * dir).total_cmp(&0.0));
+            if failed && outward {
+                self.sides[k].1 = Some(Stop::Failed);
+            } else if failed {
+                // A failed refinement: the bracket as it stood.
+                if let Search::Refine { end, .. } = self.locate(k, target) {
+                    return Some(end);
+                }
+            } else {
+                let bound = if k == 0 { self.spec.lo } else { self.spec.hi };
+                if (bound - next) * dir <= self.spec.x_tol
+                    && matches!(self.locate(k, target), Search::Outward)
+                {
+                    self.sides[k].1 = Some(Stop::Bound);
+                }
+            }
+        }
+    }
+}
+
+/// P at a value of the held parameter, each web warm-started from the given parameters.
+type Evaluate<'e> = dyn FnMut(f64, &[Option<Vec<f64>>]) -> Trial + 'e;
+
+/// The state of one side's search for one target root.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Search {
+    /// The end, interpolated in a bracket narrow enough (within [`REFINE`] × the target
+    /// in ρ).
+    Found(f64),
+    /// Bracketed too widely: the interpolated end so far, and the next value to try.
+    Refine { end: f64, next: f64 },
+    /// Not bracketed yet.
+    Outward,
+}
+
+/// Profiles of the parameters of the causes the rule names, computed on demand and kept
+/// for the other scopes that report the same parameter.
+pub struct Profiler<'a> {
+    fits: &'a Fits,
+    /// The candidates, in the order of `fits.candidates`.
+    candidates: &'a [&'a dyn Candidate],
+    memo: &'a Memo,
+    limits: FitLimits,
+    engines: HashMap<usize, Vec<WebEngine<'a>>>,
+    curves: HashMap<(usize, Held), Curve>,
+    /// Refits made (each a Levenberg–Marquardt run of one web) and residual evaluations.
+    pub refits: usize,
+    pub evaluations: usize,
+}
+
+impl<'a> Profiler<'a> {
+    pub fn new(
+        fits: &'a Fits,
+        candidates: &'a [&'a dyn Candidate],
+        memo: &'a Memo,
+        limits: FitLimits,
+    ) -> Self {
+        Self {
+            fits,
+            candidates,
+            memo,
+            limits,
+            engines: HashMap::new(),
+            curves: HashMap::new(),
+            refits: 0,
+            evaluations: 0,
+        }
+    }
+
+    /// The solves the profiles made and those that failed.
+    pub fn solves(&self) -> (usize, usize) {
+        self.engines
+            .values()
+            .flatten()
+            .fold((0, 0), |(s, f), e| (s + e.solves, f + e.failed_solves))
+    }
+
+    /// Candidate `c`'s parameters at the scope of `webs` with noise scale `scale`: `wald`
+    /// (its parameters as [`super::rows`] lists them, shared first, then at a one-web
+    /// scope the web's reported own ones) with each interval replaced by the profile's
+    /// where it can be profiled.
+    pub fn parameters(
+        &mut self,
+        c: usize,
+        webs: &[usize],
+        scale: f64,
+        wald: &[ParamValue],
+    ) -> Vec<ParamValue> {
+        let Some(fit) = self.fits.candidates[c].fit.as_ref() else {
+            return wald.to_vec();
+        };
+        let ns = fit.shared_params.len();
+        wald.iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let held = if i < ns {
+                    (ns == 1).then_some(Held::Shared(i))
+                } else {
+                    match webs {
+                        [w] if ns == 0 => Some(Held::Web(*w, fit.reported_from + i - ns)),
+                        _ => None,
+                    }
+                };
+                match held {
+                    Some(h) => self.interval(c, h, scale).unwrap_or_else(|| p.clone()),
+                    None => p.clone(),
+                }
+            })
+            .collect()
+    }
+
+    /// The profile interval of one parameter at noise scale `scale` (None: the full fit
+    /// has no estimate there).
+    fn interval(&mut self, c: usize, held: Held, scale: f64) -> Option<ParamValue> {
+        let key = (c, held);
+        let mut curve = match self.curves.remove(&key) {
+            Some(curve) => curve,
+            None => self.start(c, held)?,
+        };
+        let target = Z95 * scale;
+        let ends: Vec<Option<f64>> = (0..2)
+            .map(|k| curve.end(k, target, &mut |v, warm| self.trial(c, held, v, warm)))
+            .collect();
+        let curve = self.curves.entry(key).or_insert(curve);
+        let spec = &curve.spec;
+        Some(ParamValue {
+            name: spec.name.to_string(),
+            unit: spec.unit.to_string(),
+            value: (spec.to_physical)(curve.estimate),
+            ci95_low: ends[0].map(spec.to_physical),
+            ci95_high: ends[1].map(spec.to_physical),
+            determined: !spec.at_bound(curve.estimate) && ends.iter().all(Option::is_some),
+            interval: Interval::Profile,
+        })
+    }
+
+    /// A profile with its centre refitted (the reference every Δχ² is taken from is the
+    /// least P evaluated, so the centre is refitted by the same procedure as the trials).
+    fn start(&mut self, c: usize, held: Held) -> Option<Curve> {
+        let fit = self.fits.candidates[c].fit.as_ref()?;
+        let (spec, estimate, sd) = match held {
+            Held::Shared(j) => (
+                fit.shared_params[j].clone(),
+                fit.shared[j],
+                fit.shared_cov.as_ref().map(|m| m[(j, j)]),
+            ),
+            Held::Web(w, j) => (
+                fit.web_params[j].clone(),
+                fit.theta[w].as_ref()?[j],
+                fit.web_cov[w].as_ref().map(|m| m[(j, j)]),
+            ),
+        };
+        let sd = sd.filter(|v| v.is_finite() && *v > 0.0).map(f64::sqrt);
+        let warm: Vec<Option<Vec<f64>>> = fit.theta.clone();
+        let centre = self.trial(c, held, estimate, &warm);
+        centre.chi2?;
+        Some(Curve {
+            spec,
+            estimate,
+            sd,
+            centre,
+            sides: [(Vec::new(), None), (Vec::new(), None)],
+        })
+    }
+
+    /// P(v): the candidate refitted with the held parameter at `v`, each web from `warm`.
+    fn trial(&mut self, c: usize, held: Held, v: f64, warm: &[Option<Vec<f64>>]) -> Trial {
+        let fits = self.fits;
+        let cand = self.candidates[c];
+        let fit = fits.candidates[c].fit.as_ref().expect("a fitted candidate");
+        let limits = self.limits;
+        let memo = self.memo;
+        let engines = self.engines.entry(c).or_insert_with(|| {
+            let role = format!("profile/{}", cand.id());
+            fits.data
+                .iter()
+                .map(|d: &'a WebData| WebEngine::memoised(d, memo, &role))
+                .collect()
+        });
+        let mut shared = fit.shared.clone();
+        let (only, held_web) = match held {
+            Held::Shared(j) => {
+                shared[j] = v;
+                (None, None)
+            }
+            Held::Web(w, j) => (Some(w), Some((j, v))),
+        };
+        let results: Vec<Option<LmResult>> =
+            longest_first_mut(engines, select::points, |w, eng| {
+                if only.is_some_and(|o| o != w) {
+                    return None;
+                }
+                let start = warm[w].as_ref().or(fit.theta[w].as_ref())?;
+                Some(fit_holding(cand, eng, start, &shared, held_web, limits))
+            });
+        let mut chi2 = Some(0.0);
+        let mut thetas = vec![None; results.len()];
+        for (w, r) in results.into_iter().enumerate() {
+            let Some(r) = r else {
+                if only.is_none() && fit.theta[w].is_some() {
+                    chi2 = None;
+                }
+                continue;
+            };
+            self.refits += 1;
+            self.evaluations += r.evaluations;
+            if r.termination == Termination::FailedStart {
+                chi2 = None;
+                continue;
+            }
+            chi2 = chi2.map(|c| c + r.cost);
+            thetas[w] = Some(r.theta);
+        }
+        Trial { v, chi2, thetas }
+    }
+}
+
+/// The next value to try outward on side `k` (0 below, 1 above) toward root `target`
+/// (module doc); None when the estimate already sits on that side's bound.
+fn next_trial(curve: &Curve, k: usize, target: f64) -> Option<f64> {
+    let spec = &curve.spec;
+    let dir = if k == 0 { -1.0 } else { 1.0 };
+    let bound = if k == 0 { spec.lo } else { spec.hi };
+    let room = (bound - curve.estimate) * dir;
+    if room <= spec.x_tol {
+        return None;
+    }
+    let pts = curve.roots(k);
+    let dist = |v: f64| (v - curve.estimate).abs();
+    let d = match pts.as_slice() {
+        [] => return None,
+        [_] => curve
+            .sd
+            .map_or(NO_COVARIANCE_STEP * (spec.hi - spec.lo), |sd| target * sd),
+        [.., a, b] => {
+            let (da, db) = (dist(a.0), dist(b.0));
+            // The secant through the last two points in ρ, aimed beyond the target.
+            let aim = if b.1 > a.1 {
+                db + (OVERSHOOT * target - b.1) * (db - da) / (b.1 - a.1)
+            } else {
+                f64::INFINITY
+            };
+            aim.clamp(db * (1.0 + MIN_GROWTH), MAX_GROWTH * db)
+        }
+    };
+    Some(curve.estimate + dir * d.min(room).max(spec.x_tol))
+}
+
+/// One web refitted with its own parameter `held` = (j, v) fixed (None: every own
+/// parameter free, the shared ones at `shared`); the result in the full coordinates.
+fn fit_holding(
+    c: &dyn Candidate,
+    eng: &mut WebEngine,
+    start: &[f64],
+    shared: &[f64],
+    held: Option<(usize, f64)>,
+    limits: FitLimits,
+) -> LmResult {
+    let all: Vec<usize> = (0..eng.web.points.len()).collect();
+    let Some((j, v)) = held else {
+        return select::fit_web(
+            c,
+            eng,
+            start,
+            shared,
+            &all,
+            limits.full_iterations,
+            limits.f_tol,
+        );
+    };
+    let specs: Vec<ParamSpec> = c
+        .web_params()
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| *k != j)
+        .map(|(_, s)| s)
+        .collect();
+    let full = |free: &[f64]| -> Vec<f64> {
+        let mut t = free.to_vec();
+        t.insert(j, v);
+        t
+    };
+    let mut f = |free: &[f64]| {
+        let mu = c.predict(eng, &full(free), shared)?;
+        Some(
+            all.iter()
+                .map(|&i| {
+                    let p = &eng.web.points[i];
+                    (mu[i] - p.mu_d) / p.se
+                })
+                .collect(),
+        )
+    };
+    let reduced: Vec<f64> = start
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k != j)
+        .map(|(_, x)| *x)
+        .collect();
+    let opts = LmOptions {
+        max_iterations: limits.full_iterations,
+        fd_step: specs.iter().map(|s| s.fd_step).collect(),
+        f_tol: limits.f_tol,
+        x_tol: specs.iter().map(|s| s.x_tol).collect(),
+        lambda0: 1e-3,
+    };
+    let lo: Vec<f64> = specs.iter().map(|s| s.lo).collect();
+    let hi: Vec<f64> = specs.iter().map(|s| s.hi).collect();
+    let mut r = minimise(&mut f, &reduced, &lo, &hi, &opts);
+    r.theta = full(&r.theta);
+    r.jacobian = None;
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(lo: f64, hi: f64) -> ParamSpec {
+        ParamSpec {
+            name: "x",
+            unit: "1",
+            lo,
+            hi,
+            fd_step: 1e-4,
+            x_tol: 1e-6,
+            to_physical: |v| v,
+        }
+    }
+
+    /// The interval of the profile `p` searched by [`Curve::end`] (no solver), with the
+    /// trials each side took.
+    fn search(
+        p: &dyn Fn(f64) -> f64,
+        est: f64,
+        sd: Option<f64>,
+        range: (f64, f64),
+        target: f64,
+    ) -> ([Option<f64>; 2], [usize; 2]) {
+        let trial = |v: f64| Trial {
+            v,
+            chi2: Some(p(v)),
+            thetas: Vec::new(),
+        };
+        let mut curve = Curve {
+            spec: spec(range.0, range.1),
+            estimate: est,
+            sd,
+            centre: trial(est),
+            sides: [(Vec::new(), None), (Vec::new(), None)],
+        };
+        let mut eval = |v: f64, _: &[Option<Vec<f64>>]| trial(v);
+        let ends = [0, 1].map(|k| curve.end(k, target, &mut eval));
+        (ends, [0, 1].map(|k| curve.sides[k].0.len()))
+    }
+
+    #[test]
+    fn a_quadratic_profile_gives_the_closed_form_interval() {
+        // P = (v − 2)²/0.25: the ends at Δχ² = z² lie at 2 ± z · 0.5, whatever the first
+        // trial (a Wald guess 3× too small, or none).
+        let p = |v: f64| (v - 2.0f64).powi(2) / 0.25 + 7.0;
+        for sd in [Some(0.5), Some(0.17), None] {
+            let ([lo, hi], n) = search(&p, 2.0, sd, (-10.0, 10.0), Z95);
+            let (lo, hi) = (lo.unwrap(), hi.unwrap());
+            let half = Z95 * 0.5;
+            assert!((lo - (2.0 - half)).abs() < 1e-2, "{sd:?} {lo}");
+            assert!((hi - (2.0 + half)).abs() < 1e-2, "{sd:?} {hi}");
+            assert!(n.iter().all(|n| *n <= MAX_TRIALS), "{n:?}");
+            // From the Wald guess of a quadratic the first trial lands on the end (a
+            // second one brackets it when rounding leaves the first just short).
+            if sd == Some(0.5) {
+                assert!((lo - (2.0 - half)).abs() < 1e-9, "{lo}");
+                assert!((hi - (2.0 + half)).abs() < 1e-9, "{hi}");
+                assert!(n.iter().all(|n| *n <= 2), "{n:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_skewed_profile_gives_the_likelihood_ratio_ends_not_the_wald_ones() {
+        // P = 40 (ln v)²: the profile of a parameter fitted in the log, seen in v. The
+        // ends are v = exp(∓1.96/√40), asymmetric about the estimate 1; Wald's from the
+        // curvature at 1 (sd = 1/√80 in v) would be symmetric.
+        let p = |v: f64| 40.0 * v.ln().powi(2);
+        let ([lo, hi], _) = search(&p, 1.0, Some(1.0 / 80f64.sqrt()), (0.01, 100.0), Z95);
+        let (el, eh) = ((-Z95 / 40f64.sqrt()).exp(), (Z95 / 40f64.sqrt()).exp());
+        assert!((lo.unwrap() - el).abs() < 2e-3 * el, "{lo:?} against {el}");
+        assert!((hi.unwrap() - eh).abs() < 2e-3 * eh, "{hi:?} against {eh}");
+        assert!(eh - 1.0 > 1.0 - el + 0.05, "the closed form is asymmetric");
+    }
+
+    #[test]
+    fn an_end_beyond_the_bound_is_open_and_one_inside_closes() {
+        // The estimate 1.995 near the bound 2 of a flat-topped profile: the upper end is
+        // open, the lower one closes at 1.995 − 1.96 · 0.2.
+        let p = |v: f64| ((v - 1.995f64) / 0.2).powi(2);
+        let ([lo, hi], _) = search(&p, 1.995, Some(0.2), (0.5, 2.0), Z95);
+        assert!(hi.is_none());
+        assert!((lo.unwrap() - (1.995 - Z95 * 0.2)).abs() < 1e-9);
+        // An estimate on the bound itself: nothing to search on that side.
+        let p = |v: f64| ((v - 2.0f64) / 0.2).powi(2);
+        let ([lo, hi], n) = search(&p, 2.0, Some(0.2), (0.5, 2.0), Z95);
+        assert!(hi.is_none() && lo.is_some() && n[1] == 0);
+    }
+
+    #[test]
+    fn a_profile_that_never_rises_enough_stays_open() {
+        // Δχ² ≤ 1 over the whole range: both ends open, within MAX_TRIALS per side.
+        let p = |v: f64| 1.0 - (-(v * v)).exp();
+        let ([lo, hi], n) = search(&p, 0.0, Some(0.3), (-5.0, 5.0), Z95);
+        assert!(lo.is_none() && hi.is_none() && n.iter().all(|n| *n <= MAX_TRIALS));
+    }
+
+    #[test]
+    fn a_cliff_far_inside_the_first_trial_is_narrowed_to_its_end() {
+        // Flat to v = 1, then Δχ² = 1000 (v − 1)²: the end is 1 + 1.96/√1000. A Wald
+        // guess 40× too wide puts the first trial at ρ ≈ 90; the safeguarded false
+        // position narrows the bracket to the end within MAX_TRIALS.
+        let p = |v: f64| {
+            if v < 1.0 {
+                0.0
+            } else {
+                1000.0 * (v - 1.0f64).powi(2)
+            }
+        };
+        let ([_, hi], n) = search(&p, 0.0, Some(2.0), (-5.0, 5.0), Z95);
+        let want = 1.0 + Z95 / 1000f64.sqrt();
+        assert!(
+            (hi.unwrap() - want).abs() < 0.01 * want,
+            "{hi:?} against {want}, {n:?}"
+        );
+        assert!(n[1] <= MAX_TRIALS);
+    }
+}
