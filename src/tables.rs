@@ -454,7 +454,7 @@ const NOT_TESTED: &str =
     "not testable on this design (lambda_max below the first-step threshold), or a rival";
 const NO_SEPARATION: &str =
     "no cause named at this scope, this is the named cause, or the candidate is not testable";
-const NOT_DETECTABLE: &str = "the strongest allowed value does not reach 90 % power (or a rival)";
+const NOT_DETECTABLE: &str = "a rival, or a family with a parameter whose strongest allowed value does not reach 90 % power (a switch always has a value: above 1, the modelled effect itself is not detected)";
 
 /// The decision rule, as stated in the `diagnosis` table's metadata.
 const OPEN_INTERVAL: &str = "the interval does not close inside the allowed range on this side (profile: the profile does not rise 1.96^2 s^2 before the bound, or a refit on the way failed; wald: estimate ± 1.96 s sqrt(var) reaches beyond the bound): open";
@@ -556,12 +556,12 @@ pub fn diagnosis_candidates() -> TableDef<CandidateRow> {
         opt_f64("cv_rmse", "1", "held-out RMSE of μd, this candidate", NO_HELD_OUT, |r| r.cv_rmse),
         opt_f64("gain_pct", "%", "100 (1 − cv_rmse/baseline_cv_rmse)", NO_HELD_OUT, |r| r.gain_pct),
         opt_f64("delta_aicc", "1", "AICc candidate − AICc baseline (in-sample, for reference; not part of the rule)", NO_AICC, |r| r.delta_aicc),
-        opt_f64("fit_p", "1", "goodness of fit of the extended model at the scope: P(chi2 >= observed) on its residual degrees of freedom, residuals in units of each point's standard error", "the candidate was not fitted (not testable at any scope)", |r| r.fit.map(|f| f.p)),
+        opt_f64("fit_p", "1", "goodness of fit of the extended model at the scope: P(chi2 >= observed) on its residual degrees of freedom, residuals in units of each point's standard error", "the candidate was not fitted (not testable at any scope), a web of the scope failed its fit, or no residual degree of freedom is left at the scope (its points do not outnumber the parameters)", |r| r.fit.map(|f| f.p)),
         bool("named", "testable, p_adjusted < level, the held-out RMSE falls and fit_p >= level/m (m candidates tried)", |r| r.named),
         opt_f64("separation_p", "1", "p of the named cause's advantage over this candidate under this candidate (≥ level: confounded)", NO_SEPARATION, |r| r.separation_p),
         str_list("confounded_with", "the named cause's row: the rivals it cannot be told from, the best first", |r| r.confounded_with.clone()),
         record_list("parameters", "fitted parameters at this scope beyond the contact law (empty: none, or not fitted)", PARAMETER_FIELDS, |r| records(&r.parameters)),
-        opt_f64("detectable_strength", "detectable_unit", "every strength at or above it (of detectable_strength_of) is detected with 90 % power at this scope: where the noncentrality crosses 90 % power for the last time along the candidate's probe", NOT_DETECTABLE, |r| r.detectable_strength),
+        opt_f64("detectable_strength", "detectable_unit", "every strength at or above it (of detectable_strength_of) is detected with 90 % power at this scope: where the noncentrality crosses 90 % power for the last time along the candidate's probe; a switch: the multiple of its modelled effect that reaches 90 % power (above 1 the modelled effect itself is not detected)", NOT_DETECTABLE, |r| r.detectable_strength),
         opt_f64("detectable_strength_below", "detectable_unit", "a candidate whose effect grows on both sides of a value that is or mimics the baseline (friction-load's n about 1, contact-gt's sigma): every strength at or below it is detected too; between it and detectable_strength lies the band this design cannot vouch for", "one-sided (no value is or mimics the baseline), every value detected, or the smallest allowed value not detected", |r| r.detectable_strength_below),
         str("detectable_strength_of", "what detectable_strength and detectable_strength_below measure: the fraction of the modelled effect (switches), n, k, sigma", |r| r.detectable_strength_of.to_string()),
         str("detectable_unit", "unit of detectable_strength", |r| r.detectable_unit.to_string()),

@@ -400,6 +400,17 @@ fn fmt_p(p: f64) -> String {
     }
 }
 
+/// A simulated p-value with its relation: "= 0.012", or "≤ 1.2e-4" at the least value
+/// its simulation can give ([`evidence::at_simulation_floor`]).
+fn fmt_sim_p(p: f64) -> String {
+    let rel = if evidence::at_simulation_floor(p) {
+        "≤"
+    } else {
+        "="
+    };
+    format!("{rel} {}", fmt_p(p))
+}
+
 fn fmt_param(p: &ParamValue) -> String {
     let ci = |x: Option<f64>, open: &str| x.map_or(open.to_string(), fmt_v);
     let note = if p.determined {
@@ -762,11 +773,11 @@ fn cause_text(
     let e = &ev.candidates[c];
     let m = ev.candidates.iter().filter(|x| x.testable).count();
     let mut t = format!(
-        "{}: Δχ²/s² = {:.1} (s = {:.2}), Westfall–Young p = {} over {m} testable candidates",
+        "{}: Δχ²/s² = {:.1} (s = {:.2}), Westfall–Young p {} over {m} testable candidates",
         fits.candidates[c].hypothesis.id(),
         e.statistic,
         ev.scale,
-        e.p_adjusted.map_or("n/a".into(), fmt_p),
+        e.p_adjusted.map_or("= n/a".into(), fmt_sim_p),
     );
     if let Some(g) = g {
         t.push_str(&format!(
@@ -825,7 +836,7 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
         .enumerate()
         .filter(|(k, _)| !d.confounded.contains(k))
         .filter_map(|(k, s)| s.filter(|s| s.p_value < level).map(|s| (k, s)))
-        .map(|(k, s)| format!("{} (p = {})", id(k), fmt_p(s.p_value)))
+        .map(|(k, s)| format!("{} (p {})", id(k), fmt_sim_p(s.p_value)))
         .collect();
     if !separated.is_empty() {
         evidence.push_str(&format!("; told apart from {}", separated.join(", ")));
@@ -851,9 +862,9 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
                     _ => String::new(),
                 };
                 format!(
-                    "{} (separation p = {}, cosine of the effects {:.2}{held_out})",
+                    "{} (separation p {}, cosine of the effects {:.2}{held_out})",
                     id(k),
-                    fmt_p(s.p_value),
+                    fmt_sim_p(s.p_value),
                     s.cosine
                 )
             })

@@ -457,7 +457,14 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
                     .separations()?
                     .into_iter()
                     .filter(|(id, _)| !conf.contains(id))
-                    .map(|(id, p)| format!("{id} (separation p = {})", fmt_num(p)))
+                    .map(|(id, p)| {
+                        let rel = if crate::diagnose::evidence::at_simulation_floor(p) {
+                            "≤"
+                        } else {
+                            "="
+                        };
+                        format!("{id} (separation p {rel} {})", fmt_num(p))
+                    })
                     .collect(),
                 None => Vec::new(),
             };
