@@ -449,7 +449,8 @@ const NO_CANDIDATE: &str = "no candidate was fitted at this scope";
 const NO_AICC: &str = "too few points for AICc (N ≤ k + 1) or a zero residual sum";
 const NO_FIT: &str = "the baseline fit failed at this point";
 const NOT_LOGGED: &str = "not in the traction log header";
-const NO_EXTENSION: &str = "the dataset row names no cause (`none` or `unexplained`)";
+const NO_EXTENSION: &str =
+    "neither this web's diagnosis row nor the dataset row names a cause (`none` or `unexplained`)";
 const NOT_TESTED: &str =
     "not testable on this design (lambda_max below the first-step threshold), or a rival";
 const NO_SEPARATION: &str =
@@ -580,7 +581,7 @@ pub fn residuals() -> TableDef<ResidualRow> {
         f64("se", "1", "standard error of mu_d: sqrt(σ_tester² + s_ramps²/n_ramps), σ_tester = measurement_ci95/1.96", |r| r.se),
         opt_f64("z", "1", "residual/se", NO_FIT, |r| r.residual.map(|x| x / r.se)),
         opt_f64("mu_held_out", "1", "baseline with this point left out of the fit", "the refit without this point failed", |r| r.mu_held_out),
-        opt_str("extension", "the catalogue entry whose predictions follow: the dataset row's cause, or when it is ambiguous the first of its confounded_with", NO_EXTENSION, |r| r.extension.clone()),
+        opt_str("extension", "the catalogue entry whose predictions follow: the cause of this web's own diagnosis row, or when it is ambiguous the first of its confounded_with; where the web's row names nothing, the dataset row's", NO_EXTENSION, |r| r.extension.clone()),
         opt_f64("mu_extension", "1", "that entry's model at its full fit", "no entry named, or its fit failed at this point's web", |r| r.mu_extension),
         opt_f64("mu_extension_held_out", "1", "that entry with this point left out of its fit", "no entry named, or the refit without this point failed", |r| r.mu_extension_held_out),
         opt_f64("model_mid_wrap_tension_N_per_m", "N/m", "Ta of eq. 10 of the baseline at its fit (its own μ, the exit tension held)", NO_FIT, |r| r.model_mid_wrap_tension),

@@ -562,10 +562,10 @@ fn test_scopes(fits: &Fits, level: f64) -> Vec<ScopeEvidence> {
     )
 }
 
-/// The extension whose predictions the residual rows carry beside the baseline's: the
-/// dataset row's cause, or when it is ambiguous the best of the explanations it cannot
-/// tell apart (the first of `confounded_with`, always a fitted cause); None when the
-/// dataset row names nothing.
+/// The extension a diagnosis row shows beside the baseline: its cause, or when it is
+/// ambiguous the best of the explanations it cannot tell apart (the first of
+/// `confounded_with`, always a fitted cause); None when the row names nothing. A web's
+/// residual rows carry its own row's, else the dataset row's.
 fn shown_extension<'a>(
     fits: &'a Fits,
     dataset: &DiagnosisRow,
@@ -800,8 +800,21 @@ fn analyse(
     let (profile_solves, profile_failed) = profiler.solves();
     let profile_evaluations = profiler.evaluations;
     drop(profiler);
-    if let Some((id, f)) = diag_rows.first().and_then(|d| shown_extension(&fits, d)) {
-        residuals::add_extension(&mut residual_rows, id, &f.fitted, &f.held_out);
+    // Each web's points carry its own row's extension, else the dataset row's.
+    for (w, web) in fits.data.iter().enumerate() {
+        let own = diag_rows.get(1 + w).filter(|r| r.scope == web.web_id);
+        let shown = own
+            .and_then(|r| shown_extension(&fits, r))
+            .or_else(|| diag_rows.first().and_then(|d| shown_extension(&fits, d)));
+        if let Some((id, f)) = shown {
+            residuals::add_extension(
+                &mut residual_rows,
+                &web.web_id,
+                id,
+                &f.fitted[w],
+                &f.held_out[w],
+            );
+        }
     }
     let all_fits =
         || std::iter::once(&fits.base).chain(fits.candidates.iter().filter_map(|c| c.fit.as_ref()));

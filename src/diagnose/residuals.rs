@@ -31,8 +31,9 @@ pub struct ResidualRow {
     pub residual: Option<f64>,
     /// Baseline μm with this point held out (leave-one-point-out).
     pub mu_held_out: Option<f64>,
-    /// The catalogue entry whose predictions follow (the dataset's named cause, or the
-    /// best of the explanations it cannot tell apart); None when nothing is named.
+    /// The catalogue entry whose predictions follow: the cause of the web's own diagnosis
+    /// row (or the best of the explanations it cannot tell apart), else the dataset row's;
+    /// None when neither names one.
     pub extension: Option<String>,
     /// That entry's μm at its full fit.
     pub mu_extension: Option<f64>,
@@ -138,22 +139,20 @@ pub fn rows(
     out
 }
 
-/// Set the predictions of catalogue entry `id` (its full fit and held-out μ per web and
-/// point, in the order of [`rows`]) beside the baseline's.
+/// Set the predictions of catalogue entry `id` at web `web_id` (its full fit and held-out
+/// μ at each of the web's points, in the order of [`rows`]) beside the baseline's.
 pub fn add_extension(
     rows: &mut [ResidualRow],
+    web_id: &str,
     id: &str,
-    fitted: &[Vec<Option<f64>>],
-    held_out: &[Vec<Option<f64>>],
+    fitted: &[Option<f64>],
+    held_out: &[Option<f64>],
 ) {
-    let per_point = fitted
-        .iter()
-        .zip(held_out)
-        .flat_map(|(f, h)| f.iter().copied().zip(h.iter().copied()));
-    for (r, (f, h)) in rows.iter_mut().zip(per_point) {
+    let mine = rows.iter_mut().filter(|r| r.web_id == web_id);
+    for (r, (f, h)) in mine.zip(fitted.iter().zip(held_out)) {
         r.extension = Some(id.to_string());
-        r.mu_extension = f;
-        r.mu_extension_held_out = h;
+        r.mu_extension = *f;
+        r.mu_extension_held_out = *h;
     }
 }
 

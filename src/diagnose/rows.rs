@@ -772,8 +772,16 @@ fn cause_text(
 ) -> String {
     let e = &ev.candidates[c];
     let m = ev.candidates.iter().filter(|x| x.testable).count();
+    // A switch's statistic is the likelihood ratio at its modelled effect, which is
+    // negative where the baseline fits better than the full effect; its p then says how
+    // far the residuals lean toward the effect against the noise, not that it fits.
+    let sign = if e.statistic < 0.0 {
+        " (below 0: the baseline fits these points better than the candidate's modelled effect; p measures how far the residuals lean toward it)"
+    } else {
+        ""
+    };
     let mut t = format!(
-        "{}: Δχ²/s² = {:.1} (s = {:.2}), Westfall–Young p {} over {m} testable candidates",
+        "{}: Δχ²/s² = {:.1}{sign} (s = {:.2}), Westfall–Young p {} over {m} testable candidates",
         fits.candidates[c].hypothesis.id(),
         e.statistic,
         ev.scale,

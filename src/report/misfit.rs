@@ -30,20 +30,20 @@ struct Point {
     se: f64,
     base: Option<f64>,
     ext: Option<f64>,
+    /// The extension `ext` is (None: neither the web's row nor the dataset's names one).
+    ext_id: Option<String>,
 }
 
-/// The test points, and the extension whose predictions they carry (None: the dataset
-/// row names no cause, or the table predates the extension columns).
-fn points(t: &Table) -> Result<(Vec<Point>, Option<String>), OutputError> {
+/// The test points, and the extensions whose predictions they carry, sorted (each web's
+/// own row's, else the dataset row's; empty when no row names a cause, or the table
+/// predates the extension columns).
+fn points(t: &Table) -> Result<(Vec<Point>, Vec<String>), OutputError> {
     let (w, v) = (strs(t, "web_id")?, t.f64s("speed_m_per_s")?);
     let (m, se, b) = (t.f64s("mu_d")?, t.f64s("se")?, t.f64s("mu_baseline")?);
     let te = t.f64s("exit_tension_setpoint_N_per_m").ok();
     let ext = t.f64s("mu_extension").ok();
-    let id = t
-        .strs("extension")
-        .ok()
-        .and_then(|v| v.iter().flatten().next().cloned());
-    let pts = (0..w.len())
+    let ids = t.strs("extension").ok();
+    let pts: Vec<Point> = (0..w.len())
         .filter_map(|k| {
             Some(Point {
                 web: w[k].clone(),
@@ -53,10 +53,14 @@ fn points(t: &Table) -> Result<(Vec<Point>, Option<String>), OutputError> {
                 se: se[k]?,
                 base: b[k],
                 ext: ext.and_then(|e| e[k]),
+                ext_id: ids.and_then(|i| i[k].clone()),
             })
         })
         .collect();
-    Ok((pts, id))
+    let mut named: Vec<String> = pts.iter().filter_map(|p| p.ext_id.clone()).collect();
+    named.sort();
+    named.dedup();
+    Ok((pts, named))
 }
 
 /// A model's values at the test points as lines in speed order, one per set point.
@@ -130,21 +134,32 @@ pub(super) fn panels(res: &Table, diag: &Table) -> Result<String, OutputError> {
             Some(Marker::Square),
         ),
     ];
-    if let Some(e) = &ext {
-        leg.push((
+    match ext.as_slice() {
+        [] => {}
+        [e] => leg.push((
             format!("{e} at its fit"),
             Style::solid(EXT, 1.6),
             Some(Marker::Diamond),
-        ));
+        )),
+        _ => leg.push((
+            "the extension named in the panel's title at its fit".to_string(),
+            Style::solid(EXT, 1.6),
+            Some(Marker::Diamond),
+        )),
     }
-    let mut s = String::from("<p>Per web, the measured μ<sub>d</sub> (<code>residuals.mu_d</code>) with 95 % bars from each point's standard error (<code>se</code>), and the models at their fits evaluated at the test points (<code>mu_baseline</code>, <code>mu_extension</code>), joined per exit-tension set point. Each panel's title gives the web's own diagnosis.</p>");
+    let mut s = String::from("<p>Per web, the measured μ<sub>d</sub> (<code>residuals.mu_d</code>) with 95 % bars from each point's standard error (<code>se</code>), and the models at their fits evaluated at the test points (<code>mu_baseline</code>, <code>mu_extension</code>), joined per exit-tension set point. Each panel's title gives the web's own diagnosis and the extension drawn: the web's own cause (when ambiguous, the first it cannot be told from), else the dataset's.</p>");
     s.push_str(&legend_html(&leg));
     s.push_str("<div class=\"grid\">");
     for w in webs {
         let mine: Vec<&Point> = pts.iter().filter(|p| p.web == w).collect();
         let own = (0..scope.len()).find(|&k| scope[k] == w);
+        let drawn = mine.iter().find_map(|p| p.ext_id.as_deref());
         let title = own.map_or(w.to_string(), |k| {
-            format!("{w}: {}{}", cause[k], short_parameters(diag, k))
+            let shown = match drawn {
+                Some(e) if e != cause[k] => format!("; drawn: {e}"),
+                _ => String::new(),
+            };
+            format!("{w}: {}{}{shown}", cause[k], short_parameters(diag, k))
         });
         s.push_str(&panel(w, &title, &mine));
     }
@@ -418,7 +433,7 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
     );
     match cause.as_str() {
         "none" => {
-            let _ = write!(s, "The baseline (the 1999 model, α and β fitted per web) fits within the tester's stated noise and no catalogue entry beats it; the panels show the baseline alone.{test}</p><p><b>What the design could have detected.</b> {}. So <code>none</code> means nothing above these strengths.</p>", esc(&detect));
+            let _ = write!(s, "The baseline (the 1999 model, α and β fitted per web) fits within the tester's stated noise and no catalogue entry beats it; the panels show the baseline, and beside it a web's own named cause where its row names one.{test}</p><p><b>What the design could have detected.</b> {}. So <code>none</code> means nothing above these strengths.</p>", esc(&detect));
         }
         "unexplained" => {
             let cov = strs(diag, "covariate")
@@ -428,7 +443,7 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
             let follows = cov
                 .as_ref()
                 .map_or(String::new(), |c| format!(", following <b>{}</b>", esc(c)));
-            let _ = write!(s, "The baseline's residuals have structure beyond the tester's noise{follows}, and no catalogue entry explains it; the panels show the baseline alone.{test}</p><p><b>What to measure next.</b> {}: the cause lies outside the catalogue or short of these strengths.", esc(&detect));
+            let _ = write!(s, "The baseline's residuals have structure beyond the tester's noise{follows}, and no catalogue entry explains it at the dataset scope; the panels show the baseline, and beside it a web's own named cause where its row names one.{test}</p><p><b>What to measure next.</b> {}: the cause lies outside the catalogue or short of these strengths.", esc(&detect));
             if let Some(c) = cov {
                 let _ = write!(s, " Tests that vary {} on purpose, with everything else held, would show what it does.", esc(&c.replace('_', " ")));
             }

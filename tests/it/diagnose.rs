@@ -522,3 +522,51 @@ fn acting_causes_carry_profile_intervals_open_at_a_bound() {
         web2.evidence
     );
 }
+
+/// On the paper's data the dataset row names nothing, and each web's residual rows carry
+/// the extension its own row shows (its cause, or the first it cannot be told from):
+/// friction-load at web2–4, contact-gt at web5–7, none at web1 and web8. Where a web's
+/// row names friction-load the extension's fit follows the points more closely than the
+/// baseline's (its held-out error fell 82 % at web2).
+#[test]
+fn each_web_shows_the_extension_its_own_row_names() {
+    let d = crate::report::paper_diagnosis();
+    let shown = |r: &webtraction::diagnose::DiagnosisRow| match r.cause.as_str() {
+        "none" | "unexplained" => None,
+        "ambiguous" => r.confounded_with.first().cloned(),
+        c => Some(c.to_string()),
+    };
+    let dataset = shown(&d.rows[0]);
+    let mut drawn = Vec::new();
+    for row in &d.rows[1..] {
+        let want = shown(row).or(dataset.clone());
+        let mine: Vec<_> = d
+            .residuals
+            .iter()
+            .filter(|r| r.web_id == row.scope)
+            .collect();
+        assert!(!mine.is_empty(), "{}", row.scope);
+        for r in &mine {
+            assert_eq!(r.extension, want, "{} {}", row.scope, r.test_id);
+            assert_eq!(r.mu_extension.is_some(), want.is_some(), "{}", r.test_id);
+        }
+        drawn.push((row.scope.clone(), want));
+    }
+    let at = |w: &str| drawn.iter().find(|(s, _)| s == w).unwrap().1.clone();
+    assert_eq!(dataset, None, "{}", d.rows[0].cause);
+    assert_eq!(at("web2").as_deref(), Some("friction-load"));
+    assert_eq!(at("web5").as_deref(), Some("contact-gt"));
+    assert_eq!(at("web1"), None);
+    let web2: Vec<_> = d.residuals.iter().filter(|r| r.web_id == "web2").collect();
+    let ss = |f: &dyn Fn(&webtraction::diagnose::residuals::ResidualRow) -> f64| {
+        web2.iter().map(|r| (r.mu_d - f(r)).powi(2)).sum::<f64>()
+    };
+    let (base, ext) = (
+        ss(&|r| r.mu_baseline.unwrap()),
+        ss(&|r| r.mu_extension.unwrap()),
+    );
+    assert!(
+        ext < 0.5 * base,
+        "web2: extension SS {ext} against baseline {base}"
+    );
+}
