@@ -466,8 +466,9 @@ fn design(args: &DesignArgs) -> Result<(), Error> {
         );
     }
     eprintln!(
-        "webtraction: design: {} points proposed in {:.1} s ({} diagnosis solves, {} design solves, {} failed)",
+        "webtraction: design: {} point{} proposed in {:.1} s ({} diagnosis solves, {} design solves, {} failed)",
         proposal.points.len(),
+        if proposal.points.len() == 1 { "" } else { "s" },
         started.elapsed().as_secs_f64(),
         diagnosis.solves,
         proposal.solves,

@@ -789,7 +789,21 @@ fn analyse(
     // What the baseline gets wrong.
     let mut residual_rows = residuals::rows(&fits.data, &fits.base.fitted, &fits.base.held_out);
     let structure = residuals::structure(&residual_rows, fits.data.len() * 2)?;
+    // The rule decides on the fits alone; a first pass finds the parameters it acts on
+    // (and at which noise scales), whose profiles are then computed in parallel.
     let mut profiler = profile::Profiler::new(&fits, &all, memo, limits);
+    let mut wanted = Vec::new();
+    rows::decide(
+        &fits,
+        &evidence,
+        &structure,
+        cfg.level,
+        &mut |c, webs, s, wald| {
+            wanted.push((c, webs.to_vec(), s, wald.to_vec()));
+            wald.to_vec()
+        },
+    );
+    profiler.prepare(&wanted);
     let (diag_rows, cand_rows) = rows::decide(
         &fits,
         &evidence,
@@ -798,7 +812,7 @@ fn analyse(
         &mut |c, webs, s, wald| profiler.parameters(c, webs, s, wald),
     );
     let (profile_solves, profile_failed) = profiler.solves();
-    let profile_evaluations = profiler.evaluations;
+    let profile_evaluations = profiler.evaluations();
     drop(profiler);
     // Each web's points carry its own row's extension, else the dataset row's.
     for (w, web) in fits.data.iter().enumerate() {

@@ -21,6 +21,18 @@
 //! where they bracket it, and extends the search where they do not. At most
 //! [`MAX_TRIALS`] refits per side.
 //!
+//! The reference is the least P evaluated, the centre's refit or any trial: a trial below
+//! the full fit's χ² (on the paper's data, contact-gt's σ at web5: χ² 2.81 at 1.37 µm
+//! against the full fit's 3.50 at 0.89 µm) means the full fit stopped short of the
+//! optimum, and every end is then taken from the lower value.
+//!
+//! **Order.** The rule is decided first on the fits alone; a first pass through the rows
+//! lists the parameters it acts on and the noise scales asked, and
+//! [`Profiler::prepare`] computes them in parallel: one unit per candidate's shared
+//! parameter, one per candidate and web for per-web parameters, each unit's targets in the
+//! order asked (twice over, as a lower trial moves the ends), so the result does not
+//! depend on the threads.
+//!
 //! **Refits.** With a shared parameter held, the webs' own parameters decouple: each web
 //! is refitted alone (webs in parallel), warm-started from the nearest evaluated point on
 //! the same side. A per-web parameter of a candidate without shared parameters is
@@ -224,19 +236,43 @@ enum Search {
     Outward,
 }
 
-/// Profiles of the parameters of the causes the rule names, computed on demand and kept
-/// for the other scopes that report the same parameter.
-pub struct Profiler<'a> {
+/// What every profile reads: the fits, the candidates and the refits' limits.
+#[derive(Clone, Copy)]
+struct Ctx<'a> {
     fits: &'a Fits,
     /// The candidates, in the order of `fits.candidates`.
     candidates: &'a [&'a dyn Candidate],
-    memo: &'a Memo,
     limits: FitLimits,
-    engines: HashMap<usize, Vec<WebEngine<'a>>>,
+}
+
+/// The engines of one candidate's profiles at some webs: (web index, engine).
+type Engines<'a> = Vec<(usize, WebEngine<'a>)>;
+
+/// A unit of [`Profiler::prepare`]'s work: its parameters, each with the target roots
+/// asked of it, in the order asked.
+type Items = Vec<(Held, Vec<f64>)>;
+
+/// A profile made, under its key.
+type Made = Vec<((usize, Held), Curve)>;
+
+/// Refits made (each a Levenberg–Marquardt run of one web) and residual evaluations.
+#[derive(Debug, Clone, Copy, Default)]
+struct Work {
+    refits: usize,
+    evaluations: usize,
+}
+
+/// Profiles of the parameters of the causes the rule names: [`Profiler::prepare`]
+/// computes those a first pass of the rule asked for, in parallel; [`Profiler::parameters`]
+/// answers from them (computing on demand what was not prepared), and a profile is kept
+/// for every scope that reports the same parameter.
+pub struct Profiler<'a> {
+    ctx: Ctx<'a>,
+    memo: &'a Memo,
+    /// One engine per candidate and web (role `profile/<candidate>`), created on first use.
+    engines: HashMap<(usize, usize), WebEngine<'a>>,
     curves: HashMap<(usize, Held), Curve>,
-    /// Refits made (each a Levenberg–Marquardt run of one web) and residual evaluations.
-    pub refits: usize,
-    pub evaluations: usize,
+    work: Work,
 }
 
 impl<'a> Profiler<'a> {
@@ -247,14 +283,15 @@ impl<'a> Profiler<'a> {
         limits: FitLimits,
     ) -> Self {
         Self {
-            fits,
-            candidates,
+            ctx: Ctx {
+                fits,
+                candidates,
+                limits,
+            },
             memo,
-            limits,
             engines: HashMap::new(),
             curves: HashMap::new(),
-            refits: 0,
-            evaluations: 0,
+            work: Work::default(),
         }
     }
 
@@ -262,8 +299,138 @@ impl<'a> Profiler<'a> {
     pub fn solves(&self) -> (usize, usize) {
         self.engines
             .values()
-            .flatten()
             .fold((0, 0), |(s, f), e| (s + e.solves, f + e.failed_solves))
+    }
+
+    /// The residual evaluations of the profiles' refits.
+    pub fn evaluations(&self) -> usize {
+        self.work.evaluations
+    }
+
+    /// Which parameter each of `wald`'s entries is, for candidate `c` at the scope of
+    /// `webs` (None: not profiled, it keeps its Wald interval).
+    fn held(&self, c: usize, webs: &[usize], wald: &[ParamValue]) -> Vec<Option<Held>> {
+        let Some(fit) = self.ctx.fits.candidates[c].fit.as_ref() else {
+            return vec![None; wald.len()];
+        };
+        let ns = fit.shared_params.len();
+        (0..wald.len())
+            .map(|i| {
+                if i < ns {
+                    (ns == 1).then_some(Held::Shared(i))
+                } else {
+                    match webs {
+                        [w] if ns == 0 => Some(Held::Web(*w, fit.reported_from + i - ns)),
+                        _ => None,
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// The webs a profile refits.
+    fn webs_of(&self, held: Held) -> Vec<usize> {
+        match held {
+            Held::Shared(_) => (0..self.ctx.fits.data.len()).collect(),
+            Held::Web(w, _) => vec![w],
+        }
+    }
+
+    /// Candidate `c`'s engines at `webs`, taken out of the profiler (created on first use).
+    fn take_engines(&mut self, c: usize, webs: &[usize]) -> Engines<'a> {
+        let (fits, memo) = (self.ctx.fits, self.memo);
+        let role = format!("profile/{}", self.ctx.candidates[c].id());
+        webs.iter()
+            .map(|&w| {
+                let e = self.engines.remove(&(c, w)).unwrap_or_else(|| {
+                    let d: &'a WebData = &fits.data[w];
+                    WebEngine::memoised(d, memo, &role)
+                });
+                (w, e)
+            })
+            .collect()
+    }
+
+    fn put_engines(&mut self, c: usize, engines: Engines<'a>) {
+        for (w, e) in engines {
+            self.engines.insert((c, w), e);
+        }
+    }
+
+    /// Compute, in parallel, the profiles and ends that `requests` ask for: (candidate,
+    /// the scope's webs, its noise scale s, its parameters with Wald intervals), as
+    /// [`Profiler::parameters`] will be asked them. One unit of work per candidate's
+    /// shared parameter (its refits over every web in parallel inside) and per candidate
+    /// and web for per-web parameters; each unit's targets in the order asked, so the
+    /// result does not depend on the threads.
+    pub fn prepare(&mut self, requests: &[(usize, Vec<usize>, f64, Vec<ParamValue>)]) {
+        // (candidate, web of a per-web unit) → its parameters, each with its targets.
+        let mut units: Vec<((usize, Option<usize>), Items)> = Vec::new();
+        for (c, webs, scale, wald) in requests {
+            for held in self.held(*c, webs, wald).into_iter().flatten() {
+                let key = match held {
+                    Held::Shared(_) => (*c, None),
+                    Held::Web(w, _) => (*c, Some(w)),
+                };
+                let k = match units.iter().position(|u| u.0 == key) {
+                    Some(k) => k,
+                    None => {
+                        units.push((key, Vec::new()));
+                        units.len() - 1
+                    }
+                };
+                let items = &mut units[k].1;
+                let target = Z95 * scale;
+                match items.iter_mut().find(|i| i.0 == held) {
+                    Some(i) if !i.1.contains(&target) => i.1.push(target),
+                    Some(_) => {}
+                    None => items.push((held, vec![target])),
+                }
+            }
+        }
+        let mut jobs: Vec<(usize, Items, Engines<'a>)> = units
+            .into_iter()
+            .map(|((c, _), items)| {
+                let webs = self.webs_of(items[0].0);
+                let engines = self.take_engines(c, &webs);
+                (c, items, engines)
+            })
+            .collect();
+        let ctx = self.ctx;
+        let done: Vec<(Made, Work)> = longest_first_mut(
+            &mut jobs,
+            |j| (j.2.len() * j.1.len()) as f64,
+            |_, (c, items, engines)| {
+                let mut work = Work::default();
+                let mut out = Vec::new();
+                for (held, targets) in items.iter() {
+                    let Some(mut curve) = start(&ctx, *c, *held, engines, &mut work) else {
+                        continue;
+                    };
+                    // Twice: a trial below the least P so far moves every end, and the
+                    // second pass narrows the brackets that moved.
+                    for _ in 0..2 {
+                        for &t in targets.iter() {
+                            for k in 0..2 {
+                                curve.end(k, t, &mut |v, warm| {
+                                    trial(&ctx, *c, *held, v, warm, engines, &mut work)
+                                });
+                            }
+                        }
+                    }
+                    out.push(((*c, *held), curve));
+                }
+                (out, work)
+            },
+        );
+        for (c, _, engines) in jobs {
+            self.put_engines(c, engines);
+        }
+        for (curves, work) in done {
+            self.work.refits += work.refits;
+            self.work.evaluations += work.evaluations;
+            self.curves.extend(curves);
+        }
     }
 
     /// Candidate `c`'s parameters at the scope of `webs` with noise scale `scale`: `wald`
@@ -277,25 +444,12 @@ impl<'a> Profiler<'a> {
         scale: f64,
         wald: &[ParamValue],
     ) -> Vec<ParamValue> {
-        let Some(fit) = self.fits.candidates[c].fit.as_ref() else {
-            return wald.to_vec();
-        };
-        let ns = fit.shared_params.len();
+        let held = self.held(c, webs, wald);
         wald.iter()
-            .enumerate()
-            .map(|(i, p)| {
-                let held = if i < ns {
-                    (ns == 1).then_some(Held::Shared(i))
-                } else {
-                    match webs {
-                        [w] if ns == 0 => Some(Held::Web(*w, fit.reported_from + i - ns)),
-                        _ => None,
-                    }
-                };
-                match held {
-                    Some(h) => self.interval(c, h, scale).unwrap_or_else(|| p.clone()),
-                    None => p.clone(),
-                }
+            .zip(held)
+            .map(|(p, h)| match h {
+                Some(h) => self.interval(c, h, scale).unwrap_or_else(|| p.clone()),
+                None => p.clone(),
             })
             .collect()
     }
@@ -304,14 +458,29 @@ impl<'a> Profiler<'a> {
     /// has no estimate there).
     fn interval(&mut self, c: usize, held: Held, scale: f64) -> Option<ParamValue> {
         let key = (c, held);
-        let mut curve = match self.curves.remove(&key) {
-            Some(curve) => curve,
-            None => self.start(c, held)?,
+        let webs = self.webs_of(held);
+        let mut engines = self.take_engines(c, &webs);
+        let ctx = self.ctx;
+        let mut work = Work::default();
+        let curve = match self.curves.remove(&key) {
+            Some(curve) => Some(curve),
+            None => start(&ctx, c, held, &mut engines, &mut work),
         };
         let target = Z95 * scale;
-        let ends: Vec<Option<f64>> = (0..2)
-            .map(|k| curve.end(k, target, &mut |v, warm| self.trial(c, held, v, warm)))
-            .collect();
+        let out = curve.map(|mut curve| {
+            let ends: Vec<Option<f64>> = (0..2)
+                .map(|k| {
+                    curve.end(k, target, &mut |v, warm| {
+                        trial(&ctx, c, held, v, warm, &mut engines, &mut work)
+                    })
+                })
+                .collect();
+            (curve, ends)
+        });
+        self.put_engines(c, engines);
+        self.work.refits += work.refits;
+        self.work.evaluations += work.evaluations;
+        let (curve, ends) = out?;
         let curve = self.curves.entry(key).or_insert(curve);
         let spec = &curve.spec;
         Some(ParamValue {
@@ -324,86 +493,87 @@ impl<'a> Profiler<'a> {
             interval: Interval::Profile,
         })
     }
+}
 
-    /// A profile with its centre refitted (the reference every Δχ² is taken from is the
-    /// least P evaluated, so the centre is refitted by the same procedure as the trials).
-    fn start(&mut self, c: usize, held: Held) -> Option<Curve> {
-        let fit = self.fits.candidates[c].fit.as_ref()?;
-        let (spec, estimate, sd) = match held {
-            Held::Shared(j) => (
-                fit.shared_params[j].clone(),
-                fit.shared[j],
-                fit.shared_cov.as_ref().map(|m| m[(j, j)]),
-            ),
-            Held::Web(w, j) => (
-                fit.web_params[j].clone(),
-                fit.theta[w].as_ref()?[j],
-                fit.web_cov[w].as_ref().map(|m| m[(j, j)]),
-            ),
-        };
-        let sd = sd.filter(|v| v.is_finite() && *v > 0.0).map(f64::sqrt);
-        let warm: Vec<Option<Vec<f64>>> = fit.theta.clone();
-        let centre = self.trial(c, held, estimate, &warm);
-        centre.chi2?;
-        Some(Curve {
-            spec,
-            estimate,
-            sd,
-            centre,
-            sides: [(Vec::new(), None), (Vec::new(), None)],
-        })
-    }
+/// A profile with its centre refitted (the reference every Δχ² is taken from is the least
+/// P evaluated, so the centre is refitted by the same procedure as the trials).
+fn start(ctx: &Ctx, c: usize, held: Held, engines: &mut Engines, work: &mut Work) -> Option<Curve> {
+    let fit = ctx.fits.candidates[c].fit.as_ref()?;
+    let (spec, estimate, sd) = match held {
+        Held::Shared(j) => (
+            fit.shared_params[j].clone(),
+            fit.shared[j],
+            fit.shared_cov.as_ref().map(|m| m[(j, j)]),
+        ),
+        Held::Web(w, j) => (
+            fit.web_params[j].clone(),
+            fit.theta[w].as_ref()?[j],
+            fit.web_cov[w].as_ref().map(|m| m[(j, j)]),
+        ),
+    };
+    let sd = sd.filter(|v| v.is_finite() && *v > 0.0).map(f64::sqrt);
+    let centre = trial(ctx, c, held, estimate, &fit.theta, engines, work);
+    centre.chi2?;
+    Some(Curve {
+        spec,
+        estimate,
+        sd,
+        centre,
+        sides: [(Vec::new(), None), (Vec::new(), None)],
+    })
+}
 
-    /// P(v): the candidate refitted with the held parameter at `v`, each web from `warm`.
-    fn trial(&mut self, c: usize, held: Held, v: f64, warm: &[Option<Vec<f64>>]) -> Trial {
-        let fits = self.fits;
-        let cand = self.candidates[c];
-        let fit = fits.candidates[c].fit.as_ref().expect("a fitted candidate");
-        let limits = self.limits;
-        let memo = self.memo;
-        let engines = self.engines.entry(c).or_insert_with(|| {
-            let role = format!("profile/{}", cand.id());
-            fits.data
-                .iter()
-                .map(|d: &'a WebData| WebEngine::memoised(d, memo, &role))
-                .collect()
-        });
-        let mut shared = fit.shared.clone();
-        let (only, held_web) = match held {
-            Held::Shared(j) => {
-                shared[j] = v;
-                (None, None)
-            }
-            Held::Web(w, j) => (Some(w), Some((j, v))),
-        };
-        let results: Vec<Option<LmResult>> =
-            longest_first_mut(engines, select::points, |w, eng| {
-                if only.is_some_and(|o| o != w) {
-                    return None;
-                }
-                let start = warm[w].as_ref().or(fit.theta[w].as_ref())?;
-                Some(fit_holding(cand, eng, start, &shared, held_web, limits))
-            });
-        let mut chi2 = Some(0.0);
-        let mut thetas = vec![None; results.len()];
-        for (w, r) in results.into_iter().enumerate() {
-            let Some(r) = r else {
-                if only.is_none() && fit.theta[w].is_some() {
-                    chi2 = None;
-                }
-                continue;
-            };
-            self.refits += 1;
-            self.evaluations += r.evaluations;
-            if r.termination == Termination::FailedStart {
-                chi2 = None;
-                continue;
-            }
-            chi2 = chi2.map(|c| c + r.cost);
-            thetas[w] = Some(r.theta);
+/// P(v): the candidate refitted with the held parameter at `v` on `engines`' webs (in
+/// parallel), each from `warm` (by web index).
+fn trial(
+    ctx: &Ctx,
+    c: usize,
+    held: Held,
+    v: f64,
+    warm: &[Option<Vec<f64>>],
+    engines: &mut Engines,
+    work: &mut Work,
+) -> Trial {
+    let cand = ctx.candidates[c];
+    let fit = ctx.fits.candidates[c]
+        .fit
+        .as_ref()
+        .expect("a fitted candidate");
+    let limits = ctx.limits;
+    let mut shared = fit.shared.clone();
+    let held_web = match held {
+        Held::Shared(j) => {
+            shared[j] = v;
+            None
         }
-        Trial { v, chi2, thetas }
+        Held::Web(_, j) => Some((j, v)),
+    };
+    let results: Vec<(usize, Option<LmResult>)> = longest_first_mut(
+        engines,
+        |(_, e)| select::points(e),
+        |_, (w, eng)| {
+            let start = warm[*w].as_ref().or(fit.theta[*w].as_ref());
+            let r = start.map(|st| fit_holding(cand, eng, st, &shared, held_web, limits));
+            (*w, r)
+        },
+    );
+    let mut chi2 = Some(0.0);
+    let mut thetas = vec![None; ctx.fits.data.len()];
+    for (w, r) in results {
+        let Some(r) = r else {
+            chi2 = None;
+            continue;
+        };
+        work.refits += 1;
+        work.evaluations += r.evaluations;
+        if r.termination == Termination::FailedStart {
+            chi2 = None;
+            continue;
+        }
+        chi2 = chi2.map(|c| c + r.cost);
+        thetas[w] = Some(r.theta);
     }
+    Trial { v, chi2, thetas }
 }
 
 /// The next value to try outward on side `k` (0 below, 1 above) toward root `target`
