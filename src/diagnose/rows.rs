@@ -383,9 +383,11 @@ fn detected_above(pts: &[(f64, f64)], target: f64, log: bool) -> Option<f64> {
     })
 }
 
-/// A number for the evidence text: 4 significant digits, e-notation outside [10⁻³, 10⁵).
+/// A number for the evidence text: four decimals inside [10⁻³, 10⁴) (speeds, tensions,
+/// n), else 4 significant digits in e-notation ("9.586e4", where the range up to 10⁵
+/// printed "95858.6622").
 pub fn fmt_v(v: f64) -> String {
-    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+    if v != 0.0 && !(1e-3..1e4).contains(&v.abs()) {
         format!("{v:.3e}")
     } else {
         format!("{v:.4}")
