@@ -56,12 +56,17 @@ pub const DRAWS: usize = 8000;
 /// Draws of a separation test.
 pub const SEPARATION_DRAWS: usize = 4000;
 
-/// Whether a simulated p-value (Westfall–Young's or a separation's) is the least its
-/// simulation can give, 1/(draws + 1): the p is then at most that, not equal to it.
-pub fn at_simulation_floor(p: f64) -> bool {
-    [DRAWS, SEPARATION_DRAWS]
+/// How a simulated p-value (Westfall–Young's or a separation's) relates to the truth:
+/// "≤" at the least value its simulation can give, 1/(draws + 1), "=" above it.
+pub fn simulated_p_relation(p: f64) -> &'static str {
+    let floor = [DRAWS, SEPARATION_DRAWS]
         .iter()
-        .any(|&n| p <= (1.0 + 1e-9) / (n + 1) as f64)
+        .any(|&n| p <= (1.0 + 1e-9) / (n + 1) as f64);
+    if floor {
+        "≤"
+    } else {
+        "="
+    }
 }
 
 /// The baseline linearised at one web's fit.

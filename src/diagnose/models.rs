@@ -84,6 +84,20 @@ pub struct ParamSpec {
 }
 
 impl ParamSpec {
+    /// A plain parameter on [lo, hi] in its own units, for the fits' unit tests.
+    #[cfg(test)]
+    pub(crate) fn plain(lo: f64, hi: f64) -> Self {
+        Self {
+            name: "x",
+            unit: "1",
+            lo,
+            hi,
+            fd_step: 1e-6,
+            x_tol: 1e-12,
+            to_physical: |v| v,
+        }
+    }
+
     /// Within 0.1 % of the allowed range from either bound.
     pub fn at_bound(&self, v: f64) -> bool {
         let w = 1e-3 * (self.hi - self.lo);

@@ -13,9 +13,11 @@
 //!
 //! **Search**, per side, outward from the estimate: the first trial is the Wald
 //! half-width (5 % of the range without a covariance); each next one is the secant
-//! through the estimate in the signed root ρ(v) = √(P(v) − min P), which is linear in v
-//! for a quadratic profile, aimed 5 % beyond the target ρ = 1.96 s so that it brackets
-//! it, and at most 4× further out than the last. The end is interpolated linearly in ρ
+//! through the last two points in the signed root ρ(v) = √(P(v) − min P), which is linear
+//! in v for a quadratic profile, aimed 5 % beyond the target ρ = 1.96 s so that it
+//! brackets it, between 1.1× and 4× as far out as the last. A bracket wider than half
+//! the target in ρ is narrowed by false position, safeguarded to the bracket's middle
+//! half. The end is interpolated linearly in ρ
 //! between the two points that bracket it (exact for a quadratic profile). A profile
 //! reused at a scope with another s takes its end from the points already evaluated
 //! where they bracket it, and extends the search where they do not. At most
@@ -50,7 +52,7 @@ use super::models::{Candidate, ParamSpec, WebEngine};
 use super::rows::{Interval, ParamValue};
 use super::select::{self, FitLimits};
 use super::Fits;
-use crate::fit::lm::{minimise, LmOptions, LmResult, Termination};
+use crate::fit::lm::{LmResult, Termination};
 use crate::units::longest_first_mut;
 
 /// z₀.₉₇₅: the 95 % interval's end is where the profile rises (z s)².
@@ -89,19 +91,9 @@ struct Trial {
     thetas: Vec<Option<Vec<f64>>>,
 }
 
-/// Why a side's search stopped without bracketing every target asked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Stop {
-    /// The allowed range's bound was reached below the target.
-    Bound,
-    /// A refit failed.
-    Failed,
-    /// [`MAX_TRIALS`] refits.
-    Exhausted,
-}
-
 /// The profile of one parameter: the estimate, the refit there, and each side's trials
-/// in outward order.
+/// in outward order with whether its search has stopped short of every target (the
+/// range's bound reached below it, a refit failed, or [`MAX_TRIALS`] refits).
 #[derive(Debug, Clone)]
 struct Curve {
     spec: ParamSpec,
@@ -109,7 +101,7 @@ struct Curve {
     /// √var of the estimate (fit coordinates, residuals in units of se).
     sd: Option<f64>,
     centre: Trial,
-    sides: [(Vec<Trial>, Option<Stop>); 2],
+    sides: [(Vec<Trial>, bool); 2],
 }
 
 impl Curve {
@@ -174,15 +166,15 @@ impl Curve {
                     next
                 }
                 Search::Outward => {
-                    if self.sides[k].1.is_some() {
+                    if self.sides[k].1 {
                         return None;
                     }
                     let Some(v) = next_trial(self, k, target) else {
-                        self.sides[k].1 = Some(Stop::Bound);
+                        self.sides[k].1 = true;
                         return None;
                     };
                     if trials >= MAX_TRIALS {
-                        self.sides[k].1 = Some(Stop::Exhausted);
+                        self.sides[k].1 = true;
                         return None;
                     }
                     v
@@ -203,7 +195,7 @@ impl Curve {
             side.push(t);
             side.sort_by(|a, b| ((a.v - b.v) * dir).total_cmp(&0.0));
             if failed && outward {
-                self.sides[k].1 = Some(Stop::Failed);
+                self.sides[k].1 = true;
             } else if failed {
                 // A failed refinement: the bracket as it stood.
                 if let Search::Refine { end, .. } = self.locate(k, target) {
@@ -214,7 +206,7 @@ impl Curve {
                 if (bound - next) * dir <= self.spec.x_tol
                     && matches!(self.locate(k, target), Search::Outward)
                 {
-                    self.sides[k].1 = Some(Stop::Bound);
+                    self.sides[k].1 = true;
                 }
             }
         }
@@ -255,10 +247,9 @@ type Items = Vec<(Held, Vec<f64>)>;
 /// A profile made, under its key.
 type Made = Vec<((usize, Held), Curve)>;
 
-/// Refits made (each a Levenberg–Marquardt run of one web) and residual evaluations.
+/// Residual evaluations of the profiles' refits.
 #[derive(Debug, Clone, Copy, Default)]
 struct Work {
-    refits: usize,
     evaluations: usize,
 }
 
@@ -427,7 +418,6 @@ impl<'a> Profiler<'a> {
             self.put_engines(c, engines);
         }
         for (curves, work) in done {
-            self.work.refits += work.refits;
             self.work.evaluations += work.evaluations;
             self.curves.extend(curves);
         }
@@ -478,7 +468,6 @@ impl<'a> Profiler<'a> {
             (curve, ends)
         });
         self.put_engines(c, engines);
-        self.work.refits += work.refits;
         self.work.evaluations += work.evaluations;
         let (curve, ends) = out?;
         let curve = self.curves.entry(key).or_insert(curve);
@@ -519,7 +508,7 @@ fn start(ctx: &Ctx, c: usize, held: Held, engines: &mut Engines, work: &mut Work
         estimate,
         sd,
         centre,
-        sides: [(Vec::new(), None), (Vec::new(), None)],
+        sides: [(Vec::new(), false), (Vec::new(), false)],
     })
 }
 
@@ -553,7 +542,11 @@ fn trial(
         |(_, e)| select::points(e),
         |_, (w, eng)| {
             let start = warm[*w].as_ref().or(fit.theta[*w].as_ref());
-            let r = start.map(|st| fit_holding(cand, eng, st, &shared, held_web, limits));
+            let all: Vec<usize> = (0..eng.web.points.len()).collect();
+            let r = start.map(|st| {
+                let (it, tol) = (limits.full_iterations, limits.f_tol);
+                select::fit_web_holding(cand, eng, st, &shared, &all, held_web, it, tol)
+            });
             (*w, r)
         },
     );
@@ -564,7 +557,6 @@ fn trial(
             chi2 = None;
             continue;
         };
-        work.refits += 1;
         work.evaluations += r.evaluations;
         if r.termination == Termination::FailedStart {
             chi2 = None;
@@ -607,87 +599,9 @@ fn next_trial(curve: &Curve, k: usize, target: f64) -> Option<f64> {
     Some(curve.estimate + dir * d.min(room).max(spec.x_tol))
 }
 
-/// One web refitted with its own parameter `held` = (j, v) fixed (None: every own
-/// parameter free, the shared ones at `shared`); the result in the full coordinates.
-fn fit_holding(
-    c: &dyn Candidate,
-    eng: &mut WebEngine,
-    start: &[f64],
-    shared: &[f64],
-    held: Option<(usize, f64)>,
-    limits: FitLimits,
-) -> LmResult {
-    let all: Vec<usize> = (0..eng.web.points.len()).collect();
-    let Some((j, v)) = held else {
-        return select::fit_web(
-            c,
-            eng,
-            start,
-            shared,
-            &all,
-            limits.full_iterations,
-            limits.f_tol,
-        );
-    };
-    let specs: Vec<ParamSpec> = c
-        .web_params()
-        .into_iter()
-        .enumerate()
-        .filter(|(k, _)| *k != j)
-        .map(|(_, s)| s)
-        .collect();
-    let full = |free: &[f64]| -> Vec<f64> {
-        let mut t = free.to_vec();
-        t.insert(j, v);
-        t
-    };
-    let mut f = |free: &[f64]| {
-        let mu = c.predict(eng, &full(free), shared)?;
-        Some(
-            all.iter()
-                .map(|&i| {
-                    let p = &eng.web.points[i];
-                    (mu[i] - p.mu_d) / p.se
-                })
-                .collect(),
-        )
-    };
-    let reduced: Vec<f64> = start
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| *k != j)
-        .map(|(_, x)| *x)
-        .collect();
-    let opts = LmOptions {
-        max_iterations: limits.full_iterations,
-        fd_step: specs.iter().map(|s| s.fd_step).collect(),
-        f_tol: limits.f_tol,
-        x_tol: specs.iter().map(|s| s.x_tol).collect(),
-        lambda0: 1e-3,
-    };
-    let lo: Vec<f64> = specs.iter().map(|s| s.lo).collect();
-    let hi: Vec<f64> = specs.iter().map(|s| s.hi).collect();
-    let mut r = minimise(&mut f, &reduced, &lo, &hi, &opts);
-    r.theta = full(&r.theta);
-    r.jacobian = None;
-    r
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn spec(lo: f64, hi: f64) -> ParamSpec {
-        ParamSpec {
-            name: "x",
-            unit: "1",
-            lo,
-            hi,
-            fd_step: 1e-4,
-            x_tol: 1e-6,
-            to_physical: |v| v,
-        }
-    }
 
     /// The interval of the profile `p` searched by [`Curve::end`] (no solver), with the
     /// trials each side took.
@@ -704,11 +618,11 @@ mod tests {
             thetas: Vec::new(),
         };
         let mut curve = Curve {
-            spec: spec(range.0, range.1),
+            spec: ParamSpec::plain(range.0, range.1),
             estimate: est,
             sd,
             centre: trial(est),
-            sides: [(Vec::new(), None), (Vec::new(), None)],
+            sides: [(Vec::new(), false), (Vec::new(), false)],
         };
         let mut eval = |v: f64, _: &[Option<Vec<f64>>]| trial(v);
         let ends = [0, 1].map(|k| curve.end(k, target, &mut eval));

@@ -403,14 +403,9 @@ fn fmt_p(p: f64) -> String {
 }
 
 /// A simulated p-value with its relation: "= 0.012", or "≤ 1.2e-4" at the least value
-/// its simulation can give ([`evidence::at_simulation_floor`]).
+/// its simulation can give ([`evidence::simulated_p_relation`]).
 fn fmt_sim_p(p: f64) -> String {
-    let rel = if evidence::at_simulation_floor(p) {
-        "≤"
-    } else {
-        "="
-    };
-    format!("{rel} {}", fmt_p(p))
+    format!("{} {}", evidence::simulated_p_relation(p), fmt_p(p))
 }
 
 fn fmt_param(p: &ParamValue) -> String {

@@ -157,13 +157,53 @@ pub fn fit_web(
     iterations: usize,
     f_tol: f64,
 ) -> LmResult {
-    let specs = c.web_params();
+    fit_web_holding(c, eng, start, shared, subset, None, iterations, f_tol)
+}
+
+/// [`fit_web`] with the web's own parameter `held` = (j, v) fixed at v (the profile of
+/// [`super::profile`]); the result in the full coordinates, without a Jacobian when a
+/// parameter is held.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_web_holding(
+    c: &dyn Candidate,
+    eng: &mut WebEngine,
+    start: &[f64],
+    shared: &[f64],
+    subset: &[usize],
+    held: Option<(usize, f64)>,
+    iterations: usize,
+    f_tol: f64,
+) -> LmResult {
+    let mut specs = c.web_params();
+    let mut start = start.to_vec();
+    if let Some((j, _)) = held {
+        specs.remove(j);
+        start.remove(j);
+    }
+    let full = |free: &[f64]| -> Vec<f64> {
+        let mut t = free.to_vec();
+        if let Some((j, v)) = held {
+            t.insert(j, v);
+        }
+        t
+    };
     let (lo, hi) = bounds(&specs);
     let mut f = |th: &[f64]| {
-        let mu = c.predict(eng, th, shared)?;
+        let mu = c.predict(eng, &full(th), shared)?;
         Some(residuals(eng, &mu, subset))
     };
-    minimise(&mut f, start, &lo, &hi, &options(&specs, iterations, f_tol))
+    let mut r = minimise(
+        &mut f,
+        &start,
+        &lo,
+        &hi,
+        &options(&specs, iterations, f_tol),
+    );
+    if held.is_some() {
+        r.theta = full(&r.theta);
+        r.jacobian = None;
+    }
+    r
 }
 
 /// Joint fit of shared and per-web parameters over the webs marked in `include`.
@@ -642,18 +682,6 @@ mod tests {
     use super::*;
     use nalgebra::DVector;
 
-    fn spec(lo: f64, hi: f64) -> ParamSpec {
-        ParamSpec {
-            name: "x",
-            unit: "1",
-            lo,
-            hi,
-            fd_step: 1e-6,
-            x_tol: 1e-12,
-            to_physical: |v| v,
-        }
-    }
-
     #[test]
     fn one_step_is_the_exact_refit_of_a_linear_model() {
         // y = a + b t + c t² with noise: for a model linear in θ the one-step update
@@ -679,7 +707,7 @@ mod tests {
         let r: Vec<f64> = (0..t.len())
             .map(|i| (design.row(i) * &th)[(0, 0)] - y[i])
             .collect();
-        let specs = vec![spec(-1e3, 1e3); 3];
+        let specs = vec![ParamSpec::plain(-1e3, 1e3); 3];
         for drop in 0..t.len() {
             let step = one_step(th.as_slice(), &design, &r, drop, &specs).unwrap();
             let rows: Vec<usize> = all.iter().copied().filter(|&i| i != drop).collect();
@@ -699,7 +727,7 @@ mod tests {
         // is refitted alone.
         let jac = DMatrix::from_row_slice(3, 2, &[1.0, 1.0, 1.0, 2.0, 1.0, 3.0]);
         let r = [0.5, -0.1, 0.2];
-        let specs = [spec(-10.0, 10.0), spec(0.0, 1.0)];
+        let specs = [ParamSpec::plain(-10.0, 10.0), ParamSpec::plain(0.0, 1.0)];
         let s = one_step(&[0.0, 1.0], &jac, &r, 0, &specs).unwrap();
         assert_eq!(s[1], 1.0);
         // Without point 0: min over x of (x − 0.1)² + (x + 0.2)² → δ = −(−0.1 + 0.2)/2.

@@ -473,11 +473,7 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
                     .into_iter()
                     .filter(|(id, _)| !conf.contains(id))
                     .map(|(id, p)| {
-                        let rel = if crate::diagnose::evidence::at_simulation_floor(p) {
-                            "≤"
-                        } else {
-                            "="
-                        };
+                        let rel = crate::diagnose::evidence::simulated_p_relation(p);
                         format!("{id} (separation p {rel} {})", fmt_num(p))
                     })
                     .collect(),
