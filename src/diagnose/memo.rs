@@ -16,7 +16,9 @@
 //! web, a candidate the design can now detect), its keys are new from there on: the
 //! engine first solves the readings it was given, to stand where it would have stood,
 //! and goes on solving. The results are those of a run without the memo, bit for bit
-//! (`models::WebEngine`). The memo belongs
+//! (`models::WebEngine`). A value that depends on its inputs alone, with no history
+//! (a web's baseline start from the grid sweeps), is kept under [`key_of`] its inputs
+//! written out in full. The memo belongs
 //! to the program and settings that filled it: the pipeline stores it with the shared
 //! fingerprint and reads it only under the same one.
 //!
@@ -75,6 +77,19 @@ impl Namespace {
         k.copy_from_slice(&self.0[..16]);
         k
     }
+}
+
+/// The key of a value that depends on `inputs` alone, not on a history of readings
+/// (written out in full, as [`Namespace::new`] writes a web), under `role`.
+pub fn key_of(role: &str, inputs: &str) -> Key {
+    let mut h = Sha256::new();
+    h.update(b"webtraction-memo/1 value\0");
+    h.update(role.as_bytes());
+    h.update(b"\0");
+    h.update(inputs.as_bytes());
+    let mut k = [0u8; 16];
+    k.copy_from_slice(&h.finalize()[..16]);
+    k
 }
 
 #[derive(Debug, Default)]

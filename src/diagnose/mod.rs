@@ -70,6 +70,7 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use crate::fit::study::{self, FitConfig, StudyConfig};
+use crate::fit::WebProblem;
 use crate::measure::Measurements;
 use crate::physics::Extension;
 use crate::units::longest_first_mut;
@@ -255,37 +256,77 @@ fn prepare(
     m: &Measurements,
     study_cfg: &StudyConfig,
     cfg: &DiagnoseConfig,
-) -> (Vec<WebData>, Vec<Vec<f64>>) {
-    // Baseline starts: the paper's two grid sweeps (coarser), no Nelder–Mead (LM refines),
-    // no sensitivity study, predictions or profiles (the `fit` command reports those).
-    let mut scfg = study_cfg.clone();
-    scfg.fit.grid_points = cfg.grid_points;
-    scfg.fit.refine = false;
-    scfg.fit.mu0_sensitivity.clear();
-    scfg.fit.mu0_sensitivity_override.clear();
-    scfg.fit.profiles = false;
-    scfg.predict.points = 0;
-    let st = study::run(m, &scfg);
-    let mu0s: Vec<(String, f64)> = st
-        .fits
+    memo: &Memo,
+) -> Prepared {
+    // Baseline starts: the paper's two grid sweeps (coarser), no Nelder–Mead (LM refines).
+    // Each web's depends on its own problem and μ0 alone, so the memo keeps it: a web
+    // whose data did not change costs no sweep.
+    let mut fc = study_cfg.fit.clone();
+    fc.grid_points = cfg.grid_points;
+    let targets = study::web_targets(m, &fc);
+    let keys: Vec<memo::Key> = targets
         .iter()
-        .filter(|f| f.best.is_some())
-        .map(|f| (f.web_id.clone(), f.mu0))
+        .map(|(p, mu0)| {
+            let grid = (fc.alpha_um, fc.beta_pa, fc.grid_points);
+            memo::key_of("baseline-start", &format!("{p:?} {mu0:?} {grid:?}"))
+        })
+        .collect();
+    let known: Vec<Option<Option<Vec<f64>>>> = keys.iter().map(|k| memo.get(k)).collect();
+    let unknown: Vec<(WebProblem, f64)> = targets
+        .iter()
+        .zip(&known)
+        .filter(|(_, k)| k.is_none())
+        .map(|(t, _)| t.clone())
+        .collect();
+    let swept = study::grid_optima(&unknown, &fc);
+    let cost = (swept.solves, swept.failed_solves);
+    let mut swept = swept.optima.into_iter();
+    let optima: Vec<Option<(f64, f64)>> = known
+        .into_iter()
+        .zip(&keys)
+        .map(|(k, key)| match k {
+            Some(v) => v.map(|v| (v[0], v[1])),
+            None => {
+                let o = swept.next().flatten();
+                memo.put(*key, o.map(|(a, b)| vec![a, b]));
+                o
+            }
+        })
+        .collect();
+    let mu0s: Vec<(String, f64)> = targets
+        .iter()
+        .zip(&optima)
+        .filter(|(_, o)| o.is_some())
+        .map(|((p, mu0), _)| (p.web_id.clone(), *mu0))
         .collect();
     let data = data::web_data(m, &mu0s, &study_cfg.fit);
     let starts = data
         .iter()
         .map(|w| {
-            let b = st
-                .fits
+            let (alpha, beta) = targets
                 .iter()
-                .find(|f| f.web_id == w.web_id)
-                .and_then(|f| f.best)
+                .zip(&optima)
+                .find(|((p, _), _)| p.web_id == w.web_id)
+                .and_then(|(_, o)| *o)
                 .expect("web data only for fitted webs");
-            vec![b.alpha * 1e6, b.beta.ln()]
+            vec![alpha * 1e6, beta.ln()]
         })
         .collect();
-    (data, starts)
+    Prepared {
+        data,
+        starts,
+        solves: cost.0,
+        failed_solves: cost.1,
+    }
+}
+
+/// The webs the diagnosis fits and the baseline's starts, with the solves the starts'
+/// sweeps took.
+struct Prepared {
+    data: Vec<WebData>,
+    starts: Vec<Vec<f64>>,
+    solves: usize,
+    failed_solves: usize,
 }
 
 /// Webs with traction points and a catalog entry that are missing from `data`: those the
@@ -760,7 +801,12 @@ fn analyse(
         alpha_um: study_cfg.fit.alpha_um,
         beta_pa: study_cfg.fit.beta_pa,
     };
-    let (data, starts) = prepare(m, study_cfg, cfg);
+    let Prepared {
+        data,
+        starts,
+        solves: sweep_solves,
+        failed_solves: sweep_failed,
+    } = prepare(m, study_cfg, cfg, memo);
     // A web with no catalog entry is not blamed on the sweep (ingest rejects it).
     let mut skipped_webs = prepare_unstarted(m, &data);
     skipped_webs.sort_by(|a, b| crate::measure::natural_cmp(a, b));
@@ -845,8 +891,8 @@ fn analyse(
             .collect(),
         webs: fits.data.len(),
         points: fits.data.iter().map(|w| w.points.len()).sum(),
-        solves: fits.solves + profile_solves,
-        failed_solves: fits.failed_solves + profile_failed,
+        solves: sweep_solves + fits.solves + profile_solves,
+        failed_solves: sweep_failed + fits.failed_solves + profile_failed,
         evaluations: all_fits().map(|f| f.evaluations).sum::<usize>() + profile_evaluations,
         folds_one_step: all_fits().map(|f| f.folds_one_step).sum(),
         folds_refit: all_fits().map(|f| f.folds_refit).sum(),

@@ -600,6 +600,68 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
     study
 }
 
+/// Each web's problem on its fit roller with its own μ0 (the targets [`run`] refines and
+/// reports, in its order); a web without a μ0 is left out.
+pub fn web_targets(m: &Measurements, fc: &FitConfig) -> Vec<(WebProblem, f64)> {
+    let mut web_ids: Vec<String> = m.webs.iter().map(|w| w.web_id.clone()).collect();
+    web_ids.sort_by_key(|id| (id.len(), id.clone()));
+    let problems: Vec<WebProblem> = web_ids
+        .iter()
+        .filter_map(|id| web_problem(m, id, fc))
+        .collect();
+    let mut fc = fc.clone();
+    fc.mu0_sensitivity.clear();
+    fc.mu0_sensitivity_override.clear();
+    targets(m, &fc, &problems)
+        .into_iter()
+        .map(|t| (problems[t.web].clone(), t.mu0))
+        .collect()
+}
+
+/// Each (problem, μ0)'s grid optimum from [`grid_optima`], with the solves it took.
+#[derive(Debug, Clone, Default)]
+pub struct GridOptima {
+    /// (α in m, β in Pa) of the second sweep's best grid point; None where no grid point
+    /// could be evaluated.
+    pub optima: Vec<Option<(f64, f64)>>,
+    pub solves: usize,
+    pub failed_solves: usize,
+}
+
+/// The second sweep's grid optimum of each (problem, μ0): the two sweeps of [`run`]
+/// without its refinement, the start of a fit of the contact law. Each optimum depends on
+/// its own problem, μ0 and `fc`'s ranges and grid alone (every sweep path stays on one
+/// web), never on the others in the list.
+pub fn grid_optima(list: &[(WebProblem, f64)], fc: &FitConfig) -> GridOptima {
+    let problems: Vec<WebProblem> = list.iter().map(|t| t.0.clone()).collect();
+    let targets: Vec<Target> = list
+        .iter()
+        .enumerate()
+        .map(|(web, t)| Target {
+            web,
+            mu0: t.1,
+            source: "given",
+            main: true,
+        })
+        .collect();
+    let axes = Axes::new(fc);
+    let setup = Setup {
+        problems: &problems,
+        targets: &targets,
+        axes: &axes,
+        fc,
+    };
+    let sweeps = sweep(&setup);
+    GridOptima {
+        optima: grid_fits(&setup, &sweeps)
+            .into_iter()
+            .map(|f| f.second.map(|o| (o.alpha, o.beta)))
+            .collect(),
+        solves: sweeps.cache.values().map(|e| e.ratios.len()).sum(),
+        failed_solves: sweeps.cache.values().map(|e| e.failures).sum(),
+    }
+}
+
 /// The measured roller surface a web's engagement height is made with: that of its fit
 /// roller ([`fit_roller`]) when its logs name one (None when that roller has no roughness
 /// maps), else the first roller surface measured.

@@ -361,3 +361,45 @@ fn a_smooth_roller_fit_predicts_the_grooved_roller() {
     let rollers = column(&tr, "grooved");
     assert!(rollers.iter().all(|g| *g == Some(1.0)));
 }
+
+/// The diagnosis keeps each web's baseline start under that web's own inputs (its memo),
+/// which holds only if a web's grid optimum does not depend on the webs swept beside it:
+/// web 5 and web 8 swept together give, bit for bit, what each gives alone, inside the
+/// allowed ranges, for the solves of the two alone.
+#[test]
+fn a_webs_grid_optimum_does_not_depend_on_the_webs_swept_with_it() {
+    use webtraction::fit::study::{grid_optima, web_targets};
+    let mut fc = config().fit;
+    fc.grid_points = 5;
+    let all = web_targets(crate::dataset::measurements(), &fc);
+    let pick: Vec<_> = all
+        .iter()
+        .filter(|(p, _)| p.web_id == "web5" || p.web_id == "web8")
+        .cloned()
+        .collect();
+    assert_eq!(pick.len(), 2);
+    let together = grid_optima(&pick, &fc);
+    let bits = |o: Option<(f64, f64)>| o.map(|(a, b)| (a.to_bits(), b.to_bits()));
+    let mut alone_solves = 0;
+    for (k, t) in pick.iter().enumerate() {
+        let alone = grid_optima(std::slice::from_ref(t), &fc);
+        alone_solves += alone.solves;
+        assert_eq!(
+            bits(alone.optima[0]),
+            bits(together.optima[k]),
+            "{}",
+            t.0.web_id
+        );
+        let (a, b) = alone.optima[0].expect("an optimum");
+        assert!(
+            a >= fc.alpha_um[0] * 1e-6 && a <= fc.alpha_um[1] * 1e-6,
+            "α {a}"
+        );
+        assert!(b >= fc.beta_pa[0] && b <= fc.beta_pa[1], "β {b}");
+    }
+    // Each sweep solves every point of every grid point once: 5 × 5 first, then the
+    // second sweep's new points, nothing shared between the webs.
+    assert_eq!(alone_solves, together.solves);
+    let points: usize = pick.iter().map(|t| t.0.points.len()).sum();
+    assert!(together.solves >= 25 * points, "{} solves", together.solves);
+}

@@ -235,11 +235,12 @@ fn rerun_reuses_unchanged_webs_and_equals_a_full_run() {
     let full = dir.path().join("full");
     let full_solves = solves(&ok(&run(&p, &full, &["--full"])));
     // The diagnosis replayed web 8 from the memo: web 5's fits (one point new) and
-    // the fits coupled through the shared exponent were solved again, web 8's were not
-    // (0.64 of a full run's solves on 2026-12-24; without the memo about 0.9: the whole
-    // diagnosis and web 5's fits).
+    // the fits coupled through the shared exponent were solved again, web 8's were not,
+    // nor its baseline sweep (0.60 of a full run's solves on 2026-12-25, 5597 of 9279
+    // with the sweeps counted; without the memo about 0.9: the whole diagnosis and web
+    // 5's fits).
     assert!(
-        (incremental_solves as f64) < 0.75 * full_solves as f64,
+        (incremental_solves as f64) < 0.7 * full_solves as f64,
         "{incremental_solves} solves after the new log, {full_solves} in a full run"
     );
     assert_same_sets(
