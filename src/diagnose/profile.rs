@@ -14,8 +14,12 @@
 //! **Search**, per side, outward from the estimate: the first trial is the Wald
 //! half-width (5 % of the range without a covariance); each next one is the secant
 //! through the last two points in the signed root ρ(v) = √(P(v) − min P), which is linear
-//! in v for a quadratic profile, aimed 5 % beyond the target ρ = 1.96 s so that it
-//! brackets it, between 1.1× and 4× as far out as the last. A bracket wider than half
+//! in v for a quadratic profile, aimed 5 % beyond the target ρ = 1.96 s′ so that it
+//! brackets it, between 1.1× and 4× as far out as the last. The search's scale s′ is the
+//! least power of 1.02 at or above s ([`search_scale`]): a scope's s moves in its 7th
+//! digit when another web's data change, and the trials of an unchanged web's profile
+//! then stay the same, so the memo replays them; the end at s itself is interpolated
+//! between the trials that bracket it, refined only where they bracket it too widely. A bracket wider than half
 //! the target in ρ is narrowed by false position, safeguarded to the bracket's middle
 //! half. The end is interpolated linearly in ρ
 //! between the two points that bracket it (exact for a quadratic profile). A profile
@@ -68,6 +72,8 @@ const MIN_GROWTH: f64 = 0.1;
 const OVERSHOOT: f64 = 1.05;
 /// A trial goes at most this many times further out than the last.
 const MAX_GROWTH: f64 = 4.0;
+/// Ratio of successive noise scales a profile's search aims at ([`search_scale`]).
+const SCALE_STEP: f64 = 1.02;
 /// First trial without a covariance: this fraction of the allowed range.
 const NO_COVARIANCE_STEP: f64 = 0.05;
 
@@ -211,6 +217,19 @@ impl Curve {
             }
         }
     }
+}
+
+/// The noise scale a profile's search aims at for a scope of noise scale `s` (s ≥ 1):
+/// the least power of [`SCALE_STEP`] at or above it. The trials then do not move with the
+/// small changes of s that another web's new data bring about (a scope's s takes the
+/// least χ²/dof over the families, whose fitted effects see every web through a shared
+/// parameter), so an unchanged web's profile replays from the memo; the end at s itself
+/// is interpolated between the trials that bracket it.
+fn search_scale(s: f64) -> f64 {
+    if s.is_nan() || s <= 1.0 {
+        return 1.0;
+    }
+    SCALE_STEP.powf((s.ln() / SCALE_STEP.ln() - 1e-9).ceil())
 }
 
 /// P at a value of the held parameter, each web warm-started from the given parameters.
@@ -371,7 +390,7 @@ impl<'a> Profiler<'a> {
                     }
                 };
                 let items = &mut units[k].1;
-                let target = Z95 * scale;
+                let target = Z95 * search_scale(*scale);
                 match items.iter_mut().find(|i| i.0 == held) {
                     Some(i) if !i.1.contains(&target) => i.1.push(target),
                     Some(_) => {}
@@ -603,6 +622,31 @@ fn next_trial(curve: &Curve, k: usize, target: f64) -> Option<f64> {
 mod tests {
     use super::*;
 
+    /// The search's scale is the least power of the step at or above s: it does not move
+    /// with a change of s in its 7th digit (web4's scope on the paper's data read
+    /// 1.0012793122 and 1.0012793502 before and after a new web1 log), never lies below
+    /// s, and stays within one step of it.
+    #[test]
+    fn a_search_aims_at_the_next_power_of_its_step() {
+        assert_eq!(search_scale(1.0), 1.0);
+        assert_eq!(search_scale(0.5), 1.0);
+        assert_eq!(search_scale(f64::NAN), 1.0);
+        assert_eq!(search_scale(1.001_279_312_2), search_scale(1.001_279_350_2));
+        assert!((search_scale(1.001_279_312_2) - SCALE_STEP).abs() < 1e-12);
+        let p5 = SCALE_STEP.powi(5);
+        assert!((search_scale(1.097) - p5).abs() < 1e-12);
+        assert!((search_scale(p5) - p5).abs() < 1e-12, "a power is its own");
+        let mut s: f64 = 1.0;
+        while s < 30.0 {
+            let q = search_scale(s);
+            assert!(
+                q >= s * (1.0 - 1e-8) && q < s * SCALE_STEP * (1.0 + 1e-8),
+                "{s} -> {q}"
+            );
+            s *= 1.003_7;
+        }
+    }
+
     /// The interval of the profile `p` searched by [`Curve::end`] (no solver), with the
     /// trials each side took.
     fn search(
@@ -662,6 +706,45 @@ mod tests {
         assert!((lo.unwrap() - el).abs() < 2e-3 * el, "{lo:?} against {el}");
         assert!((hi.unwrap() - eh).abs() < 2e-3 * eh, "{hi:?} against {eh}");
         assert!(eh - 1.0 > 1.0 - el + 0.05, "the closed form is asymmetric");
+    }
+
+    #[test]
+    fn an_end_below_the_scale_searched_comes_from_its_trials() {
+        // The skewed profile searched at the scale's step above s = 1.0013 (as prepared),
+        // then asked at s itself: the trials already bracket it (no refit more) and the
+        // ends are the closed form's at s.
+        let p = |v: f64| 40.0 * v.ln().powi(2);
+        let s = 1.001_279_3;
+        let mut curve = Curve {
+            spec: ParamSpec::plain(0.01, 100.0),
+            estimate: 1.0,
+            sd: Some(1.0 / 80f64.sqrt()),
+            centre: Trial {
+                v: 1.0,
+                chi2: Some(0.0),
+                thetas: Vec::new(),
+            },
+            sides: [(Vec::new(), false), (Vec::new(), false)],
+        };
+        let mut eval = |v: f64, _: &[Option<Vec<f64>>]| Trial {
+            v,
+            chi2: Some(p(v)),
+            thetas: Vec::new(),
+        };
+        for k in 0..2 {
+            curve.end(k, Z95 * search_scale(s), &mut eval);
+        }
+        let trials = [0, 1].map(|k| curve.sides[k].0.len());
+        let ends = [0, 1].map(|k| curve.end(k, Z95 * s, &mut eval).unwrap());
+        assert_eq!(
+            trials,
+            [0, 1].map(|k| curve.sides[k].0.len()),
+            "no refit more"
+        );
+        let h = Z95 * s / 40f64.sqrt();
+        let (el, eh) = ((-h).exp(), h.exp());
+        assert!((ends[0] - el).abs() < 2e-3 * el, "{} against {el}", ends[0]);
+        assert!((ends[1] - eh).abs() < 2e-3 * eh, "{} against {eh}", ends[1]);
     }
 
     #[test]
