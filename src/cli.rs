@@ -307,7 +307,10 @@ chooses test points over a grid of exit-tension set points, speeds and the logge
 widths that maximise the smallest noncentrality lambda between any two of them (each
 pair's most powerful test; its power is printed beside it). Writes the points as a CSV
 (order, web_id, speed_m_per_s, exit_tension_n_per_m, web_width_m, separates,
-min_lambda_after) that `synth dataset --add-points` and a tester can read.
+min_lambda_after, replicate, tested_points) that `synth dataset --add-points` and a tester
+can read. A condition may be proposed more than once (repeats separate best there):
+replicate is 1 for its first time, 2 for its second; tested_points counts the dataset's
+points already at it (same web and slit width, tension and speed within 0.5 %).
 
 Examples:
   webtraction design --dataset data/paper-1999 --config pipelines/paper-1999.toml

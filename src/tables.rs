@@ -610,6 +610,8 @@ pub fn next_tests() -> TableDef<ProposedPoint> {
         str("separates_truth", "of the pair hardest to separate before this point: the hypothesis taken as true", |r| r.target_truth.id().to_string()),
         str("separates_rival", "of that pair: the rival refitted to it", |r| r.target_rival.id().to_string()),
         f64("min_lambda_after", "1", "smallest noncentrality λ over the ordered pairs with this point and the earlier ones added (power of the most powerful test at the diagnosis level: Φ(√λ − z))", |r| r.min_lambda_after),
+        i64("replicate", "1", "1 where this condition (web, slit width, exit tension, speed) is proposed for the first time, 2 for the second, …: the proposal tests it that many times", |r| r.replicate as i64),
+        i64("tested_points", "1", "test points the dataset already has at this condition (same web and slit width, exit tension and speed within 0.5 %)", |r| r.tested_points as i64),
     ]}
 }
 

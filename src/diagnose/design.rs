@@ -93,6 +93,18 @@ pub struct ProposedPoint {
     pub target_rival: Hypothesis,
     /// Smallest λ over the pairs with this point and the earlier ones added.
     pub min_lambda_after: f64,
+    /// 1 where this condition (web, slit width, exit tension, speed) is proposed for the
+    /// first time, 2 for its second time, …: the proposal tests it that many times.
+    pub replicate: usize,
+    /// The dataset's test points at this condition already ([`same_condition`]).
+    pub tested_points: usize,
+}
+
+/// Two test conditions are the same where the web and slit width are, and exit tension
+/// and speed lie within 0.5 % of each other (a tester's set points are not bit-exact).
+pub fn same_condition(a: (&str, f64, f64, f64), b: (&str, f64, f64, f64)) -> bool {
+    let near = |x: f64, y: f64| (x - y).abs() <= 0.005 * x.abs().max(y.abs());
+    a.0 == b.0 && (a.1 - b.1).abs() <= 1e-6 && near(a.2, b.2) && near(a.3, b.3)
 }
 
 /// How well an ordered pair is separated, now and with the proposal.
@@ -746,7 +758,26 @@ pub(super) fn propose(
         .collect();
     let (slots, grid_points) = usable_slots(&evaluated, &augmented, &existing_n);
     let (pairs, same) = ordered_pairs(&evaluated, &augmented, &existing_n, &slots);
-    let (points, counts) = greedy(&pairs, &slots, &augmented, req.points);
+    let (mut points, counts) = greedy(&pairs, &slots, &augmented, req.points);
+    for q in &mut points {
+        let at = (
+            q.web_id.as_str(),
+            q.web_width_m,
+            q.exit_tension_n_per_m,
+            q.speed_m_per_s,
+        );
+        q.tested_points = fits
+            .data
+            .iter()
+            .flat_map(|w| &w.points)
+            .filter(|p| {
+                same_condition(
+                    at,
+                    (&p.web_id, p.at.web_width_m, p.at.exit_tension, p.speed),
+                )
+            })
+            .count();
+    }
     let pair_sep: Vec<PairSeparation> = pairs
         .iter()
         .map(|p| PairSeparation {
@@ -855,6 +886,7 @@ fn greedy(
 ) -> (Vec<ProposedPoint>, Vec<(usize, usize)>) {
     let mut counts: Vec<(usize, usize)> = Vec::new();
     let mut out = Vec::new();
+    let mut chosen: Vec<usize> = Vec::new();
     if pairs.is_empty() || slots.is_empty() {
         return (out, counts);
     }
@@ -875,6 +907,7 @@ fn greedy(
             );
         let g = best.1;
         counts = with(&counts, g);
+        chosen.push(g);
         let p = &webs[slots[g].web].points[slots[g].point];
         out.push(ProposedPoint {
             order,
@@ -885,6 +918,8 @@ fn greedy(
             target_truth: pairs[hardest].truth,
             target_rival: pairs[hardest].rival,
             min_lambda_after: best.0,
+            replicate: chosen.iter().filter(|&&c| c == g).count(),
+            tested_points: 0,
         });
     }
     (out, counts)
@@ -893,11 +928,11 @@ fn greedy(
 /// The proposal as the CSV the tester loads: one row per test point, in order.
 pub fn csv(p: &Proposal) -> String {
     let mut s = String::from(
-        "order,web_id,speed_m_per_s,exit_tension_n_per_m,web_width_m,separates,min_lambda_after\n",
+        "order,web_id,speed_m_per_s,exit_tension_n_per_m,web_width_m,separates,min_lambda_after,replicate,tested_points\n",
     );
     for q in &p.points {
         s.push_str(&format!(
-            "{},{},{:.6},{:.3},{:.6},{} vs {},{:.3}\n",
+            "{},{},{:.6},{:.3},{:.6},{} vs {},{:.3},{},{}\n",
             q.order,
             q.web_id,
             q.speed_m_per_s,
@@ -905,7 +940,9 @@ pub fn csv(p: &Proposal) -> String {
             q.web_width_m,
             q.target_truth.id(),
             q.target_rival.id(),
-            q.min_lambda_after
+            q.min_lambda_after,
+            q.replicate,
+            q.tested_points
         ));
     }
     s
@@ -914,6 +951,29 @@ pub fn csv(p: &Proposal) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_condition_is_the_same_within_half_a_percent_of_tension_and_speed() {
+        let a = ("web3", 0.75, 175.0, 0.744);
+        assert!(same_condition(a, a));
+        assert!(same_condition(a, ("web3", 0.75, 175.8, 0.7405)));
+        assert!(
+            !same_condition(a, ("web3", 0.75, 176.0, 0.744)),
+            "0.57 % in tension"
+        );
+        assert!(
+            !same_condition(a, ("web3", 0.75, 175.0, 0.748)),
+            "0.54 % in speed"
+        );
+        assert!(
+            !same_condition(a, ("web4", 0.75, 175.0, 0.744)),
+            "another web"
+        );
+        assert!(
+            !same_condition(a, ("web3", 0.5, 175.0, 0.744)),
+            "another slit width"
+        );
+    }
 
     /// λ taken web by web against one projection onto all the columns (the thin SVD of
     /// the whole weighted Jacobian), on random rows with one shared column and two, one

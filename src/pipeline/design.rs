@@ -33,6 +33,7 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
             "exit_tension_n_per_m": q.exit_tension_n_per_m, "web_width_m": q.web_width_m,
             "separates": [q.target_truth.id(), q.target_rival.id()],
             "min_lambda_after": q.min_lambda_after,
+            "replicate": q.replicate, "tested_points": q.tested_points,
         })).collect::<Vec<_>>(),
         "pairs": p.pairs.iter().map(|s| json!({
             "truth": s.truth.id(), "rival": s.rival.id(),
@@ -44,6 +45,26 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
         "solves": p.solves,
         "failed_solves": p.failed_solves,
     })
+}
+
+/// What a proposed point repeats: the proposal's own earlier points at the same condition
+/// and the dataset's.
+fn repeats(replicate: usize, tested: usize) -> String {
+    let mut parts = Vec::new();
+    if replicate > 1 {
+        parts.push(format!("proposed time {replicate} of this condition"));
+    }
+    if tested > 0 {
+        parts.push(format!(
+            "{tested} test point{} here already",
+            if tested == 1 { "" } else { "s" }
+        ));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("  [{}]", parts.join("; "))
+    }
 }
 
 /// The proposal as a few lines of text.
@@ -75,7 +96,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     s += &format!("  proposed    ({})\n", csv.display());
     for q in &p.points {
         s += &format!(
-            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>6.1} N/m  width {} m  separates {} from {}  (smallest λ after: {:.1})\n",
+            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>6.1} N/m  width {} m  separates {} from {}  (smallest λ after: {:.1}){}\n",
             q.order,
             q.web_id,
             q.speed_m_per_s,
@@ -83,7 +104,8 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
             q.web_width_m,
             q.target_truth.id(),
             q.target_rival.id(),
-            q.min_lambda_after
+            q.min_lambda_after,
+            repeats(q.replicate, q.tested_points)
         );
     }
     s += &format!(

@@ -17,6 +17,8 @@ pub(super) struct NextPoint {
     truth: String,
     rival: String,
     min_lambda_after: Option<f64>,
+    replicate: Option<i64>,
+    tested_points: Option<i64>,
 }
 
 /// One ordered pair (truth, rival refitted) of the hypotheses.
@@ -84,6 +86,8 @@ impl NextTests {
                 truth: text("separates_truth", k),
                 rival: text("separates_rival", k),
                 min_lambda_after: col("min_lambda_after", k).as_f64(),
+                replicate: col("replicate", k).as_i64(),
+                tested_points: col("tested_points", k).as_i64(),
             })
             .collect();
         let pairs = match json("next_tests.pairs") {
@@ -132,6 +136,8 @@ impl NextTests {
             fixed(p.width, 3),
             format!("{} vs {}", p.truth, p.rival),
             fixed(p.min_lambda_after, 1),
+            p.replicate.map_or("–".into(), |r| r.to_string()),
+            p.tested_points.map_or("–".into(), |r| r.to_string()),
         ]
     }
 
@@ -146,7 +152,7 @@ impl NextTests {
         ]
     }
 
-    const POINT_HEAD: [&'static str; 7] = [
+    const POINT_HEAD: [&'static str; 9] = [
         "order",
         "web",
         "speed (m/s)",
@@ -154,6 +160,8 @@ impl NextTests {
         "width (m)",
         "separates (truth vs rival)",
         "smallest λ after",
+        "time proposed",
+        "tested already",
     ];
     const PAIR_HEAD: [&'static str; 6] = [
         "truth",

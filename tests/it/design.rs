@@ -63,6 +63,28 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
         assert!(within(v, &f["speed_m_per_s"]), "{p}");
         assert!(within(t, &f["exit_tension_n_per_m"]), "{p}");
     }
+    // A condition proposed again says so: its replicate counts the proposal's earlier
+    // points at the same web, width, tension and speed (the same grid point, the same
+    // bits), and the CSV carries it.
+    let at = |p: &Value| {
+        [
+            "web_id",
+            "web_width_m",
+            "exit_tension_n_per_m",
+            "speed_m_per_s",
+        ]
+        .map(|k| p[k].to_string())
+    };
+    for (k, p) in points.iter().enumerate() {
+        let earlier = points[..k].iter().filter(|q| at(q) == at(p)).count();
+        assert_eq!(p["replicate"].as_u64(), Some(1 + earlier as u64), "{p}");
+        assert!(p["tested_points"].as_u64().is_some(), "{p}");
+    }
+    assert!(text
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",replicate,tested_points"));
     let mut add = confounded(&data2, seed);
     add.extend(["--add-points".into(), csv.to_str().unwrap().into()]);
     solved(bin().args(add));
