@@ -497,6 +497,31 @@ fn decide_scope(
     }
 }
 
+/// Why a confounded rival has no held-out evidence at the scope of `webs` (its clause in
+/// an `ambiguous` row): a candidate with at least as many parameters per web as a web of
+/// the scope has points fits them exactly and leaves nothing to hold out; the rival
+/// free-mu0 is judged on its fit alone; else its held-out refits failed.
+fn unchecked(fits: &Fits, k: usize, webs: &[usize]) -> String {
+    let Some(f) = fits.candidates[k].fit.as_ref() else {
+        return "; no held-out check: judged on its first-order fit alone".into();
+    };
+    let np = f.web_params.len();
+    let exact: Vec<String> = webs
+        .iter()
+        .map(|&w| &fits.data[w])
+        .filter(|d| d.points.len() <= np)
+        .map(|d| format!("{} ({} points)", d.web_id, d.points.len()))
+        .collect();
+    if exact.is_empty() {
+        "; no held-out check: its held-out refits failed".into()
+    } else {
+        format!(
+            "; no held-out check: its {np} parameters per web fit {} exactly",
+            exact.join(", ")
+        )
+    }
+}
+
 /// Whether catalogue candidate `k`, testable at the scope, predicts the held-out points
 /// better than the winner `w`: then the held-out errors, which the rule keeps as its
 /// guard and its effect size, do not favour the winner, whatever the first-order
@@ -864,6 +889,7 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
                         fmt_v(r.candidate),
                         fmt_v(c.candidate)
                     ),
+                    (None, _) => unchecked(fits, k, webs),
                     _ => String::new(),
                 };
                 format!(

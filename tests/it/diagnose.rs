@@ -570,3 +570,51 @@ fn each_web_shows_the_extension_its_own_row_names() {
         "web2: extension SS {ext} against baseline {base}"
     );
 }
+
+/// A confounded rival without held-out evidence says why. On the paper's data web6 and
+/// web7 have three points each, and permeability's three parameters per web (α, β, k)
+/// fit them exactly: nothing is left to hold out, so its candidate row has no held-out
+/// point and no fit p, and its clause in the ambiguous row says so; free-mu0, never
+/// refitted, is judged on its first-order fit. Every rival clause of every ambiguous row
+/// without held-out evidence carries one of the reasons.
+#[test]
+fn a_confounded_rival_without_held_out_points_says_why() {
+    let d = crate::report::paper_diagnosis();
+    for web in ["web6", "web7"] {
+        let row = d.rows.iter().find(|r| r.scope == web).unwrap();
+        assert_eq!(row.cause, "ambiguous", "{}", row.evidence);
+        assert!(
+            row.confounded_with.iter().any(|c| c == "permeability"),
+            "{web}"
+        );
+        let perm = d
+            .candidates
+            .iter()
+            .find(|c| c.scope == web && c.candidate == "permeability")
+            .unwrap();
+        assert_eq!(perm.held_out_points, 0, "{web}");
+        assert!(perm.fit.as_ref().is_none_or(|f| f.dof == 0), "{web}");
+        let clause = format!("its 3 parameters per web fit {web} (3 points) exactly");
+        assert!(row.evidence.contains(&clause), "{}", row.evidence);
+    }
+    for row in d.rows.iter().filter(|r| r.cause == "ambiguous") {
+        for rival in &row.confounded_with[1..] {
+            let c = d
+                .candidates
+                .iter()
+                .find(|c| c.scope == row.scope && c.candidate == rival)
+                .unwrap();
+            let start = row
+                .evidence
+                .find(&format!("{rival} (separation p"))
+                .unwrap();
+            let clause = &row.evidence[start..start + row.evidence[start..].find(')').unwrap()];
+            assert_eq!(
+                c.held_out_points == 0,
+                clause.contains("no held-out check"),
+                "{} {rival}: {clause}",
+                row.scope
+            );
+        }
+    }
+}
