@@ -300,7 +300,7 @@ fn run_stages(
                     outcome.failed_solves,
                     match outcome.memo_readings {
                         0 => String::new(),
-                        n => format!(", {n} diagnosis readings from the previous run"),
+                        n => format!(", {n} diagnosis results from the previous run"),
                     },
                     p.failed_solves
                 );

@@ -309,7 +309,7 @@ pair's most powerful test; its power is printed beside it). Writes the points as
 (order, web_id, speed_m_per_s, exit_tension_n_per_m, web_width_m, separates,
 min_lambda_after, replicate, tested_points) that `synth dataset --add-points` and a tester
 can read. A condition may be proposed more than once (repeats separate best there):
-replicate is 1 for its first time, 2 for its second; tested_points counts the dataset's
+replicate counts it so far (1 at its first, 2 at its second); tested_points counts the dataset's
 points already at it (same web and slit width, tension and speed within 0.5 %).
 
 Examples:

@@ -609,8 +609,9 @@ pub fn next_tests() -> TableDef<ProposedPoint> {
         f64("web_width_m", "m", "slit width (one the dataset logged)", |r| r.web_width_m),
         str("separates_truth", "of the pair hardest to separate before this point: the hypothesis taken as true", |r| r.target_truth.id().to_string()),
         str("separates_rival", "of that pair: the rival refitted to it", |r| r.target_rival.id().to_string()),
+        str("separates_at", "where that pair's λ is taken: dataset (every web), or the web whose own diagnosis row could not tell the two apart (that web alone)", |r| r.target_scope.clone()),
         f64("min_lambda_after", "1", "smallest noncentrality λ over the ordered pairs with this point and the earlier ones added (power of the most powerful test at the diagnosis level: Φ(√λ − z))", |r| r.min_lambda_after),
-        i64("replicate", "1", "1 where this condition (web, slit width, exit tension, speed) is proposed for the first time, 2 for the second, …: the proposal tests it that many times", |r| r.replicate as i64),
+        i64("replicate", "1", "its count so far in the proposal: 1 at the first proposal of this condition (web, slit width, exit tension, speed), 2 at its second, … (a T-optimal design may repeat a point)", |r| r.replicate as i64),
         i64("tested_points", "1", "test points the dataset already has at this condition (same web and slit width, exit tension and speed within 0.5 %)", |r| r.tested_points as i64),
     ]}
 }
@@ -629,7 +630,7 @@ pub fn diagnosis_tables(d: &Diagnosis, prov: &Provenance) -> Result<Vec<Table>, 
             .iter()
             .map(|s| {
                 serde_json::json!({
-                    "truth": s.truth.id(), "rival": s.rival.id(),
+                    "truth": s.truth.id(), "rival": s.rival.id(), "scope": s.scope,
                     "lambda_now": s.lambda_now, "lambda_after": s.lambda_after,
                     "power_now": p.power(s.lambda_now), "power_after": p.power(s.lambda_after),
                 })

@@ -4,8 +4,12 @@
 //! **Hypotheses.** From the dataset row of the diagnosis: the baseline, the named cause
 //! and what it is confounded with; for `ambiguous`, the baseline and every confounded
 //! explanation; with no cause named (`none`, `unexplained`), the baseline and the two
-//! testable candidates with the largest statistic (those the data lean to most). Each is
-//! taken at its fit to the dataset as it stands (the diagnosis's full fits; the rival
+//! testable candidates with the largest statistic (those the data lean to most). And for
+//! each web whose own row is `ambiguous`, the explanations it could not tell apart, their
+//! pairs taken at that web alone (λ over its rows; on the paper's data the dataset row is
+//! `unexplained` while web4 cannot tell friction-load from permeability and web5–7
+//! contact-gt from free-mu0 and a third: the points go there). Each hypothesis is taken
+//! at its fit to the dataset as it stands (the diagnosis's full fits; the rival
 //! `free-mu0`, which the diagnosis only probes, is fitted here).
 //!
 //! **Criterion (T-optimality, Atkinson & Fedorov 1975).** For an ordered pair (truth a,
@@ -13,8 +17,9 @@
 //! the dataset's points and S, J = ∂μ_b/∂θ_b/se the rival's Jacobian in its free
 //! parameters (those on a bound held), all at the current fits: the part of a's prediction
 //! that a refit of b cannot absorb, the noncentrality of the most powerful test of b
-//! against a (its power Φ(√λ − z₁₋ₐ)). The proposal maximises the smallest λ over the
-//! ordered pairs, greedily, one point at a time (a point may be proposed more than once:
+//! against a (its power Φ(√λ − z₁₋ₐ)); for a pair taken at one web, r and J are that
+//! web's rows (the rival's shared parameters free there too). The proposal maximises the
+//! smallest λ over the ordered pairs, greedily, one point at a time (a point may be proposed more than once:
 //! a replicate); each point's row says which pair was the hardest before it.
 //!
 //! **Feasible points.** Per web: exit-tension set points geometric over the tester's
@@ -88,13 +93,15 @@ pub struct ProposedPoint {
     pub speed_m_per_s: f64,
     pub exit_tension_n_per_m: f64,
     pub web_width_m: f64,
-    /// The pair hardest to separate before this point was added.
+    /// The pair hardest to separate before this point was added, and where: `dataset`
+    /// or the web whose row could not tell them apart.
     pub target_truth: Hypothesis,
     pub target_rival: Hypothesis,
+    pub target_scope: String,
     /// Smallest λ over the pairs with this point and the earlier ones added.
     pub min_lambda_after: f64,
-    /// 1 where this condition (web, slit width, exit tension, speed) is proposed for the
-    /// first time, 2 for its second time, …: the proposal tests it that many times.
+    /// Its count so far in the proposal: 1 at the first proposal of this condition (web,
+    /// slit width, exit tension, speed), 2 at its second, …
     pub replicate: usize,
     /// The dataset's test points at this condition already ([`same_condition`]).
     pub tested_points: usize,
@@ -112,16 +119,20 @@ pub fn same_condition(a: (&str, f64, f64, f64), b: (&str, f64, f64, f64)) -> boo
 pub struct PairSeparation {
     pub truth: Hypothesis,
     pub rival: Hypothesis,
+    /// `dataset` (λ over every web) or the web it is taken at.
+    pub scope: String,
     pub lambda_now: f64,
     pub lambda_after: f64,
 }
 
 /// Two hypotheses that no feasible test separates at their fits (in one direction or
 /// both: each ordered pair is tested).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SameModel {
     pub first: Hypothesis,
     pub second: Hypothesis,
+    /// `dataset` (over every web) or the web whose row could not tell them apart.
+    pub scope: String,
 }
 
 /// The proposal.
@@ -168,8 +179,12 @@ fn hypothesis(id: &str) -> Option<Hypothesis> {
     }
 }
 
-/// The hypotheses to separate and why (module doc).
-fn leading(d: &Diagnosis) -> (Vec<Hypothesis>, String) {
+/// An ambiguous web row's confounded set, with its web's index (its pairs are taken at
+/// that web alone).
+type Scoped = Vec<(usize, Vec<Hypothesis>)>;
+
+/// The hypotheses to separate and why (module doc), and each ambiguous web row's set.
+fn leading(d: &Diagnosis) -> (Vec<Hypothesis>, String, Scoped) {
     let mut h = vec![Hypothesis::Baseline];
     let row = d.rows.iter().find(|r| r.scope == "dataset");
     let cause = row.map_or("none", |r| r.cause.as_str()).to_string();
@@ -203,13 +218,38 @@ fn leading(d: &Diagnosis) -> (Vec<Hypothesis>, String) {
             ids.join(", ")
         )
     };
+    // The webs whose own rows could not tell causes apart: their pairs at that web.
+    let mut scoped = Vec::new();
+    let mut named = Vec::new();
+    for (w, r) in d.rows.iter().skip(1).enumerate() {
+        if r.cause != "ambiguous" {
+            continue;
+        }
+        let set: Vec<Hypothesis> = r
+            .confounded_with
+            .iter()
+            .filter_map(|s| hypothesis(s))
+            .collect();
+        if set.len() >= 2 {
+            named.push(format!("{}: {}", r.scope, r.confounded_with.join(", ")));
+            scoped.push((w, set));
+        }
+    }
+    let mut basis = basis;
+    if !named.is_empty() {
+        basis.push_str(&format!(
+            "; and at each web whose own row could not tell causes apart ({}), points that \
+             separate them there (their λ taken at that web alone)",
+            named.join("; ")
+        ));
+    }
     let mut seen = Vec::new();
     h.retain(|x| {
         let new = !seen.contains(x);
         seen.push(*x);
         new
     });
-    (h, basis)
+    (h, basis, scoped)
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -485,6 +525,9 @@ struct PairRows {
     /// `blocks[w]` = (first column, count), and they enter only that web's rows.
     shared: usize,
     blocks: Vec<(usize, usize)>,
+    /// None: λ over every web; Some(w): over web w's rows alone (its shared parameters
+    /// free for that web, as a refit of the rival to that web's points leaves them).
+    web: Option<usize>,
 }
 
 /// A usable grid candidate: web and point index (in the web's augmented list).
@@ -569,6 +612,7 @@ fn pair_rows(
         row_web,
         shared: ns.len(),
         blocks,
+        web: None,
     }
 }
 
@@ -587,7 +631,9 @@ impl PairRows {
                 .map(|&(g, n)| (self.candidate_row[g], n as f64)),
         );
         for (i, w) in weighted {
-            by_web[self.row_web[i]].push((i, w.sqrt()));
+            if self.web.is_none_or(|s| s == self.row_web[i]) {
+                by_web[self.row_web[i]].push((i, w.sqrt()));
+            }
         }
         let ns = self.shared;
         let mut left = 0.0;
@@ -714,7 +760,13 @@ pub(super) fn propose(
     req: &DesignRequest,
     memo: &Memo,
 ) -> Proposal {
-    let (hyps, basis) = leading(diagnosis);
+    let (dataset_hyps, basis, scoped) = leading(diagnosis);
+    let mut hyps = dataset_hyps.clone();
+    for h in scoped.iter().flat_map(|s| &s.1) {
+        if !hyps.contains(h) {
+            hyps.push(*h);
+        }
+    }
     let cands = make_candidates(&study_cfg.fit, cfg);
     let (a, b) = (study_cfg.fit.alpha_um, study_cfg.fit.beta_pa);
     let rival = FreeMu0 {
@@ -757,7 +809,14 @@ pub(super) fn propose(
         })
         .collect();
     let (slots, grid_points) = usable_slots(&evaluated, &augmented, &existing_n);
-    let (pairs, same) = ordered_pairs(&evaluated, &augmented, &existing_n, &slots);
+    let (pairs, same) = ordered_pairs(
+        &evaluated,
+        &dataset_hyps,
+        &scoped,
+        &augmented,
+        &existing_n,
+        &slots,
+    );
     let (mut points, counts) = greedy(&pairs, &slots, &augmented, req.points);
     for q in &mut points {
         let at = (
@@ -783,6 +842,7 @@ pub(super) fn propose(
         .map(|p| PairSeparation {
             truth: p.truth,
             rival: p.rival,
+            scope: scope_name(p.web, &fits.data),
             lambda_now: p.lambda(&[]),
             lambda_after: p.lambda(&counts),
         })
@@ -842,19 +902,38 @@ fn usable_slots(
     (slots, grid_points)
 }
 
-/// Every ordered pair's rows, and the pairs that are one model over the tester's range.
+/// `dataset`, or the web's identifier.
+fn scope_name(web: Option<usize>, webs: &[WebData]) -> String {
+    web.map_or_else(|| "dataset".to_string(), |w| webs[w].web_id.clone())
+}
+
+/// Every ordered pair's rows, and the pairs that are one model over the tester's range:
+/// the pairs of the dataset's hypotheses over every web, and those of each ambiguous web
+/// row's set at that web alone.
 fn ordered_pairs(
     evaluated: &[Evaluated],
+    dataset: &[Hypothesis],
+    scoped: &[(usize, Vec<Hypothesis>)],
     augmented: &[WebData],
     existing_n: &[usize],
     slots: &[Slot],
 ) -> (Vec<PairRows>, Vec<SameModel>) {
     let mut pairs = Vec::new();
     let mut same = Vec::new();
-    for ea in evaluated {
-        for eb in evaluated {
-            if ea.hypothesis != eb.hypothesis {
-                let p = pair_rows(ea, eb, augmented, existing_n, slots);
+    let scopes =
+        std::iter::once((None, dataset)).chain(scoped.iter().map(|(w, s)| (Some(*w), &s[..])));
+    for (web, set) in scopes {
+        let members: Vec<&Evaluated> = evaluated
+            .iter()
+            .filter(|e| set.contains(&e.hypothesis))
+            .collect();
+        for ea in &members {
+            for eb in &members {
+                if ea.hypothesis == eb.hypothesis {
+                    continue;
+                }
+                let mut p = pair_rows(ea, eb, augmented, existing_n, slots);
+                p.web = web;
                 // A pair that every feasible point together (each once) cannot separate
                 // (a nested candidate whose fit sits on its baseline bound is the baseline
                 // there) is one model over the tester's range: no test separates it, and
@@ -864,6 +943,7 @@ fn ordered_pairs(
                     let m = SameModel {
                         first: ea.hypothesis.min(eb.hypothesis),
                         second: ea.hypothesis.max(eb.hypothesis),
+                        scope: scope_name(web, augmented),
                     };
                     if !same.contains(&m) {
                         same.push(m);
@@ -917,6 +997,7 @@ fn greedy(
             web_width_m: p.at.web_width_m,
             target_truth: pairs[hardest].truth,
             target_rival: pairs[hardest].rival,
+            target_scope: scope_name(pairs[hardest].web, webs),
             min_lambda_after: best.0,
             replicate: chosen.iter().filter(|&&c| c == g).count(),
             tested_points: 0,
@@ -928,11 +1009,11 @@ fn greedy(
 /// The proposal as the CSV the tester loads: one row per test point, in order.
 pub fn csv(p: &Proposal) -> String {
     let mut s = String::from(
-        "order,web_id,speed_m_per_s,exit_tension_n_per_m,web_width_m,separates,min_lambda_after,replicate,tested_points\n",
+        "order,web_id,speed_m_per_s,exit_tension_n_per_m,web_width_m,separates,min_lambda_after,replicate,tested_points,separates_at\n",
     );
     for q in &p.points {
         s.push_str(&format!(
-            "{},{},{:.6},{:.3},{:.6},{} vs {},{:.3},{},{}\n",
+            "{},{},{:.6},{:.3},{:.6},{} vs {},{:.3},{},{},{}\n",
             q.order,
             q.web_id,
             q.speed_m_per_s,
@@ -942,7 +1023,8 @@ pub fn csv(p: &Proposal) -> String {
             q.target_rival.id(),
             q.min_lambda_after,
             q.replicate,
-            q.tested_points
+            q.tested_points,
+            q.target_scope
         ));
     }
     s
@@ -1019,6 +1101,7 @@ mod tests {
             row_web,
             shared,
             blocks,
+            web: None,
         };
         let counts = [(0usize, 2usize), (3, 1)];
         let rows: Vec<(usize, f64)> = pair

@@ -287,7 +287,7 @@ fn prepare(
         .map(|(k, key)| match k {
             Some(v) => v.map(|v| (v[0], v[1])),
             None => {
-                let o = swept.next().flatten();
+                let o = swept.next().flatten().map(|o| (o.alpha, o.beta));
                 memo.put(*key, o.map(|(a, b)| vec![a, b]));
                 o
             }

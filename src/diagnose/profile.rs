@@ -18,8 +18,10 @@
 //! brackets it, between 1.1× and 4× as far out as the last. The search's scale s′ is the
 //! least power of 1.02 at or above s ([`search_scale`]): a scope's s moves in its 7th
 //! digit when another web's data change, and the trials of an unchanged web's profile
-//! then stay the same, so the memo replays them; the end at s itself is interpolated
-//! between the trials that bracket it, refined only where they bracket it too widely. A bracket wider than half
+//! then stay the same (unless s crosses a power), so the memo replays them; the end at s
+//! itself is interpolated between the trials that bracket it, refined only where they
+//! bracket it too widely. (A profile not prepared, asked for the first time at its
+//! scope, searches at s itself.) A bracket wider than half
 //! the target in ρ is narrowed by false position, safeguarded to the bracket's middle
 //! half. The end is interpolated linearly in ρ
 //! between the two points that bracket it (exact for a quadratic profile). A profile
@@ -220,8 +222,9 @@ impl Curve {
 }
 
 /// The noise scale a profile's search aims at for a scope of noise scale `s` (s ≥ 1):
-/// the least power of [`SCALE_STEP`] at or above it. The trials then do not move with the
-/// small changes of s that another web's new data bring about (a scope's s takes the
+/// the least power of [`SCALE_STEP`] at or above it (to 1e-9 in its logarithm, so that a
+/// power reads as itself). The trials then do not move with the small changes of s that
+/// another web's new data bring about, unless s crosses a power (a scope's s takes the
 /// least χ²/dof over the families, whose fitted effects see every web through a shared
 /// parameter), so an unchanged web's profile replays from the memo; the end at s itself
 /// is interpolated between the trials that bracket it.
@@ -625,7 +628,7 @@ mod tests {
     /// The search's scale is the least power of the step at or above s: it does not move
     /// with a change of s in its 7th digit (web4's scope on the paper's data read
     /// 1.0012793122 and 1.0012793502 before and after a new web1 log), never lies below
-    /// s, and stays within one step of it.
+    /// s (to 1e-9 in its logarithm), and stays within one step of it.
     #[test]
     fn a_search_aims_at_the_next_power_of_its_step() {
         assert_eq!(search_scale(1.0), 1.0);

@@ -621,9 +621,9 @@ pub fn web_targets(m: &Measurements, fc: &FitConfig) -> Vec<(WebProblem, f64)> {
 /// Each (problem, μ0)'s grid optimum from [`grid_optima`], with the solves it took.
 #[derive(Debug, Clone, Default)]
 pub struct GridOptima {
-    /// (α in m, β in Pa) of the second sweep's best grid point; None where no grid point
-    /// could be evaluated.
-    pub optima: Vec<Option<(f64, f64)>>,
+    /// The second sweep's best grid point (α in m, β in Pa, its ε²); None where no grid
+    /// point could be evaluated.
+    pub optima: Vec<Option<Optimum>>,
     pub solves: usize,
     pub failed_solves: usize,
 }
@@ -655,7 +655,7 @@ pub fn grid_optima(list: &[(WebProblem, f64)], fc: &FitConfig) -> GridOptima {
     GridOptima {
         optima: grid_fits(&setup, &sweeps)
             .into_iter()
-            .map(|f| f.second.map(|o| (o.alpha, o.beta)))
+            .map(|f| f.second)
             .collect(),
         solves: sweeps.cache.values().map(|e| e.ratios.len()).sum(),
         failed_solves: sweeps.cache.values().map(|e| e.failures).sum(),

@@ -31,20 +31,31 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
         "points": p.points.iter().map(|q| json!({
             "order": q.order, "web_id": q.web_id, "speed_m_per_s": q.speed_m_per_s,
             "exit_tension_n_per_m": q.exit_tension_n_per_m, "web_width_m": q.web_width_m,
-            "separates": [q.target_truth.id(), q.target_rival.id()],
+            "separates": [q.target_truth.id(), q.target_rival.id()], "separates_at": q.target_scope,
             "min_lambda_after": q.min_lambda_after,
             "replicate": q.replicate, "tested_points": q.tested_points,
         })).collect::<Vec<_>>(),
         "pairs": p.pairs.iter().map(|s| json!({
-            "truth": s.truth.id(), "rival": s.rival.id(),
+            "truth": s.truth.id(), "rival": s.rival.id(), "scope": s.scope,
             "lambda_now": s.lambda_now, "lambda_after": s.lambda_after,
             "power_now": p.power(s.lambda_now), "power_after": p.power(s.lambda_after),
         })).collect::<Vec<_>>(),
-        "same_model": p.same.iter().map(|m| [m.first.id(), m.second.id()]).collect::<Vec<_>>(),
+        "same_model": p.same.iter().map(|m| json!({
+            "first": m.first.id(), "second": m.second.id(), "scope": m.scope,
+        })).collect::<Vec<_>>(),
         "csv": csv.display().to_string(),
         "solves": p.solves,
         "failed_solves": p.failed_solves,
     })
+}
+
+/// " at web4" for a pair taken at one web, nothing for the dataset's.
+fn at_scope(scope: &str) -> String {
+    if scope == "dataset" {
+        String::new()
+    } else {
+        format!(" at {scope}")
+    }
 }
 
 /// What a proposed point repeats: the proposal's own earlier points at the same condition
@@ -52,7 +63,7 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
 fn repeats(replicate: usize, tested: usize) -> String {
     let mut parts = Vec::new();
     if replicate > 1 {
-        parts.push(format!("proposed time {replicate} of this condition"));
+        parts.push(format!("repeat {replicate} of this condition"));
     }
     if tested > 0 {
         parts.push(format!(
@@ -96,7 +107,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     s += &format!("  proposed    ({})\n", csv.display());
     for q in &p.points {
         s += &format!(
-            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>6.1} N/m  width {} m  separates {} from {}  (smallest λ after: {:.1}){}\n",
+            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>6.1} N/m  width {} m  separates {} from {}{}  (smallest λ after: {:.1}){}\n",
             q.order,
             q.web_id,
             q.speed_m_per_s,
@@ -104,6 +115,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
             q.web_width_m,
             q.target_truth.id(),
             q.target_rival.id(),
+            at_scope(&q.target_scope),
             q.min_lambda_after,
             repeats(q.replicate, q.tested_points)
         );
@@ -114,9 +126,10 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     );
     for r in &p.pairs {
         s += &format!(
-            "    {:<16} vs {:<16} now λ {:>7.2} (power {:.2})   with the proposal λ {:>7.2} (power {:.2})\n",
+            "    {:<16} vs {:<16} {:<10} now λ {:>7.2} (power {:.2})   with the proposal λ {:>7.2} (power {:.2})\n",
             r.truth.id(),
             r.rival.id(),
+            r.scope,
             r.lambda_now,
             p.power(r.lambda_now),
             r.lambda_after,
@@ -125,9 +138,10 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     }
     for m in &p.same {
         s += &format!(
-            "    {} and {} are one model over the tester's range at their fits: no feasible test separates them\n",
+            "    {} and {} are one model over the tester's range at their fits{}: no feasible test separates them\n",
             m.first.id(),
-            m.second.id()
+            m.second.id(),
+            at_scope(&m.scope)
         );
     }
     s

@@ -142,7 +142,8 @@ pub struct RunOutcome {
     /// Solves this run did and how many of them failed.
     pub solves: usize,
     pub failed_solves: usize,
-    /// Readings of the diagnosis answered by the previous run's memo (`diagnose::memo`).
+    /// Results of the diagnosis answered by the previous run's memo (`diagnose::memo`):
+    /// the tester's readings under a candidate and the webs' baseline starts.
     pub memo_readings: usize,
     /// Stale files and folders of earlier runs that were removed.
     pub cleaned: Vec<String>,

@@ -16,6 +16,7 @@ pub(super) struct NextPoint {
     width: Option<f64>,
     truth: String,
     rival: String,
+    at: String,
     min_lambda_after: Option<f64>,
     replicate: Option<i64>,
     tested_points: Option<i64>,
@@ -25,6 +26,7 @@ pub(super) struct NextPoint {
 pub(super) struct NextPair {
     truth: String,
     rival: String,
+    scope: String,
     lambda_now: Option<f64>,
     power_now: Option<f64>,
     lambda_after: Option<f64>,
@@ -85,6 +87,7 @@ impl NextTests {
                 width: col("web_width_m", k).as_f64(),
                 truth: text("separates_truth", k),
                 rival: text("separates_rival", k),
+                at: text("separates_at", k),
                 min_lambda_after: col("min_lambda_after", k).as_f64(),
                 replicate: col("replicate", k).as_i64(),
                 tested_points: col("tested_points", k).as_i64(),
@@ -96,6 +99,7 @@ impl NextTests {
                 .map(|p| NextPair {
                     truth: p["truth"].as_str().unwrap_or("").to_string(),
                     rival: p["rival"].as_str().unwrap_or("").to_string(),
+                    scope: p["scope"].as_str().unwrap_or("dataset").to_string(),
                     lambda_now: p["lambda_now"].as_f64(),
                     power_now: p["power_now"].as_f64(),
                     lambda_after: p["lambda_after"].as_f64(),
@@ -134,7 +138,10 @@ impl NextTests {
             fixed(p.speed, 3),
             fixed(p.tension, 1),
             fixed(p.width, 3),
-            format!("{} vs {}", p.truth, p.rival),
+            match p.at.as_str() {
+                "" | "dataset" => format!("{} vs {}", p.truth, p.rival),
+                web => format!("{} vs {} at {web}", p.truth, p.rival),
+            },
             fixed(p.min_lambda_after, 1),
             p.replicate.map_or("–".into(), |r| r.to_string()),
             p.tested_points.map_or("–".into(), |r| r.to_string()),
@@ -145,6 +152,7 @@ impl NextTests {
         vec![
             p.truth.clone(),
             p.rival.clone(),
+            p.scope.clone(),
             fixed(p.lambda_now, 2),
             fixed(p.power_now, 2),
             fixed(p.lambda_after, 2),
@@ -160,12 +168,13 @@ impl NextTests {
         "width (m)",
         "separates (truth vs rival)",
         "smallest λ after",
-        "time proposed",
+        "repeat",
         "tested already",
     ];
-    const PAIR_HEAD: [&'static str; 6] = [
+    const PAIR_HEAD: [&'static str; 7] = [
         "truth",
         "rival refitted",
+        "at",
         "λ now",
         "power now",
         "λ after",

@@ -75,16 +75,33 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
         ]
         .map(|k| p[k].to_string())
     };
+    // And it counts the points the dataset already has there, read from the logs: the
+    // design's grid holds the one set point 175 N/m and the end speeds it ran.
+    let logged = measure(&data, &Default::default()).unwrap().traction;
+    let near = |x: f64, y: f64| (x - y).abs() <= 0.005 * x.max(y);
     for (k, p) in points.iter().enumerate() {
         let earlier = points[..k].iter().filter(|q| at(q) == at(p)).count();
         assert_eq!(p["replicate"].as_u64(), Some(1 + earlier as u64), "{p}");
-        assert!(p["tested_points"].as_u64().is_some(), "{p}");
+        let there = logged
+            .iter()
+            .filter(|t| {
+                t.point.mu_d.is_some()
+                    && p["web_id"] == t.web_id.as_str()
+                    && (p["web_width_m"].as_f64().unwrap() - t.web_width_m).abs() < 1e-6
+                    && near(
+                        p["exit_tension_n_per_m"].as_f64().unwrap(),
+                        t.exit_tension_setpoint,
+                    )
+                    && near(p["speed_m_per_s"].as_f64().unwrap(), t.speed_setpoint)
+            })
+            .count();
+        assert_eq!(p["tested_points"].as_u64(), Some(there as u64), "{p}");
     }
     assert!(text
         .lines()
         .next()
         .unwrap()
-        .ends_with(",replicate,tested_points"));
+        .ends_with(",replicate,tested_points,separates_at"));
     let mut add = confounded(&data2, seed);
     add.extend(["--add-points".into(), csv.to_str().unwrap().into()]);
     solved(bin().args(add));
@@ -106,9 +123,10 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
 
 /// Four seeds: named in none before; the proposal raises the separation of
 /// friction-load from free-mu0 (the confounded pair) in each; named with n within ±0.1
-/// in at least 2 of 4 after. Observed 3 of 4 (n = 0.702, 0.702, 0.725); seed 21 stays
-/// unexplained: the guard that the extended model fits within the noise refuses the true
-/// cause there (fit p = 0.040), while its noise-free twin is named with n = 0.6999.
+/// in at least 3 of 4 after. Observed 4 of 4 on 2026-12-25 (n = 0.674, 0.692, 0.702,
+/// 0.678), once the proposal also separates what each web's own row could not; 3 of 4
+/// before (seed 21 stayed unexplained: the guard that the extended model fits within the
+/// noise refused the true cause there, fit p = 0.040).
 #[test]
 fn the_proposed_points_separate_friction_load_from_mu0() {
     let runs: Vec<(bool, bool, Value)> = [21, 22, 23, 24].map(before_and_after).to_vec();
@@ -138,7 +156,7 @@ fn the_proposed_points_separate_friction_load_from_mu0() {
         }
     }
     let after = runs.iter().filter(|r| r.1).count();
-    assert!(after >= 2, "named with n ±0.1 in {after} of 4 seeds after");
+    assert!(after >= 3, "named with n ±0.1 in {after} of 4 seeds after");
 }
 
 fn noise_free(seed: u64, extra: Vec<PlannedPoint>) -> Design {

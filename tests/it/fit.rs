@@ -364,8 +364,8 @@ fn a_smooth_roller_fit_predicts_the_grooved_roller() {
 
 /// The diagnosis keeps each web's baseline start under that web's own inputs (its memo),
 /// which holds only if a web's grid optimum does not depend on the webs swept beside it:
-/// web 5 and web 8 swept together give, bit for bit, what each gives alone, inside the
-/// allowed ranges, for the solves of the two alone.
+/// web 5 and web 8 swept together give, bit for bit, what each gives alone (grid point and
+/// ε²), inside the allowed ranges, for the solves of the two alone.
 #[test]
 fn a_webs_grid_optimum_does_not_depend_on_the_webs_swept_with_it() {
     use webtraction::fit::study::{grid_optima, web_targets};
@@ -379,7 +379,11 @@ fn a_webs_grid_optimum_does_not_depend_on_the_webs_swept_with_it() {
         .collect();
     assert_eq!(pick.len(), 2);
     let together = grid_optima(&pick, &fc);
-    let bits = |o: Option<(f64, f64)>| o.map(|(a, b)| (a.to_bits(), b.to_bits()));
+    // The optimum's ε² too: warm starts leaking from one web's path into another's would
+    // move it in its last digits before they moved the grid point.
+    let bits = |o: Option<webtraction::fit::study::Optimum>| {
+        o.map(|o| (o.alpha.to_bits(), o.beta.to_bits(), o.error2.to_bits()))
+    };
     let mut alone_solves = 0;
     for (k, t) in pick.iter().enumerate() {
         let alone = grid_optima(std::slice::from_ref(t), &fc);
@@ -390,7 +394,8 @@ fn a_webs_grid_optimum_does_not_depend_on_the_webs_swept_with_it() {
             "{}",
             t.0.web_id
         );
-        let (a, b) = alone.optima[0].expect("an optimum");
+        let o = alone.optima[0].expect("an optimum");
+        let (a, b) = (o.alpha, o.beta);
         assert!(
             a >= fc.alpha_um[0] * 1e-6 && a <= fc.alpha_um[1] * 1e-6,
             "α {a}"
