@@ -618,3 +618,28 @@ fn a_confounded_rival_without_held_out_points_says_why() {
         }
     }
 }
+
+/// A second diagnosis of the same data with the first one's memo solves nothing: every
+/// candidate's readings, every profile, the next-test design and each web's baseline
+/// start (its grid sweeps) come from the memo, and the rows are the same.
+#[test]
+fn a_rediagnosis_with_the_memo_solves_nothing() {
+    use webtraction::diagnose::{memo::Memo, run_memoised, DiagnoseConfig};
+    use webtraction::fit::study::StudyConfig;
+    use webtraction::synth::design::{build_designed_dataset, Design, Effect};
+    let dir = TempDir::new();
+    let data = dir.path().join("data");
+    let effect = Effect::FrictionLoad { n: 0.7 };
+    build_designed_dataset(&data, &Design::new(2, vec![6], 41, effect)).unwrap();
+    let m = webtraction::pipeline::ingest::measure(&data, &Default::default()).unwrap();
+    let (study, cfg) = (StudyConfig::default(), DiagnoseConfig::default());
+    let memo = Memo::new();
+    let first = run_memoised(&m, &study, &cfg, &memo).unwrap();
+    assert!(first.solves > 0);
+    let (hits, _) = memo.counts();
+    let again = run_memoised(&m, &study, &cfg, &memo).unwrap();
+    assert_eq!(again.solves, 0, "{} solves the second time", again.solves);
+    assert!(memo.counts().0 > hits, "the second diagnosis read the memo");
+    assert_eq!(again.rows, first.rows);
+    assert_eq!(again.candidates, first.candidates);
+}
