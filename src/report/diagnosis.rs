@@ -203,7 +203,7 @@ pub(super) fn diagnosis_section(r: &RunResults) -> Section {
             330.0,
             200.0,
             xa,
-            Axis::linear("μd − μm", -emax, emax),
+            Axis::linear("μd measured − model", -emax, emax),
         );
         p.hline(0.0, Style::solid("#555", 1.0))
             .hline(2.0 * sigma, Style::dashed("#999", 1.0, "4 3"))

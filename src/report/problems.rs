@@ -127,7 +127,11 @@ pub(super) fn failures_section(r: &RunResults) -> Section {
         );
     }
     if !any {
-        s.push_str("<p class=\"ok\">No solve failed.</p>");
+        s.push_str(
+            "<p class=\"ok\">No published result rests on a failed solve. (The diagnosis's \
+             fits step back from solves that fail inside their searches, a candidate pushed to \
+             the edge of its range; the run's summary counts those.)</p>",
+        );
     }
     Ok(s)
 }
