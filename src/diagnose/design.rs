@@ -517,8 +517,10 @@ struct PairRows {
     j: Vec<Vec<f64>>,
     /// Rows of the dataset's points.
     existing: Vec<usize>,
-    /// Row of each grid candidate (global candidate index → row).
+    /// Row of each grid candidate from `slot_base` on (candidate index − slot_base →
+    /// row); the candidates outside the run add nothing to this pair.
     candidate_row: Vec<usize>,
+    slot_base: usize,
     /// The web of each row.
     row_web: Vec<usize>,
     /// Columns: the first `shared` are the free shared parameters; web w's free ones are
@@ -537,24 +539,32 @@ struct Slot {
     point: usize,
 }
 
+/// An ordered pair's rows over every web (`web` None), or over web `web`'s rows alone,
+/// its Jacobian then only the shared columns and that web's own (the slots of the other
+/// webs, which cannot move its λ, left out).
 fn pair_rows(
     a: &Evaluated,
     b: &Evaluated,
     webs: &[WebData],
     existing_n: &[usize],
     slots: &[Slot],
+    web: Option<usize>,
 ) -> PairRows {
     let ns: Vec<usize> = (0..b.free_shared.len())
         .filter(|&k| b.free_shared[k])
         .collect();
-    // Column offsets: the free shared parameters, then each web's free ones.
+    let inside = |w: usize| web.is_none_or(|s| s == w);
+    // Column offsets: the free shared parameters, then each web's free ones (the webs
+    // inside the pair's scope).
     let mut offset = vec![0; webs.len()];
+    let mut width = vec![0; webs.len()];
     let mut cols = ns.len();
-    for (w, o) in offset.iter_mut().enumerate() {
-        *o = cols;
-        cols += b.free_web[w]
+    for w in (0..webs.len()).filter(|&w| inside(w)) {
+        offset[w] = cols;
+        width[w] = b.free_web[w]
             .as_ref()
             .map_or(0, |f| f.iter().filter(|x| **x).count());
+        cols += width[w];
     }
     let row = |w: usize, i: usize| -> Option<(f64, Vec<f64>)> {
         let (pa, pb) = (a.points[w][i].as_ref()?, b.points[w][i].as_ref()?);
@@ -576,7 +586,7 @@ fn pair_rows(
     };
     let (mut r, mut j, mut existing, mut row_web) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for (w, &n) in existing_n.iter().enumerate() {
+    for (w, &n) in existing_n.iter().enumerate().filter(|(w, _)| inside(*w)) {
         for i in 0..n {
             if let Some((ri, jr)) = row(w, i) {
                 existing.push(r.len());
@@ -586,8 +596,12 @@ fn pair_rows(
             }
         }
     }
+    // The slots are grouped by web: a scoped pair keeps its web's run of them.
+    let slot_base = slots.iter().position(|s| inside(s.web)).unwrap_or(0);
     let candidate_row = slots
         .iter()
+        .skip(slot_base)
+        .take_while(|s| inside(s.web))
         .map(|s| {
             let (ri, jr) = row(s.web, s.point).expect("usable slot");
             r.push(ri);
@@ -596,12 +610,7 @@ fn pair_rows(
             r.len() - 1
         })
         .collect();
-    let blocks = (0..webs.len())
-        .map(|w| {
-            let end = offset.get(w + 1).copied().unwrap_or(cols);
-            (offset[w], end - offset[w])
-        })
-        .collect();
+    let blocks = (0..webs.len()).map(|w| (offset[w], width[w])).collect();
     PairRows {
         truth: a.hypothesis,
         rival: b.hypothesis,
@@ -609,10 +618,11 @@ fn pair_rows(
         j,
         existing,
         candidate_row,
+        slot_base,
         row_web,
         shared: ns.len(),
         blocks,
-        web: None,
+        web,
     }
 }
 
@@ -625,15 +635,16 @@ impl PairRows {
     /// columns, at a cost linear in the number of webs.
     fn lambda(&self, counts: &[(usize, usize)]) -> f64 {
         let mut by_web: Vec<Vec<(usize, f64)>> = vec![Vec::new(); self.blocks.len()];
-        let weighted = self.existing.iter().map(|&i| (i, 1.0)).chain(
-            counts
-                .iter()
-                .map(|&(g, n)| (self.candidate_row[g], n as f64)),
-        );
+        let weighted = self
+            .existing
+            .iter()
+            .map(|&i| (i, 1.0))
+            .chain(counts.iter().filter_map(|&(g, n)| {
+                let row = self.candidate_row.get(g.checked_sub(self.slot_base)?)?;
+                Some((*row, n as f64))
+            }));
         for (i, w) in weighted {
-            if self.web.is_none_or(|s| s == self.row_web[i]) {
-                by_web[self.row_web[i]].push((i, w.sqrt()));
-            }
+            by_web[self.row_web[i]].push((i, w.sqrt()));
         }
         let ns = self.shared;
         let mut left = 0.0;
@@ -932,8 +943,7 @@ fn ordered_pairs(
                 if ea.hypothesis == eb.hypothesis {
                     continue;
                 }
-                let mut p = pair_rows(ea, eb, augmented, existing_n, slots);
-                p.web = web;
+                let p = pair_rows(ea, eb, augmented, existing_n, slots, web);
                 // A pair that every feasible point together (each once) cannot separate
                 // (a nested candidate whose fit sits on its baseline bound is the baseline
                 // there) is one model over the tester's range: no test separates it, and
@@ -1057,6 +1067,54 @@ mod tests {
         );
     }
 
+    /// A pair taken at one web: its λ is the projection of that web's rows (existing
+    /// ones and the slots of its run, weighted by their counts) onto the shared columns
+    /// and its own, and a slot of another web (outside the run) changes nothing.
+    #[test]
+    fn a_pair_at_one_web_projects_its_rows_alone() {
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+        };
+        // One shared column, two of the web's own; 5 existing rows, then 3 slots.
+        let cols = 3;
+        let (mut r, mut j) = (Vec::new(), Vec::new());
+        for _ in 0..8 {
+            r.push(rnd());
+            j.push((0..cols).map(|_| rnd()).collect::<Vec<f64>>());
+        }
+        let pair = PairRows {
+            truth: Hypothesis::Baseline,
+            rival: Hypothesis::FreeMu0,
+            r: r.clone(),
+            j: j.clone(),
+            existing: (0..5).collect(),
+            candidate_row: (5..8).collect(),
+            slot_base: 10,
+            row_web: vec![1; 8],
+            shared: 1,
+            blocks: vec![(3, 0), (1, 2), (3, 0)],
+            web: Some(1),
+        };
+        // Slots 10 and 12 of the run twice and once; slot 2 belongs to another web.
+        let counts = [(10usize, 2usize), (12, 1), (2, 3)];
+        let rows: Vec<(usize, f64)> = (0..5)
+            .map(|i| (i, 1.0))
+            .chain([(5, 2.0), (7, 1.0)])
+            .collect();
+        let wj = DMatrix::from_fn(rows.len(), cols, |i, k| rows[i].1.sqrt() * j[rows[i].0][k]);
+        let rv = DVector::from_iterator(rows.len(), rows.iter().map(|&(i, w)| w.sqrt() * r[i]));
+        let q = orthonormal_columns(&wj);
+        let direct = rv.norm_squared() - (q.transpose() * &rv).norm_squared();
+        let got = pair.lambda(&counts);
+        assert!(direct > 0.01, "{direct}");
+        assert!((got - direct).abs() < 1e-12, "{got} vs {direct}");
+        assert_eq!(got.to_bits(), pair.lambda(&counts[..2]).to_bits());
+    }
+
     /// λ taken web by web against one projection onto all the columns (the thin SVD of
     /// the whole weighted Jacobian), on random rows with one shared column and two, one
     /// and no columns of their own for three webs, with candidates counted twice.
@@ -1098,6 +1156,7 @@ mod tests {
             j,
             existing: (0..n - 4).collect(),
             candidate_row: (n - 4..n).collect(),
+            slot_base: 0,
             row_web,
             shared,
             blocks,
