@@ -1044,6 +1044,16 @@ pub fn csv(p: &Proposal) -> String {
 mod tests {
     use super::*;
 
+    /// Deterministic uniform numbers on [−½, ½) (a linear congruential generator).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+        }
+    }
+
     #[test]
     fn a_condition_is_the_same_within_half_a_percent_of_tension_and_speed() {
         let a = ("web3", 0.75, 175.0, 0.744);
@@ -1072,13 +1082,7 @@ mod tests {
     /// and its own, and a slot of another web (outside the run) changes nothing.
     #[test]
     fn a_pair_at_one_web_projects_its_rows_alone() {
-        let mut seed = 5u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = uniform(5);
         // One shared column, two of the web's own; 5 existing rows, then 3 slots.
         let cols = 3;
         let (mut r, mut j) = (Vec::new(), Vec::new());
@@ -1120,13 +1124,7 @@ mod tests {
     /// and no columns of their own for three webs, with candidates counted twice.
     #[test]
     fn lambda_web_by_web_is_the_projection_onto_all_columns() {
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = uniform(11);
         let widths = [2usize, 1, 0];
         let (shared, mut first) = (1usize, 1usize);
         let mut blocks = Vec::new();

@@ -16,7 +16,7 @@
 //! through the last two points in the signed root ρ(v) = √(P(v) − min P), which is linear
 //! in v for a quadratic profile, aimed 5 % beyond the target ρ = 1.96 s′ so that it
 //! brackets it, between 1.1× and 4× as far out as the last. The search's scale s′ is the
-//! least power of 1.02 at or above s ([`search_scale`]): a scope's s moves in its 7th
+//! least power of 1.02 at or above s (`search_scale`): a scope's s moves in its 7th
 //! digit when another web's data change, and the trials of an unchanged web's profile
 //! then stay the same (unless s crosses a power), so the memo replays them; the end at s
 //! itself is interpolated between the trials that bracket it, refined only where they

@@ -571,13 +571,7 @@ pub fn run(m: &Measurements, cfg: &StudyConfig) -> Study {
         .collect();
     let targets = targets(m, fc, &problems);
     let axes = Axes::new(fc);
-    let setup = Setup {
-        problems: &problems,
-        targets: &targets,
-        axes: &axes,
-        fc,
-    };
-    let sweeps = sweep(&setup);
+    let (setup, sweeps) = swept(&problems, &targets, &axes, fc);
     let mut fits = grid_fits(&setup, &sweeps);
     let mut extra = refine(&setup, &mut fits);
     profile_fits(&setup, &mut fits, &mut extra);
@@ -645,13 +639,7 @@ pub fn grid_optima(list: &[(WebProblem, f64)], fc: &FitConfig) -> GridOptima {
         })
         .collect();
     let axes = Axes::new(fc);
-    let setup = Setup {
-        problems: &problems,
-        targets: &targets,
-        axes: &axes,
-        fc,
-    };
-    let sweeps = sweep(&setup);
+    let (setup, sweeps) = swept(&problems, &targets, &axes, fc);
     GridOptima {
         optima: grid_fits(&setup, &sweeps)
             .into_iter()
@@ -725,6 +713,23 @@ fn targets(m: &Measurements, fc: &FitConfig, problems: &[WebProblem]) -> Vec<Tar
         }
     }
     targets
+}
+
+/// The study's fixed inputs and its two sweeps, where every phase starts.
+fn swept<'a>(
+    problems: &'a [WebProblem],
+    targets: &'a [Target],
+    axes: &'a Axes,
+    fc: &'a FitConfig,
+) -> (Setup<'a>, Sweeps) {
+    let setup = Setup {
+        problems,
+        targets,
+        axes,
+        fc,
+    };
+    let sweeps = sweep(&setup);
+    (setup, sweeps)
 }
 
 /// Sweep 1 (one column per web and α over the whole range), then sweep 2 about each
