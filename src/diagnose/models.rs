@@ -81,6 +81,8 @@ pub struct ParamSpec {
     pub x_tol: f64,
     /// Fit coordinate → physical value.
     pub to_physical: fn(f64) -> f64,
+    /// The pipeline setting that sets the allowed range ("" where it is fixed).
+    pub setting: &'static str,
 }
 
 impl ParamSpec {
@@ -95,13 +97,23 @@ impl ParamSpec {
             fd_step: 1e-6,
             x_tol: 1e-12,
             to_physical: |v| v,
+            setting: "",
         }
     }
 
     /// Within 0.1 % of the allowed range from either bound.
     pub fn at_bound(&self, v: f64) -> bool {
+        self.bound_at(v).is_some()
+    }
+
+    /// The bound of the allowed range that `v` sits on (within 0.1 % of the range), as a
+    /// physical value.
+    pub fn bound_at(&self, v: f64) -> Option<f64> {
         let w = 1e-3 * (self.hi - self.lo);
-        (v - self.lo).abs() < w || (self.hi - v).abs() < w
+        [self.lo, self.hi]
+            .into_iter()
+            .find(|b| (v - b).abs() < w)
+            .map(self.to_physical)
     }
 }
 
@@ -116,6 +128,7 @@ pub fn contact_params(alpha_um: [f64; 2], beta_pa: [f64; 2]) -> Vec<ParamSpec> {
             fd_step: 1e-3,
             x_tol: 1e-4,
             to_physical: |v| v * 1e-6,
+            setting: "[fit] alpha_um",
         },
         ParamSpec {
             name: "beta",
@@ -125,6 +138,7 @@ pub fn contact_params(alpha_um: [f64; 2], beta_pa: [f64; 2]) -> Vec<ParamSpec> {
             fd_step: 1e-3,
             x_tol: 1e-4,
             to_physical: f64::exp,
+            setting: "[fit] beta_Pa",
         },
     ]
 }
@@ -390,6 +404,7 @@ impl Candidate for FrictionLoad {
             fd_step: 1e-4,
             x_tol: 1e-5,
             to_physical: |v| v,
+            setting: "[diagnose] exponent",
         }]
     }
     fn shared_start(&self) -> Vec<f64> {
@@ -516,6 +531,7 @@ impl Candidate for Permeability {
             fd_step: 1e-2,
             x_tol: 1e-3,
             to_physical: f64::exp,
+            setting: "[diagnose] permeability_m2",
         });
         v
     }
@@ -621,6 +637,7 @@ impl Candidate for ContactGt {
                 fd_step: 1e-3,
                 x_tol: 1e-4,
                 to_physical: |v| v * 1e-6,
+                setting: "[diagnose] gt_sigma_um",
             },
             ParamSpec {
                 name: "K",
@@ -630,6 +647,7 @@ impl Candidate for ContactGt {
                 fd_step: 1e-3,
                 x_tol: 1e-4,
                 to_physical: f64::exp,
+                setting: "[diagnose] gt_scale_pa",
             },
         ]
     }
@@ -706,6 +724,7 @@ impl Candidate for FreeMu0 {
             fd_step: 1e-4,
             x_tol: 1e-5,
             to_physical: |v| v,
+            setting: "",
         });
         v
     }

@@ -502,6 +502,7 @@ impl<'a> Profiler<'a> {
             ci95_high: ends[1].map(spec.to_physical),
             determined: !spec.at_bound(curve.estimate) && ends.iter().all(Option::is_some),
             interval: Interval::Profile,
+            on_bound: spec.bound_at(curve.estimate).map(|b| (b, spec.setting)),
         })
     }
 }

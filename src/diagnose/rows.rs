@@ -42,6 +42,9 @@ pub struct ParamValue {
     /// Off a bound of the allowed range and the interval closed on both sides.
     pub determined: bool,
     pub interval: Interval,
+    /// The bound of the allowed range the estimate sits on, and the setting that sets
+    /// the range ("" where it is fixed).
+    pub on_bound: Option<(f64, &'static str)>,
 }
 
 /// One row of the `diagnosis` table.
@@ -213,6 +216,7 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
             ci95_high: hi.map(spec.to_physical),
             determined: !spec.at_bound(v) && lo.is_some() && hi.is_some(),
             interval: Interval::Wald,
+            on_bound: spec.bound_at(v).map(|b| (b, spec.setting)),
         });
     };
     for (j, spec) in fit.shared_params.iter().enumerate() {
@@ -410,10 +414,18 @@ fn fmt_sim_p(p: f64) -> String {
 
 fn fmt_param(p: &ParamValue) -> String {
     let ci = |x: Option<f64>, open: &str| x.map_or(open.to_string(), fmt_v);
-    let note = if p.determined {
-        ""
-    } else {
-        "; not determined: on a bound of its allowed range or its interval open"
+    let note = match p.on_bound {
+        Some((b, setting)) => format!(
+            "; not determined: on the bound {} of its allowed range{}",
+            fmt_v(b),
+            if setting.is_empty() {
+                String::new()
+            } else {
+                format!(", which `{setting}` sets: the data may lie beyond it")
+            }
+        ),
+        None if !p.determined => "; not determined: its interval open".to_string(),
+        None => String::new(),
     };
     format!(
         "{} = {} [{}, {}] (95 % {} interval{note})",

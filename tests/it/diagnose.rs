@@ -521,6 +521,15 @@ fn acting_causes_carry_profile_intervals_open_at_a_bound() {
         "{}",
         web2.evidence
     );
+    // The bound is named with the setting that sets it (the data may lie beyond it).
+    let (b, setting) = n.on_bound.expect("n on its bound");
+    assert_eq!((b, setting), (2.0, "[diagnose] exponent"));
+    assert!(
+        web2.evidence
+            .contains("on the bound 2.0000 of its allowed range, which `[diagnose] exponent` sets"),
+        "{}",
+        web2.evidence
+    );
 }
 
 /// On the paper's data the dataset row names nothing, and each web's residual rows carry
