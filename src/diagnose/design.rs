@@ -913,6 +913,15 @@ fn usable_slots(
     (slots, grid_points)
 }
 
+/// " at web4" for a pair taken at one web, nothing for the dataset's (`dataset`, or
+/// empty in a table without the column).
+pub fn at_scope(scope: &str) -> String {
+    match scope {
+        "" | "dataset" => String::new(),
+        web => format!(" at {web}"),
+    }
+}
+
 /// `dataset`, or the web's identifier.
 fn scope_name(web: Option<usize>, webs: &[WebData]) -> String {
     web.map_or_else(|| "dataset".to_string(), |w| webs[w].web_id.clone())

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde_json::json;
 
-use crate::diagnose::design::Proposal;
+use crate::diagnose::design::{at_scope, Proposal};
 
 fn ids(p: &Proposal) -> Vec<&'static str> {
     p.hypotheses.iter().map(|h| h.id()).collect()
@@ -47,15 +47,6 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
         "solves": p.solves,
         "failed_solves": p.failed_solves,
     })
-}
-
-/// " at web4" for a pair taken at one web, nothing for the dataset's.
-fn at_scope(scope: &str) -> String {
-    if scope == "dataset" {
-        String::new()
-    } else {
-        format!(" at {scope}")
-    }
 }
 
 /// What a proposed point repeats: the proposal's own earlier points at the same condition

@@ -5,6 +5,7 @@
 use std::fmt::Write;
 
 use super::{esc, html_table};
+use crate::diagnose::design::at_scope;
 use crate::output::parquet::Table;
 
 /// One proposed point, in the order chosen.
@@ -138,10 +139,7 @@ impl NextTests {
             fixed(p.speed, 3),
             fixed(p.tension, 1),
             fixed(p.width, 3),
-            match p.at.as_str() {
-                "" | "dataset" => format!("{} vs {}", p.truth, p.rival),
-                web => format!("{} vs {} at {web}", p.truth, p.rival),
-            },
+            format!("{} vs {}{}", p.truth, p.rival, at_scope(&p.at)),
             fixed(p.min_lambda_after, 1),
             p.replicate.map_or("–".into(), |r| r.to_string()),
             p.tested_points.map_or("–".into(), |r| r.to_string()),
