@@ -861,11 +861,16 @@ fn analyse(
     let profile_evaluations = profiler.evaluations();
     drop(profiler);
     // Each web's points carry its own row's extension, else the dataset row's.
+    let dataset = diag_rows
+        .iter()
+        .find(|r| r.scope == "dataset")
+        .and_then(|d| shown_extension(&fits, d));
     for (w, web) in fits.data.iter().enumerate() {
-        let own = diag_rows.get(1 + w).filter(|r| r.scope == web.web_id);
-        let shown = own
+        let shown = diag_rows
+            .iter()
+            .find(|r| r.scope == web.web_id)
             .and_then(|r| shown_extension(&fits, r))
-            .or_else(|| diag_rows.first().and_then(|d| shown_extension(&fits, d)));
+            .or(dataset);
         if let Some((id, f)) = shown {
             residuals::add_extension(
                 &mut residual_rows,
