@@ -160,7 +160,7 @@ fn print_detail(label: &str, d: &diagnose::Diagnosis) {
                     "{}={:.4e}{}",
                     p.name,
                     p.value,
-                    if p.determined { "" } else { "?" }
+                    if p.determined() { "" } else { "?" }
                 )
             })
             .collect();

@@ -500,7 +500,7 @@ fn records(ps: &[ParamValue]) -> Vec<Record> {
                 p.unit.clone().into(),
                 p.ci95_low.into(),
                 p.ci95_high.into(),
-                p.determined.into(),
+                p.determined().into(),
                 p.interval.as_str().to_string().into(),
             ]
         })
@@ -528,7 +528,7 @@ pub fn diagnosis() -> TableDef<DiagnosisRow> {
         opt_f64("estimate", "parameter_unit", "fitted value of the parameter", NO_PARAMETER, |r| first_param(r).map(|p| p.value)),
         opt_f64("ci95_low", "parameter_unit", "95 % profile-likelihood interval inside the allowed range (chi2 within 1.96^2 s^2 of its least value with every other parameter refitted; see parameters), low end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_low)),
         opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_high)),
-        bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined)),
+        bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined())),
         record_list("parameters", "every fitted parameter of the named cause at this scope beyond the contact law (the first is the one in parameter, estimate, ...; contact-gt at a web: sigma and K)", PARAMETER_FIELDS, param_records),
         opt_f64("statistic", "1", "delta chi2 / s^2 of the named cause (otherwise the best testable candidate)", NOT_TESTED, |r| r.statistic),
         opt_f64("p_adjusted", "1", "its Westfall-Young adjusted p-value", NOT_TESTED, |r| r.p_adjusted),

@@ -50,7 +50,7 @@ pub struct WebData {
 
 /// The tester's stated 95 % confidence as a standard deviation.
 pub fn tester_sigma(ci95: f64) -> f64 {
-    ci95 / 1.959_963_984_540_054
+    ci95 / crate::stats::Z95
 }
 
 fn point_from_row(t: &TractionRow, sigma: f64) -> Option<Point> {

@@ -56,13 +56,11 @@ pub const DRAWS: usize = 8000;
 /// Draws of a separation test.
 pub const SEPARATION_DRAWS: usize = 4000;
 
-/// How a simulated p-value (Westfall–Young's or a separation's) relates to the truth:
-/// "≤" at the least value its simulation can give, 1/(draws + 1), "=" above it.
-pub fn simulated_p_relation(p: f64) -> &'static str {
-    let floor = [DRAWS, SEPARATION_DRAWS]
-        .iter()
-        .any(|&n| p <= (1.0 + 1e-9) / (n + 1) as f64);
-    if floor {
+/// How a p-value simulated with `draws` draws (Westfall–Young's: [`DRAWS`]; a
+/// separation's: [`SEPARATION_DRAWS`]) relates to the truth: "≤" at the least value its
+/// simulation can give, 1/(draws + 1), "=" above it.
+pub fn simulated_p_relation(p: f64, draws: usize) -> &'static str {
+    if p <= (1.0 + 1e-9) / (draws + 1) as f64 {
         "≤"
     } else {
         "="

@@ -59,10 +59,9 @@ use super::rows::{Interval, ParamValue};
 use super::select::{self, FitLimits};
 use super::Fits;
 use crate::fit::lm::{LmResult, Termination};
+use crate::stats::Z95;
 use crate::units::longest_first_mut;
 
-/// z₀.₉₇₅: the 95 % interval's end is where the profile rises (z s)².
-const Z95: f64 = 1.959_963_984_540_054;
 /// Refits per side of a profile at most.
 pub const MAX_TRIALS: usize = 10;
 /// A bracket is accepted when it spans at most this fraction of the target root in ρ;
@@ -500,7 +499,6 @@ impl<'a> Profiler<'a> {
             value: (spec.to_physical)(curve.estimate),
             ci95_low: ends[0].map(spec.to_physical),
             ci95_high: ends[1].map(spec.to_physical),
-            determined: !spec.at_bound(curve.estimate) && ends.iter().all(Option::is_some),
             interval: Interval::Profile,
             on_bound: spec.bound_at(curve.estimate).map(|b| (b, spec.setting)),
         })
@@ -653,6 +651,32 @@ mod tests {
 
     /// The interval of the profile `p` searched by [`Curve::end`] (no solver), with the
     /// trials each side took.
+    /// A profile of `p` about `est`, its centre evaluated, no trial yet (no solver).
+    fn curve(p: &dyn Fn(f64) -> f64, est: f64, sd: Option<f64>, range: (f64, f64)) -> Curve {
+        Curve {
+            spec: ParamSpec::plain(range.0, range.1),
+            estimate: est,
+            sd,
+            centre: Trial {
+                v: est,
+                chi2: Some(p(est)),
+                thetas: Vec::new(),
+            },
+            sides: [(Vec::new(), false), (Vec::new(), false)],
+        }
+    }
+
+    /// `p` as the trials' evaluation.
+    fn evaluate(p: &dyn Fn(f64) -> f64) -> impl FnMut(f64, &[Option<Vec<f64>>]) -> Trial + '_ {
+        move |v, _| Trial {
+            v,
+            chi2: Some(p(v)),
+            thetas: Vec::new(),
+        }
+    }
+
+    /// The interval of the profile `p` searched by [`Curve::end`] (no solver), with the
+    /// trials each side took.
     fn search(
         p: &dyn Fn(f64) -> f64,
         est: f64,
@@ -660,19 +684,8 @@ mod tests {
         range: (f64, f64),
         target: f64,
     ) -> ([Option<f64>; 2], [usize; 2]) {
-        let trial = |v: f64| Trial {
-            v,
-            chi2: Some(p(v)),
-            thetas: Vec::new(),
-        };
-        let mut curve = Curve {
-            spec: ParamSpec::plain(range.0, range.1),
-            estimate: est,
-            sd,
-            centre: trial(est),
-            sides: [(Vec::new(), false), (Vec::new(), false)],
-        };
-        let mut eval = |v: f64, _: &[Option<Vec<f64>>]| trial(v);
+        let mut curve = curve(p, est, sd, range);
+        let mut eval = evaluate(p);
         let ends = [0, 1].map(|k| curve.end(k, target, &mut eval));
         (ends, [0, 1].map(|k| curve.sides[k].0.len()))
     }
@@ -719,22 +732,8 @@ mod tests {
         // ends are the closed form's at s.
         let p = |v: f64| 40.0 * v.ln().powi(2);
         let s = 1.001_279_3;
-        let mut curve = Curve {
-            spec: ParamSpec::plain(0.01, 100.0),
-            estimate: 1.0,
-            sd: Some(1.0 / 80f64.sqrt()),
-            centre: Trial {
-                v: 1.0,
-                chi2: Some(0.0),
-                thetas: Vec::new(),
-            },
-            sides: [(Vec::new(), false), (Vec::new(), false)],
-        };
-        let mut eval = |v: f64, _: &[Option<Vec<f64>>]| Trial {
-            v,
-            chi2: Some(p(v)),
-            thetas: Vec::new(),
-        };
+        let mut curve = curve(&p, 1.0, Some(1.0 / 80f64.sqrt()), (0.01, 100.0));
+        let mut eval = evaluate(&p);
         for k in 0..2 {
             curve.end(k, Z95 * search_scale(s), &mut eval);
         }
@@ -749,6 +748,45 @@ mod tests {
         let (el, eh) = ((-h).exp(), h.exp());
         assert!((ends[0] - el).abs() < 2e-3 * el, "{} against {el}", ends[0]);
         assert!((ends[1] - eh).abs() < 2e-3 * eh, "{} against {eh}", ends[1]);
+    }
+
+    #[test]
+    fn a_trial_below_the_centre_moves_every_end() {
+        // The full fit stopped 1.2 sd short of the optimum of P = (v − 2)²/0.25 (P 1.44 at
+        // the centre; contact-gt's σ at web5 on the paper's data stopped 0.69 short): the
+        // trials find a lower P, and the second pass (as `prepare` runs it) takes both ends
+        // from the least P found, P_min, at 2 ± 0.5 √(1.96² + P_min). They are not the
+        // closed form's 2 ± 0.98 (no trial lands on the optimum), but nearer it than the
+        // centre's reference would put them (2 ± 0.5 √(1.96² + 1.44)).
+        let p = |v: f64| (v - 2.0f64).powi(2) / 0.25;
+        let mut curve = curve(&p, 2.6, Some(0.5), (-10.0, 10.0));
+        let mut eval = evaluate(&p);
+        let mut ends = [None; 2];
+        for _ in 0..2 {
+            for (k, e) in ends.iter_mut().enumerate() {
+                *e = curve.end(k, Z95, &mut eval);
+            }
+        }
+        let min = curve.minimum().unwrap();
+        assert!(
+            min < 0.5 * p(2.6),
+            "a lower P found: {min} against {}",
+            p(2.6)
+        );
+        let half = |m: f64| 0.5 * (Z95 * Z95 + m).sqrt();
+        let (lo, hi) = (ends[0].unwrap(), ends[1].unwrap());
+        assert!(
+            (lo - (2.0 - half(min))).abs() < 0.01,
+            "{lo} against {}",
+            2.0 - half(min)
+        );
+        assert!(
+            (hi - (2.0 + half(min))).abs() < 0.01,
+            "{hi} against {}",
+            2.0 + half(min)
+        );
+        let exact = 0.5 * Z95;
+        assert!(half(min) - exact < half(p(2.6)) - exact);
     }
 
     #[test]

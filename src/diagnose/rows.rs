@@ -39,12 +39,17 @@ pub struct ParamValue {
     /// range's end (open on that side).
     pub ci95_low: Option<f64>,
     pub ci95_high: Option<f64>,
-    /// Off a bound of the allowed range and the interval closed on both sides.
-    pub determined: bool,
     pub interval: Interval,
     /// The bound of the allowed range the estimate sits on, and the setting that sets
     /// the range ("" where it is fixed).
     pub on_bound: Option<(f64, &'static str)>,
+}
+
+impl ParamValue {
+    /// Off a bound of the allowed range and the interval closed on both sides.
+    pub fn determined(&self) -> bool {
+        self.on_bound.is_none() && self.ci95_low.is_some() && self.ci95_high.is_some()
+    }
 }
 
 /// One row of the `diagnosis` table.
@@ -205,7 +210,7 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
     let mut push = |spec: &super::models::ParamSpec, v: f64, var: Option<f64>| {
         let half = var
             .filter(|x| x.is_finite() && *x >= 0.0)
-            .map(|x| 1.959_963_984_540_054 * ev.scale * x.sqrt());
+            .map(|x| crate::stats::Z95 * ev.scale * x.sqrt());
         let lo = half.map(|h| v - h).filter(|l| *l >= spec.lo);
         let hi = half.map(|h| v + h).filter(|h| *h <= spec.hi);
         out.push(ParamValue {
@@ -214,7 +219,6 @@ fn own_parameters(c: &Fitted, webs: &[usize], ev: &ScopeEvidence) -> Vec<ParamVa
             value: (spec.to_physical)(v),
             ci95_low: lo.map(spec.to_physical),
             ci95_high: hi.map(spec.to_physical),
-            determined: !spec.at_bound(v) && lo.is_some() && hi.is_some(),
             interval: Interval::Wald,
             on_bound: spec.bound_at(v).map(|b| (b, spec.setting)),
         });
@@ -406,10 +410,10 @@ fn fmt_p(p: f64) -> String {
     }
 }
 
-/// A simulated p-value with its relation: "= 0.012", or "≤ 1.2e-4" at the least value
-/// its simulation can give ([`evidence::simulated_p_relation`]).
-fn fmt_sim_p(p: f64) -> String {
-    format!("{} {}", evidence::simulated_p_relation(p), fmt_p(p))
+/// A p-value simulated with `draws` draws with its relation: "= 0.012", or "≤ 1.2e-4" at
+/// the least value its simulation can give ([`evidence::simulated_p_relation`]).
+fn fmt_sim_p(p: f64, draws: usize) -> String {
+    format!("{} {}", evidence::simulated_p_relation(p, draws), fmt_p(p))
 }
 
 fn fmt_param(p: &ParamValue) -> String {
@@ -424,7 +428,7 @@ fn fmt_param(p: &ParamValue) -> String {
                 format!(", which `{setting}` sets: the data may lie beyond it")
             }
         ),
-        None if !p.determined => "; not determined: its interval open".to_string(),
+        None if !p.determined() => "; not determined: its interval open".to_string(),
         None => String::new(),
     };
     format!(
@@ -819,7 +823,8 @@ fn cause_text(
         fits.candidates[c].hypothesis.id(),
         e.statistic,
         ev.scale,
-        e.p_adjusted.map_or("= n/a".into(), fmt_sim_p),
+        e.p_adjusted
+            .map_or("= n/a".into(), |p| fmt_sim_p(p, evidence::DRAWS)),
     );
     if let Some(g) = g {
         t.push_str(&format!(
@@ -878,7 +883,10 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
         .enumerate()
         .filter(|(k, _)| !d.confounded.contains(k))
         .filter_map(|(k, s)| s.filter(|s| s.p_value < level).map(|s| (k, s)))
-        .map(|(k, s)| format!("{} (p {})", id(k), fmt_sim_p(s.p_value)))
+        .map(|(k, s)| {
+            let p = fmt_sim_p(s.p_value, evidence::SEPARATION_DRAWS);
+            format!("{} (p {p})", id(k))
+        })
         .collect();
     if !separated.is_empty() {
         evidence.push_str(&format!("; told apart from {}", separated.join(", ")));
@@ -907,7 +915,7 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
                 format!(
                     "{} (separation p {}, cosine of the effects {:.2}{held_out})",
                     id(k),
-                    fmt_sim_p(s.p_value),
+                    fmt_sim_p(s.p_value, evidence::SEPARATION_DRAWS),
                     s.cosine
                 )
             })

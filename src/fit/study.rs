@@ -512,7 +512,7 @@ impl Axes {
             b1,
             da,
             db,
-            sigma: fc.measurement_ci95 / 1.959_963_984_540_054,
+            sigma: fc.measurement_ci95 / crate::stats::Z95,
         }
     }
 
@@ -1346,7 +1346,7 @@ fn predict(m: &Measurements, cfg: &StudyConfig, problems: &[WebProblem], study: 
 /// fit's (α_m, β_m) (the grid optimum the curves use) and μ0 solved at the point's speed and mid-wrap tension (the fit's
 /// own evaluation, out of sample).
 fn transfer_rows(cases: &[RollerCase], ci95: f64) -> Vec<TransferRow> {
-    let sigma = ci95 / 1.959_963_984_540_054;
+    let sigma = ci95 / crate::stats::Z95;
     let fitted_on = |web: &str| {
         cases
             .iter()

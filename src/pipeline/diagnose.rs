@@ -16,10 +16,10 @@ pub fn rows_json(d: &Diagnosis) -> Vec<serde_json::Value> {
                 "parameter": p.map(|p| &p.name), "parameter_unit": p.map(|p| &p.unit),
                 "estimate": p.map(|p| p.value), "ci95_low": p.and_then(|p| p.ci95_low),
                 "ci95_high": p.and_then(|p| p.ci95_high),
-                "determined": p.is_some_and(|p| p.determined),
+                "determined": p.is_some_and(|p| p.determined()),
                 "parameters": r.parameters.iter().map(|p| json!({
                     "name": p.name, "unit": p.unit, "value": p.value,
-                    "ci95_low": p.ci95_low, "ci95_high": p.ci95_high, "determined": p.determined,
+                    "ci95_low": p.ci95_low, "ci95_high": p.ci95_high, "determined": p.determined(),
                     "interval": p.interval.as_str(),
                 })).collect::<Vec<_>>(),
                 "statistic": r.statistic, "p_adjusted": r.p_adjusted,

@@ -180,7 +180,7 @@ pub(super) fn diagnosis_section(r: &RunResults) -> Section {
     let Some((pts, source)) = residual_points(r)? else {
         return Ok(s);
     };
-    let sigma = measurement_ci95(r) / 1.959_963_984_540_054;
+    let sigma = measurement_ci95(r) / crate::stats::Z95;
     let _ = write!(
         s,
         "<p>Residuals μ<sub>d</sub> − μ<sub>m</sub> at the fitted parameters, from {source}. Band: ±2σ of the tester's stated error (σ = {}).</p><div class=\"grid\">",

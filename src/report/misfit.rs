@@ -11,12 +11,11 @@ use super::{esc, html_table, legend_html, strs, PALETTE};
 use crate::diagnose::rows::{detection_bounds, detection_words, Detectable};
 use crate::output::parquet::{OutputError, Table};
 use crate::output::schema::natural_cmp;
+use crate::stats::Z95;
 
 /// One model's μ at a point (None: not predicted there).
 type Reading = fn(&Point) -> Option<f64>;
 
-/// Half-width of a 95 % normal interval in standard errors.
-const Z95: f64 = 1.959_963_984_540_054;
 const BASE: &str = PALETTE[0];
 const EXT: &str = PALETTE[2];
 
@@ -473,7 +472,8 @@ pub(super) fn prose(diag: &Table, cands: Option<&Table>) -> Result<String, Outpu
                     .into_iter()
                     .filter(|(id, _)| !conf.contains(id))
                     .map(|(id, p)| {
-                        let rel = crate::diagnose::evidence::simulated_p_relation(p);
+                        use crate::diagnose::evidence::{simulated_p_relation, SEPARATION_DRAWS};
+                        let rel = simulated_p_relation(p, SEPARATION_DRAWS);
                         format!("{id} (separation p {rel} {})", fmt_num(p))
                     })
                     .collect(),

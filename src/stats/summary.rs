@@ -12,7 +12,7 @@ pub fn t975(dof: usize) -> f64 {
         d if d <= 30 => T[d - 1],
         d => {
             // Cornish–Fisher expansion about the normal quantile.
-            let z: f64 = 1.959_963_984_540_054;
+            let z: f64 = super::Z95;
             let n = d as f64;
             z + (z.powi(3) + z) / (4.0 * n)
                 + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n)

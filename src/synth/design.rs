@@ -61,7 +61,7 @@ use crate::physics::{
 use crate::rng::Rng;
 
 /// The tester's noise on μd: ±0.01 at 95 %.
-pub const MU_SIGMA: f64 = 0.01 / 1.959_963_984_540_054;
+pub const MU_SIGMA: f64 = 0.01 / crate::stats::Z95;
 
 /// A hidden effect.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -512,7 +512,7 @@ fn acting_causes_carry_profile_intervals_open_at_a_bound() {
     assert_eq!(web2.cause, "friction-load", "{}", web2.evidence);
     let n = &web2.parameters[0];
     assert_eq!((n.name.as_str(), n.interval), ("n", Interval::Profile));
-    assert!((n.value - 2.0).abs() < 1e-3 && !n.determined, "{n:?}");
+    assert!((n.value - 2.0).abs() < 1e-3 && !n.determined(), "{n:?}");
     assert!(n.ci95_high.is_none(), "{n:?}");
     let lo = n.ci95_low.expect("the profile closes below the bound");
     assert!(lo > 1.0 && lo < n.value - 0.05, "{n:?}");
