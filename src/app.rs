@@ -358,7 +358,10 @@ fn dataset_and_out(
     };
     let out = match out {
         Some(o) => o.clone(),
-        None if !section.out.is_empty() => pipeline.resolve(&section.out),
+        // The output is relative to the current directory even where the dataset is read
+        // from the source tree ([`Pipeline::base`]): a run never writes into the tree of
+        // the build it came from (another checkout, with a shared build folder).
+        None if !section.out.is_empty() => PathBuf::from(&section.out),
         None if pipeline.path.is_none() => out_for_dataset(&dataset),
         None => Path::new("out").join(pipeline.name()),
     };
@@ -895,4 +898,21 @@ fn simulate(args: &SimulateArgs) -> Result<(), Error> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's pipeline run from outside the source tree reads its dataset from the
+    /// tree and writes under the current directory.
+    #[test]
+    fn the_papers_job_reads_the_tree_and_writes_here() {
+        let tree = Path::new(pipeline::SOURCE_DIR);
+        let mut p = pipeline::load(&tree.join(pipeline::PAPER_PIPELINE)).unwrap();
+        p.base = Some(tree.to_path_buf());
+        let (dataset, out) = dataset_and_out(&p, &None, &None).unwrap();
+        assert_eq!(dataset, tree.join("data/paper-1999"));
+        assert_eq!(out, Path::new("out/paper-1999"));
+    }
 }

@@ -101,9 +101,9 @@ pub struct StageOpts {
     after_help = concat!("Paths are relative to the current directory. With --dataset and no PIPELINE the
 defaults apply (pipelines/defaults.toml, embedded) and the output is
 out/<dataset folder name>. With neither, the run is the paper's: pipelines/paper-1999.toml
-of the source tree the program was built from (dataset data/paper-1999, output
-out/paper-1999, both in that tree), or its embedded copy when that tree is gone (paths
-relative to the current directory). An output folder inside the dataset is refused, and
+of the source tree the program was built from (dataset data/paper-1999 of that tree), or
+its embedded copy when that tree is gone (dataset relative to the current directory); its
+output is out/paper-1999 in the current directory either way. An output folder inside the dataset is refused, and
 so is one holding the tables of a wider command (`ingest` into a `run` folder).
 
 The tables are published together as one set: out/<pipeline>/current/<table>.parquet

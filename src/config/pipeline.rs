@@ -115,8 +115,8 @@ pub struct Pipeline {
     pub effective: String,
     /// The user's file as read (empty: the defaults alone), for the lines of messages.
     pub text: String,
-    /// The folder that relative `[pipeline]` paths are relative to (None: the current
-    /// directory).
+    /// The folder a relative `[pipeline] dataset` is relative to (None: the current
+    /// directory). The output is always relative to the current directory.
     pub base: Option<PathBuf>,
     /// The file is the copy embedded in the binary, not one on disk.
     pub embedded: bool,
@@ -152,7 +152,7 @@ impl Pipeline {
         }
     }
 
-    /// A `[pipeline]` path resolved against [`Pipeline::base`].
+    /// A `[pipeline]` input path resolved against [`Pipeline::base`].
     pub fn resolve(&self, p: &str) -> PathBuf {
         match &self.base {
             Some(b) if Path::new(p).is_relative() => b.join(p),
@@ -233,9 +233,10 @@ pub fn defaults() -> Pipeline {
     }
 }
 
-/// The paper's pipeline: `pipelines/paper-1999.toml` of the source tree (its relative
-/// paths relative to that tree, and named as relative when the current directory is the
-/// tree), else the embedded copy (relative paths relative to the current directory).
+/// The paper's pipeline: `pipelines/paper-1999.toml` of the source tree (its dataset
+/// relative to that tree, and named as relative when the current directory is the
+/// tree), else the embedded copy (its dataset relative to the current directory). Its
+/// output is relative to the current directory either way.
 pub fn paper() -> Result<Pipeline, PipelineError> {
     let tree = Path::new(SOURCE_DIR);
     let file = tree.join(PAPER_PIPELINE);
