@@ -306,11 +306,14 @@ cause named the two candidates the data lean to most, always with the baseline),
 chooses test points over a grid of exit-tension set points, speeds and the logged slit
 widths that maximise the smallest noncentrality lambda between any two of them (each
 pair's most powerful test; its power is printed beside it). Writes the points as a CSV
-(order, web_id, speed_m_per_s, exit_tension_n_per_m, web_width_m, separates,
-min_lambda_after, replicate, tested_points) that `synth dataset --add-points` and a tester
-can read. A condition may be proposed more than once (repeats separate best there):
+(order, web_id, speed_setpoint_m_per_s, exit_tension_setpoint_N_per_m, web_width_m,
+separates, min_lambda_after, replicate, tested_points, separates_at, beyond_tested; the
+set points named as in a traction log's header, each rounded to three significant figures)
+that `synth dataset --add-points` and a tester can read. A condition may be proposed more than once (repeats separate best there):
 replicate counts it so far (1 at its first, 2 at its second); tested_points counts the dataset's
-points already at it (same web and slit width, tension and speed within 0.5 %).
+points already at it (same web and slit width, tension and speed within 0.5 %);
+beyond_tested marks a point outside the tensions or speeds the dataset ran (the default
+tension range, half the lowest to twice the highest set point, assumes the tester holds it).
 
 Examples:
   webtraction design --dataset data/paper-1999 --config pipelines/paper-1999.toml
@@ -626,8 +629,8 @@ pub struct SynthDatasetArgs {
     #[arg(long, value_name = "N_PER_M,...", value_delimiter = ',')]
     pub exit_tensions: Option<Vec<f64>>,
     /// Further test points to write with the same hidden truth: a CSV with columns
-    /// web_id, speed_m_per_s, exit_tension_n_per_m, web_width_m (the proposal
-    /// `webtraction design` writes).
+    /// web_id, speed_setpoint_m_per_s, exit_tension_setpoint_N_per_m, web_width_m (the
+    /// proposal `webtraction design` writes).
     #[arg(long, value_name = "FILE")]
     pub add_points: Option<PathBuf>,
     /// Only the first N webs carry the effect, the others are baseline webs (side-leakage:

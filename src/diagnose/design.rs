@@ -25,7 +25,11 @@
 //! **Feasible points.** Per web: exit-tension set points geometric over the tester's
 //! range (default: the dataset's set points widened to ½ × the lowest and 2 × the
 //! highest), speeds geometric over the range the dataset already ran (default), and each
-//! slit width the dataset logged. A new point's standard error is the median of its web's;
+//! slit width the dataset logged; each set point rounded to three significant figures
+//! inside the range (a value the lab can dial; the criterion is evaluated at it). A
+//! proposed point outside the tensions or speeds the dataset ran is flagged
+//! (`beyond_tested`): the default tension range is an assumption about the tester, and the
+//! fits have not been tried there. A new point's standard error is the median of its web's;
 //! its temperature, humidity and pressure the median of its web's logs (they are ambient,
 //! not set). A grid point where any hypothesis's solve fails is dropped and counted.
 //!
@@ -82,6 +86,9 @@ pub struct Feasible {
     /// Where each range came from.
     pub tension_source: &'static str,
     pub speed_source: &'static str,
+    /// The exit-tension set points and speeds the dataset ran (lowest, highest).
+    pub tested_exit_tension_n_per_m: [f64; 2],
+    pub tested_speed_m_per_s: [f64; 2],
 }
 
 /// One proposed test point.
@@ -105,6 +112,30 @@ pub struct ProposedPoint {
     pub replicate: usize,
     /// The dataset's test points at this condition already ([`same_condition`]).
     pub tested_points: usize,
+    /// Its exit tension or speed lies outside those the dataset ran (by more than 0.5 %):
+    /// the tester must be checked to hold it, and the fits have not been tried there.
+    pub beyond_tested: bool,
+}
+
+impl ProposedPoint {
+    /// What lies beyond the tested range, in words (empty: nothing).
+    pub fn beyond(&self, f: &Feasible) -> String {
+        let out = |x: f64, r: [f64; 2]| x < r[0] * (1.0 - 0.005) || x > r[1] * (1.0 + 0.005);
+        let mut parts = Vec::new();
+        if out(self.exit_tension_n_per_m, f.tested_exit_tension_n_per_m) {
+            parts.push(format!(
+                "exit tension beyond the {:.1}–{:.1} N/m tested",
+                f.tested_exit_tension_n_per_m[0], f.tested_exit_tension_n_per_m[1]
+            ));
+        }
+        if out(self.speed_m_per_s, f.tested_speed_m_per_s) {
+            parts.push(format!(
+                "speed beyond the {:.3}–{:.3} m/s tested",
+                f.tested_speed_m_per_s[0], f.tested_speed_m_per_s[1]
+            ));
+        }
+        parts.join(", ")
+    }
 }
 
 /// Two test conditions are the same where the web and slit width are, and exit tension
@@ -260,13 +291,41 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     Some(v[v.len() / 2])
 }
 
-fn geometric(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+/// `n` set points geometric over [lo, hi], each rounded to three significant figures
+/// inside the range (module doc); a value two levels round to is kept once.
+fn set_points(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if n <= 1 || hi <= lo {
         return vec![lo];
     }
-    (0..n)
+    let mut out: Vec<f64> = (0..n)
         .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1) as f64))
-        .collect()
+        .map(|x| dial(x, lo, hi))
+        .collect();
+    out.dedup();
+    out
+}
+
+/// `x` (in [lo, hi]) to three significant figures, moved by one unit of the third figure
+/// into [lo, hi] where rounding took it out; `x` itself if the range is narrower than that.
+fn dial(x: f64, lo: f64, hi: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let unit = 10f64.powf(x.log10().floor() - 2.0);
+    let r = (x / unit).round();
+    // Whole units of the third figure, so that the value prints exactly at three figures.
+    let at = |k: f64| {
+        if unit >= 1.0 {
+            k * unit
+        } else {
+            k / (1.0 / unit).round()
+        }
+    };
+    [r, r + 1.0, r - 1.0]
+        .into_iter()
+        .map(at)
+        .find(|v| *v >= lo && *v <= hi)
+        .unwrap_or(x)
 }
 
 /// The feasible range (module doc).
@@ -301,6 +360,8 @@ fn feasible(data: &[WebData], req: &DesignRequest) -> Feasible {
         web_widths_m: widths,
         tension_source,
         speed_source,
+        tested_exit_tension_n_per_m: [t_lo, t_hi],
+        tested_speed_m_per_s: [v_lo, v_hi],
     }
 }
 
@@ -312,12 +373,12 @@ fn grid(w: &WebData, f: &Feasible, req: &DesignRequest) -> Vec<Point> {
     let pressure = median(w.points.iter().filter_map(|p| p.at.pressure_pa).collect());
     let mut out = Vec::new();
     for &width in &f.web_widths_m {
-        for te in geometric(
+        for te in set_points(
             f.exit_tension_n_per_m[0],
             f.exit_tension_n_per_m[1],
             req.tension_levels,
         ) {
-            for v in geometric(f.speed_m_per_s[0], f.speed_m_per_s[1], req.speed_levels) {
+            for v in set_points(f.speed_m_per_s[0], f.speed_m_per_s[1], req.speed_levels) {
                 out.push(Point {
                     web_id: w.web_id.clone(),
                     test_id: format!("design-{}", out.len() + 1),
@@ -847,6 +908,7 @@ pub(super) fn propose(
                 )
             })
             .count();
+        q.beyond_tested = !q.beyond(&feasible).is_empty();
     }
     let pair_sep: Vec<PairSeparation> = pairs
         .iter()
@@ -1020,6 +1082,7 @@ fn greedy(
             min_lambda_after: best.0,
             replicate: chosen.iter().filter(|&&c| c == g).count(),
             tested_points: 0,
+            beyond_tested: false,
         });
     }
     (out, counts)
@@ -1028,11 +1091,11 @@ fn greedy(
 /// The proposal as the CSV the tester loads: one row per test point, in order.
 pub fn csv(p: &Proposal) -> String {
     let mut s = String::from(
-        "order,web_id,speed_m_per_s,exit_tension_n_per_m,web_width_m,separates,min_lambda_after,replicate,tested_points,separates_at\n",
+        "order,web_id,speed_setpoint_m_per_s,exit_tension_setpoint_N_per_m,web_width_m,separates,min_lambda_after,replicate,tested_points,separates_at,beyond_tested\n",
     );
     for q in &p.points {
         s.push_str(&format!(
-            "{},{},{:.6},{:.3},{:.6},{} vs {},{:.3},{},{},{}\n",
+            "{},{},{},{},{},{} vs {},{:.3},{},{},{},{}\n",
             q.order,
             q.web_id,
             q.speed_m_per_s,
@@ -1043,7 +1106,8 @@ pub fn csv(p: &Proposal) -> String {
             q.min_lambda_after,
             q.replicate,
             q.tested_points,
-            q.target_scope
+            q.target_scope,
+            q.beyond_tested
         ));
     }
     s
@@ -1061,6 +1125,44 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
         }
+    }
+
+    /// Set points are dialable: three significant figures (their shortest decimal has at
+    /// most three), inside the range, increasing, and within half a unit of the third
+    /// figure of the geometric level (one unit where the range's end forced it inward).
+    #[test]
+    fn set_points_have_three_figures_inside_the_range() {
+        for (lo, hi, n) in [
+            (87.5, 350.0, 5),
+            (0.052_345, 0.813_77, 8),
+            (0.123_456, 12.345_6, 9),
+        ] {
+            let v = set_points(lo, hi, n);
+            assert!(v.windows(2).all(|w| w[0] < w[1]), "{v:?}");
+            for (k, x) in v.iter().enumerate() {
+                assert!(*x >= lo && *x <= hi, "{x} outside [{lo}, {hi}]");
+                let digits: String = format!("{x}")
+                    .chars()
+                    .filter(char::is_ascii_digit)
+                    .collect();
+                let figures = digits.trim_start_matches('0').trim_end_matches('0').len();
+                assert!(figures <= 3, "{x} has {figures} figures");
+                if v.len() == n {
+                    let level = lo * (hi / lo).powf(k as f64 / (n - 1) as f64);
+                    let unit = 10f64.powf(level.log10().floor() - 2.0);
+                    assert!((x - level).abs() <= 1.5 * unit, "{x} against {level}");
+                }
+            }
+        }
+        // The ends: rounding 0.052345 down would leave the range, so it goes up a unit.
+        assert_eq!(set_points(0.052_345, 0.813_77, 8)[0], 0.0524);
+        assert_eq!(set_points(0.052_345, 0.813_77, 8)[7], 0.813);
+        assert_eq!(
+            set_points(87.5, 350.0, 5),
+            vec![87.5, 124.0, 175.0, 247.0, 350.0]
+        );
+        // A range narrower than a unit of the third figure keeps the level itself.
+        assert_eq!(set_points(1004.9, 1009.1, 4)[0], 1004.9);
     }
 
     #[test]

@@ -63,7 +63,11 @@ pub struct DiagnosisRow {
     pub confounded_with: Vec<String>,
     /// The named cause's own parameters at this scope.
     pub parameters: Vec<ParamValue>,
-    /// Δχ²/s² of the named (or best) candidate and its adjusted p-value.
+    /// The candidate `statistic`, `p_adjusted`, `extended_cv_rmse` and `gain_pct` are
+    /// of: the named cause (for `ambiguous` the best of the set), or where nothing is
+    /// named the best testable candidate, which was not named.
+    pub statistic_of: Option<String>,
+    /// Δχ²/s² of that candidate and its adjusted p-value.
     pub statistic: Option<f64>,
     pub p_adjusted: Option<f64>,
     /// Held-out RMSE of μd, baseline and the named cause (the best candidate otherwise).
@@ -953,6 +957,7 @@ fn named_row(fits: &Fits, at: &AtScope, w: usize, level: f64) -> DiagnosisRow {
         cause,
         confounded_with,
         parameters,
+        statistic_of: Some(id(w)),
         statistic: Some(ev.candidates[w].statistic),
         p_adjusted: ev.candidates[w].p_adjusted,
         baseline_cv_rmse: g.map(|g| g.baseline),
@@ -1013,6 +1018,7 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
         cause: if real { "unexplained" } else { "none" }.to_string(),
         confounded_with: Vec::new(),
         parameters: Vec::new(),
+        statistic_of: best.map(|b| fits.candidates[b].hypothesis.id().to_string()),
         statistic: best.map(|b| ev.candidates[b].statistic),
         p_adjusted: best.and_then(|b| ev.candidates[b].p_adjusted),
         baseline_cv_rmse: baseline_cv(fits, webs),

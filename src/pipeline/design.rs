@@ -19,21 +19,24 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
         "hypotheses": ids(p),
         "basis": p.basis,
         "feasible": {
-            "exit_tension_n_per_m": f.exit_tension_n_per_m,
+            "exit_tension_N_per_m": f.exit_tension_n_per_m,
             "exit_tension_source": f.tension_source,
             "speed_m_per_s": f.speed_m_per_s,
             "speed_source": f.speed_source,
             "web_width_m": f.web_widths_m,
+            "tested_exit_tension_N_per_m": f.tested_exit_tension_n_per_m,
+            "tested_speed_m_per_s": f.tested_speed_m_per_s,
         },
         "grid_points": p.grid_points,
         "dropped_grid_points": p.dropped_grid_points,
         "level": p.level,
         "points": p.points.iter().map(|q| json!({
             "order": q.order, "web_id": q.web_id, "speed_m_per_s": q.speed_m_per_s,
-            "exit_tension_n_per_m": q.exit_tension_n_per_m, "web_width_m": q.web_width_m,
+            "exit_tension_N_per_m": q.exit_tension_n_per_m, "web_width_m": q.web_width_m,
             "separates": [q.target_truth.id(), q.target_rival.id()], "separates_at": q.target_scope,
             "min_lambda_after": q.min_lambda_after,
             "replicate": q.replicate, "tested_points": q.tested_points,
+            "beyond_tested": q.beyond_tested,
         })).collect::<Vec<_>>(),
         "pairs": p.pairs.iter().map(|s| json!({
             "truth": s.truth.id(), "rival": s.rival.id(), "scope": s.scope,
@@ -49,9 +52,9 @@ pub fn json(p: &Proposal, csv: &Path) -> serde_json::Value {
     })
 }
 
-/// What a proposed point repeats: the proposal's own earlier points at the same condition
-/// and the dataset's.
-fn repeats(replicate: usize, tested: usize) -> String {
+/// What a proposed point repeats (the proposal's own earlier points at the same condition
+/// and the dataset's), and what lies beyond the tested range.
+fn repeats(replicate: usize, tested: usize, beyond: String) -> String {
     let mut parts = Vec::new();
     if replicate > 1 {
         parts.push(format!("repeat {replicate} of this condition"));
@@ -61,6 +64,9 @@ fn repeats(replicate: usize, tested: usize) -> String {
             "{tested} test point{} here already",
             if tested == 1 { "" } else { "s" }
         ));
+    }
+    if !beyond.is_empty() {
+        parts.push(format!("{beyond}: check the tester holds it"));
     }
     if parts.is_empty() {
         String::new()
@@ -108,7 +114,7 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
             q.target_rival.id(),
             at_scope(&q.target_scope),
             q.min_lambda_after,
-            repeats(q.replicate, q.tested_points)
+            repeats(q.replicate, q.tested_points, q.beyond(f))
         );
     }
     s += &format!(

@@ -83,7 +83,7 @@ fn residual_points(r: &RunResults) -> Result<Option<Residuals>, OutputError> {
 /// The per-scope rows of `diagnosis` as a table, and the dataset row's evidence line.
 fn scope_table(t: &Table) -> String {
     // The decision per scope; every parameter and the candidates are in the tables.
-    const SHOWN: [&str; 9] = [
+    const SHOWN: [&str; 10] = [
         "scope",
         "cause",
         "confounded_with",
@@ -91,6 +91,7 @@ fn scope_table(t: &Table) -> String {
         "estimate",
         "ci95_low",
         "ci95_high",
+        "statistic_of",
         "p_adjusted",
         "gain_pct",
     ];
@@ -123,7 +124,10 @@ fn scope_table(t: &Table) -> String {
         })
         .collect();
     let mut s = String::from(
-        "<p>The decision at each scope (<code>diagnosis</code>); the dataset row first.</p>",
+        "<p>The decision at each scope (<code>diagnosis</code>); the dataset row first. \
+         <code>p_adjusted</code> and <code>gain_pct</code> are those of <code>statistic_of</code>: \
+         the named cause, or on a <code>none</code> or <code>unexplained</code> row the best \
+         candidate, which the rule did not name.</p>",
     );
     s.push_str(&html_table(&head, &rows));
     if let Some(e) = t.columns.iter().find(|c| c.name == "evidence") {

@@ -21,6 +21,7 @@ pub(super) struct NextPoint {
     min_lambda_after: Option<f64>,
     replicate: Option<i64>,
     tested_points: Option<i64>,
+    beyond_tested: Option<bool>,
 }
 
 /// One ordered pair (truth, rival refitted) of the hypotheses.
@@ -92,6 +93,7 @@ impl NextTests {
                 min_lambda_after: col("min_lambda_after", k).as_f64(),
                 replicate: col("replicate", k).as_i64(),
                 tested_points: col("tested_points", k).as_i64(),
+                beyond_tested: col("beyond_tested", k).as_bool(),
             })
             .collect();
         let pairs = match json("next_tests.pairs") {
@@ -143,6 +145,11 @@ impl NextTests {
             fixed(p.min_lambda_after, 1),
             p.replicate.map_or("–".into(), |r| r.to_string()),
             p.tested_points.map_or("–".into(), |r| r.to_string()),
+            match p.beyond_tested {
+                Some(true) => "yes: check the tester holds it".into(),
+                Some(false) => "no".into(),
+                None => "–".into(),
+            },
         ]
     }
 
@@ -158,7 +165,7 @@ impl NextTests {
         ]
     }
 
-    const POINT_HEAD: [&'static str; 9] = [
+    const POINT_HEAD: [&'static str; 10] = [
         "order",
         "web",
         "speed (m/s)",
@@ -168,6 +175,7 @@ impl NextTests {
         "smallest λ after",
         "repeat",
         "tested already",
+        "beyond the tested range",
     ];
     const PAIR_HEAD: [&'static str; 7] = [
         "truth",

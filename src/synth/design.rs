@@ -961,9 +961,10 @@ fn grooved_truth(
     Ok(sim)
 }
 
-/// The planned points of a CSV with the columns `web_id`, `speed_m_per_s`,
-/// `exit_tension_n_per_m` and `web_width_m` (others ignored): the file `webtraction
-/// design` writes. An error names the file, line and field.
+/// The planned points of a CSV with the columns `web_id`, `speed_setpoint_m_per_s`,
+/// `exit_tension_setpoint_N_per_m` and `web_width_m` (others ignored): the file
+/// `webtraction design` writes; the names it wrote before, `speed_m_per_s` and
+/// `exit_tension_n_per_m`, are read too. An error names the file, line and field.
 pub fn read_planned_points(path: &Path) -> Result<Vec<PlannedPoint>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut lines = text.lines();
@@ -973,17 +974,19 @@ pub fn read_planned_points(path: &Path) -> Result<Vec<PlannedPoint>, String> {
         .split(',')
         .map(str::trim)
         .collect();
-    let col = |name: &str| {
-        header
+    let col = |names: &[&str]| {
+        names
             .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| format!("{}:1: no column {name}", path.display()))
+            .find_map(|name| header.iter().position(|h| h == name))
+            .ok_or_else(|| format!("{}:1: no column {}", path.display(), names[0]))
     };
+    const SPEED: &str = "speed_setpoint_m_per_s";
+    const TENSION: &str = "exit_tension_setpoint_N_per_m";
     let (iw, is, it, iwd) = (
-        col("web_id")?,
-        col("speed_m_per_s")?,
-        col("exit_tension_n_per_m")?,
-        col("web_width_m")?,
+        col(&["web_id"])?,
+        col(&[SPEED, "speed_m_per_s"])?,
+        col(&[TENSION, "exit_tension_n_per_m"])?,
+        col(&["web_width_m"])?,
     );
     let mut out = Vec::new();
     for (k, line) in lines.enumerate() {
@@ -1010,10 +1013,56 @@ pub fn read_planned_points(path: &Path) -> Result<Vec<PlannedPoint>, String> {
                 .filter(|c| !c.is_empty())
                 .ok_or_else(|| format!("{}:{}: field web_id: empty", path.display(), k + 2))?
                 .to_string(),
-            speed: num(is, "speed_m_per_s")?,
-            exit_tension: num(it, "exit_tension_n_per_m")?,
+            speed: num(is, header[is])?,
+            exit_tension: num(it, header[it])?,
             web_width_m: num(iwd, "web_width_m")?,
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(name: &str, text: &str) -> Result<Vec<PlannedPoint>, String> {
+        let path =
+            std::env::temp_dir().join(format!("webtraction-{}-{name}.csv", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        let out = read_planned_points(&path);
+        std::fs::remove_file(&path).unwrap();
+        out
+    }
+
+    /// The proposal's CSV is read under the set-point names `design` writes and under the
+    /// names it wrote before; a bad cell names its line and field.
+    #[test]
+    fn planned_points_are_read_under_either_name() {
+        let new = "order,web_id,speed_setpoint_m_per_s,exit_tension_setpoint_N_per_m,web_width_m\n1,w1,0.13,87.5,0.75\n";
+        let old = "web_id,exit_tension_n_per_m,speed_m_per_s,web_width_m\nw1,87.5,0.13,0.75\n";
+        for text in [new, old] {
+            let p = read("either", text).unwrap();
+            assert_eq!(p.len(), 1);
+            assert_eq!(
+                (
+                    p[0].web_id.as_str(),
+                    p[0].speed,
+                    p[0].exit_tension,
+                    p[0].web_width_m
+                ),
+                ("w1", 0.13, 87.5, 0.75)
+            );
+        }
+        let bad = "web_id,speed_setpoint_m_per_s,exit_tension_setpoint_N_per_m,web_width_m\nw1,0.13,-3,0.75\n";
+        let e = read("bad", bad).unwrap_err();
+        assert!(
+            e.ends_with(":2: field exit_tension_setpoint_N_per_m: expected a positive number"),
+            "{e}"
+        );
+        let e = read("none", "web_id,speed_m_per_s,web_width_m\n").unwrap_err();
+        assert!(
+            e.ends_with(":1: no column exit_tension_setpoint_N_per_m"),
+            "{e}"
+        );
+    }
 }

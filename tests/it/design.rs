@@ -55,13 +55,13 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
     for p in points {
         let (v, t) = (
             p["speed_m_per_s"].as_f64().unwrap(),
-            p["exit_tension_n_per_m"].as_f64().unwrap(),
+            p["exit_tension_N_per_m"].as_f64().unwrap(),
         );
         let within = |x: f64, r: &Value| {
             x >= r[0].as_f64().unwrap() * (1.0 - 1e-9) && x <= r[1].as_f64().unwrap() * (1.0 + 1e-9)
         };
         assert!(within(v, &f["speed_m_per_s"]), "{p}");
-        assert!(within(t, &f["exit_tension_n_per_m"]), "{p}");
+        assert!(within(t, &f["exit_tension_N_per_m"]), "{p}");
     }
     // A condition proposed again says so: its replicate counts the proposal's earlier
     // points at the same web, width, tension and speed (the same grid point, the same
@@ -70,7 +70,7 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
         [
             "web_id",
             "web_width_m",
-            "exit_tension_n_per_m",
+            "exit_tension_N_per_m",
             "speed_m_per_s",
         ]
         .map(|k| p[k].to_string())
@@ -89,19 +89,40 @@ fn before_and_after(seed: u64) -> (bool, bool, Value) {
                     && p["web_id"] == t.web_id.as_str()
                     && (p["web_width_m"].as_f64().unwrap() - t.web_width_m).abs() < 1e-6
                     && near(
-                        p["exit_tension_n_per_m"].as_f64().unwrap(),
+                        p["exit_tension_N_per_m"].as_f64().unwrap(),
                         t.exit_tension_setpoint,
                     )
                     && near(p["speed_m_per_s"].as_f64().unwrap(), t.speed_setpoint)
             })
             .count();
         assert_eq!(p["tested_points"].as_u64(), Some(there as u64), "{p}");
+        // Beyond the tested range: outside the logged set points' tensions or speeds.
+        let range = |f: fn(&webtraction::measure::TractionRow) -> f64| {
+            let v = logged.iter().filter(|t| t.point.mu_d.is_some()).map(f);
+            (
+                v.clone().fold(f64::INFINITY, f64::min),
+                v.fold(0.0, f64::max),
+            )
+        };
+        let (t, v) = (
+            range(|t| t.exit_tension_setpoint),
+            range(|t| t.speed_setpoint),
+        );
+        let outside = |x: f64, r: (f64, f64)| x < r.0 * 0.995 || x > r.1 * 1.005;
+        assert_eq!(
+            p["beyond_tested"].as_bool(),
+            Some(
+                outside(p["exit_tension_N_per_m"].as_f64().unwrap(), t)
+                    || outside(p["speed_m_per_s"].as_f64().unwrap(), v)
+            ),
+            "{p}"
+        );
     }
     assert!(text
         .lines()
         .next()
         .unwrap()
-        .ends_with(",replicate,tested_points,separates_at"));
+        .ends_with(",replicate,tested_points,separates_at,beyond_tested"));
     let mut add = confounded(&data2, seed);
     add.extend(["--add-points".into(), csv.to_str().unwrap().into()]);
     solved(bin().args(add));
