@@ -121,18 +121,24 @@ impl ProposedPoint {
     /// What lies beyond the tested range, in words (empty: nothing).
     pub fn beyond(&self, f: &Feasible) -> String {
         let out = |x: f64, r: [f64; 2]| x < r[0] * (1.0 - 0.005) || x > r[1] * (1.0 + 0.005);
+        let tested = |what: &str, r: [f64; 2], d: usize, unit: &str| {
+            if r[0] == r[1] {
+                format!("{what} beyond the one tested, {:.d$} {unit}", r[0])
+            } else {
+                format!("{what} beyond the {:.d$}–{:.d$} {unit} tested", r[0], r[1])
+            }
+        };
         let mut parts = Vec::new();
         if out(self.exit_tension_n_per_m, f.tested_exit_tension_n_per_m) {
-            parts.push(format!(
-                "exit tension beyond the {:.1}–{:.1} N/m tested",
-                f.tested_exit_tension_n_per_m[0], f.tested_exit_tension_n_per_m[1]
+            parts.push(tested(
+                "exit tension",
+                f.tested_exit_tension_n_per_m,
+                1,
+                "N/m",
             ));
         }
         if out(self.speed_m_per_s, f.tested_speed_m_per_s) {
-            parts.push(format!(
-                "speed beyond the {:.3}–{:.3} m/s tested",
-                f.tested_speed_m_per_s[0], f.tested_speed_m_per_s[1]
-            ));
+            parts.push(tested("speed", f.tested_speed_m_per_s, 3, "m/s"));
         }
         parts.join(", ")
     }
