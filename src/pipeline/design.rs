@@ -117,6 +117,9 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
             repeats(q.replicate, q.tested_points, q.beyond(f))
         );
     }
+    if p.points.iter().any(|q| q.beyond_tested) && f.tension_source != "given" {
+        s += "  note        points beyond the tested range use the default tension range, an assumption about the tester: where it cannot hold them, give its range with --tension LO,HI (and --speed LO,HI)\n";
+    }
     s += &format!(
         "  separation  λ of each pair (truth, rival refitted) and the most powerful test's power at {}:\n",
         p.level
