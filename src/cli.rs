@@ -308,11 +308,12 @@ widths that maximise the smallest noncentrality lambda between any two of them (
 pair's most powerful test; its power is printed beside it). Writes the points as a CSV
 (order, web_id, speed_setpoint_m_per_s, exit_tension_setpoint_N_per_m, web_width_m,
 separates, min_lambda_after, replicate, tested_points, separates_at, beyond_tested; the
-set points named as in a traction log's header, each rounded to three significant figures)
+set points named as in a traction log's header; between the range's ends, each rounded to
+three significant figures)
 that `synth dataset --add-points` and a tester can read. A condition may be proposed more than once (repeats separate best there):
 replicate counts it so far (1 at its first, 2 at its second); tested_points counts the dataset's
 points already at it (same web and slit width, tension and speed within 0.5 %);
-beyond_tested marks a point outside the tensions or speeds the dataset ran (the default
+beyond_tested marks a point outside the tensions or speeds the diagnosis fitted (the default
 tension range, half the lowest to twice the highest set point, assumes the tester holds it).
 
 Examples:

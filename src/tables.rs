@@ -530,8 +530,8 @@ pub fn diagnosis() -> TableDef<DiagnosisRow> {
         opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_high)),
         bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined())),
         record_list("parameters", "every fitted parameter of the named cause at this scope beyond the contact law (the first is the one in parameter, estimate, ...; contact-gt at a web: sigma and K)", PARAMETER_FIELDS, param_records),
-        opt_str("statistic_of", "the candidate statistic, p_adjusted, extended_cv_rmse and gain_pct are of: the named cause (ambiguous: the best of confounded_with); for none and unexplained the best testable candidate, which the rule did not name", "no candidate is testable at this scope", |r| r.statistic_of.clone()),
-        opt_f64("statistic", "1", "delta chi2 / s^2 of statistic_of", NOT_TESTED, |r| r.statistic),
+        opt_str("statistic_of", "the candidate statistic, p_adjusted, extended_cv_rmse and gain_pct are of: the named cause (ambiguous: the first of confounded_with); for none and unexplained the best testable candidate, which the rule did not name", "no candidate is testable at this scope", |r| r.statistic_of.clone()),
+        opt_f64("statistic", "1", "delta chi2 / s^2 of statistic_of", "statistic_of is null, or it is not testable on this design", |r| r.statistic),
         opt_f64("p_adjusted", "1", "its Westfall-Young adjusted p-value", NOT_TESTED, |r| r.p_adjusted),
         opt_f64("baseline_cv_rmse", "1", "RMSE of μd over the scope's held-out points, baseline (leave one point out)", NO_HELD_OUT, |r| r.baseline_cv_rmse),
         opt_f64("extended_cv_rmse", "1", "the same for statistic_of", NO_CANDIDATE, |r| r.extended_cv_rmse),
@@ -614,7 +614,7 @@ pub fn next_tests() -> TableDef<ProposedPoint> {
         f64("min_lambda_after", "1", "smallest noncentrality λ over the ordered pairs with this point and the earlier ones added (power of the most powerful test at the diagnosis level: Φ(√λ − z))", |r| r.min_lambda_after),
         i64("replicate", "1", "its count so far in the proposal: 1 at the first proposal of this condition (web, slit width, exit tension, speed), 2 at its second, … (a T-optimal design may repeat a point)", |r| r.replicate as i64),
         i64("tested_points", "1", "test points the dataset already has at this condition (same web and slit width, exit tension and speed within 0.5 %)", |r| r.tested_points as i64),
-        bool("beyond_tested", "its exit tension or speed lies outside those the dataset ran (by more than 0.5 %): check that the tester holds it; the fits have not been tried there", |r| r.beyond_tested),
+        bool("beyond_tested", "its exit tension or speed lies outside those of the points the diagnosis fitted (by more than 0.5 %): check that the tester holds it; the fits have not been tried there", |r| r.beyond_tested),
     ]}
 }
 

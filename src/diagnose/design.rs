@@ -25,11 +25,12 @@
 //! **Feasible points.** Per web: exit-tension set points geometric over the tester's
 //! range (default: the dataset's set points widened to ½ × the lowest and 2 × the
 //! highest), speeds geometric over the range the dataset already ran (default), and each
-//! slit width the dataset logged; each set point rounded to three significant figures
-//! inside the range (a value the lab can dial; the criterion is evaluated at it). A
-//! proposed point outside the tensions or speeds the dataset ran is flagged
-//! (`beyond_tested`): the default tension range is an assumption about the tester, and the
-//! fits have not been tried there. A new point's standard error is the median of its web's;
+//! slit width the dataset logged; the levels between a range's ends rounded to three
+//! significant figures inside it (a value the lab can dial; the criterion is evaluated at
+//! it). A proposed point outside the tensions or speeds of the points the diagnosis
+//! fitted is flagged (`beyond_tested`, within 0.5 % as in [`same_condition`]): the default
+//! tension range is an assumption about the tester, and the fits have not been tried
+//! there. A new point's standard error is the median of its web's;
 //! its temperature, humidity and pressure the median of its web's logs (they are ambient,
 //! not set). A grid point where any hypothesis's solve fails is dropped and counted.
 //!
@@ -86,7 +87,8 @@ pub struct Feasible {
     /// Where each range came from.
     pub tension_source: &'static str,
     pub speed_source: &'static str,
-    /// The exit-tension set points and speeds the dataset ran (lowest, highest).
+    /// The exit-tension set points and speeds of the points the diagnosis fitted (lowest,
+    /// highest).
     pub tested_exit_tension_n_per_m: [f64; 2],
     pub tested_speed_m_per_s: [f64; 2],
 }
@@ -112,15 +114,25 @@ pub struct ProposedPoint {
     pub replicate: usize,
     /// The dataset's test points at this condition already ([`same_condition`]).
     pub tested_points: usize,
-    /// Its exit tension or speed lies outside those the dataset ran (by more than 0.5 %):
-    /// the tester must be checked to hold it, and the fits have not been tried there.
+    /// Its exit tension or speed lies outside those of the points the diagnosis fitted (by
+    /// more than 0.5 %): the tester must be checked to hold it, and the fits have not been
+    /// tried there.
     pub beyond_tested: bool,
 }
 
 impl ProposedPoint {
+    /// Its exit tension lies outside the tested ones (module doc).
+    pub fn beyond_tension(&self, f: &Feasible) -> bool {
+        outside(self.exit_tension_n_per_m, f.tested_exit_tension_n_per_m)
+    }
+
+    /// Its speed lies outside the tested ones.
+    pub fn beyond_speed(&self, f: &Feasible) -> bool {
+        outside(self.speed_m_per_s, f.tested_speed_m_per_s)
+    }
+
     /// What lies beyond the tested range, in words (empty: nothing).
     pub fn beyond(&self, f: &Feasible) -> String {
-        let out = |x: f64, r: [f64; 2]| x < r[0] * (1.0 - 0.005) || x > r[1] * (1.0 + 0.005);
         let tested = |what: &str, r: [f64; 2], d: usize, unit: &str| {
             if r[0] == r[1] {
                 format!("{what} beyond the one tested, {:.d$} {unit}", r[0])
@@ -129,7 +141,7 @@ impl ProposedPoint {
             }
         };
         let mut parts = Vec::new();
-        if out(self.exit_tension_n_per_m, f.tested_exit_tension_n_per_m) {
+        if self.beyond_tension(f) {
             parts.push(tested(
                 "exit tension",
                 f.tested_exit_tension_n_per_m,
@@ -137,17 +149,41 @@ impl ProposedPoint {
                 "N/m",
             ));
         }
-        if out(self.speed_m_per_s, f.tested_speed_m_per_s) {
+        if self.beyond_speed(f) {
             parts.push(tested("speed", f.tested_speed_m_per_s, 3, "m/s"));
         }
         parts.join(", ")
     }
 }
 
+/// Two set points within 0.5 % of each other (a tester's set points are not bit-exact).
+fn near(x: f64, y: f64) -> bool {
+    (x - y).abs() <= 0.005 * x.abs().max(y.abs())
+}
+
+/// A set point as the lab reads it: four significant figures at most, trailing zeros
+/// dropped (a rounded level shows its three; 0.13, 87.5, 0.0524).
+pub fn set_point_text(x: f64) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return format!("{x}");
+    }
+    let d = (3 - x.log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.d$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `x` below `r[0]` or above `r[1]`, and not [`near`] it.
+fn outside(x: f64, r: [f64; 2]) -> bool {
+    (x < r[0] && !near(x, r[0])) || (x > r[1] && !near(x, r[1]))
+}
+
 /// Two test conditions are the same where the web and slit width are, and exit tension
 /// and speed lie within 0.5 % of each other (a tester's set points are not bit-exact).
 pub fn same_condition(a: (&str, f64, f64, f64), b: (&str, f64, f64, f64)) -> bool {
-    let near = |x: f64, y: f64| (x - y).abs() <= 0.005 * x.abs().max(y.abs());
     a.0 == b.0 && (a.1 - b.1).abs() <= 1e-6 && near(a.2, b.2) && near(a.3, b.3)
 }
 
@@ -297,15 +333,20 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     Some(v[v.len() / 2])
 }
 
-/// `n` set points geometric over [lo, hi], each rounded to three significant figures
-/// inside the range (module doc); a value two levels round to is kept once.
+/// `n` set points geometric over [lo, hi]: the ends as they are (the range's own limits;
+/// by default set points the dataset ran, or derived from them), the levels between them
+/// rounded to three significant figures inside the range (module doc); a value two
+/// levels round to is kept once.
 fn set_points(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if n <= 1 || hi <= lo {
         return vec![lo];
     }
     let mut out: Vec<f64> = (0..n)
-        .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1) as f64))
-        .map(|x| dial(x, lo, hi))
+        .map(|k| match k {
+            0 => lo,
+            k if k == n - 1 => hi,
+            k => dial(lo * (hi / lo).powf(k as f64 / (n - 1) as f64), lo, hi),
+        })
         .collect();
     out.dedup();
     out
@@ -345,7 +386,7 @@ fn feasible(data: &[WebData], req: &DesignRequest) -> Feasible {
         v_hi = v_hi.max(p.speed);
     }
     let mut widths: Vec<f64> = all()
-        .map(|p| (p.at.web_width_m * 1e6).round() * 1e-6)
+        .map(|p| (p.at.web_width_m * 1e6).round() / 1e6)
         .collect();
     widths.sort_by(f64::total_cmp);
     widths.dedup();
@@ -914,7 +955,7 @@ pub(super) fn propose(
                 )
             })
             .count();
-        q.beyond_tested = !q.beyond(&feasible).is_empty();
+        q.beyond_tested = q.beyond_tension(&feasible) || q.beyond_speed(&feasible);
     }
     let pair_sep: Vec<PairSeparation> = pairs
         .iter()
@@ -1133,9 +1174,10 @@ mod tests {
         }
     }
 
-    /// Set points are dialable: three significant figures (their shortest decimal has at
-    /// most three), inside the range, increasing, and within half a unit of the third
-    /// figure of the geometric level (one unit where the range's end forced it inward).
+    /// Set points are dialable: the range's ends as given, the levels between them of
+    /// three significant figures (their shortest decimal has at most three), inside the
+    /// range, increasing, and within 1.5 units of the third figure of the geometric level
+    /// (half a unit, and one more where the range's end forced it inward).
     #[test]
     fn set_points_have_three_figures_inside_the_range() {
         for (lo, hi, n) in [
@@ -1145,7 +1187,8 @@ mod tests {
         ] {
             let v = set_points(lo, hi, n);
             assert!(v.windows(2).all(|w| w[0] < w[1]), "{v:?}");
-            for (k, x) in v.iter().enumerate() {
+            assert_eq!((v[0], v[v.len() - 1]), (lo, hi));
+            for (k, x) in v.iter().enumerate().skip(1).take(v.len() - 2) {
                 assert!(*x >= lo && *x <= hi, "{x} outside [{lo}, {hi}]");
                 let digits: String = format!("{x}")
                     .chars()
@@ -1160,15 +1203,73 @@ mod tests {
                 }
             }
         }
-        // The ends: rounding 0.052345 down would leave the range, so it goes up a unit.
-        assert_eq!(set_points(0.052_345, 0.813_77, 8)[0], 0.0524);
-        assert_eq!(set_points(0.052_345, 0.813_77, 8)[7], 0.813);
         assert_eq!(
             set_points(87.5, 350.0, 5),
             vec![87.5, 124.0, 175.0, 247.0, 350.0]
         );
+        // Rounding 0.0523 down would leave [0.05234, 1], so it goes up a unit.
+        assert_eq!(dial(0.052_3, 0.052_34, 1.0), 0.0524);
+        assert_eq!(dial(0.813_9, 0.0, 0.813_77), 0.813);
         // A range narrower than a unit of the third figure keeps the level itself.
-        assert_eq!(set_points(1004.9, 1009.1, 4)[0], 1004.9);
+        assert_eq!(dial(1006.3, 1004.9, 1009.1), 1006.3);
+        let text: Vec<String> = [0.13, 87.5, 0.0524, 0.052_345_6, 350.0, 1234.56, 7.62]
+            .map(set_point_text)
+            .to_vec();
+        assert_eq!(
+            text,
+            ["0.13", "87.5", "0.0524", "0.05235", "350", "1235", "7.62"]
+        );
+    }
+
+    /// A point is beyond the tested range where its tension or speed is more than 0.5 %
+    /// outside it, and its words name the one tested value where there is one.
+    #[test]
+    fn a_point_beyond_the_tested_range_says_which_and_how_far() {
+        let f = Feasible {
+            exit_tension_n_per_m: [87.5, 350.0],
+            speed_m_per_s: [0.1, 2.0],
+            web_widths_m: vec![0.75],
+            tension_source: "",
+            speed_source: "",
+            tested_exit_tension_n_per_m: [175.0, 175.0],
+            tested_speed_m_per_s: [0.2, 1.0],
+        };
+        let at = |tension: f64, speed: f64| ProposedPoint {
+            order: 1,
+            web_id: "w".into(),
+            speed_m_per_s: speed,
+            exit_tension_n_per_m: tension,
+            web_width_m: 0.75,
+            target_truth: Hypothesis::Baseline,
+            target_rival: Hypothesis::FreeMu0,
+            target_scope: "dataset".into(),
+            min_lambda_after: 0.0,
+            replicate: 1,
+            tested_points: 0,
+            beyond_tested: false,
+        };
+        // Inside, and within 0.5 % of the ends (as `same_condition` counts a repeat).
+        for (t, v) in [(175.0, 0.5), (175.8, 0.2), (174.2, 1.004)] {
+            assert!(
+                !at(t, v).beyond_tension(&f) && !at(t, v).beyond_speed(&f),
+                "{t} {v}"
+            );
+            assert_eq!(at(t, v).beyond(&f), "");
+        }
+        assert!(at(176.0, 0.5).beyond_tension(&f) && !at(176.0, 0.5).beyond_speed(&f));
+        assert_eq!(
+            at(87.5, 0.5).beyond(&f),
+            "exit tension beyond the one tested, 175.0 N/m"
+        );
+        assert!(at(175.0, 0.198).beyond_speed(&f) && !at(175.0, 0.198).beyond_tension(&f));
+        assert_eq!(
+            at(175.0, 1.5).beyond(&f),
+            "speed beyond the 0.200–1.000 m/s tested"
+        );
+        assert_eq!(
+            at(350.0, 0.1).beyond(&f),
+            "exit tension beyond the one tested, 175.0 N/m, speed beyond the 0.200–1.000 m/s tested"
+        );
     }
 
     #[test]

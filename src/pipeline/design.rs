@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde_json::json;
 
-use crate::diagnose::design::{at_scope, Proposal};
+use crate::diagnose::design::{at_scope, set_point_text, Proposal};
 
 fn ids(p: &Proposal) -> Vec<&'static str> {
     p.hypotheses.iter().map(|h| h.id()).collect()
@@ -104,11 +104,11 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
     s += &format!("  proposed    ({})\n", csv.display());
     for q in &p.points {
         s += &format!(
-            "    {:>2}  {:<10} speed {:>7.3} m/s  exit tension {:>6.1} N/m  width {} m  separates {} from {}{}  (smallest λ after: {:.1}){}\n",
+            "    {:>2}  {:<10} speed {:>7} m/s  exit tension {:>6} N/m  width {} m  separates {} from {}{}  (smallest λ after: {:.1}){}\n",
             q.order,
             q.web_id,
-            q.speed_m_per_s,
-            q.exit_tension_n_per_m,
+            set_point_text(q.speed_m_per_s),
+            set_point_text(q.exit_tension_n_per_m),
             q.web_width_m,
             q.target_truth.id(),
             q.target_rival.id(),
@@ -117,8 +117,8 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
             repeats(q.replicate, q.tested_points, q.beyond(f))
         );
     }
-    if p.points.iter().any(|q| q.beyond_tested) && f.tension_source != "given" {
-        s += "  note        points beyond the tested range use the default tension range, an assumption about the tester: where it cannot hold them, give its range with --tension LO,HI (and --speed LO,HI)\n";
+    if p.points.iter().any(|q| q.beyond_tension(f)) && f.tension_source != "given" {
+        s += "  note        tensions beyond the tested ones come from the default range, an assumption about the tester: where it cannot hold them, give its range with --tension LO,HI\n";
     }
     s += &format!(
         "  separation  λ of each pair (truth, rival refitted) and the most powerful test's power at {}:\n",

@@ -126,8 +126,9 @@ fn scope_table(t: &Table) -> String {
     let mut s = String::from(
         "<p>The decision at each scope (<code>diagnosis</code>); the dataset row first. \
          <code>p_adjusted</code> and <code>gain_pct</code> are those of <code>statistic_of</code>: \
-         the named cause, or on a <code>none</code> or <code>unexplained</code> row the best \
-         candidate, which the rule did not name.</p>",
+         the named cause (on an <code>ambiguous</code> row the first it cannot be told from), or \
+         on a <code>none</code> or <code>unexplained</code> row the best candidate, which the \
+         rule did not name.</p>",
     );
     s.push_str(&html_table(&head, &rows));
     if let Some(e) = t.columns.iter().find(|c| c.name == "evidence") {

@@ -5,7 +5,7 @@
 use std::fmt::Write;
 
 use super::{esc, html_table};
-use crate::diagnose::design::at_scope;
+use crate::diagnose::design::{at_scope, set_point_text};
 use crate::output::parquet::Table;
 
 /// One proposed point, in the order chosen.
@@ -138,8 +138,8 @@ impl NextTests {
         vec![
             p.order.clone(),
             p.web.clone(),
-            fixed(p.speed, 3),
-            fixed(p.tension, 1),
+            p.speed.map_or("–".into(), set_point_text),
+            p.tension.map_or("–".into(), set_point_text),
             fixed(p.width, 3),
             format!("{} vs {}{}", p.truth, p.rival, at_scope(&p.at)),
             fixed(p.min_lambda_after, 1),

@@ -42,7 +42,7 @@ fn diagnose_with(dir: &std::path::Path, extra: &[&str]) -> Vec<Value> {
     rows
 }
 
-const COLUMNS: [&str; 17] = [
+const COLUMNS: [&str; 18] = [
     "scope",
     "cause",
     "confounded_with",
@@ -53,6 +53,7 @@ const COLUMNS: [&str; 17] = [
     "ci95_high",
     "determined",
     "parameters",
+    "statistic_of",
     "statistic",
     "p_adjusted",
     "baseline_cv_rmse",
@@ -97,6 +98,51 @@ fn null_dataset_gives_none() {
     assert_eq!(rows[0]["scope"], "dataset");
     assert_eq!(rows[0]["cause"], "none", "{}", rows[0]["evidence"]);
     assert!(rows[0]["covariate"].is_null());
+    // Nothing named, so the statistic shown is the best testable candidate's: the one of
+    // least adjusted p among the dataset scope's candidate rows, and its statistic.
+    let best = dataset_candidates(&out.join("diagnosis_candidates.parquet"))
+        .into_iter()
+        .filter(|c| c.2.is_some())
+        .min_by(|a, b| a.2.unwrap().total_cmp(&b.2.unwrap()))
+        .expect("a testable candidate");
+    assert_eq!(rows[0]["statistic_of"], best.0.as_str());
+    assert_eq!(rows[0]["statistic"].as_f64(), Some(best.1));
+    assert_eq!(rows[0]["p_adjusted"].as_f64(), best.2);
+}
+
+/// The dataset scope's rows of `diagnosis_candidates`: (candidate, statistic, p_adjusted).
+fn dataset_candidates(path: &std::path::Path) -> Vec<(String, f64, Option<f64>)> {
+    use arrow_array::{Array, Float64Array, StringArray};
+    let mut v = Vec::new();
+    for b in parquet_reader(path).build().unwrap() {
+        let b = b.unwrap();
+        let col = |n: &str| {
+            b.column_by_name(n)
+                .unwrap_or_else(|| panic!("no column {n}"))
+                .clone()
+        };
+        let (scope, cand, stat, p) = (
+            col("scope"),
+            col("candidate"),
+            col("statistic"),
+            col("p_adjusted"),
+        );
+        let strs = |a: &std::sync::Arc<dyn Array>| {
+            a.as_any().downcast_ref::<StringArray>().unwrap().clone()
+        };
+        let nums = |a: &std::sync::Arc<dyn Array>| {
+            a.as_any().downcast_ref::<Float64Array>().unwrap().clone()
+        };
+        let (scope, cand, stat, p) = (strs(&scope), strs(&cand), nums(&stat), nums(&p));
+        for i in (0..b.num_rows()).filter(|&i| scope.value(i) == "dataset") {
+            v.push((
+                cand.value(i).to_string(),
+                stat.value(i),
+                (!p.is_null(i)).then(|| p.value(i)),
+            ));
+        }
+    }
+    v
 }
 
 /// How many of `seeds` name the effect: the first seed's rows are returned for the
