@@ -530,7 +530,7 @@ pub fn diagnosis() -> TableDef<DiagnosisRow> {
         opt_f64("ci95_high", "parameter_unit", "the same interval, high end", OPEN_INTERVAL, |r| first_param(r).and_then(|p| p.ci95_high)),
         bool("determined", "there is a parameter, its estimate is off the bounds of its allowed range and its interval closes on both sides", |r| first_param(r).is_some_and(|p| p.determined())),
         record_list("parameters", "every fitted parameter of the named cause at this scope beyond the contact law (the first is the one in parameter, estimate, ...; contact-gt at a web: sigma and K)", PARAMETER_FIELDS, param_records),
-        opt_str("statistic_of", "the candidate statistic, p_adjusted, extended_cv_rmse and gain_pct are of: the named cause (ambiguous: the first of confounded_with); for none and unexplained the best testable candidate, which the rule did not name", "no candidate is testable at this scope", |r| r.statistic_of.clone()),
+        opt_str("statistic_of", "the candidate statistic, p_adjusted, extended_cv_rmse and gain_pct are of: the named cause (ambiguous: the first of confounded_with); for none and unexplained the best testable candidate (least p_adjusted, ties to the larger statistic), which the rule did not name", "no candidate is testable at this scope", |r| r.statistic_of.clone()),
         opt_f64("statistic", "1", "delta chi2 / s^2 of statistic_of", "statistic_of is null, or it is not testable on this design", |r| r.statistic),
         opt_f64("p_adjusted", "1", "its Westfall-Young adjusted p-value", NOT_TESTED, |r| r.p_adjusted),
         opt_f64("baseline_cv_rmse", "1", "RMSE of μd over the scope's held-out points, baseline (leave one point out)", NO_HELD_OUT, |r| r.baseline_cv_rmse),

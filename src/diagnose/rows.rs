@@ -980,13 +980,16 @@ fn unnamed_row(fits: &Fits, at: &AtScope, structure: &Structure, level: f64) -> 
         ..
     } = *at;
     // Nothing named: residual structure beyond the noise, and what could have been seen.
+    // The best candidate has the least adjusted p; of those tied (at the simulation's
+    // floor, say), the largest statistic, as the design's leading hypotheses are chosen.
     let best = (0..fits.candidates.len())
         .filter(|&c| ev.candidates[c].testable)
         .min_by(|&a, &b| {
-            ev.candidates[a]
-                .p_adjusted
+            let (x, y) = (&ev.candidates[a], &ev.candidates[b]);
+            x.p_adjusted
                 .unwrap_or(1.0)
-                .total_cmp(&ev.candidates[b].p_adjusted.unwrap_or(1.0))
+                .total_cmp(&y.p_adjusted.unwrap_or(1.0))
+                .then(y.statistic.total_cmp(&x.statistic))
         });
     let (real, covariate, struct_txt) = structure_at(structure, scope, webs, level);
     let best_txt = best.map_or_else(

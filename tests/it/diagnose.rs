@@ -99,11 +99,16 @@ fn null_dataset_gives_none() {
     assert_eq!(rows[0]["cause"], "none", "{}", rows[0]["evidence"]);
     assert!(rows[0]["covariate"].is_null());
     // Nothing named, so the statistic shown is the best testable candidate's: the one of
-    // least adjusted p among the dataset scope's candidate rows, and its statistic.
+    // least adjusted p among the dataset scope's candidate rows (of those tied, the
+    // largest statistic), and its statistic.
     let best = dataset_candidates(&out.join("diagnosis_candidates.parquet"))
         .into_iter()
         .filter(|c| c.2.is_some())
-        .min_by(|a, b| a.2.unwrap().total_cmp(&b.2.unwrap()))
+        .min_by(|a, b| {
+            a.2.unwrap()
+                .total_cmp(&b.2.unwrap())
+                .then(b.1.total_cmp(&a.1))
+        })
         .expect("a testable candidate");
     assert_eq!(rows[0]["statistic_of"], best.0.as_str());
     assert_eq!(rows[0]["statistic"].as_f64(), Some(best.1));
