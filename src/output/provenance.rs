@@ -99,7 +99,7 @@ impl Provenance {
 pub const METADATA_DOC: &[(&str, &str)] = &[
     ("webtraction.version", "program version that wrote the file"),
     ("webtraction.table", "table name"),
-    ("webtraction.key", "sort key: JSON list of column names; rows are unique and sorted by it"),
+    ("webtraction.key", "sort key: JSON list of column names; rows are unique and sorted by it (`[]`: no sort key, the rows keep the order the table's description states)"),
     ("pipeline.file", "pipeline file as named on the command line, or the paper's pipeline a command without one chose (its path in the source tree, or `pipelines/paper-1999.toml (embedded)`: the copy inside the program); `none`: the command read none (the defaults alone)"),
     ("pipeline.sha256", "SHA-256 of the pipeline file's bytes"),
     ("pipeline.config", "effective configuration (defaults merged with the pipeline file), JSON; empty for measurement-only commands"),

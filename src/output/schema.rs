@@ -550,7 +550,11 @@ pub fn markdown(tables: &[TableDoc], intro: &str, metadata: &[(&str, &str)]) -> 
             t.name,
             t.name,
             cell(t.about),
-            t.key.join(", ")
+            if t.key.is_empty() {
+                "— (the order stated)".to_string()
+            } else {
+                t.key.join(", ")
+            }
         ));
     }
     s.push_str("\n## File metadata (every table)\n\n| key | value |\n|---|---|\n");
@@ -559,14 +563,20 @@ pub fn markdown(tables: &[TableDoc], intro: &str, metadata: &[(&str, &str)]) -> 
     }
     for t in tables {
         s.push_str(&format!("\n## {}\n\n{}", t.name, t.about));
-        s.push_str(&format!(
-            " Sorted by {}. ",
-            t.key
-                .iter()
-                .map(|k| format!("`{k}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
+        if t.key.is_empty() {
+            s.push_str(
+                " No sort key (`webtraction.key` is `[]`): the rows keep the order stated. ",
+            );
+        } else {
+            s.push_str(&format!(
+                " Sorted by {}. ",
+                t.key
+                    .iter()
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
         let Inputs::Prefixes(p) = t.inputs;
         let inputs = if p == [""] {
             "every input file".to_string()
