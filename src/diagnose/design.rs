@@ -161,21 +161,6 @@ fn near(x: f64, y: f64) -> bool {
     (x - y).abs() <= 0.005 * x.abs().max(y.abs())
 }
 
-/// A set point as the lab reads it: four significant figures at most, trailing zeros
-/// dropped (a rounded level shows its three; 0.13, 87.5, 0.0524).
-pub fn set_point_text(x: f64) -> String {
-    if !(x.is_finite() && x > 0.0) {
-        return format!("{x}");
-    }
-    let d = (3 - x.log10().floor() as i32).max(0) as usize;
-    let s = format!("{x:.d$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
 /// `x` below `r[0]` or above `r[1]`, and not [`near`] it.
 fn outside(x: f64, r: [f64; 2]) -> bool {
     (x < r[0] && !near(x, r[0])) || (x > r[1] && !near(x, r[1]))
@@ -1212,13 +1197,6 @@ mod tests {
         assert_eq!(dial(0.813_9, 0.0, 0.813_77), 0.813);
         // A range narrower than a unit of the third figure keeps the level itself.
         assert_eq!(dial(1006.3, 1004.9, 1009.1), 1006.3);
-        let text: Vec<String> = [0.13, 87.5, 0.0524, 0.052_345_6, 350.0, 1234.56, 7.62]
-            .map(set_point_text)
-            .to_vec();
-        assert_eq!(
-            text,
-            ["0.13", "87.5", "0.0524", "0.05235", "350", "1235", "7.62"]
-        );
     }
 
     /// A point is beyond the tested range where its tension or speed is more than 0.5 %

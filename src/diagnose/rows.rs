@@ -64,8 +64,9 @@ pub struct DiagnosisRow {
     /// The named cause's own parameters at this scope.
     pub parameters: Vec<ParamValue>,
     /// The candidate `statistic`, `p_adjusted`, `extended_cv_rmse` and `gain_pct` are
-    /// of: the named cause (for `ambiguous` the best of the set), or where nothing is
-    /// named the best testable candidate, which was not named.
+    /// of: the named cause (for `ambiguous` the first of `confounded_with`), or where
+    /// nothing is named the best testable candidate (least adjusted p, ties to the larger
+    /// statistic), which was not named.
     pub statistic_of: Option<String>,
     /// Δχ²/s² of that candidate and its adjusted p-value.
     pub statistic: Option<f64>,

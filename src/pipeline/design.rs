@@ -5,7 +5,8 @@ use std::path::Path;
 
 use serde_json::json;
 
-use crate::diagnose::design::{at_scope, set_point_text, Proposal};
+use crate::diagnose::design::{at_scope, Proposal};
+use crate::report::svg::fmt_num;
 
 fn ids(p: &Proposal) -> Vec<&'static str> {
     p.hypotheses.iter().map(|h| h.id()).collect()
@@ -107,8 +108,8 @@ pub fn readable(p: &Proposal, dataset: &Path, csv: &Path) -> String {
             "    {:>2}  {:<10} speed {:>7} m/s  exit tension {:>6} N/m  width {} m  separates {} from {}{}  (smallest λ after: {:.1}){}\n",
             q.order,
             q.web_id,
-            set_point_text(q.speed_m_per_s),
-            set_point_text(q.exit_tension_n_per_m),
+            fmt_num(q.speed_m_per_s),
+            fmt_num(q.exit_tension_n_per_m),
             q.web_width_m,
             q.target_truth.id(),
             q.target_rival.id(),

@@ -4,8 +4,9 @@
 
 use std::fmt::Write;
 
+use super::svg::fmt_num;
 use super::{esc, html_table};
-use crate::diagnose::design::{at_scope, set_point_text};
+use crate::diagnose::design::at_scope;
 use crate::output::parquet::Table;
 
 /// One proposed point, in the order chosen.
@@ -138,8 +139,8 @@ impl NextTests {
         vec![
             p.order.clone(),
             p.web.clone(),
-            p.speed.map_or("–".into(), set_point_text),
-            p.tension.map_or("–".into(), set_point_text),
+            p.speed.map_or("–".into(), fmt_num),
+            p.tension.map_or("–".into(), fmt_num),
             fixed(p.width, 3),
             format!("{} vs {}{}", p.truth, p.rival, at_scope(&p.at)),
             fixed(p.min_lambda_after, 1),

@@ -777,6 +777,12 @@ mod tests {
         assert_eq!(fmt_num(0.05), "0.05");
         assert_eq!(fmt_num(45000.0), "45000");
         assert_eq!(fmt_num(1.5), "1.5");
+        // Set points of a proposal: a rounded level shows its three figures, a logged end
+        // at most four.
+        assert_eq!(
+            [0.13, 87.5, 0.0524, 0.052_345_6, 350.0, 1234.56].map(fmt_num),
+            ["0.13", "87.5", "0.0524", "0.05235", "350", "1235"]
+        );
         assert_eq!(fmt_num(2.0e-7), "2.0e-7");
     }
 }
